@@ -1,0 +1,16 @@
+"""Parameter table, EEPROM emulation and ``.parm`` defaults files.
+
+    from governor_fw.params import ParamStore, PARAMS
+    store = ParamStore.boot("var/eeprom.bin", "configs/params/default.parm")
+    store.get("PID_GC_KP"); store.set("PID_GC_KP", 2.0) -> (ok, reason)
+    store.service(now)      # super-loop background work: debounced atomic save
+"""
+
+from governor_fw.params.parmfile import ParmError, load_parm, parse_parm
+from governor_fw.params.store import (FAULT_EEPROM_CORRUPT, FAULT_EEPROM_INVALID, FAULT_EEPROM_MISSING,
+                                      FAULT_EEPROM_WRITE, FAULT_NAMES, ParamStore)
+from governor_fw.params.table import COUNT, ENUM, FLOAT, INDEX, INT, PARAMS, ParamDef, find
+
+__all__ = ["ParamStore", "ParamDef", "PARAMS", "INDEX", "COUNT", "FLOAT", "INT", "ENUM", "find",
+           "ParmError", "load_parm", "parse_parm", "FAULT_EEPROM_MISSING", "FAULT_EEPROM_CORRUPT",
+           "FAULT_EEPROM_INVALID", "FAULT_EEPROM_WRITE", "FAULT_NAMES"]

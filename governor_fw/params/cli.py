@@ -1,0 +1,130 @@
+"""``governor-fw params``: inspect, set, export and wipe the parameter table and its EEPROM file.
+
+    governor-fw params list   [--eeprom FILE] [--defaults FILE.parm]
+    governor-fw params show   NAME... [--eeprom FILE] [--defaults FILE.parm]
+    governor-fw params set    NAME VALUE --eeprom FILE      (offline edit of the EEPROM)
+    governor-fw params export [--eeprom FILE] [--defaults FILE.parm] [-o FILE.parm]
+    governor-fw params check  FILE.parm                     (validate a defaults file)
+    governor-fw params wipe   --eeprom FILE                 (forget every saved value)
+    governor-fw params docs   [-o docs/PARAMETERS.md] [--check]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from governor_fw.params.docgen import render
+from governor_fw.params.parmfile import ParmError, format_parm, format_value, load_parm
+from governor_fw.params.store import FAULT_NAMES, ParamStore
+from governor_fw.params.table import PARAMS, find
+
+
+def _store(args) -> ParamStore:
+    return ParamStore.boot(args.eeprom, args.defaults)
+
+
+def _report_faults(store: ParamStore) -> None:
+    for sev, text in store.messages:
+        print(f"note: {text}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="governor-fw params", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    def common(p, eeprom_required=False):
+        p.add_argument("--eeprom", required=eeprom_required, help="EEPROM image file")
+        p.add_argument("--defaults", help="defaults file (.parm), applies to values never saved")
+        return p
+
+    common(sub.add_parser("list", help="all parameters with value, default and origin"))
+    common(sub.add_parser("show", help="selected parameters")).add_argument("names", nargs="+")
+    p = common(sub.add_parser("set", help="set a value in the EEPROM file"), True)
+    p.add_argument("name")
+    p.add_argument("value")
+    common(sub.add_parser("export", help="current values as a .parm file")).add_argument("-o", "--output")
+    sub.add_parser("check", help="validate a .parm file").add_argument("file")
+    common(sub.add_parser("wipe", help="forget every saved value"), True)
+    p = sub.add_parser("docs", help="generate the parameter reference")
+    p.add_argument("-o", "--output")
+    p.add_argument("--check", action="store_true", help="exit 1 if OUTPUT differs from the table")
+    args = ap.parse_args(argv)
+
+    try:
+        if args.cmd == "docs":
+            text = render()
+            if args.check:
+                try:
+                    with open(args.output, encoding="utf-8") as f:
+                        same = f.read() == text
+                except OSError:
+                    same = False
+                if not same:
+                    print(f"{args.output} is out of date: run governor-fw params docs -o {args.output}",
+                          file=sys.stderr)
+                return 0 if same else 1
+            if args.output:
+                with open(args.output, "w", encoding="utf-8") as f:
+                    f.write(text)
+            else:
+                sys.stdout.write(text)
+            return 0
+        if args.cmd == "check":
+            values = load_parm(args.file)
+            print(f"{args.file}: {len(values)} parameters OK")
+            return 0
+        store = _store(args)
+        _report_faults(store)
+        if args.cmd in ("list", "show"):
+            names = [d.name for d in PARAMS] if args.cmd == "list" else args.names
+            for name in names:
+                d = find(name)
+                if d is None:
+                    print(f"error: unknown parameter {name!r}", file=sys.stderr)
+                    return 2
+                i = PARAMS.index(d)
+                origin = "eeprom" if store.saved[i] else ("defaults-file" if store.defaults[i] != d.default
+                                                          else "default")
+                print(f"{i:4d} {d.name:<16} {format_value(d, store.values[i]):>12} {d.unit:<5} "
+                      f"(default {format_value(d, d.default)}, {origin})")
+            return 0
+        if args.cmd == "export":
+            text = format_parm(store.values, "governor parameters (governor-fw params export)")
+            if args.output:
+                with open(args.output, "w", encoding="utf-8") as f:
+                    f.write(text)
+            else:
+                sys.stdout.write(text)
+            return 0
+        if args.cmd == "set":
+            d = find(args.name)
+            try:
+                value = float(args.value)
+            except ValueError:
+                value = None
+            if d is not None and d.options and value is None:
+                value = next((float(k) for k, v in d.options.items() if v == args.value.upper()), None)
+            if value is None:
+                print(f"error: {args.name}: {args.value!r} is not a number", file=sys.stderr)
+                return 2
+            ok, reason = store.set(args.name, value)
+            if not ok:
+                print(f"error: {reason}", file=sys.stderr)
+                return 2
+            if not store.flush() and store.dirty:
+                print(f"error: cannot write {args.eeprom}", file=sys.stderr)
+                return 1
+            return 0
+        if args.cmd == "wipe":
+            store.wipe()
+            if not store.save():
+                print(f"error: cannot write {args.eeprom}", file=sys.stderr)
+                return 1
+            print(f"{args.eeprom}: wiped, {len(PARAMS)} parameters on defaults")
+            return 0
+    except (ParmError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 2

@@ -1,0 +1,245 @@
+"""Parameter store: the live values, their origin, and the EEPROM emulation.
+
+Value precedence at boot (ArduPilot semantics): a value saved in the EEPROM
+wins; a parameter never saved takes the defaults file (``.parm``) value if
+the file names it, else the table default.  A missing, truncated or
+corrupted EEPROM boots on defaults (+ defaults file) with a fault bit set
+and a status message queued; the next background save moves the bad image
+aside to ``<path>.bad`` and writes a fresh one (nothing touches the file before).
+
+Writes are debounced and done only from :meth:`ParamStore.service` (the
+super-loop's background work, never the control tick): a change marks the
+store dirty; once no parameter changed for ``PARAM_SAVE_S`` (firmware time)
+the saved values are written atomically.  A value written equal to the
+saved one writes nothing.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+
+from governor_fw.params import eeprom
+from governor_fw.params.parmfile import load_parm
+from governor_fw.params.table import (CONSTRAINTS, COUNT, FLOAT, INDEX, PARAMS, TABLE_VERSION)
+
+__all__ = ["ParamStore", "FAULT_EEPROM_MISSING", "FAULT_EEPROM_CORRUPT", "FAULT_EEPROM_INVALID",
+           "FAULT_EEPROM_WRITE", "FAULT_NAMES", "SEV_INFO", "SEV_NOTICE", "SEV_WARNING", "SEV_ERROR",
+           "SEV_CRITICAL"]
+
+# fault bits of the parameter subsystem (ParamStore.faults)
+FAULT_EEPROM_MISSING = 1 << 0   # no image: booted on defaults (first boot or file deleted)
+FAULT_EEPROM_CORRUPT = 1 << 1   # truncated / bad magic / bad version / CRC: booted on defaults
+FAULT_EEPROM_INVALID = 1 << 2   # image valid but a record is unknown, mistyped or out of range
+FAULT_EEPROM_WRITE = 1 << 3     # the last save failed (retried)
+FAULT_NAMES = {FAULT_EEPROM_MISSING: "EEPROM_MISSING", FAULT_EEPROM_CORRUPT: "EEPROM_CORRUPT",
+               FAULT_EEPROM_INVALID: "EEPROM_INVALID", FAULT_EEPROM_WRITE: "EEPROM_WRITE"}
+
+# MAV_SEVERITY values, so the link forwards messages without translation
+SEV_CRITICAL, SEV_ERROR, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 3, 4, 5, 6
+
+_SAVE_IDX = INDEX["PARAM_SAVE_S"]
+_WRITE_RETRY_S = 5.0
+
+
+class ParamStore:
+    """Live parameter values, indexed like ``table.PARAMS``.
+
+    ``values[i]``      current value (float32-exact float or int)
+    ``defaults[i]``    table default overridden by the defaults file
+    ``saved[i]``       1 when the value is held in the EEPROM
+    ``generation``     incremented on every accepted change (consumers
+                       compare it to re-apply parameters at the next tick)
+    ``faults``         FAULT_EEPROM_* bits
+    ``messages``       bounded queue of (severity, text) for STATUSTEXT
+    """
+
+    __slots__ = ("path", "values", "defaults", "saved", "generation", "faults", "messages",
+                 "sequence", "saves", "_dirty", "_changed", "_last_change", "_retry_at", "dropped_messages",
+                 "_keep_bad")
+
+    def __init__(self, path: str | None = None, parm_defaults: dict[str, float | int] | None = None) -> None:
+        self.path = None if path is None else str(path)
+        self.defaults = [d.default for d in PARAMS]
+        for name, v in (parm_defaults or {}).items():
+            self.defaults[INDEX[name]] = v
+        bad = self._violations(self.defaults)
+        if bad:
+            raise ValueError(f"defaults violate: {'; '.join(bad)}")
+        self.values = list(self.defaults)
+        self.saved = bytearray(COUNT)
+        self.generation = 0
+        self.faults = 0
+        self.messages: deque[tuple[int, str]] = deque(maxlen=32)
+        self.dropped_messages = 0
+        self.sequence = 0
+        self.saves = 0
+        self._dirty = False
+        self._changed = False
+        self._last_change = 0.0
+        self._retry_at = 0.0
+        self._keep_bad = False
+
+    # -- boot ----------------------------------------------------------------
+    @classmethod
+    def boot(cls, path: str | None, parm_path: str | None = None) -> "ParamStore":
+        """Build the store: defaults file (ParmError on a bad line), then the EEPROM."""
+        parm = load_parm(parm_path) if parm_path else None
+        try:
+            store = cls(path, parm)
+        except ValueError as exc:
+            raise ValueError(f"{parm_path}: {exc}") from None
+        if path is not None:
+            store.load()
+        return store
+
+    def _say(self, severity: int, text: str) -> None:
+        if len(self.messages) == self.messages.maxlen:
+            self.dropped_messages += 1
+        self.messages.append((severity, text))
+
+    def load(self) -> None:
+        """Read the EEPROM image; on any problem keep defaults and raise a fault."""
+        try:
+            with open(self.path, "rb") as f:
+                image = f.read()
+        except FileNotFoundError:
+            self.faults |= FAULT_EEPROM_MISSING
+            self._say(SEV_WARNING, "EEPROM missing: booted on defaults")
+            self._dirty = True  # format a fresh image in the background
+            return
+        except OSError as exc:
+            self.faults |= FAULT_EEPROM_CORRUPT
+            self._say(SEV_ERROR, f"EEPROM unreadable ({exc.strerror}): defaults")
+            return
+        try:
+            _, self.sequence, records = eeprom.decode(image)
+        except eeprom.EepromError as exc:
+            self.faults |= FAULT_EEPROM_CORRUPT
+            self._say(SEV_CRITICAL, f"EEPROM corrupt ({exc})"[:50])
+            self._say(SEV_CRITICAL, "EEPROM corrupt: booted on defaults")
+            self._keep_bad = True   # moved aside by the first save, not before
+            self._dirty = True
+            return
+        values = list(self.defaults)
+        saved = bytearray(COUNT)
+        invalid = 0
+        for name, ptype, value in records:
+            i = INDEX.get(name)
+            d = None if i is None else PARAMS[i]
+            want = eeprom.MAV_REAL32 if d is not None and d.ptype == FLOAT else eeprom.MAV_INT32
+            if d is None or value is None or ptype != want:
+                invalid += 1
+                self._say(SEV_WARNING, f"EEPROM: dropped {name[:16]}")
+                continue
+            checked, _reason = d.check(value)
+            if checked is None:
+                invalid += 1
+                self._say(SEV_WARNING, f"EEPROM: {name} out of range, default")
+                continue
+            values[i] = checked
+            saved[i] = 1
+        bad = self._violations(values)
+        if bad:
+            self.faults |= FAULT_EEPROM_INVALID
+            self._say(SEV_ERROR, f"EEPROM: {bad[0]}"[:50])
+            self._say(SEV_ERROR, "EEPROM inconsistent: booted on defaults")
+            self._dirty = True
+            return
+        if invalid:
+            self.faults |= FAULT_EEPROM_INVALID
+            self._dirty = True  # rewrite without the dropped records
+        self.values = values
+        self.saved = saved
+        self._say(SEV_INFO, f"EEPROM: {sum(saved)} saved values loaded")
+
+    # -- access --------------------------------------------------------------
+    @staticmethod
+    def _violations(values) -> list[str]:
+        v = {name: values[INDEX[name]] for names, _p, _m in CONSTRAINTS for name in names}
+        return [msg for _names, pred, msg in CONSTRAINTS if not pred(v)]
+
+    def get(self, name: str):
+        return self.values[INDEX[name]]
+
+    def set(self, key: int | str, value) -> tuple[bool, str]:
+        """Validate and set one value -> (accepted, reason).  Refusal leaves it unchanged."""
+        i = INDEX.get(key) if isinstance(key, str) else key
+        if i is None or not (0 <= i < COUNT):
+            return False, f"unknown parameter {key!r}"
+        d = PARAMS[i]
+        checked, reason = d.check(value)
+        if checked is None:
+            return False, reason
+        old = self.values[i]
+        if checked == old and self.saved[i]:
+            return True, ""
+        self.values[i] = checked
+        bad = self._violations(self.values)
+        if bad:
+            self.values[i] = old
+            return False, bad[0]
+        self.saved[i] = 1
+        self._dirty = True
+        self._changed = True
+        if checked != old:
+            self.generation += 1
+        return True, ""
+
+    def wipe(self) -> None:
+        """Forget every saved value: back to defaults file / table defaults (saved empty)."""
+        self.values = list(self.defaults)
+        self.saved = bytearray(COUNT)
+        self.generation += 1
+        self._dirty = True
+        self._changed = True
+        self._say(SEV_NOTICE, "parameters wiped to defaults")
+
+    # -- background work -----------------------------------------------------
+    @property
+    def dirty(self) -> bool:
+        return self._dirty
+
+    def service(self, now: float) -> bool:
+        """Super-loop background work: save when changes have settled. -> True if saved."""
+        if self._changed:
+            self._changed = False
+            self._last_change = now
+        if not self._dirty or self.path is None:
+            return False
+        if now - self._last_change < float(self.values[_SAVE_IDX]) or now < self._retry_at:
+            return False
+        return self.save(now)
+
+    def image(self) -> bytes:
+        records = [(d.name, eeprom.MAV_REAL32 if d.ptype == FLOAT else eeprom.MAV_INT32, self.values[i])
+                   for i, d in enumerate(PARAMS) if self.saved[i]]
+        return eeprom.encode(records, TABLE_VERSION, self.sequence + 1)
+
+    def save(self, now: float = 0.0) -> bool:
+        """Write the image now (atomic).  A failure sets FAULT_EEPROM_WRITE and retries later."""
+        if self.path is None:
+            return False
+        data = self.image()
+        try:
+            if self._keep_bad:
+                os.replace(self.path, self.path + ".bad")
+                self._keep_bad = False
+            eeprom.write_atomic(self.path, data)
+        except OSError as exc:
+            if not self.faults & FAULT_EEPROM_WRITE:
+                self._say(SEV_ERROR, f"EEPROM write failed: {exc.strerror}"[:50])
+            self.faults |= FAULT_EEPROM_WRITE
+            self._retry_at = now + _WRITE_RETRY_S
+            return False
+        self.sequence += 1
+        self.saves += 1
+        self._dirty = False
+        if self.faults & FAULT_EEPROM_WRITE:
+            self.faults &= ~FAULT_EEPROM_WRITE
+            self._say(SEV_NOTICE, "EEPROM write recovered")
+        return True
+
+    def flush(self) -> bool:
+        """Shutdown: save pending changes regardless of the debounce."""
+        return self.save() if self._dirty and self.path is not None else False

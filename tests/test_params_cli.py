@@ -1,0 +1,55 @@
+"""`governor-fw params ...` through the real command line, and the generated reference."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from governor_fw.params import ParamStore, FAULT_EEPROM_CORRUPT
+from governor_fw.params.docgen import render
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _cli(*args, check=True):
+    p = subprocess.run([sys.executable, "-m", "governor_fw.cli", "params", *args], cwd=ROOT,
+                       capture_output=True, text=True, timeout=60)
+    if check:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+def test_parameters_md_is_up_to_date():
+    with open(os.path.join(ROOT, "docs", "PARAMETERS.md"), encoding="utf-8") as f:
+        assert f.read() == render(), "run: governor-fw params docs -o docs/PARAMETERS.md"
+    assert _cli("docs", "-o", "docs/PARAMETERS.md", "--check").returncode == 0
+
+
+def test_cli_set_list_export_wipe(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    _cli("set", "PID_GC_KP", "2.25", "--eeprom", ee)
+    _cli("set", "GOV_ALGO", "analog_equiv", "--eeprom", ee)
+    bad = _cli("set", "PID_GC_KP", "nan", "--eeprom", ee, check=False)
+    assert bad.returncode == 2 and "finite" in bad.stderr
+    out = _cli("show", "PID_GC_KP", "GOV_ALGO", "--eeprom", ee).stdout
+    assert "2.25" in out and "eeprom" in out and " 3 " in out
+    exported = tmp_path / "x.parm"
+    _cli("export", "--eeprom", ee, "-o", str(exported))
+    assert "PID_GC_KP        2.25" in exported.read_text()
+    assert _cli("check", str(exported)).returncode == 0
+    _cli("wipe", "--eeprom", ee)
+    assert ParamStore.boot(ee).get("PID_GC_KP") == 1.5
+
+
+def test_cli_errors_name_file_and_line(tmp_path):
+    parm = tmp_path / "bad.parm"
+    parm.write_text("PID_GC_KP 1\nGATE_T_OPEN fast\n")
+    p = _cli("check", str(parm), check=False)
+    assert p.returncode == 2 and f"{parm}:2" in p.stderr and "GATE_T_OPEN" in p.stderr
+    ee = tmp_path / "ee.bin"
+    ee.write_bytes(b"HGEE" + b"\xff" * 40)
+    p = _cli("list", "--eeprom", str(ee))
+    assert "corrupt" in p.stderr and "booted on defaults" in p.stderr
+    assert ee.read_bytes() == b"HGEE" + b"\xff" * 40   # listing never writes the EEPROM
+    assert ParamStore.boot(str(ee)).faults & FAULT_EEPROM_CORRUPT

@@ -1,0 +1,224 @@
+"""Parameter table, .parm defaults files and the EEPROM emulation."""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import zlib
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from governor_fw.params import (FAULT_EEPROM_CORRUPT, FAULT_EEPROM_INVALID, FAULT_EEPROM_MISSING,
+                                FAULT_EEPROM_WRITE, PARAMS, ParamStore, ParmError, parse_parm)
+from governor_fw.params import eeprom
+from governor_fw.params.parmfile import format_parm, load_parm
+from governor_fw.params.table import ENUM, FLOAT, INT, NAME_MAX, f32
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_table_is_well_formed():
+    names = [d.name for d in PARAMS]
+    assert len(names) == len(set(names))
+    for d in PARAMS:
+        assert 0 < len(d.name) <= NAME_MAX
+        assert d.ptype in (FLOAT, INT, ENUM)
+        assert d.min <= d.default <= d.max
+        assert d.description and d.field
+        assert d.check(d.default) == (d.default, "")
+    # every tunable family the issue lists is present
+    for name in ("GOV_ALGO", "PID_NL_KP", "PID_GC_KP", "ANA_NL_BT", "ANA_NL_TDASH", "ANA_NL_TN", "GOV_BP",
+                 "GOV_EP", "FDB_WIDTH", "ADB_WIDTH", "OPEN_LIMIT", "START_OPEN", "GATE_T_OPEN",
+                 "GATE_T_CLOSE", "PSP_RAMP", "FTRK_ENABLE", "SYNC_WINDOW", "AI_POWER_20MA", "FCAP_CLK_HZ",
+                 "IN_WINDOW_MS", "PEER_HB_MS", "TLM_RATE_HZ", "ADT_ENABLE", "ADT_KP_H3P3", "CAM_BL_G5H3"):
+        assert any(d.name == name for d in PARAMS), name
+
+
+@pytest.mark.parametrize("value,reason", [
+    (math.nan, "finite"), (math.inf, "finite"), (-math.inf, "finite"), (99.0, "outside"),
+    ("x", "not a number"), (True, "not a number")])
+def test_check_refuses_bad_float(value, reason):
+    d = next(d for d in PARAMS if d.name == "PID_GC_KP")
+    v, why = d.check(value)
+    assert v is None and reason in why
+
+
+def test_check_int_and_enum():
+    algo = next(d for d in PARAMS if d.name == "GOV_ALGO")
+    assert algo.check(2.0) == (2, "")
+    assert algo.check(2.5)[0] is None and "integer" in algo.check(2.5)[1]
+    assert algo.check(7)[0] is None
+    clk = next(d for d in PARAMS if d.name == "FCAP_CLK_HZ")
+    assert clk.check(12_000_000.0) == (12_000_000, "")
+    assert f32(float(clk.max)) == clk.max  # exact in float32 (MAVLink carries float32)
+
+
+def test_parm_parse_comments_enums_and_errors(tmp_path):
+    vals = parse_parm("# header\nPID_GC_KP 2.5  # inline\n\nGOV_ALGO, POSITIONAL\nADB_WIDTH\t0.001\n", "x.parm")
+    assert vals == {"PID_GC_KP": 2.5, "GOV_ALGO": 0, "ADB_WIDTH": f32(0.001)}
+    for text, where, why in (("PID_GC_KP 1\nNOPE 2\n", "x.parm:2", "unknown parameter"),
+                             ("PID_GC_KP abc\n", "x.parm:1", "not a number"),
+                             ("PID_GC_KP nan\n", "x.parm:1", "finite"),
+                             ("PID_GC_KP 1e9\n", "x.parm:1", "outside"),
+                             ("GOV_ALGO 1.5\n", "x.parm:1", "integer"),
+                             ("\n\nPID_GC_KP\n", "x.parm:3", "NAME VALUE"),
+                             ("PID_GC_KP 1\nPID_GC_KP 2\n", "x.parm:2", "already set on line 1")):
+        with pytest.raises(ParmError) as exc:
+            parse_parm(text, "x.parm")
+        assert where in str(exc.value) and why in str(exc.value), str(exc.value)
+    with pytest.raises(ParmError, match="missing.parm"):
+        load_parm(str(tmp_path / "missing.parm"))
+
+
+def test_default_parm_matches_io_board_conventions():
+    vals = load_parm(os.path.join(ROOT, "configs", "params", "default.parm"))
+    assert (vals["AI_GATE_4MA"], vals["AI_GATE_20MA"]) == (0.0, 1.0)
+    assert (vals["AI_BLADE_4MA"], vals["AI_BLADE_20MA"]) == (0.0, 1.0)
+    assert (vals["AI_POWER_4MA"], vals["AI_POWER_20MA"]) == (0.0, 1.25)
+    assert (vals["AI_HEAD_4MA"], vals["AI_HEAD_20MA"]) == (0.0, 1.5)
+    assert vals["FCAP_CLK_HZ"] == 10_000_000 and vals["FREQ_RATED"] == 50.0
+    # and the table defaults agree with it
+    table = {d.name: d.default for d in PARAMS}
+    for k, v in vals.items():
+        assert table[k] == v, k
+
+
+def test_export_roundtrips_exactly():
+    store = ParamStore()
+    store.set("PID_GC_KP", f32(1.2345678))
+    assert parse_parm(format_parm(store.values)) == {d.name: v for d, v in zip(PARAMS, store.values)}
+
+
+def test_defaults_file_applies_only_to_values_never_saved(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    parm = tmp_path / "d.parm"
+    parm.write_text("PID_GC_KP 3.0\nPID_GC_TI 7.0\n")
+    s = ParamStore.boot(ee, str(parm))
+    assert s.faults == FAULT_EEPROM_MISSING
+    assert s.get("PID_GC_KP") == 3.0 and s.get("PID_GC_TI") == 7.0
+    assert s.set("PID_GC_KP", 2.0) == (True, "")
+    s.flush()
+    parm.write_text("PID_GC_KP 4.0\nPID_GC_TI 8.0\n")
+    s2 = ParamStore.boot(ee, str(parm))
+    assert s2.faults == 0
+    assert s2.get("PID_GC_KP") == 2.0      # saved wins
+    assert s2.get("PID_GC_TI") == 8.0      # never saved: the defaults file
+    s2.wipe()
+    assert s2.save()
+    s3 = ParamStore.boot(ee, str(parm))
+    assert s3.get("PID_GC_KP") == 4.0 and s3.faults == 0 and not any(s3.saved)
+
+
+def test_save_is_debounced_and_only_on_change(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    s = ParamStore(ee)
+    s.load()
+    assert s.dirty  # missing image: formatted in the background
+    assert s.service(0.0) is False or s.saves == 1
+    s.service(10.0)
+    saves = s.saves
+    assert saves == 1
+    assert s.set("GOV_BP", 0.05)[0]
+    assert not s.service(10.1)            # just changed: debounce
+    assert s.set("GOV_BP", 0.06)[0]
+    assert not s.service(10.9)            # changed again: timer restarts
+    assert not s.service(11.8)
+    assert s.service(12.0)
+    assert s.saves == saves + 1
+    assert s.set("GOV_BP", 0.06) == (True, "")   # same value: nothing to write
+    assert not s.dirty and not s.service(100.0)
+    assert ParamStore.boot(ee).get("GOV_BP") == f32(0.06)
+
+
+def test_refused_set_leaves_value_and_generation(tmp_path):
+    s = ParamStore()
+    g = s.generation
+    for key, value in (("NOPE", 1.0), ("PID_GC_KP", math.nan), ("PID_GC_KP", math.inf), ("PID_GC_KP", -1.0),
+                       ("GOV_ALGO", 1.5), ("GATE_MIN", 1.0), ("ADT_HEAD_2", 0.5)):
+        ok, reason = s.set(key, value)
+        assert not ok and reason, (key, value)
+    assert s.values == [d.default for d in PARAMS] and s.generation == g and not s.dirty
+    assert s.set("GOV_ALGO", 3.0) == (True, "") and s.get("GOV_ALGO") == 3 and s.generation == g + 1
+
+
+def _saved_image(tmp_path) -> tuple[str, bytes]:
+    ee = str(tmp_path / "ee.bin")
+    s = ParamStore(ee)
+    s.set("PID_GC_KP", 2.5)
+    s.set("GOV_ALGO", 2)
+    s.flush()
+    with open(ee, "rb") as f:
+        return ee, f.read()
+
+
+def test_image_format(tmp_path):
+    _, img = _saved_image(tmp_path)
+    assert img[:4] == b"HGEE"
+    magic, ver, tver, seq, n, rsize = struct.unpack_from("<4sHHIHH", img)
+    assert (ver, seq, n, rsize) == (1, 1, 2, 21) and len(img) == 16 + 21 * n + 4
+    assert struct.unpack_from("<I", img, len(img) - 4)[0] == zlib.crc32(img[:-4])
+    assert img[16:32].rstrip(b"\0") == b"GOV_ALGO" and img[32] == 6
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "magic", "version", "empty", "garbage"])
+def test_corrupt_image_boots_on_defaults_with_fault(tmp_path, damage):
+    ee, img = _saved_image(tmp_path)
+    bad = {"truncate": img[:-7], "flip": img[:20] + bytes([img[20] ^ 0x40]) + img[21:],
+           "magic": b"XXXX" + img[4:], "version": img[:4] + b"\x09\x00" + img[6:], "empty": b"",
+           "garbage": os.urandom(200)}[damage]
+    with open(ee, "wb") as f:
+        f.write(bad)
+    s = ParamStore.boot(ee, os.path.join(ROOT, "configs", "params", "default.parm"))
+    assert s.faults & FAULT_EEPROM_CORRUPT
+    assert s.get("PID_GC_KP") == 1.5 and s.get("GOV_ALGO") == 1 and not any(s.saved)
+    assert any("corrupt" in t for _sev, t in s.messages)
+    assert not os.path.exists(ee + ".bad")
+    s.service(0.0)
+    s.service(5.0)                               # background rewrite of a fresh image
+    with open(ee + ".bad", "rb") as f:           # the bad image kept for inspection
+        assert f.read() == bad
+    assert ParamStore.boot(ee).faults == 0
+
+
+def test_invalid_records_are_dropped_not_used(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    recs = [("PID_GC_KP", eeprom.MAV_REAL32, 2.5), ("GONE_PARAM", eeprom.MAV_REAL32, 1.0),
+            ("GOV_ALGO", eeprom.MAV_INT32, 9), ("GOV_BP", eeprom.MAV_INT32, 1),
+            ("PID_GC_TI", eeprom.MAV_REAL32, math.nan)]
+    with open(ee, "wb") as f:
+        f.write(eeprom.encode(recs, 1, 1))
+    s = ParamStore.boot(ee)
+    assert s.faults == FAULT_EEPROM_INVALID
+    assert s.get("PID_GC_KP") == 2.5
+    assert s.get("GOV_ALGO") == 1 and s.get("GOV_BP") == f32(0.04) and s.get("PID_GC_TI") == 4.0
+
+
+def test_write_failure_is_a_fault_and_recovers(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    s = ParamStore(ee)
+    (tmp_path / "file").write_text("")
+    s.path = str(tmp_path / "file" / "ee.bin")   # a directory that is a file: ENOTDIR even for root
+    s.set("GOV_BP", 0.05)
+    s.service(0.0)
+    assert not s.service(10.0) and s.faults & FAULT_EEPROM_WRITE
+    assert any("write failed" in t for _sev, t in s.messages)
+    s.path = ee
+    assert not s.service(12.0)                    # retry is paced
+    assert s.service(20.0) and not s.faults & FAULT_EEPROM_WRITE
+    assert ParamStore.boot(ee).get("GOV_BP") == f32(0.05)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, len(PARAMS) - 1), st.floats(allow_nan=True, allow_infinity=True)),
+                max_size=12))
+def test_eeprom_roundtrip_property(tmp_path_factory, sets):
+    ee = str(tmp_path_factory.mktemp("ee") / "ee.bin")
+    s = ParamStore(ee)
+    for i, v in sets:
+        s.set(i, v)
+    s.flush()
+    s2 = ParamStore.boot(ee)
+    assert s2.values == s.values and bytes(s2.saved) == bytes(s.saved)
+    assert all(math.isfinite(v) for v in s2.values)
