@@ -1,0 +1,826 @@
+/*
+ * governor_pid.c - C99 reference of the governor PID kernels (seed 000).
+ * See governor_pid.h.  Every expression mirrors governor_fw/control/pid.py
+ * (double) or pid_fixed.py (Q2.29) operation for operation: keep them in
+ * step, the golden vectors check it bit for bit.
+ *
+ * Build: cc -std=c99 -O2 -ffp-contract=off -Wall -Werror (no FMA contraction,
+ * or double results would differ from the Python kernels).
+ * Relies on: IEEE-754 binary64 double, two's complement int32/int64 and an
+ * arithmetic right shift of negative int64 (implementation-defined in C99;
+ * gcc and clang document it as arithmetic).
+ */
+#include "governor_pid.h"
+
+#include <math.h>
+#include <stddef.h>
+
+/* ------------------------------------------------------------------ */
+/* Configuration checks (shared)                                      */
+/* ------------------------------------------------------------------ */
+
+static int check_period(double period)
+{
+    if (!(isfinite(period) && period > 0.0)) return GPID_E_PERIOD;
+    return GPID_OK;
+}
+
+static int check_gains(double kp, double ti, double td)
+{
+    if (!isfinite(kp)) return GPID_E_KP;
+    if (!(ti > 0.0)) return GPID_E_TI;                  /* also NaN */
+    if (!(isfinite(td) && td >= 0.0)) return GPID_E_TD;
+    return GPID_OK;
+}
+
+static int check_limits(double out_min, double out_max, double rate_max)
+{
+    if (isnan(out_min) || isnan(out_max)) return GPID_E_LIMITS;
+    if (out_min == INFINITY || out_max == -INFINITY) return GPID_E_LIMITS;
+    if (out_min > out_max) return GPID_E_LIMITS;
+    if (!(rate_max > 0.0)) return GPID_E_RATE;          /* also NaN */
+    return GPID_OK;
+}
+
+static int check_all(double kp, double ti, double td, double period,
+                     double out_min, double out_max, double rate_max)
+{
+    int rc = check_period(period);
+    if (rc != GPID_OK) return rc;
+    rc = check_gains(kp, ti, td);
+    if (rc != GPID_OK) return rc;
+    return check_limits(out_min, out_max, rate_max);
+}
+
+/* KI = Kp T/(2 T_I) (0 when T_I = inf), KD = Kp T_D/T. */
+static void coefficients(double kp, double ti, double td, double period,
+                         double *ki, double *kd)
+{
+    *ki = isinf(ti) ? 0.0 : kp * period / (2.0 * ti);
+    *kd = kp * td / period;
+}
+
+static double clamp_initial(double out_min, double out_max)
+{
+    double y = 0.0;
+    if (y > out_max) y = out_max;
+    if (y < out_min) y = out_min;
+    return y;
+}
+
+static double clamp_d(double y, double lo, double hi)
+{
+    if (y > hi) y = hi;
+    if (y < lo) y = lo;
+    return y;
+}
+
+/* ------------------------------------------------------------------ */
+/* Positional, double                                                  */
+/* ------------------------------------------------------------------ */
+
+int gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
+                  double out_min, double out_max, double rate_max)
+{
+    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc != GPID_OK) return rc;
+    s->kp = kp;
+    coefficients(kp, ti, td, period, &s->ki, &s->kd);
+    s->period = period;
+    s->out_min = out_min;
+    s->out_max = out_max;
+    s->dmax = rate_max * period;
+    gpid_pos_reset(s);
+    return GPID_OK;
+}
+
+void gpid_pos_reset(gpid_pos_t *s)
+{
+    s->e_prev = 0.0;
+    s->de_prev = 0.0;
+    s->integral = 0.0;
+    s->output = clamp_initial(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
+{
+    double ki, kd, e1, de1;
+    int rc = check_gains(kp, ti, td);
+    if (rc != GPID_OK) return rc;
+    coefficients(kp, ti, td, s->period, &ki, &kd);
+    e1 = s->e_prev;
+    de1 = s->de_prev;
+    /* keep the unlimited sum at the last sample: output continuous */
+    s->integral = s->integral + (s->kp * e1 + s->kd * de1) - (kp * e1 + kd * de1);
+    s->kp = kp;
+    s->ki = ki;
+    s->kd = kd;
+    return GPID_OK;
+}
+
+void gpid_pos_track(gpid_pos_t *s, double y)
+{
+    if (!isfinite(y)) {
+        s->fault = 1;
+        return;
+    }
+    s->output = clamp_d(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+double gpid_pos_step(gpid_pos_t *s, double e)
+{
+    double kp, yp, e1, integ, de, p, d, ic, u, hi, lo, lim, m;
+
+    if (!isfinite(e)) {
+        s->fault = 1;
+        return s->output;               /* hold */
+    }
+    kp = s->kp;
+    yp = s->output;
+    if (s->fault || s->fresh) {         /* bumpless resume from the held command */
+        e1 = e;
+        integ = yp - kp * e;
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        integ = s->integral;
+    }
+    de = e - e1;
+    p = kp * e;
+    d = s->kd * de;
+    ic = integ + s->ki * (e + e1);
+    u = p + ic + d;
+    hi = yp + s->dmax;
+    if (hi > s->out_max) hi = s->out_max;
+    lo = yp - s->dmax;
+    if (lo < s->out_min) lo = s->out_min;
+    if (u > hi) {
+        /* the integral may rise only up to the limit, never below its old value */
+        lim = hi - p - d;
+        m = lim > integ ? lim : integ;
+        if (m < ic) ic = m;
+        u = hi;
+    } else if (u < lo) {
+        lim = lo - p - d;
+        m = lim < integ ? lim : integ;
+        if (m > ic) ic = m;
+        u = lo;
+    }
+    s->integral = ic;
+    s->e_prev = e;
+    s->de_prev = de;
+    s->output = u;
+    return u;
+}
+
+/* ------------------------------------------------------------------ */
+/* Incremental, double                                                 */
+/* ------------------------------------------------------------------ */
+
+int gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
+                  double out_min, double out_max, double rate_max)
+{
+    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc != GPID_OK) return rc;
+    s->kp = kp;
+    coefficients(kp, ti, td, period, &s->ki, &s->kd);
+    s->period = period;
+    s->out_min = out_min;
+    s->out_max = out_max;
+    s->dmax = rate_max * period;
+    gpid_inc_reset(s);
+    return GPID_OK;
+}
+
+void gpid_inc_reset(gpid_inc_t *s)
+{
+    s->e_prev = 0.0;
+    s->de_prev = 0.0;
+    s->accumulator = clamp_initial(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
+{
+    int rc = check_gains(kp, ti, td);
+    if (rc != GPID_OK) return rc;
+    s->kp = kp;
+    coefficients(kp, ti, td, s->period, &s->ki, &s->kd);
+    return GPID_OK;
+}
+
+void gpid_inc_track(gpid_inc_t *s, double y)
+{
+    if (!isfinite(y)) {
+        s->fault = 1;
+        return;
+    }
+    s->accumulator = clamp_d(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+double gpid_inc_step(gpid_inc_t *s, double e)
+{
+    double e1, de1, de, dy, acc, hi, lo, target;
+
+    if (!isfinite(e)) {
+        s->fault = 1;
+        return 0.0;                     /* accumulator holds */
+    }
+    if (s->fault || s->fresh) {
+        e1 = e;
+        de1 = 0.0;
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        de1 = s->de_prev;
+    }
+    de = e - e1;
+    dy = s->kp * de + s->ki * (e + e1) + s->kd * (de - de1);
+    acc = s->accumulator;
+    hi = acc + s->dmax;
+    if (hi > s->out_max) hi = s->out_max;
+    lo = acc - s->dmax;
+    if (lo < s->out_min) lo = s->out_min;
+    target = acc + dy;
+    if (target > hi) {                  /* trim the increment at the limit */
+        dy = hi - acc;
+        target = hi;
+    } else if (target < lo) {
+        dy = lo - acc;
+        target = lo;
+    }
+    s->accumulator = target;
+    s->e_prev = e;
+    s->de_prev = de;
+    return dy;
+}
+
+/* ------------------------------------------------------------------ */
+/* Pseudo-incremental, double                                          */
+/* ------------------------------------------------------------------ */
+
+int gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
+                  double out_min, double out_max, double rate_max, double follow_band)
+{
+    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc != GPID_OK) return rc;
+    if (!(follow_band > 0.0)) return GPID_E_BAND;
+    s->kp = kp;
+    coefficients(kp, ti, td, period, &s->ki, &s->kd);
+    s->period = period;
+    s->out_min = out_min;
+    s->out_max = out_max;
+    s->dmax = rate_max * period;
+    s->follow_band = follow_band;
+    gpid_pse_reset(s);
+    return GPID_OK;
+}
+
+void gpid_pse_reset(gpid_pse_t *s)
+{
+    s->e_prev = 0.0;
+    s->de_prev = 0.0;
+    s->integral = 0.0;
+    s->command = clamp_initial(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td)
+{
+    double ki, kd, e1, de1;
+    int rc = check_gains(kp, ti, td);
+    if (rc != GPID_OK) return rc;
+    coefficients(kp, ti, td, s->period, &ki, &kd);
+    e1 = s->e_prev;
+    de1 = s->de_prev;
+    s->integral = s->integral + (s->kp * e1 + s->kd * de1) - (kp * e1 + kd * de1);
+    s->kp = kp;
+    s->ki = ki;
+    s->kd = kd;
+    return GPID_OK;
+}
+
+void gpid_pse_track(gpid_pse_t *s, double y)
+{
+    if (!isfinite(y)) {
+        s->fault = 1;
+        return;
+    }
+    s->command = clamp_d(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+double gpid_pse_step(gpid_pse_t *s, double e, double y)
+{
+    double yp, kp, e1, integ, de, p, d, ic, lag, u, hi, lo, lim, m;
+
+    yp = s->command;
+    if (!isfinite(y)) {
+        s->fault = 1;
+        return 0.0;                     /* valve at null: the stroke holds */
+    }
+    if (!isfinite(e)) {
+        s->fault = 1;
+        return yp - y;                  /* servo keeps following the held command */
+    }
+    kp = s->kp;
+    if (s->fault || s->fresh) {
+        e1 = e;
+        integ = yp - kp * e;
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        integ = s->integral;
+    }
+    de = e - e1;
+    p = kp * e;
+    d = s->kd * de;
+    ic = integ + s->ki * (e + e1);
+    lag = yp - y;
+    if (lag > s->follow_band) {         /* stroke cannot follow: no integration that way */
+        if (ic > integ) ic = integ;
+    } else if (lag < -s->follow_band) {
+        if (ic < integ) ic = integ;
+    }
+    u = p + ic + d;
+    hi = yp + s->dmax;
+    if (hi > s->out_max) hi = s->out_max;
+    lo = yp - s->dmax;
+    if (lo < s->out_min) lo = s->out_min;
+    if (u > hi) {
+        lim = hi - p - d;
+        m = lim > integ ? lim : integ;
+        if (m < ic) ic = m;
+        u = hi;
+    } else if (u < lo) {
+        lim = lo - p - d;
+        m = lim < integ ? lim : integ;
+        if (m > ic) ic = m;
+        u = lo;
+    }
+    s->integral = ic;
+    s->e_prev = e;
+    s->de_prev = de;
+    s->command = u;
+    return u - y;
+}
+
+/* ------------------------------------------------------------------ */
+/* Fixed point helpers                                                 */
+/* ------------------------------------------------------------------ */
+
+int32_t gpid_sat32(int64_t x)
+{
+    if (x > (int64_t)GPID_Q_MAX) return GPID_Q_MAX;
+    if (x < -(int64_t)GPID_Q_MAX) return -GPID_Q_MAX;
+    return (int32_t)x;
+}
+
+int32_t gpid_mulq(gpid_coef_q_t c, int32_t x)
+{
+    int64_t prod = (int64_t)c.m * (int64_t)x;          /* |prod| <= 2^61 */
+    if (c.s > 0) {
+        prod = (prod + ((int64_t)1 << (c.s - 1))) >> c.s;   /* round half up */
+    }
+    return gpid_sat32(prod);
+}
+
+int32_t gpid_to_q(double x)
+{
+    double v;
+    if (!isfinite(x)) return GPID_Q_INVALID;
+    v = floor(x * 536870912.0 + 0.5);                   /* 2^29 */
+    if (v >= 2147483647.0) return GPID_Q_MAX;
+    if (v <= -2147483647.0) return -GPID_Q_MAX;
+    return (int32_t)v;
+}
+
+int gpid_coef_q(double c, gpid_coef_q_t *out)
+{
+    int ex;
+    double f;
+    if (!isfinite(c)) return GPID_E_RANGE;
+    if (c == 0.0) {
+        out->m = 0;
+        out->s = 0;
+        return GPID_OK;
+    }
+    f = frexp(c, &ex);                                  /* c = f 2^ex, 0.5 <= |f| < 1 */
+    if (30 - ex < 0) return GPID_E_RANGE;               /* |c| >= 2^30 */
+    if (30 - ex > 62) {                                 /* tiny: fewer significant bits */
+        out->m = (int32_t)floor(ldexp(c, 62) + 0.5);
+        out->s = 62;
+        return GPID_OK;
+    }
+    out->m = (int32_t)floor(ldexp(f, 30) + 0.5);        /* 2^29 <= |m| <= 2^30 */
+    out->s = 30 - ex;
+    return GPID_OK;
+}
+
+static int coef_set_q(double kp, double ti, double td, double period,
+                      gpid_coef_q_t *qp, gpid_coef_q_t *qi, gpid_coef_q_t *qd)
+{
+    double ki, kd;
+    int rc;
+    coefficients(kp, ti, td, period, &ki, &kd);
+    rc = gpid_coef_q(kp, qp);
+    if (rc == GPID_OK) rc = gpid_coef_q(ki, qi);
+    if (rc == GPID_OK) rc = gpid_coef_q(kd, qd);
+    return rc;
+}
+
+/* Finite limits must lie strictly inside (-4, 4); infinite ones map to +/-GPID_Q_MAX. */
+static int limit_q(double x, int32_t *q)
+{
+    if (x == INFINITY) { *q = GPID_Q_MAX; return GPID_OK; }
+    if (x == -INFINITY) { *q = -GPID_Q_MAX; return GPID_OK; }
+    if (!(x > -4.0 && x < 4.0)) return GPID_E_RANGE;
+    *q = gpid_to_q(x);
+    return GPID_OK;
+}
+
+/* Per-step slew rate_max * T; INFINITY -> no limit; must be >= 1 LSB. */
+static int slew_q(double rate_max, double period, int32_t *q)
+{
+    if (rate_max == INFINITY) { *q = GPID_Q_MAX; return GPID_OK; }
+    *q = gpid_to_q(rate_max * period);
+    if (*q < 1) return GPID_E_RANGE;
+    return GPID_OK;
+}
+
+static int config_q(double kp, double ti, double td, double period,
+                    double out_min, double out_max, double rate_max,
+                    gpid_coef_q_t *qp, gpid_coef_q_t *qi, gpid_coef_q_t *qd,
+                    int32_t *qmin, int32_t *qmax, int32_t *qdmax)
+{
+    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc != GPID_OK) return rc;
+    rc = limit_q(out_min, qmin);
+    if (rc == GPID_OK) rc = limit_q(out_max, qmax);
+    if (rc == GPID_OK) rc = slew_q(rate_max, period, qdmax);
+    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, period, qp, qi, qd);
+    return rc;
+}
+
+static int32_t clamp_initial_q(int32_t out_min, int32_t out_max)
+{
+    int32_t y = 0;
+    if (y > out_max) y = out_max;
+    if (y < out_min) y = out_min;
+    return y;
+}
+
+static int32_t clamp_q(int32_t y, int32_t lo, int32_t hi)
+{
+    if (y > hi) y = hi;
+    if (y < lo) y = lo;
+    return y;
+}
+
+/* ------------------------------------------------------------------ */
+/* Positional, fixed                                                   */
+/* ------------------------------------------------------------------ */
+
+int gpid_pos_q_init(gpid_pos_q_t *s, double kp, double ti, double td, double period,
+                    double out_min, double out_max, double rate_max)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int32_t qmin, qmax, qdmax;
+    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
+                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    if (rc != GPID_OK) return rc;
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    s->period = period;
+    s->out_min = qmin;
+    s->out_max = qmax;
+    s->dmax = qdmax;
+    gpid_pos_q_reset(s);
+    return GPID_OK;
+}
+
+void gpid_pos_q_reset(gpid_pos_q_t *s)
+{
+    s->e_prev = 0;
+    s->de_prev = 0;
+    s->integral = 0;
+    s->output = clamp_initial_q(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_pos_q_set_gains(gpid_pos_q_t *s, double kp, double ti, double td)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
+    if (rc != GPID_OK) return rc;
+    s->integral = gpid_sat32((int64_t)s->integral
+                             + gpid_mulq(s->kp, s->e_prev) + gpid_mulq(s->kd, s->de_prev)
+                             - gpid_mulq(qp, s->e_prev) - gpid_mulq(qd, s->de_prev));
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    return GPID_OK;
+}
+
+void gpid_pos_q_track(gpid_pos_q_t *s, int32_t y)
+{
+    if (y == GPID_Q_INVALID) {
+        s->fault = 1;
+        return;
+    }
+    s->output = clamp_q(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
+{
+    int32_t yp, e1, integ, de, p, d, ic, hi, lo, lim, m, u;
+    int64_t u64;
+
+    if (e == GPID_Q_INVALID) {
+        s->fault = 1;
+        return s->output;
+    }
+    yp = s->output;
+    if (s->fault || s->fresh) {
+        e1 = e;
+        integ = gpid_sat32((int64_t)yp - gpid_mulq(s->kp, e));
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        integ = s->integral;
+    }
+    de = gpid_sat32((int64_t)e - e1);
+    p = gpid_mulq(s->kp, e);
+    d = gpid_mulq(s->kd, de);
+    ic = gpid_sat32((int64_t)integ + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1)));
+    u64 = (int64_t)p + ic + d;
+    hi = gpid_sat32((int64_t)yp + s->dmax);
+    if (hi > s->out_max) hi = s->out_max;
+    lo = gpid_sat32((int64_t)yp - s->dmax);
+    if (lo < s->out_min) lo = s->out_min;
+    if (u64 > hi) {
+        lim = gpid_sat32((int64_t)hi - p - d);
+        m = lim > integ ? lim : integ;
+        if (m < ic) ic = m;
+        u = hi;
+    } else if (u64 < lo) {
+        lim = gpid_sat32((int64_t)lo - p - d);
+        m = lim < integ ? lim : integ;
+        if (m > ic) ic = m;
+        u = lo;
+    } else {
+        u = (int32_t)u64;
+    }
+    s->integral = ic;
+    s->e_prev = e;
+    s->de_prev = de;
+    s->output = u;
+    return u;
+}
+
+/* ------------------------------------------------------------------ */
+/* Incremental, fixed                                                  */
+/* ------------------------------------------------------------------ */
+
+int gpid_inc_q_init(gpid_inc_q_t *s, double kp, double ti, double td, double period,
+                    double out_min, double out_max, double rate_max)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int32_t qmin, qmax, qdmax;
+    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
+                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    if (rc != GPID_OK) return rc;
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    s->period = period;
+    s->out_min = qmin;
+    s->out_max = qmax;
+    s->dmax = qdmax;
+    gpid_inc_q_reset(s);
+    return GPID_OK;
+}
+
+void gpid_inc_q_reset(gpid_inc_q_t *s)
+{
+    s->e_prev = 0;
+    s->de_prev = 0;
+    s->accumulator = clamp_initial_q(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_inc_q_set_gains(gpid_inc_q_t *s, double kp, double ti, double td)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
+    if (rc != GPID_OK) return rc;
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    return GPID_OK;
+}
+
+void gpid_inc_q_track(gpid_inc_q_t *s, int32_t y)
+{
+    if (y == GPID_Q_INVALID) {
+        s->fault = 1;
+        return;
+    }
+    s->accumulator = clamp_q(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+int32_t gpid_inc_q_step(gpid_inc_q_t *s, int32_t e)
+{
+    int32_t e1, de1, de, acc, hi, lo, nacc;
+    int64_t dy64, target;
+
+    if (e == GPID_Q_INVALID) {
+        s->fault = 1;
+        return 0;
+    }
+    if (s->fault || s->fresh) {
+        e1 = e;
+        de1 = 0;
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        de1 = s->de_prev;
+    }
+    de = gpid_sat32((int64_t)e - e1);
+    dy64 = (int64_t)gpid_mulq(s->kp, de)
+         + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1))
+         + gpid_mulq(s->kd, gpid_sat32((int64_t)de - de1));
+    acc = s->accumulator;
+    hi = gpid_sat32((int64_t)acc + s->dmax);
+    if (hi > s->out_max) hi = s->out_max;
+    lo = gpid_sat32((int64_t)acc - s->dmax);
+    if (lo < s->out_min) lo = s->out_min;
+    target = (int64_t)acc + dy64;
+    if (target > hi) {
+        nacc = hi;
+    } else if (target < lo) {
+        nacc = lo;
+    } else {
+        nacc = (int32_t)target;
+    }
+    s->accumulator = nacc;
+    s->e_prev = e;
+    s->de_prev = de;
+    return gpid_sat32((int64_t)nacc - acc);
+}
+
+/* ------------------------------------------------------------------ */
+/* Pseudo-incremental, fixed                                           */
+/* ------------------------------------------------------------------ */
+
+int gpid_pse_q_init(gpid_pse_q_t *s, double kp, double ti, double td, double period,
+                    double out_min, double out_max, double rate_max, double follow_band)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int32_t qmin, qmax, qdmax, qband;
+    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
+                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    if (rc != GPID_OK) return rc;
+    if (!(follow_band > 0.0)) return GPID_E_BAND;
+    if (follow_band == INFINITY) {
+        qband = GPID_Q_MAX;
+    } else {
+        qband = gpid_to_q(follow_band);
+        if (qband < 1) return GPID_E_RANGE;
+    }
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    s->period = period;
+    s->out_min = qmin;
+    s->out_max = qmax;
+    s->dmax = qdmax;
+    s->follow_band = qband;
+    gpid_pse_q_reset(s);
+    return GPID_OK;
+}
+
+void gpid_pse_q_reset(gpid_pse_q_t *s)
+{
+    s->e_prev = 0;
+    s->de_prev = 0;
+    s->integral = 0;
+    s->command = clamp_initial_q(s->out_min, s->out_max);
+    s->fault = 0;
+    s->fresh = 0;
+}
+
+int gpid_pse_q_set_gains(gpid_pse_q_t *s, double kp, double ti, double td)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
+    if (rc != GPID_OK) return rc;
+    s->integral = gpid_sat32((int64_t)s->integral
+                             + gpid_mulq(s->kp, s->e_prev) + gpid_mulq(s->kd, s->de_prev)
+                             - gpid_mulq(qp, s->e_prev) - gpid_mulq(qd, s->de_prev));
+    s->kp = qp;
+    s->ki = qi;
+    s->kd = qd;
+    return GPID_OK;
+}
+
+void gpid_pse_q_track(gpid_pse_q_t *s, int32_t y)
+{
+    if (y == GPID_Q_INVALID) {
+        s->fault = 1;
+        return;
+    }
+    s->command = clamp_q(y, s->out_min, s->out_max);
+    s->fresh = 1;
+}
+
+int32_t gpid_pse_q_step(gpid_pse_q_t *s, int32_t e, int32_t y)
+{
+    int32_t yp, e1, integ, de, p, d, ic, lag, hi, lo, lim, m, u;
+    int64_t u64;
+
+    yp = s->command;
+    if (y == GPID_Q_INVALID) {
+        s->fault = 1;
+        return 0;
+    }
+    if (e == GPID_Q_INVALID) {
+        s->fault = 1;
+        return gpid_sat32((int64_t)yp - y);
+    }
+    if (s->fault || s->fresh) {
+        e1 = e;
+        integ = gpid_sat32((int64_t)yp - gpid_mulq(s->kp, e));
+        s->fault = 0;
+        s->fresh = 0;
+    } else {
+        e1 = s->e_prev;
+        integ = s->integral;
+    }
+    de = gpid_sat32((int64_t)e - e1);
+    p = gpid_mulq(s->kp, e);
+    d = gpid_mulq(s->kd, de);
+    ic = gpid_sat32((int64_t)integ + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1)));
+    lag = gpid_sat32((int64_t)yp - y);
+    if (lag > s->follow_band) {
+        if (ic > integ) ic = integ;
+    } else if (lag < -s->follow_band) {
+        if (ic < integ) ic = integ;
+    }
+    u64 = (int64_t)p + ic + d;
+    hi = gpid_sat32((int64_t)yp + s->dmax);
+    if (hi > s->out_max) hi = s->out_max;
+    lo = gpid_sat32((int64_t)yp - s->dmax);
+    if (lo < s->out_min) lo = s->out_min;
+    if (u64 > hi) {
+        lim = gpid_sat32((int64_t)hi - p - d);
+        m = lim > integ ? lim : integ;
+        if (m < ic) ic = m;
+        u = hi;
+    } else if (u64 < lo) {
+        lim = gpid_sat32((int64_t)lo - p - d);
+        m = lim < integ ? lim : integ;
+        if (m > ic) ic = m;
+        u = lo;
+    } else {
+        u = (int32_t)u64;
+    }
+    s->integral = ic;
+    s->e_prev = e;
+    s->de_prev = de;
+    s->command = u;
+    return gpid_sat32((int64_t)u - y);
+}
+
+int gpid_sizeof(int which)
+{
+    switch (which) {
+    case 0: return (int)sizeof(gpid_pos_t);
+    case 1: return (int)sizeof(gpid_inc_t);
+    case 2: return (int)sizeof(gpid_pse_t);
+    case 3: return (int)sizeof(gpid_pos_q_t);
+    case 4: return (int)sizeof(gpid_inc_q_t);
+    case 5: return (int)sizeof(gpid_pse_q_t);
+    case 6: return (int)sizeof(gpid_coef_q_t);
+    default: return -1;
+    }
+}
