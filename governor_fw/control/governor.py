@@ -1,0 +1,838 @@
+"""One whole control-law tick of the governor (docs/DESIGN.md, "Control law").
+
+    law = GovernorLaw(GovernorConfig())
+    out = law.step(inp)        # inp: GovernorInputs; out: the same GovernorOutputs every tick
+
+Per tick: validate the inputs -> choose the speed measurement -> commands
+-> mode machine (modes.py) -> set points (frequency tracking, power ramp,
+opening set point) -> error signal with droop and dead bands (signal.py) ->
+gain set (mode set or adaptive table) -> regulation kernel -> opening limit
+and output limiter -> Kaplan cam -> DO bits, faults, events.
+
+Regulation structures (``algorithm``): 0 positional, 1 incremental,
+2 pseudo-incremental (pid.py), 3 analog-equivalent (analog.py).  All four
+kernels are allocated at init; only the active one is stepped; a switch
+makes the new one take over from the current gate command (``track``).
+
+Droop: opening and frequency control and the no-load modes use the
+permanent droop on stroke, e = [X0 - X] + b_p [Yc - Y], with Y the law's own
+gate command of the previous tick (noise-free, always available; the analog
+structure carries b_p inside, on its servomotor stroke), Yc the opening set
+point; power control uses e = [X0 - X] + e_p [Pc - P].  No-load and load
+rejection run without droop (b_p = 0: the speed settles on X0 exactly).  The
+opening set point in opening/frequency control comes from the LCU power set
+point through the no-load/full-load gate line:
+Yc = no_load_gate + Pc (full_load_gate - no_load_gate).
+
+Invalid-input policy (``*_valid`` false, or a non-finite value, which also
+sets FAULT_NAN_INPUT):
+
+* any analog: the last good value is held for ``signal_loss_time``; after
+  that the signal is *lost* and its fault bit is set.
+* unit speed lost: with the breaker closed and the grid frequency valid the
+  grid frequency is used instead (the unit runs synchronous with the grid;
+  FAULT_SPEED_SIGNAL and EV_SPEED_SOURCE_GRID); with the breaker closed and
+  no grid frequency either, the frequency term is taken as zero (the unit
+  holds its droop/power loop, the grid holds its speed); with the breaker
+  open in STARTING, NO_LOAD or LOAD_REJECTION the speed cannot be governed:
+  emergency stop (trip).  A start is not allowed without speed.
+* gate feedback lost: in NO_LOAD and the grid modes the gate command is
+  held (frozen) and governor_fault is raised; stopping modes still close;
+  the pseudo-incremental form and take-overs use the gate command instead
+  of the measurement; the kernel takes over bumplessly when it returns.
+* power lost: power control falls back to opening control; load rejection
+  is then judged on the gate command.
+* head lost: the adaptive table and the cam use the last good head.
+* set points invalid: the last good value is held (FAULT_SETPOINT).
+* overspeed (speed > overspeed_trip): emergency stop.
+No NaN ever reaches a kernel state or an output.
+
+Take-over on a mode change: the kernel continues from the previous gate
+command (so gate_cmd is continuous), or from the measured stroke when the
+two differ by more than ``follow_band`` (the servomotor did not follow).
+The opening limit is applied outside the kernel; while it clips, the kernel
+is made to track the limited command (no wind-up behind the limit).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from governor_fw.control.adaptive import AdaptiveGainTable
+from governor_fw.control.analog import AnalogPID, analog_to_pid
+from governor_fw.control.cam import KaplanCam
+from governor_fw.control.modes import (
+    CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
+    EV_MODE_CHANGE, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
+    MODE_GRID_POWER, MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP,
+    MODE_STARTING, MODE_STOPPED, ModeMachine,
+)
+from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
+from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
+
+__all__ = [
+    "GovernorConfig", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
+    "ALGORITHM_POSITIONAL", "ALGORITHM_INCREMENTAL", "ALGORITHM_PSEUDO_INCREMENTAL",
+    "ALGORITHM_ANALOG", "ALGORITHM_NAMES",
+    "CMD_NONE", "CMD_START", "CMD_STOP", "CMD_ESTOP", "CMD_ESTOP_RESET",
+    "CMD_CONTROL_OPENING", "CMD_CONTROL_POWER", "CMD_CONTROL_FREQUENCY",
+    "CMD_ALGORITHM_POSITIONAL", "CMD_ALGORITHM_INCREMENTAL",
+    "CMD_ALGORITHM_PSEUDO_INCREMENTAL", "CMD_ALGORITHM_ANALOG",
+    "CMD_ADAPTIVE_ON", "CMD_ADAPTIVE_OFF", "CMD_FAULT_RESET",
+    "FAULT_SPEED_SIGNAL", "FAULT_GRID_FREQ", "FAULT_GATE_FEEDBACK",
+    "FAULT_BLADE_FEEDBACK", "FAULT_POWER_SIGNAL", "FAULT_HEAD_SIGNAL",
+    "FAULT_SETPOINT", "FAULT_NAN_INPUT", "FAULT_KERNEL", "FAULT_START_FAILURE",
+    "FAULT_OVERSPEED", "FAULT_IO", "FAULT_SPEED_LOST", "GOVERNOR_FAULT_MASK",
+    "EV_ALGORITHM_SWITCH", "EV_GAINS_CHANGED", "EV_SPEED_SOURCE_GRID",
+    "EV_COMMAND_REJECTED", "EV_FAULT_RAISED", "EV_FAULT_CLEARED",
+    "EV_SYNC_PERMIT", "EV_OPENING_LIMIT", "EV_COMMAND_ACCEPTED",
+]
+
+ALGORITHM_POSITIONAL = 0
+ALGORITHM_INCREMENTAL = 1
+ALGORITHM_PSEUDO_INCREMENTAL = 2
+ALGORITHM_ANALOG = 3
+ALGORITHM_NAMES = ("positional", "incremental", "pseudo_incremental", "analog")
+
+# command codes (GovernorInputs.command, from MAVLink; 0 = none)
+CMD_NONE = 0
+CMD_START = 1
+CMD_STOP = 2
+CMD_ESTOP = 3
+CMD_ESTOP_RESET = 4
+CMD_CONTROL_OPENING = 5
+CMD_CONTROL_POWER = 6
+CMD_CONTROL_FREQUENCY = 7
+CMD_ALGORITHM_POSITIONAL = 8
+CMD_ALGORITHM_INCREMENTAL = 9
+CMD_ALGORITHM_PSEUDO_INCREMENTAL = 10
+CMD_ALGORITHM_ANALOG = 11
+CMD_ADAPTIVE_ON = 12
+CMD_ADAPTIVE_OFF = 13
+CMD_FAULT_RESET = 14   # clears the latched faults (start failure, overspeed)
+
+# fault bits (GovernorOutputs.faults: level, this tick)
+FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement invalid (held or replaced)
+FAULT_GRID_FREQ = 1 << 1
+FAULT_GATE_FEEDBACK = 1 << 2
+FAULT_BLADE_FEEDBACK = 1 << 3
+FAULT_POWER_SIGNAL = 1 << 4
+FAULT_HEAD_SIGNAL = 1 << 5
+FAULT_SETPOINT = 1 << 6        # power or frequency set point invalid (held)
+FAULT_NAN_INPUT = 1 << 7       # a non-finite value flagged valid
+FAULT_KERNEL = 1 << 8          # the regulation kernel reported a fault
+FAULT_START_FAILURE = 1 << 9   # latched until CMD_FAULT_RESET
+FAULT_OVERSPEED = 1 << 10      # latched until CMD_FAULT_RESET
+FAULT_IO = 1 << 11             # io_faults from the HAL non-zero
+FAULT_SPEED_LOST = 1 << 12     # no usable speed at all (no redundant measurement)
+# faults that raise the governor_fault DO and clear `ready`
+GOVERNOR_FAULT_MASK = (FAULT_SPEED_SIGNAL | FAULT_GATE_FEEDBACK | FAULT_KERNEL
+                       | FAULT_START_FAILURE | FAULT_OVERSPEED | FAULT_IO | FAULT_SPEED_LOST)
+
+# event bits of the law (modes.py uses bits 0..10)
+EV_ALGORITHM_SWITCH = 1 << 16
+EV_GAINS_CHANGED = 1 << 17       # a different gain set (mode set or adaptive) applied
+EV_SPEED_SOURCE_GRID = 1 << 18   # switched to the grid frequency as speed measurement
+EV_COMMAND_REJECTED = 1 << 19
+EV_FAULT_RAISED = 1 << 20
+EV_FAULT_CLEARED = 1 << 21
+EV_SYNC_PERMIT = 1 << 22         # sync permit rose this tick
+EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
+EV_COMMAND_ACCEPTED = 1 << 24
+
+_INF = math.inf
+
+
+@dataclass(slots=True)
+class GovernorConfig:
+    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: a
+    medium-head Francis unit (T_w ~ 1.5 s, T_a ~ 8 s), T = 20 ms.
+
+    Gains are set the way a commissioning engineer sets an analog PID
+    governor (b_t, T_d, T_n); all four structures derive from them
+    (Kp = (T_d+T_n)/(b_t T_d), T_I = T_d + T_n, T_D = T_n T_d/(T_d+T_n)).
+    """
+
+    period: float = 0.02                       # T, s
+    algorithm: int = ALGORITHM_POSITIONAL      # 0 pos, 1 incr, 2 pseudo, 3 analog
+    # grid-connected gain set
+    temporary_droop: float = 0.5               # b_t
+    dashpot_time: float = 5.0                  # T_d, s
+    acceleration_time: float = 0.0             # T_n (derivative / acceleration time), s; PI in grid
+    # no-load / load-rejection gain set
+    no_load_temporary_droop: float = 0.8
+    no_load_dashpot_time: float = 6.0
+    no_load_acceleration_time: float = 1.0
+    servo_time: float = 0.1                    # T_AL = b_lambda T_y, analog structure, s
+    permanent_droop: float = 0.04              # b_p, on stroke
+    power_droop: float = 0.04                  # e_p, on power
+    frequency_dead_band: float = 0.0           # measurement dead band, pu
+    artificial_dead_band: float = 0.0          # 人工失灵区 on the frequency error, pu (grid modes)
+    # output and limits
+    gate_min: float = 0.0
+    gate_max: float = 1.0
+    gate_rate_max: float = 0.2                 # command slew, pu/s
+    opening_limit: float = 1.0                 # grid operation, pu
+    no_load_opening_limit: float = 0.35        # no-load / load rejection, pu
+    opening_limit_rate: float = 0.1            # pu/s
+    follow_band: float = 0.05                  # servomotor follow band, pu
+    # start / stop
+    start_opening: float = 0.25                # start opening limit, pu
+    start_opening_rate: float = 0.05           # gate opening rate while starting, pu/s
+    start_release_speed: float = 0.9
+    start_timeout: float = 120.0               # s
+    normal_stop_rate: float = 0.05             # controlled closing, pu/s
+    stopped_speed: float = 0.05
+    speed_relay_high: float = 0.95             # speed_relay_95 threshold
+    speed_relay_low: float = 0.05              # speed_relay_5 threshold
+    overspeed_trip: float = 1.45               # electrical overspeed -> emergency stop
+    # gate line used for the opening set point
+    no_load_gate: float = 0.12
+    full_load_gate: float = 0.95
+    # set points
+    freq_setpoint_default: float = 1.0         # X0 until the LCU sends one
+    freq_setpoint_rate: float = 0.01           # X0 ramp (tracking / LCU changes), pu/s
+    power_setpoint_rate: float = 0.02          # Pc ramp, pu/s
+    frequency_tracking: bool = True            # no-load X0 follows the grid frequency
+    tracking_range: float = 0.05               # grid frequency accepted for tracking, |fg - 1|
+    sync_window: float = 0.002                 # |speed - grid| for the sync permit, pu
+    control_mode: int = CONTROL_OPENING        # grid control mode at breaker closing
+    # load rejection
+    load_rejection_power: float = 0.05
+    load_rejection_gate: float = 0.2
+    load_rejection_band: float = 0.01
+    load_rejection_settle_time: float = 2.0
+    # input validation
+    signal_loss_time: float = 0.1              # hold last good value this long, s
+    # adaptive table and Kaplan cam
+    adaptive_enabled: bool = False
+    adaptive_table: AdaptiveGainTable | None = None
+    cam: KaplanCam | None = None               # None: Francis, blade_cmd = 0
+
+    def validate(self) -> "GovernorConfig":
+        """Raise ValueError naming the first bad field; returns self."""
+        def num(name: str, lo: float = -_INF, hi: float = _INF, *, open_lo: bool = False) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"GovernorConfig.{name}: must be a number, got {v!r}")
+            if not math.isfinite(v):
+                raise ValueError(f"GovernorConfig.{name}: must be finite, got {v!r}")
+            if (v <= lo if open_lo else v < lo) or v > hi:
+                b = "(" if open_lo else "["
+                raise ValueError(f"GovernorConfig.{name}: {v!r} outside {b}{lo}, {hi}]")
+
+        num("period", 0.0, 1.0, open_lo=True)
+        if self.algorithm not in (0, 1, 2, 3) or isinstance(self.algorithm, bool):
+            raise ValueError(f"GovernorConfig.algorithm: must be 0..3 "
+                             f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
+        for n in ("temporary_droop", "no_load_temporary_droop", "dashpot_time",
+                  "no_load_dashpot_time", "servo_time", "gate_rate_max",
+                  "opening_limit_rate", "follow_band", "start_opening_rate",
+                  "start_timeout", "normal_stop_rate", "freq_setpoint_rate",
+                  "power_setpoint_rate", "load_rejection_band", "signal_loss_time"):
+            num(n, 0.0, open_lo=True)
+        for n in ("acceleration_time", "no_load_acceleration_time"):
+            num(n, 0.0)
+        for n in ("permanent_droop", "power_droop"):
+            num(n, 0.0, 0.5)
+        for n in ("frequency_dead_band", "artificial_dead_band", "tracking_range",
+                  "sync_window"):
+            num(n, 0.0, 0.1)
+        for n in ("gate_min", "gate_max", "opening_limit", "no_load_opening_limit",
+                  "start_opening", "no_load_gate", "full_load_gate",
+                  "load_rejection_gate"):
+            num(n, 0.0, 1.0)
+        if self.gate_min >= self.gate_max:
+            raise ValueError(f"GovernorConfig.gate_max: {self.gate_max!r} must be > gate_min {self.gate_min!r}")
+        if self.no_load_gate >= self.full_load_gate:
+            raise ValueError(f"GovernorConfig.full_load_gate: {self.full_load_gate!r} must be > no_load_gate {self.no_load_gate!r}")
+        for n in ("start_release_speed", "stopped_speed", "speed_relay_high",
+                  "speed_relay_low", "load_rejection_power"):
+            num(n, 0.0, 1.5)
+        num("overspeed_trip", 1.0, 2.0, open_lo=True)
+        num("freq_setpoint_default", 0.8, 1.2)
+        num("load_rejection_settle_time", 0.0)
+        # The stroke droop uses the previous gate command, so the derivative of
+        # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
+        # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure
+        # carries b_p on its servomotor and has no such loop.)
+        kp, _ti, t_d = analog_to_pid(self.temporary_droop, self.dashpot_time,
+                                     self.acceleration_time)
+        a = self.permanent_droop * kp * t_d / self.period
+        if a >= 0.5:
+            raise ValueError(
+                f"GovernorConfig.acceleration_time: b_p Kp T_D / T = {a:.3g} >= 0.5 with "
+                f"permanent_droop {self.permanent_droop!r}: the derivative on the stroke droop "
+                f"would oscillate; lower T_n (grid set) or b_p")
+        if self.start_release_speed <= self.stopped_speed:
+            raise ValueError("GovernorConfig.start_release_speed: must be > stopped_speed")
+        if self.control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
+                or isinstance(self.control_mode, bool):
+            raise ValueError(f"GovernorConfig.control_mode: must be 1 (opening), 2 (power) "
+                             f"or 3 (frequency), got {self.control_mode!r}")
+        for n in ("frequency_tracking", "adaptive_enabled"):
+            if not isinstance(getattr(self, n), bool):
+                raise ValueError(f"GovernorConfig.{n}: must be a bool, got {getattr(self, n)!r}")
+        if self.adaptive_table is not None and not isinstance(self.adaptive_table, AdaptiveGainTable):
+            raise ValueError("GovernorConfig.adaptive_table: must be an AdaptiveGainTable or None")
+        if self.adaptive_enabled and self.adaptive_table is None:
+            raise ValueError("GovernorConfig.adaptive_enabled: True needs an adaptive_table")
+        if self.cam is not None and not isinstance(self.cam, KaplanCam):
+            raise ValueError("GovernorConfig.cam: must be a KaplanCam or None")
+        return self
+
+
+@dataclass(slots=True)
+class GovernorInputs:
+    """One tick of inputs (pu; each analog with its ``*_valid`` flag from the HAL)."""
+
+    speed: float = 0.0             # unit frequency / rated
+    speed_valid: bool = True
+    grid_freq: float = 1.0         # grid frequency / rated
+    grid_freq_valid: bool = True
+    gate: float = 0.0              # measured guide-vane stroke 0..1
+    gate_valid: bool = True
+    blade: float = 0.0             # measured runner-blade stroke 0..1
+    blade_valid: bool = True
+    power: float = 0.0             # active power, pu of rated
+    power_valid: bool = True
+    head: float = 1.0              # pu of rated head
+    head_valid: bool = True
+    power_setpoint: float = 0.0    # Pc from the LCU, pu
+    power_setpoint_valid: bool = True
+    freq_setpoint: float = 1.0     # X0 from the LCU, pu
+    freq_setpoint_valid: bool = True
+    breaker_closed: bool = False
+    start_request: bool = False
+    stop_request: bool = False
+    estop_request: bool = False
+    estop_reset_request: bool = False
+    control_mode_request: int = 0  # 0 none, 1 opening, 2 power, 3 frequency
+    command: int = CMD_NONE        # pending command code (CMD_*), 0 = none
+    io_faults: int = 0             # bit mask from the HAL
+
+
+@dataclass(slots=True)
+class GovernorOutputs:
+    """One tick of outputs (pu, DO bits, codes)."""
+
+    gate_cmd: float = 0.0
+    blade_cmd: float = 0.0
+    emergency_shutdown: bool = False
+    speed_relay_95: bool = False
+    speed_relay_5: bool = False
+    governor_fault: bool = False
+    ready: bool = False
+    sync_permit: bool = False
+    mode: int = MODE_STOPPED
+    control_mode: int = CONTROL_OPENING
+    algorithm: int = ALGORITHM_POSITIONAL
+    error: float = 0.0             # e(k) fed to the kernel, pu
+    speed: float = 0.0             # speed measurement used (pu), NaN-free
+    freq_setpoint: float = 1.0     # active X0 (after tracking / ramp), pu
+    power_setpoint: float = 0.0    # active Pc (after ramp), pu
+    opening_limit: float = 0.0     # active opening limit, pu
+    kp: float = 0.0                # active gains (Kp, T_I s, T_D s)
+    ti: float = 0.0
+    td: float = 0.0
+    faults: int = 0
+    events: int = 0
+
+
+class _Signal:
+    """Last-good hold of one analog input."""
+
+    __slots__ = ("value", "ok", "lost", "nan", "_miss", "_hold")
+
+    def __init__(self, initial: float, hold_ticks: int) -> None:
+        self.value = initial
+        self.ok = False
+        self.lost = True
+        self.nan = False
+        self._miss = hold_ticks
+        self._hold = hold_ticks
+
+    def update(self, x: float, valid: bool) -> float:
+        if valid and x - x == 0.0:      # finite
+            self.value = x
+            self.ok = True
+            self.lost = False
+            self.nan = False
+            self._miss = 0
+        else:
+            self.ok = False
+            self.nan = valid            # flagged valid but not finite
+            if self._miss < self._hold:
+                self._miss += 1
+                self.lost = False
+            else:
+                self.lost = True
+        return self.value
+
+
+class GovernorLaw:
+    """The control law; see the module docstring for the tick and policies."""
+
+    __slots__ = (
+        "config", "out", "modes", "T",
+        "_kernels", "_pos", "_inc", "_pseudo", "_analog", "_alg",
+        "_grid_gains", "_nl_gains", "_gains_src", "_kp", "_ti", "_td",
+        "_speed", "_grid", "_gate", "_blade", "_power", "_head", "_pc_in", "_x0_in",
+        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_lim_ramp", "_start_ramp", "_stop_ramp",
+        "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
+        "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
+        "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
+    )
+
+    def __init__(self, config: GovernorConfig) -> None:
+        cfg = config.validate()
+        self.config = cfg
+        T = cfg.period
+        self.T = T
+        self.out = GovernorOutputs()
+        lim = dict(out_min=cfg.gate_min, out_max=cfg.gate_max, rate_max=cfg.gate_rate_max)
+        self._grid_gains = analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time)
+        self._nl_gains = analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                                       cfg.no_load_acceleration_time)
+        kp, ti, td = self._nl_gains
+        self._pos = PositionalPID(kp, ti, td, T, **lim)
+        self._inc = IncrementalPID(kp, ti, td, T, **lim)
+        self._pseudo = PseudoIncrementalPID(kp, ti, td, T, follow_band=cfg.follow_band, **lim)
+        self._analog = AnalogPID(0.0, cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                                 cfg.no_load_acceleration_time, cfg.servo_time, T, **lim)
+        self._kernels = (self._pos, self._inc, self._pseudo, self._analog)
+        self._alg = cfg.algorithm
+        self._gains_src = 0      # 0 no-load set, 1 grid set, 2 adaptive
+        self._kp, self._ti, self._td = kp, ti, td
+        hold = int(round(cfg.signal_loss_time / T))
+        self._speed = _Signal(0.0, hold)
+        self._grid = _Signal(1.0, hold)
+        self._gate = _Signal(0.0, hold)
+        self._blade = _Signal(0.0, hold)
+        self._power = _Signal(0.0, hold)
+        self._head = _Signal(1.0, hold)
+        self._pc_in = _Signal(0.0, 0)
+        self._x0_in = _Signal(cfg.freq_setpoint_default, 0)
+        self._pc_in.value = 0.0
+        self._x0_in.value = cfg.freq_setpoint_default
+        self._fdb = FrequencyDeadBand(cfg.frequency_dead_band)
+        self._adb = ArtificialDeadBand(cfg.artificial_dead_band)
+        self._x0_ramp = RateLimiter(cfg.freq_setpoint_rate, cfg.freq_setpoint_rate, T,
+                                    cfg.freq_setpoint_default)
+        self._pc_ramp = RateLimiter(cfg.power_setpoint_rate, cfg.power_setpoint_rate, T, 0.0)
+        self._lim_ramp = RateLimiter(cfg.opening_limit_rate, cfg.opening_limit_rate, T, 0.0)
+        self._start_ramp = RateLimiter(cfg.start_opening_rate, _INF, T, 0.0)
+        self._stop_ramp = RateLimiter(_INF, cfg.normal_stop_rate, T, 0.0)
+        self.modes = ModeMachine(T, start_release_speed=cfg.start_release_speed,
+                                 start_timeout=cfg.start_timeout, stopped_speed=cfg.stopped_speed,
+                                 load_rejection_power=cfg.load_rejection_power,
+                                 load_rejection_gate=cfg.load_rejection_gate,
+                                 load_rejection_band=cfg.load_rejection_band,
+                                 load_rejection_settle_time=cfg.load_rejection_settle_time,
+                                 control_mode=cfg.control_mode)
+        self._dy_max = cfg.gate_rate_max * T
+        self._ynl = cfg.no_load_gate
+        self._yfl = cfg.full_load_gate
+        self._ylc = 0.0
+        self._adaptive_on = cfg.adaptive_enabled
+        self.reset()
+
+    # ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to STOPPED, gate closed, all kernels at 0."""
+        for k in self._kernels:
+            k.reset()
+        self.modes.reset()
+        self._gate_cmd = self.config.gate_min
+        for k in self._kernels:
+            k.track(self._gate_cmd)
+        self._faults = 0
+        self._latched = 0
+        self._speed_from_grid = False
+        self._sync = False
+        self._lim_active = False
+        self._cmd_start = self._cmd_stop = self._cmd_estop = self._cmd_reset = False
+        self._cmd_ctrl = 0
+        self._lim_ramp.reset(0.0)
+        self._x0_ramp.reset(self.config.freq_setpoint_default)
+        self._pc_ramp.reset(0.0)
+        self._set_gain_set(0)
+
+    # ------------------------------------------------------------------
+    def _apply_gains(self, kp: float, ti: float, td: float) -> None:
+        if self._alg == ALGORITHM_ANALOG:
+            if not self._analog.set_gains(kp, ti, td):
+                return
+        else:
+            self._kernels[self._alg].set_gains(kp, ti, td)
+        self._kp = kp
+        self._ti = ti
+        self._td = td
+
+    def _set_gain_set(self, src: int) -> None:
+        """Apply the no-load (0) or grid (1) set to the active kernel, bumpless."""
+        cfg = self.config
+        self._gains_src = src
+        if src == 0:
+            kp, ti, td = self._nl_gains
+            if self._alg == ALGORITHM_ANALOG:
+                self._analog.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                                        cfg.no_load_acceleration_time)
+        else:
+            kp, ti, td = self._grid_gains
+            if self._alg == ALGORITHM_ANALOG:
+                self._analog.set_analog(cfg.temporary_droop, cfg.dashpot_time,
+                                        cfg.acceleration_time)
+        if self._alg != ALGORITHM_ANALOG:
+            self._kernels[self._alg].set_gains(kp, ti, td)
+        self._kp = kp
+        self._ti = ti
+        self._td = td
+
+    def _take_over(self, y: float) -> None:
+        k = self._kernels[self._alg]
+        k.track(y)
+
+    def _switch_algorithm(self, alg: int) -> None:
+        if alg == self._alg:
+            return
+        self._alg = alg
+        src = self._gains_src
+        self._set_gain_set(1 if src == 2 else src)
+        if src == 2:
+            self._gains_src = 2
+            self._apply_gains(self._kp, self._ti, self._td)
+        self._take_over(self._gate_cmd)
+
+    # ------------------------------------------------------------------
+    def step(self, inp: GovernorInputs) -> GovernorOutputs:
+        cfg = self.config
+        out = self.out
+        ev = 0
+        faults = 0
+
+        # 1. inputs ------------------------------------------------------
+        sp = self._speed
+        sp.update(inp.speed, inp.speed_valid)
+        gr = self._grid
+        gr.update(inp.grid_freq, inp.grid_freq_valid)
+        ga = self._gate
+        gate = ga.update(inp.gate, inp.gate_valid)
+        bl = self._blade
+        bl.update(inp.blade, inp.blade_valid)
+        pw = self._power
+        power = pw.update(inp.power, inp.power_valid)
+        hd = self._head
+        head = hd.update(inp.head, inp.head_valid)
+        pc_in = self._pc_in.update(inp.power_setpoint, inp.power_setpoint_valid)
+        x0_in = self._x0_in.update(inp.freq_setpoint, inp.freq_setpoint_valid)
+        if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan \
+                or self._pc_in.nan or self._x0_in.nan:
+            faults |= FAULT_NAN_INPUT
+        if not sp.ok:
+            faults |= FAULT_SPEED_SIGNAL
+        if gr.lost:
+            faults |= FAULT_GRID_FREQ
+        if ga.lost:
+            faults |= FAULT_GATE_FEEDBACK
+        if bl.lost and cfg.cam is not None:
+            faults |= FAULT_BLADE_FEEDBACK
+        if pw.lost:
+            faults |= FAULT_POWER_SIGNAL
+        if hd.lost:
+            faults |= FAULT_HEAD_SIGNAL
+        if not (self._pc_in.ok and self._x0_in.ok):
+            faults |= FAULT_SETPOINT
+        if inp.io_faults:
+            faults |= FAULT_IO
+        breaker = bool(inp.breaker_closed)
+
+        # 2. speed measurement ------------------------------------------
+        speed_known = True
+        freq_term = True
+        if not sp.lost:
+            x = sp.value
+            if self._speed_from_grid:
+                self._speed_from_grid = False
+        elif breaker and not gr.lost:
+            x = gr.value
+            if not self._speed_from_grid:
+                self._speed_from_grid = True
+                ev |= EV_SPEED_SOURCE_GRID
+        else:
+            self._speed_from_grid = False
+            x = sp.value
+            speed_known = False
+            faults |= FAULT_SPEED_LOST
+            freq_term = False
+
+        # 3. commands ------------------------------------------------------
+        cmd = inp.command
+        start = inp.start_request
+        stop = inp.stop_request
+        estop = inp.estop_request
+        reset = inp.estop_reset_request
+        ctrl_req = inp.control_mode_request
+        # command pulses become one-tick levels so the machine sees an edge
+        self._cmd_start = self._cmd_stop = self._cmd_reset = False
+        if cmd != CMD_NONE:
+            if cmd == CMD_START:
+                self._cmd_start = True
+            elif cmd == CMD_STOP:
+                self._cmd_stop = True
+            elif cmd == CMD_ESTOP:
+                self._cmd_estop = True          # latched until a reset
+            elif cmd == CMD_ESTOP_RESET:
+                self._cmd_reset = True
+                self._cmd_estop = False
+            elif CMD_CONTROL_OPENING <= cmd <= CMD_CONTROL_FREQUENCY:
+                self._cmd_ctrl = cmd - CMD_CONTROL_OPENING + CONTROL_OPENING
+            elif CMD_ALGORITHM_POSITIONAL <= cmd <= CMD_ALGORITHM_ANALOG:
+                alg = cmd - CMD_ALGORITHM_POSITIONAL
+                if alg != self._alg:
+                    self._switch_algorithm(alg)
+                    ev |= EV_ALGORITHM_SWITCH
+            elif cmd == CMD_ADAPTIVE_ON:
+                if cfg.adaptive_table is None:
+                    cmd = -1
+                else:
+                    self._adaptive_on = True
+            elif cmd == CMD_ADAPTIVE_OFF:
+                self._adaptive_on = False
+            elif cmd == CMD_FAULT_RESET:
+                self._latched = 0
+            else:
+                cmd = -1
+            ev |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+        start = start or self._cmd_start
+        stop = stop or self._cmd_stop
+        estop = estop or self._cmd_estop
+        reset = reset or self._cmd_reset
+        if ctrl_req == 0 and self._cmd_ctrl:
+            ctrl_req = self._cmd_ctrl
+        self._cmd_ctrl = 0
+
+        # 4. protections and mode machine ---------------------------------
+        mm = self.modes
+        mode = mm.mode
+        if speed_known and x > cfg.overspeed_trip:
+            self._latched |= FAULT_OVERSPEED
+        running_open = (mode == MODE_STARTING or mode == MODE_NO_LOAD
+                        or mode == MODE_LOAD_REJECTION) and not breaker
+        trip = (not speed_known and running_open) or \
+            (speed_known and x > cfg.overspeed_trip)
+        start_allowed = speed_known and not (faults & (FAULT_GATE_FEEDBACK | FAULT_IO)) \
+            and not self._latched
+        mode = mm.step(breaker_closed=breaker, start=start, stop=stop, estop=estop,
+                       estop_reset=reset, control_mode_request=ctrl_req, speed=x,
+                       speed_known=speed_known, power=power, power_known=not pw.lost,
+                       gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
+                       trip=trip, shutdown=False, start_allowed=start_allowed)
+        if mm.events & 0x80:   # EV_START_FAILED
+            self._latched |= FAULT_START_FAILURE
+        ev |= mm.events
+        faults |= self._latched
+        changed = mm.changed
+        prev_mode = mm.prev_mode
+
+        # 5. take-over on a mode change ----------------------------------
+        y_prev = self._gate_cmd
+        if changed:
+            y0 = y_prev
+            if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
+                y0 = gate
+            if mode == MODE_STARTING or mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION:
+                if self._gains_src != 0:
+                    self._set_gain_set(0)
+                    ev |= EV_GAINS_CHANGED
+            elif MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
+                if self._gains_src == 0:
+                    self._set_gain_set(1)
+                    ev |= EV_GAINS_CHANGED
+                # set points start from where the unit is
+                if mode == MODE_GRID_POWER:
+                    self._pc_ramp.reset(power)
+                else:
+                    self._pc_ramp.reset((y0 - self._ynl) / (self._yfl - self._ynl))
+            elif mode == MODE_NORMAL_STOP:
+                self._stop_ramp.reset(y0)
+            if mode == MODE_STARTING:
+                self._start_ramp.reset(y0)
+                self._lim_ramp.reset(cfg.start_opening)
+            elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
+                self._lim_ramp.reset(cfg.gate_min)
+            self._take_over(y0)
+            y_prev = y0
+
+        # 6. set points ----------------------------------------------------
+        grid_mode = MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY
+        if mode == MODE_NO_LOAD and cfg.frequency_tracking and not gr.lost \
+                and -cfg.tracking_range <= gr.value - 1.0 <= cfg.tracking_range:
+            x0_target = gr.value
+        elif mode == MODE_LOAD_REJECTION:
+            x0_target = cfg.freq_setpoint_default
+        else:
+            x0_target = x0_in
+        x0 = self._x0_ramp.step(x0_target)
+        pc = self._pc_ramp.step(pc_in) if grid_mode else self._pc_ramp.value
+
+        # opening limit: moves toward the mode's target, acts in the running modes
+        running = mode == MODE_STARTING or mode == MODE_NO_LOAD or grid_mode \
+            or mode == MODE_LOAD_REJECTION
+        if mode == MODE_STARTING:
+            limit = self._lim_ramp.step(cfg.start_opening)
+        elif grid_mode:
+            limit = self._lim_ramp.step(cfg.opening_limit)
+        elif running:
+            limit = self._lim_ramp.step(cfg.no_load_opening_limit)
+        else:
+            limit = self._lim_ramp.value
+
+        # 7. error signal and gains ----------------------------------------
+        e = 0.0
+        hold = False
+        run_kernel = False
+        if mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode:
+            run_kernel = True
+            xm = self._fdb.apply(x0, x)
+            ef = x0 - xm if freq_term else 0.0
+            bp = 0.0
+            droop = 0.0
+            if mode == MODE_GRID_POWER:
+                ef = self._adb.apply(ef)
+                droop = cfg.power_droop * (pc - power)
+            elif mode == MODE_GRID_OPENING:
+                ef = self._adb.apply(ef)
+                bp = cfg.permanent_droop
+            elif mode == MODE_GRID_FREQUENCY:
+                bp = cfg.permanent_droop
+            ylc = self._ynl + pc * (self._yfl - self._ynl)
+            self._ylc = ylc
+            if self._alg == ALGORITHM_ANALOG:
+                an = self._analog
+                if an.permanent_droop != bp:
+                    an.set_analog(an.temporary_droop, an.dashpot_time, an.derivative_time,
+                                  permanent_droop=bp)
+                an.stroke_setpoint = ylc
+                e = ef + droop
+            else:
+                e = ef + droop + bp * (ylc - y_prev)
+            # gate feedback lost: hold the gate in no-load and grid operation
+            if ga.lost and (mode == MODE_NO_LOAD or grid_mode):
+                hold = True
+            # adaptive gains in grid operation
+            if grid_mode and self._adaptive_on:
+                tab = cfg.adaptive_table
+                if tab.update(head, power if not pw.lost else pc):
+                    if self._gains_src != 2 or tab.kp != self._kp or tab.ti != self._ti \
+                            or tab.td != self._td:
+                        if self._gains_src != 2:
+                            ev |= EV_GAINS_CHANGED
+                        self._gains_src = 2
+                        self._apply_gains(tab.kp, tab.ti, tab.td)
+            elif self._gains_src == 2:
+                self._set_gain_set(1 if grid_mode else 0)
+                ev |= EV_GAINS_CHANGED
+
+        # 8. gate command ------------------------------------------------------
+        kern_fault = False
+        if mode == MODE_STOPPED:
+            y = cfg.gate_min
+            self._take_over(y)
+        elif mode == MODE_EMERGENCY_STOP:
+            y = cfg.gate_min
+            self._take_over(y)
+        elif mode == MODE_NORMAL_STOP:
+            y = self._stop_ramp.step(cfg.gate_min)
+            self._take_over(y)
+        elif mode == MODE_STARTING:
+            y = self._start_ramp.step(cfg.start_opening)
+            self._take_over(y)
+        elif hold:
+            y = y_prev
+            self._take_over(y)
+        else:
+            alg = self._alg
+            if alg == ALGORITHM_POSITIONAL:
+                y = self._pos.step(e)
+                kern_fault = self._pos.fault
+            elif alg == ALGORITHM_INCREMENTAL:
+                self._inc.step(e)
+                y = self._inc.accumulator
+                kern_fault = self._inc.fault
+            elif alg == ALGORITHM_PSEUDO_INCREMENTAL:
+                ym = gate if ga.ok else y_prev
+                y = ym + self._pseudo.step(e, ym)
+                kern_fault = self._pseudo.fault
+            else:
+                an = self._analog
+                # the opening limit is an end stop of the analog servomotor
+                an.out_max = limit if limit < cfg.gate_max else cfg.gate_max
+                y = an.step(e)
+                kern_fault = an.fault
+        if kern_fault or y - y != 0.0:
+            faults |= FAULT_KERNEL
+            if y - y != 0.0:
+                y = y_prev
+                self._take_over(y)
+
+        # 9. opening limit and output limiter ----------------------------
+        lim_hit = False
+        if running and y > limit:
+            y = limit
+            lim_hit = True
+        if y > cfg.gate_max:
+            y = cfg.gate_max
+        elif y < cfg.gate_min:
+            y = cfg.gate_min
+        if lim_hit and run_kernel and not hold and self._alg != ALGORITHM_ANALOG:
+            self._take_over(y)      # no wind-up behind the opening limit
+        if lim_hit and not self._lim_active:
+            ev |= EV_OPENING_LIMIT
+        self._lim_active = lim_hit
+        self._gate_cmd = y
+
+        # 10. blade (Kaplan cam) ------------------------------------------------
+        if cfg.cam is not None:
+            blade = cfg.cam.blade(gate if ga.ok else y, head)
+        else:
+            blade = 0.0
+
+        # 11. DO bits, faults, events -----------------------------------------
+        sync = (mode == MODE_NO_LOAD and sp.ok and not gr.lost
+                and -cfg.sync_window < x - gr.value < cfg.sync_window
+                and not (faults & GOVERNOR_FAULT_MASK))
+        if sync and not self._sync:
+            ev |= EV_SYNC_PERMIT
+        self._sync = sync
+        raised = faults & ~self._faults
+        if raised:
+            ev |= EV_FAULT_RAISED
+        if self._faults & ~faults:
+            ev |= EV_FAULT_CLEARED
+        self._faults = faults
+        gfault = (faults & GOVERNOR_FAULT_MASK) != 0
+
+        out.gate_cmd = y
+        out.blade_cmd = blade
+        out.emergency_shutdown = mode == MODE_EMERGENCY_STOP
+        out.speed_relay_95 = speed_known and x > cfg.speed_relay_high
+        out.speed_relay_5 = speed_known and x < cfg.speed_relay_low
+        out.governor_fault = gfault
+        out.ready = not gfault and mode != MODE_EMERGENCY_STOP
+        out.sync_permit = sync
+        out.mode = mode
+        out.control_mode = mm.control_mode
+        out.algorithm = self._alg
+        out.error = e
+        out.speed = x
+        out.freq_setpoint = x0
+        out.power_setpoint = pc
+        out.opening_limit = limit
+        out.kp = self._kp
+        out.ti = self._ti
+        out.td = self._td
+        out.faults = faults
+        out.events = ev
+        return out
