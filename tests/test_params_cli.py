@@ -28,23 +28,23 @@ def test_parameters_md_is_up_to_date():
 
 def test_cli_set_list_export_wipe(tmp_path):
     ee = str(tmp_path / "ee.bin")
-    _cli("set", "PID_GC_KP", "2.25", "--eeprom", ee)
+    _cli("set", "GC_BT", "2.25", "--eeprom", ee)
     _cli("set", "GOV_ALGO", "analog_equiv", "--eeprom", ee)
-    bad = _cli("set", "PID_GC_KP", "nan", "--eeprom", ee, check=False)
+    bad = _cli("set", "GC_BT", "nan", "--eeprom", ee, check=False)
     assert bad.returncode == 2 and "finite" in bad.stderr
-    out = _cli("show", "PID_GC_KP", "GOV_ALGO", "--eeprom", ee).stdout
+    out = _cli("show", "GC_BT", "GOV_ALGO", "--eeprom", ee).stdout
     assert "2.25" in out and "eeprom" in out and " 3 " in out
     exported = tmp_path / "x.parm"
     _cli("export", "--eeprom", ee, "-o", str(exported))
-    assert "PID_GC_KP        2.25" in exported.read_text()
+    assert "GC_BT            2.25" in exported.read_text()
     assert _cli("check", str(exported)).returncode == 0
     _cli("wipe", "--eeprom", ee)
-    assert ParamStore.boot(ee).get("PID_GC_KP") == 1.5
+    assert ParamStore.boot(ee).get("GC_BT") == 0.5
 
 
 def test_cli_errors_name_file_and_line(tmp_path):
     parm = tmp_path / "bad.parm"
-    parm.write_text("PID_GC_KP 1\nGATE_T_OPEN fast\n")
+    parm.write_text("GC_BT 1\nGATE_T_OPEN fast\n")
     p = _cli("check", str(parm), check=False)
     assert p.returncode == 2 and f"{parm}:2" in p.stderr and "GATE_T_OPEN" in p.stderr
     ee = tmp_path / "ee.bin"

@@ -29,10 +29,10 @@ def test_table_is_well_formed():
         assert d.description and d.field
         assert d.check(d.default) == (d.default, "")
     # every tunable family the issue lists is present
-    for name in ("GOV_ALGO", "PID_NL_KP", "PID_GC_KP", "ANA_NL_BT", "ANA_NL_TDASH", "ANA_NL_TN", "GOV_BP",
-                 "GOV_EP", "FDB_WIDTH", "ADB_WIDTH", "OPEN_LIMIT", "START_OPEN", "GATE_T_OPEN",
-                 "GATE_T_CLOSE", "PSP_RAMP", "FTRK_ENABLE", "SYNC_WINDOW", "AI_POWER_20MA", "FCAP_CLK_HZ",
-                 "IN_WINDOW_MS", "PEER_HB_MS", "TLM_RATE_HZ", "ADT_ENABLE", "ADT_KP_H3P3", "CAM_BL_G5H3"):
+    for name in ("GOV_ALGO", "NL_BT", "NL_TDASH", "NL_TN", "GC_BT", "GC_TDASH", "GC_TN", "GOV_BP",
+                 "GOV_EP", "FDB_WIDTH", "ADB_WIDTH", "OPEN_LIMIT", "START_OPEN", "GATE_MIN", "GATE_MAX",
+                 "GATE_RATE_MAX", "PSP_RAMP", "FTRK_ENABLE", "SYNC_WINDOW", "AI_POWER_20MA", "FCAP_CLK_HZ",
+                 "IN_WINDOW_MS", "PEER_HB_MS", "SIG_LOSS_S", "TLM_RATE_HZ", "ADT_ENABLE", "ADT_KP_H3P3", "CAM_BL_G5H3"):
         assert any(d.name == name for d in PARAMS), name
 
 
@@ -40,7 +40,7 @@ def test_table_is_well_formed():
     (math.nan, "finite"), (math.inf, "finite"), (-math.inf, "finite"), (99.0, "outside"),
     ("x", "not a number"), (True, "not a number")])
 def test_check_refuses_bad_float(value, reason):
-    d = next(d for d in PARAMS if d.name == "PID_GC_KP")
+    d = next(d for d in PARAMS if d.name == "GC_BT")
     v, why = d.check(value)
     assert v is None and reason in why
 
@@ -56,15 +56,15 @@ def test_check_int_and_enum():
 
 
 def test_parm_parse_comments_enums_and_errors(tmp_path):
-    vals = parse_parm("# header\nPID_GC_KP 2.5  # inline\n\nGOV_ALGO, POSITIONAL\nADB_WIDTH\t0.001\n", "x.parm")
-    assert vals == {"PID_GC_KP": 2.5, "GOV_ALGO": 0, "ADB_WIDTH": f32(0.001)}
-    for text, where, why in (("PID_GC_KP 1\nNOPE 2\n", "x.parm:2", "unknown parameter"),
-                             ("PID_GC_KP abc\n", "x.parm:1", "not a number"),
-                             ("PID_GC_KP nan\n", "x.parm:1", "finite"),
-                             ("PID_GC_KP 1e9\n", "x.parm:1", "outside"),
+    vals = parse_parm("# header\nGC_BT 2.5  # inline\n\nGOV_ALGO, POSITIONAL\nADB_WIDTH\t0.001\n", "x.parm")
+    assert vals == {"GC_BT": 2.5, "GOV_ALGO": 0, "ADB_WIDTH": 0.001}
+    for text, where, why in (("GC_BT 1\nNOPE 2\n", "x.parm:2", "unknown parameter"),
+                             ("GC_BT abc\n", "x.parm:1", "not a number"),
+                             ("GC_BT nan\n", "x.parm:1", "finite"),
+                             ("GC_BT 1e9\n", "x.parm:1", "outside"),
                              ("GOV_ALGO 1.5\n", "x.parm:1", "integer"),
-                             ("\n\nPID_GC_KP\n", "x.parm:3", "NAME VALUE"),
-                             ("PID_GC_KP 1\nPID_GC_KP 2\n", "x.parm:2", "already set on line 1")):
+                             ("\n\nGC_BT\n", "x.parm:3", "NAME VALUE"),
+                             ("GC_BT 1\nGC_BT 2\n", "x.parm:2", "already set on line 1")):
         with pytest.raises(ParmError) as exc:
             parse_parm(text, "x.parm")
         assert where in str(exc.value) and why in str(exc.value), str(exc.value)
@@ -87,28 +87,29 @@ def test_default_parm_matches_io_board_conventions():
 
 def test_export_roundtrips_exactly():
     store = ParamStore()
-    store.set("PID_GC_KP", f32(1.2345678))
+    store.set("GC_BT", 1.2345678)
+    store.set("GC_TDASH", f32(5.1))
     assert parse_parm(format_parm(store.values)) == {d.name: v for d, v in zip(PARAMS, store.values)}
 
 
 def test_defaults_file_applies_only_to_values_never_saved(tmp_path):
     ee = str(tmp_path / "ee.bin")
     parm = tmp_path / "d.parm"
-    parm.write_text("PID_GC_KP 3.0\nPID_GC_TI 7.0\n")
+    parm.write_text("GC_BT 3.0\nGC_TDASH 7.0\n")
     s = ParamStore.boot(ee, str(parm))
     assert s.faults == FAULT_EEPROM_MISSING
-    assert s.get("PID_GC_KP") == 3.0 and s.get("PID_GC_TI") == 7.0
-    assert s.set("PID_GC_KP", 2.0) == (True, "")
+    assert s.get("GC_BT") == 3.0 and s.get("GC_TDASH") == 7.0
+    assert s.set("GC_BT", 2.0) == (True, "")
     s.flush()
-    parm.write_text("PID_GC_KP 4.0\nPID_GC_TI 8.0\n")
+    parm.write_text("GC_BT 4.0\nGC_TDASH 8.0\n")
     s2 = ParamStore.boot(ee, str(parm))
     assert s2.faults == 0
-    assert s2.get("PID_GC_KP") == 2.0      # saved wins
-    assert s2.get("PID_GC_TI") == 8.0      # never saved: the defaults file
+    assert s2.get("GC_BT") == 2.0      # saved wins
+    assert s2.get("GC_TDASH") == 8.0      # never saved: the defaults file
     s2.wipe()
     assert s2.save()
     s3 = ParamStore.boot(ee, str(parm))
-    assert s3.get("PID_GC_KP") == 4.0 and s3.faults == 0 and not any(s3.saved)
+    assert s3.get("GC_BT") == 4.0 and s3.faults == 0 and not any(s3.saved)
 
 
 def test_save_is_debounced_and_only_on_change(tmp_path):
@@ -129,13 +130,45 @@ def test_save_is_debounced_and_only_on_change(tmp_path):
     assert s.saves == saves + 1
     assert s.set("GOV_BP", 0.06) == (True, "")   # same value: nothing to write
     assert not s.dirty and not s.service(100.0)
-    assert ParamStore.boot(ee).get("GOV_BP") == f32(0.06)
+    assert ParamStore.boot(ee).get("GOV_BP") == 0.06
+
+
+def test_float_values_are_the_decimal_of_their_float32():
+    s = ParamStore()
+    assert s.set("GOV_BP", f32(0.03)) == (True, "")   # what a ground station sends
+    assert s.get("GOV_BP") == 0.03                     # the double 0.03
+    assert f32(s.get("GOV_BP")) == f32(0.03)           # and PARAM_VALUE echoes the same float32
+
+
+def test_governor_config_from_table_defaults_equals_law_defaults():
+    from dataclasses import fields
+    from governor_fw.control.governor import GovernorConfig
+    from governor_fw.params.mapping import governor_config
+    cfg = governor_config(ParamStore().values, period=0.02)
+    ref = GovernorConfig()
+    for f in fields(GovernorConfig):
+        if f.name not in ("adaptive_table", "cam"):
+            assert getattr(cfg, f.name) == getattr(ref, f.name), f.name
+    assert cfg.cam is None and cfg.adaptive_table is not None
+    covered = {d.field.split(".")[0] for d in PARAMS if d.target == "governor"}
+    assert covered | {"period"} == {f.name for f in fields(GovernorConfig)}
+
+
+def test_governor_config_tables_and_live_changes():
+    from governor_fw.params.mapping import governor_config
+    s = ParamStore()
+    assert s.set("CAM_ENABLE", 1)[0] and s.set("ADT_ENABLE", 1)[0] and s.set("ADT_KP_H2P2", 3.0)[0]
+    cfg = governor_config(s.values, period=0.01)
+    assert cfg.period == 0.01 and cfg.adaptive_enabled is True and cfg.frequency_tracking is True
+    assert cfg.cam is not None and abs(cfg.cam.blade(0.5, 1.0) - 0.5) < 1e-12
+    cfg.adaptive_table.update(1.0, 0.6)
+    assert abs(cfg.adaptive_table.kp - 3.0) < 1e-12
 
 
 def test_refused_set_leaves_value_and_generation(tmp_path):
     s = ParamStore()
     g = s.generation
-    for key, value in (("NOPE", 1.0), ("PID_GC_KP", math.nan), ("PID_GC_KP", math.inf), ("PID_GC_KP", -1.0),
+    for key, value in (("NOPE", 1.0), ("GC_BT", math.nan), ("GC_BT", math.inf), ("GC_BT", -1.0),
                        ("GOV_ALGO", 1.5), ("GATE_MIN", 1.0), ("ADT_HEAD_2", 0.5)):
         ok, reason = s.set(key, value)
         assert not ok and reason, (key, value)
@@ -146,7 +179,7 @@ def test_refused_set_leaves_value_and_generation(tmp_path):
 def _saved_image(tmp_path) -> tuple[str, bytes]:
     ee = str(tmp_path / "ee.bin")
     s = ParamStore(ee)
-    s.set("PID_GC_KP", 2.5)
+    s.set("GC_BT", 2.5)
     s.set("GOV_ALGO", 2)
     s.flush()
     with open(ee, "rb") as f:
@@ -172,7 +205,7 @@ def test_corrupt_image_boots_on_defaults_with_fault(tmp_path, damage):
         f.write(bad)
     s = ParamStore.boot(ee, os.path.join(ROOT, "configs", "params", "default.parm"))
     assert s.faults & FAULT_EEPROM_CORRUPT
-    assert s.get("PID_GC_KP") == 1.5 and s.get("GOV_ALGO") == 1 and not any(s.saved)
+    assert s.get("GC_BT") == 0.5 and s.get("GOV_ALGO") == 0 and not any(s.saved)
     assert any("corrupt" in t for _sev, t in s.messages)
     assert not os.path.exists(ee + ".bad")
     s.service(0.0)
@@ -184,15 +217,15 @@ def test_corrupt_image_boots_on_defaults_with_fault(tmp_path, damage):
 
 def test_invalid_records_are_dropped_not_used(tmp_path):
     ee = str(tmp_path / "ee.bin")
-    recs = [("PID_GC_KP", eeprom.MAV_REAL32, 2.5), ("GONE_PARAM", eeprom.MAV_REAL32, 1.0),
-            ("GOV_ALGO", eeprom.MAV_INT32, 9), ("GOV_BP", eeprom.MAV_INT32, 1),
-            ("PID_GC_TI", eeprom.MAV_REAL32, math.nan)]
+    recs = [("GC_BT", eeprom.MAV_REAL32, 2.5), ("GONE_PARAM", eeprom.MAV_REAL32, 1.0),
+            ("GOV_ALGO", eeprom.MAV_INT32, 9), ("CTRL_MODE", eeprom.MAV_INT32, 2), ("GOV_BP", eeprom.MAV_INT32, 1),
+            ("GC_TDASH", eeprom.MAV_REAL32, math.nan)]
     with open(ee, "wb") as f:
         f.write(eeprom.encode(recs, 1, 1))
     s = ParamStore.boot(ee)
     assert s.faults == FAULT_EEPROM_INVALID
-    assert s.get("PID_GC_KP") == 2.5
-    assert s.get("GOV_ALGO") == 1 and s.get("GOV_BP") == f32(0.04) and s.get("PID_GC_TI") == 4.0
+    assert s.get("GC_BT") == 2.5 and s.get("CTRL_MODE") == 2
+    assert s.get("GOV_ALGO") == 0 and s.get("GOV_BP") == 0.04 and s.get("GC_TDASH") == 5.0
 
 
 def test_write_failure_is_a_fault_and_recovers(tmp_path):
@@ -207,7 +240,7 @@ def test_write_failure_is_a_fault_and_recovers(tmp_path):
     s.path = ee
     assert not s.service(12.0)                    # retry is paced
     assert s.service(20.0) and not s.faults & FAULT_EEPROM_WRITE
-    assert ParamStore.boot(ee).get("GOV_BP") == f32(0.05)
+    assert ParamStore.boot(ee).get("GOV_BP") == 0.05
 
 
 @settings(max_examples=60, deadline=None)

@@ -72,7 +72,7 @@ def format_value(d, value) -> str:
     if d.ptype == "float32":
         for digits in range(6, 10):
             text = f"{value:.{digits}g}"
-            if f32(float(text)) == value:
+            if f32(float(text)) == f32(value):
                 return text
         return repr(value)
     return str(int(value))

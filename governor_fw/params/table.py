@@ -24,7 +24,7 @@ import struct
 __all__ = [
     "FLOAT", "INT", "ENUM", "ParamDef", "PARAMS", "INDEX", "COUNT",
     "TABLE_VERSION", "ADT_HEADS", "ADT_POWERS", "CAM_GATES", "CAM_HEADS",
-    "ALGORITHMS", "find", "f32", "CONSTRAINTS",
+    "ALGORITHMS", "CONTROL_MODES", "find", "f32", "canon", "CONSTRAINTS",
 ]
 
 FLOAT = "float32"
@@ -46,6 +46,22 @@ def f32(x: float) -> float:
     return _F32.unpack(_F32.pack(x))[0]
 
 
+def canon(x: float) -> float:
+    """The value a float parameter holds: the shortest decimal of float32(x), as a double.
+
+    A float parameter is float32 on the wire and in the EEPROM; the firmware
+    uses the decimal that float32 denotes (0.04 stays the double 0.04), so a
+    value survives PARAM_SET / PARAM_VALUE / EEPROM / .parm round trips
+    exactly and equals the same decimal written in Python.
+    """
+    v = f32(x)
+    for digits in range(6, 10):
+        t = float(f"{v:.{digits}g}")
+        if f32(t) == v:
+            return t
+    return v
+
+
 class ParamDef:
     """One parameter: name, type, default, limits, unit, description.
 
@@ -65,7 +81,7 @@ class ParamDef:
         self.name = name
         self.ptype = ptype
         if ptype == FLOAT:
-            self.default, self.min, self.max = f32(default), f32(lo), f32(hi)
+            self.default, self.min, self.max = canon(default), canon(lo), canon(hi)
         else:
             self.default, self.min, self.max = int(default), int(lo), int(hi)
             if not (-INT_LIMIT <= self.min <= self.max <= INT_LIMIT):
@@ -92,7 +108,7 @@ class ParamDef:
         if self.ptype == FLOAT:
             if abs(value) > _F32_MAX:
                 return None, f"{self.name}: {value:g} outside {self.min:g}..{self.max:g}"
-            v = f32(value)
+            v = canon(value)
         else:
             if value != math.floor(value):
                 return None, f"{self.name}: {value:g} is not an integer"
@@ -119,6 +135,7 @@ def _e(name, default, options: dict[int, str], description, field, **kw) -> Para
 
 ALGORITHMS = {0: "POSITIONAL", 1: "INCREMENTAL", 2: "PSEUDO_INCR", 3: "ANALOG_EQUIV"}
 OFF_ON = {0: "OFF", 1: "ON"}
+CONTROL_MODES = {1: "OPENING", 2: "POWER", 3: "FREQUENCY"}
 
 # adaptive gain table grid (head x power) and Kaplan cam grid (gate x head)
 ADT_HEADS = (0.8, 1.0, 1.2)
@@ -126,48 +143,49 @@ ADT_POWERS = (0.2, 0.6, 1.0)
 CAM_GATES = (0.0, 0.25, 0.5, 0.75, 1.0)
 CAM_HEADS = (0.8, 1.0, 1.2)
 
-_GC_KP, _GC_TI, _GC_TD = 1.5, 4.0, 0.3
+# grid-connected defaults b_t = 0.5, T_d = 5 s, T_n = 0 -> Kp = 2.0, Ki = 0.4 1/s, Kd = 0
+_GC_KP, _GC_KI, _GC_KD = 2.0, 0.4, 0.0
 
 
 def _adaptive() -> list[ParamDef]:
     out = [_e("ADT_ENABLE", 0, OFF_ON, "Adaptive gain table: grid-connected PID gains interpolated "
-              "(bilinear, clamped) over head x power; replaces PID_GC_* when ON", "adaptive_enable",
+              "(bilinear, clamped) over head x power; replaces the GC_* gain set when ON", "adaptive_enabled",
               group="Adaptive gain table")]
     for i, h in enumerate(ADT_HEADS):
         out.append(_f(f"ADT_HEAD_{i + 1}", h, 0.0, 2.0, "pu", f"Adaptive table head breakpoint {i + 1} "
-                      "(strictly increasing)", "adaptive_heads", index=(i,), group="Adaptive gain table"))
+                      "(strictly increasing)", "adaptive_table.heads", index=(i,), group="Adaptive gain table"))
     for j, p in enumerate(ADT_POWERS):
         out.append(_f(f"ADT_PWR_{j + 1}", p, 0.0, 1.5, "pu", f"Adaptive table power breakpoint {j + 1} "
-                      "(strictly increasing)", "adaptive_powers", index=(j,), group="Adaptive gain table"))
+                      "(strictly increasing)", "adaptive_table.powers", index=(j,), group="Adaptive gain table"))
     for key, default, lo, hi, unit, what in (
-            ("KP", _GC_KP, 0.0, 50.0, "", "proportional gain Kp"),
-            ("KI", _GC_KP / _GC_TI, 0.0, 50.0, "1/s", "integral gain Ki = Kp/T_I"),
-            ("KD", _GC_KP * _GC_TD, 0.0, 50.0, "s", "derivative gain Kd = Kp*T_D")):
+            ("KP", _GC_KP, 0.01, 50.0, "", "proportional gain Kp"),
+            ("KI", _GC_KI, 0.0, 50.0, "1/s", "integral gain Ki = Kp/T_I"),
+            ("KD", _GC_KD, 0.0, 50.0, "s", "derivative gain Kd = Kp*T_D")):
         for i in range(len(ADT_HEADS)):
             for j in range(len(ADT_POWERS)):
                 out.append(_f(f"ADT_{key}_H{i + 1}P{j + 1}", default, lo, hi, unit,
                               f"Adaptive table {what} at head point {i + 1}, power point {j + 1}",
-                              f"adaptive_{key.lower()}", index=(i, j), group="Adaptive gain table"))
+                              f"adaptive_table.{key.lower()}", index=(i, j), group="Adaptive gain table"))
     return out
 
 
 def _cam() -> list[ParamDef]:
     g = "Kaplan cam"
     out = [_e("CAM_ENABLE", 0, OFF_ON, "Kaplan cam: blade command = f(gate, head) when ON; "
-              "OFF (Francis unit): blade command held at 0", "cam_enable", group=g)]
+              "OFF (Francis unit): blade command held at 0", "cam", group=g)]
     for i, v in enumerate(CAM_GATES):
         out.append(_f(f"CAM_GATE_{i + 1}", v, 0.0, 1.0, "pu", f"Cam gate-stroke breakpoint {i + 1} "
-                      "(strictly increasing)", "cam_gates", index=(i,), group=g))
+                      "(strictly increasing)", "cam.gates", index=(i,), group=g))
     for j, v in enumerate(CAM_HEADS):
         out.append(_f(f"CAM_HEAD_{j + 1}", v, 0.0, 2.0, "pu", f"Cam head breakpoint {j + 1} "
-                      "(strictly increasing)", "cam_heads", index=(j,), group=g))
+                      "(strictly increasing)", "cam.heads", index=(j,), group=g))
     for i, gv in enumerate(CAM_GATES):
         for j, hv in enumerate(CAM_HEADS):
             # on-cam default: blade follows gate, a little more open at low head
             b = min(1.0, max(0.0, gv * (1.0 + 0.5 * (1.0 - hv))))
             out.append(_f(f"CAM_BL_G{i + 1}H{j + 1}", round(b, 4), 0.0, 1.0, "pu",
                           f"Cam blade stroke at gate point {i + 1}, head point {j + 1}",
-                          "cam_blade", index=(i, j), group=g))
+                          "cam.blade", index=(i, j), group=g))
     return out
 
 
@@ -198,92 +216,109 @@ def _scaling() -> list[ParamDef]:
 
 
 def _build() -> tuple[ParamDef, ...]:
-    ga, gn, gg, gd, gl, gs, gt, gm = ("Algorithm", "No-load gains", "Grid-connected gains", "Droop and dead bands",
-                                      "Limits", "Set points and synchronization", "Timeouts", "Telemetry")
+    ga, gn, gg, gd, gl, gst, gs, glr, gt, gm = (
+        "Algorithm", "No-load gains", "Grid-connected gains", "Droop and dead bands", "Limits",
+        "Start and stop", "Set points and synchronization", "Load rejection", "Timeouts and signal loss",
+        "Telemetry and storage")
     p: list[ParamDef] = [
-        _e("GOV_ALGO", 1, ALGORITHMS, "Regulation algorithm: positional Y0(k), incremental dY0(k) with "
+        _e("GOV_ALGO", 0, ALGORITHMS, "Regulation algorithm: positional Y0(k), incremental dY0(k) with "
            "accumulator, pseudo-incremental Y0(k)-Y(k), or analog-equivalent (b_t/T_d/T_n) structure",
            "algorithm", group=ga),
-        # -- PID forms (positional / incremental / pseudo-incremental) ----------
-        _f("PID_NL_KP", 2.0, 0.0, 50.0, "", "No-load (speed control, breaker open) proportional gain Kp",
-           "no_load_kp", group=gn),
-        _f("PID_NL_TI", 5.0, 0.05, 1000.0, "s", "No-load integral time T_I (KI = Kp T / (2 T_I))",
-           "no_load_ti", group=gn),
-        _f("PID_NL_TD", 0.5, 0.0, 20.0, "s", "No-load derivative time T_D (KD = Kp T_D / T)",
-           "no_load_td", group=gn),
-        # -- analog-equivalent form --------------------------------------------
-        _f("ANA_NL_BT", 0.4, 0.01, 2.0, "pu", "No-load temporary droop b_t (analog-equivalent form)",
+        _f("SERVO_T", 0.1, 0.001, 5.0, "s", "Analog-equivalent structure: T_AL = b_lambda T_y",
+           "servo_time", group=ga),
+        _e("CTRL_MODE", 1, CONTROL_MODES, "Grid control mode at breaker closing (the LCU may request "
+           "another)", "control_mode", group=ga),
+        # gains as a commissioning engineer sets them; every form derives Kp, T_I, T_D:
+        # Kp = (T_d+T_n)/(b_t T_d), T_I = T_d+T_n, T_D = T_n T_d/(T_d+T_n)
+        _f("NL_BT", 0.8, 0.01, 5.0, "pu", "No-load / load-rejection temporary droop b_t",
            "no_load_temporary_droop", group=gn),
-        _f("ANA_NL_TDASH", 5.0, 0.1, 60.0, "s", "No-load dashpot time T_d (analog-equivalent form)",
+        _f("NL_TDASH", 6.0, 0.1, 100.0, "s", "No-load / load-rejection dashpot time T_d",
            "no_load_dashpot_time", group=gn),
-        _f("ANA_NL_TN", 0.5, 0.0, 10.0, "s", "No-load derivative (acceleration) time T_n "
-           "(analog-equivalent form)", "no_load_derivative_time", group=gn),
-        _f("PID_GC_KP", _GC_KP, 0.0, 50.0, "", "Grid-connected proportional gain Kp",
-           "grid_kp", group=gg),
-        _f("PID_GC_TI", _GC_TI, 0.05, 1000.0, "s", "Grid-connected integral time T_I", "grid_ti", group=gg),
-        _f("PID_GC_TD", _GC_TD, 0.0, 20.0, "s", "Grid-connected derivative time T_D", "grid_td", group=gg),
-        _f("ANA_GC_BT", 0.6, 0.01, 2.0, "pu", "Grid-connected temporary droop b_t",
-           "grid_temporary_droop", group=gg),
-        _f("ANA_GC_TDASH", 4.0, 0.1, 60.0, "s", "Grid-connected dashpot time T_d", "grid_dashpot_time", group=gg),
-        _f("ANA_GC_TN", 0.0, 0.0, 10.0, "s", "Grid-connected derivative time T_n",
-           "grid_derivative_time", group=gg),
-        _f("ANA_SERVO_T", 0.1, 0.0, 5.0, "s", "Analog-equivalent structure: servo (main servomotor) time "
-           "constant T_y", "servo_time", group=ga),
-        # -- droop, dead bands ---------------------------------------------------
-        _f("GOV_BP", 0.04, 0.0, 0.2, "pu", "Permanent droop b_p on the stroke (opening control): "
+        _f("NL_TN", 1.0, 0.0, 20.0, "s", "No-load / load-rejection acceleration (derivative) time T_n",
+           "no_load_acceleration_time", group=gn),
+        _f("GC_BT", 0.5, 0.01, 5.0, "pu", "Grid-connected temporary droop b_t", "temporary_droop", group=gg),
+        _f("GC_TDASH", 5.0, 0.1, 100.0, "s", "Grid-connected dashpot time T_d", "dashpot_time", group=gg),
+        _f("GC_TN", 0.0, 0.0, 20.0, "s", "Grid-connected acceleration (derivative) time T_n (0: PI)",
+           "acceleration_time", group=gg),
+        # droop, dead bands
+        _f("GOV_BP", 0.04, 0.0, 0.5, "pu", "Permanent droop b_p on the stroke (opening / frequency control): "
            "e = [X0 - X] + b_p [Yc - Y]", "permanent_droop", group=gd),
-        _f("GOV_EP", 0.04, 0.0, 0.2, "pu", "Power droop e_p (power control): e = [X0 - X] + e_p [Pc - P]",
+        _f("GOV_EP", 0.04, 0.0, 0.5, "pu", "Power droop e_p (power control): e = [X0 - X] + e_p [Pc - P]",
            "power_droop", group=gd),
-        _f("FDB_WIDTH", 0.0002, 0.0, 0.02, "pu", "Frequency measurement dead band: |X - X0| <= width "
+        _f("FDB_WIDTH", 0.0, 0.0, 0.1, "pu", "Frequency measurement dead band: |X - X0| <= width "
            "reads as X0", "frequency_dead_band", group=gd),
-        _f("ADB_WIDTH", 0.0, 0.0, 0.02, "pu", "Artificial dead band on the frequency error in grid "
+        _f("ADB_WIDTH", 0.0, 0.0, 0.1, "pu", "Artificial dead band on the frequency error in grid "
            "operation (e' = e -/+ width outside the band)", "artificial_dead_band", group=gd),
-        # -- limits -------------------------------------------------------------
-        _f("OPEN_LIMIT", 1.0, 0.0, 1.0, "pu", "Opening limit: upper bound on the gate command",
-           "opening_limit", group=gl),
-        _f("OPEN_LIM_RATE", 0.05, 0.001, 10.0, "pu/s", "Rate at which the opening limit follows a new value",
-           "opening_limit_rate", group=gl),
-        _f("START_OPEN", 0.25, 0.0, 1.0, "pu", "Start opening: gate command during start-up acceleration",
-           "start_opening", group=gl),
+        # limits
         _f("GATE_MIN", 0.0, 0.0, 1.0, "pu", "Gate command lower limit", "gate_min", group=gl),
         _f("GATE_MAX", 1.0, 0.0, 1.0, "pu", "Gate command upper limit", "gate_max", group=gl),
-        _f("GATE_T_OPEN", 20.0, 0.5, 300.0, "s", "Gate opening time (full stroke): opening rate limit "
-           "1/T pu/s", "gate_opening_time", group=gl),
-        _f("GATE_T_CLOSE", 10.0, 0.5, 300.0, "s", "Gate closing time (full stroke): closing rate limit "
-           "1/T pu/s", "gate_closing_time", group=gl),
-        _f("BLADE_T_OPEN", 30.0, 0.5, 300.0, "s", "Runner-blade opening time (full stroke)",
-           "blade_opening_time", group=gl),
-        _f("BLADE_T_CLOSE", 30.0, 0.5, 300.0, "s", "Runner-blade closing time (full stroke)",
-           "blade_closing_time", group=gl),
-        _f("OVSPD_TRIP", 1.15, 1.02, 1.6, "pu", "Overspeed trip: emergency shutdown above this speed",
+        _f("GATE_RATE_MAX", 0.2, 0.001, 10.0, "pu/s", "Gate command slew limit, opening and closing "
+           "(full-stroke time = 1/rate)", "gate_rate_max", group=gl),
+        _f("OPEN_LIMIT", 1.0, 0.0, 1.0, "pu", "Opening limit in grid operation", "opening_limit", group=gl),
+        _f("NL_OPEN_LIMIT", 0.35, 0.0, 1.0, "pu", "Opening limit at no load and in load rejection",
+           "no_load_opening_limit", group=gl),
+        _f("OPEN_LIM_RATE", 0.1, 0.001, 10.0, "pu/s", "Rate at which the opening limit follows a new value",
+           "opening_limit_rate", group=gl),
+        _f("FOLLOW_BAND", 0.05, 0.001, 1.0, "pu", "Servomotor follow band: take over from the measured "
+           "stroke when it differs more from the command", "follow_band", group=gl),
+        _f("NL_GATE", 0.12, 0.0, 1.0, "pu", "No-load gate opening (gate line: Yc = NL_GATE + Pc "
+           "(FL_GATE - NL_GATE))", "no_load_gate", group=gl),
+        _f("FL_GATE", 0.95, 0.0, 1.0, "pu", "Full-load gate opening (gate line)", "full_load_gate", group=gl),
+        _f("OVSPD_TRIP", 1.45, 1.01, 2.0, "pu", "Electrical overspeed: emergency stop above this speed",
            "overspeed_trip", group=gl),
-        _f("SPD_RLY_HI", 0.95, 0.5, 1.0, "pu", "Speed relay n > 95 %: threshold", "speed_relay_high", group=gl),
-        _f("SPD_RLY_LO", 0.05, 0.0, 0.5, "pu", "Speed relay n < 5 %: threshold", "speed_relay_low", group=gl),
-        # -- set points, tracking, sync ----------------------------------------
-        _f("PSP_RAMP", 0.01, 0.0001, 1.0, "pu/s", "Power set point ramp rate Pc", "power_setpoint_rate", group=gs),
-        _f("FSP_RAMP", 0.002, 0.0001, 1.0, "pu/s", "Frequency set point ramp rate X0", "freq_setpoint_rate",
-           group=gs),
+        _f("SPD_RLY_HI", 0.95, 0.0, 1.5, "pu", "Speed relay n > 95 % threshold", "speed_relay_high", group=gl),
+        _f("SPD_RLY_LO", 0.05, 0.0, 1.5, "pu", "Speed relay n < 5 % threshold", "speed_relay_low", group=gl),
+        # start / stop
+        _f("START_OPEN", 0.25, 0.0, 1.0, "pu", "Start opening: gate limit during start-up acceleration",
+           "start_opening", group=gst),
+        _f("START_RATE", 0.05, 0.001, 10.0, "pu/s", "Gate opening rate while starting",
+           "start_opening_rate", group=gst),
+        _f("START_REL_SPD", 0.9, 0.0, 1.5, "pu", "Speed at which the start sequence hands over to the "
+           "regulator (no load)", "start_release_speed", group=gst),
+        _f("START_TIMEOUT", 120.0, 1.0, 3600.0, "s", "Start failure when the release speed is not reached "
+           "in this time", "start_timeout", group=gst),
+        _f("STOP_RATE", 0.05, 0.001, 10.0, "pu/s", "Controlled closing rate of a normal stop",
+           "normal_stop_rate", group=gst),
+        _f("STOPPED_SPD", 0.05, 0.0, 1.5, "pu", "Speed below which the unit counts as stopped",
+           "stopped_speed", group=gst),
+        # set points, tracking, sync
+        _f("FSP_DEFAULT", 1.0, 0.8, 1.2, "pu", "Frequency set point X0 until the LCU sends one",
+           "freq_setpoint_default", group=gs),
+        _f("FSP_RAMP", 0.01, 0.0001, 10.0, "pu/s", "Frequency set point X0 ramp (tracking / LCU changes)",
+           "freq_setpoint_rate", group=gs),
+        _f("PSP_RAMP", 0.02, 0.0001, 10.0, "pu/s", "Power set point Pc ramp", "power_setpoint_rate", group=gs),
         _e("FTRK_ENABLE", 1, OFF_ON, "Frequency tracking at no load: X0 follows the grid frequency for "
-           "synchronization", "freq_tracking", group=gs),
-        _f("SYNC_WINDOW", 0.002, 0.0001, 0.02, "pu", "Synchronization window: sync permit when "
+           "synchronization", "frequency_tracking", group=gs),
+        _f("FTRK_RANGE", 0.05, 0.0, 0.1, "pu", "Grid frequency accepted for tracking: |f_grid - 1| <= range",
+           "tracking_range", group=gs),
+        _f("SYNC_WINDOW", 0.002, 0.0, 0.1, "pu", "Synchronization window: sync permit when "
            "|n - f_grid| <= window", "sync_window", group=gs),
-        # -- timeouts (kernel / hal) --------------------------------------------
+        # load rejection
+        _f("LR_POWER", 0.05, 0.0, 1.5, "pu", "Load rejection detected when the breaker opens above this power",
+           "load_rejection_power", group=glr),
+        _f("LR_GATE", 0.2, 0.0, 1.0, "pu", "... or above this gate opening", "load_rejection_gate", group=glr),
+        _f("LR_BAND", 0.01, 0.0001, 0.5, "pu", "Speed band around X0 that ends the load rejection",
+           "load_rejection_band", group=glr),
+        _f("LR_SETTLE_S", 2.0, 0.0, 600.0, "s", "Time inside the band before returning to no load",
+           "load_rejection_settle_time", group=glr),
+        # timeouts (law / kernel)
+        _f("SIG_LOSS_S", 0.1, 0.001, 10.0, "s", "Analog input: hold the last good value this long, then "
+           "the signal is lost", "signal_loss_time", group=gt),
         _f("IN_WINDOW_MS", 10.0, 0.1, 1000.0, "ms", "Input window: wall time the control task waits for "
            "the input frames of tick k after SYNC (realtime mode)", "input_window_ms", target="kernel", group=gt),
-        _i("IN_MISS_MAX", 3, 1, 1000, "ticks", "Consecutive incomplete input sets before an input fault",
-           "input_miss_max", target="kernel", group=gt),
         _f("PEER_HB_MS", 1500.0, 50.0, 60000.0, "ms", "I/O node heartbeat timeout", "peer_heartbeat_ms",
            target="kernel", group=gt),
-        # -- telemetry (MAVLink link) -------------------------------------------
+        # telemetry (MAVLink link) and the store
         _f("TLM_RATE_HZ", 10.0, 0.0, 50.0, "Hz", "Telemetry rate (NAMED_VALUE_FLOAT / DEBUG_FLOAT_ARRAY); "
            "0 = off", "rate_hz", target="link", group=gm),
         _e("TLM_FORMAT", 2, {0: "NAMED_VALUE", 1: "DEBUG_ARRAY", 2: "BOTH"}, "Telemetry messages: "
            "NAMED_VALUE_FLOAT per signal, one DEBUG_FLOAT_ARRAY, or both", "format", target="link", group=gm),
-        _i("MAV_SYSID", 1, 1, 255, "", "MAVLink system id of the governor", "sysid", target="link", group=gm),
+        _i("MAV_SYSID", 1, 1, 255, "", "MAVLink system id of the governor (applies at the next boot)",
+           "sysid", target="link", group=gm),
         _i("MAV_GCS_SYSID", 255, 0, 255, "", "Ground station system id accepted for PARAM_SET / "
            "COMMAND_LONG (0 = any)", "gcs_sysid", target="link", group=gm),
         _f("PARAM_SAVE_S", 1.0, 0.0, 60.0, "s", "EEPROM write debounce: save when no parameter changed "
-           "for this long", "save_debounce", target="params", group=gm),
+           "for this long (firmware time)", "save_debounce", target="params", group=gm),
     ]
     p += _scaling()
     p += _adaptive()
@@ -320,7 +355,9 @@ CONSTRAINTS: tuple[tuple[tuple[str, ...], object, str], ...] = (
     (("AI_HEAD_4MA", "AI_HEAD_20MA"), lambda v: v["AI_HEAD_4MA"] != v["AI_HEAD_20MA"], "AI_HEAD span is zero"),
     (("AO_GATE_4MA", "AO_GATE_20MA"), lambda v: v["AO_GATE_4MA"] != v["AO_GATE_20MA"], "AO_GATE span is zero"),
     (("AO_BLADE_4MA", "AO_BLADE_20MA"), lambda v: v["AO_BLADE_4MA"] != v["AO_BLADE_20MA"], "AO_BLADE span is zero"),
-    (("SPD_RLY_LO", "SPD_RLY_HI"), lambda v: v["SPD_RLY_LO"] < v["SPD_RLY_HI"], "SPD_RLY_LO must be < SPD_RLY_HI"),
+    (("NL_GATE", "FL_GATE"), lambda v: v["NL_GATE"] < v["FL_GATE"], "NL_GATE must be < FL_GATE"),
+    (("STOPPED_SPD", "START_REL_SPD"), lambda v: v["STOPPED_SPD"] < v["START_REL_SPD"],
+     "STOPPED_SPD must be < START_REL_SPD"),
 ) + tuple(
     (names, _increasing(names), f"{names[0][:-2]}_* breakpoints must be strictly increasing")
     for names in (tuple(f"ADT_HEAD_{i + 1}" for i in range(len(ADT_HEADS))),
