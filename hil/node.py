@@ -1,0 +1,1003 @@
+"""The plant process (`hil-plant node`): the hydro unit and its remote I/O boards on the bus.
+
+    hil-plant node --plant configs/plants/X.toml --bus SPEC [--scenario S.toml]
+                   [--mode lockstep|realtime] [--period T] [--trace plant_trace.csv]
+                   [--log bus_plant.blf] [--stats stats.json]
+                   [--silent-firmware hold|close] [--silent-timeout S]
+                   [--lockstep-wait S] [--exit-after S] [--free-run-speedup X]
+                   [--transport-delay TICKS] [--seed N] [--pulse S]
+
+The node is CANopen node 2, a SYNC consumer. Per control period T:
+
+1. ``SYNC(k)`` arrives. The node finishes tick k-1 (outputs of k-1 if they
+   came, else it holds the last ones and counts the miss; zero-order hold
+   through an optional transport delay of ``--transport-delay`` ticks),
+   integrates the plant from (k-1)T to kT, writes the trace row of k-1,
+   applies the scenario's plant-side events of tick k, runs the
+   synchronizer, samples the transducers at kT, applies injected faults and
+   sends TPDO1..4 tagged k mod 65536.
+2. ``RPDO1/2`` (tagged k) are stored for the next SYNC; a tag that is not
+   the current tick is stale (counted, never used), a second copy is a
+   duplicate (counted, first kept), a frame that does not decode is
+   malformed (counted).
+
+Frames are encoded and decoded with cantools straight from
+``configs/governor.dbc`` (``--dbc``); nothing is shared with the firmware's
+hand-written codec, so every run cross-checks it. Counts come from the plant
+file: ``[io.<channel>].range`` is the per-unit value at 4 mA and at 20 mA,
+the DBC scale turns mA into A/D counts (saturated at the converter's ends);
+frequency captures count ``[io].counter_clock_hz`` over one period of the
+unit's pulse train (``pulses_per_revolution`` at ``unit.rated_speed_rpm``) or
+of the grid PT (``pulses_per_cycle`` at ``grid.rated_frequency_hz``); 0 when
+no zero crossing comes within the capture window (``CAPTURE_WINDOW`` s).
+
+Scenario actions (docs/DESIGN.md) at the first tick with k*T >= t:
+``start``, ``stop``, ``estop``, ``estop_reset`` pulse their LCU DI bit
+(StartRequest, StopRequest, EstopRequest, EstopReset) for ``--pulse`` s; ``breaker_close`` arms the synchronizer, which closes
+the breaker once |speed - grid_freq| <= ``SYNC_WINDOW`` pu for
+``SYNC_DWELL`` s; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
+``ramp`` pu/s), ``power_setpoint``, ``freq_setpoint``, ``control_mode``;
+``fault`` on ``gate``/``blade``/``power``/``head``/``unit_freq``/``grid_freq``:
+
+=============  =========================================================
+ok             healthy again
+off            transducer unpowered: 0 mA (capture: 0 counts)
+open_circuit   loop broken: ``value`` mA (default 0.0; capture: 0 counts)
+stuck          frozen at the reading of the fault's first tick
+garbage        uniform random converter counts over the full range (seeded)
+bias           reading + ``value`` pu
+noise          reading + N(0, ``value``) pu (seeded)
+drop           the frame carrying the signal is not sent (``value`` =
+               probability per tick, default 1)
+delay          the reading is ``value`` ticks old
+=============  =========================================================
+
+and on ``input_frames``: ``off`` (no TPDO at all), ``drop`` (all TPDOs of a
+tick dropped with probability ``value``, default 1), ``delay`` (``value``
+ticks: the TPDOs sent are those of tick k - value, tags included, i.e.
+stale), ``stuck`` (the TPDOs of the fault's first tick, repeated), ``garbage``
+(random payload bytes and length), ``ok``.
+
+Emergency shutdown (DO from the firmware) drives the guide vanes closed
+through the emergency solenoid whatever the D/A command says, and trips the
+generator breaker (unit protection).
+
+Silent firmware: when no output frame came for ``--silent-timeout`` s of
+plant time, the node applies its own safe reaction ``--silent-firmware``:
+``hold`` (servo valve centred: the guide vanes stay where they are) or
+``close`` (guide vanes closed). In lockstep the plant time only advances
+with SYNC; when no SYNC comes for ``--lockstep-wait`` wall seconds the
+firmware is declared gone and the plant free-runs under the safe reaction at
+``--free-run-speedup`` x wall time (0 = as fast as possible); in realtime the
+plant keeps running on the wall clock from the last SYNC. The node exits
+with status 3 after ``--exit-after`` wall seconds without SYNC (default 10 s
+in lockstep, never in realtime). After the scenario's last tick, or when the
+firmware's heartbeat says "stopped", silence is the normal end of the run
+(exit 0, no safe reaction). SIGTERM/SIGINT: flush the trace and the log,
+exit 0. A one-line JSON summary of the counters goes to stderr at exit (and
+to ``--stats``).
+
+Trace (``--trace``, CSV, one row per tick, plant truth, per-unit): see
+``TRACE_COLUMNS``.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import csv
+import json
+import math
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+
+from hil import netns
+from hil.scenario import FAULT_KINDS, FAULT_SIGNALS, ScenarioError, load_scenario
+
+NODE_ID = 2
+FW_NODE_ID = 1
+SYNC_NAME = "SYNC"
+TPDO_NAMES = ("IO_TPDO1_Analog", "IO_TPDO2_UnitFreqHead", "IO_TPDO3_GridFreqDI", "IO_TPDO4_LcuSetpoints")
+RPDO_NAMES = ("FW_RPDO1_Actuators", "FW_RPDO2_DigitalOut")
+FW_HEARTBEAT_NAME = "FW_Heartbeat"
+IO_HEARTBEAT_NAME = "IO_Heartbeat"
+NMT_BOOT, NMT_STOPPED, NMT_OPERATIONAL, NMT_PREOP = 0, 4, 5, 127
+
+# Which signal rides in which TPDO (index into TPDO_NAMES), and its DBC signal name.
+ANALOG_SIGNALS = {"gate": (0, "GateStroke"), "blade": (0, "BladeStroke"),
+                  "power": (0, "ActivePower"), "head": (1, "Head")}
+CAPTURE_SIGNALS = {"unit_freq": (1, "UnitFreqCount"), "grid_freq": (2, "GridFreqCount")}
+CONTROL_MODE_CODES = {"opening": 1, "power": 2, "frequency": 3}
+
+CAPTURE_WINDOW = 0.5   # s: no zero crossing within this window -> 0 counts
+SYNC_WINDOW = 0.004    # pu: synchronizer slip window |n - f_grid| (0.2 Hz at 50 Hz)
+SYNC_DWELL = 0.1       # s: inside the window this long before the breaker closes
+HEARTBEAT_PERIOD = 0.1 # s (DBC GenMsgCycleTime of IO_Heartbeat)
+FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
+FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
+MAX_CATCH_UP = 100_000   # ticks: a larger forward jump of SYNC is a restart
+
+EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 1, 3, 4
+
+TRACE_COLUMNS = (
+    "k", "t",                          # tick, plant time (s) of the sample
+    "speed", "gate", "blade", "power", "head", "flow", "load", "breaker", "grid_freq",
+    "gate_cmd_rx", "blade_cmd_rx",     # pu, decoded from RPDO1 of tick k ('' if none came)
+    "gate_cmd", "blade_cmd",           # pu, applied over [kT, (k+1)T] (hold / delay / safe)
+    "do_emergency_shutdown", "do_speed_relay_95", "do_speed_relay_5",
+    "do_governor_fault", "do_ready", "do_sync_permit", "fw_mode", "fw_fault_mask",
+    "outputs",                         # ok | missing | safe_hold | safe_close | free_run
+    "di_start", "di_stop", "di_estop", "di_estop_reset", "control_mode_request", "power_setpoint", "freq_setpoint",
+    "events",                          # scenario events applied at tick k (';'-separated)
+    "node_events",                     # what the node itself did at tick k
+)
+
+
+class NodeConfigError(ValueError):
+    """A node option, plant file or DBC that cannot be used."""
+
+
+# ---------------------------------------------------------------------------
+# I/O boards: per-unit readings -> converter counts (and back for commands)
+# ---------------------------------------------------------------------------
+class IoBoards:
+    """Conversion between per-unit values and the DBC's physical units (mA, counts)."""
+
+    def __init__(self, plant_cfg, db, period: float) -> None:
+        sec = plant_cfg.sections
+        self.spans: dict[str, tuple[float, float]] = {}
+        for name in ANALOG_SIGNALS:
+            ch = sec.get(f"io.{name}")
+            if ch is not None:
+                lo, hi = ch["range"]
+                self.spans[name] = (float(lo), float(hi))
+        if "blade" not in self.spans:
+            self.spans["blade"] = (0.0, 1.0)   # no blade transducer: the channel reads 4 mA
+            self.has_blade = False
+        else:
+            self.has_blade = True
+        io = sec["io"]
+        self.clock_hz = float(io["counter_clock_hz"])
+        rpm = float(sec["unit"]["rated_speed_rpm"])
+        self.unit_pulse_hz = rpm / 60.0 * int(sec["io.unit_freq"]["pulses_per_revolution"])
+        self.grid_pulse_hz = float(sec["grid"]["rated_frequency_hz"]) * int(sec["io.grid_freq"]["pulses_per_cycle"])
+        tp1 = db.get_message_by_name(TPDO_NAMES[0])
+        sig = tp1.get_signal_by_name("GateStroke")
+        self.ma_min = float(sig.minimum if sig.minimum is not None else 0.0)
+        self.ma_max = float(sig.maximum if sig.maximum is not None else 24.0)
+        self.ma_per_count = float(sig.scale)
+        self.adc_max_counts = (1 << sig.length) - 1
+        cap = db.get_message_by_name(TPDO_NAMES[1]).get_signal_by_name("UnitFreqCount")
+        self.capture_max = (1 << cap.length) - 1
+        self.period = period
+        # D/A command spans: the same 4-20 mA convention, stroke 0..1 (DBC comment).
+        self.cmd_span = (0.0, 1.0)
+
+    def to_ma(self, name: str, pu: float) -> float:
+        lo, hi = self.spans[name]
+        ma = 4.0 + 16.0 * (pu - lo) / (hi - lo)
+        return self._clamp_ma(ma)
+
+    def _clamp_ma(self, ma: float) -> float:
+        if not math.isfinite(ma):
+            return self.ma_max
+        return self.ma_min if ma < self.ma_min else (self.ma_max if ma > self.ma_max else ma)
+
+    def capture(self, pu: float, pulse_hz: float) -> int:
+        f = pu * pulse_hz
+        if not math.isfinite(f) or f * CAPTURE_WINDOW < 1.0:
+            return 0
+        counts = int(round(self.clock_hz / f))
+        return counts if counts <= self.capture_max else 0
+
+    def cmd_to_pu(self, ma: float) -> float:
+        """D/A command mA -> stroke command pu (4 mA = 0, 20 mA = 1; below 4 mA: 0)."""
+        lo, hi = self.cmd_span
+        pu = lo + (hi - lo) * (ma - 4.0) / 16.0
+        return lo if pu < lo else (hi if pu > hi else pu)
+
+
+# ---------------------------------------------------------------------------
+# Fault injection
+# ---------------------------------------------------------------------------
+class SignalFault:
+    __slots__ = ("kind", "value", "frozen", "onset")
+
+    def __init__(self) -> None:
+        self.kind = "ok"
+        self.value = None
+        self.frozen = None
+        self.onset = True
+
+
+class FaultInjector:
+    """Fault state per signal; the history needed by `delay` is preallocated."""
+
+    def __init__(self, rng: np.random.Generator, max_delay: int) -> None:
+        self.rng = rng
+        self.faults = {name: SignalFault() for name in FAULT_SIGNALS}
+        self.history = {name: collections.deque(maxlen=max_delay + 1)
+                        for name in FAULT_SIGNALS if name != "input_frames"}
+        self.frame_history: collections.deque = collections.deque(maxlen=max_delay + 1)
+
+    def set(self, signal_name: str, kind: str, value) -> None:
+        f = self.faults[signal_name]
+        f.kind = kind
+        f.value = value
+        f.frozen = None
+        f.onset = True
+
+    def record(self, name: str, pu: float) -> None:
+        self.history[name].append(pu)
+
+    def pu_value(self, name: str, pu: float) -> float:
+        """Faults acting on the per-unit reading (before conversion)."""
+        f = self.faults[name]
+        kind = f.kind
+        if kind == "ok":
+            return pu
+        if kind == "stuck":
+            if f.frozen is None:
+                f.frozen = pu
+            return f.frozen
+        if kind == "bias":
+            return pu + f.value
+        if kind == "noise":
+            return pu + float(self.rng.normal(0.0, f.value)) if f.value > 0 else pu
+        if kind == "delay":
+            hist = self.history[name]
+            d = int(f.value)
+            return hist[-1 - d] if len(hist) > d else hist[0]
+        return pu
+
+    def drops(self, name: str) -> bool:
+        f = self.faults[name]
+        if f.kind != "drop":
+            return False
+        p = 1.0 if f.value is None else f.value
+        return p >= 1.0 or float(self.rng.random()) < p
+
+
+# ---------------------------------------------------------------------------
+# The node
+# ---------------------------------------------------------------------------
+class Counters:
+    NAMES = ("sync_received", "sync_duplicate", "sync_missed", "sync_restart", "ticks",
+             "rpdo1_missing", "rpdo2_missing", "outputs_stale", "outputs_duplicate",
+             "malformed", "unknown_frames", "foreign_frames", "error_frames", "bus_errors",
+             "tpdo_sent", "tpdo_dropped", "tpdo_garbage", "send_errors", "heartbeats_sent",
+             "safe_reactions", "free_run_ticks", "events_applied", "breaker_closed_by_sync",
+             "firmware_heartbeats")
+
+    def __init__(self) -> None:
+        for n in self.NAMES:
+            setattr(self, n, 0)
+
+    def as_dict(self) -> dict:
+        return {n: getattr(self, n) for n in self.NAMES}
+
+
+class PlantNode:
+    """The node's state machine. Every entry point runs under `self.lock`."""
+
+    def __init__(self, args, plant, plant_cfg, db, scenario, bus, log_writer, trace_file) -> None:
+        self.args = args
+        self.plant = plant
+        self.db = db
+        self.bus = bus
+        self.log = log_writer
+        self.period = args.period
+        self.lock = threading.RLock()
+        self.counters = Counters()
+        self.io = IoBoards(plant_cfg, db, self.period)
+        self.rng = np.random.default_rng(args.seed)
+
+        self.m_sync = db.get_message_by_name(SYNC_NAME)
+        self.m_tpdo = [db.get_message_by_name(n) for n in TPDO_NAMES]
+        self.m_rpdo = [db.get_message_by_name(n) for n in RPDO_NAMES]
+        self.m_fw_hb = db.get_message_by_name(FW_HEARTBEAT_NAME)
+        self.m_io_hb = db.get_message_by_name(IO_HEARTBEAT_NAME)
+        self.own_ids = {m.frame_id for m in self.m_tpdo} | {self.m_io_hb.frame_id}
+        self.rx_dispatch = {self.m_sync.frame_id: self._rx_sync,
+                            self.m_rpdo[0].frame_id: self._rx_rpdo1,
+                            self.m_rpdo[1].frame_id: self._rx_rpdo2,
+                            self.m_fw_hb.frame_id: self._rx_fw_heartbeat}
+
+        self.events = list(scenario.plant_events()) if scenario is not None else []
+        self.next_event = 0
+        self.end_tick = scenario.ticks if scenario is not None else None
+        max_delay = max([int(e.value) for e in self.events
+                         if e.action == "fault" and e.fields.get("kind") == "delay"] + [0])
+        self.faults = FaultInjector(self.rng, max_delay)
+        self.delay_line: collections.deque = collections.deque(maxlen=args.transport_delay + 1)
+
+        # Plant and LCU state.
+        self.state = plant.reset(args.initial)
+        self.load = float(getattr(self.state, "load", 0.0))
+        self.grid_freq = float(getattr(self.state, "grid_freq", 1.0))
+        self.grid_target = self.grid_freq
+        self.grid_ramp = 0.0
+        self.breaker = bool(getattr(self.state, "breaker", False))
+        self.sync_armed = False
+        self.sync_in_window = 0
+        self.field_breaker = False
+        self.start_until = -1
+        self.stop_until = -1
+        self.estop_until = -1
+        self.estop_reset_until = -1
+        self.control_mode = 0
+        self.power_setpoint = 0.0
+        self.freq_setpoint = 1.0
+
+        # Outputs received.
+        self.k: int | None = None           # current tick (sampled, outputs pending)
+        self.rx1 = None                    # decoded RPDO1 for tick k
+        self.rx2 = None
+        self.gate_cmd = float(self.state.gate)    # last received (held)
+        self.blade_cmd = float(self.state.blade)
+        for _ in range(args.transport_delay):     # what is in the pipe at start: hold
+            self.delay_line.append((self.gate_cmd, self.blade_cmd))
+        self.do = {"EmergencyShutdown": 0, "SpeedRelay95": 0, "SpeedRelay5": 0, "GovernorFault": 0,
+                   "Ready": 0, "SyncPermit": 0, "GovernorMode": 0, "FaultMask": 0}
+        self.ticks_without_outputs = 0
+        self.safe = None                   # None | "hold" | "close"
+        self.safe_gate = 0.0
+        self.blade_hold = 0.0
+        self.free_running = False
+        self.hb_every = max(1, int(round(HEARTBEAT_PERIOD / self.period)))
+        self.tick_events: list[str] = []
+        self.node_events: list[str] = []
+        self.last_sync_wall = None
+        self.start_wall = time.monotonic()
+        self.fw_stopped = False
+        self.fw_seen = False
+        self.fatal: str | None = None
+
+        self.trace = None
+        if trace_file is not None:
+            self.trace = csv.writer(trace_file, lineterminator="\n")
+            self.trace.writerow(TRACE_COLUMNS)
+
+    # -- transmit ----------------------------------------------------------
+    def _send(self, msg: can.Message) -> None:
+        try:
+            self.bus.send(msg)
+        except (can.CanError, OSError):
+            self.counters.send_errors += 1
+            return
+        if self.log is not None:
+            msg.timestamp = time.time()
+            self.log.on_message_received(msg)
+
+    def _frame(self, m, data: bytes) -> can.Message:
+        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
+                           is_rx=False, channel="io_node")
+
+    def send_heartbeat(self, state: int) -> None:
+        self._send(self._frame(self.m_io_hb, self.m_io_hb.encode({"NmtState": state})))
+        self.counters.heartbeats_sent += 1
+
+    # -- receive (Notifier thread: the node's CAN receive interrupt) -------
+    def on_message(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            self.counters.error_frames += 1
+            self._log_rx(msg)
+            return
+        fid = msg.arbitration_id
+        if fid in self.own_ids:
+            return   # udp_multicast echoes our own frames back
+        handler = self.rx_dispatch.get(fid)
+        self._log_rx(msg)
+        if handler is None or msg.is_extended_id or msg.is_remote_frame:
+            self.counters.unknown_frames += 1
+            return
+        with self.lock:
+            if self.fatal is None:
+                handler(msg)
+
+    def _log_rx(self, msg: can.Message) -> None:
+        if self.log is not None:
+            self.log.on_message_received(msg)
+
+    def _decode(self, m, msg: can.Message):
+        if len(msg.data) != m.length:
+            self.counters.malformed += 1
+            return None
+        try:
+            return m.decode(bytes(msg.data), decode_choices=False)
+        except Exception:  # cantools raises several types on bad payloads
+            self.counters.malformed += 1
+            return None
+
+    def _rx_fw_heartbeat(self, msg) -> None:
+        d = self._decode(self.m_fw_hb, msg)
+        if d is None:
+            return
+        self.counters.firmware_heartbeats += 1
+        self.fw_seen = True
+        if d["NmtState"] == NMT_STOPPED:
+            self.fw_stopped = True
+
+    def _rx_rpdo(self, msg, index: int):
+        d = self._decode(self.m_rpdo[index], msg)
+        if d is None:
+            return None
+        if self.k is None or d["Tick"] != (self.k & 0xFFFF):
+            self.counters.outputs_stale += 1
+            return None
+        return d
+
+    def _rx_rpdo1(self, msg) -> None:
+        d = self._rx_rpdo(msg, 0)
+        if d is not None:
+            if self.rx1 is not None:
+                self.counters.outputs_duplicate += 1
+            else:
+                self.rx1 = d
+
+    def _rx_rpdo2(self, msg) -> None:
+        d = self._rx_rpdo(msg, 1)
+        if d is not None:
+            if self.rx2 is not None:
+                self.counters.outputs_duplicate += 1
+            else:
+                self.rx2 = d
+
+    def _rx_sync(self, msg) -> None:
+        d = self._decode(self.m_sync, msg)
+        if d is None:
+            return
+        k = int(d["SyncTick"])
+        self.last_sync_wall = time.monotonic()
+        self.fw_seen = True
+        c = self.counters
+        c.sync_received += 1
+        if self.free_running:
+            self.free_running = False
+            self.node_events.append("firmware_back")
+        if self.k is None:
+            self._begin(k)
+        elif k == self.k + 1:
+            self._advance()
+        elif self.k + 1 < k <= self.k + MAX_CATCH_UP:
+            c.sync_missed += k - self.k - 1
+            while self.k < k:
+                self._advance()
+        elif k == self.k:
+            c.sync_duplicate += 1
+            return
+        else:
+            # The firmware restarted (or jumped): keep the plant, follow the new count.
+            c.sync_restart += 1
+            self._finish_tick()
+            self.node_events.append(f"sync_restart:{self.k}->{k}")
+            self.k = k
+            self._tick_start()
+        self._sample_and_send()
+        if self.k % self.hb_every == 0:
+            self.send_heartbeat(NMT_OPERATIONAL)
+
+    # -- the cycle ---------------------------------------------------------
+    def _begin(self, k: int) -> None:
+        self.k = k
+        self.t = float(getattr(self.state, "t", 0.0))
+        self._tick_start()
+
+    def _advance(self) -> None:
+        """Finish tick k (commands, trace row), integrate to (k+1)T, start tick k+1."""
+        gate_cmd, blade_cmd = self._finish_tick()
+        esd = self.do["EmergencyShutdown"] and not self.free_running
+        if esd:
+            gate_cmd = 0.0
+        inputs = {"gate_cmd": gate_cmd, "blade_cmd": blade_cmd, "load": self.load,
+                  "breaker": self.breaker, "grid_freq": self.grid_freq}
+        try:
+            self.state = self.plant.step(self.period, inputs)
+        except ArithmeticError as exc:   # PlantDomainError: the model cannot go on
+            self.fatal = f"tick {self.k}: {exc}"
+            raise
+        self.t += self.period
+        self.k += 1
+        self.counters.ticks += 1
+        if self.grid_ramp > 0.0 and self.grid_freq != self.grid_target:
+            step = self.grid_ramp * self.period
+            if abs(self.grid_target - self.grid_freq) <= step:
+                self.grid_freq = self.grid_target
+            else:
+                self.grid_freq += step if self.grid_target > self.grid_freq else -step
+        self._tick_start()
+
+    def _tick_start(self) -> None:
+        """At t = kT: scenario events, synchronizer, field breaker, protection."""
+        k = self.k
+        while self.next_event < len(self.events) and self.events[self.next_event].tick <= k:
+            self._apply_event(self.events[self.next_event])
+            self.next_event += 1
+        speed = float(self.state.speed)
+        if self.do["EmergencyShutdown"] and self.breaker and not self.free_running:
+            self.breaker = False
+            self.sync_armed = False
+            self.node_events.append("breaker_tripped_by_esd")
+        if self.sync_armed and not self.breaker:
+            if abs(speed - self.grid_freq) <= SYNC_WINDOW:
+                self.sync_in_window += 1
+                if self.sync_in_window * self.period >= SYNC_DWELL - 1e-9:
+                    self.breaker = True
+                    self.sync_armed = False
+                    self.counters.breaker_closed_by_sync += 1
+                    self.node_events.append("breaker_closed_by_synchronizer")
+            else:
+                self.sync_in_window = 0
+        esd = self.do["EmergencyShutdown"]
+        if not self.field_breaker and speed >= FIELD_BREAKER_ON and not esd:
+            self.field_breaker = True
+        elif self.field_breaker and (speed < FIELD_BREAKER_OFF or esd):
+            self.field_breaker = False   # de-excited on stop or emergency shutdown
+        self.rx1 = None
+        self.rx2 = None
+
+    def _apply_event(self, e) -> None:
+        a = e.action
+        k = self.k
+        pulse_ticks = max(1, int(round(self.args.pulse / self.period)))
+        label = a
+        if a == "start":
+            self.start_until = k + pulse_ticks
+        elif a == "stop":
+            self.stop_until = k + pulse_ticks
+        elif a == "estop":
+            self.estop_until = k + pulse_ticks
+        elif a == "estop_reset":
+            self.estop_reset_until = k + pulse_ticks
+        elif a == "breaker_close":
+            self.sync_armed = not self.breaker
+            self.sync_in_window = 0
+        elif a == "breaker_open":
+            self.breaker = False
+            self.sync_armed = False
+        elif a == "load":
+            self.load = float(e.value)
+            label = f"load={e.value}"
+        elif a == "grid_freq":
+            self.grid_target = float(e.value)
+            ramp = e.fields.get("ramp")
+            if ramp:
+                self.grid_ramp = abs(float(ramp))
+            else:
+                self.grid_ramp = 0.0
+                self.grid_freq = self.grid_target
+            label = f"grid_freq={e.value}" + (f"@{ramp}" if ramp else "")
+        elif a == "power_setpoint":
+            self.power_setpoint = float(e.value)
+            label = f"power_setpoint={e.value}"
+        elif a == "freq_setpoint":
+            self.freq_setpoint = float(e.value)
+            label = f"freq_setpoint={e.value}"
+        elif a == "control_mode":
+            self.control_mode = CONTROL_MODE_CODES[e.value]
+            label = f"control_mode={e.value}"
+        elif a == "fault":
+            self.faults.set(e.fields["signal"], e.fields["kind"], e.value)
+            label = f"fault:{e.fields['signal']}:{e.fields['kind']}" + ("" if e.value is None else f"={e.value}")
+        self.counters.events_applied += 1
+        self.tick_events.append(label)
+
+    def _commands_for_tick(self) -> tuple[float, float, str]:
+        """Commands of tick k from what came (ZOH on misses), through the safe reaction."""
+        c = self.counters
+        rx1, rx2 = self.rx1, self.rx2
+        if self.free_running:
+            status = "free_run"
+        elif rx1 is not None:
+            self.gate_cmd = self.io.cmd_to_pu(rx1["GateCmd"])
+            self.blade_cmd = self.io.cmd_to_pu(rx1["BladeCmd"])
+            status = "ok"
+        else:
+            c.rpdo1_missing += 1
+            status = "missing"
+        if rx2 is not None and not self.free_running:
+            for key in self.do:
+                self.do[key] = int(rx2[key])
+        elif not self.free_running:
+            c.rpdo2_missing += 1
+        if rx1 is not None and not self.free_running:
+            if self.safe is not None:
+                self.node_events.append("firmware_outputs_back")
+                self.safe = None
+            self.ticks_without_outputs = 0
+        else:
+            self.ticks_without_outputs += 1
+            if self.safe is None and (self.free_running or
+                                      self.ticks_without_outputs * self.period >= self.args.silent_timeout - 1e-9):
+                self._engage_safe()
+        self.delay_line.append((self.gate_cmd, self.blade_cmd))
+        gate, blade = self.delay_line[0]
+        if self.safe == "close":
+            gate = 0.0
+        elif self.safe == "hold":
+            gate = self.safe_gate
+        if self.safe is not None:
+            blade = self.blade_hold
+            if status != "free_run":
+                status = f"safe_{self.safe}"
+        return gate, blade, status
+
+    def _engage_safe(self) -> None:
+        self.safe = self.args.silent_firmware
+        self.safe_gate = float(self.state.gate)
+        self.blade_hold = float(self.state.blade)
+        self.counters.safe_reactions += 1
+        self.node_events.append(f"silent_firmware_{self.safe}")
+
+    def _finish_tick(self) -> tuple[float, float]:
+        gate_cmd, blade_cmd, status = self._commands_for_tick()
+        if self.trace is not None:
+            s = self.state
+            rx1 = self.rx1
+            do = self.do
+            k = self.k
+            self.trace.writerow((
+                k, round(self.t, 9), s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
+                int(bool(s.breaker)), s.grid_freq,
+                "" if rx1 is None else self.io.cmd_to_pu(rx1["GateCmd"]),
+                "" if rx1 is None else self.io.cmd_to_pu(rx1["BladeCmd"]),
+                gate_cmd, blade_cmd,
+                do["EmergencyShutdown"], do["SpeedRelay95"], do["SpeedRelay5"], do["GovernorFault"],
+                do["Ready"], do["SyncPermit"], do["GovernorMode"], do["FaultMask"], status,
+                int(k < self.start_until), int(k < self.stop_until), int(k < self.estop_until),
+                int(k < self.estop_reset_until),
+                self.control_mode, self.power_setpoint, self.freq_setpoint,
+                ";".join(self.tick_events), ";".join(self.node_events)))
+        self.tick_events.clear()
+        self.node_events.clear()
+        return gate_cmd, blade_cmd
+
+    # -- sampling ----------------------------------------------------------
+    def _sample_and_send(self) -> None:
+        k = self.k
+        r = self.plant.measure(self.state)
+        io = self.io
+        fx = self.faults
+        values = {}
+        for name in ("gate", "blade", "power", "head", "unit_freq", "grid_freq"):
+            pu = float(getattr(r, name))
+            fx.record(name, pu)
+            values[name] = fx.pu_value(name, pu)
+        tick = k & 0xFFFF
+        sig = [{"Tick": tick}, {"Tick": tick}, {"Tick": tick}, {"Tick": tick}]
+        for name, (idx, dbc_name) in ANALOG_SIGNALS.items():
+            kind = fx.faults[name].kind
+            if kind == "off":
+                ma = 0.0
+            elif kind == "open_circuit":
+                v = fx.faults[name].value
+                ma = io._clamp_ma(0.0 if v is None else float(v))
+            elif kind == "garbage":
+                ma = int(self.rng.integers(0, io.adc_max_counts + 1)) * io.ma_per_count
+            elif name == "blade" and not io.has_blade:
+                ma = 4.0
+            else:
+                ma = io.to_ma(name, values[name])
+            sig[idx][dbc_name] = ma
+        for name, (idx, dbc_name) in CAPTURE_SIGNALS.items():
+            kind = fx.faults[name].kind
+            if kind in ("off", "open_circuit"):
+                counts = 0
+            elif kind == "garbage":
+                counts = int(self.rng.integers(0, io.capture_max + 1))
+            else:
+                counts = io.capture(values[name], io.unit_pulse_hz if name == "unit_freq" else io.grid_pulse_hz)
+            sig[idx][dbc_name] = counts
+        d3 = sig[2]
+        d3["GenBreakerClosed"] = int(self.breaker)
+        d3["FieldBreakerClosed"] = int(self.field_breaker)
+        d3["StartRequest"] = int(k < self.start_until)
+        d3["StopRequest"] = int(k < self.stop_until)
+        d3["EstopRequest"] = int(k < self.estop_until)
+        d3["EstopReset"] = int(k < self.estop_reset_until)
+        d3["ServoLockReleased"] = 1
+        d3["ControlModeRequest"] = self.control_mode
+        d4 = sig[3]
+        ps = self.m_tpdo[3].get_signal_by_name("PowerSetpoint")
+        fs = self.m_tpdo[3].get_signal_by_name("FreqSetpoint")
+        d4["PowerSetpoint"] = min(max(self.power_setpoint, ps.minimum), ps.maximum)
+        d4["FreqSetpoint"] = min(max(self.freq_setpoint, fs.minimum), fs.maximum)
+
+        frames = [m.encode(d, strict=False) for m, d in zip(self.m_tpdo, sig)]
+        drop = [False] * 4
+        for name, (idx, _) in {**ANALOG_SIGNALS, **CAPTURE_SIGNALS}.items():
+            if fx.drops(name):
+                drop[idx] = True
+        frames = self._frame_faults(frames, drop)
+        for i, data in enumerate(frames):
+            if data is None:
+                self.counters.tpdo_dropped += 1
+                continue
+            self._send(self._frame(self.m_tpdo[i], data))
+            self.counters.tpdo_sent += 1
+
+    def _frame_faults(self, frames: list, drop: list) -> list:
+        fx = self.faults
+        f = fx.faults["input_frames"]
+        fx.frame_history.append(frames)
+        kind = f.kind
+        if kind == "off" or (kind == "drop" and fx.drops("input_frames")):
+            return [None] * 4
+        if kind == "delay":
+            hist = fx.frame_history
+            d = int(f.value)
+            frames = hist[-1 - d] if len(hist) > d else [None] * 4
+        elif kind == "stuck":
+            if f.frozen is None:
+                f.frozen = frames
+            frames = f.frozen
+        elif kind == "garbage":
+            self.counters.tpdo_garbage += 4
+            frames = [bytes(self.rng.integers(0, 256, int(self.rng.integers(0, 9)), dtype=np.uint8))
+                      for _ in frames]
+        return [None if drop[i] else data for i, data in enumerate(frames)]
+
+    # -- free run (firmware silent) -----------------------------------------
+    def free_run_step(self) -> None:
+        """One plant period without the firmware (supervisor thread)."""
+        if self.k is None:
+            return
+        first = not self.free_running
+        try:
+            self._advance()   # the first step finishes the last SYNC's tick with its own outputs
+        except ArithmeticError:
+            return   # self.fatal is set; the supervisor ends the run
+        if first:
+            self.free_running = True
+            self.node_events.append("firmware_silent_no_sync")
+        self.counters.free_run_ticks += 1
+        if self.k % self.hb_every == 0:
+            self.send_heartbeat(NMT_OPERATIONAL)
+
+    def run_complete(self) -> bool:
+        return self.fw_stopped or (self.end_tick is not None and self.k is not None and self.k >= self.end_tick - 1)
+
+    def finish(self) -> None:
+        """Write the row of the last tick (its outputs, if they came)."""
+        if self.k is not None and self.trace is not None:
+            self._finish_tick()
+
+
+class _Listener(can.Listener):
+    """Notifier callback: the node's receive interrupt. Never lets an error kill the thread."""
+
+    def __init__(self, node: PlantNode) -> None:
+        self.node = node
+
+    def on_message_received(self, msg: can.Message) -> None:
+        try:
+            self.node.on_message(msg)
+        except Exception as exc:  # a bug must not silence the node; count and report it
+            self.node.counters.bus_errors += 1
+            print(f"hil-plant node: error handling frame 0x{msg.arbitration_id:03x}: {exc!r}", file=sys.stderr)
+
+    def on_error(self, exc: Exception) -> None:
+        # A datagram that is not a frame (udp_multicast) or a driver error.
+        self.node.counters.bus_errors += 1
+
+
+# ---------------------------------------------------------------------------
+# Command line
+# ---------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="hil-plant node", description="The plant process: emulate the I/O boards on the CAN bus.")
+    p.add_argument("--plant", required=True, help="plant file (configs/plants/*.toml)")
+    p.add_argument("--bus", required=True, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL]")
+    p.add_argument("--scenario", help="scenario file: plant-side events, period, seed")
+    p.add_argument("--dbc", default=None, help="CAN database (default configs/governor.dbc)")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--period", type=float, default=None, help="control period T, s (default: scenario's, else 0.02)")
+    p.add_argument("--trace", help="per-tick plant trace CSV")
+    p.add_argument("--log", help="bus log (python-can writer by extension: .blf, .asc, .log, .csv)")
+    p.add_argument("--stats", help="write the counters as JSON here at exit")
+    p.add_argument("--silent-firmware", choices=("hold", "close"), default="close",
+                   help="safe reaction when the firmware falls silent (default close)")
+    p.add_argument("--silent-timeout", type=float, default=0.5, help="s of plant time without outputs before the safe reaction")
+    p.add_argument("--lockstep-wait", type=float, default=5.0, help="lockstep: wall s without SYNC before the firmware is declared gone")
+    p.add_argument("--exit-after", type=float, default=None,
+                   help="wall s without SYNC before the node exits with status 3 (default 10 in lockstep, 0 = never in realtime)")
+    p.add_argument("--free-run-speedup", type=float, default=1.0, help="pace of the plant clock while the firmware is gone (0 = as fast as possible)")
+    p.add_argument("--transport-delay", type=int, default=0, help="output transport delay, ticks")
+    p.add_argument("--seed", type=int, default=None, help="fault-injection RNG seed (default: scenario's, else 0)")
+    p.add_argument("--pulse", type=float, default=0.2, help="length of the LCU start/stop DI pulses, s")
+    p.add_argument("--initial", default="standstill",
+                   help="initial operating point passed to plant.reset: standstill (default), no_load, full_load, "
+                        "operating_point (linear plants)")
+    return p
+
+
+def _check_args(args, scenario) -> None:
+    if args.period is None:
+        args.period = scenario.period if scenario is not None else 0.02
+    elif scenario is not None and abs(args.period - scenario.period) > 1e-12:
+        raise NodeConfigError(f"--period {args.period} differs from the scenario's period {scenario.period} ({scenario.path})")
+    if not (math.isfinite(args.period) and 0.001 <= args.period <= 0.1):
+        raise NodeConfigError(f"--period: must be within 0.001..0.1 s, got {args.period}")
+    for name in ("silent_timeout", "lockstep_wait", "free_run_speedup", "pulse"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and v >= 0):
+            raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
+    if args.exit_after is None:
+        args.exit_after = 10.0 if args.mode == "lockstep" else 0.0
+    if not (math.isfinite(args.exit_after) and args.exit_after >= 0):
+        raise NodeConfigError(f"--exit-after: must be >= 0, got {args.exit_after}")
+    if not 0 <= args.transport_delay <= 10_000:
+        raise NodeConfigError(f"--transport-delay: must be within 0..10000 ticks, got {args.transport_delay}")
+    if args.seed is None:
+        args.seed = scenario.seed if scenario is not None else 0
+    if args.seed < 0:
+        raise NodeConfigError(f"--seed: must be >= 0, got {args.seed}")
+    if scenario is not None:
+        for e in scenario.plant_events():
+            if e.action != "fault":
+                continue
+            sig, kind = e.fields["signal"], e.fields["kind"]
+            where = f"{scenario.path}:{e.line}: fault on {sig}"
+            if sig == "input_frames" and kind in ("bias", "noise", "open_circuit"):
+                raise NodeConfigError(f"{where}: kind {kind!r} does not apply to frames (use off, drop, delay, stuck, garbage, ok)")
+            if kind == "delay" and (e.value != int(e.value) or not 0 <= e.value <= 10_000):
+                raise NodeConfigError(f"{where}: delay value must be a whole number of ticks in 0..10000, got {e.value}")
+            if kind == "drop" and e.value is not None and not 0 <= e.value <= 1:
+                raise NodeConfigError(f"{where}: drop value is a probability in 0..1, got {e.value}")
+            if kind in ("noise",) and e.value < 0:
+                raise NodeConfigError(f"{where}: noise std must be >= 0, got {e.value}")
+            assert kind in FAULT_KINDS
+
+
+def _default_dbc() -> Path:
+    return Path(__file__).resolve().parent.parent / "configs" / "governor.dbc"
+
+
+def _load_dbc(path: Path):
+    try:
+        db = cantools.database.load_file(str(path))
+    except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
+        raise NodeConfigError(f"{path}: cannot load the CAN database: {exc}") from exc
+    needed = {SYNC_NAME: ("SyncTick",),
+              TPDO_NAMES[0]: ("Tick", "GateStroke", "BladeStroke", "ActivePower"),
+              TPDO_NAMES[1]: ("Tick", "UnitFreqCount", "Head"),
+              TPDO_NAMES[2]: ("Tick", "GridFreqCount", "GenBreakerClosed", "FieldBreakerClosed", "StartRequest",
+                              "StopRequest", "EstopRequest", "ServoLockReleased", "ControlModeRequest", "EstopReset"),
+              TPDO_NAMES[3]: ("Tick", "PowerSetpoint", "FreqSetpoint"),
+              RPDO_NAMES[0]: ("Tick", "GateCmd", "BladeCmd"),
+              RPDO_NAMES[1]: ("Tick", "EmergencyShutdown", "SpeedRelay95", "SpeedRelay5", "GovernorFault",
+                              "Ready", "SyncPermit", "GovernorMode", "FaultMask"),
+              FW_HEARTBEAT_NAME: ("NmtState",), IO_HEARTBEAT_NAME: ("NmtState",)}
+    for name, sigs in needed.items():
+        try:
+            m = db.get_message_by_name(name)
+        except KeyError:
+            raise NodeConfigError(f"{path}: message {name} is missing") from None
+        have = {s.name for s in m.signals}
+        for s in sigs:
+            if s not in have:
+                raise NodeConfigError(f"{path}: message {name} has no signal {s}")
+    return db
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = load_scenario(args.scenario) if args.scenario else None
+        _check_args(args, scenario)
+        from hil.plant import load_plant
+        plant = load_plant(Path(args.plant))
+        plant_cfg = plant.config
+        plant.reset(args.initial)   # refuse a bad operating point before the bus opens
+        db = _load_dbc(Path(args.dbc) if args.dbc else _default_dbc())
+        bus_kw = netns.bus_kwargs(args.bus)
+    except (ScenarioError, ValueError) as exc:
+        print(f"hil-plant node: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    if bus_kw["interface"] == "udp_multicast" and not netns.in_private_namespace():
+        print("hil-plant node: udp_multicast is only used inside a private network namespace "
+              "(run it with hil.netns / `ip netns exec`)", file=sys.stderr)
+        return EXIT_CONFIG
+    try:
+        bus = can.Bus(**bus_kw)
+    except (OSError, can.CanError, ValueError) as exc:
+        print(f"hil-plant node: cannot open bus {args.bus}: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+
+    trace_file = open(args.trace, "w", newline="", encoding="utf-8") if args.trace else None
+    log_writer = can.Logger(args.log) if args.log else None
+    node = PlantNode(args, plant, plant_cfg, db, scenario, bus, log_writer, trace_file)
+    stop = threading.Event()
+
+    def _on_signal(signum, frame):
+        stop.set()
+
+    signal.signal(signal.SIGTERM, _on_signal)
+    signal.signal(signal.SIGINT, _on_signal)
+    listener = _Listener(node)
+    notifier = can.Notifier(bus, [listener], timeout=0.05)
+    status = EXIT_OK
+    try:
+        with node.lock:
+            node.send_heartbeat(NMT_BOOT)
+        status = _supervise(node, args, stop)
+    finally:
+        notifier.stop(timeout=1.0)
+        with node.lock:
+            node.finish()
+            try:
+                node.send_heartbeat(NMT_STOPPED)
+            except Exception:
+                pass
+        bus.shutdown()
+        if log_writer is not None:
+            log_writer.stop()
+        if trace_file is not None:
+            trace_file.close()
+        summary = {"exit": status, "last_tick": node.k, **node.counters.as_dict()}
+        print("hil-plant node: " + json.dumps(summary), file=sys.stderr)
+        if args.stats:
+            Path(args.stats).write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    return status
+
+
+def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
+    """Main thread: wall-clock supervision, boot heartbeats, free run, exit."""
+    period = args.period
+    lockstep = args.mode == "lockstep"
+    next_hb = time.monotonic() + HEARTBEAT_PERIOD
+    free_t0 = None          # wall time when the free run started
+    free_k0 = 0
+    free_sync = None
+    while not stop.is_set():
+        now = time.monotonic()
+        with node.lock:
+            if node.fatal is not None:
+                print(f"hil-plant node: the plant left its domain at {node.fatal}", file=sys.stderr)
+                return EXIT_PLANT_DOMAIN
+            last = node.last_sync_wall
+            if last is None:
+                # Before the first SYNC: pre-operational heartbeats at the DBC cycle time.
+                if now >= next_hb:
+                    node.send_heartbeat(NMT_PREOP)
+                    next_hb = now + HEARTBEAT_PERIOD
+                if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, 30.0):
+                    return EXIT_FIRMWARE_GONE
+                wait = 0.01
+            else:
+                silent = now - last
+                if free_t0 is not None and last != free_sync:
+                    free_t0 = None          # SYNC came back
+                if node.run_complete() and silent > min(0.5, args.lockstep_wait if lockstep else args.silent_timeout):
+                    return EXIT_OK
+                if args.exit_after > 0 and silent > args.exit_after:
+                    return EXIT_FIRMWARE_GONE
+                gone_after = args.lockstep_wait if lockstep else max(args.silent_timeout, 2 * period)
+                if silent > gone_after and not node.run_complete():
+                    if free_t0 is None:
+                        free_sync = last
+                        if lockstep:
+                            free_t0, free_k0 = now, node.k
+                        else:
+                            free_t0, free_k0 = last, node.k   # the plant kept running since the last SYNC
+                    if lockstep and args.free_run_speedup == 0:
+                        due = node.k + 1
+                    else:
+                        pace = 1.0 if not lockstep else args.free_run_speedup
+                        due = free_k0 + int((now - free_t0) * pace / period)
+                    n = 0
+                    while node.k < due and n < 1000:
+                        node.free_run_step()
+                        n += 1
+                    wait = 0.0 if (lockstep and args.free_run_speedup == 0) else min(period, 0.01)
+                else:
+                    wait = 0.01
+        if wait:
+            stop.wait(wait)
+    return EXIT_OK

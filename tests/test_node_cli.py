@@ -1,0 +1,294 @@
+"""`hil-plant node` through its command line, the test process playing the firmware.
+
+Every test starts the real node in a private network namespace and talks to
+it over udp_multicast with frames built by cantools from the DBC.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+
+import can
+import cantools
+import pytest
+
+from hil import netns
+from tests.test_node_harness import (DB, HIL_PLANT, IO_HB, RPDO1, ROOT, SYNC, TPDO_IDS, Master, read_trace,
+                                     start_node, stats, stop, stroke_ma, wait_ready, write_scenario)
+
+pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")
+
+FRANCIS = ROOT / "configs" / "plants" / "francis_medium_head.toml"
+TP1, TP2, TP3, TP4 = TPDO_IDS
+RATED_COUNTS = 200000
+_IO = tomllib.loads(FRANCIS.read_text())["io"]
+# Tolerances from the plant file's transducers: 6 sigma of noise + resolution + one A/D step.
+GATE_TOL = 6 * _IO["gate"]["noise_std"] + _IO["gate"]["resolution"] + 24 / 65535 / 16
+FREQ_TOL = 6 * _IO["unit_freq"]["noise_std"] * RATED_COUNTS + 1
+
+
+@pytest.fixture
+def ns():
+    with netns.Namespace() as n:
+        yield n
+
+
+@pytest.fixture
+def master(ns):
+    m = Master(ns)
+    yield m
+    m.close()
+
+
+def run_ticks(master, first, last, gate=None, skip_outputs=()):
+    """SYNC first..last-1; outputs each tick unless in skip_outputs; returns TPDOs per tick."""
+    seen = {}
+    for k in range(first, last):
+        got = master.sync(k)
+        seen[k] = got
+        if k not in skip_outputs and gate is not None:
+            master.outputs(k, gate=gate(k) if callable(gate) else gate)
+    return seen
+
+
+def test_answers_sync_with_four_tagged_tpdos_and_follows_the_gate_command(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load")
+    wait_ready(master, proc)
+    seen = run_ticks(master, 0, 150, gate=lambda k: 0.08 if k < 20 else 0.3)
+    assert stop(proc) == 0
+    for k, got in seen.items():
+        assert set(got) == set(TPDO_IDS), f"tick {k}: got {sorted(got)}"
+    rows = read_trace(files["trace"])
+    assert [int(r["k"]) for r in rows] == list(range(150))
+    # The A/D counts decode (DBC scale, 4-20 mA over the plant file's span 0..1) to the true gate.
+    for k in (0, 60, 149):
+        ma = seen[k][TP1]["GateStroke"]
+        assert abs((ma - 4.0) / 16.0 - float(rows[k]["gate"])) < GATE_TOL
+    # Rated speed at no load: one electrical period at 50 Hz = 200000 counts of 10 MHz.
+    assert abs(seen[0][TP2]["UnitFreqCount"] - RATED_COUNTS) <= FREQ_TOL
+    assert abs(seen[0][TP3]["GridFreqCount"] - RATED_COUNTS) <= 6 * _IO["grid_freq"]["noise_std"] * RATED_COUNTS + 1
+    # The gate command of tick 20 is applied over [20T, 21T]: the gate opens afterwards.
+    assert float(rows[20]["gate_cmd"]) == pytest.approx(0.3, abs=1e-4)
+    assert float(rows[19]["gate_cmd"]) == pytest.approx(0.08, abs=1e-4)
+    assert float(rows[149]["gate"]) > float(rows[20]["gate"]) + 0.01
+    s = stats(files)
+    assert s["sync_received"] == 150 and s["rpdo1_missing"] == 0 and s["malformed"] == 0
+
+
+def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-timeout", "10")
+    wait_ready(master, proc)
+    for k in range(0, 60):
+        master.sync(k)
+        if k in (10, 11, 12):
+            continue                                    # missing: hold the last command
+        if k == 20:
+            master.outputs(k - 1, gate=0.9)             # stale tag: must not be used
+            master.outputs(k, gate=0.2)
+            master.outputs(k, gate=0.95)                # duplicate: first copy kept
+            continue
+        if k == 30:
+            master.send_raw(RPDO1.frame_id, b"\x1e\x00\x01")        # wrong length
+            master.send_raw(0x123, b"\x00")                         # not ours
+            # A datagram that is not a frame at all must not kill the receive thread.
+            with ns.inside():
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            s.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+            s.sendto(b"\xff\x00garbage", (netns.DEFAULT_GROUP, netns.DEFAULT_PORT))
+            s.close()
+        master.outputs(k, gate=0.1 if k < 10 else 0.2)
+    got = master.sync(60)
+    assert set(got) == set(TPDO_IDS), "the node stopped answering after bad frames"
+    master.outputs(60, gate=0.2)
+    time.sleep(0.3)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    for k in (10, 11, 12):
+        assert rows[k]["outputs"] == "missing" and rows[k]["gate_cmd_rx"] == ""
+        assert float(rows[k]["gate_cmd"]) == pytest.approx(0.1, abs=1e-4)
+    assert float(rows[20]["gate_cmd"]) == pytest.approx(0.2, abs=1e-4)
+    s = stats(files)
+    assert s["rpdo1_missing"] == 3 and s["rpdo2_missing"] == 3
+    assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 2
+    assert s["malformed"] == 1 and s["unknown_frames"] == 1 and s["bus_errors"] >= 1
+
+
+def test_scenario_events_apply_at_their_tick(ns, master, tmp_path):
+    scen = write_scenario(tmp_path / "ev.toml", FRANCIS, 2.0, [
+        {"t": 0.1, "action": "start"},
+        {"t": 0.205, "action": "power_setpoint", "value": 0.5},
+        {"t": 0.3, "action": "control_mode", "value": "power"},
+        {"t": 0.4, "action": "load", "value": 0.1},
+        {"t": 0.5, "action": "fault", "signal": "gate", "kind": "stuck"},
+        {"t": 0.6, "action": "fault", "signal": "unit_freq", "kind": "open_circuit"},
+        {"t": 0.7, "action": "fault", "signal": "head", "kind": "off"},
+        {"t": 0.8, "action": "fault", "signal": "power", "kind": "drop"},
+        {"t": 0.9, "action": "fault", "signal": "power", "kind": "ok"},
+        {"t": 1.0, "action": "estop"},
+    ])
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", scenario=scen)
+    wait_ready(master, proc)
+    seen = {}
+    for k in range(0, 60):
+        seen[k] = master.sync(k, expect=4 if not 40 <= k < 45 else 3, timeout=3.0 if not 40 <= k < 45 else 0.3)
+        master.outputs(k, gate=0.08 if k < 25 else 0.5)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    start_bits = [seen[k][TP3]["StartRequest"] for k in range(0, 30)]
+    assert start_bits == [0] * 5 + [1] * 10 + [0] * 15        # t = 0.1 s -> tick 5, 0.2 s pulse
+    assert seen[10][TP4]["PowerSetpoint"] == 0.0 and seen[11][TP4]["PowerSetpoint"] == pytest.approx(0.5, abs=1e-4)
+    assert seen[14][TP3]["ControlModeRequest"] == 0 and seen[15][TP3]["ControlModeRequest"] == 2
+    assert rows[20]["events"] == "load=0.1" and float(rows[19]["load"]) == 0.0
+    assert float(rows[21]["load"]) == pytest.approx(0.1)
+    stuck = seen[25][TP1]["GateStroke"]
+    assert all(seen[k][TP1]["GateStroke"] == stuck for k in range(25, 40))
+    assert float(rows[39]["gate"]) > float(rows[25]["gate"]) + 0.01     # the true gate moved on
+    assert all(seen[k][TP2]["UnitFreqCount"] == 0 for k in range(30, 60))
+    assert all(seen[k][TP2]["Head"] == 0.0 for k in range(35, 60))
+    assert all(TP1 not in seen[k] for k in range(40, 45)) and TP1 in seen[45]
+    assert seen[49][TP3]["EstopRequest"] == 0 and seen[50][TP3]["EstopRequest"] == 1
+    assert rows[50]["events"] == "estop"
+    assert stats(files)["tpdo_dropped"] == 5
+
+
+def test_input_frame_faults_delay_and_garbage(ns, master, tmp_path):
+    scen = write_scenario(tmp_path / "frames.toml", FRANCIS, 2.0, [
+        {"t": 0.2, "action": "fault", "signal": "input_frames", "kind": "delay", "value": 3},
+        {"t": 0.4, "action": "fault", "signal": "input_frames", "kind": "garbage"},
+        {"t": 0.5, "action": "fault", "signal": "input_frames", "kind": "ok"},
+    ], seed=7)
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", scenario=scen)
+    wait_ready(master, proc)
+    # Delayed frames carry the tick of their sample: tick 10..19 answer with 7..16.
+    for k in range(0, 30):
+        master.send(SYNC, {"SyncTick": k})
+        if 10 <= k < 20:
+            got = master.collect(k - 3, 3.0, 4)
+            assert set(got) == set(TPDO_IDS), f"tick {k}: delayed frames of {k - 3} missing"
+        elif 20 <= k < 25:
+            got = master.collect(k, 0.3, 4)
+            assert not any(isinstance(key, int) for key in got)
+        else:
+            got = master.collect(k, 3.0, 4)
+            assert set(got) == set(TPDO_IDS)
+        master.outputs(k, gate=0.08)
+    assert stop(proc) == 0
+    assert stats(files)["tpdo_garbage"] == 20
+
+
+def test_silent_firmware_close_with_sync_running(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-firmware", "close",
+                             "--silent-timeout", "0.2")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 20, gate=0.3)
+    run_ticks(master, 20, 120)                     # SYNC goes on, outputs stop
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    # 0.2 s = 10 ticks without outputs: ticks 20..28 hold, tick 29 engages the safe reaction.
+    assert [rows[k]["outputs"] for k in range(20, 29)] == ["missing"] * 9
+    assert rows[29]["outputs"] == "safe_close" and "silent_firmware_close" in rows[29]["node_events"]
+    assert float(rows[29]["gate_cmd"]) == 0.0
+    assert float(rows[119]["gate"]) < float(rows[29]["gate"]) - 0.05
+    assert stats(files)["safe_reactions"] == 1
+
+
+def test_silent_firmware_hold_and_release_when_outputs_return(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-firmware", "hold",
+                             "--silent-timeout", "0.1")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 40, gate=0.4)
+    run_ticks(master, 40, 80)
+    run_ticks(master, 80, 90, gate=0.1)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    held = float(rows[44]["gate_cmd"])
+    assert rows[44]["outputs"] == "safe_hold"
+    assert held == pytest.approx(float(rows[44]["gate"]), abs=1e-12)
+    assert all(float(rows[k]["gate_cmd"]) == held for k in range(44, 80))
+    assert rows[80]["outputs"] == "ok" and "firmware_outputs_back" in rows[80]["node_events"]
+
+
+def test_transport_delay_shifts_the_applied_command(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--transport-delay", "3")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 30, gate=lambda k: 0.08 if k < 10 else 0.5)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    assert float(rows[10]["gate_cmd_rx"]) == pytest.approx(0.5, abs=1e-4)
+    assert [round(float(rows[k]["gate_cmd"]), 3) for k in range(9, 15)] == [0.08, 0.08, 0.08, 0.08, 0.5, 0.5]
+
+
+def test_firmware_gone_in_lockstep_free_run_safe_reaction_then_exit(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--lockstep-wait", "0.5",
+                             "--exit-after", "2.5", "--free-run-speedup", "20", "--silent-firmware", "close")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 30, gate=0.3)
+    assert proc.wait(20) == 3
+    rows = read_trace(files["trace"])
+    assert "firmware_silent_no_sync" in rows[30]["node_events"]
+    free = [r for r in rows if r["outputs"] == "free_run"]
+    assert len(free) > 50                           # the plant kept running on its own clock
+    assert all(float(r["gate_cmd"]) == 0.0 for r in free)
+    assert float(free[-1]["gate"]) < float(rows[29]["gate"]) - 0.05
+    s = stats(files)
+    assert s["exit"] == 3 and s["free_run_ticks"] == len(free)
+
+
+def test_sigterm_flushes_trace_and_a_log_that_cantools_decodes(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 40, gate=0.2)
+    time.sleep(0.3)                                # let the outputs of tick 39 arrive
+    os.kill(proc.pid, signal.SIGTERM)
+    assert proc.wait(10) == 0
+    assert len(read_trace(files["trace"])) == 40
+    frames = list(can.BLFReader(str(files["log"])))
+    ids = [m.arbitration_id for m in frames]
+    assert ids.count(SYNC.frame_id) == 40 and all(ids.count(i) == 40 for i in TPDO_IDS)
+    assert ids.count(RPDO1.frame_id) == 40
+    # cantools decodes every cycle frame of the recording with the DBC.
+    for m in frames:
+        if m.arbitration_id in TPDO_IDS + [SYNC.frame_id, RPDO1.frame_id]:
+            DB.decode_message(m.arbitration_id, bytes(m.data))
+    # python -m can.logconvert -> candump log -> `cantools decode` (the command-line tool).
+    candump = tmp_path / "bus.log"
+    subprocess.run([sys.executable, "-m", "can.logconvert", str(files["log"]), str(candump)], check=True,
+                   capture_output=True)
+    cantools_cli = os.path.join(os.path.dirname(sys.executable), "cantools")
+    decoded = subprocess.run([cantools_cli, "decode", str(ROOT / "configs" / "governor.dbc")],
+                             input=candump.read_text(), capture_output=True, text=True, check=True).stdout
+    assert decoded.count("IO_TPDO1_Analog(") == 40 and "GateStroke:" in decoded
+    assert decoded.count("SYNC(") == 40
+
+
+def test_asc_log(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", log="bus.asc")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 10, gate=0.2)
+    assert stop(proc) == 0
+    frames = list(can.ASCReader(str(files["log"])))
+    assert sum(m.arbitration_id == SYNC.frame_id for m in frames) == 10
+
+
+def test_bad_configuration_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[plant]\nname = 'x'\n")
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(bad), "--bus", "virtual"], capture_output=True, text=True)
+    assert done.returncode == 1 and "bad.toml" in done.stderr
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast:10.1.1.1"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and "multicast" in done.stderr
+    # udp_multicast outside a private namespace is refused (nothing may leave loopback).
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and "namespace" in done.stderr
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 1.0, [
+        {"t": 0.1, "action": "fault", "signal": "input_frames", "kind": "bias", "value": 0.1}])
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and "s.toml" in done.stderr and "bias" in done.stderr
