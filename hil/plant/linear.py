@@ -21,7 +21,8 @@ form needs (dh/dt contains dy/dt and dx/dt, which is why seed 000's a_41..a_44
 carry e_qy/T_y and e_qx/T_a terms). Substituting h into (1), (3) and (4):
 
     dx/dt = [(a_x - e_g) x + a_y y + a_q q - m_g0] / T_a
-    dq/dt = -(q - e_qy y - e_qx x) / (e_qh T_w)
+    dq/dt = -(q - e_qy y - e_qx x) / (e_qh T_w)   [- r_f q / T_w with a linearized
+                                                    head loss h = -T_w dq/dt - r_f q]
     a_y = e_y - e_h e_qy / e_qh,  a_x = e_x - e_h e_qx / e_qh,  a_q = e_h / e_qh
 
 plus (5), (6). State vector s = (x, q, y[, u]); inputs r = (y_cmd, m_g0).
@@ -39,10 +40,10 @@ s[k+1] = Phi s[k] + Gamma r[k] (scipy.linalg.expm). This works when A is
 singular (e.g. e_n = e_g - e_x = 0 with e_qx = 0, where the seed's
 A^-1 (Phi - I) B does not exist).
 
-Servomotor non-linearities (only with T_p = 0): a stroke command outside the
-stroke limits is clipped to them; inside a dead zone |y_cmd - y| <= dead_zone
-the servomotor does not move; with the dead zone the linear range drives
-towards y_cmd -/+ dead_zone; when the linear-range velocity would exceed the
+Servomotor non-linearities (only with T_p = 0): inside a dead zone
+|y_cmd - y| <= dead_zone the servomotor does not move; outside it the linear
+range drives towards y_cmd -/+ dead_zone clipped to the stroke limits (so a
+command beyond a limit seats the stroke on it); when the linear-range velocity would exceed the
 opening (1/opening_time) or closing (1/closing_time) rate, the stroke moves
 at that rate (ramp mode: dy/dt = rate is another linear system, discretized
 the same way) until the remaining error is back in the linear range, at the
@@ -105,8 +106,9 @@ def discretize_zoh(A, B, dt):
     return E[:n, :n], E[:n, n:]
 
 
-def _matrices(c: LinearCoefficients, T_w, T_a, e_g, T_y, T_p, bus=False, ramp=False):
-    """A, B over states (x, q[, y][, u]) and inputs (y_cmd_or_gate, m_g0, rate)."""
+def _matrices(c: LinearCoefficients, T_w, T_a, e_g, T_y, T_p, bus=False, ramp=False, r_f=0.0):
+    """A, B over states (x, q[, y][, u]) and inputs (y_cmd_or_gate, m_g0, rate).
+    r_f: linearized head-loss slope, h = -T_w dq/dt - r_f q."""
     has_y = T_y > 0
     has_u = T_p > 0
     n = 2 + has_y + has_u
@@ -120,7 +122,7 @@ def _matrices(c: LinearCoefficients, T_w, T_a, e_g, T_y, T_p, bus=False, ramp=Fa
         A[X, X] = (a_x - e_g) / T_a
         A[X, Q] = a_q / T_a
         B[X, 1] = -1.0 / T_a
-    A[Q, Q] = -1.0 / (c.e_qh * T_w)
+    A[Q, Q] = -(1.0 / c.e_qh + r_f) / T_w
     A[Q, X] = c.e_qx / (c.e_qh * T_w)
     if has_y:
         if not bus:
@@ -167,17 +169,20 @@ def _outputs(c: LinearCoefficients, T_y, T_p):
     return C, D
 
 
-def state_space(coefficients, T_w, T_a, e_g=0.0, T_y=0.0, T_p=0.0, basis="flow", bus=False) -> StateSpace:
+def state_space(coefficients, T_w, T_a, e_g=0.0, T_y=0.0, T_p=0.0, basis="flow", bus=False,
+                head_loss_slope=0.0) -> StateSpace:
     """Continuous-time linear state space of the unit (servomotor in its linear range).
 
     coefficients: LinearCoefficients (or a dict with e_y, e_x, e_h, e_qy, e_qx, e_qh).
     T_w, T_a, T_y, T_p in s; e_g pu. Inputs (y_cmd, m_g0) pu; outputs
-    (x, y, h, q, m_t) pu. States: basis "flow" -> (x, q, y[, u]); basis
+    (x, y, h, q, m_t) pu. head_loss_slope r_f (pu head / pu flow) adds the
+    linearized penstock loss: h = -T_w dq/dt - r_f q (0 in the seed's model;
+    2 f q0 for a nonlinear plant with head_loss f). States: basis "flow" -> (x, q, y[, u]); basis
     "head" -> (x, y, h[, u]) as in seed 000 (needs T_y > 0). With T_y = 0 the
     gate itself is the input. bus=True holds the speed (infinite bus).
     """
     c = coefficients if isinstance(coefficients, LinearCoefficients) else LinearCoefficients(**{k: float(coefficients[k]) for k in LinearCoefficients._fields})
-    A, B3 = _matrices(c, T_w, T_a, e_g, T_y, T_p, bus=bus)
+    A, B3 = _matrices(c, T_w, T_a, e_g, T_y, T_p, bus=bus, r_f=head_loss_slope)
     B = B3[:, :2].copy()
     C, D = _outputs(c, T_y, T_p)
     states = ("x", "q") + (("y",) if T_y > 0 else ()) + (("u",) if T_p > 0 else ())
@@ -338,30 +343,31 @@ class LinearPlant:
         latch = self.inputs
         latch.update(inputs)
         cmd = latch.gate_cmd
-        if cmd < self.stroke_min:
-            cmd = self.stroke_min
-        elif cmd > self.stroke_max:
-            cmd = self.stroke_max
-        target = cmd - self.gate0
+        lo, hi = self.stroke_min, self.stroke_max
+        target = (lo if cmd < lo else (hi if cmd > hi else cmd)) - self.gate0
         mg0 = latch.load - self.torque0
         bus = latch.breaker
         if bus:
             self._s[0] = latch.grid_freq - 1.0
-        if self.T_y <= 0:
-            self._y_in = target
-            self._apply(self._disc(dt, bus, False), target, mg0, 0.0)
-        elif not self._servo_nonlinear:
+        if not self._servo_nonlinear:
+            if self.T_y <= 0:
+                self._y_in = target
             self._apply(self._disc(dt, bus, False), target, mg0, 0.0)
         else:
-            e = target - self._s[2]
+            # dead zone on the (D/A-range) command error, effective target inside the stroke
+            cmd = lo - 0.25 if cmd < lo - 0.25 else (hi + 0.25 if cmd > hi + 0.25 else cmd)
+            y = self._s[2] + self.gate0
+            e = cmd - y
             dz = self.dead_zone
             if abs(e) <= dz:
                 self._apply(self._disc(dt, bus, True), 0.0, mg0, 0.0)
             else:
                 sgn = 1.0 if e > 0 else -1.0
-                u = target - sgn * dz
-                e_eff = abs(e) - dz
+                u = cmd - sgn * dz
+                u = lo if u < lo else (hi if u > hi else u)
+                e_eff = abs(u - y)
                 r = self.rate_open if e > 0 else self.rate_close
+                u -= self.gate0
                 if e_eff <= r * self.T_y:
                     self._apply(self._disc(dt, bus, False), u, mg0, 0.0)
                 else:

@@ -41,8 +41,8 @@ Rotor:     isolated (breaker open): T_a dn/dt = m_t - m_g, m_g = m_g0 + e_g (n -
 Servomotors (guide vanes, and runner blades for Kaplan units): converter /
 servo-valve lag T_p dc/dt = y_cmd - c (skipped when T_p = 0), main servomotor
 dy/dt = clip(dz(c - y) / T_y, -1/closing_time, +1/opening_time) with dz() the
-dead zone, the command clipped to the stroke limits and the stroke held at
-them.
+dead zone; the stroke is held at its limits (a command beyond a limit, up to
+the D/A range -0.25..1.25 pu, seats it there).
 
 Kaplan units: blade b on its own servomotor; the on-cam blade is
 b_cam = f(g, h) (bilinear in the cam table, clamped at its edges); off cam
@@ -88,7 +88,7 @@ class _Servo:
 
 
 def _servo_rates(sv: _Servo, cmd, c, y):
-    """(dc/dt, dy/dt) of one servomotor, cmd already clipped to the stroke limits."""
+    """(dc/dt, dy/dt) of one servomotor (cmd within the D/A range -0.25..1.25 pu)."""
     if sv.T_p > 0.0:
         dc = (cmd - c) / sv.T_p
         e = c - y
@@ -361,10 +361,12 @@ class NonlinearPlant:
         latch = self.inputs
         latch.update(inputs)
         sv = self.gate_servo
-        gcmd = min(max(latch.gate_cmd, sv.lo), sv.hi)
+        # the D/A range (0..24 mA = -0.25..1.25 pu): a command beyond a stroke
+        # limit seats the stroke on the limit despite the dead zone
+        gcmd = min(max(latch.gate_cmd, sv.lo - 0.25), sv.hi + 0.25)
         if self.kaplan:
             bs = self.blade_servo
-            bcmd = min(max(latch.blade_cmd, bs.lo), bs.hi)
+            bcmd = min(max(latch.blade_cmd, bs.lo - 0.25), bs.hi + 0.25)
         else:
             bcmd = 0.0
         load = latch.load
@@ -507,7 +509,11 @@ class NonlinearPlant:
 
     def state_space(self, operating_point=None, basis="flow", bus=False):
         """Continuous-time (A, B, C, D) linearized at the operating point (rigid
-        column with this plant's T_w, servomotor in its linear range; for an
-        elastic penstock this is its rigid approximation)."""
+        column with this plant's T_w and the linearized head loss 2 f q0,
+        servomotor in its linear range; for an elastic penstock this is its
+        rigid approximation)."""
         sv = self.gate_servo
-        return state_space(self.linearize(operating_point), self.T_w, self.T_a, self.e_g, sv.T_y, sv.T_p, basis=basis, bus=bus)
+        g, _, h = self._op(operating_point)
+        q0 = self.steady_flow_head(g)[0] if h is None else g * _sqrt(float(h))
+        return state_space(self.linearize(operating_point), self.T_w, self.T_a, self.e_g, sv.T_y, sv.T_p,
+                           basis=basis, bus=bus, head_loss_slope=2.0 * self.f * q0)
