@@ -160,6 +160,11 @@ class GovernorConfig:
     temporary_droop: float = 0.5               # b_t
     dashpot_time: float = 5.0                  # T_d, s
     acceleration_time: float = 0.0             # T_n (derivative / acceleration time), s; PI in grid
+    # power-control gain set (grid, power control: e = [X0 - X] + e_p [Pc - P];
+    # the small e_p needs a stiffer set than opening control)
+    power_temporary_droop: float = 0.1
+    power_dashpot_time: float = 2.0
+    power_acceleration_time: float = 0.0
     # no-load / load-rejection gain set
     no_load_temporary_droop: float = 0.8
     no_load_dashpot_time: float = 6.0
@@ -227,12 +232,13 @@ class GovernorConfig:
             raise ValueError(f"GovernorConfig.algorithm: must be 0..3 "
                              f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
         for n in ("temporary_droop", "no_load_temporary_droop", "dashpot_time",
-                  "no_load_dashpot_time", "servo_time", "gate_rate_max",
+                  "no_load_dashpot_time", "power_temporary_droop", "power_dashpot_time",
+                  "servo_time", "gate_rate_max",
                   "opening_limit_rate", "follow_band", "start_opening_rate",
                   "start_timeout", "normal_stop_rate", "freq_setpoint_rate",
                   "power_setpoint_rate", "load_rejection_band", "signal_loss_time"):
             num(n, 0.0, open_lo=True)
-        for n in ("acceleration_time", "no_load_acceleration_time"):
+        for n in ("acceleration_time", "no_load_acceleration_time", "power_acceleration_time"):
             num(n, 0.0)
         for n in ("permanent_droop", "power_droop"):
             num(n, 0.0, 0.5)
@@ -377,7 +383,7 @@ class GovernorLaw:
     __slots__ = (
         "config", "out", "modes", "T",
         "_kernels", "_pos", "_inc", "_pseudo", "_analog", "_alg",
-        "_grid_gains", "_nl_gains", "_gains_src", "_kp", "_ti", "_td",
+        "_grid_gains", "_nl_gains", "_power_gains", "_gains_src", "_kp", "_ti", "_td",
         "_speed", "_grid", "_gate", "_blade", "_power", "_head", "_pc_in", "_x0_in",
         "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_lim_ramp", "_start_ramp", "_stop_ramp",
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
@@ -395,6 +401,8 @@ class GovernorLaw:
         self._grid_gains = analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time)
         self._nl_gains = analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
                                        cfg.no_load_acceleration_time)
+        self._power_gains = analog_to_pid(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                                          cfg.power_acceleration_time)
         kp, ti, td = self._nl_gains
         self._pos = PositionalPID(kp, ti, td, T, **lim)
         self._inc = IncrementalPID(kp, ti, td, T, **lim)
@@ -403,7 +411,7 @@ class GovernorLaw:
                                  cfg.no_load_acceleration_time, cfg.servo_time, T, **lim)
         self._kernels = (self._pos, self._inc, self._pseudo, self._analog)
         self._alg = cfg.algorithm
-        self._gains_src = 0      # 0 no-load set, 1 grid set, 2 adaptive
+        self._gains_src = 0      # 0 no-load set, 1 grid set, 2 adaptive, 3 power set
         self._kp, self._ti, self._td = kp, ti, td
         hold = int(round(cfg.signal_loss_time / T))
         self._speed = _Signal(0.0, hold)
@@ -470,8 +478,16 @@ class GovernorLaw:
         self._ti = ti
         self._td = td
 
+    @staticmethod
+    def _mode_gain_set(mode: int) -> int:
+        if mode == MODE_GRID_POWER:
+            return 3
+        if mode == MODE_GRID_OPENING or mode == MODE_GRID_FREQUENCY:
+            return 1
+        return 0
+
     def _set_gain_set(self, src: int) -> None:
-        """Apply the no-load (0) or grid (1) set to the active kernel, bumpless."""
+        """Apply the no-load (0), grid (1) or power (3) set to the active kernel, bumpless."""
         cfg = self.config
         self._gains_src = src
         if src == 0:
@@ -479,6 +495,11 @@ class GovernorLaw:
             if self._alg == ALGORITHM_ANALOG:
                 self._analog.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
                                         cfg.no_load_acceleration_time)
+        elif src == 3:
+            kp, ti, td = self._power_gains
+            if self._alg == ALGORITHM_ANALOG:
+                self._analog.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                                        cfg.power_acceleration_time)
         else:
             kp, ti, td = self._grid_gains
             if self._alg == ALGORITHM_ANALOG:
@@ -499,7 +520,7 @@ class GovernorLaw:
             return
         self._alg = alg
         src = self._gains_src
-        self._set_gain_set(1 if src == 2 else src)
+        self._set_gain_set(self._mode_gain_set(self.modes.mode) if src == 2 else src)
         if src == 2:
             self._gains_src = 2
             self._apply_gains(self._kp, self._ti, self._td)
@@ -642,14 +663,11 @@ class GovernorLaw:
             y0 = y_prev
             if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
                 y0 = gate
-            if mode == MODE_STARTING or mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION:
-                if self._gains_src != 0:
-                    self._set_gain_set(0)
-                    ev |= EV_GAINS_CHANGED
-            elif MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
-                if self._gains_src == 0:
-                    self._set_gain_set(1)
-                    ev |= EV_GAINS_CHANGED
+            gset = self._mode_gain_set(mode)
+            if self._gains_src != gset and not (self._gains_src == 2 and gset != 0):
+                self._set_gain_set(gset)
+                ev |= EV_GAINS_CHANGED
+            if MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
                 # set points start from where the unit is
                 if mode == MODE_GRID_POWER:
                     self._pc_ramp.reset(power)
@@ -732,7 +750,7 @@ class GovernorLaw:
                         self._gains_src = 2
                         self._apply_gains(tab.kp, tab.ti, tab.td)
             elif self._gains_src == 2:
-                self._set_gain_set(1 if grid_mode else 0)
+                self._set_gain_set(self._mode_gain_set(mode))
                 ev |= EV_GAINS_CHANGED
 
         # 8. gate command ------------------------------------------------------

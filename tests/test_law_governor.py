@@ -1,0 +1,314 @@
+"""GovernorLaw as a whole: configuration records and validation, the same
+output record every tick, invalid/NaN inputs, algorithm switching, droop and
+dead bands in grid operation, and closed-loop runs of all four structures on
+the tiny unit of tests/test_law_unit.py."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tracemalloc
+
+import pytest
+
+from governor_fw.control import modes as M
+from governor_fw.control.governor import (
+    ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_POSITIONAL,
+    ALGORITHM_PSEUDO_INCREMENTAL, CMD_ALGORITHM_ANALOG, CMD_ALGORITHM_INCREMENTAL,
+    CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_STOP,
+    EV_ALGORITHM_SWITCH, EV_COMMAND_REJECTED, EV_SPEED_SOURCE_GRID, EV_SYNC_PERMIT,
+    FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_NAN_INPUT, FAULT_SETPOINT, FAULT_SPEED_SIGNAL,
+    GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
+)
+
+from tests.test_law_modes import Rig
+from tests.test_law_unit import TinyUnit
+
+ALGS = [ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL, ALGORITHM_PSEUDO_INCREMENTAL,
+        ALGORITHM_ANALOG]
+CMDS = [CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_INCREMENTAL,
+        CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_ALGORITHM_ANALOG]
+
+
+# -- records and configuration ------------------------------------------------
+
+def test_records_have_slots_and_defaults_validate():
+    for rec in (GovernorConfig(), GovernorInputs(), GovernorOutputs()):
+        assert not hasattr(rec, "__dict__")
+    GovernorConfig().validate()
+    GovernorConfig(period=0.01).validate()
+    names = {f.name for f in dataclasses.fields(GovernorConfig)}
+    assert {"permanent_droop", "temporary_droop", "dashpot_time", "acceleration_time",
+            "power_droop", "artificial_dead_band", "opening_limit"} <= names
+
+
+@pytest.mark.parametrize("field, value", [
+    ("period", 0.0), ("period", math.nan), ("algorithm", 7), ("algorithm", True),
+    ("temporary_droop", 0.0), ("dashpot_time", -1.0), ("acceleration_time", -0.1),
+    ("permanent_droop", 0.9), ("power_droop", math.inf), ("gate_max", 1.5),
+    ("gate_rate_max", 0.0), ("opening_limit", -0.1), ("start_opening", math.nan),
+    ("overspeed_trip", 0.9), ("sync_window", -1e-3), ("control_mode", 0),
+    ("frequency_tracking", 1), ("start_release_speed", "0.9"), ("no_load_gate", 0.99),
+    ("signal_loss_time", 0.0), ("artificial_dead_band", 0.5),
+])
+def test_config_errors_name_the_field(field, value):
+    cfg = GovernorConfig(**{field: value})
+    with pytest.raises(ValueError, match=field):
+        GovernorLaw(cfg)
+
+
+def test_config_rejects_derivative_on_stroke_droop_loop():
+    # b_p Kp T_D / T >= 1/2: the derivative would ring on the droop feedback
+    with pytest.raises(ValueError, match="acceleration_time"):
+        GovernorConfig(acceleration_time=0.5).validate()
+    GovernorConfig(acceleration_time=0.5, permanent_droop=0.0).validate()
+
+
+def test_same_output_record_every_tick():
+    law = GovernorLaw(GovernorConfig())
+    inp = GovernorInputs()
+    out1 = law.step(inp)
+    out2 = law.step(inp)
+    assert out1 is out2 is law.out
+
+
+@pytest.mark.parametrize("period", [0.02, 0.01])
+def test_periods_work(period):
+    r = Rig(period=period)
+    r.grid(M.CONTROL_POWER)
+    assert r.out.mode == M.MODE_GRID_POWER
+
+
+# -- invalid and NaN inputs ---------------------------------------------------
+
+def test_nan_inputs_never_reach_outputs_or_state():
+    r = Rig()
+    r.grid(M.CONTROL_POWER, power=0.5)
+    g = r.out.gate_cmd
+    bad = dict(speed=math.nan, grid_freq=math.inf, power=math.nan, head=math.nan,
+               gate=math.nan, blade=math.nan, power_setpoint=math.nan, freq_setpoint=math.inf)
+    saved = {k: getattr(r.inp, k) for k in bad}
+    out = r.step(**bad)
+    assert out.faults & FAULT_NAN_INPUT and out.faults & FAULT_SETPOINT
+    for name in ("gate_cmd", "blade_cmd", "error", "speed", "freq_setpoint",
+                 "power_setpoint", "kp", "ti", "td"):
+        assert math.isfinite(getattr(out, name)), name
+    assert abs(out.gate_cmd - g) < 1e-3
+    r.step(3, **bad)
+    for k, v in saved.items():
+        setattr(r.inp, k, v)
+    r.step(100)
+    assert not r.out.faults & FAULT_NAN_INPUT
+    assert math.isfinite(r.out.gate_cmd) and r.out.mode == M.MODE_GRID_POWER
+
+
+def test_speed_lost_on_grid_switches_to_grid_frequency():
+    r = Rig()
+    r.grid(M.CONTROL_OPENING)
+    r.step(int(r.cfg.signal_loss_time / r.cfg.period), speed_valid=False, grid_freq=1.001)
+    out = r.step(2)
+    assert out.mode == M.MODE_GRID_OPENING
+    assert r.events & EV_SPEED_SOURCE_GRID
+    assert out.faults & FAULT_SPEED_SIGNAL and out.governor_fault
+    assert out.speed == pytest.approx(1.001)
+
+
+def test_speed_and_grid_lost_on_grid_holds_droop_loop():
+    r = Rig()
+    r.grid(M.CONTROL_POWER, power=0.5)
+    r.step(20, speed_valid=False, grid_freq_valid=False)
+    out = r.step()
+    assert out.mode == M.MODE_GRID_POWER and out.governor_fault
+    # no frequency term: only the power loop remains
+    assert out.error == pytest.approx(r.cfg.power_droop * (out.power_setpoint - 0.5))
+
+
+@pytest.mark.parametrize("control", [M.CONTROL_OPENING, M.CONTROL_POWER])
+def test_gate_feedback_lost_holds_gate_and_resumes_bumpless(control):
+    r = Rig()
+    r.grid(control, power=0.5)
+    r.inp.power_setpoint = 0.9
+    r.step(50)
+    r.step(int(r.cfg.signal_loss_time / r.cfg.period) + 1, gate_valid=False)
+    g_hold = r.out.gate_cmd
+    out = r.step(100)
+    assert out.faults & FAULT_GATE_FEEDBACK and out.governor_fault and not out.ready
+    assert out.gate_cmd == g_hold
+    out = r.step(gate_valid=True, gate=g_hold)
+    assert abs(out.gate_cmd - g_hold) <= r.cfg.gate_rate_max * r.cfg.period
+    r.step(100)
+    assert not r.out.faults & FAULT_GATE_FEEDBACK
+    # stop still closes with the feedback lost
+    r.step(int(r.cfg.signal_loss_time / r.cfg.period) + 1, gate_valid=False)
+    r.step(command=CMD_STOP)
+    r.step(int(1.0 / (r.cfg.normal_stop_rate * r.cfg.period)) + 2)
+    assert r.out.gate_cmd == 0.0
+
+
+def test_io_faults_raise_governor_fault_and_block_start():
+    r = Rig()
+    out = r.step(io_faults=0x4)
+    assert out.faults & FAULT_IO and out.governor_fault and not out.ready
+    r.pulse("start_request")
+    assert r.out.mode == M.MODE_STOPPED
+    r.step(io_faults=0)
+    r.pulse("start_request")
+    assert r.out.mode == M.MODE_STARTING
+
+
+def test_unknown_command_rejected():
+    r = Rig()
+    assert r.step(command=999).events & EV_COMMAND_REJECTED
+
+
+def test_speed_relays():
+    r = Rig()
+    out = r.step(speed=0.02)
+    assert out.speed_relay_5 and not out.speed_relay_95
+    out = r.step(speed=0.97)
+    assert out.speed_relay_95 and not out.speed_relay_5
+    r.step(10, speed_valid=False)
+    assert not r.out.speed_relay_95 and not r.out.speed_relay_5
+
+
+# -- algorithm switching -------------------------------------------------------
+
+@pytest.mark.parametrize("mode", [M.MODE_NO_LOAD, M.MODE_GRID_POWER])
+def test_algorithm_switch_is_bumpless_through_all_forms(mode):
+    r = Rig()
+    r.goto(mode)
+    r.step(50, speed=1.003, power_setpoint=0.7)
+    for cmd, alg in zip(CMDS[1:] + CMDS[:1], ALGS[1:] + ALGS[:1]):
+        g = r.out.gate_cmd
+        out = r.step(command=cmd)
+        assert out.algorithm == alg and out.events & EV_ALGORITHM_SWITCH
+        assert abs(out.gate_cmd - g) < 5e-4, (alg, out.gate_cmd, g)
+        r.step(50)
+    assert r.max_gate_jump() <= r.cfg.gate_rate_max * r.cfg.period + 1e-9
+
+
+def test_opening_limit_clips_without_windup():
+    r = Rig(opening_limit=0.4)
+    r.grid(M.CONTROL_POWER, power=0.2)
+    r.step(3000, power_setpoint=1.0)          # wants far more than the limit
+    assert r.out.gate_cmd == pytest.approx(0.4)
+    # demand falls: the gate leaves the limit at once
+    r.step(power_setpoint=0.0, power=1.2, speed=1.01, grid_freq=1.01)
+    r.step(5)
+    assert r.out.gate_cmd < 0.4 - 1e-3
+
+
+# -- grid operation: droop and dead bands ---------------------------------------
+
+def test_artificial_dead_band_only_in_grid_and_measurement_band():
+    r = Rig(artificial_dead_band=0.002, frequency_dead_band=0.0)
+    r.grid(M.CONTROL_POWER, power=0.5)
+    r.step(speed=1.0015, grid_freq=1.0015, power=0.5, power_setpoint=0.5)
+    out = r.step()
+    assert out.error == pytest.approx(0.0, abs=1e-12)
+    out = r.step(speed=1.004, grid_freq=1.004)
+    assert out.error == pytest.approx(-(0.004 - 0.002), abs=1e-9)
+    # frequency control: no artificial dead band
+    out = r.step(control_mode_request=M.CONTROL_FREQUENCY, speed=1.0015, grid_freq=1.0015)
+    r.step(control_mode_request=0)
+    assert r.out.mode == M.MODE_GRID_FREQUENCY
+    out = r.step()
+    ylc = r.law._ylc
+    expected = -0.0015 + r.cfg.permanent_droop * (ylc - r.gates[-2])
+    assert out.error == pytest.approx(expected, abs=1e-9)
+    # measurement dead band: within the band the speed is taken as X0
+    r2 = Rig(frequency_dead_band=0.001)
+    r2.no_load()
+    out = r2.step(speed=1.0008, grid_freq=1.0)
+    assert out.error == pytest.approx(out.freq_setpoint - out.freq_setpoint)
+    out = r2.step(speed=1.003)
+    assert out.error == pytest.approx(out.freq_setpoint - 1.003)
+
+
+def closed_loop(alg: int, *, period: float = 0.02, t_end: float = 330.0, **cfg):
+    """start -> no load -> synchronize -> grid power control, Pc = 0.8 ->
+    load rejection -> no load -> stop.  Returns (rows, config)."""
+    cfg_ = GovernorConfig(algorithm=alg, period=period, **cfg)
+    law = GovernorLaw(cfg_)
+    u = TinyUnit()
+    inp = GovernorInputs(power_setpoint=0.0)
+    rows = []
+    events = 0
+    for k in range(int(t_end / period)):
+        t = k * period
+        inp.command = 0
+        inp.start_request = 1.0 <= t < 1.2
+        if abs(t - 60.0) < period / 2:
+            u.sync_armed = True
+        if abs(t - 70.0) < period / 2:
+            inp.control_mode_request = M.CONTROL_POWER
+            inp.power_setpoint = 0.8
+        if abs(t - 200.0) < period / 2:
+            u.breaker = False
+        if abs(t - 300.0) < period / 2:
+            inp.command = CMD_STOP
+        u.fill(inp)
+        out = law.step(inp)
+        events |= out.events
+        rows.append((t, out.mode, u.n, u.gate, out.gate_cmd, u.power, out.sync_permit))
+        u.step(period, out.gate_cmd, out.blade_cmd)
+    return rows, cfg_, events
+
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_closed_loop_sequence_all_structures(alg):
+    rows, cfg, events = closed_loop(alg)
+    T = cfg.period
+    by_t = {round(r[0], 2): r for r in rows}
+    # no load, settled at rated speed
+    assert by_t[55.0][1] == M.MODE_NO_LOAD and abs(by_t[55.0][2] - 1.0) < 5e-3
+    assert events & EV_SYNC_PERMIT
+    # grid, power control, power at set point (ramped, droop-corrected)
+    assert by_t[195.0][1] == M.MODE_GRID_POWER
+    assert by_t[195.0][5] == pytest.approx(0.8, abs=0.02)
+    # load rejection: speed rise bounded, regains speed, back to no load
+    lr = [r for r in rows if 200.0 <= r[0] < 300.0]
+    assert any(r[1] == M.MODE_LOAD_REJECTION for r in lr)
+    peak = max(r[2] for r in lr)
+    assert 1.05 < peak < cfg.overspeed_trip
+    assert by_t[295.0][1] == M.MODE_NO_LOAD and abs(by_t[295.0][2] - 1.0) < 5e-3
+    assert rows[-1][1] in (M.MODE_NORMAL_STOP, M.MODE_STOPPED)
+    # gate command continuous everywhere (bumpless), never outside 0..1
+    g = [r[4] for r in rows]
+    assert max(abs(b - a) for a, b in zip(g, g[1:])) <= cfg.gate_rate_max * T + 1e-9
+    assert min(g) >= 0.0 and max(g) <= 1.0
+
+
+def test_closed_loop_droop_share_on_grid_frequency_step():
+    """Opening control on an infinite bus: a grid frequency rise of df lowers
+    the gate by df / b_p (permanent droop on stroke) in steady state."""
+    r = Rig()
+    r.grid(M.CONTROL_OPENING, power=0.5)
+    tau = r.cfg.temporary_droop * r.cfg.dashpot_time / r.cfg.permanent_droop
+    r.step(int(12 * tau / r.cfg.period))
+    g0 = r.out.gate_cmd
+    df = 0.002
+    r.step(int(12 * tau / r.cfg.period), speed=1.0 + df, grid_freq=1.0 + df)
+    assert g0 - r.out.gate_cmd == pytest.approx(df / r.cfg.permanent_droop, rel=0.02)
+
+
+def test_steady_tick_allocates_nothing():
+    r = Rig()
+    r.grid(M.CONTROL_POWER, power=0.5)
+    r.step(200)
+    law, inp = r.law, r.inp
+    for _ in range(200):
+        law.step(inp)
+    tracemalloc.start()
+    try:
+        for _ in range(100):
+            law.step(inp)
+        s0 = tracemalloc.take_snapshot()
+        for _ in range(2000):
+            law.step(inp)
+        s1 = tracemalloc.take_snapshot()
+    finally:
+        tracemalloc.stop()
+    grown = sum(st.size_diff for st in s1.compare_to(s0, "filename")
+                if "governor_fw" in str(st.traceback))
+    assert grown <= 0, grown

@@ -1,0 +1,106 @@
+"""Error signal, droops, the two dead bands, limiter, ramps, opening limit."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from governor_fw.control.signal import (
+    ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit, RateLimiter,
+    power_droop_error, stroke_droop_error,
+)
+
+
+def test_error_signal_power_droop_seed_form():
+    # e = [X0 - X] + e_p [Pc - P]
+    assert power_droop_error(1.0, 0.99, 0.04, 0.8, 0.5) == pytest.approx(0.01 + 0.04 * 0.3)
+    assert power_droop_error(1.0, 1.0, 0.04, 0.5, 0.5) == 0.0
+    # steady state of an integrating law: e = 0 -> P = Pc + (X0 - X)/e_p
+    x = 1.002
+    p = 0.5 + (1.0 - x) / 0.04
+    assert power_droop_error(1.0, x, 0.04, 0.5, p) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_error_signal_stroke_droop():
+    assert stroke_droop_error(1.0, 1.01, 0.05, 0.6, 0.4) == pytest.approx(-0.01 + 0.05 * 0.2)
+
+
+def test_frequency_dead_band_is_a_measurement_band_without_offset():
+    db = FrequencyDeadBand(0.001)
+    assert db.apply(1.0, 1.0008) == 1.0           # inside: taken as the set point
+    assert db.apply(1.0, 0.9991) == 1.0
+    assert db.apply(1.0, 1.0015) == 1.0015        # outside: measurement unchanged (step)
+    assert db.apply(1.0, 0.998) == 0.998
+    assert FrequencyDeadBand(0.0).apply(1.0, 1.00001) == 1.00001
+    assert math.isnan(db.apply(1.0, math.nan))
+
+
+def test_artificial_dead_band_is_continuous_on_the_error():
+    adb = ArtificialDeadBand(0.002)
+    assert adb.apply(0.0015) == 0.0
+    assert adb.apply(-0.002) == 0.0
+    assert adb.apply(0.005) == pytest.approx(0.003)     # reduced by the band: no step
+    assert adb.apply(-0.005) == pytest.approx(-0.003)
+    # continuity at the edges
+    assert abs(adb.apply(0.002 + 1e-9)) < 2e-9
+    adb.enabled = False
+    assert adb.apply(0.0015) == 0.0015
+    adb.enabled = True
+    assert math.isnan(adb.apply(math.nan))
+
+
+def test_dead_band_validation():
+    for cls in (FrequencyDeadBand, ArtificialDeadBand):
+        with pytest.raises(ValueError):
+            cls(-0.001)
+        with pytest.raises(ValueError):
+            cls(math.nan)
+
+
+def test_limiter_clamps_flags_and_never_passes_nan():
+    lim = Limiter(0.0, 1.0)
+    assert lim.apply(0.5) == 0.5 and not lim.active
+    assert lim.apply(1.2) == 1.0 and lim.active
+    assert lim.apply(-0.1) == 0.0 and lim.active
+    lim.apply(0.7)
+    assert lim.apply(math.nan) == 0.7 and lim.fault
+    assert lim.apply(0.3) == 0.3 and not lim.fault
+    with pytest.raises(ValueError):
+        Limiter(1.0, 0.0)
+    with pytest.raises(ValueError):
+        Limiter(0.0, math.inf)
+
+
+def test_rate_limiter_ramps_power_setpoint():
+    r = RateLimiter(0.02, 0.05, 0.02, 0.0)
+    vals = [r.step(0.5) for _ in range(1500)]
+    steps = [b - a for a, b in zip([0.0] + vals, vals)]
+    assert max(steps) == pytest.approx(0.02 * 0.02)
+    assert vals[-1] == 0.5
+    # 0.5 pu at 0.02 pu/s takes 25 s = 1250 ticks
+    assert vals[1248] < 0.5 and vals[1250] == 0.5
+    down = [r.step(0.0) for _ in range(10)]
+    assert 0.5 - down[0] == pytest.approx(0.05 * 0.02)
+    held = r.value
+    assert r.step(math.nan) == held
+    with pytest.raises(ValueError):
+        RateLimiter(0.0, 1.0, 0.02)
+    with pytest.raises(ValueError):
+        RateLimiter(1.0, 1.0, 0.0)
+    assert RateLimiter(math.inf, math.inf, 0.02).step(3.0) == 3.0
+
+
+def test_opening_limit_moves_at_its_rate_and_clips():
+    ol = OpeningLimit(0.3, 0.1, 0.02)
+    assert ol.apply(0.5) == 0.3 and ol.active
+    assert ol.apply(0.2) == 0.2 and not ol.active
+    for _ in range(100):
+        ol.step(1.0)
+    assert ol.value == pytest.approx(0.3 + 0.1 * 0.02 * 100)
+    ol.step(5.0)            # targets clamped to [0, 1]
+    for _ in range(1000):
+        ol.step(5.0)
+    assert ol.value == 1.0
+    with pytest.raises(ValueError, match="opening_limit"):
+        OpeningLimit(1.5, 0.1, 0.02)
