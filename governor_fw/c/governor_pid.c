@@ -19,6 +19,10 @@
 /* Configuration checks (shared)                                      */
 /* ------------------------------------------------------------------ */
 
+/* +inf / -inf tests without comparing against the float INFINITY macro */
+static int is_pinf(double x) { return isinf(x) && x > 0.0; }
+static int is_ninf(double x) { return isinf(x) && x < 0.0; }
+
 static int check_period(double period)
 {
     if (!(isfinite(period) && period > 0.0)) return GPID_E_PERIOD;
@@ -36,7 +40,7 @@ static int check_gains(double kp, double ti, double td)
 static int check_limits(double out_min, double out_max, double rate_max)
 {
     if (isnan(out_min) || isnan(out_max)) return GPID_E_LIMITS;
-    if (out_min == INFINITY || out_max == -INFINITY) return GPID_E_LIMITS;
+    if (is_pinf(out_min) || is_ninf(out_max)) return GPID_E_LIMITS;
     if (out_min > out_max) return GPID_E_LIMITS;
     if (!(rate_max > 0.0)) return GPID_E_RATE;          /* also NaN */
     return GPID_OK;
@@ -441,8 +445,8 @@ static int coef_set_q(double kp, double ti, double td, double period,
 /* Finite limits must lie strictly inside (-4, 4); infinite ones map to +/-GPID_Q_MAX. */
 static int limit_q(double x, int32_t *q)
 {
-    if (x == INFINITY) { *q = GPID_Q_MAX; return GPID_OK; }
-    if (x == -INFINITY) { *q = -GPID_Q_MAX; return GPID_OK; }
+    if (is_pinf(x)) { *q = GPID_Q_MAX; return GPID_OK; }
+    if (is_ninf(x)) { *q = -GPID_Q_MAX; return GPID_OK; }
     if (!(x > -4.0 && x < 4.0)) return GPID_E_RANGE;
     *q = gpid_to_q(x);
     return GPID_OK;
@@ -451,7 +455,7 @@ static int limit_q(double x, int32_t *q)
 /* Per-step slew rate_max * T; INFINITY -> no limit; must be >= 1 LSB. */
 static int slew_q(double rate_max, double period, int32_t *q)
 {
-    if (rate_max == INFINITY) { *q = GPID_Q_MAX; return GPID_OK; }
+    if (is_pinf(rate_max)) { *q = GPID_Q_MAX; return GPID_OK; }
     *q = gpid_to_q(rate_max * period);
     if (*q < 1) return GPID_E_RANGE;
     return GPID_OK;
@@ -700,7 +704,7 @@ int gpid_pse_q_init(gpid_pse_q_t *s, double kp, double ti, double td, double per
                       &qp, &qi, &qd, &qmin, &qmax, &qdmax);
     if (rc != GPID_OK) return rc;
     if (!(follow_band > 0.0)) return GPID_E_BAND;
-    if (follow_band == INFINITY) {
+    if (is_pinf(follow_band)) {
         qband = GPID_Q_MAX;
     } else {
         qband = gpid_to_q(follow_band);

@@ -106,7 +106,7 @@ def _num(owner: str, name: str, value) -> float:
     return x
 
 
-def _check_gains(owner: str, kp, ti, td, period: float) -> tuple[float, float, float]:
+def _check_gains(owner: str, kp, ti, td) -> tuple[float, float, float]:
     kp = _num(owner, "kp", kp)
     ti = _num(owner, "ti", ti)
     td = _num(owner, "td", td)
@@ -178,7 +178,7 @@ class _PIDCore:
     def _configure(self, kp, ti, td, period, out_min, out_max, rate_max) -> None:
         owner = type(self).__name__
         self.period = _check_period(owner, period)
-        kp, ti, td = _check_gains(owner, kp, ti, td, self.period)
+        kp, ti, td = _check_gains(owner, kp, ti, td)
         self.out_min, self.out_max, self.rate_max = _check_limits(owner, out_min, out_max, rate_max)
         self.dmax = self.rate_max * self.period
         self.ti = ti
@@ -191,7 +191,7 @@ class _PIDCore:
 
     def _new_gains(self, kp, ti, td) -> tuple[float, float, float]:
         owner = type(self).__name__
-        kp, ti, td = _check_gains(owner, kp, ti, td, self.period)
+        kp, ti, td = _check_gains(owner, kp, ti, td)
         self.ti = ti
         self.td = td
         return pid_coefficients(kp, ti, td, self.period)

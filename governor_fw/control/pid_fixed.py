@@ -162,7 +162,7 @@ class _FixedCore:
     def _configure(self, kp, ti, td, period, out_min, out_max, rate_max) -> None:
         owner = type(self).__name__
         period = _check_period(owner, period)
-        kp, ti, td = _check_gains(owner, kp, ti, td, period)
+        kp, ti, td = _check_gains(owner, kp, ti, td)
         out_min, out_max, rate_max = _check_limits(owner, out_min, out_max, rate_max)
         qmin = _limit_q(owner, "out_min", out_min)
         qmax = _limit_q(owner, "out_max", out_max)
@@ -194,7 +194,7 @@ class _FixedCore:
 
     def _new_coefs(self, kp, ti, td):
         owner = type(self).__name__
-        kp, ti, td = _check_gains(owner, kp, ti, td, self.period)
+        kp, ti, td = _check_gains(owner, kp, ti, td)
         return self._coefs(owner, kp, ti, td, self.period)
 
     def _rebase_integral(self, integral: int, coefs) -> int:
