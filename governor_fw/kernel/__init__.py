@@ -1,0 +1,11 @@
+"""MCU runtime: the firmware's clock, the interval timer (PIT), the interrupt
+controller (PIC) and the watchdog. Only this package reads wall time."""
+from .clock import Clock, SoftTimer
+from .pic import (IRQ_CAN_ERROR, IRQ_CAN_RX, IRQ_PIT, IRQ_WATCHDOG, InterruptController)
+from .pit import LOCKSTEP, MODE_NAMES, REALTIME, IntervalTimer, TimingStats
+from .watchdog import Watchdog
+from .mailbox import Mailbox
+
+__all__ = ["Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox",
+           "LOCKSTEP", "REALTIME", "MODE_NAMES",
+           "IRQ_WATCHDOG", "IRQ_CAN_ERROR", "IRQ_CAN_RX", "IRQ_PIT"]
