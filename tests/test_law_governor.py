@@ -312,3 +312,38 @@ def test_steady_tick_allocates_nothing():
     grown = sum(st.size_diff for st in s1.compare_to(s0, "filename")
                 if "governor_fw" in str(st.traceback))
     assert grown <= 0, grown
+
+
+def test_frequency_tracking_and_sync_permit_window():
+    r = Rig()
+    r.no_load()
+    cfg = r.cfg
+    out = r.step(speed=1.0, grid_freq=1.01)
+    assert not out.sync_permit
+    # X0 ramps toward the grid frequency at freq_setpoint_rate
+    x0 = out.freq_setpoint
+    out = r.step()
+    assert out.freq_setpoint - x0 == pytest.approx(cfg.freq_setpoint_rate * cfg.period)
+    r.step(int(0.01 / (cfg.freq_setpoint_rate * cfg.period)) + 5)
+    assert r.out.freq_setpoint == pytest.approx(1.01)
+    out = r.step(speed=1.01 + 0.5 * cfg.sync_window)
+    assert out.sync_permit and out.events & EV_SYNC_PERMIT
+    out = r.step(speed=1.01 + 2.0 * cfg.sync_window)
+    assert not out.sync_permit
+    # grid frequency outside the tracking range: X0 goes back to the LCU set point
+    r.step(int(0.02 / (cfg.freq_setpoint_rate * cfg.period)) + 5, grid_freq=1.08, speed=1.0)
+    assert r.out.freq_setpoint == pytest.approx(r.inp.freq_setpoint)
+    assert not r.out.sync_permit
+    # no sync permit outside no-load
+    r2 = Rig()
+    r2.grid(M.CONTROL_OPENING)
+    assert not r2.step(speed=1.0, grid_freq=1.0).sync_permit
+
+
+def test_di_reset_clears_commanded_estop():
+    from governor_fw.control.governor import CMD_ESTOP
+    r = Rig()
+    r.step(command=CMD_ESTOP)
+    assert r.out.mode == M.MODE_EMERGENCY_STOP
+    r.pulse("estop_reset_request")
+    assert r.out.mode == M.MODE_STOPPED

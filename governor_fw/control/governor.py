@@ -626,6 +626,8 @@ class GovernorLaw:
             else:
                 cmd = -1
             ev |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+        if reset:
+            self._cmd_estop = False             # a DI reset also clears a commanded estop
         start = start or self._cmd_start
         stop = stop or self._cmd_stop
         estop = estop or self._cmd_estop
