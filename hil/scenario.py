@@ -44,7 +44,9 @@ FAULT_KINDS = ("ok", "off", "stuck", "open_circuit", "garbage", "bias", "noise",
 FAULT_KINDS_WITH_VALUE = ("bias", "noise", "delay")
 
 HEADER_REQUIRED = ("name", "plant", "duration")
-HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup")
+HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup", "initial")
+# `initial`: the plant's initial operating point (`hil-plant node --initial`), passed by the bench.
+INITIAL_POINTS = ("standstill", "no_load", "full_load", "operating_point")
 
 
 class ScenarioError(ValueError):
@@ -82,6 +84,7 @@ class Scenario:
     seed: int = 0
     speedup: float = 0.0  # 0: as fast as possible (lockstep)
     criterion_lines: tuple[int, ...] = ()
+    initial: str = "standstill"
 
     @property
     def ticks(self) -> int:
@@ -171,6 +174,10 @@ def load_scenario(path: str | Path) -> Scenario:
     if speedup < 0:
         raise ScenarioError(f"{where('speedup')}: must be >= 0 (0 = as fast as possible)")
 
+    initial = head.get("initial", "standstill")
+    if initial not in INITIAL_POINTS:
+        raise ScenarioError(f"{where('initial')}: must be one of {', '.join(INITIAL_POINTS)}, got {initial!r}")
+
     overrides: dict[str, float] = {}
     for name, value in (doc.get("param") or {}).items():
         line = next((i + 1 for i, s in enumerate(text.splitlines()) if re.match(r"^\s*" + re.escape(name) + r"\s*=", s)), 1)
@@ -250,4 +257,5 @@ def load_scenario(path: str | Path) -> Scenario:
         seed=seed,
         speedup=speedup,
         criterion_lines=tuple(_table_lines(text, "criterion")),
+        initial=initial,
     )

@@ -1,0 +1,359 @@
+"""`hil-bench run SCENARIO.toml --out DIR`: one bench run, recorded, judged and reported.
+
+1. The scenario and its criteria are validated before any process starts
+   (a bad file: a message naming file and line, exit 2, nothing started).
+2. The plant process (`hil-plant node`) and the firmware process
+   (`governor-fw run`) start on the chosen bus -- by default the one
+   hil.netns picks: SocketCAN vcan0 where it exists, else udp_multicast in a
+   private network namespace of this run.
+3. The plant node applies the scenario's plant-side events itself; the
+   bench sends `param`/`command` events over MAVLink.
+4. When the plant node has played the scenario to its end it exits; the
+   firmware is then stopped (SIGTERM, SIGKILL after a timeout).
+5. DIR receives trace.csv (merged on tick k), metrics.json, plots, report.md,
+   run.json, the bus log and the telemetry log.
+
+Exit status: 0 pass, 1 fail, 2 error (a run that errors still writes DIR
+with what was recorded and metrics.json "verdict": "error" with the reason).
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import datetime as dt
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from hil import netns
+from hil.bench import report as R
+from hil.bench.tracefile import TraceFileError, merge, read_csv, write_csv
+from hil.scenario import Scenario, ScenarioError
+
+STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
+RUN_FILES = ("run.json", "scenario.toml", "metrics.json")
+
+
+class RunError(RuntimeError):
+    """Something went wrong while running; the run directory says what was recorded."""
+
+
+def python_module(module: str) -> list[str]:
+    return [sys.executable, "-m", module]
+
+
+def plant_command(scenario: Scenario, bus: str, out: Path, mode: str) -> list[str]:
+    return [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus,
+            "--scenario", str(scenario.path), "--trace", str(out / "plant_trace.csv"),
+            "--initial", scenario.initial]
+
+
+def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
+                     mavlink: str) -> list[str]:
+    # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
+    return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
+            "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
+            "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
+            "--mavlink", mavlink]
+
+
+def _rewrite_header_path(text: str, key: str, new: str) -> str:
+    """Replace `key = "..."` inside [scenario] by a new value, on the same line (line numbers kept)."""
+    lines = text.splitlines(keepends=True)
+    in_head = False
+    for i, line in enumerate(lines):
+        s = line.strip()
+        if s.startswith("["):
+            in_head = s == "[scenario]"
+            continue
+        if in_head and re.match(rf"^\s*{key}\s*=", line):
+            end = "\n" if line.endswith("\n") else ""
+            lines[i] = f'{key} = "{new}"{end}'
+    return "".join(lines)
+
+
+def save_scenario_copy(scenario: Scenario, out: Path) -> None:
+    """DIR/scenario.toml + the plant and parameter files it names, so `report` works on DIR alone."""
+    text = scenario.path.read_text(encoding="utf-8")
+    shutil.copyfile(scenario.plant, out / "plant.toml")
+    text = _rewrite_header_path(text, "plant", "plant.toml")
+    if scenario.params is not None:
+        shutil.copyfile(scenario.params, out / "params_defaults.parm")
+        text = _rewrite_header_path(text, "params", "params_defaults.parm")
+    (out / "scenario.toml").write_text(text, encoding="utf-8")
+
+
+def write_firmware_params(scenario: Scenario, out: Path) -> Path:
+    """DIR/params.parm: the scenario's defaults file followed by its [param] overrides (what the firmware boots with)."""
+    lines = [f"# firmware defaults for scenario {scenario.name}, written by hil-bench run"]
+    overridden = set(scenario.param_overrides)
+    if scenario.params is not None:
+        lines.append(f"# from {scenario.params}")
+        for raw in scenario.params.read_text(encoding="utf-8").splitlines():
+            fields = raw.split("#", 1)[0].replace(",", " ").split()
+            if fields and fields[0] in overridden:
+                continue  # the scenario's [param] value wins (a .parm may set a name only once)
+            lines.append(raw)
+    if scenario.param_overrides:
+        lines.append(f"# [param] of {scenario.path.name}")
+        for name, value in scenario.param_overrides.items():
+            lines.append(f"{name} {value!r}")
+    path = out / "params.parm"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def prepare_out(out: Path, force: bool) -> None:
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            raise FileExistsError(f"{out} already holds a run (use --force to replace it)")
+        if not any((out / f).exists() for f in RUN_FILES):
+            raise FileExistsError(f"{out} is not empty and does not look like a run directory: not replacing it")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def versions() -> dict[str, str]:
+    out = {"python": sys.version.split()[0]}
+    for dist in ("hydro-governor-emulator", "python-can", "pymavlink", "cantools", "numpy", "scipy", "matplotlib"):
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[dist] = metadata.version(dist)
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        if rev.returncode == 0:
+            out["git"] = rev.stdout.strip()
+    return out
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> str:
+    """SIGTERM, then SIGKILL after timeout. Returns how it ended."""
+    if proc.poll() is not None:
+        return "exited"
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout)
+        return "terminated"
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(timeout)
+        return "killed"
+
+
+def last_tick(trace: Path) -> int:
+    """Tick k of the last complete row of a growing trace CSV (-1 if none yet)."""
+    try:
+        with trace.open("rb") as fh:
+            fh.seek(0, os.SEEK_END)
+            size = fh.tell()
+            fh.seek(max(0, size - 4096))
+            tail = fh.read().decode("utf-8", "replace")
+    except OSError:
+        return -1
+    lines = tail.split("\n")
+    for line in reversed(lines[:-1]):  # the text after the last newline may be a partial row
+        head = line.split(",", 1)[0]
+        if head.isdigit():
+            return int(head)
+    return -1
+
+
+def wall_timeout(scenario: Scenario, mode: str, speedup: float) -> float:
+    """Generous wall-time budget of a run (lockstep at >= 100 ticks/s on a loaded machine)."""
+    if mode == "realtime":
+        return scenario.duration / max(speedup, 1.0) * 1.5 + 60.0
+    pace = scenario.duration / speedup if speedup > 0 else 0.0
+    return max(pace * 1.5, scenario.ticks / 100.0) + 60.0
+
+
+def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, info: dict[str, Any]) -> None:
+    """Start both processes, play the scenario, stop them; fills `info` (run.json) as it goes."""
+    params = write_firmware_params(scenario, out)
+    ns = netns.Namespace() if netns.needs_namespace(bus) else None
+    fw_events = scenario.firmware_events()
+    port = 14550 if ns is not None else _free_udp_port()
+    mavlink_fw = f"udpout:127.0.0.1:{port}"
+    link = None
+    if fw_events:
+        from hil.bench.link import GroundLink
+        link = GroundLink(f"udpin:127.0.0.1:{port}", fw_events)
+    plant_argv = plant_command(scenario, bus, out, mode)
+    fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw)
+    info["processes"] = [{"name": "plant", "argv": plant_argv}, {"name": "firmware", "argv": fw_argv}]
+    procs: list[subprocess.Popen] = []
+    logs = []
+    try:
+        if ns is not None:
+            ns.open()
+            info["namespace"] = ns.name
+        if link is not None:
+            if ns is not None:
+                with ns.inside():
+                    link.open()
+            else:
+                link.open()
+            link.start()
+
+        def spawn(argv: list[str], name: str) -> subprocess.Popen:
+            fh = open(out / f"{name}.log", "wb")
+            logs.append(fh)
+            kw = dict(cwd=out, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            return ns.popen(argv, **kw) if ns is not None else subprocess.Popen(argv, **kw)
+
+        trace_path = out / "plant_trace.csv"
+        t_start = time.monotonic()
+        plant = spawn(plant_argv, "plant")
+        procs.append(plant)
+        time.sleep(0.3)  # let the node open its bus before the first SYNC
+        fw = spawn(fw_argv, "firmware")
+        procs.append(fw)
+        budget = wall_timeout(scenario, mode, speedup)
+        timed_out = False
+        ended: dict[str, str] = {}
+        grace = None  # wall time by which the other process must follow the first one out
+        while True:
+            now = time.monotonic()
+            p_done, f_done = plant.poll() is not None, fw.poll() is not None
+            if p_done and f_done:
+                break
+            if now - t_start > budget:
+                timed_out = True
+                break
+            if (p_done and plant.returncode != 0) or (f_done and fw.returncode != 0):
+                break  # one side failed: stop the other at once
+            if p_done or f_done:
+                # the firmware ran its ticks (then the plant sees silence after its last tick and exits),
+                # or the plant finished (the firmware's heartbeat said "stopped")
+                grace = grace or now + 15.0
+                if now > grace:
+                    break
+            elif last_tick(trace_path) > scenario.ticks + 50:
+                break  # belt and braces: the firmware runs on past the end
+            time.sleep(0.05)
+        for name, p in (("firmware", fw), ("plant", plant)):
+            ended[name] = stop_process(p)
+        info["wall_time_s"] = round(time.monotonic() - t_start, 3)
+        for entry, p, name in zip(info["processes"], (plant, fw), ("plant", "firmware")):
+            entry["exit_code"] = p.returncode
+            entry["ended"] = ended[name]
+        if timed_out:
+            raise RunError(f"the run did not finish within {budget:.0f} s of wall time")
+        if ended["plant"] == "exited" and plant.returncode != 0:
+            raise RunError(f"the plant process failed with exit code {plant.returncode}; see plant.log")
+        if ended["firmware"] == "exited" and fw.returncode != 0:
+            raise RunError(f"the firmware process failed with exit code {fw.returncode}; see firmware.log")
+        reached = last_tick(trace_path)
+        if reached < scenario.ticks - 1:
+            raise RunError(f"the plant trace ends at tick {reached}, before the scenario's last tick {scenario.ticks - 1}")
+        for name in ("plant", "firmware"):
+            if ended[name] != "exited":
+                info.setdefault("notes", []).append(f"the {name} process did not exit by itself at the end ({ended[name]})")
+    finally:
+        for p in procs:
+            stop_process(p)
+        if link is not None:
+            link.stop()
+            info["firmware_events"] = link.log
+            if not link.heard:
+                info.setdefault("notes", []).append("no MAVLink message was heard from the firmware")
+            if link.errors:
+                info.setdefault("link_errors", []).extend(link.errors)
+        if ns is not None:
+            ns.close()
+        for fh in logs:
+            fh.close()
+    if link is not None and link.errors:
+        raise RunError("firmware-side events failed: " + "; ".join(link.errors))
+
+
+def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
+    plant_path, fw_path = out / "plant_trace.csv", out / "firmware_trace.csv"
+    if not plant_path.is_file():
+        raise TraceFileError(f"{plant_path}: the plant process wrote no trace")
+    plant = read_csv(plant_path)
+    firmware = read_csv(fw_path) if fw_path.is_file() else {}
+    merged, notes = merge(plant, firmware, scenario.period)
+    keep = merged["k"] <= scenario.ticks  # the processes run a few ticks past the end until stopped
+    merged = {name: col[keep] for name, col in merged.items()}
+    write_csv(out / "trace.csv", merged)
+    if notes:
+        info.setdefault("notes", []).extend(notes)
+
+
+def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool) -> int:
+    try:
+        scenario, _ = R.load_checked(scenario_path)
+    except ScenarioError as exc:
+        print(f"hil-bench run: {exc}", file=sys.stderr)
+        return 2
+    try:
+        prepare_out(out, force)
+    except FileExistsError as exc:
+        print(f"hil-bench run: {exc}", file=sys.stderr)
+        return 2
+    if speedup is None:
+        speedup = scenario.speedup
+    try:
+        bus = bus or netns.default_bus_spec()
+        netns.parse_bus_spec(bus)
+    except ValueError as exc:
+        print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
+        return 2
+    save_scenario_copy(scenario, out)
+    info: dict[str, Any] = {
+        "scenario": str(scenario.path),
+        "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "argv": sys.argv,
+        "bus": bus,
+        "mode": mode,
+        "speedup": speedup,
+        "versions": versions(),
+    }
+    try:
+        execute(scenario, out, bus, mode, speedup, info)
+        merge_traces(scenario, out, info)
+    except (RunError, TraceFileError, OSError) as exc:
+        info["error"] = str(exc)
+        with contextlib.suppress(RunError, TraceFileError, OSError):
+            if not (out / "trace.csv").exists():
+                merge_traces(scenario, out, info)  # keep what was recorded
+    R.write_json(out / "run.json", info)
+    result = R.judge_dir(out, info)
+    for line in R.summary_lines(result):
+        print(line)
+    print(f"report: {out / 'report.md'}")
+    return R.EXIT[result["verdict"]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report")
+    ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
+    ap.add_argument("--out", type=Path, required=True, help="run directory to create")
+    ap.add_argument("--bus", default=None, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CH] (default: hil.netns's choice)")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--speedup", type=float, default=None, help="pace lockstep at N x real time (0 = as fast as possible; default: the scenario's)")
+    ap.add_argument("--force", action="store_true", help="replace an existing run directory")
+    args = ap.parse_args(argv)
+    if args.speedup is not None and args.speedup < 0:
+        ap.error("--speedup must be >= 0")
+    return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

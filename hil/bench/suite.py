@@ -1,0 +1,139 @@
+"""`hil-bench suite DIR_OR_FILES... --out OUT [--jobs N]`: many scenarios in parallel.
+
+Each scenario runs as its own `hil-bench run` process (its own private
+network namespace and bus when the bus is udp_multicast) into OUT/<stem>/.
+A tqdm progress bar counts finished runs; at the end a summary table (also
+OUT/summary.md and OUT/summary.json) gives each verdict, the worst margin and
+the wall time. Exit status: 0 when all pass, 1 when any fails, 2 when any
+errors (or a scenario file is invalid: every file is validated before any
+run starts).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from hil.bench import report as R
+from hil.scenario import ScenarioError
+
+
+def collect(paths: list[Path]) -> list[Path]:
+    files: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            files += sorted(p.glob("*.toml"))
+        else:
+            files.append(p)
+    return files
+
+
+def worst_margin(metrics: dict[str, Any]) -> tuple[str, float | None]:
+    """(criterion, relative margin) of the criterion closest to its limit."""
+    best = ("", None)
+    for c in metrics.get("criteria", []):
+        m = c.get("margin_rel")
+        if m is None:
+            continue
+        if best[1] is None or m < best[1]:
+            best = (c["name"], m)
+    return best
+
+
+def run_one(scenario: Path, out: Path, extra: list[str]) -> dict[str, Any]:
+    argv = [sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(out), "--force", *extra]
+    t0 = time.monotonic()
+    done = subprocess.run(argv, capture_output=True, text=True)
+    wall = time.monotonic() - t0
+    metrics: dict[str, Any] = {}
+    if (out / "metrics.json").is_file():
+        metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+    verdict = metrics.get("verdict") or {0: "pass", 1: "fail"}.get(done.returncode, "error")
+    name, margin = worst_margin(metrics)
+    return {"scenario": scenario.stem, "file": str(scenario), "dir": str(out), "exit_code": done.returncode,
+            "verdict": verdict, "reason": metrics.get("reason", "") or (done.stderr.strip().splitlines() or [""])[-1],
+            "worst_criterion": name, "worst_margin_rel": margin, "wall_time_s": round(wall, 2),
+            "criteria": metrics.get("criteria", [])}
+
+
+def table(rows: list[dict[str, Any]]) -> list[str]:
+    lines = ["| scenario | verdict | closest criterion | its margin | wall s |", "|---|---|---|---|---|"]
+    for r in rows:
+        m = r["worst_margin_rel"]
+        lines.append(f"| {r['scenario']} | {r['verdict'].upper()} | {r['worst_criterion'] or '—'} | "
+                     f"{'—' if m is None else f'{m * 100:.0f} %'} | {r['wall_time_s']:.1f} |")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="hil-bench suite", description="run a folder of scenarios in parallel and summarize")
+    ap.add_argument("scenarios", nargs="+", type=Path, help="scenario files or folders of them")
+    ap.add_argument("--out", type=Path, required=True, help="folder for the run directories")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel runs (default: CPU count)")
+    ap.add_argument("--bus", default=None, help="bus spec passed to each run (default: each run's own choice)")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--speedup", type=float, default=None)
+    args = ap.parse_args(argv)
+    if args.jobs < 1:
+        ap.error("--jobs must be >= 1")
+    files = collect(args.scenarios)
+    if not files:
+        print(f"hil-bench suite: no scenario files in {', '.join(map(str, args.scenarios))}", file=sys.stderr)
+        return 2
+    bad = []
+    for f in files:
+        try:
+            R.load_checked(f)
+        except ScenarioError as exc:
+            bad.append(str(exc))
+    if bad:
+        for b in bad:
+            print(f"hil-bench suite: {b}", file=sys.stderr)
+        return 2
+    stems = [f.stem for f in files]
+    if len(set(stems)) != len(stems):
+        print("hil-bench suite: two scenarios share a file name; their run directories would collide", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    extra: list[str] = ["--mode", args.mode]
+    if args.bus:
+        extra += ["--bus", args.bus]
+    if args.speedup is not None:
+        extra += ["--speedup", str(args.speedup)]
+    t0 = time.monotonic()
+    rows: list[dict[str, Any]] = []
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool, \
+            tqdm(total=len(files), unit="run", desc="hil-bench suite", file=sys.stderr) as bar:
+        futures = {pool.submit(run_one, f, args.out / f.stem, extra): f for f in files}
+        for fut in as_completed(futures):
+            row = fut.result()
+            rows.append(row)
+            bar.set_postfix_str(f"{row['scenario']}: {row['verdict']}")
+            bar.update(1)
+    wall = time.monotonic() - t0
+    rows.sort(key=lambda r: r["scenario"])
+    lines = table(rows)
+    counts = {v: sum(r["verdict"] == v for r in rows) for v in ("pass", "fail", "error")}
+    total = f"{len(rows)} scenarios: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} error; wall time {wall:.1f} s with {args.jobs} job(s)"
+    print("\n".join(lines))
+    print(total)
+    for r in rows:
+        if r["verdict"] != "pass":
+            print(f"  {r['scenario']}: {r['verdict']}: {r['reason']} ({r['dir']}/report.md)")
+    (args.out / "summary.md").write_text("# Bench suite\n\n" + "\n".join(lines) + f"\n\n{total}\n", encoding="utf-8")
+    R.write_json(args.out / "summary.json", {"wall_time_s": wall, "jobs": args.jobs, "counts": counts, "runs": rows})
+    if counts["error"]:
+        return 2
+    return 1 if counts["fail"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Trace tables of a run: read the plant and firmware traces, merge them on tick k.
+
+Both processes write CSV with a header row and a tick column `k`. The merged
+`trace.csv` has one row per tick k present in both (an inner join: a tick
+one side never recorded is a gap, reported, never filled in), the time
+t = k*T, and the columns the bench needs under fixed names (REQUIRED), in
+per-unit; every other column of either trace follows, a firmware column
+whose name clashes with a plant column prefixed `fw_`.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+REQUIRED = ("t", "k", "speed", "gate", "gate_cmd", "power", "head", "load", "mode")
+
+# Source column names -> bench names, tried in order (first present wins).
+# Plant side: the unit's true state; firmware side: what it commanded and decided.
+ALIASES: dict[str, tuple[str, ...]] = {
+    "speed": ("speed", "n", "unit_speed"),
+    "gate": ("gate", "gate_stroke", "y"),
+    "power": ("power", "p", "active_power", "electrical_power"),
+    "head": ("head", "h"),
+    "load": ("load", "m_g0", "load_setpoint"),
+    "gate_cmd": ("gate_cmd", "fw_gate_cmd", "gate_command"),
+    "mode": ("mode", "fw_mode"),
+}
+
+
+class TraceFileError(ValueError):
+    """A trace file that cannot be read (names the file and the line)."""
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """CSV with header -> {column: float array}; non-numeric cells become NaN (columns kept as text: `mode_name`)."""
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise TraceFileError(f"{path}: cannot read: {exc.strerror}") from exc
+    if not rows:
+        raise TraceFileError(f"{path}: empty trace (no header)")
+    header = [h.strip() for h in rows[0]]
+    body = [r for r in rows[1:] if r]
+    # A process killed mid-write leaves a short last line: drop it, keep everything before.
+    if body and len(body[-1]) != len(header):
+        body = body[:-1]
+    for i, r in enumerate(body):
+        if len(r) != len(header):
+            raise TraceFileError(f"{path}:{i + 2}: {len(r)} cells, header has {len(header)}")
+    out: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        col = [r[j] for r in body]
+        try:
+            out[name] = np.array([float(c) if c != "" else math.nan for c in col], dtype=float)
+        except ValueError:
+            out[name] = np.array(col, dtype=object)
+    return out
+
+
+def write_csv(path: str | Path, table: dict[str, np.ndarray]) -> None:
+    names = list(table)
+    n = len(next(iter(table.values()))) if table else 0
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(names)
+        cols = [table[c] for c in names]
+        for i in range(n):
+            w.writerow([_fmt(c[i]) for c in cols])
+
+
+def _fmt(v) -> str:
+    if isinstance(v, (float, np.floating)):
+        if math.isnan(v):
+            return ""
+        if float(v).is_integer() and abs(v) < 1e15:
+            return str(int(v))
+        return repr(float(v))
+    return str(v)
+
+
+def _pick(table: dict[str, np.ndarray], names: tuple[str, ...]) -> str | None:
+    return next((n for n in names if n in table), None)
+
+
+def merge(plant: dict[str, np.ndarray], firmware: dict[str, np.ndarray], period: float) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Inner join on k. Returns (merged table, notes about gaps and missing columns)."""
+    notes: list[str] = []
+    if "k" not in plant:
+        raise TraceFileError("plant trace has no tick column 'k'")
+    kp = plant["k"].astype(np.int64)
+    if firmware and "k" in firmware:
+        kf = firmware["k"].astype(np.int64)
+        common, ip, jf = np.intersect1d(kp, kf, assume_unique=False, return_indices=True)
+        only_p = np.setdiff1d(kp, kf).size
+        only_f = np.setdiff1d(kf, kp).size
+        if only_p or only_f:
+            notes.append(f"{only_p} tick(s) only in the plant trace, {only_f} only in the firmware trace (dropped from trace.csv)")
+    else:
+        if firmware:
+            notes.append("firmware trace has no tick column 'k': firmware columns left out")
+        else:
+            notes.append("no firmware trace: firmware columns left out")
+        common, ip, jf = kp, np.arange(kp.size), None
+    merged: dict[str, np.ndarray] = {"t": common * period, "k": common.astype(float)}
+    p = {name: col[ip] for name, col in plant.items() if name not in ("k", "t")}
+    f = {name: col[jf] for name, col in firmware.items() if name not in ("k", "t")} if jf is not None else {}
+    merged.update(p)  # plant truth under its own names
+    used: set[str] = set()
+    for bench, names in ALIASES.items():
+        if bench in ("gate_cmd", "mode"):
+            # what the firmware decided is the reference; the plant's copy (as applied) is kept as plant_*
+            src = _pick(f, names)
+            if src is not None:
+                if bench in merged:
+                    merged[f"plant_{bench}"] = merged[bench]
+                merged[bench] = f[src]
+                used.add(src)
+                continue
+        if bench not in merged:
+            src = _pick(p, names) or _pick(f, names)
+            if src is not None:
+                merged[bench] = p[src] if src in p else f[src]
+            else:
+                notes.append(f"no column for '{bench}' in either trace")
+    for name, col in f.items():
+        if name in used:
+            continue
+        key = name
+        while key in merged:
+            key = f"fw_{key}"
+        merged[key] = col
+    return merged, notes
+
+
+def numeric(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Only the numeric columns (what metrics and plots use)."""
+    return {k: v for k, v in table.items() if v.dtype != object}
