@@ -123,9 +123,10 @@ def test_analog_kernel_matches_continuous_ode_with_shrinking_error():
         t, y = kernel_response(period, n)
         y_ref = continuous_response(t[-1] + 1e-9, t)
         errs.append(float(np.max(np.abs(y - y_ref))))
-    # trapezoidal rule: second order. Stated bound |y_k - y(kT)| <= 2 T^2 (pu)
+    # trapezoidal rule, second order.  Stated bound for this input (|y| up to
+    # 0.16 pu): |y_k - y(kT)| <= 0.01 T^2 pu (T in s); measured 0.0045 T^2.
     for period, err in zip((0.04, 0.02, 0.01), errs):
-        assert err <= 2.0 * period ** 2, (period, err)
+        assert err <= 0.01 * period ** 2, (period, err)
     assert errs[0] / errs[1] > 3.0 and errs[1] / errs[2] > 3.0, errs
 
 

@@ -255,9 +255,10 @@ def closed_loop(alg: int, *, period: float = 0.02, t_end: float = 330.0, **cfg):
     return rows, cfg_, events
 
 
-@pytest.mark.parametrize("alg", ALGS)
-def test_closed_loop_sequence_all_structures(alg):
-    rows, cfg, events = closed_loop(alg)
+@pytest.mark.parametrize("alg, period", [(a, 0.02) for a in ALGS]
+                         + [(ALGORITHM_POSITIONAL, 0.01), (ALGORITHM_ANALOG, 0.01)])
+def test_closed_loop_sequence_all_structures(alg, period):
+    rows, cfg, events = closed_loop(alg, period=period)
     T = cfg.period
     by_t = {round(r[0], 2): r for r in rows}
     # no load, settled at rated speed

@@ -64,7 +64,7 @@ from governor_fw.control.analog import AnalogPID, analog_to_pid
 from governor_fw.control.cam import KaplanCam
 from governor_fw.control.modes import (
     CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
-    EV_MODE_CHANGE, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
+    EV_MODE_CHANGE, EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
     MODE_GRID_POWER, MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP,
     MODE_STARTING, MODE_STOPPED, ModeMachine,
 )
@@ -652,7 +652,7 @@ class GovernorLaw:
                        speed_known=speed_known, power=power, power_known=not pw.lost,
                        gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
                        trip=trip, shutdown=False, start_allowed=start_allowed)
-        if mm.events & 0x80:   # EV_START_FAILED
+        if mm.events & EV_START_FAILED:
             self._latched |= FAULT_START_FAILURE
         ev |= mm.events
         faults |= self._latched
