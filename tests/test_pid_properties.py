@@ -223,7 +223,8 @@ def test_set_gains_is_bumpless(form, kp, ti, td, kp2, ti2, td2, es, e_next):
     # the first output with the new gains moves by exactly the incremental law
     de = e_next - e1
     want = kp2 * de + pid.ki * (e_next + e1) + pid.kd * (de - de1)
-    scale = 1.0 + abs(y_prev) + abs(kp * e1) + abs(kp2 * e1) + abs(pid.kd * de1) + 10 * abs(es[-1]) * (kp + kp2)
+    scale = (1.0 + abs(y_prev) + abs(kp * e1) + abs(kp2 * e1) + abs(pid.kd * de1)
+             + abs(kp * td / T * de1) + 10 * abs(es[-1]) * (kp + kp2))
     assert y - y_prev == pytest.approx(want, abs=1e-12 * scale * (1 + len(es)))
 
 

@@ -136,11 +136,18 @@ def _noise(rng: random.Random, n: int, amp: float) -> list[float]:
 
 
 def _stroke_follow(es: list[float], y0: float = 0.5) -> list[float]:
-    """An open-loop stroke sequence for the pseudo form (slow, deterministic)."""
+    """An open-loop stroke sequence for the pseudo form: a slow triangle wave.
+
+    Only + - * / on exactly representable steps (no libm call such as sin,
+    whose last bit may differ between C libraries), so the vectors
+    regenerate bit for bit on any IEEE-754 machine.
+    """
     ys = []
     y = y0
     for k, _e in enumerate(es):
-        y = y + 0.002 * math.sin(0.05 * k)
+        phase = k % 120                       # period 120 steps
+        slope = 1.0 if phase < 60 else -1.0
+        y = y + 0.002 * slope
         ys.append(y)
     return ys
 
