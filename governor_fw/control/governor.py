@@ -113,7 +113,7 @@ CMD_ADAPTIVE_OFF = 13
 CMD_FAULT_RESET = 14   # clears the latched faults (start failure, overspeed)
 
 # fault bits (GovernorOutputs.faults: level, this tick)
-FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement invalid (held or replaced)
+FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement lost (replaced by the grid frequency or none)
 FAULT_GRID_FREQ = 1 << 1
 FAULT_GATE_FEEDBACK = 1 << 2
 FAULT_BLADE_FEEDBACK = 1 << 3
@@ -551,7 +551,7 @@ class GovernorLaw:
         if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan \
                 or self._pc_in.nan or self._x0_in.nan:
             faults |= FAULT_NAN_INPUT
-        if not sp.ok:
+        if sp.lost:
             faults |= FAULT_SPEED_SIGNAL
         if gr.lost:
             faults |= FAULT_GRID_FREQ
