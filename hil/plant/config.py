@@ -313,6 +313,10 @@ def _physical_checks(path, model, s):
         t = s["turbine"]
         if t["gate_no_load"] >= t["gate_full_load"]:
             raise _err(path, "turbine.gate_no_load", f"must be < turbine.gate_full_load = {t['gate_full_load']}, got {t['gate_no_load']}")
+        sv = s["servo"]
+        for k in ("gate_no_load", "gate_full_load"):
+            if not (sv["stroke_min"] <= t[k] <= sv["stroke_max"]):
+                raise _err(path, f"turbine.{k}", f"{t[k]} is outside the stroke limits [{sv['stroke_min']}, {sv['stroke_max']}]")
         if "kaplan" in s:
             k = s["kaplan"]
             if not _increasing(k["cam_gate"]) or len(k["cam_gate"]) < 2:

@@ -55,8 +55,12 @@ step dt, N = ceil(dt / h_max), h_max = min(solver.max_substep, tau_min / 4,
 T_e / 2, 1 / lambda_q), tau_min the smallest servo time constant and
 lambda_q = 2 sqrt(h) / (g T_w) the flow equation's stiffness near closure
 (computed for the smallest gate reachable in the step, floored at
-G_SLAVED). With T_p = 0.05 s and dt = 0.02 s this is N = 2, and the error
-against solve_ivp (Radau, rtol 1e-11) on a gate step is ~1e-8 pu in speed and head (test_plant_nonlinear).
+G_SLAVED). With T_p = 0.05 s, max_substep = 0.01 s and dt = 0.02 s this is
+N = 2 (h = 10 ms, h/T_p = 0.2, well inside RK4's stability interval). Measured
+against solve_ivp (DOP853 / Radau, rtol 1e-12) on a gate step + load step of
+the Francis file over 10 s: max error 1.0e-7 pu head (during the converter
+transient just after the step) and 5e-10 pu speed (test_plant_nonlinear
+asserts < 1e-7).
 Below g = G_SLAVED (0.002 pu) the rigid-column flow is slaved to its
 quasi-steady value q = g / sqrt(1 + f g^2) (its time constant g T_w / 2 is
 then under 3 ms).
@@ -375,14 +379,19 @@ class NonlinearPlant:
             self.n = latch.grid_freq
         h_max = self.h_max
         if not self.elastic:
-            g_min = self.g - (dt * sv.r_close if math.isfinite(sv.r_close) else self.g)
-            if g_min < G_SLAVED:
-                g_min = G_SLAVED
-            q = self.q
-            h_now = (q / self.g) ** 2 if self.g > G_SLAVED else 1.0
-            lam = 2.0 * _sqrt(max(h_now, 1.0)) / (g_min * self.T_w)
-            if 1.0 / lam < h_max:
-                h_max = 1.0 / lam
+            g = self.g
+            c = self.c if sv.T_p > 0 else gcmd
+            if max(g, c, gcmd) > G_SLAVED:  # the flow is a state at some point in the step
+                # the servo moves monotonically towards c / gcmd, at most r_close fast
+                g_min = min(g, c, gcmd)
+                if math.isfinite(sv.r_close) and g - dt * sv.r_close > g_min:
+                    g_min = g - dt * sv.r_close
+                if g_min < G_SLAVED:
+                    g_min = G_SLAVED
+                h_now = (self.q / g) ** 2 if g > G_SLAVED else 1.0
+                lam = 2.0 * _sqrt(max(h_now, 1.0)) / (g_min * self.T_w)
+                if 1.0 / lam < h_max:
+                    h_max = 1.0 / lam
         N = int(math.ceil(dt / h_max - 1e-9))
         if N < 1:
             N = 1
