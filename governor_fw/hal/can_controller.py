@@ -1,0 +1,239 @@
+"""CAN controller driver: python-can bus + receive ISR + bounded transmit queue.
+
+Receive: a ``can.Notifier`` thread is the controller's receive hardware; its
+listener raises ``IRQ_CAN_RX`` on the interrupt controller and the ISR
+(``_rx_isr``) runs in interrupt context:
+
+* own frames (identifiers this node transmits: udp_multicast always hands
+  a bus its own frames back) are dropped and counted;
+* error / remote / extended / FD frames and unknown identifiers are counted
+  and dropped;
+* a known identifier with a wrong DLC is counted and dropped;
+* otherwise the frame's data goes to the handler of its identifier.
+
+``on_error`` of the listener counts the exception, raises ``IRQ_CAN_ERROR``
+and returns, so the Notifier thread never dies (python-can kills it when no
+listener handles the error). In polled mode (no thread, for the in-process
+benchmark) ``poll()`` drains the bus through the same ISR.
+
+Transmit: preallocated ``TxMailbox`` objects (one ``can.Message`` with a
+fixed bytearray each, filled with ``struct.pack_into``). ``transmit()``
+queues the mailbox in a bounded FIFO and sends what it can; a failed send
+stays queued for the next attempt; a full FIFO drops the new frame and
+counts an overflow. A mailbox already waiting is not queued twice (its data
+was updated in place: the newest value goes out).
+
+Bus log: ``log_path`` opens a python-can writer by suffix (``.blf``,
+``.asc``, ``.log``, ``.csv``...); received frames and transmitted frames are
+written with the receive / send wall time, so ``python -m can.player``,
+``cantools decode`` and ``can.viewer`` work on a run.
+"""
+from __future__ import annotations
+
+import threading
+
+import can
+
+from governor_fw.kernel import IRQ_CAN_ERROR, IRQ_CAN_RX, Clock, InterruptController
+
+
+class TxMailbox:
+    """One transmit object: identifier, DLC and its preallocated data buffer."""
+
+    __slots__ = ("msg", "data", "queued")
+
+    def __init__(self, can_id: int, dlc: int) -> None:
+        self.data = bytearray(dlc)
+        self.msg = can.Message(arbitration_id=can_id, is_extended_id=False, dlc=dlc, data=self.data,
+                               is_fd=False)
+        self.msg.data = self.data    # python-can copies into its own bytearray: share ours
+        self.queued = False
+
+
+class _RxListener(can.Listener):
+    """The Notifier's listener: hands frames to the PIC, swallows errors."""
+
+    def __init__(self, ctrl: "CanController") -> None:
+        self._ctrl = ctrl
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._ctrl.pic.request(IRQ_CAN_RX, msg)
+
+    def on_error(self, exc: Exception) -> None:
+        c = self._ctrl
+        c.rx_errors += 1
+        c.last_error = exc
+        c.pic.request(IRQ_CAN_ERROR, exc)
+        if c.rx_errors % 64 == 0:
+            # a bus that fails on every recv() (closed socket) must not spin a core
+            c._err_pause.wait(0.01)
+
+    def stop(self) -> None:
+        pass
+
+
+class CanController:
+    __slots__ = ("bus", "pic", "clock", "own_ids", "rx_table", "on_bad_length",
+                 "rx_frames", "rx_own", "rx_unknown", "rx_bad_length", "rx_errors", "rx_error_frames",
+                 "tx_frames", "tx_errors", "tx_overflow", "last_error",
+                 "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
+                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id")
+
+    def __init__(self, bus: can.BusABC, pic: InterruptController, clock: Clock,
+                 own_ids, tx_depth: int = 16, log_path: str | None = None) -> None:
+        if tx_depth < 1:
+            raise ValueError(f"tx_depth: must be >= 1, got {tx_depth!r}")
+        self.bus = bus
+        self.pic = pic
+        self.clock = clock
+        self.own_ids = frozenset(own_ids)
+        self.rx_table: dict[int, tuple] = {}
+        self.on_bad_length = None
+        self.rx_frames = 0
+        self.rx_own = 0
+        self.rx_unknown = 0
+        self.rx_bad_length = 0
+        self.rx_errors = 0
+        self.rx_error_frames = 0
+        self.tx_frames = 0
+        self.tx_errors = 0
+        self.tx_overflow = 0
+        self.last_error: BaseException | None = None
+        self.last_unknown_id = -1
+        self._fifo: list[TxMailbox | None] = [None] * tx_depth
+        self._head = 0
+        self._count = 0
+        self._tx_lock = threading.Lock()
+        self._notifier: can.Notifier | None = None
+        self._listener = _RxListener(self)
+        self._logger = can.Logger(log_path) if log_path else None
+        self._log_lock = threading.Lock()
+        self._err_pause = threading.Event()
+        self.threaded = False
+        self._closed = False
+        pic.register(IRQ_CAN_RX, self._rx_isr, priority=2)
+        pic.register(IRQ_CAN_ERROR, self._err_isr, priority=1)
+
+    def set_handlers(self, table: dict, on_bad_length=None) -> None:
+        """Receive dispatch: {id: (dlc, handler(data))}; ``on_bad_length(id)``."""
+        self.rx_table = dict(table)
+        self.on_bad_length = on_bad_length
+
+    # -- start / stop -----------------------------------------------------------
+    def start(self, threaded: bool = True) -> None:
+        """Start reception: a Notifier thread (the ISR) or polled mode."""
+        self.threaded = threaded
+        if threaded:
+            self._notifier = can.Notifier(self.bus, [self._listener], timeout=0.1)
+
+    def shutdown(self) -> None:
+        """Stop reception, flush the log, close the bus (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._notifier is not None:
+            self._notifier.stop(timeout=2.0)
+            self._notifier = None
+        if self._logger is not None:
+            with self._log_lock:
+                try:
+                    self._logger.stop()
+                finally:
+                    self._logger = None
+        self.bus.shutdown()
+
+    def poll(self) -> int:
+        """Polled mode: run the ISR for every frame waiting; returns how many."""
+        n = 0
+        recv = self.bus.recv
+        while True:
+            try:
+                msg = recv(0.0)
+            except Exception as exc:
+                self._listener.on_error(exc)
+                return n
+            if msg is None:
+                return n
+            self.pic.request(IRQ_CAN_RX, msg)
+            n += 1
+
+    # -- ISRs ----------------------------------------------------------------------
+    def _rx_isr(self, msg: can.Message) -> None:
+        can_id = msg.arbitration_id
+        if can_id in self.own_ids and not msg.is_extended_id:
+            self.rx_own += 1           # our own frame handed back (udp_multicast)
+            return
+        if self._logger is not None:
+            self._log(msg)
+        if msg.is_error_frame:
+            self.rx_error_frames += 1
+            return
+        self.rx_frames += 1
+        entry = None if (msg.is_extended_id or msg.is_remote_frame or msg.is_fd) \
+            else self.rx_table.get(can_id)
+        if entry is None:
+            self.rx_unknown += 1
+            self.last_unknown_id = can_id
+            return
+        data = msg.data
+        if msg.dlc != entry[0] or len(data) != entry[0]:
+            self.rx_bad_length += 1
+            if self.on_bad_length is not None:
+                self.on_bad_length(can_id)
+            return
+        entry[1](data)
+
+    def _err_isr(self, exc) -> None:
+        pass   # counted in the listener; the supervisor reads rx_errors each tick
+
+    # -- transmit --------------------------------------------------------------------
+    def transmit(self, mb: TxMailbox) -> bool:
+        """Queue ``mb`` and send what the bus accepts; False if dropped (FIFO full)."""
+        with self._tx_lock:
+            if not mb.queued:
+                if self._count >= len(self._fifo):
+                    self.tx_overflow += 1
+                    return False
+                self._fifo[(self._head + self._count) % len(self._fifo)] = mb
+                self._count += 1
+                mb.queued = True
+            self._flush_locked()
+            return True
+
+    def flush(self) -> int:
+        """Retry the queued frames; returns how many are still waiting."""
+        with self._tx_lock:
+            self._flush_locked()
+            return self._count
+
+    def _flush_locked(self) -> None:
+        fifo = self._fifo
+        while self._count:
+            mb = fifo[self._head]
+            try:
+                self.bus.send(mb.msg, timeout=0.0)
+            except (can.CanError, OSError, ValueError) as exc:
+                self.tx_errors += 1
+                self.last_error = exc
+                return
+            fifo[self._head] = None
+            self._head = (self._head + 1) % len(fifo)
+            self._count -= 1
+            mb.queued = False
+            self.tx_frames += 1
+            if self._logger is not None:
+                mb.msg.timestamp = self.clock.wall_epoch()
+                mb.msg.is_rx = False
+                self._log(mb.msg)
+
+    @property
+    def tx_pending(self) -> int:
+        return self._count
+
+    def _log(self, msg: can.Message) -> None:
+        with self._log_lock:
+            if self._logger is not None:
+                try:
+                    self._logger.on_message_received(msg)
+                except Exception as exc:   # a full disk must not stop the controller
+                    self.last_error = exc

@@ -1,0 +1,212 @@
+"""Input process image: the receive ISR of the I/O node's TPDOs, with a
+double buffer and tick-tag checks.
+
+Per tick k the super-loop calls ``open_window(k)`` (before sending SYNC(k)),
+waits until ``complete`` (all four TPDOs of tick k) or the window closes,
+then ``latch()`` swaps the buffers inside a critical section: the control
+task reads ``front`` (a consistent set for tick k) while the ISR only ever
+writes ``back``.
+
+The ISR checks each frame's length and tick tag (k mod 2**16, compared
+wrap-safe with ``codec.tick_distance``):
+
+* tag == k, window open, first copy            -> stored in the back buffer
+* tag == k, copy already stored                -> duplicate (dropped, first copy kept)
+* tag == k after the window closed, or k - 1   -> late (dropped)
+* any other tag                                -> stale (dropped)
+
+Counters are cumulative (written only by the ISR); ``latch()`` turns their
+increments since the previous latch into this tick's fault bits.
+"""
+from __future__ import annotations
+
+from governor_fw.kernel import Clock, InterruptController, SoftTimer
+
+from . import codec
+from . import faults as F
+
+PDO1 = 1 << 0
+PDO2 = 1 << 1
+PDO3 = 1 << 2
+PDO4 = 1 << 3
+PDO_ALL = PDO1 | PDO2 | PDO3 | PDO4
+
+
+class InputRecord:
+    """Raw counts of one tick as received (one buffer of the double buffer)."""
+
+    __slots__ = ("tick", "present", "gate", "blade", "power", "head", "unit_count",
+                 "grid_count", "di", "di2", "power_sp", "freq_sp")
+
+    def __init__(self) -> None:
+        self.tick = -1
+        self.present = 0
+        self.gate = 0
+        self.blade = 0
+        self.power = 0
+        self.head = 0
+        self.unit_count = 0
+        self.grid_count = 0
+        self.di = 0
+        self.di2 = 0
+        self.power_sp = 0
+        self.freq_sp = 0
+
+
+class InputImage:
+    __slots__ = ("pic", "back", "front", "k", "tag", "open", "complete",
+                 "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
+                 "n_heartbeat", "hb_state", "_seen_late", "_seen_dup", "_seen_stale",
+                 "_seen_length", "_seen_frames", "plant_timer", "heartbeat_timer", "frames_this_window")
+
+    def __init__(self, pic: InterruptController, clock: Clock,
+                 plant_timeout: float, heartbeat_timeout: float) -> None:
+        self.pic = pic
+        self.back = InputRecord()
+        self.front = InputRecord()
+        self.k = -1
+        self.tag = -1
+        self.open = False
+        self.complete = False
+        self.n_frames = 0        # valid I/O-node frames of any kind (incl. heartbeats)
+        self.n_late = 0
+        self.n_duplicate = 0
+        self.n_stale = 0
+        self.n_length = 0
+        self.n_heartbeat = 0
+        self.hb_state = -1
+        self._seen_late = 0
+        self._seen_dup = 0
+        self._seen_stale = 0
+        self._seen_length = 0
+        self._seen_frames = 0
+        self.frames_this_window = 0
+        self.plant_timer = SoftTimer(clock, plant_timeout)          # any frame from the I/O node
+        self.heartbeat_timer = SoftTimer(clock, heartbeat_timeout)  # its heartbeat (after the first)
+
+    def handlers(self) -> dict:
+        """Receive dispatch table: identifier -> (DLC, ISR)."""
+        return {codec.ID_TPDO1: (codec.DLC_TPDO1, self._isr_tpdo1),
+                codec.ID_TPDO2: (codec.DLC_TPDO2, self._isr_tpdo2),
+                codec.ID_TPDO3: (codec.DLC_TPDO3, self._isr_tpdo3),
+                codec.ID_TPDO4: (codec.DLC_TPDO4, self._isr_tpdo4),
+                codec.ID_HB_IO: (codec.DLC_HB, self._isr_heartbeat)}
+
+    def bad_length(self, can_id: int) -> None:
+        """Called by the CAN controller for a known id with a wrong DLC."""
+        self.n_length += 1
+
+    # -- control-task side (critical sections) --------------------------------
+    def open_window(self, k: int) -> None:
+        with self.pic.critical_section():
+            b = self.back
+            b.present = 0
+            b.tick = k
+            self.k = k
+            self.tag = k & codec.TICK_MASK
+            self.complete = False
+            self.open = True
+            self._seen_frames = self.n_frames
+        self.pic.clear_wake()
+        if not self.plant_timer.running:
+            self.plant_timer.restart()   # the plant gets a full timeout from the first SYNC
+
+    def latch(self) -> tuple[InputRecord, int]:
+        """Close the window, swap buffers; returns (front, fault bits of this tick)."""
+        with self.pic.critical_section():
+            self.open = False
+            self.back, self.front = self.front, self.back
+            fault = 0
+            if self.front.present != PDO_ALL:
+                fault |= F.INPUT_MISSING
+            if self.n_late != self._seen_late:
+                fault |= F.INPUT_LATE
+                self._seen_late = self.n_late
+            if self.n_duplicate != self._seen_dup:
+                fault |= F.INPUT_DUPLICATE
+                self._seen_dup = self.n_duplicate
+            if self.n_stale != self._seen_stale:
+                fault |= F.INPUT_STALE
+                self._seen_stale = self.n_stale
+            if self.n_length != self._seen_length:
+                fault |= F.FRAME_LENGTH
+                self._seen_length = self.n_length
+            self.frames_this_window = self.n_frames - self._seen_frames
+        return self.front, fault
+
+    def is_complete(self) -> bool:
+        return self.complete
+
+    # -- ISR side (called by the PIC in interrupt context) ----------------------
+    def _accept(self, tag: int, bit: int) -> InputRecord | None:
+        """Tick-tag check; returns the buffer to write or None (frame dropped)."""
+        self.n_frames += 1
+        self.plant_timer.restart()
+        if tag == self.tag:
+            if self.open:
+                b = self.back
+                if b.present & bit:
+                    self.n_duplicate += 1
+                    return None
+                return b
+            if self.front.tick == self.k and self.front.present & bit:
+                self.n_duplicate += 1
+            else:
+                self.n_late += 1
+            return None
+        if codec.tick_distance(tag, self.k) == -1:
+            f = self.front
+            if f.tick == self.k - 1 and f.present & bit:
+                self.n_duplicate += 1
+            else:
+                self.n_late += 1
+            return None
+        self.n_stale += 1
+        return None
+
+    def _done(self, b: InputRecord, bit: int) -> None:
+        b.present |= bit
+        if b.present == PDO_ALL:
+            self.complete = True
+            self.pic.wake()
+
+    def _isr_tpdo1(self, data) -> None:
+        tag, gate, blade, power = codec.TPDO1.unpack_from(data)
+        b = self._accept(tag, PDO1)
+        if b is not None:
+            b.gate = gate
+            b.blade = blade
+            b.power = power
+            self._done(b, PDO1)
+
+    def _isr_tpdo2(self, data) -> None:
+        tag, unit_count, head = codec.TPDO2.unpack_from(data)
+        b = self._accept(tag, PDO2)
+        if b is not None:
+            b.unit_count = unit_count
+            b.head = head
+            self._done(b, PDO2)
+
+    def _isr_tpdo3(self, data) -> None:
+        tag, grid_count, di, di2 = codec.TPDO3.unpack_from(data)
+        b = self._accept(tag, PDO3)
+        if b is not None:
+            b.grid_count = grid_count
+            b.di = di
+            b.di2 = di2
+            self._done(b, PDO3)
+
+    def _isr_tpdo4(self, data) -> None:
+        tag, power_sp, freq_sp = codec.TPDO4.unpack_from(data)
+        b = self._accept(tag, PDO4)
+        if b is not None:
+            b.power_sp = power_sp
+            b.freq_sp = freq_sp
+            self._done(b, PDO4)
+
+    def _isr_heartbeat(self, data) -> None:
+        self.n_frames += 1
+        self.n_heartbeat += 1
+        self.hb_state = data[0]
+        self.plant_timer.restart()
+        self.heartbeat_timer.restart()

@@ -1,0 +1,372 @@
+"""HAL: A/D (NAMUR NE 43), D/A, frequency capture, DI/DO, input process image
+(tick tags, double buffer), bus specs, CAN controller (own-frame filter,
+error survival, bounded transmit queue, bus log), socketcan (gated)."""
+from __future__ import annotations
+
+import os
+import threading
+
+import can
+import pytest
+
+from governor_fw.hal import codec
+from governor_fw.hal import faults as F
+from governor_fw.hal.analog import (AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput,
+                                    count_to_ma, ma_to_count)
+from governor_fw.hal.busspec import BusOpenError, BusSpecError, open_bus, parse_bus_spec
+from governor_fw.hal.can_controller import CanController, TxMailbox
+from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
+from governor_fw.hal.freq import FC_IMPLAUSIBLE, FC_NO_SIGNAL, FC_OK, FrequencyCapture
+from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
+from governor_fw.kernel import Clock, InterruptController
+
+
+# -- A/D ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("ma,status", [(0.0, AI_OPEN), (3.5, AI_OPEN), (3.6, AI_OPEN), (3.7, AI_WARNING),
+                                       (3.9, AI_OK), (4.0, AI_OK), (12.0, AI_OK), (20.0, AI_OK),
+                                       (20.4, AI_OK), (20.7, AI_WARNING), (21.0, AI_OVERRANGE),
+                                       (24.0, AI_OVERRANGE)])
+def test_adc_namur_bands(ma, status):
+    ch = AnalogInput("gate", 0.0, 1.0)
+    assert ch.update(ma_to_count(ma)) == status
+    assert ch.valid == (status in (AI_OK, AI_WARNING))
+
+
+def test_adc_scaling_and_clamping_to_span():
+    ch = AnalogInput("power", 0.0, 1.25)
+    ch.update(ma_to_count(12.0))
+    assert ch.value == pytest.approx(0.625, abs=2e-4)
+    ch.update(ma_to_count(20.3))       # above 20 mA but a measurement: clamped to the span
+    assert ch.value == 1.25
+    ch.update(ma_to_count(3.9))
+    assert ch.value == 0.0
+    ch.update(ma_to_count(4.0 + 16.0 * 0.8 / 1.25))
+    assert ch.value == pytest.approx(0.8, abs=2e-4)
+
+
+def test_adc_invalid_sample_holds_last_good_value():
+    ch = AnalogInput("head", 0.0, 1.5)
+    ch.update(ma_to_count(4.0 + 16.0 / 1.5))
+    good = ch.value
+    assert ch.update(ma_to_count(1.0)) == AI_OPEN
+    assert ch.value == good and not ch.valid
+    assert ch.update(0xFFFF) == AI_OVERRANGE
+    assert ch.value == good
+
+
+def test_adc_rejects_bad_span():
+    with pytest.raises(ValueError, match="gate"):
+        AnalogInput("gate", 1.0, 1.0)
+
+
+def test_dac_counts_and_saturation():
+    ao = AnalogOutput("gate", 0.0, 1.0)
+    assert count_to_ma(ao.write(0.0)) == pytest.approx(4.0, abs=1e-3)
+    assert count_to_ma(ao.write(1.0)) == pytest.approx(20.0, abs=1e-3)
+    assert count_to_ma(ao.write(0.5)) == pytest.approx(12.0, abs=1e-3)
+    assert ao.write(2.0) == ao.write(1.0) and ao.write(-1.0) == ao.write(0.0)
+    c = ao.write(0.3)
+    assert ao.write(float("nan")) == c and ao.write(float("inf")) == c   # non-finite: hold
+    assert ao.to_pu(ao.write(0.3)) == pytest.approx(0.3, abs=1e-4)
+
+
+# -- frequency capture -----------------------------------------------------------------
+def test_frequency_capture():
+    fc = FrequencyCapture("unit", 10e6, 50.0)
+    assert fc.update(200_000) == FC_OK and fc.value == 1.0
+    assert fc.update(fc.pu_to_count(0.5)) == FC_OK and fc.value == pytest.approx(0.5)
+    assert fc.update(0) == FC_NO_SIGNAL and not fc.valid and fc.value == pytest.approx(0.5)
+    assert fc.update(1000) == FC_IMPLAUSIBLE and not fc.valid    # 200 pu: garbage
+    assert fc.pu_to_count(0.0) == 0
+    with pytest.raises(ValueError, match="rated_hz"):
+        FrequencyCapture("unit", 10e6, 0.0)
+
+
+# -- DI / DO -----------------------------------------------------------------------------
+def test_digital_inputs_decode():
+    di = DigitalInputs()
+    di.update(codec.DI_BREAKER_CLOSED | codec.DI_ESTOP | (codec.MODE_REQ_FREQUENCY << codec.DI_MODE_SHIFT),
+              codec.DI2_ESTOP_RESET)
+    assert di.breaker_closed and di.estop_request and di.estop_reset and not di.start_request
+    assert di.control_mode_request == codec.MODE_REQ_FREQUENCY
+
+
+def test_digital_outputs_esd_latch():
+    do = DigitalOutputs()
+    b = do.write(False, True, False, False, True, True)
+    assert b == codec.DO_SPEED_RELAY_95 | codec.DO_READY | codec.DO_SYNC_PERMIT
+    do.trip()
+    b = do.write(False, True, False, False, True, True)     # the task cannot clear the latch
+    assert b & codec.DO_EMERGENCY_SHUTDOWN and not b & (codec.DO_READY | codec.DO_SYNC_PERMIT)
+    do.reset_latch()
+    assert not do.write(False, False, False, False, False, False) & codec.DO_EMERGENCY_SHUTDOWN
+
+
+# -- input process image ---------------------------------------------------------------
+def _image():
+    pic = InterruptController()
+    img = InputImage(pic, Clock(0.02), plant_timeout=0.0, heartbeat_timeout=0.0)
+    return img, img.handlers()
+
+
+def _frames(k, gate=100):
+    b1, b2, b3, b4 = bytearray(8), bytearray(8), bytearray(8), bytearray(6)
+    codec.pack_tpdo1(b1, k, gate, 2, 3)
+    codec.pack_tpdo2(b2, k, 200000, 4)
+    codec.pack_tpdo3(b3, k, 200001, codec.DI_START, 0)
+    codec.pack_tpdo4(b4, k, 100, 32768)
+    return {codec.ID_TPDO1: b1, codec.ID_TPDO2: b2, codec.ID_TPDO3: b3, codec.ID_TPDO4: b4}
+
+
+def test_image_complete_set_and_double_buffer():
+    img, h = _image()
+    img.open_window(7)
+    fr = _frames(7, gate=1234)
+    for cid in (codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3):
+        h[cid][1](fr[cid])
+    assert not img.complete
+    h[codec.ID_TPDO4][1](fr[codec.ID_TPDO4])
+    assert img.complete
+    front, fault = img.latch()
+    assert fault == 0 and front.present == PDO_ALL and front.tick == 7
+    assert (front.gate, front.unit_count, front.grid_count, front.di, front.power_sp, front.freq_sp) == \
+        (1234, 200000, 200001, codec.DI_START, 100, 32768)
+    # the next window writes the other buffer: the control task's front stays intact
+    img.open_window(8)
+    h[codec.ID_TPDO1][1](_frames(8, gate=999)[codec.ID_TPDO1])
+    assert front.gate == 1234 and img.back.gate == 999
+
+
+def test_image_duplicate_late_stale_and_missing():
+    img, h = _image()
+    img.open_window(10)
+    fr = _frames(10)
+    for cid, f in fr.items():
+        h[cid][1](f)
+    h[codec.ID_TPDO2][1](fr[codec.ID_TPDO2])                # duplicate within the window
+    _, fault = img.latch()
+    assert fault == F.INPUT_DUPLICATE and img.n_duplicate == 1
+    img.open_window(11)
+    h[codec.ID_TPDO1][1](_frames(9)[codec.ID_TPDO1])         # two ticks old: stale
+    h[codec.ID_TPDO1][1](_frames(1000)[codec.ID_TPDO1])      # from the future / another run: stale
+    fr11 = _frames(11)
+    h[codec.ID_TPDO1][1](fr11[codec.ID_TPDO1])
+    front, fault = img.latch()                               # window closes with 3 frames missing
+    assert fault == F.INPUT_MISSING | F.INPUT_STALE and front.present == PDO1
+    h[codec.ID_TPDO2][1](fr11[codec.ID_TPDO2])               # tick 11 frame after its window: late
+    img.open_window(12)
+    h[codec.ID_TPDO3][1](fr11[codec.ID_TPDO3])               # tick 11 frame during window 12: late
+    h[codec.ID_TPDO1][1](fr11[codec.ID_TPDO1])               # tick 11 TPDO1 again: duplicate
+    _, fault = img.latch()
+    assert fault & F.INPUT_LATE and fault & F.INPUT_DUPLICATE and fault & F.INPUT_MISSING
+    assert img.n_late == 2 and img.n_stale == 2
+
+
+def test_image_tick_tags_wrap():
+    img, h = _image()
+    for k in (65534, 65535, 65536, 65537):
+        img.open_window(k)
+        for cid, f in _frames(k).items():
+            h[cid][1](f)
+        front, fault = img.latch()
+        assert fault == 0 and front.present == PDO_ALL and front.tick == k
+    img.open_window(65538)
+    h[codec.ID_TPDO1][1](_frames(65537)[codec.ID_TPDO1])     # tag 1 after the wrap = k - 1: duplicate
+    h[codec.ID_TPDO2][1](_frames(65535)[codec.ID_TPDO2])     # tag 65535 = k - 3: stale
+    _, fault = img.latch()
+    assert fault & F.INPUT_DUPLICATE and fault & F.INPUT_STALE
+
+
+# -- bus specs ---------------------------------------------------------------------------
+def test_bus_specs():
+    assert parse_bus_spec("socketcan:vcan0") == {"interface": "socketcan", "channel": "vcan0"}
+    assert parse_bus_spec("virtual") == {"interface": "virtual", "channel": "governor"}
+    assert parse_bus_spec("virtual:x") == {"interface": "virtual", "channel": "x"}
+    assert parse_bus_spec("udp_multicast") == {"interface": "udp_multicast", "channel": "239.74.163.2",
+                                               "port": 43113, "fd": False, "hop_limit": 0}
+    assert parse_bus_spec("udp_multicast:239.1.2.3:5000")["port"] == 5000
+    for bad in ("", "pcan", "socketcan", "udp_multicast:10.0.0.1", "udp_multicast:ff02::1",
+                "udp_multicast:239.1.2.3:0", "udp_multicast:239.1.2.3:x", "virtual:a:b"):
+        with pytest.raises(BusSpecError):
+            parse_bus_spec(bad)
+
+
+def test_open_bus_ignores_python_can_config(monkeypatch, tmp_path):
+    monkeypatch.setenv("CAN_INTERFACE", "socketcan")
+    monkeypatch.setenv("CAN_CHANNEL", "vcan9")
+    monkeypatch.setenv("CAN_CONFIG", '{"receive_own_messages": true}')
+    bus = open_bus("virtual:cfg-test")
+    try:
+        assert isinstance(bus, can.interfaces.virtual.VirtualBus) and bus.channel_id == "cfg-test"
+        assert not bus.receive_own_messages
+    finally:
+        bus.shutdown()
+
+
+def test_socketcan_unavailable_is_a_clear_error():
+    if os.environ.get("TEST_SOCKETCAN"):
+        pytest.skip("TEST_SOCKETCAN is set: the interface exists here")
+    with pytest.raises(BusOpenError, match="socketcan"):
+        open_bus("socketcan:vcan_nonexistent0")
+
+
+@pytest.mark.socketcan
+def test_socketcan_round_trip():
+    iface = os.environ.get("TEST_SOCKETCAN")
+    if not iface:
+        pytest.skip("set TEST_SOCKETCAN=vcan0 (a SocketCAN interface) to run the socketcan tests")
+    a = open_bus(f"socketcan:{iface}")
+    b = open_bus(f"socketcan:{iface}")
+    try:
+        a.send(can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=b"\x01\x00\x00\x00"))
+        m = b.recv(2.0)
+        assert m is not None and m.arbitration_id == codec.ID_SYNC
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+# -- CAN controller ----------------------------------------------------------------------
+class _Box:
+    def __init__(self):
+        self.got = []
+        self.bad = []
+
+
+def _controller(channel, threaded=False, log=None, tx_depth=16):
+    pic = InterruptController()
+    bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
+    ctrl = CanController(bus, pic, Clock(0.02), codec.FW_TX_IDS, tx_depth=tx_depth, log_path=log)
+    box = _Box()
+    ctrl.set_handlers({codec.ID_TPDO4: (codec.DLC_TPDO4, lambda d: box.got.append(bytes(d)))},
+                      on_bad_length=box.bad.append)
+    ctrl.start(threaded)
+    return ctrl, box
+
+
+def test_controller_dispatch_own_unknown_length_and_special_frames():
+    ctrl, box = _controller("ctl-dispatch")
+    peer = can.Bus(interface="virtual", channel="ctl-dispatch", ignore_config=True)
+    try:
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(6)))
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(5)))
+        peer.send(can.Message(arbitration_id=0x555, is_extended_id=False, data=b"\x01"))
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=True, data=bytes(6)))
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, is_remote_frame=True, dlc=6))
+        peer.send(can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=bytes(4)))  # "own" id
+        peer.send(can.Message(is_error_frame=True))
+        ctrl.poll()
+        assert box.got == [bytes(6)] and box.bad == [codec.ID_TPDO4]
+        assert ctrl.rx_unknown == 3 and ctrl.rx_own == 1 and ctrl.rx_error_frames == 1
+        assert ctrl.rx_bad_length == 1
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()
+
+
+def test_controller_survives_receive_errors():
+    """A bus whose recv() raises (a malformed datagram) must not kill the receive thread."""
+    ctrl, box = _controller("ctl-errors", threaded=True)
+    peer = can.Bus(interface="virtual", channel="ctl-errors", ignore_config=True)
+    real_recv = ctrl.bus._recv_internal
+    state = {"n": 0}
+
+    def flaky(timeout):
+        state["n"] += 1
+        if state["n"] <= 3:
+            raise can.CanOperationError("malformed datagram")
+        return real_recv(timeout)
+
+    ctrl.bus._recv_internal = flaky
+    try:
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(6)))
+        done = threading.Event()
+        for _ in range(200):
+            if box.got:
+                break
+            done.wait(0.02)
+        assert box.got == [bytes(6)], "receive thread died after an error"
+        assert ctrl.rx_errors == 3 and isinstance(ctrl.last_error, can.CanOperationError)
+        assert ctrl._notifier._readers[0].is_alive()
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()
+
+
+def test_controller_isr_exception_does_not_kill_thread():
+    ctrl, box = _controller("ctl-isr-bug", threaded=True)
+    peer = can.Bus(interface="virtual", channel="ctl-isr-bug", ignore_config=True)
+
+    def buggy(data):
+        raise ZeroDivisionError("bug in a handler")
+
+    ctrl.rx_table[codec.ID_TPDO1] = (8, buggy)
+    try:
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO1, is_extended_id=False, data=bytes(8)))
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(6)))
+        ev = threading.Event()
+        for _ in range(200):
+            if box.got:
+                break
+            ev.wait(0.02)
+        assert box.got == [bytes(6)]
+        assert ctrl.pic.stats(2)[3] == 1
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()
+
+
+class _FailingBus(can.BusABC):
+    """A bus whose transmit buffer is full until told otherwise."""
+
+    def __init__(self):
+        super().__init__(channel="fail")
+        self.full = True
+        self.sent = []
+
+    def send(self, msg, timeout=None):
+        if self.full:
+            raise can.CanOperationError("transmit buffer full")
+        self.sent.append((msg.arbitration_id, bytes(msg.data)))
+
+    def _recv_internal(self, timeout):
+        return None, False
+
+
+def test_transmit_queue_is_bounded_and_retries():
+    bus = _FailingBus()
+    ctrl = CanController(bus, InterruptController(), Clock(0.02), codec.FW_TX_IDS, tx_depth=2)
+    a = TxMailbox(codec.ID_RPDO1, 6)
+    b = TxMailbox(codec.ID_RPDO2, 8)
+    c = TxMailbox(codec.ID_HB_FW, 1)
+    try:
+        assert ctrl.transmit(a) and ctrl.transmit(b)
+        a.data[0] = 0x55                       # updated in place while waiting: not queued twice
+        assert ctrl.transmit(a) and ctrl.tx_pending == 2
+        assert not ctrl.transmit(c) and ctrl.tx_overflow == 1
+        assert ctrl.tx_errors >= 1
+        bus.full = False
+        assert ctrl.flush() == 0
+        assert [s[0] for s in bus.sent] == [codec.ID_RPDO1, codec.ID_RPDO2]
+        assert bus.sent[0][1][0] == 0x55       # the newest data went out
+    finally:
+        ctrl.shutdown()
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc"])
+def test_bus_log_reads_back_with_python_can(tmp_path, suffix):
+    path = tmp_path / f"bus{suffix}"
+    ctrl, box = _controller(f"ctl-log{suffix}", log=str(path))
+    peer = can.Bus(interface="virtual", channel=f"ctl-log{suffix}", ignore_config=True)
+    try:
+        mb = TxMailbox(codec.ID_SYNC, 4)
+        codec.pack_sync(mb.data, 42)
+        ctrl.transmit(mb)
+        peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(range(6))))
+        ctrl.poll()
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()
+    msgs = list(can.LogReader(str(path)))
+    assert [(m.arbitration_id, bytes(m.data), m.is_rx) for m in msgs] == \
+        [(codec.ID_SYNC, bytes([42, 0, 0, 0]), False), (codec.ID_TPDO4, bytes(range(6)), True)]
