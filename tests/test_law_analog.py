@@ -223,3 +223,42 @@ def test_analog_nan_input_holds_and_recovers():
 def test_analog_kernel_config_errors(kw, field):
     with pytest.raises(ValueError, match=field):
         AnalogPID(**kw)
+
+
+def test_seed_printed_difference_form_has_a_typo():
+    """As printed, the seed integrates (y - 1) as (y - y_0 - 2)/2 dt; that is
+    not a trapezoid and loses the droop equilibrium: with a constant error
+    the printed form drifts away from the ODE while the corrected one (and
+    the kernel) stays on it."""
+    period = 0.02
+    n = int(800.0 / period)             # >> b_t T_d / b_p = 62.5 s
+    e = np.full(n, 0.005)
+    e[0] = 0.0
+    alpha = 1.0 - e
+
+    def printed(alpha, bp=BP, bt=BT, tdash=TD, tn=TN, tal=TAL, dt=period):
+        talp = tal + (bp + bt) * tdash
+        tnd = tn + tdash
+        c = tdash * tal
+        y0, z0, a0, w0 = 1.0, 0.0, alpha[0], 0.0
+        out = [y0]
+        for a in alpha[1:]:
+            # 2((y-y0)/dt - Z0) + TALP/c (y-y0) + bp/c (y-y0-2)/2 dt + 1/c (a-a0-2)/2 dt + ...
+            const = (-2.0 * y0 / dt - 2.0 * z0 - talp / c * y0 + bp / c * (-y0 - 2.0) * dt / 2.0
+                     + (a - a0 - 2.0) * dt / (2.0 * c) + tnd / c * (a - a0)
+                     + 2.0 * tn / tal * ((a - a0) / dt - w0))
+            y = -const / (2.0 / dt + talp / c + bp * dt / (2.0 * c))
+            z0 = 2.0 * (y - y0) / dt - z0
+            w0 = 2.0 * (a - a0) / dt - w0
+            y0, a0 = y, a
+            out.append(y)
+        return np.array(out)
+
+    y_printed = printed(alpha) - 1.0
+    y_fixed = seed_difference_form(period, alpha) - 1.0
+    k = AnalogPID(BP, BT, TD, TN, TAL, period)
+    y_kernel = np.array([k.step(float(v)) for v in e])
+    assert np.max(np.abs(y_fixed - y_kernel)) < 1e-9
+    # steady state of the ODE: b_p y = e -> y = 0.125
+    assert y_kernel[-1] == pytest.approx(0.005 / BP, rel=2e-3)
+    assert abs(y_printed[-1] - 0.005 / BP) > 1.0
