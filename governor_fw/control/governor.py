@@ -57,14 +57,14 @@ is made to track the limited command (no wind-up behind the limit).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.analog import AnalogPID, analog_to_pid
 from governor_fw.control.cam import KaplanCam
 from governor_fw.control.modes import (
     CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
-    EV_MODE_CHANGE, EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
+    EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
     MODE_GRID_POWER, MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP,
     MODE_STARTING, MODE_STOPPED, ModeMachine,
 )
