@@ -239,3 +239,53 @@ def test_reset_standstill_refused_for_linear():
         p.step(0.0, {})
     with pytest.raises(ValueError, match="non-finite"):
         p.step(T, {"gate_cmd": float("nan")})
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    e_y=st.floats(0.5, 1.5), e_x=st.floats(-1.5, 0.0), e_h=st.floats(0.8, 1.8),
+    e_qy=st.floats(0.5, 1.2), e_qx=st.floats(-0.3, 0.3), e_qh=st.floats(0.2, 0.8),
+    T_w=st.floats(0.3, 4.0), T_a=st.floats(3.0, 12.0), e_g=st.floats(0.0, 1.5),
+    T_y=st.floats(0.05, 1.0), T_p=st.sampled_from([0.0, 0.03, 0.2]), bus=st.booleans(),
+)
+def test_exactness_over_random_units(e_y, e_x, e_h, e_qy, e_qx, e_qh, T_w, T_a, e_g, T_y, T_p, bus):
+    """Random units (singular ones included when e_x = e_g = e_qx = 0): the plant's
+    steps equal a fine integration of the seed equations with the converter lag."""
+    p = plant_with(**{"linear.e_y": e_y, "linear.e_x": e_x, "linear.e_h": e_h, "linear.e_qy": e_qy,
+                      "linear.e_qx": e_qx, "linear.e_qh": e_qh, "penstock.T_w": T_w, "unit.T_a": T_a,
+                      "unit.e_g": e_g, "servo.T_y": T_y, "servo.T_p": T_p})
+    p.reset({"breaker": bus})
+    c = p.coefficients
+
+    def f(t, s, ycmd, mg0):
+        x, y, h, u = s
+        m_t = c.e_y * y + c.e_x * x + c.e_h * h
+        dx = 0.0 if bus else (m_t - mg0 - e_g * x) / T_a
+        drive = u if T_p > 0 else ycmd
+        dy = (drive - y) / T_y
+        du = (ycmd - u) / T_p if T_p > 0 else 0.0
+        dh = (-h / T_w - c.e_qy * dy - c.e_qx * dx) / c.e_qh
+        return [dx, dy, dh, du]
+
+    s = [0.0, 0.0, 0.0, 0.0]
+    worst = 0.0
+    for k, (dg, dm) in enumerate([(0.05, 0.0)] * 15 + [(0.05, 0.03)] * 15):
+        stt = p.step(T, {"gate_cmd": p.gate0 + dg, "load": p.torque0 + dm, "breaker": bus})
+        s = solve_ivp(f, (0, T), s, args=(dg, dm), method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        worst = max(worst, abs(stt.speed - 1 - s[0]), abs(stt.gate - p.gate0 - s[1]), abs(stt.head - 1 - s[2]))
+    assert worst <= 1e-9, worst
+
+
+def test_variable_dt_is_exact_semigroup():
+    """Two half steps equal one full step (exact discretization for any dt, as the realtime clock needs)."""
+    a = plant_with(**{"servo.T_p": 0.05})
+    b = plant_with(**{"servo.T_p": 0.05})
+    for k in range(50):
+        inp = {"gate_cmd": 0.85 if k < 25 else 0.75, "load": 0.82}
+        sa = a.step(T, inp)
+        b.step(0.007, inp)
+        sb = b.step(T - 0.007, inp)
+        assert (sa.speed, sa.gate, sa.head) == pytest.approx((sb.speed, sb.gate, sb.head), abs=1e-13)

@@ -177,8 +177,9 @@ def test_elastic_converges_to_rigid():
             b = el.step(T, {"gate_cmd": 0.7, "load": load})
             worst = max(worst, abs(a.head - b.head), abs(a.speed - b.speed))
         errs.append(worst)
-    assert errs[0] > errs[1] > errs[2]
-    assert errs[2] < 0.01 and errs[2] < errs[0] / 8, errs
+    # measured: 1.1e-2, 9.8e-4, 5.3e-5 (faster than first order in T_e)
+    assert errs[1] < errs[0] / 4 and errs[2] < errs[1] / 4, errs
+    assert errs[2] < 2e-4, errs
 
 
 def test_servo_rate_limits_and_dead_zone():
@@ -281,3 +282,41 @@ def test_bad_inputs_rejected():
         p.step(T, {"gate": 0.5})
     with pytest.raises(ValueError):
         p.reset("warp_speed")
+
+
+def test_variable_dt_elastic_close_to_fixed_dt():
+    """Wall-clock stepping (irregular dt) of the elastic penstock tracks fixed-T stepping."""
+    a = load_plant(PLANTS / "high_head_elastic.toml")
+    b = load_plant(PLANTS / "high_head_elastic.toml")
+    for p in (a, b):
+        p.reset({"gate": 0.5})
+    load = a.state.load
+    rng = np.random.default_rng(7)
+    tb = 0.0
+    worst = 0.0
+    for k in range(1, 301):
+        inp = {"gate_cmd": 0.7, "load": load}
+        sa = a.step(T, inp)
+        while tb < k * T - 1e-12:
+            dt = min(float(rng.uniform(0.003, 0.03)), k * T - tb)
+            sb = b.step(dt, inp)
+            tb += dt
+        worst = max(worst, abs(sa.head - sb.head), abs(sa.speed - sb.speed))
+    assert worst < 1e-5, worst  # measured 1.6e-6 (RK4 sub-steps and the W- grid interpolation)
+
+
+def test_nonlinear_ideal_rigid_turbine_small_step_dip():
+    """IEEE form with A_t = 1, q_NL = 0, D = 0, no loss is the ideal turbine: a small
+    gate step with speed held follows m_t/dy = 1 - 3 e^{-2t/T_w} to O(dy)."""
+    p = plant_with("francis_medium_head", **{"turbine.gate_full_load": 1.0, "turbine.gate_no_load": 0.0,
+                                             "turbine.damping": 0.0, "penstock.head_loss": 0.0,
+                                             "servo.T_p": 0.0, "servo.T_y": 0.002, "servo.opening_time": 0.0,
+                                             "servo.closing_time": 0.0, "servo.dead_zone": 0.0})
+    p.reset({"gate": 1.0, "breaker": True})
+    dy = -0.004
+    worst = 0.0
+    for k in range(1, 151):
+        st = p.step(T, {"gate_cmd": 1.0 + dy})
+        t = k * T
+        worst = max(worst, abs((st.torque - 1.0) / dy - (1 - 3 * math.exp(-2 * t / p.T_w))))
+    assert worst < 0.03, worst  # servo lag 2 ms and the second-order terms ~ 3 |dy|

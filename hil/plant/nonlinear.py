@@ -512,7 +512,7 @@ class NonlinearPlant:
             e_x=(m(g, n + e, h) - m(g, n - e, h)) / (2 * e),
             e_h=(m(g, n, h + e) - m(g, n, h - e)) / (2 * e),
             e_qy=(qf(g + e, n, h) - qf(g - e, n, h)) / (2 * e),
-            e_qx=0.0,
+            e_qx=(qf(g, n + e, h) - qf(g, n - e, h)) / (2 * e),  # 0: q = g sqrt(h) has no speed term
             e_qh=(qf(g, n, h + e) - qf(g, n, h - e)) / (2 * e),
         )
 
