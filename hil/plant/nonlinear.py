@@ -12,14 +12,14 @@ Turbine:   q = g sqrt(h)
            in steady state at rated speed (= IEEE's 1/(g_FL - g_NL) without
            head loss); q_NL, q_FL = steady flows at the no-load / full-load gate.
            torque m_t = P / max(n, n_floor): the power formula is a near-rated-
-           speed model; below n_floor (default 0.3 pu) the torque is held at
-           its value at n_floor (a stall-torque-like limit): no division by
-           zero at standstill.
+           speed model; below n_floor (default 0.3 pu) the power is divided by
+           n_floor instead of n, so the torque stays finite (a stall-torque-
+           like value P/n_floor at standstill): no division by zero.
 Rigid column:  T_w dq/dt = 1 - h - f q|q|     (f = head_loss at q = 1, lumped)
 Elastic penstock (method of characteristics, lossless line, reservoir at
 constant head 1, travel time T_e, surge impedance Z_p = T_w / T_e):
            h_p(t) + Z_p q(t) = W+(t),  W+(t) = 2 - W-(t - 2 T_e),
-           W-(t) = h_p(t) - Z_p q(t),  h = h_p - f q|q|
+           W-(t) = h_p(t) - Z_p q(t),  h = h_p - f q|q|  (loss lumped at the turbine)
 i.e. the wave leaving the turbine returns, reflected by the reservoir with a
 sign change, after the round trip 2 T_e. Its transfer function is
 H/Q = -Z_p tanh(T_e s) -> -T_w s as T_e -> 0 (the rigid column). With the
