@@ -35,8 +35,8 @@ AI_STATUS_NAMES = ("ok", "warning", "open_circuit", "overrange")
 
 
 def ma_to_count(ma: float) -> int:
-    """mA -> nearest converter count (saturated 0..65535)."""
-    c = int(round(ma * COUNTS_PER_MA))
+    """mA -> nearest converter count, halves rounded up as in C (saturated 0..65535)."""
+    c = int(math.floor(ma * COUNTS_PER_MA + 0.5))
     return 0 if c < 0 else ADC_FULL_SCALE if c > ADC_FULL_SCALE else c
 
 
@@ -108,7 +108,7 @@ class AnalogOutput:
         self.hi_pu = float(hi_pu)
         self._c4 = 4.0 * COUNTS_PER_MA
         self._counts_per_pu = 16.0 * COUNTS_PER_MA / (self.hi_pu - self.lo_pu)
-        self.count = int(round(self._c4))   # 4 mA = low end: servomotor closed
+        self.count = int(self._c4 + 0.5)    # 4 mA = low end: servomotor closed
 
     def write(self, value_pu: float) -> int:
         """Set the output; a non-finite command holds the last count."""

@@ -1,0 +1,714 @@
+"""The firmware image: boot, super-loop, control task (``governor-fw run``).
+
+    governor-fw run --bus SPEC [--params FILE.parm] [--eeprom FILE]
+                    [--mode lockstep|realtime] [--speedup N] [--period 0.02]
+                    [--ticks N | --duration S] [--trace firmware_trace.csv]
+                    [--log bus.blf] [--mavlink URL|none]
+
+Boot: load the parameter table (EEPROM + defaults file), build the control
+law and the drivers, start the CAN receive ISR, send the boot-up heartbeat,
+start the PIT and the watchdog. Super-loop, once per tick k:
+
+1. PIT fires (lockstep: as soon as cycle k-1 is complete, optionally paced by
+   ``--speedup``; realtime: at the absolute deadline k*T).
+2. Open the input window of tick k, send SYNC(k) (this node is the SYNC
+   producer).
+3. Wait until the I/O node's four TPDOs of tick k are in (the receive ISR
+   wakes the loop), or the window closes: realtime IN_WINDOW_MS (at most
+   T/2); lockstep ``--input-timeout`` (default 1 s of wall time, shorter than
+   the plant timeout PEER_HB_MS so a single lost frame is not a lost plant).
+4. Control task (supervised by the watchdog): latch the double buffer,
+   convert counts to per-unit with range checks, supervise (faults below),
+   run the GovernorLaw, write D/A and DO, send RPDO1/RPDO2 tagged k.
+5. Background work outside the control task: heartbeat, trace row, the
+   parameter store's debounced EEPROM save, and the telemetry hook
+   ``link.service(now, snapshot)``.
+
+Faults and safe actions (bit masks in governor_fw/hal/faults.py):
+
+* frames: missing (INPUT_MISSING after IN_MISS_MAX consecutive incomplete
+  sets; the signals of every missing frame are passed invalid at once, so
+  the law holds their last good values and, beyond its signal-loss time,
+  applies its own policy: hold stroke, redundant speed, trip), late,
+  duplicated, stale, wrong length, unknown id: discarded and flagged.
+* A/D: open circuit (<= 3.6 mA) and over-range (>= 21 mA) make the channel
+  invalid (last good value held, law told); NAMUR warning bands are clamped
+  and flagged.
+* frequency capture: no signal (count 0) while the unit was turning, or an
+  implausible count -> speed invalid (the law switches to the grid frequency
+  with the breaker closed, or trips); count 0 from standstill is speed 0.
+* plant silent (no frame and no heartbeat for PEER_HB_MS): PLANT_LOST,
+  emergency shutdown latched (ESD DO energised, gate D/A to the closed end,
+  law in emergency stop).
+* watchdog (control task hung or overran): WATCHDOG, same emergency
+  shutdown, done from the watchdog interrupt even while the task is stuck.
+Latched faults clear on an emergency-stop reset (DI EstopReset or MAVLink
+CMD_ESTOP_RESET / CMD_FAULT_RESET) once their cause is gone.
+
+MAVLink hook: ``Firmware.link`` is any object with ``service(now, snapshot)``
+(called once per tick after the outputs are sent, never inside the control
+task) and ``close()``. It may post command codes (governor.CMD_*) to
+``Firmware.mailbox`` (bounded, 8 entries); the control task fetches one per
+tick into ``GovernorInputs.command``. ``snapshot`` is ``Firmware.snapshot``
+(a FirmwareSnapshot: k, t, inputs, outputs, faults, law faults, events).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import signal
+import sys
+
+from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, GovernorConfig,
+                                          GovernorInputs, GovernorLaw, GovernorOutputs)
+from governor_fw.hal import codec
+from governor_fw.hal import faults as F
+from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
+from governor_fw.hal.busspec import BusOpenError, BusSpecError, open_bus
+from governor_fw.hal.can_controller import CanController, TxMailbox
+from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
+from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
+from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
+from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
+                                InterruptController, IntervalTimer, Mailbox, Watchdog)
+
+# Firmware events (``fw_events`` trace column), per tick.
+EV_INPUT_INCOMPLETE = 1 << 0   # the input set of this tick was incomplete at window close
+EV_ESD_TRIP = 1 << 1           # the firmware latched the emergency shutdown this tick
+EV_ESD_RESET = 1 << 2          # latched faults cleared by an emergency-stop reset
+EV_WATCHDOG = 1 << 3           # the watchdog tripped (this or the previous cycle)
+EV_PLANT_LOST = 1 << 4
+EV_PLANT_BACK = 1 << 5         # frames from the I/O node again after PLANT_LOST
+EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
+
+# Mailbox codes beyond the law's CMD_* (governor_fw/telemetry/link.py): a
+# set point from the ground station that overrides the LCU's until the LCU
+# sends a different value.
+CMD_POWER_SETPOINT = 32
+CMD_FREQ_SETPOINT = 33
+
+FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
+POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
+FREQ_SETPOINT_RANGE = (0.8, 1.2)
+
+TRACE_COLUMNS = ("k", "t", "speed", "speed_valid", "grid_freq", "grid_freq_valid", "gate", "gate_valid",
+                 "blade", "blade_valid", "power", "power_valid", "head", "head_valid",
+                 "power_setpoint", "freq_setpoint", "di", "command", "gate_cmd", "blade_cmd",
+                 "gate_cmd_count", "blade_cmd_count", "do", "mode", "error", "faults", "law_faults",
+                 "events", "fw_events", "rx_present")
+
+
+class FirmwareSettings:
+    """Everything the firmware needs besides the law configuration.
+
+    Units: s unless named otherwise; spans in pu at 4 mA / 20 mA."""
+
+    __slots__ = ("period", "mode", "speedup", "ticks", "input_window", "input_timeout",
+                 "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
+                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
+                 "blade_used")
+
+    def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
+                 ticks: int | None = None) -> None:
+        self.period = period
+        self.mode = mode
+        self.speedup = speedup
+        self.ticks = ticks                 # None: run until stopped
+        self.input_window = 0.010          # realtime input window (IN_WINDOW_MS), clamped to T/2
+        self.input_timeout = 1.0           # lockstep: wall s to wait for the inputs of tick k
+        self.plant_timeout = 1.5           # PEER_HB_MS: no frame at all -> PLANT_LOST
+        self.heartbeat_timeout = 1.5       # I/O node heartbeat consumer time (after a first one)
+        self.heartbeat_period = 0.1        # our heartbeat, simulated s
+        self.watchdog_timeout = 0.5        # control task budget, wall s
+        self.input_miss_max = 3            # IN_MISS_MAX
+        self.tx_depth = 16
+        self.ai_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25), "head": (0.0, 1.5)}
+        self.ao_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}
+        self.fcap_clock_hz = 10e6
+        self.rated_hz = 50.0
+        self.blade_used = False            # Kaplan: runner-blade feedback supervised
+
+    def check(self) -> "FirmwareSettings":
+        for name in ("period", "input_window", "input_timeout", "watchdog_timeout", "heartbeat_period"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
+        for name in ("plant_timeout", "heartbeat_timeout", "speedup"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+        if self.ticks is not None and self.ticks < 0:
+            raise ValueError(f"ticks: must be >= 0, got {self.ticks!r}")
+        if self.mode not in (LOCKSTEP, REALTIME):
+            raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
+        return self
+
+
+class FirmwareSnapshot:
+    """What the telemetry link sees after each tick (same objects every tick)."""
+
+    __slots__ = ("k", "t", "inputs", "outputs", "faults", "law_faults", "events", "fw_events",
+                 "gate_cmd_count", "blade_cmd_count", "do_bits", "timing")
+
+    def __init__(self, inputs: GovernorInputs, outputs: GovernorOutputs) -> None:
+        self.k = -1
+        self.t = 0.0
+        self.inputs = inputs
+        self.outputs = outputs
+        self.faults = 0
+        self.law_faults = 0
+        self.events = 0
+        self.fw_events = 0
+        self.gate_cmd_count = 0
+        self.blade_cmd_count = 0
+        self.do_bits = 0
+        self.timing = None
+
+
+class NullLink:
+    """No telemetry (``--mavlink none``)."""
+
+    def service(self, now: float, snapshot: FirmwareSnapshot) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class TraceWriter:
+    """firmware_trace.csv: one row per tick, columns TRACE_COLUMNS."""
+
+    def __init__(self, path: str) -> None:
+        self._f = open(path, "w", newline="", encoding="ascii")
+        self._w = csv.writer(self._f)
+        self._w.writerow(TRACE_COLUMNS)
+
+    def row(self, fw: "Firmware") -> None:
+        i = fw.gin
+        o = fw.gout
+        s = fw.snapshot
+        self._w.writerow((s.k, repr(s.t), repr(i.speed), int(i.speed_valid), repr(i.grid_freq),
+                          int(i.grid_freq_valid), repr(i.gate), int(i.gate_valid), repr(i.blade),
+                          int(i.blade_valid), repr(i.power), int(i.power_valid), repr(i.head),
+                          int(i.head_valid), repr(i.power_setpoint), repr(i.freq_setpoint), fw.din.bits,
+                          i.command, repr(o.gate_cmd), repr(o.blade_cmd), s.gate_cmd_count,
+                          s.blade_cmd_count, s.do_bits, o.mode, repr(o.error), s.faults, s.law_faults,
+                          s.events, s.fw_events, fw.inputs.front.present))
+
+    def close(self) -> None:
+        if not self._f.closed:
+            self._f.flush()
+            self._f.close()
+
+
+class Firmware:
+    """The firmware image. ``boot()``, then ``run()`` or ``cycle()`` per tick, ``shutdown()``."""
+
+    def __init__(self, settings: FirmwareSettings, bus, law: GovernorLaw, *, trace: str | None = None,
+                 log_path: str | None = None, link=None, threaded: bool = True, store=None,
+                 wall=None) -> None:
+        self.settings = settings.check()
+        self.law = law
+        self.store = store
+        self.link = link if link is not None else NullLink()
+        self.threaded = threaded
+        self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
+        self.pic = InterruptController()
+        self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
+        self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
+        self.mailbox = Mailbox(8)
+        self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
+        sp = settings.ai_spans
+        self.ai_gate = AnalogInput("gate", *sp["gate"])
+        self.ai_blade = AnalogInput("blade", *sp["blade"])
+        self.ai_power = AnalogInput("power", *sp["power"])
+        self.ai_head = AnalogInput("head", *sp["head"], initial=1.0)
+        self.fc_unit = FrequencyCapture("unit_freq", settings.fcap_clock_hz, settings.rated_hz)
+        self.fc_grid = FrequencyCapture("grid_freq", settings.fcap_clock_hz, settings.rated_hz, initial=1.0)
+        self.ao_gate = AnalogOutput("gate", *settings.ao_spans["gate"])
+        self.ao_blade = AnalogOutput("blade", *settings.ao_spans["blade"])
+        self.din = DigitalInputs()
+        self.dout = DigitalOutputs()
+        self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
+        self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
+        self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
+        self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
+        self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
+        self.tx_rpdo2 = TxMailbox(codec.ID_RPDO2, codec.DLC_RPDO2)
+        self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
+        self.gin = GovernorInputs()
+        self.gout = GovernorOutputs()
+        self.snapshot = FirmwareSnapshot(self.gin, self.gout)
+        self.snapshot.timing = self.pit.stats
+        self.trace = TraceWriter(trace) if trace else None
+        self.poll_hook = None           # polled mode: called while waiting for the inputs
+        self.latched = 0                # latched fault bits (faults.LATCHED)
+        self.faults = 0
+        self.nmt_state = codec.NMT_PRE_OPERATIONAL
+        self.ticks_run = 0
+        self._miss_run = 0              # consecutive incomplete input sets
+        self._unit_lost = False         # unit frequency signal lost while turning (sticky)
+        self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
+        self._seen = [0] * 8            # previous counter values (unknown id, rx err, tx err, ...)
+        self._reset_prev = False
+        self._psp_override = None       # MAVLink set point overrides (pu) and the LCU value they replaced
+        self._fsp_override = None
+        self._psp_lcu_raw = 0
+        self._fsp_lcu_raw = 0
+        self._wd_event = False
+        self._plant_lost_prev = False
+        self._closed = False
+
+    # -- boot / shutdown ----------------------------------------------------------
+    def boot(self) -> None:
+        self.can.start(self.threaded)
+        self._send_heartbeat(codec.NMT_BOOT_UP)
+        self.nmt_state = codec.NMT_OPERATIONAL
+        self.watchdog.start(thread=self.threaded)
+        self.pit.start(0)
+
+    def shutdown(self) -> None:
+        """Stop the watchdog, send the 'stopped' heartbeat, flush trace and bus log."""
+        if self._closed:
+            return
+        self._closed = True
+        self.watchdog.stop()
+        try:
+            self._send_heartbeat(codec.NMT_STOPPED)
+        finally:
+            try:
+                self.link.close()
+            finally:
+                if self.trace is not None:
+                    self.trace.close()
+                if self.store is not None:
+                    self.store.flush()
+                self.can.shutdown()
+
+    def stop(self) -> None:
+        """Request the super-loop to end (signal handlers): wakes any wait."""
+        self.pit.stop()
+        self.pic.wake()
+
+    # -- super-loop --------------------------------------------------------------------
+    def run(self) -> int:
+        limit = self.settings.ticks
+        while limit is None or self.ticks_run < limit:
+            k = self.pit.wait_tick()
+            if k < 0 or (limit is not None and k >= limit):
+                break
+            self.cycle(k)
+            if self.pit.stopped:
+                break
+        return 0
+
+    def cycle(self, k: int) -> None:
+        """One whole cycle of tick k: SYNC, input window, control task, background."""
+        inp = self.inputs
+        inp.open_window(k)
+        codec.pack_sync(self.tx_sync.data, k)
+        self.can.transmit(self.tx_sync)
+        window = self.settings.input_timeout if self.settings.mode == LOCKSTEP \
+            else min(self.settings.input_window, 0.5 * self.settings.period)
+        self.pit.wait_window(self.pic, inp.is_complete, window, None if self.threaded else self.poll_hook)
+        self.watchdog.begin()
+        self.control_task(k)
+        self.watchdog.kick()
+        self.background(k)
+        self.pit.cycle_done()
+        self.ticks_run += 1
+
+    # -- control task ---------------------------------------------------------------------
+    def control_task(self, k: int) -> None:
+        front, fault = self.inputs.latch()
+        present = front.present
+        gi = self.gin
+        ev = 0
+        if present != 0xF:
+            ev |= EV_INPUT_INCOMPLETE
+            self._miss_run += 1
+        else:
+            self._miss_run = 0
+        if self._miss_run < self.settings.input_miss_max:
+            fault &= ~F.INPUT_MISSING
+
+        # A/D: stroke, power, head
+        if present & PDO1:
+            fault |= self._ai(self.ai_gate, front.gate, F.GATE_FB_FAIL)
+            st = self.ai_blade.update(front.blade)
+            if self.settings.blade_used:
+                fault |= self._ai_status(st, F.BLADE_FB_FAIL)
+            fault |= self._ai(self.ai_power, front.power, F.POWER_MEAS_FAIL)
+        else:
+            self.ai_gate.valid = self.ai_blade.valid = self.ai_power.valid = False
+        # frequency capture (unit) and head
+        if present & PDO2:
+            fault |= self._ai(self.ai_head, front.head, F.HEAD_MEAS_FAIL)
+            fu = self.fc_unit
+            st = fu.update(front.unit_count)
+            if st == FC_OK:
+                self._unit_lost = False
+            elif st == FC_NO_SIGNAL and not self._unit_lost and fu.value < FREQ_STANDSTILL_PU:
+                fu.value = 0.0            # standstill: no residual voltage, speed 0
+                fu.valid = True
+            else:
+                self._unit_lost = True
+                fault |= F.UNIT_FREQ_FAIL
+        else:
+            self.ai_head.valid = False
+            self.fc_unit.valid = False
+        # grid frequency and DI (DI hold their last state when the frame is missing)
+        if present & PDO3:
+            if self.fc_grid.update(front.grid_count) != FC_OK:
+                fault |= F.GRID_FREQ_FAIL
+            self.din.update(front.di, front.di2)
+        else:
+            self.fc_grid.valid = False
+        # LCU set points
+        cmd, cmd_value = self.mailbox.fetch()
+        if cmd == CMD_POWER_SETPOINT:
+            self._psp_override = cmd_value
+            self._psp_lcu_raw = front.power_sp if present & PDO4 else self._psp_lcu_raw
+            cmd = 0
+            ev |= EV_COMMAND
+        elif cmd == CMD_FREQ_SETPOINT:
+            self._fsp_override = cmd_value
+            self._fsp_lcu_raw = front.freq_sp if present & PDO4 else self._fsp_lcu_raw
+            cmd = 0
+            ev |= EV_COMMAND
+        if present & PDO4:
+            if self._psp_override is not None and front.power_sp != self._psp_lcu_raw:
+                self._psp_override = None      # the LCU moved its set point: it wins again
+            if self._fsp_override is not None and front.freq_sp != self._fsp_lcu_raw:
+                self._fsp_override = None
+            psp = front.power_sp * codec.POWER_SETPOINT_LSB if self._psp_override is None else self._psp_override
+            fsp = front.freq_sp * codec.FREQ_SETPOINT_LSB if self._fsp_override is None else self._fsp_override
+            psp_ok = POWER_SETPOINT_RANGE[0] <= psp <= POWER_SETPOINT_RANGE[1]
+            fsp_ok = FREQ_SETPOINT_RANGE[0] <= fsp <= FREQ_SETPOINT_RANGE[1]
+            if not (psp_ok and fsp_ok):
+                fault |= F.SETPOINT_RANGE
+            gi.power_setpoint = psp if psp_ok else gi.power_setpoint
+            gi.freq_setpoint = fsp if fsp_ok else gi.freq_setpoint
+            gi.power_setpoint_valid = psp_ok
+            gi.freq_setpoint_valid = fsp_ok
+        else:
+            gi.power_setpoint_valid = gi.freq_setpoint_valid = False
+
+        fault |= self._supervise()
+
+        # emergency-stop reset (DI rising edge or command)
+        if cmd:
+            ev |= EV_COMMAND
+        reset = (self.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
+        self._reset_prev = self.din.estop_reset
+        if reset and self.latched:
+            self._try_reset()
+            if not self.latched:
+                ev |= EV_ESD_RESET
+        lost = bool(self.latched & F.PLANT_LOST)
+        if lost and not self._plant_lost_prev:
+            ev |= EV_PLANT_LOST
+        if self._plant_lost_prev and not self.inputs.plant_timer.expired() and present:
+            ev |= EV_PLANT_BACK
+        self._plant_lost_prev = lost
+        if self._wd_event:
+            ev |= EV_WATCHDOG
+            self._wd_event = False
+        fault |= self.latched
+
+        # law inputs
+        gi.speed = self.fc_unit.value
+        gi.speed_valid = self.fc_unit.valid
+        gi.grid_freq = self.fc_grid.value
+        gi.grid_freq_valid = self.fc_grid.valid
+        gi.gate = self.ai_gate.value
+        gi.gate_valid = self.ai_gate.valid
+        gi.blade = self.ai_blade.value
+        gi.blade_valid = self.ai_blade.valid
+        gi.power = self.ai_power.value
+        gi.power_valid = self.ai_power.valid
+        gi.head = self.ai_head.value
+        gi.head_valid = self.ai_head.valid
+        d = self.din
+        gi.breaker_closed = d.breaker_closed
+        gi.start_request = d.start_request
+        gi.stop_request = d.stop_request
+        gi.estop_request = d.estop_request or bool(self.latched & F.ESD_LATCHED)
+        gi.estop_reset_request = d.estop_reset
+        gi.control_mode_request = d.control_mode_request
+        gi.command = cmd
+        gi.io_faults = fault & F.LAW_MASK
+        out = self.law.step(gi)
+        self.gout = out
+        self.snapshot.outputs = out
+
+        # D/A and DO; packed in a critical section so the watchdog ISR cannot tear them
+        with self.pic.critical_section():
+            if self.dout.esd_latched:
+                gate_count = self.ao_gate.write(self.ao_gate.lo_pu)
+            else:
+                gate_count = self.ao_gate.write(out.gate_cmd)
+            blade_count = self.ao_blade.write(out.blade_cmd)
+            do_bits = self.dout.write(out.emergency_shutdown, out.speed_relay_95, out.speed_relay_5,
+                                      out.governor_fault or bool(fault & F.LAW_MASK), out.ready,
+                                      out.sync_permit)
+            fault |= self.latched
+            codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, blade_count)
+            codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, out.mode, fault)
+        if not self.can.transmit(self.tx_rpdo1) or not self.can.transmit(self.tx_rpdo2):
+            fault |= F.CAN_TX_ERROR
+        self.faults = fault
+        s = self.snapshot
+        s.k = k
+        s.t = self.clock.now()
+        s.faults = fault
+        s.law_faults = out.faults
+        s.events = out.events
+        s.fw_events = ev
+        s.gate_cmd_count = gate_count
+        s.blade_cmd_count = blade_count
+        s.do_bits = do_bits
+
+    def _ai(self, ch: AnalogInput, count: int, fail_bit: int) -> int:
+        return self._ai_status(ch.update(count), fail_bit)
+
+    @staticmethod
+    def _ai_status(st: int, fail_bit: int) -> int:
+        if st == AI_OK:
+            return 0
+        if st == AI_WARNING:
+            return F.AI_WARNING
+        if st == AI_OPEN:
+            return F.AI_OPEN_CIRCUIT | fail_bit
+        return F.AI_OVERRANGE | fail_bit
+
+    def _supervise(self) -> int:
+        """Controller counters, plant and heartbeat timeouts, overruns -> fault bits."""
+        c = self.can
+        seen = self._seen
+        fault = 0
+        if c.rx_unknown != seen[0]:
+            seen[0] = c.rx_unknown
+            fault |= F.FRAME_UNKNOWN_ID
+        irq_faults = self.pic.stats(IRQ_CAN_RX)[3]
+        if c.rx_errors + c.rx_error_frames + irq_faults != seen[1]:
+            seen[1] = c.rx_errors + c.rx_error_frames + irq_faults
+            fault |= F.CAN_RX_ERROR
+        if c.tx_errors + c.tx_overflow != seen[2]:
+            seen[2] = c.tx_errors + c.tx_overflow
+            fault |= F.CAN_TX_ERROR
+        st = self.pit.stats
+        if st.overruns + st.missed != seen[3]:
+            seen[3] = st.overruns + st.missed
+            fault |= F.OVERRUN
+        if self.inputs.heartbeat_timer.expired():
+            fault |= F.HEARTBEAT_LOST
+        if self.inputs.plant_timer.expired() and not (self.latched & F.PLANT_LOST):
+            self._trip(F.PLANT_LOST)
+        if self.store is not None and self.store.faults:
+            fault |= F.PARAMS_FAULT
+        return fault
+
+    def _trip(self, cause: int) -> None:
+        """Latch the emergency shutdown for ``cause`` (a faults.LATCHED bit)."""
+        with self.pic.critical_section():
+            self.latched |= cause | F.ESD_LATCHED
+            self.dout.trip()
+
+    def _try_reset(self) -> None:
+        """Emergency-stop reset: clear each latched cause that is gone."""
+        with self.pic.critical_section():
+            if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired():
+                self.latched &= ~F.PLANT_LOST
+            if self.latched & F.WATCHDOG:
+                self.watchdog.reset()
+                self.latched &= ~F.WATCHDOG
+            if not self.latched & (F.PLANT_LOST | F.WATCHDOG):
+                self.latched &= ~F.ESD_LATCHED
+                self.dout.reset_latch()
+
+    def _watchdog_isr(self, trips) -> None:
+        """IRQ_WATCHDOG (watchdog timer thread, or the control task's own kick):
+        force the safe state on the bus now, even if the control task is stuck."""
+        self.latched |= F.WATCHDOG | F.ESD_LATCHED
+        self._wd_event = True
+        do_bits = self.dout.trip()
+        k = self.clock.tick
+        gate_count = self.ao_gate.write(self.ao_gate.lo_pu)
+        codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, self.ao_blade.count)
+        codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, self.gout.mode, self.faults | self.latched)
+        self.can.transmit(self.tx_rpdo1)
+        self.can.transmit(self.tx_rpdo2)
+
+    # -- background (super-loop, outside the control task) ------------------------------
+    def background(self, k: int) -> None:
+        if k % self._hb_every == 0:
+            self._send_heartbeat(self.nmt_state)
+        if self.can.tx_pending:
+            self.can.flush()
+        now = self.clock.now()
+        if self.trace is not None:
+            self.trace.row(self)
+        if self.store is not None:
+            self.store.service(now)
+        self.link.service(now, self.snapshot)
+
+    def _send_heartbeat(self, state: int) -> None:
+        codec.pack_heartbeat(self.tx_hb.data, state)
+        self.can.transmit(self.tx_hb)
+
+
+# -- command line -----------------------------------------------------------------------------
+def _positive(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and v > 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    v = float(text)
+    if not (math.isfinite(v) and v >= 0.0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="governor-fw run", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bus", required=True,
+                    help="socketcan:IFACE | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL]")
+    ap.add_argument("--params", "--defaults", dest="params", metavar="FILE.parm",
+                    help="parameter defaults file (applies to values never saved in the EEPROM)")
+    ap.add_argument("--eeprom", metavar="FILE", help="EEPROM image file (emulated non-volatile storage)")
+    ap.add_argument("--mode", choices=sorted(MODE_NAMES), default="lockstep")
+    ap.add_argument("--speedup", type=_nonneg, default=0.0,
+                    help="lockstep pacing relative to real time (0 = as fast as the plant answers)")
+    ap.add_argument("--period", type=_positive, default=0.02, help="control period T, s")
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--ticks", type=int, help="number of ticks to run")
+    g.add_argument("--duration", type=_nonneg, help="simulated duration, s")
+    ap.add_argument("--trace", metavar="CSV", help="firmware trace (one row per tick)")
+    ap.add_argument("--log", metavar="FILE", help="bus log (python-can writer by suffix: .blf, .asc, .log, .csv)")
+    ap.add_argument("--mavlink", default="none", metavar="URL|none", help="MAVLink endpoint (e.g. udpout:127.0.0.1:14550)")
+    ap.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log (.tlog, firmware time stamps)")
+    ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
+    ap.add_argument("--input-timeout", type=_positive, default=None,
+                    help="lockstep: wall s to wait for the inputs of a tick (default 1.0, < plant timeout)")
+    ap.add_argument("--watchdog", type=_positive, default=None, help="control task watchdog timeout, wall s (default 0.5)")
+    return ap
+
+
+def _load_store(args):
+    """Parameter store (EEPROM + defaults file); ValueError names the file."""
+    from governor_fw.params import ParamStore
+    return ParamStore.boot(args.eeprom, args.params)
+
+
+def _pget(store, name: str, default):
+    if store is None:
+        return default
+    try:
+        return store.get(name)
+    except (KeyError, ValueError):
+        return default
+
+
+def build_settings(args, store) -> FirmwareSettings:
+    s = FirmwareSettings(period=args.period, mode=MODE_NAMES[args.mode], speedup=args.speedup)
+    if args.ticks is not None:
+        s.ticks = args.ticks
+    elif args.duration is not None:
+        s.ticks = int(round(args.duration / args.period))
+    s.input_window = float(_pget(store, "IN_WINDOW_MS", 10.0)) / 1000.0
+    s.input_miss_max = int(_pget(store, "IN_MISS_MAX", 3))
+    s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
+    s.heartbeat_timeout = s.plant_timeout
+    s.input_timeout = args.input_timeout if args.input_timeout is not None else min(1.0, 0.66 * s.plant_timeout)
+    if args.watchdog is not None:
+        s.watchdog_timeout = args.watchdog
+    for chan in ("gate", "blade", "power", "head"):
+        lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
+        hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])
+        s.ai_spans[chan] = (float(lo), float(hi))
+    for chan in ("gate", "blade"):
+        lo = _pget(store, f"AO_{chan.upper()}_4MA", s.ao_spans[chan][0])
+        hi = _pget(store, f"AO_{chan.upper()}_20MA", s.ao_spans[chan][1])
+        s.ao_spans[chan] = (float(lo), float(hi))
+    s.fcap_clock_hz = float(_pget(store, "FCAP_CLK_HZ", 10e6))
+    s.rated_hz = float(_pget(store, "FREQ_RATED", 50.0))
+    return s.check()
+
+
+def build_config(store, period: float) -> GovernorConfig:
+    """GovernorConfig from the parameter table (ValueError names the field)."""
+    if store is None:
+        return GovernorConfig(period=period).validate()
+    from governor_fw.params import mapping
+    return mapping.governor_config(store, period)
+
+
+def open_link(args, store, firmware: Firmware):
+    """The MAVLink endpoint for ``--mavlink URL`` (None for 'none')."""
+    if args.mavlink == "none":
+        return None
+    from governor_fw.telemetry import link as tlink
+    return tlink.open_link(args.mavlink, store=store, mailbox=firmware.mailbox, law=firmware.law,
+                           tlog_path=args.tlog, key_path=args.mavlink_key)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        store = _load_store(args)
+        settings = build_settings(args, store)
+        config = build_config(store, args.period)
+        settings.blade_used = config.cam is not None
+        law = GovernorLaw(config)
+    except (ValueError, OSError) as exc:
+        print(f"governor-fw run: {exc}", file=sys.stderr)
+        return 2
+    try:
+        bus = open_bus(args.bus)
+    except BusSpecError as exc:
+        print(f"governor-fw run: {exc}", file=sys.stderr)
+        return 2
+    except BusOpenError as exc:
+        print(f"governor-fw run: {exc}", file=sys.stderr)
+        return 3
+    try:
+        fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store)
+    except (ValueError, OSError) as exc:
+        bus.shutdown()
+        print(f"governor-fw run: {exc}", file=sys.stderr)
+        return 2
+    try:
+        fw.link = open_link(args, store, fw) or NullLink()
+    except (ValueError, OSError) as exc:
+        fw.shutdown()
+        print(f"governor-fw run: {exc}", file=sys.stderr)
+        return 2
+
+    def _on_signal(signum, frame):
+        fw.stop()
+
+    old = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        fw.boot()
+        rc = fw.run()
+    finally:
+        fw.shutdown()
+        for sig, h in old.items():
+            signal.signal(sig, h)
+    st = fw.pit.stats.summary()
+    msg = f"governor-fw run: {fw.ticks_run} ticks, faults 0x{fw.faults:08x} ({F.describe(fw.faults)})"
+    if settings.mode == REALTIME:
+        msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
+                f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")
+    print(msg, file=sys.stderr)
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

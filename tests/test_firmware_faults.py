@@ -1,0 +1,323 @@
+"""Firmware-level faults on the virtual bus, with the in-process fake I/O node.
+
+Each fault: detected, named (fault bit), a defined safe action, and the
+firmware keeps running (outputs for every later tick). Most tests run the
+receive path polled in the test's thread (deterministic); the watchdog-hang
+and plant-silent tests use the real receive threads.
+"""
+from __future__ import annotations
+
+import threading
+
+import can
+import pytest
+
+from governor_fw import app
+from governor_fw.app import EV_ESD_RESET, EV_INPUT_INCOMPLETE, EV_PLANT_LOST, EV_WATCHDOG, Firmware, FirmwareSettings
+from governor_fw.control.governor import (EV_SPEED_SOURCE_GRID, FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_SPEED_SIGNAL,
+                                          GovernorConfig, GovernorLaw)
+from governor_fw.hal import codec
+from governor_fw.hal import faults as F
+from governor_fw.hal.analog import count_to_ma, ma_to_count
+from tests.test_firmware_ionode import RATED_COUNT, FakeIoNode, pu_to_ma
+
+GATE_CLOSED_COUNT = ma_to_count(4.0)
+
+
+class Rig:
+    """Firmware + fake node on one virtual channel; ``tick()`` runs one cycle and records it."""
+
+    def __init__(self, channel: str, threaded: bool = False, law=None, **settings) -> None:
+        self.node = FakeIoNode(channel, threaded=threaded)
+        bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
+        s = FirmwareSettings()
+        s.input_timeout = 0.02 if not threaded else 0.5
+        for k, v in settings.items():
+            setattr(s, k, v)
+        self.law = law if law is not None else GovernorLaw(GovernorConfig())
+        self.fw = Firmware(s, bus, self.law, threaded=threaded)
+        if not threaded:
+            self.fw.poll_hook = self._poll
+        self.rows: list[dict] = []
+        self.fw.boot()
+
+    def _poll(self) -> None:
+        self.node.poll()
+        self.fw.can.poll()
+
+    def tick(self, n: int = 1) -> dict:
+        for _ in range(n):
+            k = self.fw.pit.wait_tick()
+            self.fw.cycle(k)
+            if not self.fw.threaded:
+                self.node.poll()
+            s = self.fw.snapshot
+            i = self.fw.gin
+            self.rows.append(dict(k=k, faults=s.faults, fw_events=s.fw_events, law_faults=s.law_faults,
+                                  events=s.events, speed=i.speed, speed_valid=i.speed_valid, gate=i.gate,
+                                  gate_valid=i.gate_valid, power=i.power, power_valid=i.power_valid,
+                                  head_valid=i.head_valid, grid_valid=i.grid_freq_valid,
+                                  psp_valid=i.power_setpoint_valid, fsp_valid=i.freq_setpoint_valid,
+                                  gate_count=s.gate_cmd_count, do=s.do_bits, mode=self.fw.gout.mode))
+        return self.rows[-1]
+
+    def close(self) -> None:
+        self.fw.shutdown()
+        self.node.close()
+
+
+@pytest.fixture
+def rig(request):
+    r = Rig(f"fw-{request.node.name}")
+    yield r
+    r.close()
+
+
+def test_healthy_run_has_no_faults_and_answers_every_tick(rig):
+    rig.tick(30)
+    assert [r["faults"] for r in rig.rows] == [0] * 30
+    assert all(r["fw_events"] == 0 for r in rig.rows)
+    assert rig.node.syncs == list(range(30))
+    assert sorted(rig.node.outputs) == list(range(30)) and sorted(rig.node.status) == list(range(30))
+    assert rig.node.heartbeats[0] == codec.NMT_BOOT_UP and codec.NMT_OPERATIONAL in rig.node.heartbeats
+    assert rig.rows[-1]["speed"] == 1.0 and rig.rows[-1]["speed_valid"]
+
+
+def test_missing_frame_invalidates_its_signals_then_raises_input_missing(rig):
+    rig.node.drop[5] = {codec.ID_TPDO2}
+    for k in (10, 11, 12):
+        rig.node.drop[k] = {codec.ID_TPDO1}
+    rig.tick(16)
+    r5 = rig.rows[5]
+    assert r5["fw_events"] & EV_INPUT_INCOMPLETE
+    assert not r5["speed_valid"] and not r5["head_valid"] and r5["gate_valid"]   # only TPDO2's signals
+    assert r5["speed"] == 1.0                       # last good value handed on, flagged invalid
+    assert not r5["faults"] & F.INPUT_MISSING       # one incomplete set is not yet a fault (IN_MISS_MAX 3)
+    assert rig.rows[6]["speed_valid"] and rig.rows[6]["faults"] == 0
+    assert not rig.rows[11]["faults"] & F.INPUT_MISSING
+    assert rig.rows[12]["faults"] & F.INPUT_MISSING and rig.rows[12]["law_faults"] & FAULT_IO
+    assert rig.rows[12]["do"] & codec.DO_GOVERNOR_FAULT
+    assert rig.rows[13]["faults"] == 0
+    assert sorted(rig.node.outputs) == list(range(16))    # outputs every tick, also the faulty ones
+
+
+def test_late_frame_is_discarded_and_flagged(rig):
+    rig.node.delay[7] = {codec.ID_TPDO3}    # tick 7's TPDO3 goes out after SYNC(8)
+    rig.node.di = codec.DI_BREAKER_CLOSED
+    rig.tick(3)
+    rig.node.di = 0
+    rig.tick(7)
+    r7, r8 = rig.rows[7], rig.rows[8]
+    assert r7["fw_events"] & EV_INPUT_INCOMPLETE and not r7["grid_valid"]
+    assert rig.fw.din.breaker_closed is False
+    assert r8["faults"] & F.INPUT_LATE and not r8["fw_events"] & EV_INPUT_INCOMPLETE
+    assert rig.fw.inputs.n_late == 1
+
+
+def test_duplicate_frame_keeps_the_first_copy(rig):
+    rig.node.duplicate[4] = {codec.ID_TPDO1}
+    rig.tick(6)
+    assert rig.rows[4]["faults"] == F.INPUT_DUPLICATE
+    assert rig.rows[4]["gate_valid"] and rig.rows[5]["faults"] == 0
+    assert rig.fw.inputs.n_duplicate == 1
+
+
+def test_stale_tick_tag_is_rejected(rig):
+    rig.node.stale[6] = -5                  # TPDO1 of tick 6 carries tag 1
+    rig.tick(8)
+    r6 = rig.rows[6]
+    assert r6["faults"] & F.INPUT_STALE and r6["fw_events"] & EV_INPUT_INCOMPLETE
+    assert not r6["gate_valid"] and not r6["power_valid"]
+    assert rig.rows[7]["faults"] == 0
+
+
+def test_wrong_length_frame_is_rejected(rig):
+    rig.node.bad_length[3] = codec.ID_TPDO3
+    rig.tick(5)
+    assert rig.rows[3]["faults"] & F.FRAME_LENGTH and not rig.rows[3]["grid_valid"]
+    assert rig.fw.can.rx_bad_length == 1 and rig.rows[4]["faults"] == 0
+
+
+def test_unknown_identifier_is_flagged(rig):
+    rig.node.unknown = {2}
+    rig.tick(4)
+    assert rig.rows[2]["faults"] == F.FRAME_UNKNOWN_ID
+    assert rig.fw.can.last_unknown_id == 0x123 and rig.rows[3]["faults"] == 0
+
+
+def test_count_beyond_converter_span_invalidates_the_channel(rig):
+    rig.node.power = ma_to_count(pu_to_ma(0.5, 0.0, 1.25))
+    rig.tick(3)
+    good = rig.rows[-1]["power"]
+    assert good == pytest.approx(0.5, abs=1e-3)
+    rig.node.power = 0xFFFF                 # 24 mA: beyond 21 mA, a short / out of range
+    r = rig.tick()
+    assert r["faults"] & F.AI_OVERRANGE and r["faults"] & F.POWER_MEAS_FAIL
+    assert not r["power_valid"] and r["power"] == good       # last good value held
+    rig.node.power = ma_to_count(20.7)      # NAMUR warning band: clamped, still a measurement
+    r = rig.tick()
+    assert r["faults"] == F.AI_WARNING and r["power_valid"] and r["power"] == 1.25
+
+
+def test_open_circuit_gate_feedback(rig):
+    rig.node.gate = ma_to_count(pu_to_ma(0.3))
+    rig.tick(2)
+    rig.node.gate = ma_to_count(1.0)        # broken 4-20 mA loop
+    rig.tick(10)
+    r = rig.rows[-1]
+    assert r["faults"] & F.AI_OPEN_CIRCUIT and r["faults"] & F.GATE_FB_FAIL
+    assert not r["gate_valid"] and r["gate"] == pytest.approx(0.3, abs=1e-3)
+    assert r["law_faults"] & FAULT_GATE_FEEDBACK    # beyond its signal-loss time the law declares it lost
+    rig.node.gate = ma_to_count(pu_to_ma(0.3))
+    r = rig.tick()
+    assert not r["faults"] & F.GATE_FB_FAIL and r["gate_valid"]
+
+
+def test_unit_frequency_lost_switches_to_grid_frequency(rig):
+    rig.node.di = codec.DI_BREAKER_CLOSED
+    rig.tick(5)
+    rig.node.unit_count = 0                 # residual-voltage signal lost while running
+    rig.tick(10)
+    r = rig.rows[-1]
+    assert r["faults"] & F.UNIT_FREQ_FAIL and not r["speed_valid"]
+    assert r["law_faults"] & FAULT_SPEED_SIGNAL
+    assert any(row["events"] & EV_SPEED_SOURCE_GRID for row in rig.rows[5:])
+    assert not r["do"] & codec.DO_EMERGENCY_SHUTDOWN        # redundant measurement: no trip
+
+
+def test_frequency_count_zero_from_standstill_is_speed_zero(rig):
+    rig.node.unit_count = 0
+    r = rig.tick(3)
+    assert r["speed"] == 0.0 and r["speed_valid"] and not r["faults"] & F.UNIT_FREQ_FAIL
+
+
+def test_implausible_frequency_count(rig):
+    rig.node.unit_count = 1000              # 200 pu
+    r = rig.tick(2)
+    assert r["faults"] & F.UNIT_FREQ_FAIL and not r["speed_valid"]
+
+
+def test_setpoint_out_of_range_is_rejected(rig):
+    rig.node.freq_sp = codec.freq_setpoint_to_raw(1.9)
+    r = rig.tick(2)
+    assert r["faults"] & F.SETPOINT_RANGE and not r["fsp_valid"] and r["psp_valid"]
+
+
+def test_overrunning_control_task_trips_the_watchdog(request):
+    class SlowLaw(GovernorLaw):
+        slow_at = 5
+
+        def step(self, inp):
+            if self.calls == self.slow_at:
+                threading.Event().wait(0.3)     # the task overruns its 0.1 s budget
+            self.calls += 1
+            return super().step(inp)
+
+    law = SlowLaw(GovernorConfig())
+    law.calls = 0
+    r = Rig(f"fw-{request.node.name}", law=law, watchdog_timeout=0.1)
+    try:
+        r.node.gate = ma_to_count(pu_to_ma(0.2))
+        r.tick(5)
+        assert all(row["faults"] == 0 for row in r.rows)
+        r.tick()                                # tick 5 overruns: tripped at its kick
+        r.tick(5)                               # and the firmware keeps running
+        assert r.fw.watchdog.tripped and r.fw.latched & F.WATCHDOG
+        after = r.rows[6:]
+        assert all(row["faults"] & F.WATCHDOG and row["faults"] & F.ESD_LATCHED for row in after)
+        assert r.rows[6]["fw_events"] & EV_WATCHDOG
+        assert all(row["do"] & codec.DO_EMERGENCY_SHUTDOWN for row in after)
+        assert all(row["gate_count"] == GATE_CLOSED_COUNT for row in after)    # gate D/A to the closed end
+        assert sorted(r.node.outputs) == list(range(11))
+        assert r.node.status[10][0] & codec.DO_EMERGENCY_SHUTDOWN
+        # emergency-stop reset (DI pulse) clears the latch: the cause (one overrun) is gone
+        r.node.di2 = codec.DI2_ESTOP_RESET
+        row = r.tick()
+        r.node.di2 = 0
+        assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.WATCHDOG | F.ESD_LATCHED)
+        assert not r.fw.watchdog.tripped
+    finally:
+        r.close()
+
+
+def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
+    """The task hangs; the watchdog's own thread puts the ESD frame on the bus meanwhile."""
+    release = threading.Event()
+    seen_esd = threading.Event()
+
+    class HangingLaw(GovernorLaw):
+        def step(self, inp):
+            if self.calls == 3:
+                release.wait(20.0)
+            self.calls += 1
+            return super().step(inp)
+
+    law = HangingLaw(GovernorConfig())
+    law.calls = 0
+    r = Rig(f"fw-{request.node.name}", threaded=True, law=law, watchdog_timeout=0.1)
+    worker = threading.Thread(target=r.tick, args=(6,))
+    worker.start()
+    try:
+        for _ in range(2000):           # the fake node's receive thread records RPDO2 of tick 3
+            st = r.node.status.get(3)
+            if st is not None and st[0] & codec.DO_EMERGENCY_SHUTDOWN:
+                seen_esd.set()
+                break
+            release.wait(0.01)
+        hung = law.calls == 3 and worker.is_alive()
+        release.set()
+        assert seen_esd.is_set(), "no emergency shutdown frame while the task hung"
+        assert hung, "the ESD frame must come while the task is still stuck"
+        worker.join(20.0)
+        assert not worker.is_alive()
+        assert r.fw.watchdog.tripped and r.fw.latched & F.WATCHDOG
+        # the ESD frame was sent while the task was still stuck in tick 3
+        assert 3 in r.node.status and r.node.status[3][0] & codec.DO_EMERGENCY_SHUTDOWN
+        assert r.node.outputs[3][0] == GATE_CLOSED_COUNT
+        assert all(row["faults"] & F.WATCHDOG for row in r.rows[3:])
+    finally:
+        release.set()
+        worker.join(5.0)
+        r.close()
+
+
+def test_silent_plant_is_declared_lost_and_shuts_down(request):
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=0.2, heartbeat_timeout=0.2,
+            input_timeout=0.05)
+    try:
+        r.node.heartbeat_every = 5
+        r.tick(10)
+        assert all(row["faults"] == 0 for row in r.rows)
+        r.node.silent = True                # the plant process hangs: no frames, no heartbeat
+        for _ in range(200):
+            row = r.tick()
+            if row["faults"] & F.PLANT_LOST:
+                break
+        assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
+        assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
+        assert row["faults"] & F.INPUT_MISSING and row["faults"] & F.HEARTBEAT_LOST
+        assert row["gate_count"] == GATE_CLOSED_COUNT
+        n = len(r.rows)
+        r.tick(2)                           # still running, SYNC keeps going
+        assert r.node.syncs[-1] == r.rows[-1]["k"]
+        r.node.silent = False               # the plant is back: ESD stays latched until reset
+        r.tick(3)
+        assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
+        r.node.di2 = codec.DI2_ESTOP_RESET
+        row = r.tick()
+        r.node.di2 = 0
+        assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
+        assert len(r.rows) == n + 6
+    finally:
+        r.close()
+
+
+def test_mailbox_command_reaches_the_law(rig):
+    from governor_fw.control.governor import CMD_START
+    rig.node.unit_count = 0
+    rig.tick(2)
+    assert rig.fw.mailbox.post(CMD_START)
+    r = rig.tick()
+    assert r["fw_events"] & app.EV_COMMAND and rig.fw.gin.command == CMD_START
+    rig.tick()
+    assert rig.fw.gin.command == 0

@@ -1,0 +1,181 @@
+"""In-process fake I/O node for the firmware tests and the benchmark, and the
+tests of the fake node itself (its frames must decode with cantools).
+
+The real plant process is hil/node.py; this node only answers SYNC(k) with
+the four TPDOs of tick k carrying counts the test sets, records the
+firmware's RPDOs, and injects link faults on demand. It packs with the
+firmware codec's *input* packers (the firmware itself only unpacks them),
+and the test below checks those frames against the DBC with cantools.
+"""
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+import can
+import cantools
+import pytest
+
+from governor_fw.hal import codec
+from governor_fw.hal.analog import ma_to_count
+
+DBC = Path(__file__).resolve().parents[1] / "configs" / "governor.dbc"
+
+RATED_COUNT = 200_000        # 10 MHz / 50 Hz
+
+
+def pu_to_ma(pu: float, lo: float = 0.0, hi: float = 1.0) -> float:
+    return 4.0 + 16.0 * (pu - lo) / (hi - lo)
+
+
+class FakeIoNode:
+    """Answers SYNC(k) with TPDO1..4 of tick k; polled (``poll()``) or threaded."""
+
+    def __init__(self, channel: str, threaded: bool = False, heartbeat_every: int = 0) -> None:
+        self.bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
+        self.gate = ma_to_count(pu_to_ma(0.0))
+        self.blade = ma_to_count(4.0)
+        self.power = ma_to_count(4.0)
+        self.head = ma_to_count(pu_to_ma(1.0, 0.0, 1.5))
+        self.unit_count = RATED_COUNT
+        self.grid_count = RATED_COUNT
+        self.di = 0
+        self.di2 = 0
+        self.power_sp = codec.power_setpoint_to_raw(0.0)
+        self.freq_sp = codec.freq_setpoint_to_raw(1.0)
+        self.follow_gate = False            # measured gate stroke = last gate command (ideal servo)
+        self.heartbeat_every = heartbeat_every
+        self.silent = False                 # plant process "crashed": sends nothing
+        # fault injection, per tick k: callables or sets consulted when answering SYNC(k)
+        self.drop: dict[int, set[int]] = {}         # k -> ids withheld
+        self.delay: dict[int, set[int]] = {}        # k -> ids sent (tagged k) after SYNC(k+1)
+        self.duplicate: dict[int, set[int]] = {}    # k -> ids sent twice
+        self.stale: dict[int, int] = {}             # k -> tag offset for TPDO1 (e.g. -5)
+        self.bad_length: dict[int, int] = {}        # k -> id sent with DLC - 1 (instead of the right one)
+        self.unknown: set[int] = set()              # ticks where an unknown id 0x123 is sent
+        self.hook = None                            # hook(node, k) before answering
+        self.syncs: list[int] = []
+        self.outputs: dict[int, tuple] = {}         # tick tag -> (gate_cmd, blade_cmd)
+        self.status: dict[int, tuple] = {}          # tick tag -> (do, mode, faults)
+        self.heartbeats: list[int] = []
+        self._delayed: list[can.Message] = []
+        self._bufs = {i: bytearray(n) for i, n in ((codec.ID_TPDO1, 8), (codec.ID_TPDO2, 8),
+                                                    (codec.ID_TPDO3, 8), (codec.ID_TPDO4, 6))}
+        self._notifier = can.Notifier(self.bus, [self._on_msg], timeout=0.05) if threaded else None
+        self.lock = threading.Lock()
+
+    def close(self) -> None:
+        if self._notifier is not None:
+            self._notifier.stop()
+        self.bus.shutdown()
+
+    def poll(self) -> None:
+        while True:
+            msg = self.bus.recv(0.0)
+            if msg is None:
+                return
+            self._on_msg(msg)
+
+    def _send(self, can_id: int, data) -> None:
+        self.bus.send(can.Message(arbitration_id=can_id, is_extended_id=False, data=data))
+
+    def _on_msg(self, msg: can.Message) -> None:
+        cid = msg.arbitration_id
+        if cid == codec.ID_SYNC:
+            self._answer(codec.SYNC.unpack_from(msg.data)[0])
+        elif cid == codec.ID_RPDO1:
+            tag, g, b = codec.RPDO1.unpack_from(msg.data)
+            self.outputs[tag] = (g, b)
+            if self.follow_gate:
+                self.gate = g
+        elif cid == codec.ID_RPDO2:
+            tag, do, mode, faults = codec.RPDO2.unpack_from(msg.data)
+            self.status[tag] = (do, mode, faults)
+        elif cid == codec.ID_HB_FW:
+            self.heartbeats.append(msg.data[0])
+
+    def _answer(self, k: int) -> None:
+        with self.lock:
+            self.syncs.append(k)
+            if self.hook is not None:
+                self.hook(self, k)
+            if self.silent:
+                return
+            for m in self._delayed:
+                self.bus.send(m)
+            self._delayed = []
+            b = self._bufs
+            codec.pack_tpdo1(b[codec.ID_TPDO1], k + self.stale.get(k, 0), self.gate, self.blade, self.power)
+            codec.pack_tpdo2(b[codec.ID_TPDO2], k, self.unit_count, self.head)
+            codec.pack_tpdo3(b[codec.ID_TPDO3], k, self.grid_count, self.di, self.di2)
+            codec.pack_tpdo4(b[codec.ID_TPDO4], k, self.power_sp, self.freq_sp)
+            drop = self.drop.get(k, ())
+            delay = self.delay.get(k, ())
+            dup = self.duplicate.get(k, ())
+            short = self.bad_length.get(k, -1)
+            for cid, data in b.items():
+                if cid in drop:
+                    continue
+                payload = bytes(data[:-1]) if cid == short else bytes(data)
+                if cid in delay:
+                    self._delayed.append(can.Message(arbitration_id=cid, is_extended_id=False, data=payload))
+                    continue
+                self._send(cid, payload)
+                if cid in dup:
+                    self._send(cid, payload)
+            if k in self.unknown:
+                self._send(0x123, b"\x00\x01")
+            if self.heartbeat_every and k % self.heartbeat_every == 0:
+                self._send(codec.ID_HB_IO, bytes([codec.NMT_OPERATIONAL]))
+
+
+# -- the fake node's own frames agree with the database ------------------------------------
+@pytest.fixture(scope="module")
+def db():
+    return cantools.database.load_file(str(DBC))
+
+
+def test_fake_node_frames_decode_with_cantools(db):
+    node = FakeIoNode("fake-node-selftest")
+    rx = can.Bus(interface="virtual", channel="fake-node-selftest", ignore_config=True)
+    try:
+        node.gate = ma_to_count(12.0)
+        node.di = codec.DI_BREAKER_CLOSED | (codec.MODE_REQ_POWER << codec.DI_MODE_SHIFT)
+        node.di2 = codec.DI2_ESTOP_RESET
+        node.power_sp = codec.power_setpoint_to_raw(0.8)
+        node._answer(70000)     # tag wraps: 70000 mod 65536 = 4464
+        got = {}
+        while (m := rx.recv(0.1)) is not None:
+            got[m.arbitration_id] = db.decode_message(m.arbitration_id, m.data)
+        assert set(got) == {codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3, codec.ID_TPDO4}
+        assert all(v["Tick"] == 70000 % 65536 for v in got.values())
+        assert got[codec.ID_TPDO1]["GateStroke"] == pytest.approx(12.0, abs=24 / 65535)
+        assert got[codec.ID_TPDO2]["UnitFreqCount"] == RATED_COUNT
+        t3 = got[codec.ID_TPDO3]
+        assert t3["GenBreakerClosed"] == 1 and t3["EstopReset"] == 1 and t3["StartRequest"] == 0
+        assert str(t3["ControlModeRequest"]) == "power"
+        assert got[codec.ID_TPDO4]["PowerSetpoint"] == pytest.approx(0.8, abs=1 / 16384)
+        assert got[codec.ID_TPDO4]["FreqSetpoint"] == pytest.approx(1.0, abs=1 / 32768)
+    finally:
+        rx.shutdown()
+        node.close()
+
+
+def test_fake_node_fault_injection_changes_what_is_sent():
+    node = FakeIoNode("fake-node-faults")
+    rx = can.Bus(interface="virtual", channel="fake-node-faults", ignore_config=True)
+    try:
+        node.drop[1] = {codec.ID_TPDO2}
+        node.duplicate[1] = {codec.ID_TPDO4}
+        node.bad_length[1] = codec.ID_TPDO3
+        node._answer(1)
+        frames = []
+        while (m := rx.recv(0.05)) is not None:
+            frames.append((m.arbitration_id, m.dlc))
+        ids = [f[0] for f in frames]
+        assert codec.ID_TPDO2 not in ids
+        assert ids.count(codec.ID_TPDO4) == 2
+        assert (codec.ID_TPDO3, 7) in frames
+    finally:
+        rx.shutdown()
+        node.close()
