@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from governor_fw.params import eeprom
+from governor_fw.params.mapping import live_kind
 from governor_fw.params.parmfile import format_value
 from governor_fw.params.table import ENUM, FLOAT, PARAMS
 
@@ -35,20 +36,25 @@ def render() -> str:
         "`ADT_HEAD_i` x `ADT_PWR_j`, the Kaplan cam `CAM_BL_GiHj` over `CAM_GATE_i` x `CAM_HEAD_j`",
         "(breakpoints strictly increasing).",
         "",
+        "Applies: `live` = a PARAM_SET takes effect at the next tick of a running firmware (limits and",
+        "thresholds read every tick; gain sets re-applied through the kernels' bumpless `set_gains`),",
+        "`command` = applied as the law's bumpless command (algorithm switch, adaptive on/off),",
+        "`boot` = saved at once, used from the next boot (the link says so in a STATUSTEXT).",
+        "",
     ]
     group = None
     for n, d in enumerate(PARAMS):
         if d.group != group:
             group = d.group
             out += ["", f"## {group}", "",
-                    "| # | name | type | default | min | max | unit | target | description |",
-                    "|---|---|---|---|---|---|---|---|---|"]
+                    "| # | name | type | default | min | max | unit | target | applies | description |",
+                    "|---|---|---|---|---|---|---|---|---|---|"]
         desc = d.description.replace("|", "\\|")
         if d.ptype == ENUM:
             desc += " (" + ", ".join(f"{k} = {v}" for k, v in d.options.items()) + ")"
         field = d.field + ("" if d.index is None else "[" + "][".join(str(i) for i in d.index) + "]")
         out.append(f"| {n} | `{d.name}` | {d.ptype} | {_num(d, d.default)} | {_num(d, d.min)} | "
-                   f"{_num(d, d.max)} | {d.unit} | {d.target}: `{field}` | {desc} |")
+                   f"{_num(d, d.max)} | {d.unit} | {d.target}: `{field}` | {live_kind(d)} | {desc} |")
     out += ["", "## EEPROM image", "", "```", eeprom.__doc__.split("Image layout (all little-endian)::")[1]
             .split("Only saved")[0].strip("\n"), "```", ""]
     return "\n".join(out)

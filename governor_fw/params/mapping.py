@@ -18,7 +18,7 @@ from governor_fw.control.cam import KaplanCam
 from governor_fw.control.governor import GovernorConfig
 from governor_fw.params.table import (ADT_HEADS, ADT_POWERS, CAM_GATES, CAM_HEADS, PARAMS)
 
-__all__ = ["governor_config", "settings", "BOOL_FIELDS"]
+__all__ = ["governor_config", "settings", "BOOL_FIELDS", "LIVE_FIELDS", "live_kind", "validator", "apply_live"]
 
 _CFG_FIELDS = {f.name: f for f in fields(GovernorConfig)}
 BOOL_FIELDS = frozenset(name for name, f in _CFG_FIELDS.items() if isinstance(f.default, bool))
@@ -30,7 +30,11 @@ def _grid(n0: int, n1: int) -> list[list[float]]:
 
 
 def governor_config(values, period: float = 0.02) -> GovernorConfig:
-    """values (indexed like PARAMS) -> a validated GovernorConfig (ValueError names the field)."""
+    """A ParamStore (or values indexed like PARAMS) -> a validated GovernorConfig.
+
+    ValueError names the GovernorConfig field (cross-field rules of the law).
+    """
+    values = getattr(values, "values", values)
     kw: dict[str, object] = {"period": float(period)}
     adt = {"heads": [0.0] * len(ADT_HEADS), "powers": [0.0] * len(ADT_POWERS),
            "kp": _grid(len(ADT_HEADS), len(ADT_POWERS)), "ki": _grid(len(ADT_HEADS), len(ADT_POWERS)),
@@ -64,4 +68,81 @@ def governor_config(values, period: float = 0.02) -> GovernorConfig:
 
 def settings(values, target: str) -> dict[str, float | int]:
     """{field: value} of the parameters of one target ("hal", "kernel", "link", "params")."""
+    values = getattr(values, "values", values)
     return {d.field: values[i] for i, d in enumerate(PARAMS) if d.target == target}
+
+
+# GovernorConfig fields the law reads from its config record at every tick: a new
+# value written into law.config takes effect at the next tick (limits and
+# thresholds; the opening limit moves at its own rate).  tests/test_params_live.py
+# checks each of them against the source of GovernorLaw.step.
+LIVE_FIELDS = frozenset((
+    "overspeed_trip", "follow_band", "start_opening", "frequency_tracking", "tracking_range",
+    "freq_setpoint_default", "opening_limit", "no_load_opening_limit", "power_droop", "permanent_droop",
+    "sync_window", "speed_relay_high", "speed_relay_low", "adaptive_table",
+))
+# gain sets: re-applied through the kernels' bumpless set_gains
+GAIN_FIELDS = (("no_load", ("no_load_temporary_droop", "no_load_dashpot_time", "no_load_acceleration_time")),
+               ("grid", ("temporary_droop", "dashpot_time", "acceleration_time")),
+               ("power", ("power_temporary_droop", "power_dashpot_time", "power_acceleration_time")))
+# parameters that act through a law command (bumpless take-over inside the law)
+COMMAND_PARAMS = ("GOV_ALGO", "ADT_ENABLE")
+
+
+def live_kind(d) -> str:
+    """How a change of parameter ``d`` takes effect in a running firmware:
+    ``live`` (next tick), ``command`` (posted to the law as a command), ``boot`` (next boot)."""
+    if d.target in ("link", "params"):
+        return "boot" if d.name == "MAV_SYSID" else "live"
+    if d.target != "governor":
+        return "boot"
+    if d.name in COMMAND_PARAMS:
+        return "command"
+    field = d.field.split(".")[0]
+    if field in LIVE_FIELDS or any(field in names for _s, names in GAIN_FIELDS):
+        return "live"
+    return "boot"
+
+
+def validator(period: float):
+    """A ParamStore.validator: refuse a value set the control law's own rules reject."""
+    def check(values) -> str:
+        try:
+            governor_config(values, period)
+        except ValueError as exc:
+            return str(exc)
+        return ""
+    return check
+
+
+def apply_live(law, store) -> None:
+    """Super-loop background: carry the live parameters into a running GovernorLaw.
+
+    Limits and thresholds are written into ``law.config`` (read at every tick);
+    the three gain sets are recomputed and the active one re-applied through
+    the kernel's bumpless ``set_gains`` (output continuous across the change).
+    Uses ``law.reconfigure(cfg)`` instead when the law provides it.
+    """
+    from governor_fw.control.analog import analog_to_pid
+    new = governor_config(store, law.config.period)
+    if hasattr(law, "reconfigure"):
+        law.reconfigure(new)
+        return
+    cfg = law.config
+    for name in LIVE_FIELDS:
+        setattr(cfg, name, getattr(new, name))
+    changed = False
+    for _set, names in GAIN_FIELDS:
+        for name in names:
+            if getattr(cfg, name) != getattr(new, name):
+                setattr(cfg, name, getattr(new, name))
+                changed = True
+    if changed:
+        # mirrors GovernorLaw.__init__ until the law has a public reconfigure(cfg)
+        law._nl_gains = analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                                      cfg.no_load_acceleration_time)
+        law._grid_gains = analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time)
+        law._power_gains = analog_to_pid(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                                         cfg.power_acceleration_time)
+        if law._gains_src != 2:          # 2 = adaptive table: it sets its own gains
+            law._set_gain_set(law._gains_src)

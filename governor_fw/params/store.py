@@ -56,7 +56,7 @@ class ParamStore:
 
     __slots__ = ("path", "values", "defaults", "saved", "generation", "faults", "messages",
                  "sequence", "saves", "_dirty", "_changed", "_last_change", "_retry_at", "dropped_messages",
-                 "_keep_bad")
+                 "_keep_bad", "validator")
 
     def __init__(self, path: str | None = None, parm_defaults: dict[str, float | int] | None = None) -> None:
         self.path = None if path is None else str(path)
@@ -79,6 +79,7 @@ class ParamStore:
         self._last_change = 0.0
         self._retry_at = 0.0
         self._keep_bad = False
+        self.validator = None   # optional callable(values) -> "" or a reason (e.g. the law's rules)
 
     # -- boot ----------------------------------------------------------------
     @classmethod
@@ -179,6 +180,11 @@ class ParamStore:
         if bad:
             self.values[i] = old
             return False, bad[0]
+        if self.validator is not None:
+            reason = self.validator(self.values)
+            if reason:
+                self.values[i] = old
+                return False, reason
         self.saved[i] = 1
         self._dirty = True
         self._changed = True

@@ -240,6 +240,12 @@ def _build() -> tuple[ParamDef, ...]:
         _f("GC_TDASH", 5.0, 0.1, 100.0, "s", "Grid-connected dashpot time T_d", "dashpot_time", group=gg),
         _f("GC_TN", 0.0, 0.0, 20.0, "s", "Grid-connected acceleration (derivative) time T_n (0: PI)",
            "acceleration_time", group=gg),
+        _f("PW_BT", 0.1, 0.01, 5.0, "pu", "Power-control gain set (grid, power control) temporary droop b_t",
+           "power_temporary_droop", group=gg),
+        _f("PW_TDASH", 2.0, 0.1, 100.0, "s", "Power-control gain set dashpot time T_d", "power_dashpot_time",
+           group=gg),
+        _f("PW_TN", 0.0, 0.0, 20.0, "s", "Power-control gain set acceleration time T_n",
+           "power_acceleration_time", group=gg),
         # droop, dead bands
         _f("GOV_BP", 0.04, 0.0, 0.5, "pu", "Permanent droop b_p on the stroke (opening / frequency control): "
            "e = [X0 - X] + b_p [Yc - Y]", "permanent_droop", group=gd),

@@ -1,0 +1,325 @@
+"""The MAVLink endpoint against a separate pymavlink ground-station process.
+
+Here the endpoint is driven by a small service loop in the test (firmware time
+advanced 20 ms per call), so that each protocol rule is checked in isolation;
+tests/test_mavlink_firmware.py runs the same ground station against the real
+`governor-fw run` process.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import threading
+import time
+
+import pytest
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, GovernorConfig, GovernorInputs, \
+    GovernorLaw, GovernorOutputs  # noqa: E402
+from governor_fw.control import modes  # noqa: E402
+from governor_fw.kernel.mailbox import Mailbox  # noqa: E402
+from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
+from governor_fw.params.mapping import governor_config  # noqa: E402
+from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, LinkSnapshot, MavlinkLink, load_key,  # noqa: E402
+                                        parse_url)
+from tests.test_mavlink_gcs import run_gcs  # noqa: E402
+
+USER_1, USER_2, USER_3, USER_4 = 31010, 31011, 31012, 31013
+
+
+def free_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+class Loop:
+    """The endpoint plus a stand-in super-loop in a thread (firmware time +20 ms per call)."""
+
+    def __init__(self, tmp_path, *, key=None, law=False, parm=None):
+        self.port = free_port()
+        self.store = ParamStore.boot(str(tmp_path / "ee.bin"), parm)
+        self.mailbox = Mailbox(8)
+        self.law = GovernorLaw(governor_config(self.store)) if law else None
+        keyfile = None
+        if key is not None:
+            keyfile = tmp_path / "key.bin"
+            keyfile.write_bytes(key)
+        self.tlog = str(tmp_path / "t.tlog")
+        self.link = MavlinkLink(self.store, f"udpout:127.0.0.1:{self.port}", post_command=self.mailbox.post,
+                                law=self.law, tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None)
+        self.snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+        self.now = 0.0
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.now += 0.02
+            self.snap.k += 1
+            self.link.service(self.now, self.snap)
+            self.store.service(self.now)
+            time.sleep(0.002)
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self.thread.join(5)
+        self.link.close()
+
+
+def texts(res):
+    return res[-1]["texts"]
+
+
+def test_url_and_key_validation(tmp_path):
+    assert parse_url("udpout:127.0.0.1:14550") == ("udpout", "127.0.0.1", 14550)
+    for bad in ("udpout:10.0.0.1:14550", "tcp:127.0.0.1:5760", "udpout:localhost:1", "udpin:127.0.0.1:0", "x"):
+        with pytest.raises(ValueError):
+            parse_url(bad)
+    (tmp_path / "k").write_bytes(b"\x01" * 32)
+    assert load_key(str(tmp_path / "k")) == b"\x01" * 32
+    (tmp_path / "h").write_text("ab" * 32 + "\n")
+    assert load_key(str(tmp_path / "h")) == b"\xab" * 32
+    (tmp_path / "bad").write_text("short")
+    with pytest.raises(ValueError, match="bad"):
+        load_key(str(tmp_path / "bad"))
+
+
+def test_param_protocol_list_read_set(tmp_path):
+    with Loop(tmp_path) as lp:
+        res = run_gcs(lp.port, [
+            {"op": "list"},
+            {"op": "read", "name": "GC_BT"},
+            {"op": "read", "index": 0},
+            {"op": "set", "name": "GC_BT", "value": 0.7, "type": 9},
+            {"op": "read", "name": "GC_BT"},
+            {"op": "set", "name": "GOV_ALGO", "value": 2, "type": 6},
+        ])
+    lst = res[0]
+    assert lst["count"] == COUNT and len(lst["params"]) == COUNT
+    for i, d in enumerate(PARAMS):
+        name, value, ptype, count = lst["params"][str(i)]
+        assert name == d.name and count == COUNT
+        assert ptype == (mavlink.MAV_PARAM_TYPE_REAL32 if d.ptype == "float32" else mavlink.MAV_PARAM_TYPE_INT32)
+        assert value == pytest.approx(d.default, rel=1e-6, abs=1e-9)
+    gc = PARAMS.index(next(d for d in PARAMS if d.name == "GC_BT"))
+    assert res[1]["value"][0] == "GC_BT" and res[1]["value"][4] == gc
+    assert res[2]["value"][0] == PARAMS[0].name and res[2]["value"][4] == 0
+    assert res[3]["value"][1] == pytest.approx(0.7) and res[4]["value"][1] == pytest.approx(0.7)
+    assert res[5]["value"][1] == 2.0 and res[5]["value"][2] == mavlink.MAV_PARAM_TYPE_INT32
+    assert lp.store.get("GC_BT") == 0.7 and lp.store.get("GOV_ALGO") == 2
+    assert ParamStore.boot(str(tmp_path / "ee.bin")).get("GC_BT") == 0.7  # saved by the background work
+
+
+@pytest.mark.parametrize("name,value,ptype,why", [
+    ("GC_BT", math.nan, 9, "finite"),
+    ("GC_BT", math.inf, 9, "finite"),
+    ("GC_BT", 99.0, 9, "outside"),
+    ("GC_BT", 0.7, 6, "type must be REAL32"),
+    ("GOV_ALGO", 1.5, 6, "not an integer"),
+    ("GOV_ALGO", 7, 6, "outside"),
+    ("GATE_MIN", 1.0, 9, "GATE_MIN must be < GATE_MAX"),
+])
+def test_param_set_refused_echoes_old_value(tmp_path, name, value, ptype, why):
+    with Loop(tmp_path) as lp:
+        old = lp.store.get(name)
+        res = run_gcs(lp.port, [{"op": "set", "name": name, "value": value, "type": ptype},
+                                {"op": "wait_text", "contains": why, "timeout": 3}])
+        assert lp.link.counters["param_set_refused"] == 1
+    assert res[0]["value"][0] == name and res[0]["value"][1] == pytest.approx(old)
+    assert res[1]["text"] is not None, texts(res)
+    assert lp.store.get(name) == old and not lp.store.saved[PARAMS.index(next(d for d in PARAMS if d.name == name))]
+
+
+def test_unknown_param_and_law_rules(tmp_path):
+    with Loop(tmp_path, law=True) as lp:
+        res = run_gcs(lp.port, [
+            {"op": "set", "name": "NO_SUCH_PARAM", "value": 1.0, "type": 9, "timeout": 1.0},
+            {"op": "wait_text", "contains": "unknown NO_SUCH_PARAM", "timeout": 3},
+            # the law's own cross-field rule (derivative on the stroke droop) refuses this one
+            {"op": "set", "name": "GC_TN", "value": 20.0, "type": 9},
+        ])
+        assert lp.store.get("GC_TN") == 0.0
+    assert res[0]["value"] is None and res[1]["text"]
+    assert res[2]["value"][1] == 0.0
+    assert any("GovernorConfig" in t for t in texts(res)), texts(res)
+
+
+def test_commands_and_refusals(tmp_path):
+    with Loop(tmp_path) as lp:
+        res = run_gcs(lp.port, [
+            {"op": "cmd", "command": USER_1, "params": [1]},          # start: stopped -> accepted
+            {"op": "cmd", "command": USER_2, "params": [2]},          # power control: breaker open
+            {"op": "cmd", "command": USER_3, "params": [0.5, math.nan]},   # Pc with breaker open
+            {"op": "cmd", "command": USER_1, "params": [9]},          # unknown unit command
+            {"op": "cmd", "command": USER_4, "params": [3]},          # algorithm -> accepted
+            {"op": "cmd", "command": 42424, "params": [0]},           # not a command of ours
+            {"op": "cmd", "command": USER_1, "params": [1], "target_system": 7, "timeout": 1.0},  # foreign
+        ])
+        codes = [lp.mailbox.fetch() for _ in range(3)]
+        lp.snap.outputs.mode = modes.MODE_GRID_OPENING
+        res2 = run_gcs(lp.port, [{"op": "cmd", "command": USER_1, "params": [1]},     # start while running
+                                 {"op": "cmd", "command": USER_3, "params": [0.5, math.nan]}])
+        pc = lp.mailbox.fetch()
+        assert lp.link.counters["rx_foreign"] >= 1
+    r = [x.get("result") for x in res[:7]]
+    assert r == [mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED,
+                 mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_ACCEPTED,
+                 mavlink.MAV_RESULT_UNSUPPORTED, None]
+    assert codes == [(CMD_START, 0.0), (CMD_ALGORITHM_ANALOG, 0.0), (0, 0.0)]
+    assert [x["result"] for x in res2[:2]] == [mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_ACCEPTED]
+    assert pc == (CMD_POWER_SETPOINT, 0.5)
+    assert any("breaker open" in t for t in texts(res))
+
+
+def test_full_mailbox_is_temporarily_rejected(tmp_path):
+    with Loop(tmp_path) as lp:
+        while lp.mailbox.post(CMD_START):
+            pass
+        res = run_gcs(lp.port, [{"op": "cmd", "command": USER_1, "params": [1]}])
+    assert res[0]["result"] == mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+def test_malformed_and_foreign_packets_are_ignored_and_counted(tmp_path):
+    other = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    foreign_set = other.param_set_encode(9, 1, b"GC_BT", 0.9, 9).pack(other).hex()
+    with Loop(tmp_path) as lp:
+        res = run_gcs(lp.port, [
+            {"op": "raw", "hex": "fd" + "ff" * 30},           # a MAVLink 2 start byte, then garbage
+            {"op": "raw", "hex": "00112233445566778899"},
+            {"op": "raw", "hex": foreign_set},                 # PARAM_SET for system 9
+            {"op": "set", "name": "GC_BT", "value": 0.6, "type": 9},
+        ])
+        c = dict(lp.link.counters)
+    assert c["rx_malformed"] >= 2 and c["rx_foreign"] == 1
+    assert res[3]["value"][1] == pytest.approx(0.6)    # the link still works
+    assert lp.store.get("GC_BT") == 0.6
+
+
+def test_ground_station_sysid_filter(tmp_path):
+    parm = tmp_path / "d.parm"
+    parm.write_text("MAV_GCS_SYSID 200\n")
+    with Loop(tmp_path, parm=str(parm)) as lp:
+        res = run_gcs(lp.port, [{"op": "set", "name": "GC_BT", "value": 0.6, "type": 9, "timeout": 1.5}], sysid=255)
+        assert res[0]["value"] is None and lp.store.get("GC_BT") == 0.5 and lp.link.counters["rx_foreign"] >= 1
+        res = run_gcs(lp.port, [{"op": "set", "name": "GC_BT", "value": 0.6, "type": 9}], sysid=200)
+        assert res[0]["value"][1] == pytest.approx(0.6)
+
+
+def test_signing_refuses_unsigned_set_and_command(tmp_path):
+    key = bytes(range(32))
+    with Loop(tmp_path, key=key) as lp:
+        unsigned = run_gcs(lp.port, [
+            {"op": "list"},                                                          # reads stay open
+            {"op": "set", "name": "GC_BT", "value": 0.6, "type": 9, "timeout": 1.5},
+            {"op": "cmd", "command": USER_1, "params": [1], "timeout": 1.5}])
+        assert lp.link.counters["rx_unsigned_refused"] == 2
+        assert unsigned[0]["count"] == COUNT
+        assert unsigned[1]["value"] is None and unsigned[2]["result"] is None
+        assert lp.store.get("GC_BT") == 0.5 and len(lp.mailbox) == 0
+        signed = run_gcs(lp.port, [{"op": "set", "name": "GC_BT", "value": 0.6, "type": 9},
+                                   {"op": "cmd", "command": USER_1, "params": [1]}], key=key)
+        assert signed[0]["value"][1] == pytest.approx(0.6) and signed[1]["result"] == mavlink.MAV_RESULT_ACCEPTED
+        wrong = run_gcs(lp.port, [{"op": "set", "name": "GC_BT", "value": 0.8, "type": 9, "timeout": 1.5}],
+                        key=b"\x07" * 32)
+        assert wrong[0]["value"] is None and lp.store.get("GC_BT") == 0.6
+
+
+def test_telemetry_status_heartbeat_and_tlog(tmp_path):
+    with Loop(tmp_path) as lp:
+        lp.snap.inputs.speed = lp.snap.outputs.speed = 1.02
+
+        def trip():
+            lp.snap.outputs.faults = 1 << 10            # overspeed latched, while the GCS listens
+        timer = threading.Timer(1.5, trip)
+        timer.start()
+        res = run_gcs(lp.port, [{"op": "collect", "seconds": 2.0,
+                                 "types": ["HEARTBEAT", "SYSTEM_TIME", "NAMED_VALUE_FLOAT", "DEBUG_FLOAT_ARRAY",
+                                           "STATUSTEXT"]},
+                                {"op": "wait_text", "contains": "FAULT OVERSPEED", "timeout": 5},
+                                {"op": "set", "name": "TLM_RATE_HZ", "value": 0.0, "type": 9},
+                                {"op": "sleep", "seconds": 0.3},
+                                {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]}])
+        now = lp.now
+    timer.join()
+    seen, counts = res[0]["seen"], res[0]["counts"]
+    hb = seen["HEARTBEAT"][-1]
+    assert hb["type"] == mavlink.MAV_TYPE_GENERIC and hb["system_status"] == mavlink.MAV_STATE_CRITICAL
+    assert 1 < counts["HEARTBEAT"] < 30           # 1 Hz of firmware time (10x faster than wall here)
+    st = seen["SYSTEM_TIME"][-1]
+    assert st["time_boot_ms"] % 20 == 0 and st["time_unix_usec"] == st["time_boot_ms"] * 1000
+    nvf = {m["name"] for m in seen["NAMED_VALUE_FLOAT"]}
+    assert {"speed", "gate", "gate_cmd", "blade", "power", "head", "error", "mode", "faults"} <= nvf
+    assert seen["DEBUG_FLOAT_ARRAY"][-1]["array_id"] == 1
+    assert any("FAULT OVERSPEED" in t for t in texts(res))
+    assert res[4]["counts"].get("NAMED_VALUE_FLOAT", 0) == 0     # rate 0 = telemetry off, applied live
+
+    # the tlog: both directions, firmware time stamps, readable by pymavlink
+    log = mavutil.mavlink_connection(lp.tlog)
+    types, stamps, from_gcs = set(), [], 0
+    while True:
+        m = log.recv_match()
+        if m is None:
+            break
+        types.add(m.get_type())
+        stamps.append(m._timestamp)
+        from_gcs += m.get_srcSystem() == 255
+    assert {"HEARTBEAT", "SYSTEM_TIME", "NAMED_VALUE_FLOAT", "STATUSTEXT", "PARAM_SET", "PARAM_VALUE"} <= types
+    assert from_gcs >= 1 and stamps == sorted(stamps) and 0 <= stamps[0] and stamps[-1] <= now + 1e-6
+
+
+def test_slow_link_drops_and_counts_never_queues(tmp_path):
+    store = ParamStore()
+    store.set("TLM_RATE_HZ", 50.0)
+    port = free_port()
+    link = MavlinkLink(store, f"udpout:127.0.0.1:{port}")
+    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    for i in range(200):       # nobody listens: sends fail or go nowhere, never block
+        link.statustext(6, f"event {i}")
+        link.service(i * 0.02, snap)
+    assert link.counters["status_dropped"] == 0
+    for i in range(100):       # a burst beyond the fixed queue: oldest dropped, counted
+        link.statustext(6, f"burst {i}")
+    assert link.counters["status_dropped"] == 100 - 32
+    link.close()
+
+
+def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
+    """A gain change on a running law: the gate command stays continuous, the new gain acts."""
+    with Loop(tmp_path, law=True) as lp:
+        law = lp.law
+        inp = GovernorInputs(speed=0.0, gate=0.0, breaker_closed=False)
+        cmd = []
+        # start the unit in open loop: speed follows the gate crudely
+        for k in range(3000):
+            inp.start_request = k == 1
+            out = law.step(inp)
+            inp.gate = out.gate_cmd
+            inp.speed = min(1.2, inp.speed + 0.02 * (out.gate_cmd * 4.0 - inp.speed) * 0.5)
+            if out.mode == modes.MODE_NO_LOAD and k > 2000:
+                break
+        assert out.mode == modes.MODE_NO_LOAD
+        kp_before = out.kp
+        y_before = out.gate_cmd
+        stop = threading.Event()
+        res = run_gcs(lp.port, [{"op": "set", "name": "NL_BT", "value": 0.4, "type": 9}])
+        assert res[0]["value"][1] == pytest.approx(0.4)
+        deadline = time.monotonic() + 5
+        while law.config.no_load_temporary_droop != 0.4 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        out = law.step(inp)
+        stop.set()
+    assert out.kp == pytest.approx(2.0 * kp_before)        # Kp = (T_d + T_n)/(b_t T_d)
+    assert abs(out.gate_cmd - y_before) < 0.01             # bumpless: no jump at the change
