@@ -702,7 +702,10 @@ def main(argv: list[str] | None = None) -> int:
         for sig, h in old.items():
             signal.signal(sig, h)
     st = fw.pit.stats.summary()
-    msg = f"governor-fw run: {fw.ticks_run} ticks, faults 0x{fw.faults:08x} ({F.describe(fw.faults)})"
+    c = fw.can
+    msg = (f"governor-fw run: {fw.ticks_run} ticks, faults 0x{fw.faults:08x} ({F.describe(fw.faults)}), "
+           f"rx {c.rx_frames} tx {c.tx_frames} own-echo dropped {c.rx_own} unknown {c.rx_unknown} "
+           f"rx errors {c.rx_errors}")
     if settings.mode == REALTIME:
         msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
                 f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")

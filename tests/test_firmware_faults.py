@@ -321,3 +321,25 @@ def test_mailbox_command_reaches_the_law(rig):
     assert r["fw_events"] & app.EV_COMMAND and rig.fw.gin.command == CMD_START
     rig.tick()
     assert rig.fw.gin.command == 0
+
+
+def test_receive_errors_are_flagged_and_the_receive_thread_survives(request):
+    r = Rig(f"fw-{request.node.name}", threaded=True)
+    try:
+        r.tick(3)
+        real = r.fw.can.bus._recv_internal
+        state = {"n": 0}
+
+        def flaky(timeout):
+            if state["n"] < 2:
+                state["n"] += 1
+                raise can.CanOperationError("malformed datagram")
+            return real(timeout)
+
+        r.fw.can.bus._recv_internal = flaky
+        rows = [r.tick() for _ in range(5)]
+        assert any(row["faults"] & F.CAN_RX_ERROR for row in rows)
+        assert rows[-1]["faults"] == 0 and r.fw.can.rx_errors == 2
+        assert r.fw.can._notifier._readers[0].is_alive()
+    finally:
+        r.close()

@@ -31,8 +31,8 @@ def pu_to_ma(pu: float, lo: float = 0.0, hi: float = 1.0) -> float:
 class FakeIoNode:
     """Answers SYNC(k) with TPDO1..4 of tick k; polled (``poll()``) or threaded."""
 
-    def __init__(self, channel: str, threaded: bool = False, heartbeat_every: int = 0) -> None:
-        self.bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
+    def __init__(self, channel: str, threaded: bool = False, heartbeat_every: int = 0, bus=None) -> None:
+        self.bus = bus if bus is not None else can.Bus(interface="virtual", channel=channel, ignore_config=True)
         self.gate = ma_to_count(pu_to_ma(0.0))
         self.blade = ma_to_count(4.0)
         self.power = ma_to_count(4.0)

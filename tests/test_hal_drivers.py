@@ -370,3 +370,11 @@ def test_bus_log_reads_back_with_python_can(tmp_path, suffix):
     msgs = list(can.LogReader(str(path)))
     assert [(m.arbitration_id, bytes(m.data), m.is_rx) for m in msgs] == \
         [(codec.ID_SYNC, bytes([42, 0, 0, 0]), False), (codec.ID_TPDO4, bytes(range(6)), True)]
+
+
+def test_udp_multicast_refused_outside_a_private_namespace():
+    from governor_fw.hal.busspec import loopback_only
+    if loopback_only():
+        pytest.skip("this process already runs in a loopback-only namespace")
+    with pytest.raises(BusOpenError, match="private network namespace"):
+        open_bus("udp_multicast")

@@ -63,9 +63,26 @@ def parse_bus_spec(spec: str) -> dict:
                        "(socketcan:IFACE, udp_multicast[:GROUP[:PORT]], virtual[:CHANNEL])")
 
 
+def loopback_only() -> bool:
+    """True when this thread's network namespace has no interface but ``lo``."""
+    try:
+        with open("/proc/thread-self/net/dev", encoding="ascii") as f:
+            lines = f.read().splitlines()[2:]
+    except OSError:
+        return False
+    return [line.split(":")[0].strip() for line in lines] == ["lo"]
+
+
 def open_bus(spec: str) -> can.BusABC:
-    """Open the bus named by ``spec``; BusSpecError / BusOpenError on failure."""
+    """Open the bus named by ``spec``; BusSpecError / BusOpenError on failure.
+
+    ``udp_multicast`` is refused outside a private network namespace (one
+    whose only interface is loopback), so no datagram can leave the host."""
     kw = parse_bus_spec(spec)
+    if kw["interface"] == "udp_multicast" and not loopback_only():
+        raise BusOpenError(f"--bus {spec!r}: udp_multicast is only used inside a private network namespace "
+                           "(unshare -n / ip netns, lo up, route 224.0.0.0/4 dev lo); this one has other "
+                           "interfaces")
     try:
         return can.Bus(ignore_config=True, **kw)
     except OSError as exc:          # socketcan without kernel support raises a plain OSError

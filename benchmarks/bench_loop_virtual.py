@@ -1,0 +1,124 @@
+"""Lockstep ticks per second of the firmware in ONE process (medians).
+
+Three set-ups, each with the real GovernorLaw (default parameters):
+
+* ``virtual, polled``: python-can virtual bus, the firmware's receive ISR
+  and a fake I/O node both polled in this thread (SYNC -> 4 TPDOs -> 2 RPDOs
+  per tick, plus the heartbeat every 5 ticks: ~7.2 frames per tick);
+* ``virtual, threaded``: the same with the Notifier receive thread as the
+  ISR, as ``governor-fw run`` does (thread hand-offs included);
+* ``no bus``: the firmware path alone -- the four input frames injected
+  straight into the receive ISR, transmit into a null bus -- i.e. what the
+  firmware itself costs per tick, without python-can's VirtualBus (which
+  deep-copies every frame it delivers).
+
+Prints the median over repeats of ticks/s and of the control-task
+execution time (PIT statistics). Goal: >= 20,000 ticks/s.
+"""
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import can
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from governor_fw.app import Firmware, FirmwareSettings, build_config  # noqa: E402
+from governor_fw.control.governor import GovernorLaw  # noqa: E402
+from governor_fw.hal import codec  # noqa: E402
+from governor_fw.kernel import IRQ_CAN_RX  # noqa: E402
+from governor_fw.params import ParamStore  # noqa: E402
+from tests.test_firmware_ionode import FakeIoNode  # noqa: E402
+
+TICKS = 4000
+REPEATS = 5
+
+
+class NullBus(can.BusABC):
+    """A bus that accepts every frame and delivers nothing."""
+
+    def __init__(self) -> None:
+        super().__init__(channel="null")
+
+    def send(self, msg, timeout=None) -> None:
+        pass
+
+    def _recv_internal(self, timeout):
+        return None, False
+
+
+def _firmware(bus, threaded: bool) -> Firmware:
+    store = ParamStore.boot(None, str(ROOT / "configs" / "params" / "default.parm"))
+    law = GovernorLaw(build_config(store, 0.02))
+    s = FirmwareSettings(ticks=TICKS)
+    s.input_timeout = 1.0
+    return Firmware(s, bus, law, threaded=threaded, store=store)
+
+
+def run_virtual(threaded: bool, rep: int) -> tuple[float, float]:
+    ch = f"bench-{threaded}-{rep}"
+    node = FakeIoNode(ch, threaded=threaded, heartbeat_every=5)
+    node.follow_gate = True
+    fw = _firmware(can.Bus(interface="virtual", channel=ch, ignore_config=True), threaded)
+    fw.poll_hook = lambda: (node.poll(), fw.can.poll())
+    fw.boot()
+    t0 = time.perf_counter()
+    fw.run()
+    dt = time.perf_counter() - t0
+    assert fw.ticks_run == TICKS and fw.faults == 0, hex(fw.faults)
+    exec_p50 = fw.pit.stats.summary()["exec_p50"]
+    fw.shutdown()
+    node.close()
+    return TICKS / dt, exec_p50
+
+
+def run_no_bus(rep: int) -> tuple[float, float]:
+    fw = _firmware(NullBus(), threaded=False)
+    msgs = {cid: can.Message(arbitration_id=cid, is_extended_id=False, data=bytearray(n))
+            for cid, n in ((codec.ID_TPDO1, 8), (codec.ID_TPDO2, 8), (codec.ID_TPDO3, 8), (codec.ID_TPDO4, 6))}
+    gate = 10923
+    request = fw.pic.request
+
+    def inject():
+        k = fw.clock.tick
+        codec.pack_tpdo1(msgs[codec.ID_TPDO1].data, k, gate, 10923, 10923)
+        codec.pack_tpdo2(msgs[codec.ID_TPDO2].data, k, 200000, 29127)
+        codec.pack_tpdo3(msgs[codec.ID_TPDO3].data, k, 200000, 0, 0)
+        codec.pack_tpdo4(msgs[codec.ID_TPDO4].data, k, 0, 32768)
+        for m in msgs.values():
+            request(IRQ_CAN_RX, m)
+
+    fw.poll_hook = inject
+    fw.boot()
+    t0 = time.perf_counter()
+    fw.run()
+    dt = time.perf_counter() - t0
+    assert fw.ticks_run == TICKS and fw.faults == 0, hex(fw.faults)
+    exec_p50 = fw.pit.stats.summary()["exec_p50"]
+    fw.shutdown()
+    return TICKS / dt, exec_p50
+
+
+def main() -> int:
+    cases = (("virtual, polled", lambda r: run_virtual(False, r)),
+             ("virtual, threaded", lambda r: run_virtual(True, r)),
+             ("no bus (firmware path)", run_no_bus))
+    print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters")
+    for name, fn in cases:
+        rates, execs = [], []
+        for r in range(REPEATS):
+            rate, ex = fn(r)
+            rates.append(rate)
+            execs.append(ex)
+        print(f"  {name:24s} median {statistics.median(rates):9.0f} ticks/s   "
+              f"(min {min(rates):.0f}, max {max(rates):.0f}; control task p50 "
+              f"{statistics.median(execs) * 1e6:.0f} us incl. waiting for inputs)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""``governor-fw run`` through its CLI entry (governor_fw.cli.main), on the
+virtual bus against the in-process fake I/O node (threaded, like a peer
+process): trace, BLF log readable by python-can and cantools, lockstep
+repeatability independent of --speedup, SIGTERM, configuration errors."""
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import threading
+from pathlib import Path
+
+import can
+import cantools
+import pytest
+
+from governor_fw import app
+from governor_fw.cli import main as cli_main
+from governor_fw.hal import codec
+from governor_fw.hal.analog import ma_to_count
+from tests.test_firmware_ionode import DBC, FakeIoNode, pu_to_ma
+
+PARM = Path(__file__).resolve().parents[1] / "configs" / "params" / "default.parm"
+
+
+def _node(channel):
+    node = FakeIoNode(channel, threaded=True, heartbeat_every=5)
+    node.gate = ma_to_count(pu_to_ma(0.0))
+    node.follow_gate = True
+    return node
+
+
+def _run(channel, tmp_path, *extra, name="fw"):
+    node = _node(channel)
+    trace = tmp_path / f"{name}_trace.csv"
+    log = tmp_path / f"{name}.blf"
+    try:
+        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--params", str(PARM), "--trace", str(trace),
+                       "--log", str(log), *extra])
+    finally:
+        node.close()
+    return rc, node, trace, log
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _start_script(node):
+    """A start request at tick 3 (pulse), then the breaker closes at tick 40."""
+    def hook(n, k):
+        n.di = codec.DI_START if 3 <= k < 6 else (codec.DI_BREAKER_CLOSED if k >= 40 else 0)
+        n.unit_count = 200_000 if k >= 2 else 0
+    node.hook = hook
+
+
+def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
+    rc, node, trace, log = _run("cli-basic", tmp_path, "--ticks", "60")
+    assert rc == 0
+    rows = _rows(trace)
+    assert [r["k"] for r in rows] == [str(k) for k in range(60)]
+    assert list(rows[0]) == list(app.TRACE_COLUMNS)
+    assert float(rows[59]["t"]) == pytest.approx(59 * 0.02)
+    assert all(r["faults"] == "0" for r in rows)
+    assert node.syncs == list(range(60))
+    assert node.heartbeats[0] == codec.NMT_BOOT_UP and node.heartbeats[-1] == codec.NMT_STOPPED
+    # the BLF log: python-can reads it, cantools decodes every frame from the DBC
+    db = cantools.database.load_file(str(DBC))
+    msgs = list(can.LogReader(str(log)))
+    ids = {m.arbitration_id for m in msgs}
+    assert ids == {codec.ID_SYNC, codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3, codec.ID_TPDO4,
+                   codec.ID_RPDO1, codec.ID_RPDO2, codec.ID_HB_FW, codec.ID_HB_IO}
+    syncs = [db.decode_message(m.arbitration_id, m.data)["SyncTick"] for m in msgs if m.arbitration_id == codec.ID_SYNC]
+    assert syncs == list(range(60))
+    for m in msgs:
+        db.decode_message(m.arbitration_id, m.data)     # raises on any disagreement
+    rp1 = [db.decode_message(m.arbitration_id, m.data) for m in msgs if m.arbitration_id == codec.ID_RPDO1]
+    assert [d["Tick"] for d in rp1] == list(range(60))
+    assert all(3.9 <= d["GateCmd"] <= 20.1 for d in rp1)
+
+
+def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
+    traces = []
+    for i, extra in enumerate((["--ticks", "80"], ["--ticks", "80", "--speedup", "40"])):
+        node = _node(f"cli-repeat{i}")
+        _start_script(node)
+        trace = tmp_path / f"t{i}.csv"
+        try:
+            rc = cli_main(["run", "--bus", f"virtual:cli-repeat{i}", "--params", str(PARM), "--trace", str(trace),
+                           *extra])
+        finally:
+            node.close()
+        assert rc == 0
+        traces.append(trace.read_text())
+    assert traces[0] == traces[1]
+    rows = list(csv.DictReader(traces[0].splitlines()))
+    assert len({r["mode"] for r in rows}) > 1          # the start script really moved the law
+    assert any(float(r["gate_cmd"]) > 0.0 for r in rows)
+
+
+def test_sigterm_ends_the_run_cleanly(tmp_path):
+    channel = "cli-sigterm"
+    node = _node(channel)
+    trace = tmp_path / "sig.csv"
+    log = tmp_path / "sig.blf"
+
+    def killer():
+        for _ in range(3000):
+            if len(node.syncs) >= 25:
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+            threading.Event().wait(0.005)
+
+    t = threading.Thread(target=killer)
+    t.start()
+    try:
+        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--trace", str(trace), "--log", str(log),
+                       "--speedup", "5"])
+    finally:
+        t.join()
+        node.close()
+    assert rc == 0
+    rows = _rows(trace)
+    assert len(rows) >= 25 and rows[-1]["k"] == str(len(rows) - 1)
+    assert list(can.LogReader(str(log)))               # the log was closed properly
+    assert node.heartbeats[-1] == codec.NMT_STOPPED
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL   # handlers restored
+
+
+def test_realtime_mode_runs_and_reports_timing(tmp_path, capsys):
+    rc, node, trace, _ = _run("cli-realtime", tmp_path, "--mode", "realtime", "--duration", "0.4",
+                              "--period", "0.01", name="rt")
+    assert rc == 0
+    rows = _rows(trace)
+    assert 1 <= len(rows) <= 40 and int(rows[-1]["k"]) < 40
+    err = capsys.readouterr().err
+    assert "jitter p50" in err and "missed" in err
+
+
+def test_bad_bus_spec_and_unavailable_socketcan(capsys):
+    assert cli_main(["run", "--bus", "pcan:0", "--ticks", "1"]) == 2
+    assert "unknown bus kind" in capsys.readouterr().err
+    if not os.environ.get("TEST_SOCKETCAN"):
+        assert cli_main(["run", "--bus", "socketcan:vcan_absent7", "--ticks", "1"]) == 3
+        assert "cannot open socketcan" in capsys.readouterr().err
+
+
+def test_bad_parameter_file_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "bad.parm"
+    bad.write_text("GOV_BP not_a_number\n")
+    assert cli_main(["run", "--bus", "virtual:cli-badparm", "--params", str(bad), "--ticks", "1"]) == 2
+    assert "bad.parm" in capsys.readouterr().err
+
+
+def test_mailbox_codes_match_the_telemetry_link():
+    link = pytest.importorskip("governor_fw.telemetry.link")
+    assert (link.CMD_POWER_SETPOINT, link.CMD_FREQ_SETPOINT) == (app.CMD_POWER_SETPOINT, app.CMD_FREQ_SETPOINT)
+
+
+def test_udp_multicast_in_a_private_namespace(tmp_path):
+    """The deployment path without SocketCAN: firmware process and I/O node on
+    udp_multicast inside a loopback-only namespace; own frames come back and
+    are dropped by identifier."""
+    import subprocess
+    import sys
+
+    netns = pytest.importorskip("hil.netns")
+    try:
+        ns = netns.Namespace().open()
+    except OSError as exc:
+        pytest.skip(f"no private network namespace here: {exc}")
+    node = None
+    try:
+        box = {}
+
+        def make_bus():
+            with ns.inside():
+                box["bus"] = can.Bus(interface="udp_multicast", channel="239.74.163.2", port=43113, fd=False,
+                                     hop_limit=0, ignore_config=True)
+
+        t = threading.Thread(target=make_bus)
+        t.start()
+        t.join()
+        node = FakeIoNode("udp", threaded=True, heartbeat_every=5, bus=box["bus"])
+        trace = tmp_path / "udp.csv"
+        log = tmp_path / "udp.blf"
+        proc = ns.run([sys.executable, "-m", "governor_fw.cli", "run", "--bus", "udp_multicast", "--ticks", "50",
+                       "--params", str(PARM), "--trace", str(trace), "--log", str(log)],
+                      capture_output=True, text=True, timeout=120, cwd=str(Path(__file__).resolve().parents[1]))
+        assert proc.returncode == 0, proc.stderr
+        rows = _rows(trace)
+        assert [r["k"] for r in rows] == [str(k) for k in range(50)]
+        assert all(r["faults"] == "0" for r in rows), proc.stderr
+        own = int(proc.stderr.split("own-echo dropped ")[1].split()[0])
+        assert own >= 50 * 3            # SYNC, RPDO1, RPDO2 of every tick came back and were dropped
+        assert sorted(node.outputs) == list(range(50))
+    finally:
+        if node is not None:
+            node.close()
+        ns.close()
