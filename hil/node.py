@@ -71,9 +71,10 @@ firmware is declared gone and the plant free-runs under the safe reaction at
 ``--free-run-speedup`` x wall time (0 = as fast as possible); in realtime the
 plant keeps running on the wall clock from the last SYNC. The node exits
 with status 3 after ``--exit-after`` wall seconds without SYNC (default 10 s
-in lockstep, never in realtime). After the scenario's last tick, or when the
-firmware's heartbeat says "stopped", silence is the normal end of the run
-(exit 0, no safe reaction). SIGTERM/SIGINT: flush the trace and the log,
+in lockstep, never in realtime), or when the free run reaches the scenario's
+last tick. After the scenario's last tick, or when the firmware's heartbeat
+says "stopped", silence is the normal end of the run (exit 0, no safe
+reaction). Status 1: bad configuration; 4: the plant left its model's domain. SIGTERM/SIGINT: flush the trace and the log,
 exit 0. A one-line JSON summary of the counters goes to stderr at exit (and
 to ``--stats``).
 
@@ -129,7 +130,7 @@ TRACE_COLUMNS = (
     "k", "t",                          # tick, plant time (s) of the sample
     "speed", "gate", "blade", "power", "head", "flow", "load", "breaker", "grid_freq",
     "gate_cmd_rx", "blade_cmd_rx",     # pu, decoded from RPDO1 of tick k ('' if none came)
-    "gate_cmd", "blade_cmd",           # pu, applied over [kT, (k+1)T] (hold / delay / safe)
+    "gate_cmd", "blade_cmd",           # pu, applied over [kT, (k+1)T] (hold / delay / safe / ESD closes)
     "do_emergency_shutdown", "do_speed_relay_95", "do_speed_relay_5",
     "do_governor_fault", "do_ready", "do_sync_permit", "fw_mode", "fw_fault_mask",
     "outputs",                         # ok | missing | safe_hold | safe_close | free_run
@@ -350,10 +351,10 @@ class PlantNode:
         self.safe_gate = 0.0
         self.blade_hold = 0.0
         self.free_running = False
-        self.hb_every = max(1, int(round(HEARTBEAT_PERIOD / self.period)))
         self.tick_events: list[str] = []
         self.node_events: list[str] = []
         self.last_sync_wall = None
+        self.first_sync_wall = None
         self.start_wall = time.monotonic()
         self.fw_stopped = False
         self.fw_seen = False
@@ -455,6 +456,8 @@ class PlantNode:
             return
         k = int(d["SyncTick"])
         self.last_sync_wall = time.monotonic()
+        if self.first_sync_wall is None:
+            self.first_sync_wall = self.last_sync_wall
         self.fw_seen = True
         c = self.counters
         c.sync_received += 1
@@ -480,8 +483,6 @@ class PlantNode:
             self.k = k
             self._tick_start()
         self._sample_and_send()
-        if self.k % self.hb_every == 0:
-            self.send_heartbeat(NMT_OPERATIONAL)
 
     # -- the cycle ---------------------------------------------------------
     def _begin(self, k: int) -> None:
@@ -492,9 +493,6 @@ class PlantNode:
     def _advance(self) -> None:
         """Finish tick k (commands, trace row), integrate to (k+1)T, start tick k+1."""
         gate_cmd, blade_cmd = self._finish_tick()
-        esd = self.do["EmergencyShutdown"] and not self.free_running
-        if esd:
-            gate_cmd = 0.0
         inputs = {"gate_cmd": gate_cmd, "blade_cmd": blade_cmd, "load": self.load,
                   "breaker": self.breaker, "grid_freq": self.grid_freq}
         try:
@@ -626,6 +624,8 @@ class PlantNode:
             blade = self.blade_hold
             if status != "free_run":
                 status = f"safe_{self.safe}"
+        if self.do["EmergencyShutdown"] and not self.free_running:
+            gate = 0.0   # the emergency solenoid closes the guide vanes whatever the D/A says
         return gate, blade, status
 
     def _engage_safe(self) -> None:
@@ -757,8 +757,6 @@ class PlantNode:
             self.free_running = True
             self.node_events.append("firmware_silent_no_sync")
         self.counters.free_run_ticks += 1
-        if self.k % self.hb_every == 0:
-            self.send_heartbeat(NMT_OPERATIONAL)
 
     def run_complete(self) -> bool:
         return self.fw_stopped or (self.end_tick is not None and self.k is not None and self.k >= self.end_tick - 1)
@@ -941,6 +939,9 @@ def main(argv: list[str] | None = None) -> int:
         if trace_file is not None:
             trace_file.close()
         summary = {"exit": status, "last_tick": node.k, **node.counters.as_dict()}
+        if node.first_sync_wall is not None:
+            # wall s from the first to the last SYNC: lockstep throughput for the benchmarks
+            summary["sync_wall_span"] = node.last_sync_wall - node.first_sync_wall
         print("hil-plant node: " + json.dumps(summary), file=sys.stderr)
         if args.stats:
             Path(args.stats).write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
@@ -962,11 +963,12 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                 print(f"hil-plant node: the plant left its domain at {node.fatal}", file=sys.stderr)
                 return EXIT_PLANT_DOMAIN
             last = node.last_sync_wall
+            # Heartbeat producer on the wall clock (CANopen producer time, the DBC's cycle
+            # time): a liveness signal, so it must not stop while the firmware waits in lockstep.
+            if now >= next_hb:
+                node.send_heartbeat(NMT_PREOP if last is None else NMT_OPERATIONAL)
+                next_hb = now + HEARTBEAT_PERIOD
             if last is None:
-                # Before the first SYNC: pre-operational heartbeats at the DBC cycle time.
-                if now >= next_hb:
-                    node.send_heartbeat(NMT_PREOP)
-                    next_hb = now + HEARTBEAT_PERIOD
                 if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, 30.0):
                     return EXIT_FIRMWARE_GONE
                 wait = 0.01
@@ -974,8 +976,11 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                 silent = now - last
                 if free_t0 is not None and last != free_sync:
                     free_t0 = None          # SYNC came back
-                if node.run_complete() and silent > min(0.5, args.lockstep_wait if lockstep else args.silent_timeout):
-                    return EXIT_OK
+                if node.run_complete():
+                    if free_t0 is not None:
+                        return EXIT_FIRMWARE_GONE   # the firmware died; the plant ran the scenario out
+                    if silent > min(0.5, args.lockstep_wait if lockstep else args.silent_timeout):
+                        return EXIT_OK              # normal end of the run
                 if args.exit_after > 0 and silent > args.exit_after:
                     return EXIT_FIRMWARE_GONE
                 gone_after = args.lockstep_wait if lockstep else max(args.silent_timeout, 2 * period)
@@ -992,12 +997,12 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                         pace = 1.0 if not lockstep else args.free_run_speedup
                         due = free_k0 + int((now - free_t0) * pace / period)
                     n = 0
-                    while node.k < due and n < 1000:
+                    while node.k < due and n < 1000 and not node.run_complete():
                         node.free_run_step()
                         n += 1
                     wait = 0.0 if (lockstep and args.free_run_speedup == 0) else min(period, 0.01)
                 else:
-                    wait = 0.01
+                    wait = min(0.01, max(0.0, next_hb - time.monotonic()))
         if wait:
             stop.wait(wait)
     return EXIT_OK
