@@ -98,6 +98,10 @@ def test_tune_command_restart_and_tlog(tmp_path):
             {"op": "wait_text", "contains": "mode STARTING", "timeout": 20},
             {"op": "wait_value", "name": "speed", "above": 0.5, "timeout": 60},
             {"op": "collect", "seconds": 1.5, "types": ["HEARTBEAT", "SYSTEM_TIME", "DEBUG_FLOAT_ARRAY"]},
+            {"op": "wait_text", "contains": "mode NO_LOAD", "timeout": 60},
+            {"op": "wait_value", "name": "kp", "above": 1.4, "timeout": 10},
+            {"op": "set", "name": "NL_BT", "value": 0.4, "type": 9},   # live: no-load Kp doubles
+            {"op": "wait_value", "name": "kp", "above": 2.8, "timeout": 10},
             {"op": "cmd", "command": USER_1, "params": [2]},          # normal stop
             {"op": "wait_text", "contains": "mode NORMAL_STOP", "timeout": 20},
         ])
@@ -115,7 +119,10 @@ def test_tune_command_restart_and_tlog(tmp_path):
     hb = res[9]["seen"]["HEARTBEAT"][-1]
     assert hb["type"] == mavlink.MAV_TYPE_GENERIC and hb["system_status"] == mavlink.MAV_STATE_ACTIVE
     assert res[9]["seen"]["SYSTEM_TIME"][-1]["time_boot_ms"] > 0
-    assert res[10]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[11]["text"], texts(res)
+    assert res[10]["text"], texts(res)
+    kp0, kp1 = res[11]["value"], res[13]["value"]
+    assert kp0 == pytest.approx(7.0 / 4.8, rel=1e-5) and kp1 == pytest.approx(2 * kp0, rel=1e-5)
+    assert res[14]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[15]["text"], texts(res)
     assert any("finite" in t for t in texts(res)) and any("outside" in t for t in texts(res))
 
     # the tlog, read back with pymavlink: both directions, stamped with firmware time
