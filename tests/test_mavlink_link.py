@@ -106,6 +106,7 @@ def test_param_protocol_list_read_set(tmp_path):
             {"op": "set", "name": "GC_BT", "value": 0.7, "type": 9},
             {"op": "read", "name": "GC_BT"},
             {"op": "set", "name": "GOV_ALGO", "value": 2, "type": 6},
+            {"op": "set", "name": "CTRL_MODE", "value": 2, "type": 9},   # REAL32 for an int: integral, taken
         ])
     lst = res[0]
     assert lst["count"] == COUNT and len(lst["params"]) == COUNT
@@ -119,7 +120,8 @@ def test_param_protocol_list_read_set(tmp_path):
     assert res[2]["value"][0] == PARAMS[0].name and res[2]["value"][4] == 0
     assert res[3]["value"][1] == pytest.approx(0.7) and res[4]["value"][1] == pytest.approx(0.7)
     assert res[5]["value"][1] == 2.0 and res[5]["value"][2] == mavlink.MAV_PARAM_TYPE_INT32
-    assert lp.store.get("GC_BT") == 0.7 and lp.store.get("GOV_ALGO") == 2
+    assert res[6]["value"][1] == 2.0 and res[6]["value"][2] == mavlink.MAV_PARAM_TYPE_INT32
+    assert lp.store.get("GC_BT") == 0.7 and lp.store.get("GOV_ALGO") == 2 and lp.store.get("CTRL_MODE") == 2
     assert ParamStore.boot(str(tmp_path / "ee.bin")).get("GC_BT") == 0.7  # saved by the background work
 
 
@@ -131,6 +133,8 @@ def test_param_protocol_list_read_set(tmp_path):
     ("GOV_ALGO", 1.5, 6, "not an integer"),
     ("GOV_ALGO", 7, 6, "outside"),
     ("GATE_MIN", 1.0, 9, "GATE_MIN must be < GATE_MAX"),
+    ("GOV_ALGO", 1, 2, "type must be INT32"),          # MAV_PARAM_TYPE_UINT16
+    ("GOV_ALGO", 2.5, 9, "not an integer"),
 ])
 def test_param_set_refused_echoes_old_value(tmp_path, name, value, ptype, why):
     with Loop(tmp_path) as lp:
@@ -162,7 +166,7 @@ def test_commands_and_refusals(tmp_path):
         res = run_gcs(lp.port, [
             {"op": "cmd", "command": USER_1, "params": [1]},          # start: stopped -> accepted
             {"op": "cmd", "command": USER_2, "params": [2]},          # power control: breaker open
-            {"op": "cmd", "command": USER_3, "params": [0.5, math.nan]},   # Pc with breaker open
+            {"op": "cmd", "command": USER_3, "params": [0.5, 0.0]},   # Pc with breaker open (X0 0: unchanged)
             {"op": "cmd", "command": USER_1, "params": [9]},          # unknown unit command
             {"op": "cmd", "command": USER_4, "params": [3]},          # algorithm -> accepted
             {"op": "cmd", "command": 42424, "params": [0]},           # not a command of ours

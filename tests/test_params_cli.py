@@ -32,6 +32,8 @@ def test_cli_set_list_export_wipe(tmp_path):
     _cli("set", "GOV_ALGO", "analog_equiv", "--eeprom", ee)
     bad = _cli("set", "GC_BT", "nan", "--eeprom", ee, check=False)
     assert bad.returncode == 2 and "finite" in bad.stderr
+    bad = _cli("set", "GC_TN", "20", "--eeprom", ee, check=False)      # the law's cross-field rule
+    assert bad.returncode == 2 and "GovernorConfig" in bad.stderr
     out = _cli("show", "GC_BT", "GOV_ALGO", "--eeprom", ee).stdout
     assert "2.25" in out and "eeprom" in out and " 3 " in out
     exported = tmp_path / "x.parm"

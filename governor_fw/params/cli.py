@@ -109,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
             if value is None:
                 print(f"error: {args.name}: {args.value!r} is not a number", file=sys.stderr)
                 return 2
+            from governor_fw.params.mapping import validator
+            store.validator = validator(0.02)   # the control law's own rules, at the default period
             ok, reason = store.set(args.name, value)
             if not ok:
                 print(f"error: {reason}", file=sys.stderr)

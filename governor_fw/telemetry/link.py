@@ -58,7 +58,7 @@ UNIT_COMMANDS = {1: gov.CMD_START, 2: gov.CMD_STOP, 3: gov.CMD_ESTOP, 4: gov.CMD
 COMMANDS = {
     mavlink.MAV_CMD_USER_1: "unit command: param1 1 start, 2 stop, 3 emergency stop, 4 e-stop reset, 5 fault reset",
     mavlink.MAV_CMD_USER_2: "grid control mode: param1 1 opening, 2 power, 3 frequency (breaker closed only)",
-    mavlink.MAV_CMD_USER_3: "set points: param1 power set point Pc pu (breaker closed), param2 frequency set point X0 pu; NaN = unchanged",
+    mavlink.MAV_CMD_USER_3: "set points: param1 power set point Pc pu (breaker closed, NaN = unchanged), param2 frequency set point X0 pu (NaN or 0 = unchanged)",
     mavlink.MAV_CMD_USER_4: "regulation algorithm: param1 0 positional, 1 incremental, 2 pseudo-incremental, 3 analog-equivalent",
     mavlink.MAV_CMD_USER_5: "adaptive gain table: param1 0 off, 1 on",
     mavlink.MAV_CMD_DO_FLIGHTTERMINATION: "emergency stop: param1 1 (any mode)",
@@ -445,7 +445,9 @@ class MavlinkLink:
             return
         d = PARAMS[i]
         want = mavlink.MAV_PARAM_TYPE_REAL32 if d.ptype == FLOAT else mavlink.MAV_PARAM_TYPE_INT32
-        if msg.param_type != want:
+        # the parameter's own type decides; REAL32 is also taken for an int parameter (the
+        # MAVLink default of clients that do not track types) when the value is integral
+        if msg.param_type != want and msg.param_type != mavlink.MAV_PARAM_TYPE_REAL32:
             ok, reason = False, f"{name} type must be {'REAL32' if want == 9 else 'INT32'}"
         else:
             ok, reason = self.store.set(i, float(msg.param_value))
@@ -520,7 +522,7 @@ class MavlinkLink:
                 if mode not in _GRID_MODES:
                     return TEMP, None, f"power set point: breaker open ({mode_name})"
                 posts.append((CMD_POWER_SETPOINT, float(p1)))
-            if p2 == p2:
+            if p2 == p2 and p2 != 0.0:   # NaN or 0 (never a valid X0): unchanged
                 if not (math.isfinite(p2) and 0.8 <= p2 <= 1.2):
                     return DENIED, None, "frequency set point outside 0.8..1.2 pu"
                 posts.append((CMD_FREQ_SETPOINT, float(p2)))
