@@ -125,7 +125,8 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
             raise ScenarioError(f"{at}: needs a limit: 'max' and/or 'min'")
         if hi is not None and lo is not None and lo > hi:
             raise ScenarioError(f"{at}: min = {lo} > max = {hi}")
-        unit = raw.get("unit", {"pu": "pu", "s": "s", "count": "", "pus2": "pu*s^2"}[kind])
+        unit = raw.get("unit", "" if metric in ("settling_ratio", "nonlinearity") else
+                       {"pu": "pu", "s": "s", "count": "", "pus2": "pu*s^2"}[kind])
         if not isinstance(unit, str):
             raise ScenarioError(f"{at}: 'unit' must be a string")
         if unit == "%" and kind != "pu":
@@ -332,7 +333,8 @@ def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) 
         limit, bound = crit.max, "max"
     else:
         limit, bound = crit.min, "min"
-    ref = crit.max if crit.max is not None else crit.min
+    # relative margin: against the limit (one-sided) or against the half-width (a range)
+    ref = (crit.max - crit.min) / 2.0 if bound == "range" else (crit.max if crit.max is not None else crit.min)
     rel = margin / abs(ref) if (ref and math.isfinite(margin)) else None
     out = {
         "name": crit.name,

@@ -150,7 +150,8 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
         result = error_metrics(scenario.name if scenario else out.name, str(exc))
     if run_info is None and (out / "run.json").is_file():
         run_info = json.loads((out / "run.json").read_text(encoding="utf-8"))
-    if run_info and run_info.get("error") and result["verdict"] != "error":
+    if run_info and run_info.get("error"):
+        # the run itself failed: that is the reason, whatever the partial trace says
         result["verdict"] = "error"
         result["reason"] = run_info["error"] + ("; " + result["reason"] if result.get("reason") else "")
     write_json(out / "metrics.json", result)

@@ -54,7 +54,7 @@ def python_module(module: str) -> list[str]:
 
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str) -> list[str]:
     return [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus,
-            "--scenario", str(scenario.path), "--trace", str(out / "plant_trace.csv"),
+            "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
             "--initial", scenario.initial]
 
 
@@ -64,7 +64,7 @@ def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup
     return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
             "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
             "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
-            "--mavlink", mavlink]
+            "--mavlink", mavlink] + (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
 
 
 def _rewrite_header_path(text: str, key: str, new: str) -> str:
@@ -189,10 +189,10 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
     fw_events = scenario.firmware_events()
     port = 14550 if ns is not None else _free_udp_port()
     mavlink_fw = f"udpout:127.0.0.1:{port}"
-    link = None
-    if fw_events:
-        from hil.bench.link import GroundLink
-        link = GroundLink(f"udpin:127.0.0.1:{port}", fw_events)
+    # the ground link always listens (the firmware's telemetry has a peer; the tlog is written by
+    # the firmware itself) and plays the scenario's firmware-side events
+    from hil.bench.link import GroundLink
+    link = GroundLink(f"udpin:127.0.0.1:{port}", fw_events)
     plant_argv = plant_command(scenario, bus, out, mode)
     fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw)
     info["processes"] = [{"name": "plant", "argv": plant_argv}, {"name": "firmware", "argv": fw_argv}]
@@ -297,6 +297,7 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
 
 
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool) -> int:
+    out = out.resolve()  # the processes run with the run directory as their working directory
     try:
         scenario, _ = R.load_checked(scenario_path)
     except ScenarioError as exc:

@@ -1,0 +1,116 @@
+"""Bad scenario files: a clear error naming the file and the line, exit 2, before any process starts.
+
+Exercised through the real command (`hil-bench run`), as a user runs it.
+"""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil.bench.criteria import parse_criteria
+from hil.bench.report import load_checked
+from hil.scenario import ScenarioError
+
+REPO = Path(__file__).resolve().parent.parent
+PLANT = REPO / "configs" / "plants" / "francis_medium_head.toml"
+
+HEAD = f'''[scenario]
+name = "bad"
+plant = "{PLANT}"
+duration = 10.0
+'''
+OK_CRIT = '''
+[[criterion]]
+name = "c"
+metric = "swing"
+max = 1.0
+'''
+
+
+def run_bench(tmp_path, text, name="bad.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out)],
+                          capture_output=True, text=True, cwd=REPO, timeout=60)
+    return done, path, out
+
+
+CASES = {
+    "unknown_event": (HEAD + '\n[[event]]\nt = 1.0\naction = "explode"\n' + OK_CRIT, 6, "unknown action 'explode'"),
+    "missing_field": (HEAD + '\n[[event]]\nt = 1.0\naction = "load"\n' + OK_CRIT, 6, "missing the field 'value'"),
+    "out_of_order": (HEAD + '\n[[event]]\nt = 5.0\naction = "start"\n\n[[event]]\nt = 2.0\naction = "stop"\n' + OK_CRIT,
+                     11, "before the previous event"),
+    "unknown_metric": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "vibes"\nmax = 1\n', 6, "unknown or missing metric 'vibes'"),
+    "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
+    "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,
+                             "must lie within 0..10.0 s"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_scenario_exits_2_naming_file_and_line(tmp_path, case):
+    text, line, message = CASES[case]
+    done, path, out = run_bench(tmp_path, text)
+    assert done.returncode == 2, done.stderr
+    assert f"{path}:{line}:" in done.stderr
+    assert message in done.stderr
+    assert not out.exists(), "nothing may be started or written for an invalid scenario"
+
+
+def test_missing_header_field_and_plant(tmp_path):
+    done, path, _ = run_bench(tmp_path, '[scenario]\nname = "x"\nduration = 5.0\n')
+    assert done.returncode == 2 and f"{path}:1:" in done.stderr and "'plant'" in done.stderr
+    done, path, _ = run_bench(tmp_path, HEAD.replace(str(PLANT), "nowhere.toml") + OK_CRIT)
+    assert done.returncode == 2 and "plant file" in done.stderr and "does not exist" in done.stderr
+
+
+def test_existing_run_dir_needs_force(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.json").write_text("{}")
+    path = tmp_path / "ok.toml"
+    path.write_text(HEAD + OK_CRIT)
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out)],
+                          capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert done.returncode == 2 and "--force" in done.stderr
+    assert (out / "run.json").read_text() == "{}"  # untouched
+
+
+def test_force_refuses_a_foreign_directory(tmp_path):
+    out = tmp_path / "precious"
+    out.mkdir()
+    (out / "thesis.tex").write_text("...")
+    path = tmp_path / "ok.toml"
+    path.write_text(HEAD + OK_CRIT)
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out), "--force"],
+                          capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert done.returncode == 2 and "does not look like a run directory" in done.stderr
+    assert (out / "thesis.tex").exists()
+
+
+def test_every_shipped_scenario_validates():
+    files = sorted((REPO / "configs" / "scenarios").glob("*.toml"))
+    assert len(files) >= 12
+    for f in files:
+        scenario, crits = load_checked(f)
+        assert crits, f
+        text = f.read_text(encoding="utf-8")
+        # every limit carries its source
+        assert all(c.source for c in crits), f"{f}: a criterion without a source"
+        assert "[[criterion]]" in text
+
+
+def test_criterion_errors_name_the_line(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(HEAD + '\n[[criterion]]\nname = "a"\nmetric = "settling_time"\nmax = 3\n', encoding="utf-8")
+    from hil.scenario import load_scenario
+    with pytest.raises(ScenarioError, match=rf"{path}:6: .*needs 'band'"):
+        parse_criteria(load_scenario(path))
+    path.write_text(HEAD + '\n[[criterion]]\nname = "a"\nmetric = "swing"\nmax = 3\ncolour = "red"\n', encoding="utf-8")
+    with pytest.raises(ScenarioError, match=rf"{path}:6: .*unknown field 'colour'"):
+        parse_criteria(load_scenario(path))
+    path.write_text(HEAD + '\n[[criterion]]\nname = "a"\nmetric = "droop_error"\ndroop = "GOV_XX"\nmax = 3\n', encoding="utf-8")
+    with pytest.raises(ScenarioError, match="names no parameter"):
+        parse_criteria(load_scenario(path))
