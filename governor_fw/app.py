@@ -14,9 +14,11 @@ start the PIT and the watchdog. Super-loop, once per tick k:
 2. Open the input window of tick k, send SYNC(k) (this node is the SYNC
    producer).
 3. Wait until the I/O node's four TPDOs of tick k are in (the receive ISR
-   wakes the loop), or the window closes: realtime IN_WINDOW_MS (at most
-   T/2); lockstep ``--input-timeout`` (default 1 s of wall time, shorter than
-   the plant timeout PEER_HB_MS so a single lost frame is not a lost plant).
+   wakes the loop), or the window closes: realtime IN_WINDOW_MS after SYNC
+   (at most T/2); lockstep in two phases: up to ``--input-timeout`` (default
+   1 s of wall time, shorter than the plant timeout PEER_HB_MS) for the
+   plant's first frame, then ``--burst-window`` (default 50 ms) for the rest
+   of its burst, so a frame the plant drops costs 50 ms, not a second.
 4. Control task (supervised by the watchdog): latch the double buffer,
    convert counts to per-unit with range checks, supervise (faults below),
    run the GovernorLaw, write D/A and DO, send RPDO1/RPDO2 tagged k.
@@ -106,7 +108,7 @@ class FirmwareSettings:
 
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window", "input_timeout",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
-                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
+                 "input_miss_max", "burst_window", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
                  "blade_used")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
@@ -116,7 +118,8 @@ class FirmwareSettings:
         self.speedup = speedup
         self.ticks = ticks                 # None: run until stopped
         self.input_window = 0.010          # realtime input window (IN_WINDOW_MS), clamped to T/2
-        self.input_timeout = 1.0           # lockstep: wall s to wait for the inputs of tick k
+        self.input_timeout = 1.0           # lockstep: wall s to wait for the plant's first frame of tick k
+        self.burst_window = 0.05           # lockstep: wall s for the rest of the set after the first frame
         self.plant_timeout = 1.5           # PEER_HB_MS: no frame at all -> PLANT_LOST
         self.heartbeat_timeout = 1.5       # I/O node heartbeat consumer time (after a first one)
         self.heartbeat_period = 0.1        # our heartbeat, simulated s
@@ -130,7 +133,8 @@ class FirmwareSettings:
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
 
     def check(self) -> "FirmwareSettings":
-        for name in ("period", "input_window", "input_timeout", "watchdog_timeout", "heartbeat_period"):
+        for name in ("period", "input_window", "input_timeout", "burst_window", "watchdog_timeout",
+                     "heartbeat_period"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
@@ -309,9 +313,15 @@ class Firmware:
         inp.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
-        window = self.settings.input_timeout if self.settings.mode == LOCKSTEP \
-            else min(self.settings.input_window, 0.5 * self.settings.period)
-        self.pit.wait_window(self.pic, inp.is_complete, window, None if self.threaded else self.poll_hook)
+        poll = None if self.threaded else self.poll_hook
+        st = self.settings
+        if st.mode == LOCKSTEP:
+            # phase 1: the plant may take its time (paused, slow); phase 2: once it
+            # answered, the rest of its burst must follow within the burst window
+            if self.pit.wait_window(self.pic, inp.answered, st.input_timeout, poll) and not inp.complete:
+                self.pit.wait_more(self.pic, inp.is_complete, st.burst_window, poll)
+        else:
+            self.pit.wait_window(self.pic, inp.is_complete, min(st.input_window, 0.5 * st.period), poll)
         self.watchdog.begin()
         self.control_task(k)
         self.watchdog.kick()
@@ -596,6 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
     ap.add_argument("--input-timeout", type=_positive, default=None,
                     help="lockstep: wall s to wait for the inputs of a tick (default 1.0, < plant timeout)")
+    ap.add_argument("--burst-window", type=_positive, default=None,
+                    help="lockstep: wall s for the rest of the input set once the first frame came (default 0.05)")
     ap.add_argument("--watchdog", type=_positive, default=None, help="control task watchdog timeout, wall s (default 0.5)")
     return ap
 
@@ -628,6 +640,8 @@ def build_settings(args, store) -> FirmwareSettings:
     s.input_timeout = args.input_timeout if args.input_timeout is not None else min(1.0, 0.66 * s.plant_timeout)
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
+    if args.burst_window is not None:
+        s.burst_window = args.burst_window
     for chan in ("gate", "blade", "power", "head"):
         lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
         hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])

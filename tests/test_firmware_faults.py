@@ -343,3 +343,17 @@ def test_receive_errors_are_flagged_and_the_receive_thread_survives(request):
         assert r.fw.can._notifier._readers[0].is_alive()
     finally:
         r.close()
+
+
+def test_lockstep_window_is_short_once_the_plant_answered(request):
+    """A frame the plant drops costs the burst window, not the long lockstep timeout:
+    with a 30 s first-frame timeout this test would hang if the burst window did not apply."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, input_timeout=30.0, burst_window=0.05)
+    try:
+        for k in range(2, 8):
+            r.node.drop[k] = {codec.ID_TPDO3}
+        r.tick(10)
+        assert all(row["fw_events"] & EV_INPUT_INCOMPLETE for row in r.rows[2:8])
+        assert r.rows[7]["faults"] & F.INPUT_MISSING and r.rows[9]["faults"] == 0
+    finally:
+        r.close()

@@ -57,7 +57,7 @@ class InputImage:
     __slots__ = ("pic", "back", "front", "k", "tag", "open", "complete",
                  "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
                  "n_heartbeat", "hb_state", "_seen_late", "_seen_dup", "_seen_stale",
-                 "_seen_length", "_seen_frames", "plant_timer", "heartbeat_timer", "frames_this_window")
+                 "_seen_length", "_seen_frames", "n_tpdo", "_seen_tpdo", "plant_timer", "heartbeat_timer", "frames_this_window")
 
     def __init__(self, pic: InterruptController, clock: Clock,
                  plant_timeout: float, heartbeat_timeout: float) -> None:
@@ -81,6 +81,8 @@ class InputImage:
         self._seen_length = 0
         self._seen_frames = 0
         self.frames_this_window = 0
+        self.n_tpdo = 0          # TPDO frames of any tag (for the lockstep two-phase window)
+        self._seen_tpdo = 0
         self.plant_timer = SoftTimer(clock, plant_timeout)          # any frame from the I/O node
         self.heartbeat_timer = SoftTimer(clock, heartbeat_timeout)  # its heartbeat (after the first)
 
@@ -93,8 +95,17 @@ class InputImage:
                 codec.ID_HB_IO: (codec.DLC_HB, self._isr_heartbeat)}
 
     def bad_length(self, can_id: int) -> None:
-        """Called by the CAN controller for a known id with a wrong DLC."""
+        """Called by the CAN controller for a known id with a wrong DLC.
+
+        The frame is dropped, but it is the I/O node talking (a corrupted
+        PDO, not a silent node): it ends phase 1 of a lockstep window and
+        keeps the plant timer alive; the missing data is INPUT_MISSING."""
         self.n_length += 1
+        self.n_frames += 1
+        self.n_tpdo += 1
+        if self.n_tpdo - self._seen_tpdo == 1:
+            self.pic.wake()
+        self.plant_timer.restart()
 
     # -- control-task side (critical sections) --------------------------------
     def open_window(self, k: int) -> None:
@@ -107,6 +118,7 @@ class InputImage:
             self.complete = False
             self.open = True
             self._seen_frames = self.n_frames
+            self._seen_tpdo = self.n_tpdo
         self.pic.clear_wake()
         if not self.plant_timer.running:
             self.plant_timer.restart()   # the plant gets a full timeout from the first SYNC
@@ -137,10 +149,17 @@ class InputImage:
     def is_complete(self) -> bool:
         return self.complete
 
+    def answered(self) -> bool:
+        """True once any TPDO (whatever its tag) arrived since open_window()."""
+        return self.n_tpdo != self._seen_tpdo or self.complete
+
     # -- ISR side (called by the PIC in interrupt context) ----------------------
     def _accept(self, tag: int, bit: int) -> InputRecord | None:
         """Tick-tag check; returns the buffer to write or None (frame dropped)."""
         self.n_frames += 1
+        self.n_tpdo += 1
+        if self.n_tpdo - self._seen_tpdo == 1:
+            self.pic.wake()      # the plant answered: end phase 1 of a lockstep window
         self.plant_timer.restart()
         if tag == self.tag:
             if self.open:

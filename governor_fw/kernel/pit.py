@@ -156,7 +156,13 @@ class IntervalTimer:
         ``poll`` (a polled CAN controller, no receive thread), calls ``poll()``
         instead of sleeping. Returns True if the set completed in time.
         """
-        due = self._fire_wall + window
+        return self._wait(pic, is_complete, self._fire_wall + window, poll)
+
+    def wait_more(self, pic, is_complete, window: float, poll=None) -> bool:
+        """Like wait_window() but the window starts now (second phase of a window)."""
+        return self._wait(pic, is_complete, self.clock.wall() + window, poll)
+
+    def _wait(self, pic, is_complete, due: float, poll) -> bool:
         while not is_complete():
             if self._stop.is_set():
                 return False
