@@ -1,11 +1,17 @@
 """The plant process (`hil-plant node`): the hydro unit and its remote I/O boards on the bus.
 
     hil-plant node --plant configs/plants/X.toml --bus SPEC [--scenario S.toml]
-                   [--mode lockstep|realtime] [--period T] [--trace plant_trace.csv]
-                   [--log bus_plant.blf] [--stats stats.json]
+                   [--mode lockstep|realtime] [--period T] [--initial standstill|no_load|...]
+                   [--trace plant_trace.csv] [--log bus_plant.blf] [--stats stats.json]
                    [--silent-firmware hold|close] [--silent-timeout S]
                    [--lockstep-wait S] [--exit-after S] [--free-run-speedup X]
                    [--transport-delay TICKS] [--seed N] [--pulse S]
+                   [--sync-window PU] [--sync-dwell S] [--dbc configs/governor.dbc]
+
+``--mode`` must match the firmware's (it only changes how silence is
+judged: lockstep waits for SYNC, realtime keeps the plant on the wall clock).
+``--initial`` is the operating point given to ``plant.reset`` (the linear
+plant has no standstill: use ``operating_point`` or ``no_load``).
 
 The node is CANopen node 2, a SYNC consumer. Per control period T:
 
@@ -34,8 +40,8 @@ no zero crossing comes within the capture window (``CAPTURE_WINDOW`` s).
 Scenario actions (docs/DESIGN.md) at the first tick with k*T >= t:
 ``start``, ``stop``, ``estop``, ``estop_reset`` pulse their LCU DI bit
 (StartRequest, StopRequest, EstopRequest, EstopReset) for ``--pulse`` s; ``breaker_close`` arms the synchronizer, which closes
-the breaker once |speed - grid_freq| <= ``SYNC_WINDOW`` pu for
-``SYNC_DWELL`` s; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
+the breaker once |speed - grid_freq| <= ``--sync-window`` pu for
+``--sync-dwell`` s; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
 ``ramp`` pu/s), ``power_setpoint``, ``freq_setpoint``, ``control_mode``;
 ``fault`` on ``gate``/``blade``/``power``/``head``/``unit_freq``/``grid_freq``:
 
@@ -79,7 +85,11 @@ exit 0. A one-line JSON summary of the counters goes to stderr at exit (and
 to ``--stats``).
 
 Trace (``--trace``, CSV, one row per tick, plant truth, per-unit): see
-``TRACE_COLUMNS``.
+``TRACE_COLUMNS``. The state columns are the plant at t = kT; the plant
+inputs a row shows (load, breaker, grid_freq) are those applied over the
+step that ended at kT, so an input changed by an event at tick k appears in
+row k + 1, while LCU bits and set points show in the TPDOs (and the di_* /
+set-point columns) of tick k itself.
 """
 from __future__ import annotations
 
@@ -271,7 +281,7 @@ class FaultInjector:
 class Counters:
     NAMES = ("sync_received", "sync_duplicate", "sync_missed", "sync_restart", "ticks",
              "rpdo1_missing", "rpdo2_missing", "outputs_stale", "outputs_duplicate",
-             "malformed", "unknown_frames", "foreign_frames", "error_frames", "bus_errors",
+             "malformed", "unknown_frames", "error_frames", "bus_errors",
              "tpdo_sent", "tpdo_dropped", "tpdo_garbage", "send_errors", "heartbeats_sent",
              "safe_reactions", "free_run_ticks", "events_applied", "breaker_closed_by_sync",
              "firmware_heartbeats")
@@ -523,9 +533,9 @@ class PlantNode:
             self.sync_armed = False
             self.node_events.append("breaker_tripped_by_esd")
         if self.sync_armed and not self.breaker:
-            if abs(speed - self.grid_freq) <= SYNC_WINDOW:
+            if abs(speed - self.grid_freq) <= self.args.sync_window:
                 self.sync_in_window += 1
-                if self.sync_in_window * self.period >= SYNC_DWELL - 1e-9:
+                if self.sync_in_window * self.period >= self.args.sync_dwell - 1e-9:
                     self.breaker = True
                     self.sync_armed = False
                     self.counters.breaker_closed_by_sync += 1
@@ -809,6 +819,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--transport-delay", type=int, default=0, help="output transport delay, ticks")
     p.add_argument("--seed", type=int, default=None, help="fault-injection RNG seed (default: scenario's, else 0)")
     p.add_argument("--pulse", type=float, default=0.2, help="length of the LCU start/stop DI pulses, s")
+    p.add_argument("--sync-window", type=float, default=SYNC_WINDOW,
+                   help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
+    p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
+                   help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
     p.add_argument("--initial", default="standstill",
                    help="initial operating point passed to plant.reset: standstill (default), no_load, full_load, "
                         "operating_point (linear plants)")
@@ -822,7 +836,7 @@ def _check_args(args, scenario) -> None:
         raise NodeConfigError(f"--period {args.period} differs from the scenario's period {scenario.period} ({scenario.path})")
     if not (math.isfinite(args.period) and 0.001 <= args.period <= 0.1):
         raise NodeConfigError(f"--period: must be within 0.001..0.1 s, got {args.period}")
-    for name in ("silent_timeout", "lockstep_wait", "free_run_speedup", "pulse"):
+    for name in ("silent_timeout", "lockstep_wait", "free_run_speedup", "pulse", "sync_window", "sync_dwell"):
         v = getattr(args, name)
         if not (math.isfinite(v) and v >= 0):
             raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
@@ -939,6 +953,7 @@ def main(argv: list[str] | None = None) -> int:
         if trace_file is not None:
             trace_file.close()
         summary = {"exit": status, "last_tick": node.k, **node.counters.as_dict()}
+        summary["cpu_s"] = round(time.process_time(), 3)
         if node.first_sync_wall is not None:
             # wall s from the first to the last SYNC: lockstep throughput for the benchmarks
             summary["sync_wall_span"] = node.last_sync_wall - node.first_sync_wall

@@ -292,3 +292,41 @@ def test_bad_configuration_is_a_clear_error(tmp_path):
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],
                           capture_output=True, text=True)
     assert done.returncode == 1 and "s.toml" in done.stderr and "bias" in done.stderr
+
+
+def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, tmp_path):
+    scen = write_scenario(tmp_path / "sync.toml", FRANCIS, 2.0, [
+        {"t": 0.0, "action": "grid_freq", "value": 1.01},
+        {"t": 0.1, "action": "breaker_close"},
+        {"t": 0.3, "action": "grid_freq", "value": 1.0, "ramp": 0.05},
+        {"t": 0.8, "action": "breaker_open"},
+    ])
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", scenario=scen)
+    wait_ready(master, proc)
+    seen = {}
+    for k in range(60):
+        seen[k] = master.sync(k)
+        if k < 50:
+            master.outputs(k, gate=0.08)
+        else:
+            master.outputs(k, gate=0.3, EmergencyShutdown=1)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    # State columns at kT; an input an event changes at tick k acts over [kT, (k+1)T]: row k+1.
+    grid = [float(r["grid_freq"]) for r in rows]
+    assert grid[0] == 1.0 and grid[1] == 1.01 and grid[16] == 1.01
+    assert grid[17] == pytest.approx(1.01 - 0.05 * 0.02) and grid[40] == 1.0     # 0.05 pu/s ramp from tick 15
+    assert abs(seen[1][TP3]["GridFreqCount"] - RATED_COUNTS / 1.01) <= 6 * _IO["grid_freq"]["noise_std"] * RATED_COUNTS + 1
+    closed = [k for k in range(60) if seen[k][TP3]["GenBreakerClosed"]]
+    assert closed, "the synchronizer never closed the breaker"
+    first = closed[0]
+    # Not before the slip is within the window, then after the 0.1 s dwell (5 ticks).
+    in_window = next(k for k in range(59) if abs(float(rows[k]["speed"]) - grid[k + 1]) <= 0.004)
+    assert first == in_window + 4
+    assert "breaker_closed_by_synchronizer" in rows[first]["node_events"]
+    assert closed == list(range(first, 40))                       # breaker_open at t = 0.8 s
+    assert rows[40]["events"] == "breaker_open" and rows[40]["breaker"] == "1" and rows[41]["breaker"] == "0"
+    # Emergency shutdown DO: the guide vanes close whatever the D/A command says.
+    assert float(rows[55]["gate_cmd_rx"]) == pytest.approx(0.3, abs=1e-4)
+    assert all(float(rows[k]["gate_cmd"]) == 0.0 for k in range(50, 60))
+    assert rows[50]["do_emergency_shutdown"] == "1"
