@@ -7,6 +7,9 @@ Three set-ups, each with the real GovernorLaw (default parameters):
   per tick, plus the heartbeat every 5 ticks: ~7.2 frames per tick);
 * ``virtual, threaded``: the same with the Notifier receive thread as the
   ISR, as ``governor-fw run`` does (thread hand-offs included);
+* ``virtual bus alone``: the same frames sent and received without any
+  firmware or node code: the ceiling the virtual bus itself puts on the
+  two cases above;
 * ``no bus``: the firmware path alone -- the four input frames injected
   straight into the receive ISR, transmit into a null bus -- i.e. what the
   firmware itself costs per tick, without python-can's VirtualBus (which
@@ -103,8 +106,38 @@ def run_no_bus(rep: int) -> tuple[float, float]:
     return TICKS / dt, exec_p50
 
 
+def run_bus_floor(rep: int) -> tuple[float, float]:
+    """The virtual bus alone: the same 7.2 frames per tick, sent and received, no firmware."""
+    a = can.Bus(interface="virtual", channel=f"floor{rep}", ignore_config=True)
+    b = can.Bus(interface="virtual", channel=f"floor{rep}", ignore_config=True)
+    sync = can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=bytearray(4))
+    tpdo = [can.Message(arbitration_id=i, is_extended_id=False, data=bytearray(8))
+            for i in (codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3, codec.ID_TPDO4)]
+    rpdo = [can.Message(arbitration_id=i, is_extended_id=False, data=bytearray(8)) for i in (codec.ID_RPDO1, codec.ID_RPDO2)]
+    hb = can.Message(arbitration_id=codec.ID_HB_FW, is_extended_id=False, data=bytearray(1))
+    t0 = time.perf_counter()
+    for k in range(TICKS):
+        a.send(sync)
+        b.recv(0.0)
+        for m in tpdo:
+            b.send(m)
+        for _ in tpdo:
+            a.recv(0.0)
+        for m in rpdo:
+            a.send(m)
+        if k % 5 == 0:
+            a.send(hb)
+        while b.recv(0.0) is not None:
+            pass
+    dt = time.perf_counter() - t0
+    a.shutdown()
+    b.shutdown()
+    return TICKS / dt, 0.0
+
+
 def main() -> int:
-    cases = (("virtual, polled", lambda r: run_virtual(False, r)),
+    cases = (("virtual bus alone (floor)", run_bus_floor),
+             ("virtual, polled", lambda r: run_virtual(False, r)),
              ("virtual, threaded", lambda r: run_virtual(True, r)),
              ("no bus (firmware path)", run_no_bus))
     print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters")
@@ -114,7 +147,7 @@ def main() -> int:
             rate, ex = fn(r)
             rates.append(rate)
             execs.append(ex)
-        print(f"  {name:24s} median {statistics.median(rates):9.0f} ticks/s   "
+        print(f"  {name:26s} median {statistics.median(rates):9.0f} ticks/s   "
               f"(min {min(rates):.0f}, max {max(rates):.0f}; control task p50 "
               f"{statistics.median(execs) * 1e6:.0f} us incl. waiting for inputs)")
     return 0

@@ -376,7 +376,8 @@ class Firmware:
         else:
             self.fc_grid.valid = False
         # LCU set points
-        cmd, cmd_value = self.mailbox.fetch()
+        cmd = self.mailbox.fetch()
+        cmd_value = self.mailbox.value
         if cmd == CMD_POWER_SETPOINT:
             self._psp_override = cmd_value
             self._psp_lcu_raw = front.power_sp if present & PDO4 else self._psp_lcu_raw
@@ -605,7 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log (.tlog, firmware time stamps)")
     ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
     ap.add_argument("--input-timeout", type=_positive, default=None,
-                    help="lockstep: wall s to wait for the inputs of a tick (default 1.0, < plant timeout)")
+                    help="lockstep: wall s to wait for the plant's first frame of a tick (default 1.0, "
+                         "below the plant timeout PEER_HB_MS)")
     ap.add_argument("--burst-window", type=_positive, default=None,
                     help="lockstep: wall s for the rest of the input set once the first frame came (default 0.05)")
     ap.add_argument("--watchdog", type=_positive, default=None, help="control task watchdog timeout, wall s (default 0.5)")

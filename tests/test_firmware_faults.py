@@ -357,3 +357,20 @@ def test_lockstep_window_is_short_once_the_plant_answered(request):
         assert r.rows[7]["faults"] & F.INPUT_MISSING and r.rows[9]["faults"] == 0
     finally:
         r.close()
+
+
+def test_ground_station_setpoint_overrides_the_lcu_until_it_changes(rig):
+    rig.node.power_sp = codec.power_setpoint_to_raw(0.3)
+    rig.tick(2)
+    assert rig.fw.gin.power_setpoint == pytest.approx(0.3, abs=1e-4)
+    assert rig.fw.mailbox.post(app.CMD_POWER_SETPOINT, 0.7)
+    rig.tick()
+    assert rig.fw.gin.power_setpoint == 0.7 and rig.fw.gin.command == 0    # not passed on as a law command
+    rig.tick(3)
+    assert rig.fw.gin.power_setpoint == 0.7                                 # the LCU still sends 0.3
+    rig.node.power_sp = codec.power_setpoint_to_raw(0.5)                    # the LCU moves: it wins
+    rig.tick()
+    assert rig.fw.gin.power_setpoint == pytest.approx(0.5, abs=1e-4)
+    assert rig.fw.mailbox.post(app.CMD_FREQ_SETPOINT, 1.01)
+    rig.tick()
+    assert rig.fw.gin.freq_setpoint == 1.01 and rig.fw.gin.freq_setpoint_valid

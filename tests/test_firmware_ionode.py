@@ -61,6 +61,10 @@ class FakeIoNode:
         self._delayed: list[can.Message] = []
         self._bufs = {i: bytearray(n) for i, n in ((codec.ID_TPDO1, 8), (codec.ID_TPDO2, 8),
                                                     (codec.ID_TPDO3, 8), (codec.ID_TPDO4, 6))}
+        # one reusable Message per TPDO (the buses copy or serialise on send)
+        self._msgs = {i: can.Message(arbitration_id=i, is_extended_id=False, data=b) for i, b in self._bufs.items()}
+        for i, m in self._msgs.items():
+            m.data = self._bufs[i]
         self._notifier = can.Notifier(self.bus, [self._on_msg], timeout=0.05) if threaded else None
         self.lock = threading.Lock()
 
@@ -113,7 +117,11 @@ class FakeIoNode:
             delay = self.delay.get(k, ())
             dup = self.duplicate.get(k, ())
             short = self.bad_length.get(k, -1)
-            for cid, data in b.items():
+            if not (drop or delay or dup or short >= 0):
+                send = self.bus.send
+                for m in self._msgs.values():
+                    send(m)
+            for cid, data in (b.items() if (drop or delay or dup or short >= 0) else ()):
                 if cid in drop:
                     continue
                 payload = bytes(data[:-1]) if cid == short else bytes(data)

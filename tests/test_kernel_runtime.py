@@ -303,8 +303,10 @@ def test_soft_timer():
 
 def test_mailbox_bounded_fifo():
     mb = Mailbox(2)
-    assert mb.fetch() == (0, 0.0)
+    assert mb.fetch() == 0
     assert mb.post(5, 1.5) and mb.post(6)
     assert not mb.post(7) and mb.dropped == 1
     assert not mb.post(0)          # 0 = no command
-    assert mb.fetch() == (5, 1.5) and mb.fetch() == (6, 0.0) and mb.fetch() == (0, 0.0)
+    assert mb.fetch() == 5 and mb.value == 1.5
+    assert mb.fetch() == 6 and mb.value == 0.0
+    assert mb.fetch() == 0 and len(mb) == 0

@@ -11,7 +11,7 @@ import threading
 
 
 class Mailbox:
-    __slots__ = ("_codes", "_values", "_head", "_count", "_lock", "dropped", "posted")
+    __slots__ = ("_codes", "_values", "_head", "_count", "_lock", "dropped", "posted", "value")
 
     def __init__(self, capacity: int = 8) -> None:
         if capacity < 1:
@@ -23,6 +23,7 @@ class Mailbox:
         self._lock = threading.Lock()
         self.dropped = 0
         self.posted = 0
+        self.value = 0.0     # value of the code last fetched
 
     def post(self, code: int, value: float = 0.0) -> bool:
         """Queue ``code`` (non-zero) with an optional value; False if full."""
@@ -40,15 +41,17 @@ class Mailbox:
             self.posted += 1
             return True
 
-    def fetch(self) -> tuple[int, float]:
-        """Oldest (code, value), or (0, 0.0) when empty."""
+    def fetch(self) -> int:
+        """Oldest code (0 when empty); its value is left in ``self.value``."""
         with self._lock:
             if not self._count:
-                return 0, 0.0
+                self.value = 0.0
+                return 0
             i = self._head
             self._head = (i + 1) % len(self._codes)
             self._count -= 1
-            return self._codes[i], self._values[i]
+            self.value = self._values[i]
+            return self._codes[i]
 
     def __len__(self) -> int:
         return self._count
