@@ -9,10 +9,13 @@ bound to 127.0.0.1:INNER_PORT where the firmware sends; the *outer* one lives
 in the host namespace and talks to the ground station on the host loopback,
 exactly as the firmware would (``udpout``: send to GCS_HOST:GCS_PORT from an
 ephemeral port; or ``udpin``: listen on a host port, answer the last sender).
-Datagrams are copied unchanged both ways (MAVLink signing stays end to end).
+Several ``--gcs`` endpoints may be given (e.g. the bench's own ground link and a
+MAVProxy): the firmware's datagrams go to all of them and whatever any of them
+sends goes to the firmware.  Datagrams are copied unchanged both ways
+(MAVLink signing stays end to end).
 No address outside 127.0.0.0/8 is ever used.
 
-    python -m hil.mavlink_relay --netns NAME [--inner-port 14550] [--gcs udpout:127.0.0.1:14550]
+    python -m hil.mavlink_relay --netns NAME [--inner-port 14550] [--gcs udpout:127.0.0.1:14550 ...]
 
     from hil.mavlink_relay import MavlinkRelay
     relay = MavlinkRelay(ns.name, inner_port=14550, gcs="udpout:127.0.0.1:14550").start()
@@ -96,19 +99,27 @@ def _socket_in_namespace(netns: str, host: str, port: int) -> socket.socket:
 class MavlinkRelay:
     """Copy datagrams between a namespace-side and a host-side loopback UDP socket."""
 
-    def __init__(self, netns: str, inner_port: int = 14550, gcs: str = "udpout:127.0.0.1:14550",
+    def __init__(self, netns: str, inner_port: int = 14550, gcs="udpout:127.0.0.1:14550",
                  inner_host: str = "127.0.0.1") -> None:
         parse_endpoint(f"udpout:{inner_host}:{inner_port}")
-        self.kind, host, port = parse_endpoint(gcs)
+        specs = [gcs] if isinstance(gcs, str) else list(gcs)
+        if not specs:
+            raise ValueError("at least one ground-station endpoint is needed")
+        # one host-side socket per ground station: the firmware's datagrams go to all of them,
+        # whatever any of them sends goes to the firmware
+        self.outers: list[list] = []   # [socket, kind, address or None]
+        for spec in specs:
+            kind, host, port = parse_endpoint(spec)
+            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            if kind == "udpin":
+                s.bind((host, port))
+                addr = None
+            else:
+                s.bind((host, 0))
+                addr = (host, port)
+            s.setblocking(False)
+            self.outers.append([s, kind, addr])
         self.inner = _socket_in_namespace(netns, inner_host, int(inner_port))
-        self.outer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        if self.kind == "udpin":
-            self.outer.bind((host, port))
-            self.gcs_addr = None
-        else:
-            self.outer.bind((host, 0))
-            self.gcs_addr = (host, port)
-        self.outer.setblocking(False)
         self.fw_addr = None
         self.counters = {"to_gcs": 0, "to_firmware": 0, "dropped": 0}
         self._stop = threading.Event()
@@ -128,8 +139,9 @@ class MavlinkRelay:
 
     def run(self) -> None:
         sel = selectors.DefaultSelector()
-        sel.register(self.inner, selectors.EVENT_READ, "inner")
-        sel.register(self.outer, selectors.EVENT_READ, "outer")
+        sel.register(self.inner, selectors.EVENT_READ, None)
+        for entry in self.outers:
+            sel.register(entry[0], selectors.EVENT_READ, entry)
         sel.register(self._wake_r, selectors.EVENT_READ, "wake")
         try:
             while not self._stop.is_set():
@@ -147,13 +159,14 @@ class MavlinkRelay:
                         if not ipaddress.IPv4Address(src[0]).is_loopback:
                             self.counters["dropped"] += 1
                             continue
-                        if key.data == "inner":
+                        if key.data is None:           # from the firmware
                             self.fw_addr = src
-                            if self._send(self.outer, data, self.gcs_addr):
-                                self.counters["to_gcs"] += 1
-                        else:
-                            if self.kind == "udpin":
-                                self.gcs_addr = src
+                            for out, _kind, addr in self.outers:
+                                if self._send(out, data, addr):
+                                    self.counters["to_gcs"] += 1
+                        else:                          # from a ground station
+                            if key.data[1] == "udpin":
+                                key.data[2] = src
                             if self._send(self.inner, data, self.fw_addr):
                                 self.counters["to_firmware"] += 1
         finally:
@@ -172,7 +185,7 @@ class MavlinkRelay:
             pass
         if self._thread is not None:
             self._thread.join(timeout=2.0)
-        for s in (self.inner, self.outer, self._wake_r, self._wake_w):
+        for s in [self.inner, self._wake_r, self._wake_w] + [e[0] for e in self.outers]:
             s.close()
 
 
@@ -182,16 +195,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--netns", required=True, help="namespace name (ip netns) or /proc/PID/ns/net")
     ap.add_argument("--inner-port", type=int, default=14550,
                     help="port on the namespace's 127.0.0.1 the firmware sends to (its --mavlink udpout port)")
-    ap.add_argument("--gcs", default="udpout:127.0.0.1:14550",
-                    help="host side: udpout:127.0.0.1:PORT (ground station listens, default) or udpin:127.0.0.1:PORT")
+    ap.add_argument("--gcs", action="append",
+                    help="host side, repeatable: udpout:127.0.0.1:PORT (a ground station listens there; "
+                         "default udpout:127.0.0.1:14550) or udpin:127.0.0.1:PORT")
     args = ap.parse_args(argv)
     try:
-        relay = MavlinkRelay(args.netns, args.inner_port, args.gcs)
+        relay = MavlinkRelay(args.netns, args.inner_port, args.gcs or ["udpout:127.0.0.1:14550"])
     except (ValueError, OSError) as exc:
         print(f"mavlink_relay: {exc}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, lambda *_: relay._stop.set() or relay._wake_w.send(b"x"))
-    print(f"mavlink_relay: {args.netns} 127.0.0.1:{args.inner_port} <-> {args.gcs}", file=sys.stderr, flush=True)
+    print(f"mavlink_relay: {args.netns} 127.0.0.1:{args.inner_port} <-> {', '.join(args.gcs or ['udpout:127.0.0.1:14550'])}",
+          file=sys.stderr, flush=True)
     try:
         relay.run()
     except KeyboardInterrupt:

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -189,3 +190,37 @@ def test_relay_accepts_only_loopback_endpoints():
                 "udpout:127.0.0.1:0"):
         with pytest.raises(ValueError):
             parse_endpoint(bad)
+
+
+def test_relay_fans_out_to_several_ground_stations_and_back(tmp_path):
+    from hil.mavlink_relay import MavlinkRelay
+    from hil.netns import Namespace
+    with Namespace() as ns:
+        with ns.inside():
+            fw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)     # stands for the firmware's udpout
+            fw.bind(("127.0.0.1", 0))
+        fw.settimeout(5)
+        gcs = []
+        for _ in range(2):
+            g = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            g.bind(("127.0.0.1", 0))
+            g.settimeout(5)
+            gcs.append(g)
+        relay = MavlinkRelay(ns.name, 14570, [f"udpout:127.0.0.1:{g.getsockname()[1]}" for g in gcs]).start()
+        try:
+            # the namespace's 127.0.0.1:14570 is not the host's: only the relay joins them
+            fw.sendto(b"from-firmware", ("127.0.0.1", 14570))
+            got = [g.recvfrom(100) for g in gcs]
+            assert [d for d, _ in got] == [b"from-firmware"] * 2
+            gcs[1].sendto(b"from-gcs", got[1][1])
+            assert fw.recvfrom(100)[0] == b"from-gcs"
+            for _ in range(100):       # the relay thread counts right after its sendto returns
+                if relay.counters["to_firmware"]:
+                    break
+                time.sleep(0.01)
+            assert relay.counters == {"to_gcs": 2, "to_firmware": 1, "dropped": 0}
+        finally:
+            relay.stop()
+            fw.close()
+            for g in gcs:
+                g.close()
