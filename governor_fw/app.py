@@ -262,6 +262,7 @@ class Firmware:
         self._fsp_lcu_raw = 0
         self._wd_event = False
         self._plant_lost_prev = False
+        self._plant_silent = False
         self._closed = False
 
     # -- boot / shutdown ----------------------------------------------------------
@@ -420,8 +421,10 @@ class Firmware:
         lost = bool(self.latched & F.PLANT_LOST)
         if lost and not self._plant_lost_prev:
             ev |= EV_PLANT_LOST
-        if self._plant_lost_prev and not self.inputs.plant_timer.expired() and present:
-            ev |= EV_PLANT_BACK
+            self._plant_silent = True
+        if self._plant_silent and present:
+            ev |= EV_PLANT_BACK          # frames again (the latch stays until a reset)
+            self._plant_silent = False
         self._plant_lost_prev = lost
         if self._wd_event:
             ev |= EV_WATCHDOG

@@ -303,6 +303,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         r.node.silent = False               # the plant is back: ESD stays latched until reset
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
+        assert [bool(row["fw_events"] & app.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
         r.node.di2 = codec.DI2_ESTOP_RESET
         row = r.tick()
         r.node.di2 = 0
