@@ -327,3 +327,25 @@ def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
         stop.set()
     assert out.kp == pytest.approx(2.0 * kp_before)        # Kp = (T_d + T_n)/(b_t T_d)
     assert abs(out.gate_cmd - y_before) < 0.01             # bumpless: no jump at the change
+
+
+def test_storage_commands_save_and_wipe(tmp_path):
+    with Loop(tmp_path) as lp:
+        res = run_gcs(lp.port, [
+            {"op": "set", "name": "GC_BT", "value": 0.6, "type": 9},
+            {"op": "cmd", "command": 245, "params": [1]},     # MAV_CMD_PREFLIGHT_STORAGE: save now
+        ])
+        assert ParamStore.boot(str(tmp_path / "ee.bin")).get("GC_BT") == 0.6
+        lp.snap.outputs.mode = modes.MODE_NO_LOAD
+        res += run_gcs(lp.port, [{"op": "cmd", "command": 245, "params": [2]}])      # wipe while running
+        lp.snap.outputs.mode = modes.MODE_STOPPED
+        res += run_gcs(lp.port, [{"op": "cmd", "command": 245, "params": [2]},       # wipe when stopped
+                                 {"op": "read", "name": "GC_BT"}])
+        deadline = time.monotonic() + 5
+        while lp.store.dirty and time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert [res[1]["result"], res[3]["result"], res[5]["result"]] == [
+        mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED, mavlink.MAV_RESULT_ACCEPTED]
+    assert res[6]["value"][1] == pytest.approx(0.5)
+    s = ParamStore.boot(str(tmp_path / "ee.bin"))
+    assert s.get("GC_BT") == 0.5 and not any(s.saved) and s.faults == 0
