@@ -323,6 +323,8 @@ class Firmware:
                 self.pit.wait_more(self.pic, inp.is_complete, st.burst_window, poll)
         else:
             self.pit.wait_window(self.pic, inp.is_complete, min(st.input_window, 0.5 * st.period), poll)
+        if self.pit.stopped and not inp.complete:
+            return      # SIGTERM during the window: end without a control task on partial inputs
         self.watchdog.begin()
         self.control_task(k)
         self.watchdog.kick()
