@@ -69,6 +69,11 @@ class Loop:
             self.store.service(self.now)
             time.sleep(0.002)
 
+    def fetch(self) -> tuple[int, float]:
+        """What the control task takes from the mailbox: (code, value)."""
+        code = self.mailbox.fetch()
+        return code, (self.mailbox.value if code else 0.0)
+
     def __enter__(self):
         self.thread.start()
         return self
@@ -172,11 +177,11 @@ def test_commands_and_refusals(tmp_path):
             {"op": "cmd", "command": 42424, "params": [0]},           # not a command of ours
             {"op": "cmd", "command": USER_1, "params": [1], "target_system": 7, "timeout": 1.0},  # foreign
         ])
-        codes = [lp.mailbox.fetch() for _ in range(3)]
+        codes = [lp.fetch() for _ in range(3)]
         lp.snap.outputs.mode = modes.MODE_GRID_OPENING
         res2 = run_gcs(lp.port, [{"op": "cmd", "command": USER_1, "params": [1]},     # start while running
                                  {"op": "cmd", "command": USER_3, "params": [0.5, math.nan]}])
-        pc = lp.mailbox.fetch()
+        pc = lp.fetch()
         assert lp.link.counters["rx_foreign"] >= 1
     r = [x.get("result") for x in res[:7]]
     assert r == [mavlink.MAV_RESULT_ACCEPTED, mavlink.MAV_RESULT_TEMPORARILY_REJECTED,
