@@ -90,6 +90,9 @@ EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
 CMD_POWER_SETPOINT = 32
 CMD_FREQ_SETPOINT = 33
 
+# EEPROM faults reported as PARAMS_FAULT (a missing image is a normal first boot)
+PARAMS_FAULT_BITS = 0x2 | 0x4 | 0x8     # params.store FAULT_EEPROM_CORRUPT | _INVALID | _WRITE
+
 FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
 POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
 FREQ_SETPOINT_RANGE = (0.8, 1.2)
@@ -522,7 +525,7 @@ class Firmware:
             fault |= F.HEARTBEAT_LOST
         if self.inputs.plant_timer.expired() and not (self.latched & F.PLANT_LOST):
             self._trip(F.PLANT_LOST)
-        if self.store is not None and self.store.faults:
+        if self.store is not None and self.store.faults & PARAMS_FAULT_BITS:
             fault |= F.PARAMS_FAULT
         return fault
 

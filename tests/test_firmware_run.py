@@ -199,3 +199,21 @@ def test_udp_multicast_in_a_private_namespace(tmp_path):
         if node is not None:
             node.close()
         ns.close()
+
+
+def test_params_fault_bits_match_the_parameter_store():
+    from governor_fw.params import store
+    assert app.PARAMS_FAULT_BITS == (store.FAULT_EEPROM_CORRUPT | store.FAULT_EEPROM_INVALID
+                                     | store.FAULT_EEPROM_WRITE)
+    assert not app.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
+
+
+def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
+    from governor_fw.hal import faults as F
+    ee = tmp_path / "eeprom.bin"
+    ee.write_bytes(b"\x00garbage" * 10)
+    rc, node, trace, _ = _run("cli-eeprom", tmp_path, "--ticks", "5", "--eeprom", str(ee), name="ee")
+    assert rc == 0
+    rows = _rows(trace)
+    assert len(rows) == 5 and all(int(r["faults"]) == F.PARAMS_FAULT for r in rows)
+    assert all(st[2] == F.PARAMS_FAULT for st in node.status.values())     # on the bus too (RPDO2 FaultMask)
