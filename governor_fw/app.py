@@ -603,7 +603,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--eeprom", metavar="FILE", help="EEPROM image file (emulated non-volatile storage)")
     ap.add_argument("--mode", choices=sorted(MODE_NAMES), default="lockstep")
     ap.add_argument("--speedup", type=_nonneg, default=0.0,
-                    help="lockstep pacing relative to real time (0 = as fast as the plant answers)")
+                    help="lockstep pacing relative to real time (0 = as fast as the plant answers; "
+                         "ignored in realtime, where T is wall time)")
     ap.add_argument("--period", type=_positive, default=0.02, help="control period T, s")
     g = ap.add_mutually_exclusive_group()
     g.add_argument("--ticks", type=int, help="number of ticks to run")

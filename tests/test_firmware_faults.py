@@ -375,3 +375,17 @@ def test_ground_station_setpoint_overrides_the_lcu_until_it_changes(rig):
     assert rig.fw.mailbox.post(app.CMD_FREQ_SETPOINT, 1.01)
     rig.tick()
     assert rig.fw.gin.freq_setpoint == 1.01 and rig.fw.gin.freq_setpoint_valid
+
+
+def test_tick_tags_wrap_without_faults(rig):
+    rig.fw.pit.start(65530)                 # jump close to the 16-bit tag wrap
+    rig.tick(12)
+    assert [r["k"] for r in rig.rows] == list(range(65530, 65542))
+    assert all(r["faults"] == 0 for r in rig.rows)
+    assert sorted(rig.node.outputs) == sorted(k & 0xFFFF for k in range(65530, 65542))
+    rig.node.stale[65545] = -65536          # the same 16-bit tag one wrap ago is NOT detectable by the tag...
+    rig.node.stale[65546] = -1              # ...but one tick old is (a second copy of tick k-1's TPDO1)
+    rig.tick(5)
+    by_k = {r["k"]: r for r in rig.rows}
+    assert by_k[65545]["faults"] == 0       # documented limit: a tag 65536 ticks (21.8 min at 20 ms) old aliases
+    assert by_k[65546]["faults"] == F.INPUT_DUPLICATE and by_k[65546]["fw_events"] & EV_INPUT_INCOMPLETE
