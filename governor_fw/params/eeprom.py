@@ -15,7 +15,9 @@ Image layout (all little-endian)::
     16+21N  4     CRC-32 (zlib.crc32) of bytes 0 .. 16+21N-1
 
 Only saved parameters have a record (a parameter never saved has none, so
-the defaults file still applies to it).  :func:`decode` never returns a
+the defaults file still applies to it).  Records are keyed by name, so an
+image survives a firmware whose table gained or lost parameters (unknown
+names are dropped with a warning); the table version is informational.  :func:`decode` never returns a
 partial image: any size, magic, version or CRC mismatch is an
 :class:`EepromError` and the caller boots on defaults.
 """
