@@ -26,6 +26,7 @@ from hil.scenario import Scenario  # noqa: E402
 PANELS = (
     ("speed", "speed n [pu]", ()),
     ("gate", "gate stroke y [pu]", ("gate_cmd",)),
+    ("blade", "blade stroke [pu]", ("blade_cmd", "blade_cam")),  # Kaplan units only (see timeseries)
     ("power", "active power p [pu]", ("load",)),
     ("head", "head h [pu]", ()),
 )
@@ -44,7 +45,8 @@ def _event_label(e) -> str:
 
 def timeseries(trace: dict[str, np.ndarray], scenario: Scenario, out: Path) -> Path:
     t = trace["t"]
-    panels = [p for p in PANELS if p[0] in trace]
+    panels = [p for p in PANELS if p[0] in trace
+              and (p[0] != "blade" or float(np.nanmax(trace["blade"]) - np.nanmin(trace["blade"])) > 1e-6)]
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(9, 2.0 * len(panels) + 0.6), squeeze=False)
     for ax, (col, label, extra) in zip(axes[:, 0], panels):
         ax.plot(t, trace[col], lw=1.0, label=col)

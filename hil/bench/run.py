@@ -31,13 +31,14 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from hil import netns
 from hil.bench import report as R
-from hil.bench.tracefile import TraceFileError, merge, read_csv, write_csv
+from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_csv, write_csv
 from hil.scenario import Scenario, ScenarioError
 
 STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
@@ -291,6 +292,8 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
     merged, notes = merge(plant, firmware, scenario.period)
     keep = merged["k"] <= scenario.ticks  # the processes run a few ticks past the end until stopped
     merged = {name: col[keep] for name, col in merged.items()}
+    with contextlib.suppress(OSError, ValueError):
+        add_cam_reference(merged, tomllib.loads(scenario.plant.read_text(encoding="utf-8")))
     write_csv(out / "trace.csv", merged)
     if notes:
         info.setdefault("notes", []).extend(notes)

@@ -137,6 +137,30 @@ def merge(plant: dict[str, np.ndarray], firmware: dict[str, np.ndarray], period:
     return merged, notes
 
 
+def add_cam_reference(table: dict[str, np.ndarray], plant_doc: dict) -> bool:
+    """Kaplan units: add `blade_cam` (the plant file's cam b = f(gate, head), bilinear, clamped at
+    the table edges) and `blade_cam_error` = blade - blade_cam. The cam is the plant's own
+    on-cam relation (best efficiency), so the error says how far the firmware's cam and the blade
+    servomotor keep the runner off its best blade angle. Returns True when added."""
+    k = plant_doc.get("kaplan")
+    if not isinstance(k, dict) or not all(n in k for n in ("cam_gate", "cam_head", "cam_blade")):
+        return False
+    if not all(n in table for n in ("gate", "head", "blade")):
+        return False
+    gates = np.asarray(k["cam_gate"], dtype=float)
+    heads = np.asarray(k["cam_head"], dtype=float)
+    blades = np.asarray(k["cam_blade"], dtype=float)  # one row per head
+    g, h = table["gate"], np.clip(table["head"], heads[0], heads[-1])
+    rows = np.array([np.interp(g, gates, blades[j]) for j in range(heads.size)])  # (heads, samples)
+    j = np.clip(np.searchsorted(heads, h, side="right") - 1, 0, heads.size - 2)
+    f = (h - heads[j]) / (heads[j + 1] - heads[j])
+    idx = np.arange(g.size)
+    cam = rows[j, idx] + f * (rows[j + 1, idx] - rows[j, idx])
+    table["blade_cam"] = cam
+    table["blade_cam_error"] = table["blade"] - cam
+    return True
+
+
 def numeric(table: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Only the numeric columns (what metrics and plots use)."""
     return {k: v for k, v in table.items() if v.dtype != object}
