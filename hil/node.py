@@ -396,25 +396,21 @@ class PlantNode:
 
     # -- receive (Notifier thread: the node's CAN receive interrupt) -------
     def on_message(self, msg: can.Message) -> None:
-        if msg.is_error_frame:
-            self.counters.error_frames += 1
-            self._log_rx(msg)
-            return
         fid = msg.arbitration_id
-        if fid in self.own_ids:
-            return   # udp_multicast echoes our own frames back
-        handler = self.rx_dispatch.get(fid)
-        self._log_rx(msg)
-        if handler is None or msg.is_extended_id or msg.is_remote_frame:
-            self.counters.unknown_frames += 1
-            return
-        with self.lock:
+        if fid in self.own_ids and not msg.is_error_frame:
+            return   # udp_multicast echoes our own frames back (logged when sent)
+        with self.lock:   # one writer at a time for the log (the supervisor sends heartbeats)
+            if self.log is not None:
+                self.log.on_message_received(msg)
+            if msg.is_error_frame:
+                self.counters.error_frames += 1
+                return
+            handler = self.rx_dispatch.get(fid)
+            if handler is None or msg.is_extended_id or msg.is_remote_frame:
+                self.counters.unknown_frames += 1
+                return
             if self.fatal is None:
                 handler(msg)
-
-    def _log_rx(self, msg: can.Message) -> None:
-        if self.log is not None:
-            self.log.on_message_received(msg)
 
     def _decode(self, m, msg: can.Message):
         if len(msg.data) != m.length:
@@ -488,10 +484,10 @@ class PlantNode:
         else:
             # The firmware restarted (or jumped): keep the plant, follow the new count.
             c.sync_restart += 1
-            self._finish_tick()
-            self.node_events.append(f"sync_restart:{self.k}->{k}")
+            old = self.k
+            self._advance()                  # one period of plant time passed all the same
+            self.node_events.append(f"sync_restart:{old}->{k}")
             self.k = k
-            self._tick_start()
         self._sample_and_send()
 
     # -- the cycle ---------------------------------------------------------
@@ -823,9 +819,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--initial", default="standstill",
-                   help="initial operating point passed to plant.reset: standstill (default), no_load, full_load, "
-                        "operating_point (linear plants)")
+    p.add_argument("--initial", default=None,
+                   help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
+                        "operating_point (linear plants); default: the scenario's 'initial', else standstill")
     return p
 
 
@@ -848,6 +844,8 @@ def _check_args(args, scenario) -> None:
         raise NodeConfigError(f"--transport-delay: must be within 0..10000 ticks, got {args.transport_delay}")
     if args.seed is None:
         args.seed = scenario.seed if scenario is not None else 0
+    if args.initial is None:
+        args.initial = getattr(scenario, "initial", None) or "standstill"
     if args.seed < 0:
         raise NodeConfigError(f"--seed: must be >= 0, got {args.seed}")
     if scenario is not None:

@@ -26,9 +26,11 @@ EVENTS = [
     {"t": 24.0, "action": "breaker_close"},
     {"t": 27.0, "action": "power_setpoint", "value": 0.3},
 ]
-# The same firmware options in every run; the input timeout and watchdog budget are wall
-# seconds, so they must outlast a one-second pause (defaults: 1 s and 0.5 s).
-FW_ARGS = ("--input-timeout", "1.4", "--watchdog", "3")
+# The same firmware options in every run. The firmware's input window (first frame, then the
+# rest of the burst), its watchdog budget and its plant timeout are wall seconds: they must
+# outlast a one-second pause landing anywhere, e.g. between two TPDOs of one tick
+# (defaults: 1 s, 50 ms, 0.5 s; plant timeout 1.5 s).
+FW_ARGS = ("--input-timeout", "1.4", "--burst-window", "1.4", "--watchdog", "3")
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ No timing assertion here: jitter is a benchmark figure (benchmarks/bench_realtim
 from __future__ import annotations
 
 import os
+import re
 
 import pytest
 
@@ -24,17 +25,22 @@ def test_realtime_closed_loop(tmp_path, period):
     assert run.node_rc == 0, run.node_err
     rows = read_rows(run.plant_trace)
     ticks = int(round(duration / period))
-    # One row per period from tick 0 on, whatever the scheduler did: a missed SYNC is
-    # integrated through (held outputs), never skipped.
-    assert [int(r["k"]) for r in rows] == list(range(len(rows)))
-    assert ticks - 2 <= len(rows) <= ticks
     s = run.stats()
-    assert s["ticks"] == len(rows) - 1
-    assert s["malformed"] == 0 and s["bus_errors"] == 0
-    ok = sum(r["outputs"] == "ok" for r in rows)
-    assert ok >= 0.9 * len(rows), f"only {ok} of {len(rows)} ticks had fresh outputs"
+    # One row per period from tick 0 on, whatever the scheduler did: a SYNC the firmware
+    # skipped (realtime missed cycle) is integrated through with held outputs, never skipped.
+    assert [int(r["k"]) for r in rows] == list(range(s["last_tick"] + 1))
+    assert s["last_tick"] <= ticks - 1 and s["ticks"] == s["last_tick"]
+    assert s["malformed"] == 0 and s["bus_errors"] == 0 and s["outputs_stale"] == 0
+    # Both processes agree on what happened: every tick the firmware ran was answered, and the
+    # ticks it skipped are exactly the SYNCs the node saw missing (and held outputs for).
+    fw_ticks = int(re.search(r"run: (\d+) ticks", run.fw_err).group(1))
+    fw_missed = int(re.search(r"missed (\d+)", run.fw_err).group(1))
+    assert s["sync_received"] == fw_ticks
+    assert s["sync_missed"] == fw_missed
+    assert all(r["outputs"] in ("ok", "missing") for r in rows)
+    assert sum(r["outputs"] == "missing" for r in rows) == s["rpdo1_missing"]
     # The firmware's commands reached the plant: the gate opened and the unit turns.
     assert max(float(r["gate_cmd"]) for r in rows) > 0.05
     assert float(rows[-1]["speed"]) > float(rows[0]["speed"]) + 0.05
     fw = read_rows(run.fw_trace)
-    assert len(fw) >= 0.9 * ticks
+    assert len(fw) == fw_ticks

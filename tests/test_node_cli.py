@@ -330,3 +330,23 @@ def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, 
     assert float(rows[55]["gate_cmd_rx"]) == pytest.approx(0.3, abs=1e-4)
     assert all(float(rows[k]["gate_cmd"]) == 0.0 for k in range(50, 60))
     assert rows[50]["do_emergency_shutdown"] == "1"
+
+
+def test_missed_duplicate_and_restarted_sync(ns, master, tmp_path):
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-timeout", "10")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 10, gate=0.1)
+    assert set(master.sync(12)) == set(TPDO_IDS)        # SYNC 10 and 11 lost: integrated through
+    master.outputs(12, gate=0.1)
+    assert master.sync(12, timeout=0.3) == {}            # duplicate: no second answer
+    run_ticks(master, 13, 15, gate=0.1)
+    assert set(master.sync(3)) == set(TPDO_IDS)          # the firmware restarted: follow it
+    master.outputs(3, gate=0.1)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    assert [int(r["k"]) for r in rows] == list(range(15)) + [3]
+    assert [rows[k]["outputs"] for k in (10, 11)] == ["missing", "missing"]
+    assert "sync_restart:14->3" in rows[15]["node_events"]
+    assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on
+    s = stats(files)
+    assert s["sync_missed"] == 2 and s["sync_duplicate"] == 1 and s["sync_restart"] == 1
