@@ -160,7 +160,7 @@ class InputImage:
         self.n_tpdo += 1
         if self.n_tpdo - self._seen_tpdo == 1:
             self.pic.wake()      # the plant answered: end phase 1 of a lockstep window
-        self.plant_timer.restart()
+            self.plant_timer.restart()
         if tag == self.tag:
             if self.open:
                 b = self.back

@@ -141,7 +141,8 @@ class InterruptController:
     # -- CPU side ------------------------------------------------------------
     def wake(self) -> None:
         """Called by an ISR to end the super-loop's wait_for_interrupt()."""
-        self._wake.set()
+        if not self._wake.is_set():
+            self._wake.set()
 
     def wait_for_interrupt(self, timeout: float | None) -> bool:
         """WFI: sleep until wake() or ``timeout`` wall seconds; True if woken."""
