@@ -255,3 +255,26 @@ def test_eeprom_roundtrip_property(tmp_path_factory, sets):
     s2 = ParamStore.boot(ee)
     assert s2.values == s.values and bytes(s2.saved) == bytes(s.saved)
     assert all(math.isfinite(v) for v in s2.values)
+
+
+def test_every_name_the_firmware_reads_is_in_the_table():
+    """The app reads kernel/HAL parameters by name (with a fallback): a missing name would silently
+    use the fallback, so every name it asks for must exist."""
+    import re
+    from governor_fw.params import find
+    root = os.path.join(ROOT, "governor_fw")
+    names = set()
+    for dirpath, _dirs, files in os.walk(root):
+        for f in files:
+            if f.endswith(".py"):
+                with open(os.path.join(dirpath, f), encoding="utf-8") as fh:
+                    text = fh.read()
+                names |= set(re.findall(r'(?:_pget\(store, |store\.get\()"([A-Z][A-Z0-9_]+)"', text))
+                for chan in ("GATE", "BLADE", "POWER", "HEAD"):
+                    if 'f"AI_{chan.upper()}_4MA"' in text:
+                        names |= {f"AI_{chan}_4MA", f"AI_{chan}_20MA"}
+                for chan in ("GATE", "BLADE"):
+                    if 'f"AO_{chan.upper()}_4MA"' in text:
+                        names |= {f"AO_{chan}_4MA", f"AO_{chan}_20MA"}
+    assert {"IN_MISS_MAX", "IN_WINDOW_MS", "PEER_HB_MS", "FCAP_CLK_HZ"} <= names
+    assert sorted(n for n in names if find(n) is None) == []

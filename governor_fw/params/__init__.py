@@ -2,7 +2,7 @@
 
     from governor_fw.params import ParamStore, PARAMS
     store = ParamStore.boot("var/eeprom.bin", "configs/params/default.parm")
-    store.get("PID_GC_KP"); store.set("PID_GC_KP", 2.0) -> (ok, reason)
+    store.get("GC_BT"); store.set("GC_BT", 0.6) -> (ok, reason)
     store.service(now)      # super-loop background work: debounced atomic save
 """
 

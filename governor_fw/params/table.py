@@ -312,6 +312,8 @@ def _build() -> tuple[ParamDef, ...]:
            "the signal is lost", "signal_loss_time", group=gt),
         _f("IN_WINDOW_MS", 10.0, 0.1, 1000.0, "ms", "Input window: wall time the control task waits for "
            "the input frames of tick k after SYNC (realtime mode)", "input_window_ms", target="kernel", group=gt),
+        _i("IN_MISS_MAX", 3, 1, 1000, "ticks", "Consecutive incomplete input sets before the input fault "
+           "(signals of the missing frames passed invalid)", "input_miss_max", target="kernel", group=gt),
         _f("PEER_HB_MS", 1500.0, 50.0, 60000.0, "ms", "I/O node heartbeat timeout", "peer_heartbeat_ms",
            target="kernel", group=gt),
         # telemetry (MAVLink link) and the store
