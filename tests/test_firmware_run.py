@@ -108,9 +108,9 @@ def test_sigterm_ends_the_run_cleanly(tmp_path):
     def killer():
         for _ in range(3000):
             if len(node.syncs) >= 25:
-                os.kill(os.getpid(), signal.SIGTERM)
-                return
+                break
             threading.Event().wait(0.005)
+        os.kill(os.getpid(), signal.SIGTERM)    # in any case: the run has no tick limit
 
     t = threading.Thread(target=killer)
     t.start()
