@@ -813,7 +813,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall s without SYNC before the node exits with status 3 (default 10 in lockstep, 0 = never in realtime)")
     p.add_argument("--free-run-speedup", type=float, default=1.0, help="pace of the plant clock while the firmware is gone (0 = as fast as possible)")
     p.add_argument("--transport-delay", type=int, default=0, help="output transport delay, ticks")
-    p.add_argument("--seed", type=int, default=None, help="fault-injection RNG seed (default: scenario's, else 0)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="run seed: fault-injection RNG and, when given, also the transducer noise "
+                        "(default: fault RNG from the scenario's seed, noise from the plant file's [io] seed)")
     p.add_argument("--pulse", type=float, default=0.2, help="length of the LCU start/stop DI pulses, s")
     p.add_argument("--sync-window", type=float, default=SYNC_WINDOW,
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
@@ -842,6 +844,7 @@ def _check_args(args, scenario) -> None:
         raise NodeConfigError(f"--exit-after: must be >= 0, got {args.exit_after}")
     if not 0 <= args.transport_delay <= 10_000:
         raise NodeConfigError(f"--transport-delay: must be within 0..10000 ticks, got {args.transport_delay}")
+    args.noise_seed = args.seed   # None: keep the plant file's [io] seed
     if args.seed is None:
         args.seed = scenario.seed if scenario is not None else 0
     if args.initial is None:
@@ -904,7 +907,12 @@ def main(argv: list[str] | None = None) -> int:
         from hil.plant import load_plant
         plant = load_plant(Path(args.plant))
         plant_cfg = plant.config
+        if args.noise_seed is not None:
+            plant.transducers.seed = args.noise_seed   # used by every reset()
         plant.reset(args.initial)   # refuse a bad operating point before the bus opens
+        if scenario is not None and Path(args.plant).resolve() != scenario.plant:
+            print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
+                  file=sys.stderr)
         db = _load_dbc(Path(args.dbc) if args.dbc else _default_dbc())
         bus_kw = netns.bus_kwargs(args.bus)
     except (ScenarioError, ValueError) as exc:

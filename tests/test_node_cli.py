@@ -350,3 +350,19 @@ def test_missed_duplicate_and_restarted_sync(ns, master, tmp_path):
     assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on
     s = stats(files)
     assert s["sync_missed"] == 2 and s["sync_duplicate"] == 1 and s["sync_restart"] == 1
+
+
+def test_seed_option_changes_the_transducer_noise(ns, master, tmp_path):
+    def gate_counts(sub, *extra):
+        (tmp_path / sub).mkdir()
+        proc, files = start_node(ns, tmp_path / sub, FRANCIS, "--initial", "no_load", *extra)
+        wait_ready(master, proc)
+        seen = run_ticks(master, 0, 20, gate=0.08)
+        assert stop(proc) == 0
+        return [seen[k][TP1]["GateStroke"] for k in range(20)]
+
+    default = gate_counts("a")
+    seeded = gate_counts("b", "--seed", "5")
+    assert default != seeded                       # another noise realisation
+    # both are the same true gate plus the plant file's noise (std 0.0005 pu)
+    assert all(abs(a - b) < 16 * 2 * GATE_TOL for a, b in zip(default, seeded))

@@ -137,8 +137,12 @@ def wait_ready(master: Master, proc: subprocess.Popen, timeout: float = 20.0) ->
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         assert proc.poll() is None, "node exited during start-up"
-        msg = master.bus.recv(0.2)
-        if msg is not None and msg.arbitration_id == IO_HB.frame_id:
+        try:
+            msg = master.bus.recv(0.2)
+        except can.CanOperationError:
+            continue
+        # boot-up or pre-operational (a 'stopped' one is a previous node saying goodbye)
+        if msg is not None and msg.arbitration_id == IO_HB.frame_id and msg.data[0] in (0, 127):
             return
     raise AssertionError("no heartbeat from the node")
 
