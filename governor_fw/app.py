@@ -465,7 +465,7 @@ class Firmware:
         # D/A and DO; packed in a critical section so the watchdog ISR cannot tear them
         with self.pic.critical_section():
             if self.dout.esd_latched:
-                gate_count = self.ao_gate.write(self.ao_gate.lo_pu)
+                gate_count = self.ao_gate.write(0.0)
             else:
                 gate_count = self.ao_gate.write(out.gate_cmd)
             blade_count = self.ao_blade.write(out.blade_cmd)
@@ -554,7 +554,7 @@ class Firmware:
         self._wd_event = True
         do_bits = self.dout.trip()
         k = self.clock.tick
-        gate_count = self.ao_gate.write(self.ao_gate.lo_pu)
+        gate_count = self.ao_gate.write(0.0)
         codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, self.ao_blade.count)
         codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, self.gout.mode, self.faults | self.latched)
         self.can.transmit(self.tx_rpdo1)
@@ -638,6 +638,13 @@ def _pget(store, name: str, default):
         return default
 
 
+def _check_span(prefix: str, lo, hi, args) -> None:
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi != lo):
+        src = args.eeprom or args.params or "table defaults"
+        raise ValueError(f"{prefix}_4MA / {prefix}_20MA ({src}): the 4 mA and 20 mA values must be finite "
+                         f"and differ, got {lo!r} and {hi!r}")
+
+
 def build_settings(args, store) -> FirmwareSettings:
     s = FirmwareSettings(period=args.period, mode=MODE_NAMES[args.mode], speedup=args.speedup)
     if args.ticks is not None:
@@ -657,10 +664,12 @@ def build_settings(args, store) -> FirmwareSettings:
         lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
         hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])
         s.ai_spans[chan] = (float(lo), float(hi))
+        _check_span(f"AI_{chan.upper()}", lo, hi, args)
     for chan in ("gate", "blade"):
         lo = _pget(store, f"AO_{chan.upper()}_4MA", s.ao_spans[chan][0])
         hi = _pget(store, f"AO_{chan.upper()}_20MA", s.ao_spans[chan][1])
         s.ao_spans[chan] = (float(lo), float(hi))
+        _check_span(f"AO_{chan.upper()}", lo, hi, args)
     s.fcap_clock_hz = float(_pget(store, "FCAP_CLK_HZ", 10e6))
     s.rated_hz = float(_pget(store, "FREQ_RATED", 50.0))
     return s.check()

@@ -217,3 +217,11 @@ def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
     rows = _rows(trace)
     assert len(rows) == 5 and all(int(r["faults"]) == F.PARAMS_FAULT for r in rows)
     assert all(st[2] == F.PARAMS_FAULT for st in node.status.values())     # on the bus too (RPDO2 FaultMask)
+
+
+def test_degenerate_converter_span_names_the_parameters(tmp_path, capsys):
+    bad = tmp_path / "span.parm"
+    bad.write_text("AI_HEAD_4MA 1.0\nAI_HEAD_20MA 1.0\n")
+    assert cli_main(["run", "--bus", "virtual:cli-span", "--params", str(bad), "--ticks", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "AI_HEAD" in err and "span.parm" in err      # refused by the parameter store or by the firmware

@@ -378,3 +378,15 @@ def test_udp_multicast_refused_outside_a_private_namespace():
         pytest.skip("this process already runs in a loopback-only namespace")
     with pytest.raises(BusOpenError, match="private network namespace"):
         open_bus("udp_multicast")
+
+
+def test_reverse_acting_spans():
+    ai = AnalogInput("gate", 1.0, 0.0)            # 4 mA = fully open, 20 mA = closed
+    ai.update(ma_to_count(4.0))
+    assert ai.value == pytest.approx(1.0, abs=1e-4)
+    ai.update(ma_to_count(16.0))
+    assert ai.value == pytest.approx(0.25, abs=1e-4)
+    ao = AnalogOutput("gate", 1.0, 0.0)
+    assert count_to_ma(ao.write(0.0)) == pytest.approx(20.0, abs=1e-3)
+    assert count_to_ma(ao.write(1.0)) == pytest.approx(4.0, abs=1e-3)
+    assert ao.write(-0.5) == ao.write(0.0) and ao.write(7.0) == ao.write(1.0)

@@ -45,12 +45,16 @@ def count_to_ma(count: int) -> float:
 
 
 def _check_span(name: str, lo: float, hi: float) -> None:
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi > lo):
-        raise ValueError(f"{name}: span must be finite with high > low, got {lo!r}..{hi!r}")
+    if not (math.isfinite(lo) and math.isfinite(hi) and hi != lo):
+        raise ValueError(f"{name}: span must be finite with the 4 mA and 20 mA values different, "
+                         f"got {lo!r}..{hi!r}")
 
 
 class AnalogInput:
-    """One 4-20 mA A/D channel. ``update(count)`` returns its status code."""
+    """One 4-20 mA A/D channel. ``update(count)`` returns its status code.
+
+    ``lo_pu`` is the value at 4 mA, ``hi_pu`` at 20 mA (hi < lo for a
+    reverse-acting transducer)."""
 
     __slots__ = ("name", "lo_pu", "hi_pu", "value", "valid", "status", "count",
                  "_open_max", "_warn_lo", "_c4", "_c20", "_warn_hi", "_short_min", "_pu_per_count")
@@ -97,9 +101,12 @@ class AnalogInput:
 
 
 class AnalogOutput:
-    """One 4-20 mA D/A channel: stroke command (pu) -> count, saturated."""
+    """One 4-20 mA D/A channel: stroke command (pu) -> count, saturated.
 
-    __slots__ = ("name", "lo_pu", "hi_pu", "count", "_c4", "_counts_per_pu")
+    ``lo_pu`` is the value at 4 mA, ``hi_pu`` at 20 mA (a reverse-acting
+    servo valve has hi < lo)."""
+
+    __slots__ = ("name", "lo_pu", "hi_pu", "count", "_c4", "_counts_per_pu", "_min", "_max")
 
     def __init__(self, name: str, lo_pu: float = 0.0, hi_pu: float = 1.0) -> None:
         _check_span(name, lo_pu, hi_pu)
@@ -108,16 +115,18 @@ class AnalogOutput:
         self.hi_pu = float(hi_pu)
         self._c4 = 4.0 * COUNTS_PER_MA
         self._counts_per_pu = 16.0 * COUNTS_PER_MA / (self.hi_pu - self.lo_pu)
-        self.count = int(self._c4 + 0.5)    # 4 mA = low end: servomotor closed
+        self._min = min(self.lo_pu, self.hi_pu)
+        self._max = max(self.lo_pu, self.hi_pu)
+        self.count = int(self._c4 + 0.5)    # 4 mA
 
     def write(self, value_pu: float) -> int:
         """Set the output; a non-finite command holds the last count."""
         if value_pu != value_pu or value_pu in (math.inf, -math.inf):
             return self.count
-        if value_pu < self.lo_pu:
-            value_pu = self.lo_pu
-        elif value_pu > self.hi_pu:
-            value_pu = self.hi_pu
+        if value_pu < self._min:
+            value_pu = self._min
+        elif value_pu > self._max:
+            value_pu = self._max
         c = int(self._c4 + (value_pu - self.lo_pu) * self._counts_per_pu + 0.5)
         self.count = 0 if c < 0 else ADC_FULL_SCALE if c > ADC_FULL_SCALE else c
         return self.count
