@@ -264,6 +264,22 @@ def test_sigterm_flushes_trace_and_a_log_that_cantools_decodes(ns, master, tmp_p
                              input=candump.read_text(), capture_output=True, text=True, check=True).stdout
     assert decoded.count("IO_TPDO1_Analog(") == 40 and "GateStroke:" in decoded
     assert decoded.count("SYNC(") == 40
+    # python -m can.player replays the recording onto a bus (here: the namespace's).
+    while master.bus.recv(0.05) is not None:
+        pass
+    player = ns.popen([sys.executable, "-m", "can.player", "-i", "udp_multicast", "-c", netns.DEFAULT_GROUP,
+                       "--bus-kwargs", "hop_limit=0", "fd=False", "--ignore-timestamps", "-g", "0.001",
+                       str(files["log"])], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    replayed = []
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:          # read while it plays: the socket buffer is small
+        m = master.bus.recv(0.5)
+        if m is not None:
+            replayed.append(m.arbitration_id)
+        elif player.poll() is not None:
+            break
+    assert player.wait(10) == 0, player.stderr.read()
+    assert replayed.count(SYNC.frame_id) == 40 and replayed.count(TP1) == 40
 
 
 def test_asc_log(ns, master, tmp_path):
