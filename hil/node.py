@@ -493,7 +493,7 @@ class PlantNode:
     # -- the cycle ---------------------------------------------------------
     def _begin(self, k: int) -> None:
         self.k = k
-        self.t = float(getattr(self.state, "t", 0.0))
+        self.t_ticks = k   # plant time in periods: its clock starts at the first SYNC it hears
         self._tick_start()
 
     def _advance(self) -> None:
@@ -506,7 +506,7 @@ class PlantNode:
         except ArithmeticError as exc:   # PlantDomainError: the model cannot go on
             self.fatal = f"tick {self.k}: {exc}"
             raise
-        self.t += self.period
+        self.t_ticks += 1
         self.k += 1
         self.counters.ticks += 1
         if self.grid_ramp > 0.0 and self.grid_freq != self.grid_target:
@@ -649,7 +649,7 @@ class PlantNode:
             do = self.do
             k = self.k
             self.trace.writerow((
-                k, round(self.t, 9), s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
+                k, self.t_ticks * self.period, s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
                 int(bool(s.breaker)), s.grid_freq,
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["GateCmd"]),
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["BladeCmd"]),
