@@ -27,6 +27,10 @@ API
                                  ``can.Bus``) stay in the namespace for life.
 ``ns.pids() -> list[int]``       processes currently inside the namespace
 ``ns.close()``                   idempotent clean-up (what ``__exit__`` does)
+``ns.open()``                    create without a ``with`` (then ``close()`` yourself; an
+                                 ``atexit`` hook closes what is left open)
+``remove_stale()``               delete ``gov-<pid>-...`` namespaces whose creating
+                                 process is dead (a SIGKILLed run cannot clean up)
 
 Relaying a UDP link (e.g. MAVLink) from inside the namespace to the host
 loopback: a process started with ``ns.popen`` only sees the namespace's own
