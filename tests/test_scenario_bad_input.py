@@ -42,6 +42,8 @@ CASES = {
     "missing_field": (HEAD + '\n[[event]]\nt = 1.0\naction = "load"\n' + OK_CRIT, 6, "missing the field 'value'"),
     "out_of_order": (HEAD + '\n[[event]]\nt = 5.0\naction = "start"\n\n[[event]]\nt = 2.0\naction = "stop"\n' + OK_CRIT,
                      11, "before the previous event"),
+    "unknown_command": (HEAD + '\n[[event]]\nt = 1.0\naction = "command"\nname = "launch"\n' + OK_CRIT, 6,
+                        "the bench sends only user_1"),
     "unknown_metric": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "vibes"\nmax = 1\n', 6, "unknown or missing metric 'vibes'"),
     "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
     "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,

@@ -46,6 +46,11 @@ def param_values(scenario: Scenario) -> dict[str, float]:
 def load_checked(path: str | Path) -> tuple[Scenario, list[C.Criterion]]:
     """Scenario + validated criteria; ScenarioError (file:line) on any problem."""
     scenario = load_scenario(path)
+    from hil.bench.link import COMMANDS  # firmware-side commands the ground link can send
+    for e in scenario.firmware_events():
+        if e.action == "command" and e.fields["name"] not in COMMANDS:
+            raise ScenarioError(f"{scenario.path}:{e.line}: command {e.fields['name']!r}: the bench sends only "
+                                f"{', '.join(COMMANDS)} (MAV_CMD_USER_1..5, docs/MAVLINK.md)")
     crits = C.parse_criteria(scenario, param_values(scenario))
     if not crits:
         raise ScenarioError(f"{scenario.path}: the scenario has no [[criterion]]: nothing to judge")

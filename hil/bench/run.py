@@ -54,7 +54,7 @@ def python_module(module: str) -> list[str]:
 
 
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str) -> list[str]:
-    return [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus,
+    return [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
             "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
             "--initial", scenario.initial]
 

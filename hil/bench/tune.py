@@ -343,13 +343,16 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_parm(table, args.out)
     args.out.with_suffix(".json").write_text(json.dumps(table, indent=1, default=float) + "\n", encoding="utf-8")
-    print(f"{'head':>5s} {'power':>5s} {'gate':>6s} {'Kp':>7s} {'T_I':>7s} {'T_D':>6s} {'zeta':>6s} {'ITAE':>9s} | Kundur Kp T_I")
+    speed = args.criterion == "speed"
+    print(f"{'head':>5s} {'power':>5s} {'gate':>6s} {'Kp':>7s} {'T_I':>7s} {'T_D':>6s} {'zeta':>6s} {'ITAE':>9s}"
+          + (" | Kundur Kp T_I" if speed else ""))
     for row in table["points"]:
         for pt in row:
             g = "-" if pt["gate"] is None else f"{pt['gate']:.3f}"
             k = pt["kundur"]
             print(f"{pt['head']:5.2f} {pt['power']:5.2f} {g:>6s} {pt['kp']:7.3f} {pt['ti']:7.2f} {pt['td']:6.2f} "
-                  f"{pt['zeta']:6.3f} {pt['itae']:9.4g} | {k['kp']:.3f} {k['ti']:.2f}" + (f"  ({pt['note']})" if pt["note"] else ""))
+                  f"{pt['zeta']:6.3f} {pt['itae']:9.4g}" + (f" | {k['kp']:.3f} {k['ti']:.2f}" if speed else "")
+                  + (f"  ({pt['note']})" if pt["note"] else ""))
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}")
     return 0
 
