@@ -48,9 +48,7 @@ class Inc(C.Structure):
 
 
 class Pse(C.Structure):
-    _fields_ = [(n, _D) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
-                                  "follow_band", "e_prev", "de_prev", "integral", "command")] + \
-               [("fault", _INT), ("fresh", _INT)]
+    _fields_ = [("y0", Pos), ("follow_band", _D)]
 
 
 class PosQ(C.Structure):
@@ -68,10 +66,7 @@ class IncQ(C.Structure):
 
 
 class PseQ(C.Structure):
-    _fields_ = [("kp", Coef), ("ki", Coef), ("kd", Coef), ("period", _D)] + \
-               [(n, _I32) for n in ("out_min", "out_max", "dmax", "follow_band", "e_prev",
-                                    "de_prev", "integral", "command")] + \
-               [("fault", _INT), ("fresh", _INT)]
+    _fields_ = [("y0", PosQ), ("follow_band", _I32)]
 
 
 # form, arith -> (C prefix, record type, signal ctype)
@@ -129,12 +124,12 @@ def test_record_layout_matches_ctypes_mirror(lib):
 
 
 def _c_state(form: str, arith: str, s) -> list:
+    if form == "pseudo":
+        s = s.y0                    # the command is the positional law's output
     f = 1 if s.fault else 0
-    if form == "positional":
-        return [g.enc(arith, s.output), g.enc(arith, s.integral), f]
     if form == "incremental":
         return [g.enc(arith, s.accumulator), f]
-    return [g.enc(arith, s.command), g.enc(arith, s.integral), f]
+    return [g.enc(arith, s.output), g.enc(arith, s.integral), f]
 
 
 def run_c(lib, form: str, arith: str, case: dict) -> list:

@@ -79,6 +79,19 @@ static double clamp_d(double y, double lo, double hi)
     return y;
 }
 
+/* Slew window of a command: at most dmax per step from ref, inside the limits. */
+static double window_hi(double ref, double dmax, double out_max)
+{
+    double hi = ref + dmax;
+    return hi > out_max ? out_max : hi;
+}
+
+static double window_lo(double ref, double dmax, double out_min)
+{
+    double lo = ref - dmax;
+    return lo < out_min ? out_min : lo;
+}
+
 /* ------------------------------------------------------------------ */
 /* Positional, double                                                  */
 /* ------------------------------------------------------------------ */
@@ -134,14 +147,17 @@ void gpid_pos_track(gpid_pos_t *s, double y)
     s->fresh = 1;
 }
 
-double gpid_pos_step(gpid_pos_t *s, double e)
+
+/*
+ * Y0(k) of the positional law for a finite e, with limits and anti-windup;
+ * Y0(k-1) is s->output.  Also the pseudo-incremental command (its record
+ * holds a gpid_pos_t), which adds the follow-band stop:
+ * stop = 0 integrate freely, +1 the integral may not rise, -1 not fall.
+ */
+static double pos_law(gpid_pos_t *s, double e, int stop)
 {
     double kp, yp, e1, integ, de, p, d, ic, u, hi, lo, lim, m;
 
-    if (!isfinite(e)) {
-        s->fault = 1;
-        return s->output;               /* hold */
-    }
     kp = s->kp;
     yp = s->output;
     if (s->fault || s->fresh) {         /* bumpless resume from the held command */
@@ -157,11 +173,14 @@ double gpid_pos_step(gpid_pos_t *s, double e)
     p = kp * e;
     d = s->kd * de;
     ic = integ + s->ki * (e + e1);
+    if (stop > 0) {
+        if (ic > integ) ic = integ;
+    } else if (stop < 0) {
+        if (ic < integ) ic = integ;
+    }
     u = p + ic + d;
-    hi = yp + s->dmax;
-    if (hi > s->out_max) hi = s->out_max;
-    lo = yp - s->dmax;
-    if (lo < s->out_min) lo = s->out_min;
+    hi = window_hi(yp, s->dmax, s->out_max);
+    lo = window_lo(yp, s->dmax, s->out_min);
     if (u > hi) {
         /* the integral may rise only up to the limit, never below its old value */
         lim = hi - p - d;
@@ -179,6 +198,15 @@ double gpid_pos_step(gpid_pos_t *s, double e)
     s->de_prev = de;
     s->output = u;
     return u;
+}
+
+double gpid_pos_step(gpid_pos_t *s, double e)
+{
+    if (!isfinite(e)) {
+        s->fault = 1;
+        return s->output;               /* hold */
+    }
+    return pos_law(s, e, 0);
 }
 
 /* ------------------------------------------------------------------ */
@@ -248,10 +276,8 @@ double gpid_inc_step(gpid_inc_t *s, double e)
     de = e - e1;
     dy = s->kp * de + s->ki * (e + e1) + s->kd * (de - de1);
     acc = s->accumulator;
-    hi = acc + s->dmax;
-    if (hi > s->out_max) hi = s->out_max;
-    lo = acc - s->dmax;
-    if (lo < s->out_min) lo = s->out_min;
+    hi = window_hi(acc, s->dmax, s->out_max);
+    lo = window_lo(acc, s->dmax, s->out_min);
     target = acc + dy;
     if (target > hi) {                  /* trim the increment at the limit */
         dy = hi - acc;
@@ -267,7 +293,7 @@ double gpid_inc_step(gpid_inc_t *s, double e)
 }
 
 /* ------------------------------------------------------------------ */
-/* Pseudo-incremental, double                                          */
+/* Pseudo-incremental, double: the positional law on the command       */
 /* ------------------------------------------------------------------ */
 
 int gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
@@ -275,107 +301,38 @@ int gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
 {
     int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
     if (rc != GPID_OK) return rc;
-    if (!(follow_band > 0.0)) return GPID_E_BAND;
-    s->kp = kp;
-    coefficients(kp, ti, td, period, &s->ki, &s->kd);
-    s->period = period;
-    s->out_min = out_min;
-    s->out_max = out_max;
-    s->dmax = rate_max * period;
+    if (!(follow_band > 0.0)) return GPID_E_BAND;       /* also NaN */
     s->follow_band = follow_band;
-    gpid_pse_reset(s);
-    return GPID_OK;
+    return gpid_pos_init(&s->y0, kp, ti, td, period, out_min, out_max, rate_max);
 }
 
-void gpid_pse_reset(gpid_pse_t *s)
-{
-    s->e_prev = 0.0;
-    s->de_prev = 0.0;
-    s->integral = 0.0;
-    s->command = clamp_initial(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
-}
+void gpid_pse_reset(gpid_pse_t *s) { gpid_pos_reset(&s->y0); }
 
 int gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td)
 {
-    double ki, kd, e1, de1;
-    int rc = check_gains(kp, ti, td);
-    if (rc != GPID_OK) return rc;
-    coefficients(kp, ti, td, s->period, &ki, &kd);
-    e1 = s->e_prev;
-    de1 = s->de_prev;
-    s->integral = s->integral + (s->kp * e1 + s->kd * de1) - (kp * e1 + kd * de1);
-    s->kp = kp;
-    s->ki = ki;
-    s->kd = kd;
-    return GPID_OK;
+    return gpid_pos_set_gains(&s->y0, kp, ti, td);
 }
 
-void gpid_pse_track(gpid_pse_t *s, double y)
-{
-    if (!isfinite(y)) {
-        s->fault = 1;
-        return;
-    }
-    s->command = clamp_d(y, s->out_min, s->out_max);
-    s->fresh = 1;
-}
+void gpid_pse_track(gpid_pse_t *s, double y) { gpid_pos_track(&s->y0, y); }
 
 double gpid_pse_step(gpid_pse_t *s, double e, double y)
 {
-    double yp, kp, e1, integ, de, p, d, ic, lag, u, hi, lo, lim, m;
+    double yp, lag;
+    int stop = 0;
 
-    yp = s->command;
+    yp = s->y0.output;
     if (!isfinite(y)) {
-        s->fault = 1;
+        s->y0.fault = 1;
         return 0.0;                     /* valve at null: the stroke holds */
     }
     if (!isfinite(e)) {
-        s->fault = 1;
+        s->y0.fault = 1;
         return yp - y;                  /* servo keeps following the held command */
     }
-    kp = s->kp;
-    if (s->fault || s->fresh) {
-        e1 = e;
-        integ = yp - kp * e;
-        s->fault = 0;
-        s->fresh = 0;
-    } else {
-        e1 = s->e_prev;
-        integ = s->integral;
-    }
-    de = e - e1;
-    p = kp * e;
-    d = s->kd * de;
-    ic = integ + s->ki * (e + e1);
     lag = yp - y;
-    if (lag > s->follow_band) {         /* stroke cannot follow: no integration that way */
-        if (ic > integ) ic = integ;
-    } else if (lag < -s->follow_band) {
-        if (ic < integ) ic = integ;
-    }
-    u = p + ic + d;
-    hi = yp + s->dmax;
-    if (hi > s->out_max) hi = s->out_max;
-    lo = yp - s->dmax;
-    if (lo < s->out_min) lo = s->out_min;
-    if (u > hi) {
-        lim = hi - p - d;
-        m = lim > integ ? lim : integ;
-        if (m < ic) ic = m;
-        u = hi;
-    } else if (u < lo) {
-        lim = lo - p - d;
-        m = lim < integ ? lim : integ;
-        if (m > ic) ic = m;
-        u = lo;
-    }
-    s->integral = ic;
-    s->e_prev = e;
-    s->de_prev = de;
-    s->command = u;
-    return u - y;
+    if (lag > s->follow_band) stop = 1;         /* stroke cannot follow: no integration that way */
+    else if (lag < -s->follow_band) stop = -1;
+    return pos_law(&s->y0, e, stop) - y;
 }
 
 /* ------------------------------------------------------------------ */
@@ -490,6 +447,18 @@ static int32_t clamp_q(int32_t y, int32_t lo, int32_t hi)
     return y;
 }
 
+static int32_t window_hi_q(int32_t ref, int32_t dmax, int32_t out_max)
+{
+    int32_t hi = gpid_sat32((int64_t)ref + dmax);
+    return hi > out_max ? out_max : hi;
+}
+
+static int32_t window_lo_q(int32_t ref, int32_t dmax, int32_t out_min)
+{
+    int32_t lo = gpid_sat32((int64_t)ref - dmax);
+    return lo < out_min ? out_min : lo;
+}
+
 /* ------------------------------------------------------------------ */
 /* Positional, fixed                                                   */
 /* ------------------------------------------------------------------ */
@@ -548,15 +517,13 @@ void gpid_pos_q_track(gpid_pos_q_t *s, int32_t y)
     s->fresh = 1;
 }
 
-int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
+
+/* pos_law in Q2.29 (Y0(k-1) = s->output; stop as in pos_law). */
+static int32_t pos_law_q(gpid_pos_q_t *s, int32_t e, int stop)
 {
     int32_t yp, e1, integ, de, p, d, ic, hi, lo, lim, m, u;
     int64_t u64;
 
-    if (e == GPID_Q_INVALID) {
-        s->fault = 1;
-        return s->output;
-    }
     yp = s->output;
     if (s->fault || s->fresh) {
         e1 = e;
@@ -571,11 +538,14 @@ int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
     p = gpid_mulq(s->kp, e);
     d = gpid_mulq(s->kd, de);
     ic = gpid_sat32((int64_t)integ + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1)));
+    if (stop > 0) {
+        if (ic > integ) ic = integ;
+    } else if (stop < 0) {
+        if (ic < integ) ic = integ;
+    }
     u64 = (int64_t)p + ic + d;
-    hi = gpid_sat32((int64_t)yp + s->dmax);
-    if (hi > s->out_max) hi = s->out_max;
-    lo = gpid_sat32((int64_t)yp - s->dmax);
-    if (lo < s->out_min) lo = s->out_min;
+    hi = window_hi_q(yp, s->dmax, s->out_max);
+    lo = window_lo_q(yp, s->dmax, s->out_min);
     if (u64 > hi) {
         lim = gpid_sat32((int64_t)hi - p - d);
         m = lim > integ ? lim : integ;
@@ -594,6 +564,15 @@ int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
     s->de_prev = de;
     s->output = u;
     return u;
+}
+
+int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
+{
+    if (e == GPID_Q_INVALID) {
+        s->fault = 1;
+        return s->output;
+    }
+    return pos_law_q(s, e, 0);
 }
 
 /* ------------------------------------------------------------------ */
@@ -673,10 +652,8 @@ int32_t gpid_inc_q_step(gpid_inc_q_t *s, int32_t e)
          + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1))
          + gpid_mulq(s->kd, gpid_sat32((int64_t)de - de1));
     acc = s->accumulator;
-    hi = gpid_sat32((int64_t)acc + s->dmax);
-    if (hi > s->out_max) hi = s->out_max;
-    lo = gpid_sat32((int64_t)acc - s->dmax);
-    if (lo < s->out_min) lo = s->out_min;
+    hi = window_hi_q(acc, s->dmax, s->out_max);
+    lo = window_lo_q(acc, s->dmax, s->out_min);
     target = (int64_t)acc + dy64;
     if (target > hi) {
         nacc = hi;
@@ -692,7 +669,7 @@ int32_t gpid_inc_q_step(gpid_inc_q_t *s, int32_t e)
 }
 
 /* ------------------------------------------------------------------ */
-/* Pseudo-incremental, fixed                                           */
+/* Pseudo-incremental, fixed: the positional law on the command        */
 /* ------------------------------------------------------------------ */
 
 int gpid_pse_q_init(gpid_pse_q_t *s, double kp, double ti, double td, double period,
@@ -710,109 +687,37 @@ int gpid_pse_q_init(gpid_pse_q_t *s, double kp, double ti, double td, double per
         qband = gpid_to_q(follow_band);
         if (qband < 1) return GPID_E_RANGE;
     }
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
-    s->period = period;
-    s->out_min = qmin;
-    s->out_max = qmax;
-    s->dmax = qdmax;
     s->follow_band = qband;
-    gpid_pse_q_reset(s);
-    return GPID_OK;
+    return gpid_pos_q_init(&s->y0, kp, ti, td, period, out_min, out_max, rate_max);
 }
 
-void gpid_pse_q_reset(gpid_pse_q_t *s)
-{
-    s->e_prev = 0;
-    s->de_prev = 0;
-    s->integral = 0;
-    s->command = clamp_initial_q(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
-}
+void gpid_pse_q_reset(gpid_pse_q_t *s) { gpid_pos_q_reset(&s->y0); }
 
 int gpid_pse_q_set_gains(gpid_pse_q_t *s, double kp, double ti, double td)
 {
-    gpid_coef_q_t qp, qi, qd;
-    int rc = check_gains(kp, ti, td);
-    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
-    if (rc != GPID_OK) return rc;
-    s->integral = gpid_sat32((int64_t)s->integral
-                             + gpid_mulq(s->kp, s->e_prev) + gpid_mulq(s->kd, s->de_prev)
-                             - gpid_mulq(qp, s->e_prev) - gpid_mulq(qd, s->de_prev));
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
-    return GPID_OK;
+    return gpid_pos_q_set_gains(&s->y0, kp, ti, td);
 }
 
-void gpid_pse_q_track(gpid_pse_q_t *s, int32_t y)
-{
-    if (y == GPID_Q_INVALID) {
-        s->fault = 1;
-        return;
-    }
-    s->command = clamp_q(y, s->out_min, s->out_max);
-    s->fresh = 1;
-}
+void gpid_pse_q_track(gpid_pse_q_t *s, int32_t y) { gpid_pos_q_track(&s->y0, y); }
 
 int32_t gpid_pse_q_step(gpid_pse_q_t *s, int32_t e, int32_t y)
 {
-    int32_t yp, e1, integ, de, p, d, ic, lag, hi, lo, lim, m, u;
-    int64_t u64;
+    int32_t yp, lag;
+    int stop = 0;
 
-    yp = s->command;
+    yp = s->y0.output;
     if (y == GPID_Q_INVALID) {
-        s->fault = 1;
+        s->y0.fault = 1;
         return 0;
     }
     if (e == GPID_Q_INVALID) {
-        s->fault = 1;
+        s->y0.fault = 1;
         return gpid_sat32((int64_t)yp - y);
     }
-    if (s->fault || s->fresh) {
-        e1 = e;
-        integ = gpid_sat32((int64_t)yp - gpid_mulq(s->kp, e));
-        s->fault = 0;
-        s->fresh = 0;
-    } else {
-        e1 = s->e_prev;
-        integ = s->integral;
-    }
-    de = gpid_sat32((int64_t)e - e1);
-    p = gpid_mulq(s->kp, e);
-    d = gpid_mulq(s->kd, de);
-    ic = gpid_sat32((int64_t)integ + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1)));
     lag = gpid_sat32((int64_t)yp - y);
-    if (lag > s->follow_band) {
-        if (ic > integ) ic = integ;
-    } else if (lag < -s->follow_band) {
-        if (ic < integ) ic = integ;
-    }
-    u64 = (int64_t)p + ic + d;
-    hi = gpid_sat32((int64_t)yp + s->dmax);
-    if (hi > s->out_max) hi = s->out_max;
-    lo = gpid_sat32((int64_t)yp - s->dmax);
-    if (lo < s->out_min) lo = s->out_min;
-    if (u64 > hi) {
-        lim = gpid_sat32((int64_t)hi - p - d);
-        m = lim > integ ? lim : integ;
-        if (m < ic) ic = m;
-        u = hi;
-    } else if (u64 < lo) {
-        lim = gpid_sat32((int64_t)lo - p - d);
-        m = lim < integ ? lim : integ;
-        if (m > ic) ic = m;
-        u = lo;
-    } else {
-        u = (int32_t)u64;
-    }
-    s->integral = ic;
-    s->e_prev = e;
-    s->de_prev = de;
-    s->command = u;
-    return gpid_sat32((int64_t)u - y);
+    if (lag > s->follow_band) stop = 1;
+    else if (lag < -s->follow_band) stop = -1;
+    return gpid_sat32((int64_t)pos_law_q(&s->y0, e, stop) - y);
 }
 
 int gpid_sizeof(int which)

@@ -66,17 +66,11 @@ typedef struct {
     int fresh;
 } gpid_inc_t;
 
+/* Pseudo-incremental: its command Y0 is the positional law (y0.output,
+ * y0.integral, y0.fault) plus the follow-band integral stop. */
 typedef struct {
-    double kp, ki, kd;
-    double period;
-    double out_min, out_max;
-    double dmax;
+    gpid_pos_t y0;              /* Y0(k-1) = y0.output, pu */
     double follow_band;         /* pu */
-    double e_prev, de_prev;
-    double integral;
-    double command;             /* Y0(k-1), pu */
-    int fault;
-    int fresh;
 } gpid_pse_t;
 
 int    gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
@@ -148,16 +142,8 @@ typedef struct {
 } gpid_inc_q_t;
 
 typedef struct {
-    gpid_coef_q_t kp, ki, kd;
-    double period;
-    int32_t out_min, out_max;
-    int32_t dmax;
+    gpid_pos_q_t y0;            /* Y0(k-1) = y0.output, Q2.29 */
     int32_t follow_band;        /* Q2.29 (GPID_Q_MAX = never freeze) */
-    int32_t e_prev, de_prev;
-    int32_t integral;
-    int32_t command;
-    int fault;
-    int fresh;
 } gpid_pse_q_t;
 
 /* Helpers, exported so that the harness can check them one by one. */

@@ -184,10 +184,7 @@ class _PIDCore:
         self.ti = ti
         self.td = td
         self.kp, self.ki, self.kd = pid_coefficients(kp, ti, td, self.period)
-        self.e_prev = 0.0
-        self.de_prev = 0.0
-        self.fault = False
-        self.fresh = False
+        self._forget()
 
     def _new_gains(self, kp, ti, td) -> tuple[float, float, float]:
         owner = type(self).__name__
@@ -196,35 +193,32 @@ class _PIDCore:
         self.td = td
         return pid_coefficients(kp, ti, td, self.period)
 
-
-class PositionalPID(_PIDCore):
-    """Positional (位置型) PID: ``step(e)`` returns the full output Y0(k) in pu.
-
-    Args:
-        kp: proportional gain Kp (pu/pu).
-        ti: integral time T_I in s, ``math.inf`` disables the integral.
-        td: derivative time T_D in s, 0 disables the derivative.
-        period: control period T in s.
-        out_min, out_max: limits of Y0 in pu (default unlimited).
-        rate_max: slew limit of Y0 in pu/s (default unlimited).
-    """
-
-    __slots__ = ("integral", "output")
-
-    def __init__(self, kp: float, ti: float, td: float, period: float, *,
-                 out_min: float = -_INF, out_max: float = _INF,
-                 rate_max: float = _INF) -> None:
-        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
-        self.reset()
-
-    def reset(self) -> None:
-        """Back to the seed's initial state: e(-1) = 0, empty sum, Y0 = 0 (clamped)."""
+    def _forget(self) -> None:
+        """Seed's initial history: e(-1) = e(-2) = 0, no fault."""
         self.e_prev = 0.0
         self.de_prev = 0.0
-        self.integral = 0.0     # KI * sum, pu
-        self.output = _clamp_initial(self.out_min, self.out_max)   # Y0(k-1), pu
         self.fault = False
         self.fresh = False
+
+    def _clamp_out(self, y: float) -> float:
+        """y (pu) clamped to the output limits (track())."""
+        if y > self.out_max:
+            y = self.out_max
+        if y < self.out_min:
+            y = self.out_min
+        return y
+
+
+class _Y0Law(_PIDCore):
+    """Y0(k) of the positional law with its limits and anti-windup.
+
+    One law for two forms: Y0 is :class:`PositionalPID`'s output and
+    :class:`PseudoIncrementalPID`'s command (the pseudo form only adds the
+    follow-band integral stop).  Each form keeps Y0(k-1) in its own
+    attribute (``output``, ``command``) and hands it to :meth:`_law`.
+    """
+
+    __slots__ = ("integral",)          # KI * sum, pu
 
     def set_gains(self, kp: float, ti: float, td: float) -> None:
         """Change Kp, T_I (s), T_D (s) bumplessly (see module doc)."""
@@ -236,26 +230,14 @@ class PositionalPID(_PIDCore):
         self.ki = ki
         self.kd = kd
 
-    def track(self, y: float) -> None:
-        """Make the next output continue from the actual stroke y (pu)."""
-        if not _isfinite(y):
-            self.fault = True
-            return
-        if y > self.out_max:
-            y = self.out_max
-        if y < self.out_min:
-            y = self.out_min
-        self.output = y
-        self.fresh = True
+    def _law(self, e: float, yp: float, stop: int) -> float:
+        """Y0(k) in pu for a finite e(k) (pu), given Y0(k-1) = yp; updates the history.
 
-    def step(self, e: float) -> float:
-        """One control period: error e(k) in pu -> Y0(k) in pu."""
-        if not _isfinite(e):
-            self.fault = True
-            return self.output
+        ``stop``: 0 integrate freely; +1 the integral may not rise, -1 it may
+        not fall (pseudo-incremental follow band).
+        """
         kp = self.kp
-        yp = self.output
-        if self.fault or self.fresh:
+        if self.fault or self.fresh:        # bumpless resume from the held command
             e1 = e
             integ = yp - kp * e
             self.fault = False
@@ -267,7 +249,15 @@ class PositionalPID(_PIDCore):
         p = kp * e
         d = self.kd * de
         ic = integ + self.ki * (e + e1)
+        if stop > 0:
+            if ic > integ:
+                ic = integ
+        elif stop < 0:
+            if ic < integ:
+                ic = integ
         u = p + ic + d
+        # limit and anti-windup: the integral may rise only up to the
+        # limit, never below its old value (mirror image at the low side)
         dmax = self.dmax
         hi = yp + dmax
         if hi > self.out_max:
@@ -290,6 +280,49 @@ class PositionalPID(_PIDCore):
         self.integral = ic
         self.e_prev = e
         self.de_prev = de
+        return u
+
+
+class PositionalPID(_Y0Law):
+    """Positional (位置型) PID: ``step(e)`` returns the full output Y0(k) in pu.
+
+    Args:
+        kp: proportional gain Kp (pu/pu).
+        ti: integral time T_I in s, ``math.inf`` disables the integral.
+        td: derivative time T_D in s, 0 disables the derivative.
+        period: control period T in s.
+        out_min, out_max: limits of Y0 in pu (default unlimited).
+        rate_max: slew limit of Y0 in pu/s (default unlimited).
+    """
+
+    __slots__ = ("output",)            # Y0(k-1), pu
+
+    def __init__(self, kp: float, ti: float, td: float, period: float, *,
+                 out_min: float = -_INF, out_max: float = _INF,
+                 rate_max: float = _INF) -> None:
+        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the seed's initial state: e(-1) = 0, empty sum, Y0 = 0 (clamped)."""
+        self._forget()
+        self.integral = 0.0
+        self.output = _clamp_initial(self.out_min, self.out_max)
+
+    def track(self, y: float) -> None:
+        """Make the next output continue from the actual stroke y (pu)."""
+        if not _isfinite(y):
+            self.fault = True
+            return
+        self.output = self._clamp_out(y)
+        self.fresh = True
+
+    def step(self, e: float) -> float:
+        """One control period: error e(k) in pu -> Y0(k) in pu."""
+        if not _isfinite(e):
+            self.fault = True
+            return self.output
+        u = self._law(e, self.output, 0)
         self.output = u
         return u
 
@@ -317,11 +350,8 @@ class IncrementalPID(_PIDCore):
 
     def reset(self) -> None:
         """e(-1) = e(-2) = 0, accumulator = 0 (clamped to the limits)."""
-        self.e_prev = 0.0
-        self.de_prev = 0.0
+        self._forget()
         self.accumulator = _clamp_initial(self.out_min, self.out_max)
-        self.fault = False
-        self.fresh = False
 
     def set_gains(self, kp: float, ti: float, td: float) -> None:
         """Change Kp, T_I (s), T_D (s); the increment form is bumpless by itself."""
@@ -332,11 +362,7 @@ class IncrementalPID(_PIDCore):
         if not _isfinite(y):
             self.fault = True
             return
-        if y > self.out_max:
-            y = self.out_max
-        if y < self.out_min:
-            y = self.out_min
-        self.accumulator = y
+        self.accumulator = self._clamp_out(y)
         self.fresh = True
 
     def step(self, e: float) -> float:
@@ -354,28 +380,30 @@ class IncrementalPID(_PIDCore):
             de1 = self.de_prev
         de = e - e1
         dy = self.kp * de + self.ki * (e + e1) + self.kd * (de - de1)
+        # the accumulator is the only integrator: trim the increment so it
+        # lands on the slew/absolute limit, nothing can wind up
         acc = self.accumulator
-        dmax = self.dmax
-        hi = acc + dmax
+        target = acc + dy
+        hi = acc + self.dmax
         if hi > self.out_max:
             hi = self.out_max
-        lo = acc - dmax
-        if lo < self.out_min:
-            lo = self.out_min
-        target = acc + dy
         if target > hi:
             dy = hi - acc
             target = hi
-        elif target < lo:
-            dy = lo - acc
-            target = lo
+        else:
+            lo = acc - self.dmax
+            if lo < self.out_min:
+                lo = self.out_min
+            if target < lo:
+                dy = lo - acc
+                target = lo
         self.accumulator = target
         self.e_prev = e
         self.de_prev = de
         return dy
 
 
-class PseudoIncrementalPID(_PIDCore):
+class PseudoIncrementalPID(_Y0Law):
     """Pseudo-incremental (仿增量型) PID: ``step(e, y)`` returns dY0'(k) = Y0(k) - Y(k) in pu.
 
     Y0 is computed as by :class:`PositionalPID` (same limits, slew limit and
@@ -388,7 +416,7 @@ class PseudoIncrementalPID(_PIDCore):
     inf = never freeze).
     """
 
-    __slots__ = ("integral", "command", "follow_band")
+    __slots__ = ("command", "follow_band")     # Y0(k-1) (pu), pu
 
     def __init__(self, kp: float, ti: float, td: float, period: float, *,
                  out_min: float = -_INF, out_max: float = _INF,
@@ -404,33 +432,16 @@ class PseudoIncrementalPID(_PIDCore):
 
     def reset(self) -> None:
         """e(-1) = 0, empty sum, command Y0 = 0 (clamped)."""
-        self.e_prev = 0.0
-        self.de_prev = 0.0
+        self._forget()
         self.integral = 0.0
-        self.command = _clamp_initial(self.out_min, self.out_max)   # Y0(k-1), pu
-        self.fault = False
-        self.fresh = False
-
-    def set_gains(self, kp: float, ti: float, td: float) -> None:
-        """Change Kp, T_I (s), T_D (s) bumplessly (integral re-based, as positional)."""
-        kp, ki, kd = self._new_gains(kp, ti, td)
-        e1 = self.e_prev
-        de1 = self.de_prev
-        self.integral = self.integral + (self.kp * e1 + self.kd * de1) - (kp * e1 + kd * de1)
-        self.kp = kp
-        self.ki = ki
-        self.kd = kd
+        self.command = _clamp_initial(self.out_min, self.out_max)
 
     def track(self, y: float) -> None:
         """Make the command Y0 continue from the actual stroke y (pu)."""
         if not _isfinite(y):
             self.fault = True
             return
-        if y > self.out_max:
-            y = self.out_max
-        if y < self.out_min:
-            y = self.out_min
-        self.command = y
+        self.command = self._clamp_out(y)
         self.fresh = True
 
     def step(self, e: float, y: float) -> float:
@@ -442,49 +453,15 @@ class PseudoIncrementalPID(_PIDCore):
         if not _isfinite(e):
             self.fault = True
             return yp - y
-        kp = self.kp
-        if self.fault or self.fresh:
-            e1 = e
-            integ = yp - kp * e
-            self.fault = False
-            self.fresh = False
-        else:
-            e1 = self.e_prev
-            integ = self.integral
-        de = e - e1
-        p = kp * e
-        d = self.kd * de
-        ic = integ + self.ki * (e + e1)
+        # the stroke cannot follow: no integration in the direction of the lag
         lag = yp - y
         band = self.follow_band
         if lag > band:
-            if ic > integ:
-                ic = integ
+            stop = 1
         elif lag < -band:
-            if ic < integ:
-                ic = integ
-        u = p + ic + d
-        dmax = self.dmax
-        hi = yp + dmax
-        if hi > self.out_max:
-            hi = self.out_max
-        lo = yp - dmax
-        if lo < self.out_min:
-            lo = self.out_min
-        if u > hi:
-            lim = hi - p - d
-            m = lim if lim > integ else integ
-            if m < ic:
-                ic = m
-            u = hi
-        elif u < lo:
-            lim = lo - p - d
-            m = lim if lim < integ else integ
-            if m > ic:
-                ic = m
-            u = lo
-        self.integral = ic
-        self.e_prev = e
-        self.de_prev = de
+            stop = -1
+        else:
+            stop = 0
+        u = self._law(e, yp, stop)
         self.command = u
         return u - y

@@ -173,10 +173,7 @@ class _FixedCore:
         self.out_max = qmax
         self.dmax = dmax
         self._set_coefs(coefs)
-        self.e_prev = 0
-        self.de_prev = 0
-        self.fault = False
-        self.fresh = False
+        self._forget()
 
     @staticmethod
     def _coefs(owner, kp, ti, td, period):
@@ -197,14 +194,12 @@ class _FixedCore:
         kp, ti, td = _check_gains(owner, kp, ti, td)
         return self._coefs(owner, kp, ti, td, self.period)
 
-    def _rebase_integral(self, integral: int, coefs) -> int:
-        """Integral that keeps P + I + D at the last sample across a gain change."""
-        (pm, ps), _, (dm, ds) = coefs
-        e1 = self.e_prev
-        de1 = self.de_prev
-        return sat32(integral
-                     + mulq(self.kp_m, self.kp_s, e1) + mulq(self.kd_m, self.kd_s, de1)
-                     - mulq(pm, ps, e1) - mulq(dm, ds, de1))
+    def _forget(self) -> None:
+        """Seed's initial history: e(-1) = e(-2) = 0, no fault."""
+        self.e_prev = 0
+        self.de_prev = 0
+        self.fault = False
+        self.fresh = False
 
     def _clamp_track(self, y: int) -> int:
         if y > self.out_max:
@@ -214,55 +209,40 @@ class _FixedCore:
         return y
 
     def _initial(self) -> int:
-        y = 0
-        if y > self.out_max:
-            y = self.out_max
-        if y < self.out_min:
-            y = self.out_min
-        return y
+        return self._clamp_track(0)
 
 
-class PositionalPIDFixed(_FixedCore):
-    """Positional PID in Q2.29: ``step(e_q) -> Y0_q`` (see :class:`pid.PositionalPID`)."""
+class _Y0LawFixed(_FixedCore):
+    """Y0(k) of the positional law in Q2.29, with its limits and anti-windup.
 
-    __slots__ = ("integral", "output")
+    One law for :class:`PositionalPIDFixed` (``output``) and
+    :class:`PseudoIncrementalPIDFixed` (``command``, plus the follow-band
+    integral stop), as :class:`governor_fw.control.pid._Y0Law` in double.
+    """
 
-    def __init__(self, kp: float, ti: float, td: float, period: float, *,
-                 out_min: float = -math.inf, out_max: float = math.inf,
-                 rate_max: float = math.inf) -> None:
-        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
-        self.reset()
-
-    def reset(self) -> None:
-        self.e_prev = 0
-        self.de_prev = 0
-        self.integral = 0
-        self.output = self._initial()
-        self.fault = False
-        self.fresh = False
+    __slots__ = ("integral",)          # Q2.29
 
     def set_gains(self, kp: float, ti: float, td: float) -> None:
+        """New Kp, T_I (s), T_D (s); the integral keeps P + I + D at the last sample."""
         coefs = self._new_coefs(kp, ti, td)
-        self.integral = self._rebase_integral(self.integral, coefs)
+        (pm, ps), _, (dm, ds) = coefs
+        e1 = self.e_prev
+        de1 = self.de_prev
+        self.integral = sat32(self.integral
+                              + mulq(self.kp_m, self.kp_s, e1) + mulq(self.kd_m, self.kd_s, de1)
+                              - mulq(pm, ps, e1) - mulq(dm, ds, de1))
         self._set_coefs(coefs)
 
-    def track(self, y: int) -> None:
-        if y == Q_INVALID:
-            self.fault = True
-            return
-        self.output = self._clamp_track(y)
-        self.fresh = True
+    def _law(self, e: int, yp: int, stop: int) -> int:
+        """Y0(k) (Q2.29) for a valid e(k), given Y0(k-1) = yp; updates the history.
 
-    def step(self, e: int) -> int:
-        """e(k) in Q2.29 -> Y0(k) in Q2.29 (held, with ``fault`` set, if e is Q_INVALID)."""
-        if e < -Q_MAX or e > Q_MAX:          # int32: only Q_INVALID can be out of range
-            self.fault = True
-            return self.output
-        yp = self.output
+        ``stop``: 0 integrate freely; +1 the integral may not rise, -1 it may
+        not fall (pseudo-incremental follow band).
+        """
         kp_m = self.kp_m
         kp_s = self.kp_s
         kp_r = self.kp_r
-        if self.fault or self.fresh:
+        if self.fault or self.fresh:        # bumpless resume from the held command
             e1 = e
             integ = sat32(yp - sat32((kp_m * e + kp_r) >> kp_s))
             self.fault = False
@@ -274,7 +254,14 @@ class PositionalPIDFixed(_FixedCore):
         p = sat32((kp_m * e + kp_r) >> kp_s)
         d = sat32((self.kd_m * de + self.kd_r) >> self.kd_s)
         ic = sat32(integ + sat32((self.ki_m * sat32(e + e1) + self.ki_r) >> self.ki_s))
-        u = p + ic + d
+        if stop > 0:
+            if ic > integ:
+                ic = integ
+        elif stop < 0:
+            if ic < integ:
+                ic = integ
+        u = p + ic + d                      # int64 in C
+        # limit and anti-windup (see pid.py)
         dmax = self.dmax
         hi = sat32(yp + dmax)
         if hi > self.out_max:
@@ -297,6 +284,38 @@ class PositionalPIDFixed(_FixedCore):
         self.integral = ic
         self.e_prev = e
         self.de_prev = de
+        return u
+
+
+class PositionalPIDFixed(_Y0LawFixed):
+    """Positional PID in Q2.29: ``step(e_q) -> Y0_q`` (see :class:`pid.PositionalPID`)."""
+
+    __slots__ = ("output",)            # Y0(k-1), Q2.29
+
+    def __init__(self, kp: float, ti: float, td: float, period: float, *,
+                 out_min: float = -math.inf, out_max: float = math.inf,
+                 rate_max: float = math.inf) -> None:
+        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
+        self.reset()
+
+    def reset(self) -> None:
+        self._forget()
+        self.integral = 0
+        self.output = self._initial()
+
+    def track(self, y: int) -> None:
+        if y == Q_INVALID:
+            self.fault = True
+            return
+        self.output = self._clamp_track(y)
+        self.fresh = True
+
+    def step(self, e: int) -> int:
+        """e(k) in Q2.29 -> Y0(k) in Q2.29 (held, with ``fault`` set, if e is Q_INVALID)."""
+        if e < -Q_MAX or e > Q_MAX:          # int32: only Q_INVALID can be out of range
+            self.fault = True
+            return self.output
+        u = self._law(e, self.output, 0)
         self.output = u
         return u
 
@@ -313,11 +332,8 @@ class IncrementalPIDFixed(_FixedCore):
         self.reset()
 
     def reset(self) -> None:
-        self.e_prev = 0
-        self.de_prev = 0
+        self._forget()
         self.accumulator = self._initial()
-        self.fault = False
-        self.fresh = False
 
     def set_gains(self, kp: float, ti: float, td: float) -> None:
         self._set_coefs(self._new_coefs(kp, ti, td))
@@ -346,29 +362,30 @@ class IncrementalPIDFixed(_FixedCore):
         dy = (sat32((self.kp_m * de + self.kp_r) >> self.kp_s)
               + sat32((self.ki_m * sat32(e + e1) + self.ki_r) >> self.ki_s)
               + sat32((self.kd_m * sat32(de - de1) + self.kd_r) >> self.kd_s))
+        # the accumulator is the only integrator: it lands on the limit
         acc = self.accumulator
-        dmax = self.dmax
-        hi = sat32(acc + dmax)
+        target = acc + dy                   # int64 in C
+        hi = sat32(acc + self.dmax)
         if hi > self.out_max:
             hi = self.out_max
-        lo = sat32(acc - dmax)
-        if lo < self.out_min:
-            lo = self.out_min
-        target = acc + dy
         if target > hi:
             target = hi
-        elif target < lo:
-            target = lo
+        else:
+            lo = sat32(acc - self.dmax)
+            if lo < self.out_min:
+                lo = self.out_min
+            if target < lo:
+                target = lo
         self.accumulator = target
         self.e_prev = e
         self.de_prev = de
         return sat32(target - acc)
 
 
-class PseudoIncrementalPIDFixed(_FixedCore):
+class PseudoIncrementalPIDFixed(_Y0LawFixed):
     """Pseudo-incremental PID in Q2.29: ``step(e_q, y_q) -> dY0'_q = Y0_q - y_q``."""
 
-    __slots__ = ("integral", "command", "follow_band")
+    __slots__ = ("command", "follow_band")     # Y0(k-1), band: Q2.29
 
     def __init__(self, kp: float, ti: float, td: float, period: float, *,
                  out_min: float = -math.inf, out_max: float = math.inf,
@@ -388,17 +405,9 @@ class PseudoIncrementalPIDFixed(_FixedCore):
         self.reset()
 
     def reset(self) -> None:
-        self.e_prev = 0
-        self.de_prev = 0
+        self._forget()
         self.integral = 0
         self.command = self._initial()
-        self.fault = False
-        self.fresh = False
-
-    def set_gains(self, kp: float, ti: float, td: float) -> None:
-        coefs = self._new_coefs(kp, ti, td)
-        self.integral = self._rebase_integral(self.integral, coefs)
-        self._set_coefs(coefs)
 
     def track(self, y: int) -> None:
         if y == Q_INVALID:
@@ -416,51 +425,15 @@ class PseudoIncrementalPIDFixed(_FixedCore):
         if e < -Q_MAX or e > Q_MAX:
             self.fault = True
             return sat32(yp - y)
-        kp_m = self.kp_m
-        kp_s = self.kp_s
-        kp_r = self.kp_r
-        if self.fault or self.fresh:
-            e1 = e
-            integ = sat32(yp - sat32((kp_m * e + kp_r) >> kp_s))
-            self.fault = False
-            self.fresh = False
-        else:
-            e1 = self.e_prev
-            integ = self.integral
-        de = sat32(e - e1)
-        p = sat32((kp_m * e + kp_r) >> kp_s)
-        d = sat32((self.kd_m * de + self.kd_r) >> self.kd_s)
-        ic = sat32(integ + sat32((self.ki_m * sat32(e + e1) + self.ki_r) >> self.ki_s))
+        # the stroke cannot follow: no integration in the direction of the lag
         lag = sat32(yp - y)
         band = self.follow_band
         if lag > band:
-            if ic > integ:
-                ic = integ
+            stop = 1
         elif lag < -band:
-            if ic < integ:
-                ic = integ
-        u = p + ic + d
-        dmax = self.dmax
-        hi = sat32(yp + dmax)
-        if hi > self.out_max:
-            hi = self.out_max
-        lo = sat32(yp - dmax)
-        if lo < self.out_min:
-            lo = self.out_min
-        if u > hi:
-            lim = sat32(hi - p - d)
-            m = lim if lim > integ else integ
-            if m < ic:
-                ic = m
-            u = hi
-        elif u < lo:
-            lim = sat32(lo - p - d)
-            m = lim if lim < integ else integ
-            if m > ic:
-                ic = m
-            u = lo
-        self.integral = ic
-        self.e_prev = e
-        self.de_prev = de
+            stop = -1
+        else:
+            stop = 0
+        u = self._law(e, yp, stop)
         self.command = u
         return sat32(u - y)
