@@ -35,34 +35,36 @@ _I32 = C.c_int32
 _INT = C.c_int
 
 
-class Pos(C.Structure):
+class Core(C.Structure):
     _fields_ = [(n, _D) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
-                                  "e_prev", "de_prev", "integral", "output")] + \
+                                  "e_prev", "de_prev")] + \
                [("fault", _INT), ("fresh", _INT)]
+
+
+class Pos(C.Structure):
+    _fields_ = [("core", Core), ("integral", _D), ("output", _D)]
 
 
 class Inc(C.Structure):
-    _fields_ = [(n, _D) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
-                                  "e_prev", "de_prev", "accumulator")] + \
-               [("fault", _INT), ("fresh", _INT)]
+    _fields_ = [("core", Core), ("accumulator", _D)]
 
 
 class Pse(C.Structure):
     _fields_ = [("y0", Pos), ("follow_band", _D)]
 
 
-class PosQ(C.Structure):
+class CoreQ(C.Structure):
     _fields_ = [("kp", Coef), ("ki", Coef), ("kd", Coef), ("period", _D)] + \
-               [(n, _I32) for n in ("out_min", "out_max", "dmax", "e_prev", "de_prev",
-                                    "integral", "output")] + \
+               [(n, _I32) for n in ("out_min", "out_max", "dmax", "e_prev", "de_prev")] + \
                [("fault", _INT), ("fresh", _INT)]
+
+
+class PosQ(C.Structure):
+    _fields_ = [("core", CoreQ), ("integral", _I32), ("output", _I32)]
 
 
 class IncQ(C.Structure):
-    _fields_ = [("kp", Coef), ("ki", Coef), ("kd", Coef), ("period", _D)] + \
-               [(n, _I32) for n in ("out_min", "out_max", "dmax", "e_prev", "de_prev",
-                                    "accumulator")] + \
-               [("fault", _INT), ("fresh", _INT)]
+    _fields_ = [("core", CoreQ), ("accumulator", _I32)]
 
 
 class PseQ(C.Structure):
@@ -126,7 +128,7 @@ def test_record_layout_matches_ctypes_mirror(lib):
 def _c_state(form: str, arith: str, s) -> list:
     if form == "pseudo":
         s = s.y0                    # the command is the positional law's output
-    f = 1 if s.fault else 0
+    f = 1 if s.core.fault else 0
     if form == "incremental":
         return [g.enc(arith, s.accumulator), f]
     return [g.enc(arith, s.output), g.enc(arith, s.integral), f]
@@ -245,4 +247,4 @@ def test_c_rejects_what_python_rejects(lib, form, arith):
 def test_c_coefficients_equal_python(lib):
     s = Pos()
     assert lib.gpid_pos_init(C.byref(s), 2.7, 3.3, 0.7, 0.01, -math.inf, math.inf, math.inf) == 0
-    assert (s.kp, s.ki, s.kd) == pid_coefficients(2.7, 3.3, 0.7, 0.01)
+    assert (s.core.kp, s.core.ki, s.core.kd) == pid_coefficients(2.7, 3.3, 0.7, 0.01)

@@ -79,6 +79,42 @@ static double clamp_d(double y, double lo, double hi)
     return y;
 }
 
+/* Seed's initial history: e(-1) = e(-2) = 0, no fault. */
+static void core_forget(gpid_core_t *c)
+{
+    c->e_prev = 0.0;
+    c->de_prev = 0.0;
+    c->fault = 0;
+    c->fresh = 0;
+}
+
+static int core_init(gpid_core_t *c, double kp, double ti, double td, double period,
+                     double out_min, double out_max, double rate_max)
+{
+    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc != GPID_OK) return rc;
+    c->kp = kp;
+    coefficients(kp, ti, td, period, &c->ki, &c->kd);
+    c->period = period;
+    c->out_min = out_min;
+    c->out_max = out_max;
+    c->dmax = rate_max * period;
+    core_forget(c);
+    return GPID_OK;
+}
+
+/* track(): 1 with *y clamped to the limits, or 0 (fault set) for a non-finite y. */
+static int core_take_over(gpid_core_t *c, double *y)
+{
+    if (!isfinite(*y)) {
+        c->fault = 1;
+        return 0;
+    }
+    *y = clamp_d(*y, c->out_min, c->out_max);
+    c->fresh = 1;
+    return 1;
+}
+
 /* Slew window of a command: at most dmax per step from ref, inside the limits. */
 static double window_hi(double ref, double dmax, double out_max)
 {
@@ -99,26 +135,17 @@ static double window_lo(double ref, double dmax, double out_min)
 int gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
                   double out_min, double out_max, double rate_max)
 {
-    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    int rc = core_init(&s->core, kp, ti, td, period, out_min, out_max, rate_max);
     if (rc != GPID_OK) return rc;
-    s->kp = kp;
-    coefficients(kp, ti, td, period, &s->ki, &s->kd);
-    s->period = period;
-    s->out_min = out_min;
-    s->out_max = out_max;
-    s->dmax = rate_max * period;
     gpid_pos_reset(s);
     return GPID_OK;
 }
 
 void gpid_pos_reset(gpid_pos_t *s)
 {
-    s->e_prev = 0.0;
-    s->de_prev = 0.0;
+    core_forget(&s->core);
     s->integral = 0.0;
-    s->output = clamp_initial(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
+    s->output = clamp_initial(s->core.out_min, s->core.out_max);
 }
 
 int gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
@@ -126,25 +153,20 @@ int gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
     double ki, kd, e1, de1;
     int rc = check_gains(kp, ti, td);
     if (rc != GPID_OK) return rc;
-    coefficients(kp, ti, td, s->period, &ki, &kd);
-    e1 = s->e_prev;
-    de1 = s->de_prev;
+    coefficients(kp, ti, td, s->core.period, &ki, &kd);
+    e1 = s->core.e_prev;
+    de1 = s->core.de_prev;
     /* keep the unlimited sum at the last sample: output continuous */
-    s->integral = s->integral + (s->kp * e1 + s->kd * de1) - (kp * e1 + kd * de1);
-    s->kp = kp;
-    s->ki = ki;
-    s->kd = kd;
+    s->integral = s->integral + (s->core.kp * e1 + s->core.kd * de1) - (kp * e1 + kd * de1);
+    s->core.kp = kp;
+    s->core.ki = ki;
+    s->core.kd = kd;
     return GPID_OK;
 }
 
 void gpid_pos_track(gpid_pos_t *s, double y)
 {
-    if (!isfinite(y)) {
-        s->fault = 1;
-        return;
-    }
-    s->output = clamp_d(y, s->out_min, s->out_max);
-    s->fresh = 1;
+    if (core_take_over(&s->core, &y)) s->output = y;
 }
 
 
@@ -156,31 +178,32 @@ void gpid_pos_track(gpid_pos_t *s, double y)
  */
 static double pos_law(gpid_pos_t *s, double e, int stop)
 {
+    gpid_core_t *c = &s->core;
     double kp, yp, e1, integ, de, p, d, ic, u, hi, lo, lim, m;
 
-    kp = s->kp;
+    kp = c->kp;
     yp = s->output;
-    if (s->fault || s->fresh) {         /* bumpless resume from the held command */
+    if (c->fault || c->fresh) {         /* bumpless resume from the held command */
         e1 = e;
         integ = yp - kp * e;
-        s->fault = 0;
-        s->fresh = 0;
+        c->fault = 0;
+        c->fresh = 0;
     } else {
-        e1 = s->e_prev;
+        e1 = c->e_prev;
         integ = s->integral;
     }
     de = e - e1;
     p = kp * e;
-    d = s->kd * de;
-    ic = integ + s->ki * (e + e1);
+    d = c->kd * de;
+    ic = integ + c->ki * (e + e1);
     if (stop > 0) {
         if (ic > integ) ic = integ;
     } else if (stop < 0) {
         if (ic < integ) ic = integ;
     }
     u = p + ic + d;
-    hi = window_hi(yp, s->dmax, s->out_max);
-    lo = window_lo(yp, s->dmax, s->out_min);
+    hi = window_hi(yp, c->dmax, c->out_max);
+    lo = window_lo(yp, c->dmax, c->out_min);
     if (u > hi) {
         /* the integral may rise only up to the limit, never below its old value */
         lim = hi - p - d;
@@ -194,8 +217,8 @@ static double pos_law(gpid_pos_t *s, double e, int stop)
         u = lo;
     }
     s->integral = ic;
-    s->e_prev = e;
-    s->de_prev = de;
+    c->e_prev = e;
+    c->de_prev = de;
     s->output = u;
     return u;
 }
@@ -203,7 +226,7 @@ static double pos_law(gpid_pos_t *s, double e, int stop)
 double gpid_pos_step(gpid_pos_t *s, double e)
 {
     if (!isfinite(e)) {
-        s->fault = 1;
+        s->core.fault = 1;
         return s->output;               /* hold */
     }
     return pos_law(s, e, 0);
@@ -216,68 +239,55 @@ double gpid_pos_step(gpid_pos_t *s, double e)
 int gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
                   double out_min, double out_max, double rate_max)
 {
-    int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    int rc = core_init(&s->core, kp, ti, td, period, out_min, out_max, rate_max);
     if (rc != GPID_OK) return rc;
-    s->kp = kp;
-    coefficients(kp, ti, td, period, &s->ki, &s->kd);
-    s->period = period;
-    s->out_min = out_min;
-    s->out_max = out_max;
-    s->dmax = rate_max * period;
     gpid_inc_reset(s);
     return GPID_OK;
 }
 
 void gpid_inc_reset(gpid_inc_t *s)
 {
-    s->e_prev = 0.0;
-    s->de_prev = 0.0;
-    s->accumulator = clamp_initial(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
+    core_forget(&s->core);
+    s->accumulator = clamp_initial(s->core.out_min, s->core.out_max);
 }
 
 int gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
 {
     int rc = check_gains(kp, ti, td);
     if (rc != GPID_OK) return rc;
-    s->kp = kp;
-    coefficients(kp, ti, td, s->period, &s->ki, &s->kd);
+    s->core.kp = kp;
+    coefficients(kp, ti, td, s->core.period, &s->core.ki, &s->core.kd);
     return GPID_OK;
 }
 
 void gpid_inc_track(gpid_inc_t *s, double y)
 {
-    if (!isfinite(y)) {
-        s->fault = 1;
-        return;
-    }
-    s->accumulator = clamp_d(y, s->out_min, s->out_max);
-    s->fresh = 1;
+    if (core_take_over(&s->core, &y)) s->accumulator = y;
 }
 
 double gpid_inc_step(gpid_inc_t *s, double e)
 {
+    gpid_core_t *c = &s->core;
     double e1, de1, de, dy, acc, hi, lo, target;
 
     if (!isfinite(e)) {
-        s->fault = 1;
+        c->fault = 1;
         return 0.0;                     /* accumulator holds */
     }
-    if (s->fault || s->fresh) {
+    if (c->fault || c->fresh) {
         e1 = e;
         de1 = 0.0;
-        s->fault = 0;
-        s->fresh = 0;
+        c->fault = 0;
+        c->fresh = 0;
     } else {
-        e1 = s->e_prev;
-        de1 = s->de_prev;
+        e1 = c->e_prev;
+        de1 = c->de_prev;
     }
     de = e - e1;
-    dy = s->kp * de + s->ki * (e + e1) + s->kd * (de - de1);
+    dy = c->kp * de + c->ki * (e + e1) + c->kd * (de - de1);
     acc = s->accumulator;
-    hi = window_hi(acc, s->dmax, s->out_max);
-    lo = window_lo(acc, s->dmax, s->out_min);
+    hi = window_hi(acc, c->dmax, c->out_max);
+    lo = window_lo(acc, c->dmax, c->out_min);
     target = acc + dy;
     if (target > hi) {                  /* trim the increment at the limit */
         dy = hi - acc;
@@ -287,8 +297,8 @@ double gpid_inc_step(gpid_inc_t *s, double e)
         target = lo;
     }
     s->accumulator = target;
-    s->e_prev = e;
-    s->de_prev = de;
+    c->e_prev = e;
+    c->de_prev = de;
     return dy;
 }
 
@@ -322,11 +332,11 @@ double gpid_pse_step(gpid_pse_t *s, double e, double y)
 
     yp = s->y0.output;
     if (!isfinite(y)) {
-        s->y0.fault = 1;
+        s->y0.core.fault = 1;
         return 0.0;                     /* valve at null: the stroke holds */
     }
     if (!isfinite(e)) {
-        s->y0.fault = 1;
+        s->y0.core.fault = 1;
         return yp - y;                  /* servo keeps following the held command */
     }
     lag = yp - y;
@@ -447,6 +457,53 @@ static int32_t clamp_q(int32_t y, int32_t lo, int32_t hi)
     return y;
 }
 
+static void core_forget_q(gpid_core_q_t *c)
+{
+    c->e_prev = 0;
+    c->de_prev = 0;
+    c->fault = 0;
+    c->fresh = 0;
+}
+
+static int core_init_q(gpid_core_q_t *c, double kp, double ti, double td, double period,
+                       double out_min, double out_max, double rate_max)
+{
+    gpid_coef_q_t qp, qi, qd;
+    int32_t qmin, qmax, qdmax;
+    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
+                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    if (rc != GPID_OK) return rc;
+    c->kp = qp;
+    c->ki = qi;
+    c->kd = qd;
+    c->period = period;
+    c->out_min = qmin;
+    c->out_max = qmax;
+    c->dmax = qdmax;
+    core_forget_q(c);
+    return GPID_OK;
+}
+
+/* set_gains(): the new coefficients, or an error code (record untouched). */
+static int new_coefs_q(const gpid_core_q_t *c, double kp, double ti, double td,
+                       gpid_coef_q_t *qp, gpid_coef_q_t *qi, gpid_coef_q_t *qd)
+{
+    int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, c->period, qp, qi, qd);
+    return rc;
+}
+
+static int core_take_over_q(gpid_core_q_t *c, int32_t *y)
+{
+    if (*y == GPID_Q_INVALID) {
+        c->fault = 1;
+        return 0;
+    }
+    *y = clamp_q(*y, c->out_min, c->out_max);
+    c->fresh = 1;
+    return 1;
+}
+
 static int32_t window_hi_q(int32_t ref, int32_t dmax, int32_t out_max)
 {
     int32_t hi = gpid_sat32((int64_t)ref + dmax);
@@ -466,86 +523,70 @@ static int32_t window_lo_q(int32_t ref, int32_t dmax, int32_t out_min)
 int gpid_pos_q_init(gpid_pos_q_t *s, double kp, double ti, double td, double period,
                     double out_min, double out_max, double rate_max)
 {
-    gpid_coef_q_t qp, qi, qd;
-    int32_t qmin, qmax, qdmax;
-    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
-                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    int rc = core_init_q(&s->core, kp, ti, td, period, out_min, out_max, rate_max);
     if (rc != GPID_OK) return rc;
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
-    s->period = period;
-    s->out_min = qmin;
-    s->out_max = qmax;
-    s->dmax = qdmax;
     gpid_pos_q_reset(s);
     return GPID_OK;
 }
 
 void gpid_pos_q_reset(gpid_pos_q_t *s)
 {
-    s->e_prev = 0;
-    s->de_prev = 0;
+    core_forget_q(&s->core);
     s->integral = 0;
-    s->output = clamp_initial_q(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
+    s->output = clamp_initial_q(s->core.out_min, s->core.out_max);
 }
 
 int gpid_pos_q_set_gains(gpid_pos_q_t *s, double kp, double ti, double td)
 {
     gpid_coef_q_t qp, qi, qd;
-    int rc = check_gains(kp, ti, td);
-    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
+    int rc = new_coefs_q(&s->core, kp, ti, td, &qp, &qi, &qd);
     if (rc != GPID_OK) return rc;
+    /* keep P + I + D at the last sample */
     s->integral = gpid_sat32((int64_t)s->integral
-                             + gpid_mulq(s->kp, s->e_prev) + gpid_mulq(s->kd, s->de_prev)
-                             - gpid_mulq(qp, s->e_prev) - gpid_mulq(qd, s->de_prev));
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
+                             + gpid_mulq(s->core.kp, s->core.e_prev)
+                             + gpid_mulq(s->core.kd, s->core.de_prev)
+                             - gpid_mulq(qp, s->core.e_prev) - gpid_mulq(qd, s->core.de_prev));
+    s->core.kp = qp;
+    s->core.ki = qi;
+    s->core.kd = qd;
     return GPID_OK;
 }
 
 void gpid_pos_q_track(gpid_pos_q_t *s, int32_t y)
 {
-    if (y == GPID_Q_INVALID) {
-        s->fault = 1;
-        return;
-    }
-    s->output = clamp_q(y, s->out_min, s->out_max);
-    s->fresh = 1;
+    if (core_take_over_q(&s->core, &y)) s->output = y;
 }
 
 
 /* pos_law in Q2.29 (Y0(k-1) = s->output; stop as in pos_law). */
 static int32_t pos_law_q(gpid_pos_q_t *s, int32_t e, int stop)
 {
+    gpid_core_q_t *c = &s->core;
     int32_t yp, e1, integ, de, p, d, ic, hi, lo, lim, m, u;
     int64_t u64;
 
     yp = s->output;
-    if (s->fault || s->fresh) {
+    if (c->fault || c->fresh) {
         e1 = e;
-        integ = gpid_sat32((int64_t)yp - gpid_mulq(s->kp, e));
-        s->fault = 0;
-        s->fresh = 0;
+        integ = gpid_sat32((int64_t)yp - gpid_mulq(c->kp, e));
+        c->fault = 0;
+        c->fresh = 0;
     } else {
-        e1 = s->e_prev;
+        e1 = c->e_prev;
         integ = s->integral;
     }
     de = gpid_sat32((int64_t)e - e1);
-    p = gpid_mulq(s->kp, e);
-    d = gpid_mulq(s->kd, de);
-    ic = gpid_sat32((int64_t)integ + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1)));
+    p = gpid_mulq(c->kp, e);
+    d = gpid_mulq(c->kd, de);
+    ic = gpid_sat32((int64_t)integ + gpid_mulq(c->ki, gpid_sat32((int64_t)e + e1)));
     if (stop > 0) {
         if (ic > integ) ic = integ;
     } else if (stop < 0) {
         if (ic < integ) ic = integ;
     }
     u64 = (int64_t)p + ic + d;
-    hi = window_hi_q(yp, s->dmax, s->out_max);
-    lo = window_lo_q(yp, s->dmax, s->out_min);
+    hi = window_hi_q(yp, c->dmax, c->out_max);
+    lo = window_lo_q(yp, c->dmax, c->out_min);
     if (u64 > hi) {
         lim = gpid_sat32((int64_t)hi - p - d);
         m = lim > integ ? lim : integ;
@@ -560,8 +601,8 @@ static int32_t pos_law_q(gpid_pos_q_t *s, int32_t e, int stop)
         u = (int32_t)u64;
     }
     s->integral = ic;
-    s->e_prev = e;
-    s->de_prev = de;
+    c->e_prev = e;
+    c->de_prev = de;
     s->output = u;
     return u;
 }
@@ -569,7 +610,7 @@ static int32_t pos_law_q(gpid_pos_q_t *s, int32_t e, int stop)
 int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
 {
     if (e == GPID_Q_INVALID) {
-        s->fault = 1;
+        s->core.fault = 1;
         return s->output;
     }
     return pos_law_q(s, e, 0);
@@ -582,78 +623,60 @@ int32_t gpid_pos_q_step(gpid_pos_q_t *s, int32_t e)
 int gpid_inc_q_init(gpid_inc_q_t *s, double kp, double ti, double td, double period,
                     double out_min, double out_max, double rate_max)
 {
-    gpid_coef_q_t qp, qi, qd;
-    int32_t qmin, qmax, qdmax;
-    int rc = config_q(kp, ti, td, period, out_min, out_max, rate_max,
-                      &qp, &qi, &qd, &qmin, &qmax, &qdmax);
+    int rc = core_init_q(&s->core, kp, ti, td, period, out_min, out_max, rate_max);
     if (rc != GPID_OK) return rc;
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
-    s->period = period;
-    s->out_min = qmin;
-    s->out_max = qmax;
-    s->dmax = qdmax;
     gpid_inc_q_reset(s);
     return GPID_OK;
 }
 
 void gpid_inc_q_reset(gpid_inc_q_t *s)
 {
-    s->e_prev = 0;
-    s->de_prev = 0;
-    s->accumulator = clamp_initial_q(s->out_min, s->out_max);
-    s->fault = 0;
-    s->fresh = 0;
+    core_forget_q(&s->core);
+    s->accumulator = clamp_initial_q(s->core.out_min, s->core.out_max);
 }
 
 int gpid_inc_q_set_gains(gpid_inc_q_t *s, double kp, double ti, double td)
 {
     gpid_coef_q_t qp, qi, qd;
-    int rc = check_gains(kp, ti, td);
-    if (rc == GPID_OK) rc = coef_set_q(kp, ti, td, s->period, &qp, &qi, &qd);
+    int rc = new_coefs_q(&s->core, kp, ti, td, &qp, &qi, &qd);
     if (rc != GPID_OK) return rc;
-    s->kp = qp;
-    s->ki = qi;
-    s->kd = qd;
+    s->core.kp = qp;
+    s->core.ki = qi;
+    s->core.kd = qd;
     return GPID_OK;
 }
 
 void gpid_inc_q_track(gpid_inc_q_t *s, int32_t y)
 {
-    if (y == GPID_Q_INVALID) {
-        s->fault = 1;
-        return;
-    }
-    s->accumulator = clamp_q(y, s->out_min, s->out_max);
-    s->fresh = 1;
+    if (core_take_over_q(&s->core, &y)) s->accumulator = y;
 }
 
 int32_t gpid_inc_q_step(gpid_inc_q_t *s, int32_t e)
 {
+    gpid_core_q_t *c = &s->core;
     int32_t e1, de1, de, acc, hi, lo, nacc;
     int64_t dy64, target;
 
     if (e == GPID_Q_INVALID) {
-        s->fault = 1;
+        c->fault = 1;
         return 0;
     }
-    if (s->fault || s->fresh) {
+    if (c->fault || c->fresh) {
         e1 = e;
         de1 = 0;
-        s->fault = 0;
-        s->fresh = 0;
+        c->fault = 0;
+        c->fresh = 0;
     } else {
-        e1 = s->e_prev;
-        de1 = s->de_prev;
+        e1 = c->e_prev;
+        de1 = c->de_prev;
     }
     de = gpid_sat32((int64_t)e - e1);
-    dy64 = (int64_t)gpid_mulq(s->kp, de)
-         + gpid_mulq(s->ki, gpid_sat32((int64_t)e + e1))
-         + gpid_mulq(s->kd, gpid_sat32((int64_t)de - de1));
+    dy64 = (int64_t)gpid_mulq(c->kp, de)
+         + gpid_mulq(c->ki, gpid_sat32((int64_t)e + e1))
+         + gpid_mulq(c->kd, gpid_sat32((int64_t)de - de1));
     acc = s->accumulator;
-    hi = window_hi_q(acc, s->dmax, s->out_max);
-    lo = window_lo_q(acc, s->dmax, s->out_min);
+    hi = window_hi_q(acc, c->dmax, c->out_max);
+    lo = window_lo_q(acc, c->dmax, c->out_min);
     target = (int64_t)acc + dy64;
     if (target > hi) {
         nacc = hi;
@@ -663,8 +686,8 @@ int32_t gpid_inc_q_step(gpid_inc_q_t *s, int32_t e)
         nacc = (int32_t)target;
     }
     s->accumulator = nacc;
-    s->e_prev = e;
-    s->de_prev = de;
+    c->e_prev = e;
+    c->de_prev = de;
     return gpid_sat32((int64_t)nacc - acc);
 }
 
@@ -707,11 +730,11 @@ int32_t gpid_pse_q_step(gpid_pse_q_t *s, int32_t e, int32_t y)
 
     yp = s->y0.output;
     if (y == GPID_Q_INVALID) {
-        s->y0.fault = 1;
+        s->y0.core.fault = 1;
         return 0;
     }
     if (e == GPID_Q_INVALID) {
-        s->y0.fault = 1;
+        s->y0.core.fault = 1;
         return gpid_sat32((int64_t)yp - y);
     }
     lag = gpid_sat32((int64_t)yp - y);

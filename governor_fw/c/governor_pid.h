@@ -43,31 +43,30 @@ extern "C" {
 /* Double precision                                                    */
 /* ------------------------------------------------------------------ */
 
+/* Configuration and e history shared by the three forms. */
 typedef struct {
     double kp, ki, kd;          /* Kp, KI = Kp T/(2 T_I), KD = Kp T_D/T */
     double period;              /* T, s */
     double out_min, out_max;    /* pu */
     double dmax;                /* rate_max * T, pu per step */
     double e_prev, de_prev;     /* e(k-1), de(k-1), pu */
+    int fault;                  /* 1 after a non-finite input */
+    int fresh;                  /* 1: no history, next step continues from the held command */
+} gpid_core_t;
+
+typedef struct {
+    gpid_core_t core;
     double integral;            /* KI * sum, pu */
     double output;              /* Y0(k-1), pu */
-    int fault;                  /* 1 after a non-finite input */
-    int fresh;                  /* 1: no history, next step continues from output */
 } gpid_pos_t;
 
 typedef struct {
-    double kp, ki, kd;
-    double period;
-    double out_min, out_max;
-    double dmax;
-    double e_prev, de_prev;
+    gpid_core_t core;
     double accumulator;         /* intermediate servomotor, pu */
-    int fault;
-    int fresh;
 } gpid_inc_t;
 
 /* Pseudo-incremental: its command Y0 is the positional law (y0.output,
- * y0.integral, y0.fault) plus the follow-band integral stop. */
+ * y0.integral, y0.core.fault) plus the follow-band integral stop. */
 typedef struct {
     gpid_pos_t y0;              /* Y0(k-1) = y0.output, pu */
     double follow_band;         /* pu */
@@ -123,22 +122,20 @@ typedef struct {
     double period;              /* s, kept for set_gains */
     int32_t out_min, out_max;   /* Q2.29 */
     int32_t dmax;               /* Q2.29 per step (GPID_Q_MAX = no limit) */
-    int32_t e_prev, de_prev;
-    int32_t integral;
-    int32_t output;
+    int32_t e_prev, de_prev;    /* Q2.29 */
     int fault;
     int fresh;
+} gpid_core_q_t;
+
+typedef struct {
+    gpid_core_q_t core;
+    int32_t integral;           /* Q2.29 */
+    int32_t output;             /* Y0(k-1), Q2.29 */
 } gpid_pos_q_t;
 
 typedef struct {
-    gpid_coef_q_t kp, ki, kd;
-    double period;
-    int32_t out_min, out_max;
-    int32_t dmax;
-    int32_t e_prev, de_prev;
-    int32_t accumulator;
-    int fault;
-    int fresh;
+    gpid_core_q_t core;
+    int32_t accumulator;        /* Q2.29 */
 } gpid_inc_q_t;
 
 typedef struct {
