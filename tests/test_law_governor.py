@@ -16,7 +16,7 @@ from governor_fw.control.governor import (
     ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_POSITIONAL,
     ALGORITHM_PSEUDO_INCREMENTAL, CMD_ALGORITHM_ANALOG, CMD_ALGORITHM_INCREMENTAL,
     CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_STOP,
-    EV_ALGORITHM_SWITCH, EV_COMMAND_REJECTED, EV_SPEED_SOURCE_GRID, EV_SYNC_PERMIT,
+    EV_ALGORITHM_SWITCH, EV_COMMAND_REJECTED, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_SYNC_PERMIT,
     FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_NAN_INPUT, FAULT_SETPOINT, FAULT_SPEED_SIGNAL,
     GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
 )
@@ -348,3 +348,137 @@ def test_di_reset_clears_commanded_estop():
     assert r.out.mode == M.MODE_EMERGENCY_STOP
     r.pulse("estop_reset_request")
     assert r.out.mode == M.MODE_STOPPED
+
+
+# -- reconfiguration of a running law ------------------------------------------------------
+
+def _power_ramp_run(alg: int, t_change: float | None, new: dict, *, t_end: float = 104.0,
+                    refused: dict | None = None):
+    """Start -> no load -> grid power control, Pc ramping to 0.8 from t = 70 s; at t_change
+    the law is reconfigured with ``new`` fields (None: never).  Fast servomotor limits so a
+    bump would show (gate_rate_max 10 pu/s).  Returns (gate_cmd per tick, outputs at t_change
+    and the tick before, law)."""
+    base = dict(algorithm=alg, gate_rate_max=10.0)
+    law = GovernorLaw(GovernorConfig(**base))
+    u = TinyUnit()
+    inp = GovernorInputs(power_setpoint=0.0)
+    T = law.T
+    g, at = [], {}
+    for k in range(int(t_end / T)):
+        t = k * T
+        inp.start_request = 1.0 <= t < 1.2
+        if abs(t - 60.0) < T / 2:
+            u.sync_armed = True
+        if abs(t - 70.0) < T / 2:
+            inp.control_mode_request = M.CONTROL_POWER
+            inp.power_setpoint = 0.8
+        if t_change is not None and abs(t - t_change) < T / 2:
+            if refused is not None:
+                with pytest.raises(ValueError, match=next(iter(refused))):
+                    law.reconfigure(GovernorConfig(**dict(base, **refused)))
+            else:
+                law.reconfigure(GovernorConfig(**dict(base, **new)))
+                assert law.reconfigure_pending
+        u.fill(inp)
+        out = law.step(inp)
+        if t_change is not None and abs(t - t_change) < 1.5 * T:
+            at[round(t - t_change, 6)] = (out.gate_cmd, out.kp, out.error, out.events, out.opening_limit)
+        g.append(out.gate_cmd)
+        u.step(T, out.gate_cmd, out.blade_cmd)
+    return g, at, law
+
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_reconfigure_is_bumpless_in_a_closed_loop(alg):
+    """A new gain set during a power ramp (the error is not zero): gate_cmd at the reconfigured
+    tick equals the unchanged law's to far less than the jump a non-bumpless change would cause
+    (delta Kp * e), the new Kp acts from that tick, and limits/thresholds are taken over."""
+    new = dict(power_temporary_droop=0.05, opening_limit=0.9, sync_window=0.004, overspeed_trip=1.4)
+    t_c = 100.0
+    ref, ref_at, _ = _power_ramp_run(alg, None, {})
+    g, at, law = _power_ramp_run(alg, t_c, new)
+    k = int(round(t_c / law.T))
+    assert g[:k] == ref[:k]                                   # identical until the change
+    y_prev, kp_prev, e_prev, ev_prev, _ = at[-law.T]
+    y, kp, e, ev, lim = at[0.0]
+    assert not ev_prev & EV_RECONFIGURED and ev & EV_RECONFIGURED
+    assert kp == pytest.approx(2.0 * kp_prev)                 # b_t halved: Kp doubled (PW set)
+    assert law.config.power_temporary_droop == 0.05 and law.config.opening_limit == 0.9
+    assert law.config.sync_window == 0.004 and law.config.overspeed_trip == 1.4
+    naive_bump = abs((kp - kp_prev) * e)                      # what a non-bumpless change adds
+    assert naive_bump > 2e-4, "the test point must have an error for the bump to show"
+    assert abs(y - ref[k]) < 0.05 * naive_bump, (y, ref[k], naive_bump)
+    assert abs(y - y_prev) < abs(ref[k] - ref[k - 1]) + 0.05 * naive_bump
+    # the loop stays regulated with the new set: gate continuous, no oscillation
+    after = g[k:]
+    assert max(abs(b - a) for a, b in zip(after, after[1:])) < 2e-3
+    assert law.out.mode == M.MODE_GRID_POWER and law.out.opening_limit <= 0.9 + 1e-12
+
+
+@pytest.mark.parametrize("bad, field", [
+    (dict(period=0.01), "period"),                            # valid config, but not the running period
+    (dict(temporary_droop=0.0), "temporary_droop"),
+    (dict(acceleration_time=2.0), "acceleration_time"),       # the law's rule at this period
+    (dict(sync_window=math.nan), "sync_window"),
+])
+def test_refused_reconfigure_leaves_the_law_untouched(bad, field):
+    """A refused configuration changes nothing: the run continues tick for tick as without it,
+    and an earlier staged configuration stays staged."""
+    ref, _, _ = _power_ramp_run(ALGORITHM_POSITIONAL, None, {})
+    g, at, law = _power_ramp_run(ALGORITHM_POSITIONAL, 100.0, {}, refused={field: bad[field]} | bad)
+    assert g == ref
+    assert not at[0.0][3] & EV_RECONFIGURED and not law.reconfigure_pending
+    # staged A, refused B: A still applies at the next tick
+    law2 = GovernorLaw(GovernorConfig())
+    law2.reconfigure(GovernorConfig(sync_window=0.003))
+    with pytest.raises(ValueError, match=field):
+        law2.reconfigure(GovernorConfig(**bad))
+    assert law2.reconfigure_pending and law2.config.sync_window == 0.002
+    assert law2.step(GovernorInputs()).events & EV_RECONFIGURED and law2.config.sync_window == 0.003
+
+
+def test_reconfigure_keeps_boot_fields_and_the_adaptive_rule():
+    from governor_fw.control.adaptive import AdaptiveGainTable
+    tab = AdaptiveGainTable([0.8, 1.2], [0.2, 1.0], [[2.0, 2.0], [2.0, 2.0]], [[0.4] * 2] * 2, [[0.0] * 2] * 2)
+    law = GovernorLaw(GovernorConfig(adaptive_enabled=True, adaptive_table=tab))
+    with pytest.raises(ValueError, match="adaptive"):
+        law.reconfigure(GovernorConfig(adaptive_table=None))   # valid alone, not while the table is in use
+    assert not law.reconfigure_pending
+    law.reconfigure(GovernorConfig(adaptive_enabled=True, adaptive_table=tab, gate_rate_max=1.0, gate_max=0.9,
+                                   algorithm=ALGORITHM_ANALOG, signal_loss_time=0.2, start_release_speed=0.8,
+                                   frequency_dead_band=0.001))
+    law.step(GovernorInputs())
+    cfg = law.config
+    assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (0.2, 1.0, ALGORITHM_POSITIONAL)   # boot fields
+    assert law.out.algorithm == ALGORITHM_POSITIONAL          # the algorithm changes by command only
+    assert cfg.signal_loss_time == 0.2 and law._speed._hold == 10       # live, pushed into the blocks
+    assert law.modes.start_release_speed == 0.8 and law._fdb.width == 0.001
+
+
+def test_repeated_reconfigurations_do_not_grow_memory():
+    """Staging and taking over a configuration keeps no allocation beyond the staged gain sets
+    (which replace the previous ones): memory does not grow over many reconfigurations."""
+    r = Rig()
+    r.grid(M.CONTROL_POWER, power=0.5)
+    r.step(200)
+    law, inp = r.law, r.inp
+    cfgs = [GovernorConfig(power_temporary_droop=0.1 + 0.001 * (i % 7), sync_window=0.001 * (1 + i % 3))
+            for i in range(400)]
+    for c in cfgs[:50]:
+        law.reconfigure(c)
+        law.step(inp)
+    tracemalloc.start()
+    try:
+        for c in cfgs[50:100]:
+            law.reconfigure(c)
+            law.step(inp)
+        s0 = tracemalloc.take_snapshot()
+        for c in cfgs[100:]:
+            law.reconfigure(c)
+            law.step(inp)
+        s1 = tracemalloc.take_snapshot()
+    finally:
+        tracemalloc.stop()
+    grown = sum(st.size_diff for st in s1.compare_to(s0, "filename")
+                if "governor_fw" in str(st.traceback))
+    assert grown <= 0, grown

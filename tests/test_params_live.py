@@ -1,33 +1,51 @@
-"""Which parameters act on a running law, and that those really are read by the law at every tick."""
+"""Which parameters act on a running law, and that they reach it only through its public
+GovernorLaw.reconfigure (params.mapping.apply_live)."""
 
 from __future__ import annotations
 
 import inspect
 import re
 
-from governor_fw.control.governor import GovernorInputs, GovernorLaw
-from governor_fw.params import PARAMS, ParamStore
+from governor_fw.control.governor import BOOT_FIELDS, RECONFIGURABLE_FIELDS, GovernorConfig, GovernorInputs, \
+    GovernorLaw
+from governor_fw.params import PARAMS, ParamStore, mapping
 from governor_fw.params.mapping import LIVE_FIELDS, apply_live, governor_config, live_kind
 
 
-def test_live_fields_are_read_from_the_config_in_every_tick():
-    src = inspect.getsource(GovernorLaw.step)
-    read = set(re.findall(r"\bcfg\.(\w+)", src))
-    assert "cfg = self.config" in src
-    missing = LIVE_FIELDS - read
-    assert not missing, f"GovernorLaw.step no longer reads {sorted(missing)} from its config: not live"
+def test_live_fields_are_taken_over_by_the_running_law():
+    """Each live field is read from the config record every tick, or pushed into its block (or the
+    gain sets re-applied) when a staged configuration is taken over."""
+    read = set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw.step)))
+    read |= set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw._take_staged)))
+    read |= set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw._set_gain_set)))
+    read |= set(re.findall(r"\bcfg\.(signal_loss_time)", inspect.getsource(GovernorLaw.reconfigure)))
+    gains = {n for _s, names in mapping.GAIN_FIELDS for n in names}
+    missing = LIVE_FIELDS - read - gains
+    assert not missing, f"GovernorLaw no longer uses {sorted(missing)} after a reconfigure: not live"
+    assert LIVE_FIELDS == set(RECONFIGURABLE_FIELDS)
+    # every config field is either live or boot, never both
+    from dataclasses import fields
+    names = {f.name for f in fields(GovernorConfig)}
+    assert set(RECONFIGURABLE_FIELDS) | set(BOOT_FIELDS) == names
+    assert not set(RECONFIGURABLE_FIELDS) & set(BOOT_FIELDS)
+
+
+def test_apply_live_uses_only_the_public_reconfigure():
+    src = inspect.getsource(mapping)
+    assert not re.search(r"\blaw\._", src), "params.mapping reaches into GovernorLaw's private state"
+    assert "law.reconfigure(" in inspect.getsource(mapping.apply_live)
 
 
 def test_every_parameter_has_an_application_kind():
     kinds = {d.name: live_kind(d) for d in PARAMS}
     assert set(kinds.values()) <= {"live", "command", "boot"}
     assert kinds["GC_BT"] == kinds["NL_TN"] == kinds["OPEN_LIMIT"] == kinds["TLM_RATE_HZ"] == "live"
+    assert kinds["SIG_LOSS_S"] == kinds["START_REL_SPD"] == kinds["SERVO_T"] == "live"
     assert kinds["GOV_ALGO"] == kinds["ADT_ENABLE"] == "command"
-    assert kinds["FCAP_CLK_HZ"] == kinds["GATE_RATE_MAX"] == kinds["MAV_SYSID"] == "boot"
+    assert kinds["FCAP_CLK_HZ"] == kinds["GATE_RATE_MAX"] == kinds["MAV_SYSID"] == kinds["NL_GATE"] == "boot"
 
 
-def test_apply_live_threshold_and_gain_without_a_bump():
-    store = ParamStore()
+def _at_no_load(store):
     law = GovernorLaw(governor_config(store))
     inp = GovernorInputs(speed=0.0, gate=0.0)
     for k in range(4000):                      # crude open-loop start to no load
@@ -38,9 +56,39 @@ def test_apply_live_threshold_and_gain_without_a_bump():
         if out.mode == 2 and k > 1500:
             break
     assert out.mode == 2
+    return law, inp, out
+
+
+def test_apply_live_threshold_and_gain_without_a_bump():
+    store = ParamStore()
+    law, inp, out = _at_no_load(store)
     y0, kp0 = out.gate_cmd, out.kp
-    assert store.set("NL_BT", 0.4)[0] and store.set("SYNC_WINDOW", 0.004)[0]
+    assert store.set("NL_BT", 0.4)[0] and store.set("SYNC_WINDOW", 0.004)[0] and store.set("GATE_RATE_MAX", 0.5)[0]
     apply_live(law, store)
+    assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8   # staged, not yet running
     out = law.step(inp)
+    assert not law.reconfigure_pending
     assert law.config.sync_window == 0.004 and law.config.no_load_temporary_droop == 0.4
+    assert law.config.gate_rate_max == 0.2                                        # boot field: next boot
     assert abs(out.kp - 2 * kp0) < 1e-9 and abs(out.gate_cmd - y0) < 0.01
+
+
+def test_apply_live_refused_leaves_the_law_running_as_it_was():
+    store = ParamStore()
+    law, inp, out = _at_no_load(store)
+    before = (law.config.no_load_temporary_droop, out.kp)
+    store.values[store_index("GC_TN")] = 20.0          # bypassing the store's validator: the law's rule refuses
+    try:
+        apply_live(law, store)
+    except ValueError as exc:
+        assert "acceleration_time" in str(exc)
+    else:
+        raise AssertionError("a config the law's rules reject was applied")
+    assert not law.reconfigure_pending
+    out = law.step(inp)
+    assert (law.config.no_load_temporary_droop, out.kp) == before and law.config.acceleration_time == 0.0
+
+
+def store_index(name):
+    from governor_fw.params import INDEX
+    return INDEX[name]

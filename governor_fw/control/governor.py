@@ -52,6 +52,12 @@ command (so gate_cmd is continuous), or from the measured stroke when the
 two differ by more than ``follow_band`` (the servomotor did not follow).
 The opening limit is applied outside the kernel; while it clips, the kernel
 is made to track the limited command (no wind-up behind the limit).
+
+Reconfiguration of a running law (live parameters): ``law.reconfigure(cfg)``
+from the background work validates ``cfg`` (ValueError naming the field, law
+untouched) and stages its RECONFIGURABLE_FIELDS; the next ``step`` takes them
+over before it reads anything (gain sets through the kernels' bumpless
+``set_gains``, event EV_RECONFIGURED).  BOOT_FIELDS wait for the next boot.
 """
 
 from __future__ import annotations
@@ -86,7 +92,8 @@ __all__ = [
     "FAULT_OVERSPEED", "FAULT_IO", "FAULT_SPEED_LOST", "GOVERNOR_FAULT_MASK",
     "EV_ALGORITHM_SWITCH", "EV_GAINS_CHANGED", "EV_SPEED_SOURCE_GRID",
     "EV_COMMAND_REJECTED", "EV_FAULT_RAISED", "EV_FAULT_CLEARED",
-    "EV_SYNC_PERMIT", "EV_OPENING_LIMIT", "EV_COMMAND_ACCEPTED",
+    "EV_SYNC_PERMIT", "EV_OPENING_LIMIT", "EV_COMMAND_ACCEPTED", "EV_RECONFIGURED",
+    "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
 ]
 
 ALGORITHM_POSITIONAL = 0
@@ -140,6 +147,32 @@ EV_FAULT_CLEARED = 1 << 21
 EV_SYNC_PERMIT = 1 << 22         # sync permit rose this tick
 EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
 EV_COMMAND_ACCEPTED = 1 << 24
+EV_RECONFIGURED = 1 << 25        # a configuration staged by reconfigure() took effect this tick
+
+# GovernorLaw.reconfigure(): the fields a running law takes over at its next
+# tick (limits, thresholds, droops, dead bands, gain sets, the adaptive table).
+RECONFIGURABLE_FIELDS = (
+    "temporary_droop", "dashpot_time", "acceleration_time",
+    "power_temporary_droop", "power_dashpot_time", "power_acceleration_time",
+    "no_load_temporary_droop", "no_load_dashpot_time", "no_load_acceleration_time",
+    "servo_time", "permanent_droop", "power_droop", "frequency_dead_band", "artificial_dead_band",
+    "opening_limit", "no_load_opening_limit", "follow_band", "start_opening",
+    "start_release_speed", "stopped_speed", "speed_relay_high", "speed_relay_low", "overspeed_trip",
+    "freq_setpoint_default", "frequency_tracking", "tracking_range", "sync_window",
+    "load_rejection_power", "load_rejection_gate", "load_rejection_band",
+    "signal_loss_time", "adaptive_table",
+)
+# ... and the ones it keeps until the next boot (a new GovernorLaw): the period,
+# the rates and output limits built into the kernels and ramps at init, the
+# mode machine's timeouts, the gate line and the cam; ``algorithm``,
+# ``adaptive_enabled`` and ``control_mode`` are the boot selections (a running
+# law changes them by command, CMD_ALGORITHM_* / CMD_ADAPTIVE_* / LCU request).
+BOOT_FIELDS = (
+    "period", "algorithm", "control_mode", "adaptive_enabled", "gate_min", "gate_max",
+    "gate_rate_max", "opening_limit_rate", "start_opening_rate", "start_timeout",
+    "normal_stop_rate", "no_load_gate", "full_load_gate", "freq_setpoint_rate",
+    "power_setpoint_rate", "load_rejection_settle_time", "cam",
+)
 
 _INF = math.inf
 
@@ -389,6 +422,7 @@ class GovernorLaw:
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
+        "_staged", "_staged_gains", "_staged_hold", "_reconf_pending",
     )
 
     def __init__(self, config: GovernorConfig) -> None:
@@ -444,6 +478,11 @@ class GovernorLaw:
         self._yfl = cfg.full_load_gate
         self._ylc = 0.0
         self._adaptive_on = cfg.adaptive_enabled
+        # reconfigure(): staging record and flag, allocated here once
+        self._staged = GovernorConfig()
+        self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
+        self._staged_hold = hold
+        self._reconf_pending = False
         self.reset()
 
     # ------------------------------------------------------------------
@@ -466,6 +505,83 @@ class GovernorLaw:
         self._x0_ramp.reset(self.config.freq_setpoint_default)
         self._pc_ramp.reset(0.0)
         self._set_gain_set(0)
+
+    # ------------------------------------------------------------------
+    def reconfigure(self, config: GovernorConfig) -> None:
+        """Stage a new configuration; the next :meth:`step` takes it over, bumplessly.
+
+        Call from the background work, between ticks (never from inside a
+        tick).  ``config`` is validated first (:meth:`GovernorConfig.validate`
+        plus the rules of a running law: the same ``period``, an adaptive
+        table while the adaptive gains are in use); a ValueError naming the
+        field leaves the law exactly as it was, including an earlier staged
+        configuration.  Accepted, its RECONFIGURABLE_FIELDS are copied into
+        the law's staging record (allocated at init; the derived gain sets
+        and the signal-hold count are computed here, outside the tick) and
+        the next step, before anything else, copies them into ``config``,
+        pushes the dead bands, follow band, hold times and mode thresholds into
+        their blocks and re-applies the active gain set through the kernel's
+        bumpless ``set_gains`` (the gate command stays continuous); that tick
+        reports EV_RECONFIGURED.  BOOT_FIELDS keep their running values
+        (``config`` says what runs); they take effect when the firmware
+        builds a new law at the next boot.  A second call before the next
+        tick replaces the staged configuration.
+
+        C equivalent: ``int gov_reconfigure(gov_law_t *law, const gov_config_t *cfg)``
+        returning 0 or the number of the refused field, the staged record
+        and a pending flag inside ``gov_law_t``.
+        """
+        cfg = config.validate()
+        if cfg.period != self.T:
+            raise ValueError(f"GovernorConfig.period: {cfg.period!r} s differs from the running "
+                             f"law's {self.T!r} s (the period is fixed at boot)")
+        if cfg.adaptive_table is None and (self._adaptive_on or self.config.adaptive_enabled):
+            raise ValueError("GovernorConfig.adaptive_table: None while the adaptive gain table "
+                             "is in use (switch it off first)")
+        gains = (analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                               cfg.no_load_acceleration_time),
+                 analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time),
+                 analog_to_pid(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                               cfg.power_acceleration_time))
+        self._reconf_pending = False        # the staging record is being written
+        st = self._staged
+        for name in RECONFIGURABLE_FIELDS:
+            setattr(st, name, getattr(cfg, name))
+        self._staged_gains = gains
+        self._staged_hold = int(round(cfg.signal_loss_time / self.T))
+        self._reconf_pending = True         # last: the next tick takes the whole record
+
+    @property
+    def reconfigure_pending(self) -> bool:
+        """True between an accepted :meth:`reconfigure` and the tick that applies it."""
+        return self._reconf_pending
+
+    def _take_staged(self) -> None:
+        """Start of a tick: the staged configuration becomes the running one."""
+        self._reconf_pending = False
+        cfg = self.config
+        st = self._staged
+        for name in RECONFIGURABLE_FIELDS:
+            setattr(cfg, name, getattr(st, name))
+        self._nl_gains, self._grid_gains, self._power_gains = self._staged_gains
+        self._fdb.width = cfg.frequency_dead_band
+        self._adb.width = cfg.artificial_dead_band
+        self._pseudo.follow_band = cfg.follow_band
+        hold = self._staged_hold
+        self._speed._hold = hold
+        self._grid._hold = hold
+        self._gate._hold = hold
+        self._blade._hold = hold
+        self._power._hold = hold
+        self._head._hold = hold
+        mm = self.modes
+        mm.start_release_speed = cfg.start_release_speed
+        mm.stopped_speed = cfg.stopped_speed
+        mm.load_rejection_power = cfg.load_rejection_power
+        mm.load_rejection_gate = cfg.load_rejection_gate
+        mm.load_rejection_band = cfg.load_rejection_band
+        if self._gains_src != 2:            # 2: the adaptive table sets its own gains
+            self._set_gain_set(self._gains_src)
 
     # ------------------------------------------------------------------
     def _apply_gains(self, kp: float, ti: float, td: float) -> None:
@@ -494,17 +610,17 @@ class GovernorLaw:
             kp, ti, td = self._nl_gains
             if self._alg == ALGORITHM_ANALOG:
                 self._analog.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
-                                        cfg.no_load_acceleration_time)
+                                        cfg.no_load_acceleration_time, servo_time=cfg.servo_time)
         elif src == 3:
             kp, ti, td = self._power_gains
             if self._alg == ALGORITHM_ANALOG:
                 self._analog.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
-                                        cfg.power_acceleration_time)
+                                        cfg.power_acceleration_time, servo_time=cfg.servo_time)
         else:
             kp, ti, td = self._grid_gains
             if self._alg == ALGORITHM_ANALOG:
                 self._analog.set_analog(cfg.temporary_droop, cfg.dashpot_time,
-                                        cfg.acceleration_time)
+                                        cfg.acceleration_time, servo_time=cfg.servo_time)
         if self._alg != ALGORITHM_ANALOG:
             self._kernels[self._alg].set_gains(kp, ti, td)
         self._kp = kp
@@ -528,9 +644,12 @@ class GovernorLaw:
 
     # ------------------------------------------------------------------
     def step(self, inp: GovernorInputs) -> GovernorOutputs:
+        ev = 0
+        if self._reconf_pending:
+            self._take_staged()
+            ev = EV_RECONFIGURED
         cfg = self.config
         out = self.out
-        ev = 0
         faults = 0
 
         # 1. inputs ------------------------------------------------------

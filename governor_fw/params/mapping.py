@@ -15,7 +15,7 @@ from dataclasses import fields
 
 from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.cam import KaplanCam
-from governor_fw.control.governor import GovernorConfig
+from governor_fw.control.governor import RECONFIGURABLE_FIELDS, GovernorConfig
 from governor_fw.params.table import (ADT_HEADS, ADT_POWERS, CAM_GATES, CAM_HEADS, PARAMS)
 
 __all__ = ["governor_config", "settings", "BOOL_FIELDS", "LIVE_FIELDS", "live_kind", "validator", "apply_live"]
@@ -72,16 +72,11 @@ def settings(values, target: str) -> dict[str, float | int]:
     return {d.field: values[i] for i, d in enumerate(PARAMS) if d.target == target}
 
 
-# GovernorConfig fields the law reads from its config record at every tick: a new
-# value written into law.config takes effect at the next tick (limits and
-# thresholds; the opening limit moves at its own rate).  tests/test_params_live.py
-# checks each of them against the source of GovernorLaw.step.
-LIVE_FIELDS = frozenset((
-    "overspeed_trip", "follow_band", "start_opening", "frequency_tracking", "tracking_range",
-    "freq_setpoint_default", "opening_limit", "no_load_opening_limit", "power_droop", "permanent_droop",
-    "sync_window", "speed_relay_high", "speed_relay_low", "adaptive_table",
-))
-# gain sets: re-applied through the kernels' bumpless set_gains
+# GovernorConfig fields a running law takes over at its next tick through its public
+# GovernorLaw.reconfigure(config) (limits, thresholds, droops, dead bands, gain sets through
+# the kernels' bumpless set_gains, the adaptive table); the others wait for the next boot.
+LIVE_FIELDS = frozenset(RECONFIGURABLE_FIELDS)
+# the gain sets among them (re-applied through the kernels' bumpless set_gains)
 GAIN_FIELDS = (("no_load", ("no_load_temporary_droop", "no_load_dashpot_time", "no_load_acceleration_time")),
                ("grid", ("temporary_droop", "dashpot_time", "acceleration_time")),
                ("power", ("power_temporary_droop", "power_dashpot_time", "power_acceleration_time")))
@@ -118,31 +113,9 @@ def validator(period: float):
 def apply_live(law, store) -> None:
     """Super-loop background: carry the live parameters into a running GovernorLaw.
 
-    Limits and thresholds are written into ``law.config`` (read at every tick);
-    the three gain sets are recomputed and the active one re-applied through
-    the kernel's bumpless ``set_gains`` (output continuous across the change).
-    Uses ``law.reconfigure(cfg)`` instead when the law provides it.
+    Builds the GovernorConfig of the store at the law's period and hands it to
+    ``law.reconfigure`` (validated first; a ValueError leaves the law as it was;
+    the next tick takes over the live fields bumplessly, the boot fields wait
+    for the next boot).
     """
-    from governor_fw.control.analog import analog_to_pid
-    new = governor_config(store, law.config.period)
-    if hasattr(law, "reconfigure"):
-        law.reconfigure(new)
-        return
-    cfg = law.config
-    for name in LIVE_FIELDS:
-        setattr(cfg, name, getattr(new, name))
-    changed = False
-    for _set, names in GAIN_FIELDS:
-        for name in names:
-            if getattr(cfg, name) != getattr(new, name):
-                setattr(cfg, name, getattr(new, name))
-                changed = True
-    if changed:
-        # mirrors GovernorLaw.__init__ until the law has a public reconfigure(cfg)
-        law._nl_gains = analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
-                                      cfg.no_load_acceleration_time)
-        law._grid_gains = analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time)
-        law._power_gains = analog_to_pid(cfg.power_temporary_droop, cfg.power_dashpot_time,
-                                         cfg.power_acceleration_time)
-        if law._gains_src != 2:          # 2 = adaptive table: it sets its own gains
-            law._set_gain_set(law._gains_src)
+    law.reconfigure(governor_config(store, law.config.period))

@@ -92,6 +92,7 @@ EVENT_TEXT = (
     (gov.EV_COMMAND_REJECTED, mavlink.MAV_SEVERITY_WARNING, "command rejected by the law"),
     (gov.EV_SYNC_PERMIT, mavlink.MAV_SEVERITY_INFO, "sync permit"),
     (gov.EV_OPENING_LIMIT, mavlink.MAV_SEVERITY_NOTICE, "opening limit active"),
+    (gov.EV_RECONFIGURED, mavlink.MAV_SEVERITY_INFO, "live parameters applied"),
 )
 
 # DEBUG_FLOAT_ARRAY "gov" (array_id 1) layout; NAMED_VALUE_FLOAT uses the same names
