@@ -2,12 +2,21 @@
 
 1. The scenario and its criteria are validated before any process starts
    (a bad file: a message naming file and line, exit 2, nothing started).
-2. The plant process (`hil-plant node`) and the firmware process
-   (`governor-fw run`) start on the chosen bus -- by default the one
-   hil.netns picks: SocketCAN vcan0 where it exists, else udp_multicast in a
-   private network namespace of this run.
+2. The plant process (`hil-plant node --mode M`) starts on the chosen bus --
+   by default the one hil.netns picks: SocketCAN vcan0 where it exists, else
+   udp_multicast in a private network namespace of this run. The bench
+   listens on the bus (from inside the namespace) and starts the firmware
+   process (`governor-fw run --mode M`) only once the node's heartbeat
+   (IO_Heartbeat 0x702, NMT boot-up / pre-operational / operational) is on
+   the bus, so SYNC(0) is never lost (no heartbeat within --ready-timeout:
+   verdict error).
 3. The plant node applies the scenario's plant-side events itself; the
-   bench sends `param`/`command` events over MAVLink.
+   bench sends `param`/`command` events over MAVLink. The firmware's MAVLink
+   (`udpout:127.0.0.1:14550` inside the namespace) reaches the host loopback
+   through the relay (hil/mavlink_relay.py), whose ground-station endpoints
+   are the bench's own link (udpin on an automatic host port, --bench-port)
+   and every `--gcs URL` (default in realtime: udpout:127.0.0.1:14550, where
+   MAVProxy listens; none in lockstep), so a run is watchable live.
 4. When the plant node has played the scenario to its end it exits; the
    firmware is then stopped (SIGTERM, SIGKILL after a timeout).
 5. DIR receives trace.csv (merged on tick k), metrics.json, plots, report.md,
@@ -42,6 +51,10 @@ from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_c
 from hil.scenario import Scenario, ScenarioError
 
 STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
+READY_TIMEOUT = 20.0  # s of wall time for the plant node's first heartbeat
+INNER_MAVLINK_PORT = 14550  # the firmware's udpout port inside the run's namespace
+LIVE_GCS = "udpout:127.0.0.1:14550"  # default live ground station in realtime (MAVProxy --master=udpin:...)
+NMT_READY = {0: "boot-up", 127: "pre-operational", 5: "operational"}
 RUN_FILES = ("run.json", "scenario.toml", "metrics.json")
 
 
@@ -143,6 +156,55 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+def _io_heartbeat():
+    """(frame id, decoder) of the I/O node's heartbeat, from the DBC (the single source of truth)."""
+    import cantools
+    db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"))
+    msg = db.get_message_by_name("IO_Heartbeat")
+    return msg.frame_id, msg
+
+
+class NodeListener:
+    """A receive-only bus handle of the bench, opened before the plant node starts (so its
+    boot-up heartbeat is heard), inside the run's namespace for udp_multicast."""
+
+    def __init__(self, bus_spec: str, ns) -> None:
+        import can
+        self.frame_id, self._msg = _io_heartbeat()
+        kw = netns.bus_kwargs(bus_spec)
+        if ns is not None:
+            with ns.inside():
+                self.bus = can.Bus(**kw)
+        else:
+            self.bus = can.Bus(**kw)
+
+    def wait_ready(self, proc: subprocess.Popen, timeout: float) -> tuple[int, float]:
+        """Block until the node's heartbeat says boot-up / pre-operational / operational.
+
+        Returns (NMT state, wall s waited); RunError when the node exits first or on timeout."""
+        t0 = time.monotonic()
+        while True:
+            waited = time.monotonic() - t0
+            if proc.poll() is not None:
+                raise RunError(f"the plant process exited with code {proc.returncode} before its first heartbeat; "
+                               "see plant.log")
+            if waited > timeout:
+                raise RunError(f"the plant node sent no heartbeat (0x{self.frame_id:03X}) within {timeout:g} s "
+                               "of wall time: the firmware was not started; see plant.log")
+            frame = self.bus.recv(timeout=0.05)
+            if frame is None or frame.arbitration_id != self.frame_id or frame.is_remote_frame:
+                continue
+            try:
+                state = int(self._msg.decode(frame.data, decode_choices=False)["NmtState"])
+            except Exception:  # a malformed heartbeat is not a ready node
+                continue
+            if state in NMT_READY:
+                return state, waited
+
+    def close(self) -> None:
+        self.bus.shutdown()
+
+
 def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> str:
     """SIGTERM, then SIGKILL after timeout. Returns how it ended."""
     if proc.poll() is not None:
@@ -183,33 +245,41 @@ def wall_timeout(scenario: Scenario, mode: str, speedup: float) -> float:
     return max(pace * 1.5, scenario.ticks / 100.0) + 60.0
 
 
-def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, info: dict[str, Any]) -> None:
+def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, info: dict[str, Any],
+            gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT) -> None:
     """Start both processes, play the scenario, stop them; fills `info` (run.json) as it goes."""
+    from hil.bench.link import GroundLink
+    from hil.mavlink_relay import MavlinkRelay
     params = write_firmware_params(scenario, out)
     ns = netns.Namespace() if netns.needs_namespace(bus) else None
     fw_events = scenario.firmware_events()
-    port = 14550 if ns is not None else _free_udp_port()
-    mavlink_fw = f"udpout:127.0.0.1:{port}"
-    # the ground link always listens (the firmware's telemetry has a peer; the tlog is written by
-    # the firmware itself) and plays the scenario's firmware-side events
-    from hil.bench.link import GroundLink
-    link = GroundLink(f"udpin:127.0.0.1:{port}", fw_events)
+    # The firmware's MAVLink goes to the relay's inner socket (inside the namespace: its own
+    # loopback, so the usual port; without a namespace: a free host port). The relay's host-side
+    # endpoints: the bench's own ground link, which plays the firmware-side events (and gives the
+    # firmware's telemetry a peer), then every live ground station (--gcs).
+    bench_port = bench_port or _free_udp_port()
+    inner_port = INNER_MAVLINK_PORT if ns is not None else _free_udp_port()
+    mavlink_fw = f"udpout:127.0.0.1:{inner_port}"
+    endpoints = [f"udpout:127.0.0.1:{bench_port}", *(gcs or [])]
+    link = GroundLink(f"udpin:127.0.0.1:{bench_port}", fw_events)
+    relay = None
+    listener = None
     plant_argv = plant_command(scenario, bus, out, mode)
     fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw)
     info["processes"] = [{"name": "plant", "argv": plant_argv}, {"name": "firmware", "argv": fw_argv}]
+    info["mavlink"] = {"firmware": mavlink_fw + (" (inside the namespace)" if ns is not None else ""),
+                       "relay_endpoints": endpoints, "bench_link": f"udpin:127.0.0.1:{bench_port}"}
     procs: list[subprocess.Popen] = []
     logs = []
+    plant = fw = None
     try:
         if ns is not None:
             ns.open()
             info["namespace"] = ns.name
-        if link is not None:
-            if ns is not None:
-                with ns.inside():
-                    link.open()
-            else:
-                link.open()
-            link.start()
+        link.open()   # host side, before the relay sends to it
+        link.start()
+        relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", inner_port, endpoints).start()
+        listener = NodeListener(bus, ns)
 
         def spawn(argv: list[str], name: str) -> subprocess.Popen:
             fh = open(out / f"{name}.log", "wb")
@@ -221,7 +291,16 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         t_start = time.monotonic()
         plant = spawn(plant_argv, "plant")
         procs.append(plant)
-        time.sleep(0.3)  # let the node open its bus before the first SYNC
+        try:
+            state, waited = listener.wait_ready(plant, ready_timeout)
+        except RunError:
+            info["processes"][0]["exit_code"] = plant.returncode
+            info["processes"][1]["ended"] = "not started"
+            raise
+        finally:
+            listener.close()
+            listener = None
+        info["node_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
         fw = spawn(fw_argv, "firmware")
         procs.append(fw)
         budget = wall_timeout(scenario, mode, speedup)
@@ -268,6 +347,13 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
     finally:
         for p in procs:
             stop_process(p)
+        for entry, p in zip(info["processes"], procs):
+            entry.setdefault("exit_code", p.returncode)
+        if listener is not None:
+            listener.close()
+        if relay is not None:
+            relay.stop()
+            info["mavlink"]["relay_counters"] = dict(relay.counters)
         if link is not None:
             link.stop()
             info["firmware_events"] = link.log
@@ -299,7 +385,20 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
         info.setdefault("notes", []).extend(notes)
 
 
-def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool) -> int:
+def resolve_gcs(gcs: list[str] | None, mode: str) -> list[str]:
+    """Live ground-station endpoints of the relay: --gcs as given ('none' = none); default: the
+    usual udpout:127.0.0.1:14550 in realtime, none in lockstep. ValueError names a bad one."""
+    from hil.mavlink_relay import parse_endpoint
+    if gcs is None:
+        return [LIVE_GCS] if mode == "realtime" else []
+    specs = [g for g in gcs if g != "none"]
+    for g in specs:
+        parse_endpoint(g)
+    return specs
+
+
+def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
+        gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT) -> int:
     out = out.resolve()  # the processes run with the run directory as their working directory
     try:
         scenario, _ = R.load_checked(scenario_path)
@@ -314,8 +413,15 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     if speedup is None:
         speedup = scenario.speedup
     try:
+        gcs = resolve_gcs(gcs, mode)
+    except ValueError as exc:
+        print(f"hil-bench run: --gcs: {exc}", file=sys.stderr)
+        return 2
+    try:
         bus = bus or netns.default_bus_spec()
-        netns.parse_bus_spec(bus)
+        if netns.parse_bus_spec(bus)["interface"] == "virtual":
+            raise ValueError(f"{bus!r}: the virtual bus lives inside one process; the bench runs the plant and "
+                             "the firmware as two (use udp_multicast or socketcan)")
     except ValueError as exc:
         print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
         return 2
@@ -330,7 +436,7 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         "versions": versions(),
     }
     try:
-        execute(scenario, out, bus, mode, speedup, info)
+        execute(scenario, out, bus, mode, speedup, info, gcs=gcs, bench_port=bench_port, ready_timeout=ready_timeout)
         merge_traces(scenario, out, info)
     except (RunError, TraceFileError, OSError) as exc:
         info["error"] = str(exc)
@@ -349,14 +455,27 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report")
     ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="run directory to create")
-    ap.add_argument("--bus", default=None, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CH] (default: hil.netns's choice)")
+    ap.add_argument("--bus", default=None, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] (default: hil.netns's choice)")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     ap.add_argument("--speedup", type=float, default=None, help="pace lockstep at N x real time (0 = as fast as possible; default: the scenario's)")
     ap.add_argument("--force", action="store_true", help="replace an existing run directory")
+    ap.add_argument("--gcs", action="append", metavar="URL",
+                    help="live ground station on the host loopback, repeatable: udpout:127.0.0.1:PORT (a GCS listens "
+                         "there, e.g. MAVProxy --master=udpin:127.0.0.1:PORT) or udpin:127.0.0.1:PORT; 'none' = none "
+                         f"(default: {LIVE_GCS} in realtime, none in lockstep)")
+    ap.add_argument("--bench-port", type=int, default=0,
+                    help="host port of the bench's own ground link (udpin; default 0 = a free port)")
+    ap.add_argument("--ready-timeout", type=float, default=READY_TIMEOUT,
+                    help="wall s to wait for the plant node's heartbeat before starting the firmware (error after)")
     args = ap.parse_args(argv)
     if args.speedup is not None and args.speedup < 0:
         ap.error("--speedup must be >= 0")
-    return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force)
+    if not 0 <= args.bench_port < 65536:
+        ap.error("--bench-port must be 0..65535")
+    if args.ready_timeout <= 0:
+        ap.error("--ready-timeout must be > 0")
+    return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
+               args.ready_timeout)
 
 
 if __name__ == "__main__":

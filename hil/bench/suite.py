@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         print("hil-bench suite: two scenarios share a file name; their run directories would collide", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    extra: list[str] = ["--mode", args.mode]
+    extra: list[str] = ["--mode", args.mode, "--gcs", "none"]  # parallel runs: no live ground station
     if args.bus:
         extra += ["--bus", args.bus]
     if args.speedup is not None:
