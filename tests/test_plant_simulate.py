@@ -26,8 +26,30 @@ def read_out(path):
     return rows
 
 
+def _held_bus_ode(rows, t_end, T):
+    """Independent: seed equations in (y, h) with the speed held by the bus
+    (textbook unit), integrated piecewise between the input rows' own times;
+    returns the state at t = kT, k = 1 .. t_end / T."""
+    Tw, Ty, eqy, eqh = 2.0, 0.1, 1.0, 0.5
+
+    def f(t, s, ycmd):
+        y, h = s
+        dy = (ycmd - y) / Ty
+        return [dy, (-h / Tw - eqy * dy) / eqh]
+
+    grid = [T * k for k in range(1, int(round(t_end / T)) + 1)]
+    cuts = sorted(set(grid) | {t for t, _ in rows if 0 < t < t_end})
+    s, t, out = [0.0, 0.0], 0.0, {}
+    for tc in cuts:
+        g = [gc for tr, gc in rows if tr <= t + 1e-12][-1]
+        s = solve_ivp(f, (t, tc), s, args=(g - 0.8,), method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+        t = tc
+        out[tc] = s
+    return [out[tk] for tk in grid]
+
+
 def test_textbook_zoh_inputs_against_seed_ode(tmp_path):
-    """Rows between period boundaries are held from the first boundary at or after them."""
+    """Each row is held from its own t to the next row's, also inside a period."""
     inp = tmp_path / "in.csv"
     inp.write_text("t,gate_cmd,breaker,grid_freq\n"
                    "0,0.8,1,1.0\n"
@@ -40,25 +62,41 @@ def test_textbook_zoh_inputs_against_seed_ode(tmp_path):
     rows = read_out(out)
     assert len(rows) == 151
     assert {"t", "speed", "gate", "power", "head", "flow", "meas_gate", "meas_unit_freq"} <= set(rows[0])
-    # independent: seed equations in (y, h) with the speed held by the bus
-    Tw, Ty, eqy, eqh = 2.0, 0.1, 1.0, 0.5
-
-    def f(t, s, ycmd):
-        y, h = s
-        dy = (ycmd - y) / Ty
-        return [dy, (-h / Tw - eqy * dy) / eqh]
-
-    s = [0.0, 0.0]
+    want = _held_bus_ode([(0.0, 0.8), (0.5, 0.85), (1.013, 0.83)], 3.0, 0.02)
     worst = 0.0
-    for k in range(150):
-        tk = 0.02 * k
-        g = 0.8 if tk < 0.5 - 1e-12 else (0.85 if tk < 1.013 else 0.83)
-        s = solve_ivp(f, (0, 0.02), s, args=(g - 0.8,), method="DOP853", rtol=1e-12, atol=1e-14).y[:, -1]
+    for k, s in enumerate(want):
         row = rows[k + 1]
+        assert float(row["t"]) == pytest.approx(0.02 * (k + 1), abs=1e-12)
         worst = max(worst, abs(float(row["gate"]) - 0.8 - s[0]), abs(float(row["head"]) - 1.0 - s[1]))
-        gf = 1.0 if tk < 1.013 else 1.001
-        assert float(row["speed"]) == gf
+        # the speed is the grid frequency in force at the row's time
+        assert float(row["speed"]) == (1.0 if 0.02 * (k + 1) < 1.013 else 1.001)
     assert worst < 1e-9, worst
+
+
+def test_row_shorter_than_a_period_is_not_lost(tmp_path):
+    """A 5 ms gate pulse inside one 20 ms period acts for 5 ms (not skipped, not
+    stretched), and the result does not depend on --period."""
+    inp = tmp_path / "in.csv"
+    inp.write_text("t,gate_cmd,breaker\n0,0.8,1\n0.103,0.9,1\n0.108,0.8,1\n1,0.8,1\n")
+    got = {}
+    for T in (0.02, 0.05):
+        out = tmp_path / f"out_{T}.csv"
+        r = run("--plant", PLANTS / "textbook_linear.toml", "--input", inp, "--out", out, "--period", T)
+        assert r.returncode == 0, r.stderr
+        got[T] = read_out(out)
+    want = _held_bus_ode([(0.0, 0.8), (0.103, 0.9), (0.108, 0.8)], 1.0, 0.02)
+    rows = got[0.02]
+    assert len(rows) == 51
+    worst = max(max(abs(float(rows[k + 1]["gate"]) - 0.8 - s[0]), abs(float(rows[k + 1]["head"]) - 1.0 - s[1]))
+                for k, s in enumerate(want))
+    assert worst < 1e-9, worst
+    assert float(rows[6]["gate"]) - 0.8 > 1e-3          # the pulse moved the gate at t = 0.12 s
+    for j, row in enumerate(got[0.05]):                   # same instants, coarser sampling
+        fine = rows[int(round(j * 0.05 / 0.02))] if (j * 5) % 2 == 0 else None
+        if fine is not None:
+            assert float(row["t"]) == pytest.approx(float(fine["t"]), abs=1e-12)
+            assert float(row["gate"]) == pytest.approx(float(fine["gate"]), abs=1e-12)
+            assert float(row["head"]) == pytest.approx(float(fine["head"]), abs=1e-12)
 
 
 def test_francis_isolated_load_step(tmp_path):
@@ -89,6 +127,14 @@ def test_bad_input_csv(tmp_path, text, line, word):
     r = run("--plant", PLANTS / "francis_medium_head.toml", "--input", inp, "--out", tmp_path / "o.csv")
     assert r.returncode == 2
     assert f"in.csv:{line}" in r.stderr and word in r.stderr, r.stderr
+
+
+def test_spreadsheet_bom_and_crlf_accepted(tmp_path):
+    inp = tmp_path / "in.csv"
+    inp.write_bytes(b"\xef\xbb\xbft,gate_cmd\r\n0,0.6\r\n0.1,0.6\r\n")
+    r = run("--plant", PLANTS / "francis_medium_head.toml", "--input", inp, "--out", tmp_path / "o.csv")
+    assert r.returncode == 0, r.stderr
+    assert len(read_out(tmp_path / "o.csv")) == 6
 
 
 def test_bad_plant_file_exits_2_naming_key(tmp_path):

@@ -11,10 +11,13 @@ Input CSV (header row; '#' comment lines and blank lines skipped):
     breaker    0/1, generator breaker closed = on the infinite bus (optional, 0)
     grid_freq  pu (optional, 1.0)
     blade_cmd  pu runner-blade command (optional; Kaplan units)
-Inputs are held (zero-order) from their row's t until the next row. The run
-covers t0 .. t_last of the file in steps of --period; one output row per
-step (t = t0 + k T), with every State field (hil/plant/records.py) and the
-transducer readings as meas_<channel>.
+Inputs are held (zero-order) from their row's t until the next row, exactly:
+a row whose t falls inside a period splits that period there (the plant is
+stepped to the row's t with the previous inputs, then on with the new ones),
+so a row shorter than one period still acts for its own duration and
+--period only sets the output sampling. The run covers t0 .. t_last of the
+file; one output row per period (t = t0 + k T), with every State field
+(hil/plant/records.py) and the transducer readings as meas_<channel>.
 
 Initial state ("steady", default): rated speed (grid_freq if the breaker is
 closed at t0), gate = the first gate_cmd, water column and servomotors at
@@ -44,7 +47,7 @@ class InputError(ValueError):
 def read_inputs(path: str):
     """Parse the input CSV -> (columns, rows as lists of floats). InputError on any problem."""
     try:
-        fh = open(path, newline="", encoding="utf-8")
+        fh = open(path, newline="", encoding="utf-8-sig")  # a spreadsheet's BOM is not part of 't'
     except OSError as exc:
         raise InputError(f"{path}: cannot read input CSV: {exc.strerror or exc}") from exc
     with fh:
@@ -171,14 +174,22 @@ def main(argv: list[str] | None = None) -> int:
         st = plant.state
         row_i = 0
         emit(st)
+        tol = 1e-9 * T  # a row this close to a period boundary is on it
         try:
             for k in range(n_steps):
-                tk = t0 + k * T
-                while row_i + 1 < len(rows) and times[row_i + 1] <= tk + 1e-9 * T:
+                ta = t0 + k * T
+                tb = t0 + (k + 1) * T  # no drift from summing T
+                while row_i + 1 < len(rows) and times[row_i + 1] <= ta + tol:
                     row_i += 1
-                st = plant.step(T, inputs_of(rows[row_i]))
-                st.t = t0 + (k + 1) * T  # no drift from summing T
-                plant.t = st.t
+                # rows starting inside (ta, tb): step to each with the inputs in force
+                while row_i + 1 < len(rows) and times[row_i + 1] < tb - tol:
+                    t_next = times[row_i + 1]
+                    plant.step(t_next - ta, inputs_of(rows[row_i]))
+                    ta = t_next
+                    row_i += 1
+                st = plant.step(tb - ta, inputs_of(rows[row_i]))
+                st.t = tb
+                plant.t = tb
                 emit(st)
         except PlantDomainError as exc:
             print(f"hil-plant simulate: {args.plant}: {exc}", file=sys.stderr)
