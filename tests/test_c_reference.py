@@ -212,6 +212,7 @@ BAD_CONFIGS = [
     dict(period=math.inf), dict(period=math.nan), dict(out_min=1.0, out_max=0.0),
     dict(out_min=math.nan), dict(out_max=math.nan), dict(out_min=math.inf),
     dict(out_max=-math.inf), dict(rate_max=0.0), dict(rate_max=-1.0), dict(rate_max=math.nan),
+    dict(kp=1e307, td=100.0), dict(kp=1e308, ti=1e-300),     # KD / KI overflow
 ]
 
 
@@ -239,7 +240,8 @@ def test_c_rejects_what_python_rejects(lib, form, arith):
     args = [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
     assert getattr(lib, pre + "_init")(C.byref(s), *args) == 0
     before = bytes(s)
-    for kp, ti, td in [(math.nan, 1.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, -1.0)]:
+    for kp, ti, td in [(math.nan, 1.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, -1.0), (1e307, 1.0, 100.0),
+                       (1e308, 1e-300, 0.0)]:
         assert getattr(lib, pre + "_set_gains")(C.byref(s), kp, ti, td) < 0
     assert bytes(s) == before
 

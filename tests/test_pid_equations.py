@@ -112,6 +112,8 @@ BAD = [
     (dict(out_max=math.nan), "out_max"), (dict(out_min=math.inf), "out_min"),
     (dict(out_max=-math.inf), "out_max"),
     (dict(rate_max=0.0), "rate_max"), (dict(rate_max=-1.0), "rate_max"), (dict(rate_max=math.nan), "rate_max"),
+    # finite gains whose KD = kp td/T or KI = kp T/(2 ti) overflows would make NaN outputs
+    (dict(kp=1e307, td=100.0), "td"), (dict(kp=1e300, period=1e-10), "td"), (dict(kp=1e308, ti=1e-300), "ti"),
 ]
 
 
@@ -137,7 +139,8 @@ def test_set_gains_rejects_bad_gains_and_keeps_state(cls):
     for e in (0.01, 0.02, 0.03):
         pid.step(e, 0.4) if cls is PseudoIncrementalPID else pid.step(e)
     before = {s: getattr(pid, s) for c in type(pid).__mro__ for s in getattr(c, "__slots__", ())}
-    for kp, ti, td in [(math.nan, 5.0, 0.5), (2.0, 0.0, 0.5), (2.0, 5.0, -1.0), (math.inf, 5.0, 0.5)]:
+    for kp, ti, td in [(math.nan, 5.0, 0.5), (2.0, 0.0, 0.5), (2.0, 5.0, -1.0), (math.inf, 5.0, 0.5),
+                       (1e307, 5.0, 100.0), (1e308, 1e-300, 0.0)]:
         with pytest.raises(ValueError):
             pid.set_gains(kp, ti, td)
     after = {s: getattr(pid, s) for s in before}

@@ -64,6 +64,16 @@ static void coefficients(double kp, double ti, double td, double period,
     *kd = kp * td / period;
 }
 
+/* The double kernels' coefficients; a gain set whose KI or KD overflows is refused. */
+static int coefficients_d(double kp, double ti, double td, double period,
+                          double *ki, double *kd)
+{
+    coefficients(kp, ti, td, period, ki, kd);
+    if (!isfinite(*ki)) return GPID_E_TI;
+    if (!isfinite(*kd)) return GPID_E_TD;
+    return GPID_OK;
+}
+
 static double clamp_initial(double out_min, double out_max)
 {
     double y = 0.0;
@@ -91,10 +101,13 @@ static void core_forget(gpid_core_t *c)
 static int core_init(gpid_core_t *c, double kp, double ti, double td, double period,
                      double out_min, double out_max, double rate_max)
 {
+    double ki, kd;
     int rc = check_all(kp, ti, td, period, out_min, out_max, rate_max);
+    if (rc == GPID_OK) rc = coefficients_d(kp, ti, td, period, &ki, &kd);
     if (rc != GPID_OK) return rc;
     c->kp = kp;
-    coefficients(kp, ti, td, period, &c->ki, &c->kd);
+    c->ki = ki;
+    c->kd = kd;
     c->period = period;
     c->out_min = out_min;
     c->out_max = out_max;
@@ -152,8 +165,8 @@ int gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
 {
     double ki, kd, e1, de1;
     int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coefficients_d(kp, ti, td, s->core.period, &ki, &kd);
     if (rc != GPID_OK) return rc;
-    coefficients(kp, ti, td, s->core.period, &ki, &kd);
     e1 = s->core.e_prev;
     de1 = s->core.de_prev;
     /* keep the unlimited sum at the last sample: output continuous */
@@ -253,10 +266,13 @@ void gpid_inc_reset(gpid_inc_t *s)
 
 int gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
 {
+    double ki, kd;
     int rc = check_gains(kp, ti, td);
+    if (rc == GPID_OK) rc = coefficients_d(kp, ti, td, s->core.period, &ki, &kd);
     if (rc != GPID_OK) return rc;
     s->core.kp = kp;
-    coefficients(kp, ti, td, s->core.period, &s->core.ki, &s->core.kd);
+    s->core.ki = ki;
+    s->core.kd = kd;
     return GPID_OK;
 }
 

@@ -31,8 +31,8 @@ extern "C" {
 /* Return codes of *_init and *_set_gains. */
 #define GPID_OK             0
 #define GPID_E_KP          -1   /* kp NaN or infinite */
-#define GPID_E_TI          -2   /* ti NaN or <= 0 (INFINITY disables I) */
-#define GPID_E_TD          -3   /* td NaN, infinite or < 0 */
+#define GPID_E_TI          -2   /* ti NaN or <= 0 (INFINITY disables I), or KI = kp T/(2 ti) overflows */
+#define GPID_E_TD          -3   /* td NaN, infinite or < 0, or KD = kp td/T overflows */
 #define GPID_E_PERIOD      -4   /* period NaN, infinite or <= 0 */
 #define GPID_E_LIMITS      -5   /* out_min/out_max NaN, out_min > out_max, out_min = +inf, out_max = -inf */
 #define GPID_E_RATE        -6   /* rate_max NaN or <= 0 */

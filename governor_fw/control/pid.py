@@ -153,6 +153,17 @@ def pid_coefficients(kp: float, ti: float, td: float, period: float) -> tuple[fl
     return kp, ki, kd
 
 
+def _checked_coefficients(owner: str, kp: float, ti: float, td: float,
+                          period: float) -> tuple[float, float, float]:
+    """pid_coefficients(), refusing a gain set whose KI or KD overflows (C: coefficients_d)."""
+    kp, ki, kd = pid_coefficients(kp, ti, td, period)
+    if not _isfinite(ki):
+        raise ValueError(f"{owner}: KI = kp*period/(2*ti) overflows (kp={kp!r}, ti={ti!r}, period={period!r})")
+    if not _isfinite(kd):
+        raise ValueError(f"{owner}: KD = kp*td/period overflows (kp={kp!r}, td={td!r}, period={period!r})")
+    return kp, ki, kd
+
+
 def _clamp_initial(out_min: float, out_max: float) -> float:
     y = 0.0
     if y > out_max:
@@ -181,17 +192,18 @@ class _PIDCore:
         kp, ti, td = _check_gains(owner, kp, ti, td)
         self.out_min, self.out_max, self.rate_max = _check_limits(owner, out_min, out_max, rate_max)
         self.dmax = self.rate_max * self.period
+        self.kp, self.ki, self.kd = _checked_coefficients(owner, kp, ti, td, self.period)
         self.ti = ti
         self.td = td
-        self.kp, self.ki, self.kd = pid_coefficients(kp, ti, td, self.period)
         self._forget()
 
     def _new_gains(self, kp, ti, td) -> tuple[float, float, float]:
         owner = type(self).__name__
         kp, ti, td = _check_gains(owner, kp, ti, td)
+        coefs = _checked_coefficients(owner, kp, ti, td, self.period)
         self.ti = ti
         self.td = td
-        return pid_coefficients(kp, ti, td, self.period)
+        return coefs
 
     def _forget(self) -> None:
         """Seed's initial history: e(-1) = e(-2) = 0, no fault."""
