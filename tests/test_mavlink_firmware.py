@@ -125,6 +125,8 @@ def test_tune_command_restart_and_tlog(tmp_path):
     assert kp0 == pytest.approx(7.0 / 4.8, rel=1e-5) and kp1 == pytest.approx(2 * kp0, rel=1e-5)
     assert res[14]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[15]["text"], texts(res)
     assert any("finite" in t for t in texts(res)) and any("outside" in t for t in texts(res))
+    # a fresh EEPROM file is a first boot, not a fault
+    assert not any("params_fault" in t for t in texts(res)), texts(res)
 
     # the tlog, read back with pymavlink: both directions, stamped with firmware time
     log = mavutil.mavlink_connection(b.tlog)
@@ -158,11 +160,23 @@ def test_tune_command_restart_and_tlog(tmp_path):
     b = Bench(tmp_path, tag="third")
     try:
         res = run_gcs(b.gcs_port, [{"op": "read", "name": "GC_BT"}, {"op": "read", "name": "OPEN_LIMIT"},
-                                   {"op": "wait_text", "contains": "EEPROM corrupt", "timeout": 5}])
+                                   {"op": "wait_text", "contains": "EEPROM corrupt", "timeout": 5},
+                                   {"op": "sleep", "seconds": 3.0},     # > PARAM_SAVE_S: image rewritten
+                                   {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]},
+                                   {"op": "cmd", "command": USER_1, "params": [5]},          # fault reset
+                                   {"op": "wait_text", "contains": "EEPROM fault reset", "timeout": 5},
+                                   {"op": "wait_text", "contains": "fault cleared params_fault", "timeout": 5},
+                                   {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]}])
     finally:
         b.stop()
     assert res[0]["value"][1] == pytest.approx(0.5) and res[1]["value"][1] == 1.0
     assert res[2]["text"], texts(res)
+    params_fault = 1 << 21
+    fw_before = [m["value"] for m in res[4]["seen"]["NAMED_VALUE_FLOAT"] if m["name"] == "fw_faults"]
+    fw_after = [m["value"] for m in res[8]["seen"]["NAMED_VALUE_FLOAT"] if m["name"] == "fw_faults"]
+    assert fw_before and all(int(v) & params_fault for v in fw_before)     # raised after the rewrite too
+    assert res[5]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[6]["text"] and res[7]["text"], texts(res)
+    assert fw_after and not any(int(v) & params_fault for v in fw_after)
     assert (tmp_path / "ee.bin.bad").read_bytes() == bytes(data)
 
 

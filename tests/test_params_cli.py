@@ -55,3 +55,18 @@ def test_cli_errors_name_file_and_line(tmp_path):
     assert "corrupt" in p.stderr and "booted on defaults" in p.stderr
     assert ee.read_bytes() == b"HGEE" + b"\xff" * 40   # listing never writes the EEPROM
     assert ParamStore.boot(str(ee)).faults & FAULT_EEPROM_CORRUPT
+
+
+def test_cli_shows_the_boot_values_at_the_control_period(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    _cli("set", "GC_BT", "0.6", "--eeprom", ee)
+    _cli("set", "GC_TN", "0.1", "--eeprom", ee)                 # valid at the default 20 ms
+    bad = _cli("set", "GC_TN", "0.2", "--eeprom", ee, "--period", "0.01", check=False)
+    assert bad.returncode == 2 and "acceleration_time" in bad.stderr
+    out = _cli("show", "GC_TN", "GC_BT", "--eeprom", ee)
+    assert "0.1" in out.stdout.splitlines()[0] and "eeprom" in out.stdout.splitlines()[0]
+    fast = _cli("show", "GC_TN", "GC_BT", "--eeprom", ee, "--period", "0.01")
+    first, second = fast.stdout.splitlines()
+    assert " 0 " in first and "eeprom" not in first and "0.6" in second          # GC_TN on its default
+    assert ee in fast.stderr and "GC_TN" in fast.stderr and "refused" in fast.stderr
+    assert ParamStore.boot(ee).get("GC_TN") == 0.1              # showing never rewrites the EEPROM

@@ -278,3 +278,109 @@ def test_every_name_the_firmware_reads_is_in_the_table():
                         names |= {f"AO_{chan}_4MA", f"AO_{chan}_20MA"}
     assert {"IN_MISS_MAX", "IN_WINDOW_MS", "PEER_HB_MS", "FCAP_CLK_HZ"} <= names
     assert sorted(n for n in names if find(n) is None) == []
+
+
+# -- EEPROM fault rule -----------------------------------------------------------------------
+
+def test_missing_image_is_a_first_boot_notice_cleared_by_the_first_save(tmp_path):
+    from governor_fw.params import FAULT_REPORTED
+    ee = str(tmp_path / "ee.bin")
+    s = ParamStore.boot(ee)
+    assert s.faults == FAULT_EEPROM_MISSING and not s.faults & FAULT_REPORTED
+    assert [t for _sev, t in s.messages] == ["EEPROM missing (first boot): defaults"]
+    s.service(0.0)
+    assert s.service(5.0)                     # the background formats a fresh image
+    assert s.faults == 0 and ParamStore.boot(ee).faults == 0
+
+
+@pytest.mark.parametrize("ack", ["reset", "set", "save", "wipe"])
+def test_corrupt_image_fault_stays_until_reset_or_operator_save(tmp_path, ack):
+    from governor_fw.params import FAULT_LATCHED, FAULT_REPORTED
+    ee, img = _saved_image(tmp_path)
+    with open(ee, "wb") as f:
+        f.write(img[:-3])
+    s = ParamStore.boot(ee)
+    assert s.faults == FAULT_EEPROM_CORRUPT and s.faults & FAULT_REPORTED and s.faults & FAULT_LATCHED
+    s.service(0.0)
+    assert s.service(5.0) and os.path.exists(ee + ".bad")        # image rewritten in the background ...
+    assert s.faults == FAULT_EEPROM_CORRUPT                       # ... but the fault stays until acknowledged
+    assert not s.save(6.0) or s.faults == FAULT_EEPROM_CORRUPT    # a plain save is no acknowledgement
+    if ack == "reset":
+        assert s.reset_faults() and not s.reset_faults()
+    elif ack == "set":
+        assert s.set("GC_BT", 0.7)[0] and s.faults                # accepted, not yet saved: still raised
+        s.service(7.0)
+        assert s.service(9.0)
+    elif ack == "save":
+        assert s.save(7.0, acknowledge=True)
+    else:
+        s.wipe()
+        assert s.flush()
+    assert s.faults == 0
+    assert any("EEPROM fault" in t for _sev, t in s.messages)
+
+
+def test_invalid_records_fault_is_latched_too(tmp_path):
+    ee = str(tmp_path / "ee.bin")
+    with open(ee, "wb") as f:
+        f.write(eeprom.encode([("GC_BT", eeprom.MAV_REAL32, 2.5), ("GONE_PARAM", eeprom.MAV_REAL32, 1.0)], 1, 1))
+    s = ParamStore.boot(ee)
+    assert s.faults == FAULT_EEPROM_INVALID and s.get("GC_BT") == 2.5
+    s.service(0.0)
+    assert s.service(5.0) and s.faults == FAULT_EEPROM_INVALID    # rewritten without the record, still raised
+    assert ParamStore.boot(ee).faults == 0                        # the next boot finds a clean image
+    assert s.reset_faults() and s.faults == 0
+
+
+# -- boot path: values the control law refuses at the running period ------------------------
+
+def _eeprom_with(tmp_path, **values) -> str:
+    ee = str(tmp_path / "ee.bin")
+    s = ParamStore(ee)
+    for k, v in values.items():
+        assert s.set(k, v)[0], k
+    assert s.flush()
+    return ee
+
+
+def test_boot_config_falls_back_for_the_refused_values_only(tmp_path):
+    from governor_fw.params import FAULT_REPORTED, boot_config
+    from governor_fw.params.mapping import governor_config
+    # b_p Kp T_D / T = 0.04 * 0.1 / (0.6 T): 0.33 at 20 ms (valid), 0.67 at 10 ms (refused)
+    ee = _eeprom_with(tmp_path, GC_TN=0.1, GC_BT=0.6, OPEN_LIMIT=0.9)
+    s = ParamStore.boot(ee)
+    with pytest.raises(ValueError, match="acceleration_time"):      # what the app met before
+        governor_config(s, 0.01)
+    cfg, faults, msgs = boot_config(ParamStore.boot(ee), 0.02)
+    assert (cfg.acceleration_time, cfg.temporary_droop, faults, msgs) == (0.1, 0.6, 0, [])
+    s = ParamStore.boot(ee)
+    cfg, faults, msgs = boot_config(s, 0.01)
+    assert cfg.period == 0.01 and cfg.acceleration_time == 0.0      # the refused value on its default
+    assert cfg.temporary_droop == 0.6 and cfg.opening_limit == 0.9  # the others as saved
+    assert faults == FAULT_EEPROM_INVALID and faults & FAULT_REPORTED and s.faults == faults
+    assert len(msgs) == 1 and ee in msgs[0] and "GC_TN" in msgs[0] and "0.01" in msgs[0], msgs
+    assert s.get("GC_TN") == 0.0 and not s.saved[PARAMS.index(next(d for d in PARAMS if d.name == "GC_TN"))]
+    assert any("GC_TN refused" in t and len(t) <= 50 for _sev, t in s.messages)
+    s.flush()                                                       # nothing is written by the fallback itself
+    assert ParamStore.boot(ee).get("GC_TN") == 0.1
+
+
+def test_boot_config_falls_back_to_all_saved_values_when_the_field_is_not_saved(tmp_path):
+    from governor_fw.params import boot_config
+    parm = tmp_path / "d.parm"
+    parm.write_text("GC_TN 0.05\n")                 # valid at 10 ms with the default b_p ...
+    ee = _eeprom_with(tmp_path, GOV_BP=0.07, NL_BT=0.9)   # ... not with this saved b_p (0.7 >= 0.5)
+    s = ParamStore.boot(ee, str(parm))
+    cfg, faults, msgs = boot_config(s, 0.01)
+    assert cfg.acceleration_time == 0.05 and cfg.permanent_droop == 0.04 and cfg.no_load_temporary_droop == 0.8
+    assert faults == FAULT_EEPROM_INVALID and {m.split(" = ")[0].split(": ")[1] for m in msgs} == {"GOV_BP", "NL_BT"}
+
+
+def test_boot_config_refuses_defaults_the_law_rejects_naming_the_file(tmp_path):
+    from governor_fw.params import boot_config
+    parm = tmp_path / "fast.parm"
+    parm.write_text("GC_TN 0.1\nGC_BT 0.6\n")       # fine at 20 ms, refused at 10 ms
+    assert boot_config(ParamStore.boot(None, str(parm)), 0.02)[1] == 0
+    with pytest.raises(ValueError) as exc:
+        boot_config(ParamStore.boot(str(tmp_path / "ee.bin"), str(parm)), 0.01)
+    assert "fast.parm" in str(exc.value) and "acceleration_time" in str(exc.value)

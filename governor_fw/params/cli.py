@@ -1,9 +1,15 @@
 """``governor-fw params``: inspect, set, export and wipe the parameter table and its EEPROM file.
 
-    governor-fw params list   [--eeprom FILE] [--defaults FILE.parm]
-    governor-fw params show   NAME... [--eeprom FILE] [--defaults FILE.parm]
-    governor-fw params set    NAME VALUE --eeprom FILE      (offline edit of the EEPROM)
-    governor-fw params export [--eeprom FILE] [--defaults FILE.parm] [-o FILE.parm]
+    governor-fw params list   [--eeprom FILE] [--defaults FILE.parm] [--period S]
+    governor-fw params show   NAME... [--eeprom FILE] [--defaults FILE.parm] [--period S]
+    governor-fw params set    NAME VALUE --eeprom FILE [--period S]   (offline edit of the EEPROM)
+    governor-fw params export [--eeprom FILE] [--defaults FILE.parm] [--period S] [-o FILE.parm]
+
+list, show and export give the values the firmware boots with at control
+period S (default 0.02 s, as ``governor-fw run --period``): saved values the
+control law refuses at that period are shown on their defaults, with the
+boot messages on stderr (params/boot.py).  ``set`` checks the law's rules at
+that period.
     governor-fw params check  FILE.parm                     (validate a defaults file)
     governor-fw params wipe   --eeprom FILE                 (forget every saved value)
     governor-fw params docs   [-o docs/PARAMETERS.md] [--check]
@@ -24,9 +30,18 @@ def _store(args) -> ParamStore:
     return ParamStore.boot(args.eeprom, args.defaults)
 
 
-def _report_faults(store: ParamStore) -> None:
+def _report_faults(store: ParamStore, extra: list[str]) -> None:
     for sev, text in store.messages:
         print(f"note: {text}", file=sys.stderr)
+    for text in extra:
+        print(f"note: {text}", file=sys.stderr)
+
+
+def _period(text: str) -> float:
+    v = float(text)
+    if not (0.0 < v <= 1.0):
+        raise argparse.ArgumentTypeError(f"must be in (0, 1] s, got {text!r}")
+    return v
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,6 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     def common(p, eeprom_required=False):
         p.add_argument("--eeprom", required=eeprom_required, help="EEPROM image file")
         p.add_argument("--defaults", help="defaults file (.parm), applies to values never saved")
+        p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
         return p
 
     common(sub.add_parser("list", help="all parameters with value, default and origin"))
@@ -76,7 +92,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{args.file}: {len(values)} parameters OK")
             return 0
         store = _store(args)
-        _report_faults(store)
+        boot_msgs = []
+        if args.cmd in ("list", "show", "export"):
+            from governor_fw.params.boot import boot_config
+            n = len(store.messages)
+            boot_msgs = boot_config(store, args.period)[2]
+            while len(store.messages) > n:   # short STATUSTEXT copies: the full texts are printed
+                store.messages.pop()
+        _report_faults(store, boot_msgs)
         if args.cmd in ("list", "show"):
             names = [d.name for d in PARAMS] if args.cmd == "list" else args.names
             for name in names:
@@ -110,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {args.name}: {args.value!r} is not a number", file=sys.stderr)
                 return 2
             from governor_fw.params.mapping import validator
-            store.validator = validator(0.02)   # the control law's own rules, at the default period
+            store.validator = validator(args.period)   # the control law's own rules at that period
             ok, reason = store.set(args.name, value)
             if not ok:
                 print(f"error: {reason}", file=sys.stderr)

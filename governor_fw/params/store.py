@@ -7,6 +7,25 @@ corrupted EEPROM boots on defaults (+ defaults file) with a fault bit set
 and a status message queued; the next background save moves the bad image
 aside to ``<path>.bad`` and writes a fresh one (nothing touches the file before).
 
+Fault rule (``faults``; ``FAULT_REPORTED`` = the bits the firmware reports as
+PARAMS_FAULT):
+
+* ``FAULT_EEPROM_MISSING``: no image (first boot, or the file was deleted):
+  one STATUSTEXT "EEPROM missing (first boot): defaults"; not a reported
+  fault; the bit clears at the first successful save (the background formats
+  a fresh image ``PARAM_SAVE_S`` after boot).
+* ``FAULT_EEPROM_CORRUPT`` (unreadable, truncated, bad magic/version/record
+  size, CRC) and ``FAULT_EEPROM_INVALID`` (a record dropped: unknown name,
+  wrong type, out of range, inconsistent; or a value the control law refuses
+  at the running period, see ``params.boot_config``): reported and *latched*:
+  they stay raised, also after the background rewrote the image, until the
+  operator acts -- a fault reset (:meth:`ParamStore.reset_faults`, which the
+  MAVLink link calls on a fault / e-stop reset) or a successful save of the
+  operator's own changes (an accepted PARAM_SET, a wipe, an explicit
+  ``save(acknowledge=True)`` such as MAV_CMD_PREFLIGHT_STORAGE).
+* ``FAULT_EEPROM_WRITE``: the last save failed (retried every 5 s); reported
+  while it lasts, cleared by the next successful save.
+
 Writes are debounced and done only from :meth:`ParamStore.service` (the
 super-loop's background work, never the control tick): a change marks the
 store dirty; once no parameter changed for ``PARAM_SAVE_S`` (firmware time)
@@ -24,7 +43,7 @@ from governor_fw.params.parmfile import load_parm
 from governor_fw.params.table import (CONSTRAINTS, COUNT, FLOAT, INDEX, PARAMS, TABLE_VERSION)
 
 __all__ = ["ParamStore", "FAULT_EEPROM_MISSING", "FAULT_EEPROM_CORRUPT", "FAULT_EEPROM_INVALID",
-           "FAULT_EEPROM_WRITE", "FAULT_NAMES", "SEV_INFO", "SEV_NOTICE", "SEV_WARNING", "SEV_ERROR",
+           "FAULT_EEPROM_WRITE", "FAULT_NAMES", "FAULT_REPORTED", "FAULT_LATCHED", "SEV_INFO", "SEV_NOTICE", "SEV_WARNING", "SEV_ERROR",
            "SEV_CRITICAL"]
 
 # fault bits of the parameter subsystem (ParamStore.faults)
@@ -32,6 +51,10 @@ FAULT_EEPROM_MISSING = 1 << 0   # no image: booted on defaults (first boot or fi
 FAULT_EEPROM_CORRUPT = 1 << 1   # truncated / bad magic / bad version / CRC: booted on defaults
 FAULT_EEPROM_INVALID = 1 << 2   # image valid but a record is unknown, mistyped or out of range
 FAULT_EEPROM_WRITE = 1 << 3     # the last save failed (retried)
+# reported as the firmware's PARAMS_FAULT (a missing image is a normal first boot)
+FAULT_REPORTED = FAULT_EEPROM_CORRUPT | FAULT_EEPROM_INVALID | FAULT_EEPROM_WRITE
+# held until a fault reset or a save of the operator's changes
+FAULT_LATCHED = FAULT_EEPROM_CORRUPT | FAULT_EEPROM_INVALID
 FAULT_NAMES = {FAULT_EEPROM_MISSING: "EEPROM_MISSING", FAULT_EEPROM_CORRUPT: "EEPROM_CORRUPT",
                FAULT_EEPROM_INVALID: "EEPROM_INVALID", FAULT_EEPROM_WRITE: "EEPROM_WRITE"}
 
@@ -50,13 +73,13 @@ class ParamStore:
     ``saved[i]``       1 when the value is held in the EEPROM
     ``generation``     incremented on every accepted change (consumers
                        compare it to re-apply parameters at the next tick)
-    ``faults``         FAULT_EEPROM_* bits
+    ``faults``         FAULT_EEPROM_* bits (rule in the module docstring)
     ``messages``       bounded queue of (severity, text) for STATUSTEXT
     """
 
     __slots__ = ("path", "values", "defaults", "saved", "generation", "faults", "messages",
                  "sequence", "saves", "_dirty", "_changed", "_last_change", "_retry_at", "dropped_messages",
-                 "_keep_bad", "validator")
+                 "_keep_bad", "validator", "parm_path", "_operator")
 
     def __init__(self, path: str | None = None, parm_defaults: dict[str, float | int] | None = None) -> None:
         self.path = None if path is None else str(path)
@@ -80,6 +103,8 @@ class ParamStore:
         self._retry_at = 0.0
         self._keep_bad = False
         self.validator = None   # optional callable(values) -> "" or a reason (e.g. the law's rules)
+        self.parm_path = None   # the defaults file the defaults came from (for messages)
+        self._operator = False  # unsaved changes made by the operator (set, wipe)
 
     # -- boot ----------------------------------------------------------------
     @classmethod
@@ -90,11 +115,13 @@ class ParamStore:
             store = cls(path, parm)
         except ValueError as exc:
             raise ValueError(f"{parm_path}: {exc}") from None
+        store.parm_path = None if parm_path is None else str(parm_path)
         if path is not None:
             store.load()
         return store
 
-    def _say(self, severity: int, text: str) -> None:
+    def say(self, severity: int, text: str) -> None:
+        """Queue a status message (MAV_SEVERITY, <= 50 characters for STATUSTEXT); bounded."""
         if len(self.messages) == self.messages.maxlen:
             self.dropped_messages += 1
         self.messages.append((severity, text))
@@ -106,19 +133,19 @@ class ParamStore:
                 image = f.read()
         except FileNotFoundError:
             self.faults |= FAULT_EEPROM_MISSING
-            self._say(SEV_WARNING, "EEPROM missing: booted on defaults")
+            self.say(SEV_NOTICE, "EEPROM missing (first boot): defaults")
             self._dirty = True  # format a fresh image in the background
             return
         except OSError as exc:
             self.faults |= FAULT_EEPROM_CORRUPT
-            self._say(SEV_ERROR, f"EEPROM unreadable ({exc.strerror}): defaults")
+            self.say(SEV_ERROR, f"EEPROM unreadable ({exc.strerror}): defaults")
             return
         try:
             _, self.sequence, records = eeprom.decode(image)
         except eeprom.EepromError as exc:
             self.faults |= FAULT_EEPROM_CORRUPT
-            self._say(SEV_CRITICAL, f"EEPROM corrupt ({exc})"[:50])
-            self._say(SEV_CRITICAL, "EEPROM corrupt: booted on defaults")
+            self.say(SEV_CRITICAL, f"EEPROM corrupt ({exc})"[:50])
+            self.say(SEV_CRITICAL, "EEPROM corrupt: booted on defaults")
             self._keep_bad = True   # moved aside by the first save, not before
             self._dirty = True
             return
@@ -131,20 +158,20 @@ class ParamStore:
             want = eeprom.MAV_REAL32 if d is not None and d.ptype == FLOAT else eeprom.MAV_INT32
             if d is None or value is None or ptype != want:
                 invalid += 1
-                self._say(SEV_WARNING, f"EEPROM: dropped {name[:16]}")
+                self.say(SEV_WARNING, f"EEPROM: dropped {name[:16]}")
                 continue
             checked, _reason = d.check(value)
             if checked is None:
                 invalid += 1
-                self._say(SEV_WARNING, f"EEPROM: {name} out of range, default")
+                self.say(SEV_WARNING, f"EEPROM: {name} out of range, default")
                 continue
             values[i] = checked
             saved[i] = 1
         bad = self._violations(values)
         if bad:
             self.faults |= FAULT_EEPROM_INVALID
-            self._say(SEV_ERROR, f"EEPROM: {bad[0]}"[:50])
-            self._say(SEV_ERROR, "EEPROM inconsistent: booted on defaults")
+            self.say(SEV_ERROR, f"EEPROM: {bad[0]}"[:50])
+            self.say(SEV_ERROR, "EEPROM inconsistent: booted on defaults")
             self._dirty = True
             return
         if invalid:
@@ -152,7 +179,7 @@ class ParamStore:
             self._dirty = True  # rewrite without the dropped records
         self.values = values
         self.saved = saved
-        self._say(SEV_INFO, f"EEPROM: {sum(saved)} saved values loaded")
+        self.say(SEV_INFO, f"EEPROM: {sum(saved)} saved values loaded")
 
     # -- access --------------------------------------------------------------
     @staticmethod
@@ -188,9 +215,26 @@ class ParamStore:
         self.saved[i] = 1
         self._dirty = True
         self._changed = True
+        self._operator = True
         if checked != old:
             self.generation += 1
         return True, ""
+
+    def revert(self, key: int | str) -> None:
+        """Boot fallback: back to the default (defaults file / table) and forget the saved value."""
+        i = INDEX[key] if isinstance(key, str) else key
+        if self.values[i] != self.defaults[i]:
+            self.generation += 1
+        self.values[i] = self.defaults[i]
+        self.saved[i] = 0
+
+    def reset_faults(self) -> bool:
+        """Fault reset: acknowledge a corrupt / invalid image (FAULT_LATCHED). -> True if any cleared."""
+        if not self.faults & FAULT_LATCHED:
+            return False
+        self.faults &= ~FAULT_LATCHED
+        self.say(SEV_NOTICE, "EEPROM fault reset")
+        return True
 
     def wipe(self) -> None:
         """Forget every saved value: back to defaults file / table defaults (saved empty)."""
@@ -199,7 +243,8 @@ class ParamStore:
         self.generation += 1
         self._dirty = True
         self._changed = True
-        self._say(SEV_NOTICE, "parameters wiped to defaults")
+        self._operator = True
+        self.say(SEV_NOTICE, "parameters wiped to defaults")
 
     # -- background work -----------------------------------------------------
     @property
@@ -222,8 +267,12 @@ class ParamStore:
                    for i, d in enumerate(PARAMS) if self.saved[i]]
         return eeprom.encode(records, TABLE_VERSION, self.sequence + 1)
 
-    def save(self, now: float = 0.0) -> bool:
-        """Write the image now (atomic).  A failure sets FAULT_EEPROM_WRITE and retries later."""
+    def save(self, now: float = 0.0, *, acknowledge: bool = False) -> bool:
+        """Write the image now (atomic).  A failure sets FAULT_EEPROM_WRITE and retries later.
+
+        A successful save clears FAULT_EEPROM_MISSING, and FAULT_LATCHED when it carries the
+        operator's changes (accepted set, wipe) or ``acknowledge`` (an explicit save command).
+        """
         if self.path is None:
             return False
         data = self.image()
@@ -234,16 +283,21 @@ class ParamStore:
             eeprom.write_atomic(self.path, data)
         except OSError as exc:
             if not self.faults & FAULT_EEPROM_WRITE:
-                self._say(SEV_ERROR, f"EEPROM write failed: {exc.strerror}"[:50])
+                self.say(SEV_ERROR, f"EEPROM write failed: {exc.strerror}"[:50])
             self.faults |= FAULT_EEPROM_WRITE
             self._retry_at = now + _WRITE_RETRY_S
             return False
         self.sequence += 1
         self.saves += 1
         self._dirty = False
+        self.faults &= ~FAULT_EEPROM_MISSING
+        if (self._operator or acknowledge) and self.faults & FAULT_LATCHED:
+            self.faults &= ~FAULT_LATCHED
+            self.say(SEV_NOTICE, "EEPROM fault cleared by a save")
+        self._operator = False
         if self.faults & FAULT_EEPROM_WRITE:
             self.faults &= ~FAULT_EEPROM_WRITE
-            self._say(SEV_NOTICE, "EEPROM write recovered")
+            self.say(SEV_NOTICE, "EEPROM write recovered")
         return True
 
     def flush(self) -> bool:

@@ -190,7 +190,8 @@ class MavlinkLink:
     __slots__ = ("store", "kind", "addr", "sock", "peer", "mav", "post_command", "tlog", "signing",
                  "sysid", "counters", "_now_us", "_replies", "_status", "_param_cursor", "_next_hb",
                  "_next_tlm", "_last_mode", "_last_faults", "_last_fw_faults", "_tlm_period", "_fmt", "_gcs",
-                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law")
+                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law",
+                 "_reset_prev")
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
                  tlog_path: str | None = None, key_path: str | None = None,
@@ -242,6 +243,7 @@ class MavlinkLink:
         self._nvf_names = tuple(n.encode("ascii") for n in DFA_FIELDS)
         self._boot_reported = False
         self._last_generation = store.generation
+        self._reset_prev = False
         self.law = law
         if law is not None:
             store.validator = mapping.validator(law.config.period)
@@ -308,6 +310,14 @@ class MavlinkLink:
             self._boot_reported = True
             self.statustext(mavlink.MAV_SEVERITY_INFO, f"governor up, {COUNT} params")
         self._receive(snapshot)
+        if snapshot is not None:
+            # a fault reset that reached the control task this tick (MAVLink fault / e-stop
+            # reset, or the LCU's EstopReset DI edge) also acknowledges an EEPROM fault
+            i = snapshot.inputs
+            edge = i.estop_reset_request and not self._reset_prev
+            self._reset_prev = bool(i.estop_reset_request)
+            if edge or i.command == gov.CMD_FAULT_RESET or i.command == gov.CMD_ESTOP_RESET:
+                self.store.reset_faults()
         self._drain_store_messages()
         if snapshot is not None:
             self._watch(snapshot)
@@ -542,7 +552,7 @@ class MavlinkLink:
             return A, [(gov.CMD_ADAPTIVE_ON if p1 == 1.0 else gov.CMD_ADAPTIVE_OFF, 0.0)], ""
         if cmd == mavlink.MAV_CMD_PREFLIGHT_STORAGE:
             if p1 == 1.0:
-                return (A, None, "") if self.store.save(self._now_us * 1e-6) else \
+                return (A, None, "") if self.store.save(self._now_us * 1e-6, acknowledge=True) else \
                     (mavlink.MAV_RESULT_FAILED, None, "EEPROM write failed")
             if p1 == 2.0:
                 if mode != modes.MODE_STOPPED:
