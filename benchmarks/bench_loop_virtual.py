@@ -58,7 +58,6 @@ def _firmware(bus, threaded: bool) -> Firmware:
     store = ParamStore.boot(None, str(ROOT / "configs" / "params" / "default.parm"))
     law = GovernorLaw(build_config(store, 0.02))
     s = FirmwareSettings(ticks=TICKS)
-    s.input_timeout = 1.0
     s.watchdog_timeout = 5.0   # throughput, not supervision: a VM stall must not end the run in ESD
     return Firmware(s, bus, law, threaded=threaded, store=store)
 

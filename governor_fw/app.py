@@ -13,12 +13,22 @@ start the PIT and the watchdog. Super-loop, once per tick k:
    ``--speedup``; realtime: at the absolute deadline k*T).
 2. Open the input window of tick k, send SYNC(k) (this node is the SYNC
    producer).
-3. Wait until the I/O node's four TPDOs of tick k are in (the receive ISR
-   wakes the loop), or the window closes: realtime IN_WINDOW_MS after SYNC
-   (at most T/2); lockstep in two phases: up to ``--input-timeout`` (default
-   1 s of wall time, shorter than the plant timeout PEER_HB_MS) for the
-   plant's first frame, then ``--burst-window`` (default 50 ms) for the rest
-   of its burst, so a frame the plant drops costs 50 ms, not a second.
+3. Wait for the inputs of tick k (the receive ISR wakes the loop).
+   Realtime: until the I/O node's four TPDOs of tick k are in or the input
+   window closes, IN_WINDOW_MS after SYNC (at most T/2).
+   Lockstep: no wall-clock window. The loop waits for the complete set of
+   tick k, however long the plant takes (a paused or loaded plant changes
+   nothing), and stops waiting early only when the ISR knows the set cannot
+   complete (governor_fw/hal/inputs.py, "End of the I/O node's burst"): the
+   node's last TPDO came, or its heartbeat came after part of the burst, or
+   it kept sending heartbeats (alive) without answering. A frame really
+   lost on the bus (udp_multicast is best effort) is therefore still a
+   missing frame of that tick (EV_INPUT_INCOMPLETE, INPUT_MISSING after
+   IN_MISS_MAX), and a run without loss is bit-for-bit repeatable. The only
+   wall-clock fault in lockstep is a genuinely long silence: no frame at all
+   from the I/O node for ``--plant-timeout`` (default 5 s) -> PLANT_LOST;
+   its heartbeat saying "stopped" is PLANT_LOST at once. While the plant is
+   lost, each tick waits at most one period T of wall time for it.
 4. Control task (supervised by the watchdog): latch the double buffer,
    convert counts to per-unit with range checks, supervise (faults below),
    run the GovernorLaw, write D/A and DO, send RPDO1/RPDO2 tagged k.
@@ -39,10 +49,14 @@ Faults and safe actions (bit masks in governor_fw/hal/faults.py):
 * frequency capture: no signal (count 0) while the unit was turning, or an
   implausible count -> speed invalid (the law switches to the grid frequency
   with the breaker closed, or trips); count 0 from standstill is speed 0.
-* plant silent (no frame and no heartbeat for PEER_HB_MS): PLANT_LOST,
-  emergency shutdown latched (ESD DO energised, gate D/A to the closed end,
-  law in emergency stop).
-* watchdog (control task hung or overran): WATCHDOG, same emergency
+* plant silent (no frame and no heartbeat for PEER_HB_MS in realtime,
+  ``--plant-timeout`` in lockstep) or its heartbeat state "stopped":
+  PLANT_LOST, emergency shutdown latched (ESD DO energised, gate D/A to the
+  closed end, law in emergency stop). The heartbeat consumer
+  (HEARTBEAT_LOST) uses the same time.
+* watchdog (control task or super-loop background hung or overran, wall
+  time ``--watchdog``, frozen while the process is stopped; the lockstep
+  wait for the plant is not supervised): WATCHDOG, same emergency
   shutdown, done from the watchdog interrupt even while the task is stuck.
 Latched faults clear on an emergency-stop reset (DI EstopReset or MAVLink
 CMD_ESTOP_RESET / CMD_FAULT_RESET) once their cause is gone.
@@ -72,6 +86,7 @@ from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
+from governor_fw.params.store import FAULT_REPORTED
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
                                 InterruptController, IntervalTimer, Mailbox, Watchdog)
 
@@ -90,8 +105,11 @@ EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
 CMD_POWER_SETPOINT = 32
 CMD_FREQ_SETPOINT = 33
 
-# EEPROM faults reported as PARAMS_FAULT (a missing image is a normal first boot)
-PARAMS_FAULT_BITS = 0x2 | 0x4 | 0x8     # params.store FAULT_EEPROM_CORRUPT | _INVALID | _WRITE
+# EEPROM faults reported as PARAMS_FAULT: the parameter store's own rule (a missing image is a
+# normal first boot and is not reported; corrupt / invalid / unwritable are)
+PARAMS_FAULT_BITS = FAULT_REPORTED
+
+LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 
 FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
 POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
@@ -109,9 +127,9 @@ class FirmwareSettings:
 
     Units: s unless named otherwise; spans in pu at 4 mA / 20 mA."""
 
-    __slots__ = ("period", "mode", "speedup", "ticks", "input_window", "input_timeout",
+    __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
-                 "input_miss_max", "burst_window", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
+                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
                  "blade_used")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
@@ -121,10 +139,10 @@ class FirmwareSettings:
         self.speedup = speedup
         self.ticks = ticks                 # None: run until stopped
         self.input_window = 0.010          # realtime input window (IN_WINDOW_MS), clamped to T/2
-        self.input_timeout = 1.0           # lockstep: wall s to wait for the plant's first frame of tick k
-        self.burst_window = 0.05           # lockstep: wall s for the rest of the set after the first frame
-        self.plant_timeout = 1.5           # PEER_HB_MS: no frame at all -> PLANT_LOST
-        self.heartbeat_timeout = 1.5       # I/O node heartbeat consumer time (after a first one)
+        # no frame at all from the I/O node for this long -> PLANT_LOST (realtime: PEER_HB_MS;
+        # lockstep: a long silence, the only wall-clock limit on the wait for the plant)
+        self.plant_timeout = LOCKSTEP_PLANT_TIMEOUT if mode == LOCKSTEP else 1.5
+        self.heartbeat_timeout = self.plant_timeout   # I/O node heartbeat consumer time (after a first one)
         self.heartbeat_period = 0.1        # our heartbeat, simulated s
         self.watchdog_timeout = 0.5        # control task budget, wall s
         self.input_miss_max = 3            # IN_MISS_MAX
@@ -136,8 +154,7 @@ class FirmwareSettings:
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
 
     def check(self) -> "FirmwareSettings":
-        for name in ("period", "input_window", "input_timeout", "burst_window", "watchdog_timeout",
-                     "heartbeat_period"):
+        for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
@@ -239,6 +256,7 @@ class Firmware:
         self.dout = DigitalOutputs()
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
+        self.can.on_own = self.inputs.own_frame
         self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
         self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
         self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
@@ -320,18 +338,25 @@ class Firmware:
         poll = None if self.threaded else self.poll_hook
         st = self.settings
         if st.mode == LOCKSTEP:
-            # phase 1: the plant may take its time (paused, slow); phase 2: once it
-            # answered, the rest of its burst must follow within the burst window
-            if self.pit.wait_window(self.pic, inp.answered, st.input_timeout, poll) and not inp.complete:
-                self.pit.wait_more(self.pic, inp.is_complete, st.burst_window, poll)
+            # the complete set of tick k, or the ISR's proof that it will not complete;
+            # only a long silence of the plant (plant timer) ends the wait otherwise
+            if inp.plant_timer.expired():
+                # the plant is lost: keep running at one period of wall time per tick,
+                # so that a plant that comes back is heard within its tick
+                self.pit.wait_window(self.pic, inp.burst_over, st.period, poll)
+            else:
+                self.pit.wait_event(self.pic, inp.burst_over, inp.plant_timer, poll)
         else:
             self.pit.wait_window(self.pic, inp.is_complete, min(st.input_window, 0.5 * st.period), poll)
         if self.pit.stopped and not inp.complete:
             return      # SIGTERM during the window: end without a control task on partial inputs
-        self.watchdog.begin()
+        wd = self.watchdog
+        wd.begin()
         self.control_task(k)
-        self.watchdog.kick()
+        wd.kick()
+        wd.begin()
         self.background(k)
+        wd.kick()
         self.pit.cycle_done()
         self.ticks_run += 1
 
@@ -523,7 +548,8 @@ class Firmware:
             fault |= F.OVERRUN
         if self.inputs.heartbeat_timer.expired():
             fault |= F.HEARTBEAT_LOST
-        if self.inputs.plant_timer.expired() and not (self.latched & F.PLANT_LOST):
+        if (self.inputs.plant_timer.expired() or self.inputs.hb_state == codec.NMT_STOPPED) \
+                and not (self.latched & F.PLANT_LOST):
             self._trip(F.PLANT_LOST)
         if self.store is not None and self.store.faults & PARAMS_FAULT_BITS:
             fault |= F.PARAMS_FAULT
@@ -538,7 +564,8 @@ class Firmware:
     def _try_reset(self) -> None:
         """Emergency-stop reset: clear each latched cause that is gone."""
         with self.pic.critical_section():
-            if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired():
+            if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired() \
+                    and self.inputs.hb_state != codec.NMT_STOPPED:
                 self.latched &= ~F.PLANT_LOST
             if self.latched & F.WATCHDOG:
                 self.watchdog.reset()
@@ -614,12 +641,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--mavlink", default="none", metavar="URL|none", help="MAVLink endpoint (e.g. udpout:127.0.0.1:14550)")
     ap.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log (.tlog, firmware time stamps)")
     ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
-    ap.add_argument("--input-timeout", type=_positive, default=None,
-                    help="lockstep: wall s to wait for the plant's first frame of a tick (default 1.0, "
-                         "below the plant timeout PEER_HB_MS)")
-    ap.add_argument("--burst-window", type=_positive, default=None,
-                    help="lockstep: wall s for the rest of the input set once the first frame came (default 0.05)")
-    ap.add_argument("--watchdog", type=_positive, default=None, help="control task watchdog timeout, wall s (default 0.5)")
+    ap.add_argument("--plant-timeout", type=_positive, default=None,
+                    help=f"lockstep: wall s without any frame from the I/O node before PLANT_LOST "
+                         f"(default {LOCKSTEP_PLANT_TIMEOUT:g}; realtime uses the parameter PEER_HB_MS)")
+    ap.add_argument("--watchdog", type=_positive, default=None,
+                    help="control task / super-loop watchdog timeout, wall s (default 0.5)")
     return ap
 
 
@@ -653,13 +679,13 @@ def build_settings(args, store) -> FirmwareSettings:
         s.ticks = int(round(args.duration / args.period))
     s.input_window = float(_pget(store, "IN_WINDOW_MS", 10.0)) / 1000.0
     s.input_miss_max = int(_pget(store, "IN_MISS_MAX", 3))
-    s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
+    if s.mode == LOCKSTEP:
+        s.plant_timeout = args.plant_timeout if args.plant_timeout is not None else LOCKSTEP_PLANT_TIMEOUT
+    else:
+        s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
     s.heartbeat_timeout = s.plant_timeout
-    s.input_timeout = args.input_timeout if args.input_timeout is not None else min(1.0, 0.66 * s.plant_timeout)
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
-    if args.burst_window is not None:
-        s.burst_window = args.burst_window
     for chan in ("gate", "blade", "power", "head"):
         lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
         hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])

@@ -39,9 +39,13 @@ no zero crossing comes within the capture window (``CAPTURE_WINDOW`` s).
 
 Scenario actions (docs/DESIGN.md) at the first tick with k*T >= t:
 ``start``, ``stop``, ``estop``, ``estop_reset`` pulse their LCU DI bit
-(StartRequest, StopRequest, EstopRequest, EstopReset) for ``--pulse`` s; ``breaker_close`` arms the synchronizer, which closes
-the breaker once |speed - grid_freq| <= ``--sync-window`` pu for
-``--sync-dwell`` s; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
+(StartRequest, StopRequest, EstopRequest, EstopReset) for ``--pulse`` s; ``breaker_close`` arms the
+synchronizer (an automatic synchronizer's emulation), which closes the
+breaker once, for ``--sync-dwell`` s without interruption, both the
+governor's SyncPermit DO is on (the firmware's own slip and mode check, as
+received in RPDO2 of the previous tick) and its own slip check
+|speed - grid_freq| <= ``--sync-window`` pu holds; either one dropping
+restarts the dwell; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
 ``ramp`` pu/s), ``power_setpoint``, ``freq_setpoint``, ``control_mode``;
 ``fault`` on ``gate``/``blade``/``power``/``head``/``unit_freq``/``grid_freq``:
 
@@ -139,6 +143,7 @@ EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 
 TRACE_COLUMNS = (
     "k", "t",                          # tick, plant time (s) of the sample
     "speed", "gate", "blade", "power", "head", "flow", "load", "breaker", "grid_freq",
+    "blade_cam", "efficiency",         # pu: on-cam blade stroke f(gate, head) (0 non-Kaplan), efficiency factor
     "gate_cmd_rx", "blade_cmd_rx",     # pu, decoded from RPDO1 of tick k ('' if none came)
     "gate_cmd", "blade_cmd",           # pu, applied over [kT, (k+1)T] (hold / delay / safe / ESD closes)
     "do_emergency_shutdown", "do_speed_relay_95", "do_speed_relay_5",
@@ -529,7 +534,9 @@ class PlantNode:
             self.sync_armed = False
             self.node_events.append("breaker_tripped_by_esd")
         if self.sync_armed and not self.breaker:
-            if abs(speed - self.grid_freq) <= self.args.sync_window:
+            # automatic synchronizer: the governor's SyncPermit DO (its own, narrower slip
+            # window) AND this synchronizer's slip window, both held for the dwell
+            if self.do["SyncPermit"] and abs(speed - self.grid_freq) <= self.args.sync_window:
                 self.sync_in_window += 1
                 if self.sync_in_window * self.period >= self.args.sync_dwell - 1e-9:
                     self.breaker = True
@@ -650,7 +657,7 @@ class PlantNode:
             k = self.k
             self.trace.writerow((
                 k, self.t_ticks * self.period, s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
-                int(bool(s.breaker)), s.grid_freq,
+                int(bool(s.breaker)), s.grid_freq, s.blade_cam, s.efficiency,
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["GateCmd"]),
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["BladeCmd"]),
                 gate_cmd, blade_cmd,

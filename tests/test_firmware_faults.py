@@ -31,7 +31,6 @@ class Rig:
         self.node = FakeIoNode(channel, threaded=threaded)
         bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
         s = FirmwareSettings()
-        s.input_timeout = 0.02 if not threaded else 0.5
         for k, v in settings.items():
             setattr(s, k, v)
         self.law = law if law is not None else GovernorLaw(GovernorConfig())
@@ -282,8 +281,7 @@ def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
 
 
 def test_silent_plant_is_declared_lost_and_shuts_down(request):
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=0.2, heartbeat_timeout=0.2,
-            input_timeout=0.05)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=0.2, heartbeat_timeout=0.2)
     try:
         r.node.heartbeat_every = 5
         r.tick(10)
@@ -295,11 +293,16 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
                 break
         assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
         assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
-        assert row["faults"] & F.INPUT_MISSING and row["faults"] & F.HEARTBEAT_LOST
+        assert row["faults"] & F.HEARTBEAT_LOST and row["fw_events"] & EV_INPUT_INCOMPLETE
         assert row["gate_count"] == GATE_CLOSED_COUNT
         n = len(r.rows)
         r.tick(2)                           # still running, SYNC keeps going
+        for _ in range(200):                # (the node's receive thread may still be on its way)
+            if r.node.syncs[-1] == r.rows[-1]["k"]:
+                break
+            threading.Event().wait(0.01)
         assert r.node.syncs[-1] == r.rows[-1]["k"]
+        assert r.rows[-1]["faults"] & F.INPUT_MISSING      # IN_MISS_MAX incomplete sets in a row
         r.node.silent = False               # the plant is back: ESD stays latched until reset
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
@@ -346,16 +349,73 @@ def test_receive_errors_are_flagged_and_the_receive_thread_survives(request):
         r.close()
 
 
-def test_lockstep_window_is_short_once_the_plant_answered(request):
-    """A frame the plant drops costs the burst window, not the long lockstep timeout:
-    with a 30 s first-frame timeout this test would hang if the burst window did not apply."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, input_timeout=30.0, burst_window=0.05)
+def test_lockstep_burst_ends_at_its_last_frame_without_a_wall_window(request):
+    """A frame the plant withholds is known missing when the burst's last frame (TPDO4) comes:
+    with a 30 s plant timeout this test would hang if the firmware waited on the wall clock."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
     try:
         for k in range(2, 8):
             r.node.drop[k] = {codec.ID_TPDO3}
         r.tick(10)
         assert all(row["fw_events"] & EV_INPUT_INCOMPLETE for row in r.rows[2:8])
         assert r.rows[7]["faults"] & F.INPUT_MISSING and r.rows[9]["faults"] == 0
+        assert not any(row["faults"] & F.PLANT_LOST for row in r.rows)
+    finally:
+        r.close()
+
+
+def test_lockstep_lost_last_frame_ends_at_the_next_heartbeat(request):
+    """TPDO4 lost: the node's heartbeat, sent after its burst, closes the set (no wall window)."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r.node.heartbeat_every = 1
+    try:
+        r.node.drop[4] = {codec.ID_TPDO4}
+        r.node.drop[5] = {codec.ID_TPDO2, codec.ID_TPDO4}
+        r.tick(8)
+        assert [bool(row["fw_events"] & EV_INPUT_INCOMPLETE) for row in r.rows] == \
+            [False] * 4 + [True, True] + [False] * 2
+        assert not r.rows[4]["psp_valid"] and r.rows[4]["speed_valid"]
+        assert not r.rows[5]["speed_valid"] and r.rows[5]["gate_valid"]
+        assert r.rows[7]["faults"] == 0
+    finally:
+        r.close()
+
+
+def test_lockstep_whole_burst_withheld_node_alive_is_missing_not_plant_lost(request):
+    """No TPDO at all for some ticks while the node's heartbeat runs: those sets are
+    incomplete (INPUT_MISSING after IN_MISS_MAX), the plant is not lost, the loop goes on."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r.node.start_heartbeat(0.01)
+    try:
+        all_ids = {codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3, codec.ID_TPDO4}
+        for k in (3, 4, 5):
+            r.node.drop[k] = all_ids
+        r.tick(8)
+        assert [bool(row["fw_events"] & EV_INPUT_INCOMPLETE) for row in r.rows] == \
+            [False] * 3 + [True] * 3 + [False] * 2
+        assert r.rows[5]["faults"] & F.INPUT_MISSING and not r.rows[5]["faults"] & F.PLANT_LOST
+        assert r.rows[7]["faults"] == 0 and r.fw.inputs.n_no_answer == 3
+    finally:
+        r.close()
+
+
+def test_lockstep_node_stopped_heartbeat_is_plant_lost_at_once(request):
+    """The I/O node says NMT 'stopped' (it is leaving): PLANT_LOST without waiting for the timeout."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    try:
+        r.tick(3)
+
+        def stopping(node, k):
+            if k == 3:
+                node.silent = True
+                node.bus.send(can.Message(arbitration_id=codec.ID_HB_IO, is_extended_id=False,
+                                          data=bytes([codec.NMT_STOPPED])))
+        r.node.hook = stopping
+        row = r.tick()
+        assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
+        assert row["do"] & codec.DO_EMERGENCY_SHUTDOWN
+        r.tick(2)                            # keeps running (the plant timer expires later)
+        assert len(r.rows) == 6
     finally:
         r.close()
 

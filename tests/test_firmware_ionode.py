@@ -67,8 +67,23 @@ class FakeIoNode:
             m.data = self._bufs[i]
         self._notifier = can.Notifier(self.bus, [self._on_msg], timeout=0.05) if threaded else None
         self.lock = threading.Lock()
+        self._hb_stop = threading.Event()
+        self._hb_thread = None
+
+    def start_heartbeat(self, period: float) -> None:
+        """Heartbeat producer on the wall clock (like the real node's), under the node lock."""
+        def run():
+            while not self._hb_stop.wait(period):
+                with self.lock:
+                    if not self.silent:
+                        self._send(codec.ID_HB_IO, bytes([codec.NMT_OPERATIONAL]))
+        self._hb_thread = threading.Thread(target=run, daemon=True)
+        self._hb_thread.start()
 
     def close(self) -> None:
+        self._hb_stop.set()
+        if self._hb_thread is not None:
+            self._hb_thread.join(2.0)
         if self._notifier is not None:
             self._notifier.stop()
         self.bus.shutdown()

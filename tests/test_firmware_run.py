@@ -219,6 +219,18 @@ def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
     assert all(st[2] == F.PARAMS_FAULT for st in node.status.values())     # on the bus too (RPDO2 FaultMask)
 
 
+def test_fresh_eeprom_file_is_a_first_boot_not_a_params_fault(tmp_path):
+    """A missing EEPROM image (first boot) boots on defaults without PARAMS_FAULT; the image
+    is formatted by the background save."""
+    ee = tmp_path / "fresh.bin"
+    rc, node, trace, _ = _run("cli-eeprom-fresh", tmp_path, "--ticks", "80", "--eeprom", str(ee), name="fresh")
+    assert rc == 0
+    rows = _rows(trace)
+    assert len(rows) == 80 and all(int(r["faults"]) == 0 for r in rows)
+    assert all(st[2] == 0 for st in node.status.values())
+    assert ee.exists()
+
+
 def test_degenerate_converter_span_names_the_parameters(tmp_path, capsys):
     bad = tmp_path / "span.parm"
     bad.write_text("AI_HEAD_4MA 1.0\nAI_HEAD_20MA 1.0\n")

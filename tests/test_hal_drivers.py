@@ -390,3 +390,58 @@ def test_reverse_acting_spans():
     assert count_to_ma(ao.write(0.0)) == pytest.approx(20.0, abs=1e-3)
     assert count_to_ma(ao.write(1.0)) == pytest.approx(4.0, abs=1e-3)
     assert ao.write(-0.5) == ao.write(0.0) and ao.write(7.0) == ao.write(1.0)
+
+
+# -- end of the I/O node's burst (lockstep, no wall-clock window) -----------------------------
+def _hb(h, state=codec.NMT_OPERATIONAL):
+    h[codec.ID_HB_IO][1](bytes([state]))
+
+
+def _sync_echo(img, k):
+    b = bytearray(4)
+    codec.pack_sync(b, k)
+    img.own_frame(codec.ID_SYNC, b)
+
+
+def test_burst_ends_at_the_last_tpdo_or_a_heartbeat_after_part_of_it():
+    img, h = _image()
+    img.open_window(5)
+    fr = _frames(5)
+    h[codec.ID_TPDO1][1](fr[codec.ID_TPDO1])
+    assert not img.burst_over()
+    h[codec.ID_TPDO4][1](fr[codec.ID_TPDO4])      # TPDO2, TPDO3 lost: the last frame came
+    assert img.burst_over() and not img.complete
+    img.latch()
+    img.open_window(6)
+    fr = _frames(6)
+    h[codec.ID_TPDO1][1](fr[codec.ID_TPDO1])
+    assert not img.burst_over()
+    _hb(h)                                         # sent after the whole burst: TPDO2..4 lost
+    assert img.burst_over()
+    img.latch()
+    img.open_window(7)
+    h[codec.ID_TPDO4][1](_frames(6)[codec.ID_TPDO4])   # a late TPDO4 of tick 6 ends nothing
+    _hb(h)
+    assert not img.burst_over()
+    for cid, data in _frames(7).items():
+        h[cid][1](data)
+    assert img.complete and img.latch()[1] & F.INPUT_LATE
+
+
+def test_no_answer_needs_heartbeats_sent_after_our_sync():
+    img, h = _image()
+    img.own_frame(codec.ID_HB_FW, bytes([codec.NMT_OPERATIONAL]))   # the bus echoes our frames
+    img.open_window(9)
+    for _ in range(10):        # heartbeats queued before the echo of SYNC(9): e.g. we were stopped
+        _hb(h)
+    assert not img.burst_over()
+    _sync_echo(img, 9)
+    _hb(h)
+    _hb(h)
+    assert not img.burst_over()
+    _hb(h)                     # 3 heartbeats after our SYNC and no TPDO: the node did not answer
+    assert img.burst_over() and img.n_no_answer == 1
+    img.latch()
+    img.open_window(10)
+    _hb(h, codec.NMT_STOPPED)  # the node says it stopped: over at once
+    assert img.burst_over()

@@ -279,6 +279,34 @@ def test_watchdog_timer_thread_trips_a_hung_task():
         wdt.stop()
 
 
+def test_watchdog_is_frozen_while_the_process_is_halted():
+    """Debug freeze: a wall-clock gap the timer thread did not live through (SIGSTOP of the
+    whole process, emulated by a jump of the wall clock between two of its wake-ups) is not
+    counted; the same gap with the thread running is."""
+    wall = FakeWall()
+    clock = Clock(0.02, wall=wall)
+    pic = InterruptController()
+    trips = []
+    pic.register(IRQ_WATCHDOG, trips.append, priority=0)
+    wdt = Watchdog(clock, pic, timeout=0.4)      # the thread wakes every 0.1 s of real time
+    wdt.start(thread=True)
+    try:
+        wdt.begin()
+        wall.t += 5.0                            # halted 5 s inside the control task
+        threading.Event().wait(0.35)             # the thread wakes ~3 times, each worth <= 0.1 s
+        assert wdt.kick() is False and trips == []
+        assert wdt.last_gap <= 0.2 + 1e-9
+        wdt.begin()                              # a task that really runs long: the wall clock
+        for _ in range(60):                      # advances with the thread's wake-ups
+            wall.t += 0.05
+            threading.Event().wait(0.05)
+            if trips:
+                break
+        assert trips == [1] and wdt.tripped
+    finally:
+        wdt.stop()
+
+
 def test_watchdog_rejects_bad_timeout():
     with pytest.raises(ValueError, match="watchdog timeout"):
         Watchdog(Clock(0.02), InterruptController(), 0.0)

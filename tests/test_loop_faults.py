@@ -46,7 +46,7 @@ def test_plant_killed_firmware_trips_and_keeps_running(scenario, tmp_path):
         run.notes["alive"] = node.poll() is None and fw.poll() is None
         os.kill(node.pid, signal.SIGKILL)
         node.wait(5)
-        time.sleep(4.0)                      # firmware: input timeouts, then plant lost
+        time.sleep(7.0)                      # firmware: waits, then plant lost after --plant-timeout (5 s)
         run.notes["fw_alive_after"] = fw.poll() is None
         os.kill(fw.pid, signal.SIGTERM)
 
@@ -110,8 +110,14 @@ def test_firmware_killed_in_realtime_node_holds(tmp_path):
     assert run.notes["alive"]
     assert run.node_rc == 0, run.node_err
     rows = read_rows(run.plant_trace)
-    free = [i for i, r in enumerate(rows) if r["outputs"] == "free_run"]
-    assert len(free) > 25                     # >= 0.5 s of free run at T = 20 ms
+    # The free run after the kill is the last one (a loaded machine can stall the realtime
+    # firmware beyond the 0.2 s silent timeout earlier: a free run that ends with firmware_back).
+    last = max(i for i, r in enumerate(rows) if r["outputs"] == "free_run")
+    first = last
+    while first > 0 and rows[first - 1]["outputs"] == "free_run":
+        first -= 1
+    free = list(range(first, last + 1))
+    assert last == len(rows) - 1 and len(free) > 25   # >= 0.5 s of free run at T = 20 ms, to the end
     held = float(rows[free[0]]["gate_cmd"])
     assert "silent_firmware_hold" in rows[free[0]]["node_events"]
     assert all(float(rows[i]["gate_cmd"]) == held for i in free)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import can
@@ -26,11 +28,10 @@ EVENTS = [
     {"t": 24.0, "action": "breaker_close"},
     {"t": 27.0, "action": "power_setpoint", "value": 0.3},
 ]
-# The same firmware options in every run. The firmware's input window (first frame, then the
-# rest of the burst), its watchdog budget and its plant timeout are wall seconds: they must
-# outlast a one-second pause landing anywhere, e.g. between two TPDOs of one tick
-# (defaults: 1 s, 50 ms, 0.5 s; plant timeout 1.5 s).
-FW_ARGS = ("--input-timeout", "1.4", "--burst-window", "1.4", "--watchdog", "3")
+# Default firmware and node options in every run: in lockstep nothing but a silence of
+# several seconds (plant timeout 5 s, node --lockstep-wait 5 s) is judged on the wall clock,
+# and the watchdog does not count a stopped process, so a 1 s pause anywhere changes nothing.
+FW_ARGS = ()
 
 
 @pytest.fixture(scope="module")
@@ -111,3 +112,27 @@ def test_lockstep_repeatable_run_to_run(reference, scenario, tmp_path):
     assert by_tick(tagged_frames(again.plant_log)) == by_tick(tagged_frames(reference.plant_log))
     assert csv_rows(again.plant_trace) == csv_rows(reference.plant_trace)
     assert csv_rows(again.fw_trace) == csv_rows(reference.fw_trace)
+
+
+def _ok_same(run, reference):
+    _ok(run)
+    assert by_tick(tagged_frames(run.plant_log)) == by_tick(tagged_frames(reference.plant_log))
+    assert by_tick(tagged_frames(run.fw_log)) == by_tick(tagged_frames(reference.fw_log))
+    assert csv_rows(run.plant_trace) == csv_rows(reference.plant_trace)
+    assert csv_rows(run.fw_trace) == csv_rows(reference.fw_trace)
+
+
+def test_lockstep_repeatable_on_a_loaded_machine(reference, scenario, tmp_path):
+    """Two runs while two busy processes load both cores: identical frames and traces."""
+    _ok(reference)
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    try:
+        runs = [run_loop(tmp_path / f"hog{i}", scenario, duration=DURATION, fw_args=FW_ARGS) for i in range(2)]
+    finally:
+        for h in hogs:
+            h.kill()
+            h.wait(5)
+    for run in runs:
+        _ok_same(run, reference)
+        s = run.stats()
+        assert s["outputs_stale"] == 0 and s["rpdo1_missing"] == 0 and s["tpdo_dropped"] == 1

@@ -320,10 +320,11 @@ def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, 
     proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", scenario=scen)
     wait_ready(master, proc)
     seen = {}
+    permit_from = 28       # the governor's SyncPermit DO, sent in RPDO2 of ticks >= 28
     for k in range(60):
         seen[k] = master.sync(k)
         if k < 50:
-            master.outputs(k, gate=0.08)
+            master.outputs(k, gate=0.08, SyncPermit=int(k >= permit_from))
         else:
             master.outputs(k, gate=0.3, EmergencyShutdown=1)
     assert stop(proc) == 0
@@ -336,9 +337,12 @@ def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, 
     closed = [k for k in range(60) if seen[k][TP3]["GenBreakerClosed"]]
     assert closed, "the synchronizer never closed the breaker"
     first = closed[0]
-    # Not before the slip is within the window, then after the 0.1 s dwell (5 ticks).
+    # Not before the slip is within the window AND the governor permits (its DO of tick k is
+    # seen at tick k + 1), then after the 0.1 s dwell (5 ticks).
     in_window = next(k for k in range(59) if abs(float(rows[k]["speed"]) - grid[k + 1]) <= 0.004)
-    assert first == in_window + 4
+    assert in_window < permit_from, "the slip must be in the window before the permit for this test"
+    assert first == permit_from + 1 + 4
+    assert rows[permit_from]["do_sync_permit"] == "1" and rows[permit_from - 1]["do_sync_permit"] == "0"
     assert "breaker_closed_by_synchronizer" in rows[first]["node_events"]
     assert closed == list(range(first, 40))                       # breaker_open at t = 0.8 s
     assert rows[40]["events"] == "breaker_open" and rows[40]["breaker"] == "1" and rows[41]["breaker"] == "0"

@@ -5,7 +5,9 @@ listener raises ``IRQ_CAN_RX`` on the interrupt controller and the ISR
 (``_rx_isr``) runs in interrupt context:
 
 * own frames (identifiers this node transmits: udp_multicast always hands
-  a bus its own frames back) are dropped and counted;
+  a bus its own frames back) are dropped and counted; ``on_own(id, data)``
+  sees them first (the echo of our SYNC(k) marks where, in the receive
+  order, frames sent after SYNC(k) begin);
 * error / remote / extended / FD frames and unknown identifiers are counted
   and dropped;
 * a known identifier with a wrong DLC is counted and dropped;
@@ -77,7 +79,7 @@ class CanController:
                  "rx_frames", "rx_own", "rx_unknown", "rx_bad_length", "rx_errors", "rx_error_frames",
                  "tx_frames", "tx_errors", "tx_overflow", "last_error",
                  "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
-                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id")
+                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own")
 
     def __init__(self, bus: can.BusABC, pic: InterruptController, clock: Clock,
                  own_ids, tx_depth: int = 16, log_path: str | None = None) -> None:
@@ -89,6 +91,7 @@ class CanController:
         self.own_ids = frozenset(own_ids)
         self.rx_table: dict[int, tuple] = {}
         self.on_bad_length = None
+        self.on_own = None             # on_own(id, data): our own frame handed back (ordering marker)
         self.rx_frames = 0
         self.rx_own = 0
         self.rx_unknown = 0
@@ -162,6 +165,8 @@ class CanController:
         can_id = msg.arbitration_id
         if can_id in self.own_ids and not msg.is_extended_id:
             self.rx_own += 1           # our own frame handed back (udp_multicast)
+            if self.on_own is not None:
+                self.on_own(can_id, msg.data)
             return
         if self._logger is not None:
             self._log(msg)

@@ -17,6 +17,35 @@ wrap-safe with ``codec.tick_distance``):
 
 Counters are cumulative (written only by the ISR); ``latch()`` turns their
 increments since the previous latch into this tick's fault bits.
+
+End of the I/O node's burst (lockstep, no wall-clock window). The node
+answers SYNC(k) with TPDO1, TPDO2, TPDO3, TPDO4 in that order, all sent at
+once (one lock hold, one socket), and a datagram transport keeps the order
+of one sender. So, besides a complete set, the burst of tick k is over
+(``burst_over``) as soon as either
+
+* a TPDO4-id frame of this burst arrived (any tag but k - 1, or a wrong
+  length): it is the last frame of a burst, so an earlier frame still
+  missing was lost or withheld;
+* an I/O-node heartbeat arrived after a frame of this burst: it was sent
+  after the whole burst (same sender), so what is missing is lost;
+
+A frame tagged k - 1 is a late answer to the previous SYNC (e.g. the first
+tick after the plant came back) and says nothing about this burst: it never
+ends a window, so the loop cannot fall one tick out of phase.
+* ``NO_ANSWER_HEARTBEATS`` heartbeats arrived since the window opened and no
+  TPDO at all: the node is alive (its heartbeat producer runs) but has not
+  answered for >= 2 heartbeat periods of its own time - a withheld or lost
+  burst. This is the one inference that is not exact: it assumes the node's
+  receive thread handles SYNC(k) within two of its heartbeat periods while
+  its heartbeat thread runs (a paused node sends no heartbeat at all).
+  On a bus that hands us our own frames back (udp_multicast) only the
+  heartbeats received after the echo of our own SYNC(k) count: frames
+  queued in our socket before it (e.g. while this process was stopped)
+  were sent before SYNC(k) and say nothing about the answer.
+
+A node that sends nothing (no frame, no heartbeat) is judged by the
+firmware's plant timer (PLANT_LOST), never by a per-tick window.
 """
 from __future__ import annotations
 
@@ -30,6 +59,8 @@ PDO2 = 1 << 1
 PDO3 = 1 << 2
 PDO4 = 1 << 3
 PDO_ALL = PDO1 | PDO2 | PDO3 | PDO4
+
+NO_ANSWER_HEARTBEATS = 3   # heartbeats without a TPDO after SYNC(k): the burst was not sent
 
 
 class InputRecord:
@@ -57,7 +88,8 @@ class InputImage:
     __slots__ = ("pic", "back", "front", "k", "tag", "open", "complete",
                  "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
                  "n_heartbeat", "hb_state", "_seen_late", "_seen_dup", "_seen_stale",
-                 "_seen_length", "_seen_frames", "n_tpdo", "_seen_tpdo", "plant_timer", "heartbeat_timer", "frames_this_window")
+                 "_seen_length", "_seen_frames", "n_tpdo", "_seen_tpdo", "plant_timer", "heartbeat_timer", "frames_this_window",
+                 "over", "in_burst", "win_heartbeats", "n_no_answer", "echo_known", "sync_echoed")
 
     def __init__(self, pic: InterruptController, clock: Clock,
                  plant_timeout: float, heartbeat_timeout: float) -> None:
@@ -81,8 +113,14 @@ class InputImage:
         self._seen_length = 0
         self._seen_frames = 0
         self.frames_this_window = 0
-        self.n_tpdo = 0          # TPDO frames of any tag (for the lockstep two-phase window)
+        self.n_tpdo = 0          # TPDO-id frames of any tag or length
         self._seen_tpdo = 0
+        self.over = False        # lockstep: the node's burst of this window is over (see module doc)
+        self.in_burst = False    # a frame of this window's burst came (not a late one of k - 1)
+        self.win_heartbeats = 0  # I/O-node heartbeats since open_window()
+        self.n_no_answer = 0     # windows closed by the no-answer heartbeat rule
+        self.echo_known = False  # the bus hands our own frames back (udp_multicast)
+        self.sync_echoed = False # ... and the echo of this window's SYNC(k) came
         self.plant_timer = SoftTimer(clock, plant_timeout)          # any frame from the I/O node
         self.heartbeat_timer = SoftTimer(clock, heartbeat_timeout)  # its heartbeat (after the first)
 
@@ -99,13 +137,15 @@ class InputImage:
 
         The frame is dropped, but it is the I/O node talking (a corrupted
         PDO, not a silent node): it ends phase 1 of a lockstep window and
-        keeps the plant timer alive; the missing data is INPUT_MISSING."""
+        keeps the plant timer alive; the missing data is INPUT_MISSING. A
+        TPDO4-id frame ends the burst like a good one."""
         self.n_length += 1
         self.n_frames += 1
         self.n_tpdo += 1
-        if self.n_tpdo - self._seen_tpdo == 1:
-            self.pic.wake()
         self.plant_timer.restart()
+        self.in_burst = True
+        if can_id == codec.ID_TPDO4:
+            self._end_burst()
 
     # -- control-task side (critical sections) --------------------------------
     def open_window(self, k: int) -> None:
@@ -119,6 +159,10 @@ class InputImage:
             self.open = True
             self._seen_frames = self.n_frames
             self._seen_tpdo = self.n_tpdo
+            self.over = False
+            self.in_burst = False
+            self.sync_echoed = False
+            self.win_heartbeats = 0
         self.pic.clear_wake()
         if not self.plant_timer.running:
             self.plant_timer.restart()   # the plant gets a full timeout from the first SYNC
@@ -153,15 +197,30 @@ class InputImage:
         """True once any TPDO (whatever its tag) arrived since open_window()."""
         return self.n_tpdo != self._seen_tpdo or self.complete
 
+    def own_frame(self, can_id: int, data) -> None:
+        """CAN controller hook: our own frame handed back by the bus (ISR context)."""
+        self.echo_known = True
+        if can_id == codec.ID_SYNC and codec.SYNC.unpack_from(data)[0] == self.k:
+            self.sync_echoed = True
+
+    def burst_over(self) -> bool:
+        """Lockstep: the set of this window is complete or will not complete (module doc)."""
+        return self.complete or self.over or self.hb_state == codec.NMT_STOPPED
+
+    def _end_burst(self) -> None:
+        if self.open and not self.over:
+            self.over = True
+            self.pic.wake()
+
     # -- ISR side (called by the PIC in interrupt context) ----------------------
     def _accept(self, tag: int, bit: int) -> InputRecord | None:
         """Tick-tag check; returns the buffer to write or None (frame dropped)."""
         self.n_frames += 1
         self.n_tpdo += 1
         if self.n_tpdo - self._seen_tpdo == 1:
-            self.pic.wake()      # the plant answered: end phase 1 of a lockstep window
-            self.plant_timer.restart()
+            self.plant_timer.restart()   # once per window is enough (it is a long timeout)
         if tag == self.tag:
+            self.in_burst = True
             if self.open:
                 b = self.back
                 if b.present & bit:
@@ -179,8 +238,9 @@ class InputImage:
                 self.n_duplicate += 1
             else:
                 self.n_late += 1
-            return None
+            return None       # an answer to the previous SYNC: says nothing about this burst
         self.n_stale += 1
+        self.in_burst = True  # the node's answer to this SYNC, with a wrong tag (delayed, stuck, garbage)
         return None
 
     def _done(self, b: InputRecord, bit: int) -> None:
@@ -222,6 +282,8 @@ class InputImage:
             b.power_sp = power_sp
             b.freq_sp = freq_sp
             self._done(b, PDO4)
+        if self.in_burst and codec.tick_distance(tag, self.k) != -1:
+            self._end_burst()    # the last frame of the node's burst for this SYNC
 
     def _isr_heartbeat(self, data) -> None:
         self.n_frames += 1
@@ -229,3 +291,11 @@ class InputImage:
         self.hb_state = data[0]
         self.plant_timer.restart()
         self.heartbeat_timer.restart()
+        if not self.echo_known or self.sync_echoed:
+            self.win_heartbeats += 1     # only heartbeats queued after our SYNC(k) (see module doc)
+        if self.open and not self.over:
+            if self.in_burst:
+                self._end_burst()                    # sent after the whole burst
+            elif self.win_heartbeats >= NO_ANSWER_HEARTBEATS or data[0] == codec.NMT_STOPPED:
+                self.n_no_answer += 1
+                self._end_burst()

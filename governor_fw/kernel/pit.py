@@ -150,7 +150,7 @@ class IntervalTimer:
         return dt
 
     def wait_window(self, pic, is_complete, window: float, poll=None) -> bool:
-        """Wait until ``is_complete()`` or ``window`` wall s after the tick fired.
+        """Realtime input wait: until ``is_complete()`` or ``window`` wall s after the tick fired.
 
         Sleeps in the PIC's wait_for_interrupt (woken by the receive ISR). With
         ``poll`` (a polled CAN controller, no receive thread), calls ``poll()``
@@ -158,9 +158,26 @@ class IntervalTimer:
         """
         return self._wait(pic, is_complete, self._fire_wall + window, poll)
 
-    def wait_more(self, pic, is_complete, window: float, poll=None) -> bool:
-        """Like wait_window() but the window starts now (second phase of a window)."""
-        return self._wait(pic, is_complete, self.clock.wall() + window, poll)
+    def wait_event(self, pic, is_done, timer, poll=None, nap: float = 0.25) -> bool:
+        """Lockstep input wait: no per-tick wall-clock window.
+
+        Waits until ``is_done()`` (the receive ISR decides: complete set, or
+        the peer's burst provably over). The only wall-clock bound is
+        ``timer`` (a SoftTimer the ISR restarts on every frame from the peer):
+        when it expires the peer has been silent that long and the wait ends
+        (the caller raises the fault). Sleeps in wait_for_interrupt at most
+        ``nap`` s at a time to re-check the timer; with ``poll`` calls
+        ``poll()`` instead. Returns True if ``is_done()``.
+        """
+        while not is_done():
+            if self._stop.is_set() or timer.expired():
+                return is_done()
+            if poll is not None:
+                poll()
+                continue
+            left = timer.timeout - timer.elapsed() if timer.running else nap
+            pic.wait_for_interrupt(min(nap, max(left, 0.001)))
+        return True
 
     def _wait(self, pic, is_complete, due: float, poll) -> bool:
         while not is_complete():
