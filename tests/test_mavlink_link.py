@@ -354,3 +354,115 @@ def test_storage_commands_save_and_wipe(tmp_path):
     assert res[6]["value"][1] == pytest.approx(0.5)
     s = ParamStore.boot(str(tmp_path / "ee.bin"))
     assert s.get("GC_BT") == 0.5 and not any(s.saved) and s.faults == 0
+
+
+def test_heartbeat_status_follows_mode_and_faults(tmp_path):
+    """system_status: STANDBY stopped, ACTIVE running, CRITICAL with a governor fault or a latched
+    firmware fault, EMERGENCY in emergency stop; custom_mode = the governor mode."""
+    from governor_fw.hal import faults as hal_faults
+    cases = [  # (mode, law faults, governor_fault DO, firmware faults) -> system_status
+        (modes.MODE_STOPPED, 0, False, 0, mavlink.MAV_STATE_STANDBY),
+        (modes.MODE_NO_LOAD, 0, False, 0, mavlink.MAV_STATE_ACTIVE),
+        (modes.MODE_GRID_POWER, 0, False, hal_faults.AI_WARNING, mavlink.MAV_STATE_ACTIVE),   # not a fault state
+        (modes.MODE_GRID_POWER, 1 << 2, True, 0, mavlink.MAV_STATE_CRITICAL),                 # gate feedback lost
+        (modes.MODE_NO_LOAD, 0, False, hal_faults.PLANT_LOST, mavlink.MAV_STATE_CRITICAL),
+        (modes.MODE_EMERGENCY_STOP, 0, False, 0, mavlink.MAV_STATE_EMERGENCY),
+    ]
+    with Loop(tmp_path) as lp:
+        got = []
+        for mode, lf, gf, fw, _want in cases:
+            o = lp.snap.outputs
+            o.mode, o.faults, o.governor_fault, o.emergency_shutdown = mode, lf, gf, mode == modes.MODE_EMERGENCY_STOP
+            lp.snap.faults = fw
+            time.sleep(0.3)          # heartbeats of the previous state drain
+            res = run_gcs(lp.port, [{"op": "collect", "seconds": 1.0, "types": ["HEARTBEAT"]}])
+            got.append(res[0]["seen"]["HEARTBEAT"][-1])
+    for (mode, _lf, _gf, _fw, want), hb in zip(cases, got):
+        assert (hb["custom_mode"], hb["system_status"]) == (mode, want), (mode, hb)
+        armed = bool(hb["base_mode"] & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        assert armed == (mode not in (modes.MODE_STOPPED, modes.MODE_EMERGENCY_STOP))
+
+
+def test_every_law_event_has_a_status_text():
+    from governor_fw.control import governor as gov
+    from governor_fw.telemetry.link import EVENT_TEXT
+    texted = {bit for bit, _sev, _text in EVENT_TEXT}
+    # reported otherwise: the mode change as "mode X", faults as "FAULT x" / "fault cleared x",
+    # an accepted command by its COMMAND_ACK
+    other = {modes.EV_MODE_CHANGE, gov.EV_FAULT_RAISED, gov.EV_FAULT_CLEARED, gov.EV_COMMAND_ACCEPTED}
+    for mod in (modes, gov):
+        for name in dir(mod):
+            if name.startswith("EV_"):
+                bit = getattr(mod, name)
+                assert bit in texted or bit in other, name
+
+
+def _flood(link, snap, ticks: int, *, request_list=None) -> list[int]:
+    """Drive the link as a super-loop would, with more to send than a slow link can carry:
+    telemetry at 50 Hz (NAMED_VALUE_FLOAT + DEBUG_FLOAT_ARRAY every tick), 60 status texts and
+    (optionally) a parameter-list request every tick.  Returns the packets handed to the socket
+    per service call (the tlog records every one)."""
+    per_call = []
+    for k in range(ticks):
+        for n in range(60):
+            link.statustext(6, f"event {k}.{n}")
+        if request_list is not None:
+            request_list()
+        before = link.tlog.records - link.counters["rx_packets"]
+        snap.k = k
+        link.service(k * 0.02, snap)
+        per_call.append(link.tlog.records - link.counters["rx_packets"] - before)
+        assert len(link._status) <= 32 and len(link._replies) <= 32
+    return per_call
+
+
+def test_receiver_that_never_reads_does_not_block_or_queue(tmp_path):
+    """A ground station that never reads (its socket buffer full after a few packets): each
+    service call hands at most its budget to the socket and returns, the queues stay at their
+    fixed size, what does not fit is dropped and counted."""
+    from governor_fw.telemetry import link as tlink
+    rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rx.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+    rx.bind(("127.0.0.1", 0))                         # bound, never read
+    store = ParamStore()
+    store.set("TLM_RATE_HZ", 50.0)
+    link = MavlinkLink(store, f"udpout:127.0.0.1:{rx.getsockname()[1]}", tlog_path=str(tmp_path / "t.tlog"))
+    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    req = gcs.param_request_list_encode(1, 1).pack(gcs)
+    try:
+        per_call = _flood(link, snap, 300, request_list=lambda: rx.sendto(req, link.sock.getsockname()))
+    finally:
+        link.close()
+        rx.close()
+    c = link.counters
+    assert max(per_call) == tlink._MAX_TX_PACKETS and min(per_call) > 0
+    assert c["status_dropped"] >= 300 * (60 - 32) and c["tx_dropped"] > 0
+    assert c["tx_packets"] == sum(per_call)          # the socket took them; the receiver drops them
+    assert c["rx_packets"] == 300                    # and the link still hears the ground station
+
+
+def test_socket_refusing_to_send_is_dropped_and_counted(tmp_path):
+    """The socket's own buffer full (EAGAIN): a never-reading receiver on an AF_UNIX datagram
+    socket backs up after a few packets; every refused send is dropped and counted, none raises."""
+    path = str(tmp_path / "gcs.sock")
+    rx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    rx.bind(path)                                     # never read
+    store = ParamStore()
+    store.set("TLM_RATE_HZ", 50.0)
+    link = MavlinkLink(store, "udpout:127.0.0.1:9", tlog_path=str(tmp_path / "t.tlog"))
+    link.sock.close()
+    tx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    tx.setblocking(False)
+    link.sock, link.peer = tx, path
+    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    try:
+        per_call = _flood(link, snap, 100)
+    finally:
+        link.close()
+        rx.close()
+    c = link.counters
+    refused = sum(per_call) - c["tx_packets"]        # handed to the socket, refused by it
+    assert max(per_call) <= 48 and c["tx_packets"] > 0
+    assert refused > sum(per_call) // 2, (refused, c)
+    assert c["tx_dropped"] >= refused                # each one counted (plus the budget's drops)
