@@ -20,8 +20,8 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, GovernorConfig, GovernorInputs, \
-    GovernorLaw, GovernorOutputs  # noqa: E402
+from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, EV_RECONFIGURED, GovernorConfig, \
+    GovernorInputs, GovernorLaw, GovernorOutputs  # noqa: E402
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.kernel.mailbox import Mailbox  # noqa: E402
 from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
@@ -326,10 +326,12 @@ def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
         res = run_gcs(lp.port, [{"op": "set", "name": "NL_BT", "value": 0.4, "type": 9}])
         assert res[0]["value"][1] == pytest.approx(0.4)
         deadline = time.monotonic() + 5
-        while law.config.no_load_temporary_droop != 0.4 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        out = law.step(inp)
+        while not law.reconfigure_pending and time.monotonic() < deadline:
+            time.sleep(0.01)          # the link's background pass stages it through law.reconfigure
+        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
+        out = law.step(inp)           # ... and the next tick takes it over
         stop.set()
+    assert out.events & EV_RECONFIGURED and law.config.no_load_temporary_droop == 0.4
     assert out.kp == pytest.approx(2.0 * kp_before)        # Kp = (T_d + T_n)/(b_t T_d)
     assert abs(out.gate_cmd - y_before) < 0.01             # bumpless: no jump at the change
 
