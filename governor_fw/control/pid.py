@@ -261,11 +261,11 @@ class _Y0Law(_PIDCore):
         p = kp * e
         d = self.kd * de
         ic = integ + self.ki * (e + e1)
-        if stop > 0:
-            if ic > integ:
-                ic = integ
-        elif stop < 0:
-            if ic < integ:
+        if stop:                            # follow band: no integration one way
+            if stop > 0:
+                if ic > integ:
+                    ic = integ
+            elif ic < integ:
                 ic = integ
         u = p + ic + d
         # limit and anti-windup: the integral may rise only up to the

@@ -254,11 +254,11 @@ class _Y0LawFixed(_FixedCore):
         p = sat32((kp_m * e + kp_r) >> kp_s)
         d = sat32((self.kd_m * de + self.kd_r) >> self.kd_s)
         ic = sat32(integ + sat32((self.ki_m * sat32(e + e1) + self.ki_r) >> self.ki_s))
-        if stop > 0:
-            if ic > integ:
-                ic = integ
-        elif stop < 0:
-            if ic < integ:
+        if stop:                            # follow band: no integration one way
+            if stop > 0:
+                if ic > integ:
+                    ic = integ
+            elif ic < integ:
                 ic = integ
         u = p + ic + d                      # int64 in C
         # limit and anti-windup (see pid.py)
