@@ -151,7 +151,14 @@ def test_elastic_first_reflection(Z_p):
     assert st.mech_power == pytest.approx(g1 * h ** 1.5, abs=1e-12)
     # small-signal: m_t(0+) / dy = 1 - 1.5 Z_p / (1 + 0.5 Z_p)
     ratio = (st.torque - 1.0) / (g1 - 1.0)
-    assert ratio == pytest.approx(1 - 1.5 * Z_p / (1 + 0.5 * Z_p), abs=0.02)
+    small = 1 - 1.5 * Z_p / (1 + 0.5 * Z_p)
+    assert ratio == pytest.approx(small, abs=0.02)
+    # ... and the small-signal limit itself: the ratio error shrinks with the step (~0.5 |dy|)
+    q = ideal_elastic(T_e, Z_p)
+    q.reset({"gate": 1.0, "breaker": True})
+    for _ in range(int(0.2 / T)):
+        sq = q.step(T, {"gate_cmd": 1.0 - 1e-4})
+    assert (sq.torque - 1.0) / -1e-4 == pytest.approx(small, abs=1e-4)
     # ... and it is the first reflection: after 2 T_e the head moves again
     for _ in range(int((2 * T_e + 0.1) / T)):
         st2 = p.step(T, {"gate_cmd": g1})
