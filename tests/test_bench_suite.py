@@ -16,7 +16,11 @@ SCEN = REPO / "configs/scenarios"
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
                                 reason="needs root and iproute2 for the private network namespaces")
 
-SUBSET = ("grid_power_step", "sensor_fault_gate", "kaplan_cam")
+# CI subset (the whole folder is ~100 s of wall time on 2 cores, too long for one test file): the grid-connected
+# power step, a sensor fault and its safe reaction, the Kaplan unit with its cam (a second plant), the static
+# characteristic (its own plot); default.toml runs in tests/test_bench_default.py, every file is validated in
+# tests/test_scenario_shipped.py, the comparison plots on a hand-made run in tests/test_bench_plots.py.
+SUBSET = ("grid_power_step", "sensor_fault_gate", "kaplan_cam", "static_characteristic")
 
 
 def suite(*args, timeout=240):
@@ -28,17 +32,20 @@ def test_suite_of_shipped_scenarios_passes(tmp_path):
     files = [SCEN / f"{n}.toml" for n in SUBSET]
     done = suite(*files, "--out", tmp_path / "out", "--jobs", "2")
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "3 scenarios: 3 pass, 0 fail, 0 error" in done.stdout
+    assert "4 scenarios: 4 pass, 0 fail, 0 error" in done.stdout
     for n in SUBSET:
         assert f"| {n} | PASS |" in done.stdout
         assert json.loads((tmp_path / "out" / n / "metrics.json").read_text())["verdict"] == "pass"
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["counts"] == {"pass": 3, "fail": 0, "error": 0}
+    assert summary["counts"] == {"pass": 4, "fail": 0, "error": 0}
+    static = tmp_path / "out" / "static_characteristic"
+    assert (static / "static_characteristic.png").is_file()
+    assert "![static_characteristic](static_characteristic.png)" in (static / "report.md").read_text()
     assert (tmp_path / "out" / "summary.md").is_file()
     assert "hil-bench suite" in done.stderr  # the tqdm progress bar
     # each run had its own namespace
     names = {json.loads((tmp_path / "out" / n / "run.json").read_text())["namespace"] for n in SUBSET}
-    assert len(names) == 3
+    assert len(names) == 4
 
 
 def test_suite_exit_nonzero_when_one_fails(tmp_path):
