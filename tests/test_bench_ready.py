@@ -120,3 +120,14 @@ def test_live_ground_station_defaults():
         ["udpin:127.0.0.1:14560", "udpout:127.0.0.1:14550"]
     with pytest.raises(ValueError):
         R.resolve_gcs(["udpout:192.168.1.2:14550"], "realtime")
+
+
+@pytest.mark.skipif(__import__("hil.netns").netns.socketcan_available("vcan0"), reason="this machine has vcan0")
+def test_unopenable_bus_is_an_error_run(scenario, tmp_path):
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(out),
+                           "--bus", "socketcan:vcan0"], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert done.returncode == 2, done.stdout + done.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["verdict"] == "error" and "cannot listen on bus socketcan:vcan0" in metrics["reason"]
+    assert json.loads((out / "run.json").read_text())["processes"][0].get("exit_code") is None   # never started

@@ -172,11 +172,14 @@ class NodeListener:
         import can
         self.frame_id, self._msg = _io_heartbeat()
         kw = netns.bus_kwargs(bus_spec)
-        if ns is not None:
-            with ns.inside():
+        try:
+            if ns is not None:
+                with ns.inside():
+                    self.bus = can.Bus(**kw)
+            else:
                 self.bus = can.Bus(**kw)
-        else:
-            self.bus = can.Bus(**kw)
+        except (OSError, can.CanError, ValueError) as exc:
+            raise RunError(f"the bench cannot listen on bus {bus_spec} for the plant node's heartbeat: {exc}") from exc
 
     def wait_ready(self, proc: subprocess.Popen, timeout: float) -> tuple[int, float]:
         """Block until the node's heartbeat says boot-up / pre-operational / operational.
