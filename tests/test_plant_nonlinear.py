@@ -327,3 +327,21 @@ def test_nonlinear_ideal_rigid_turbine_small_step_dip():
         t = k * T
         worst = max(worst, abs((st.torque - 1.0) / dy - (1 - 3 * math.exp(-2 * t / p.T_w))))
     assert worst < 0.03, worst  # servo lag 2 ms and the second-order terms ~ 3 |dy|
+
+
+def test_kaplan_cam_is_bilinear_and_clamped():
+    """The plant's cam against scipy's regular-grid interpolation of the plant file's table."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    p = load_plant(PLANTS / "kaplan_low_head.toml")
+    k = p.config.sections["kaplan"]
+    ref = RegularGridInterpolator((k["cam_head"], k["cam_gate"]), np.array(k["cam_blade"]))
+    gs, hs = k["cam_gate"], k["cam_head"]
+    rng = np.random.default_rng(5)
+    pts = [(g, h) for g in gs for h in hs]                                  # the nodes
+    pts += [(float(g), float(h)) for g, h in zip(rng.uniform(gs[0] - 0.2, gs[-1] + 0.2, 300),
+                                                 rng.uniform(hs[0] - 0.2, hs[-1] + 0.2, 300))]
+    for g, h in pts:
+        gc = min(max(g, gs[0]), gs[-1])                                     # clamped at the edges
+        hc = min(max(h, hs[0]), hs[-1])
+        assert p.cam(g, h) == pytest.approx(float(ref([hc, gc])[0]), abs=1e-12), (g, h)

@@ -117,6 +117,16 @@ def _servo_rates(sv: _Servo, cmd, c, y):
     return dc, dy
 
 
+def _segment(xs, x):
+    """(i, f): x lies in xs[i]..xs[i+1] at fraction f, clamped to the table's ends."""
+    if x <= xs[0]:
+        return 0, 0.0
+    if x >= xs[-1]:
+        return len(xs) - 2, 1.0
+    i = bisect.bisect_right(xs, x) - 1
+    return i, (x - xs[i]) / (xs[i + 1] - xs[i])
+
+
 class Cam:
     """Kaplan cam b = f(gate, head): bilinear in the table, clamped at its edges."""
 
@@ -126,21 +136,9 @@ class Cam:
         self.t = [list(r) for r in table]
 
     def __call__(self, g, h):
-        gs, hs, t = self.g, self.h, self.t
-        if g <= gs[0]:
-            i, fg = 0, 0.0
-        elif g >= gs[-1]:
-            i, fg = len(gs) - 2, 1.0
-        else:
-            i = bisect.bisect_right(gs, g) - 1
-            fg = (g - gs[i]) / (gs[i + 1] - gs[i])
-        if h <= hs[0]:
-            j, fh = 0, 0.0
-        elif h >= hs[-1]:
-            j, fh = len(hs) - 2, 1.0
-        else:
-            j = bisect.bisect_right(hs, h) - 1
-            fh = (h - hs[j]) / (hs[j + 1] - hs[j])
+        t = self.t
+        i, fg = _segment(self.g, g)
+        j, fh = _segment(self.h, h)
         r0 = t[j]
         r1 = t[j + 1]
         a = r0[i] + fg * (r0[i + 1] - r0[i])
