@@ -370,19 +370,29 @@ def test_heartbeat_status_follows_mode_and_faults(tmp_path):
         (modes.MODE_NO_LOAD, 0, False, hal_faults.PLANT_LOST, mavlink.MAV_STATE_CRITICAL),
         (modes.MODE_EMERGENCY_STOP, 0, False, 0, mavlink.MAV_STATE_EMERGENCY),
     ]
+    store = ParamStore()
+    link = MavlinkLink(store, f"udpout:127.0.0.1:{free_port()}")
+    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    got = []
+    for mode, lf, gf, fw, _want in cases:       # the encoded HEARTBEAT of each state
+        o = snap.outputs
+        o.mode, o.faults, o.governor_fault, o.emergency_shutdown = mode, lf, gf, mode == modes.MODE_EMERGENCY_STOP
+        snap.faults = fw
+        got.append(link._heartbeat(snap).to_dict())
+    link.close()
+    # and over the wire, as a ground station sees it, for the two states no other test reaches
     with Loop(tmp_path) as lp:
-        got = []
-        for mode, lf, gf, fw, _want in cases:
+        for mode, lf, gf, fw, _want in (cases[0], cases[-1]):
             o = lp.snap.outputs
-            o.mode, o.faults, o.governor_fault, o.emergency_shutdown = mode, lf, gf, mode == modes.MODE_EMERGENCY_STOP
-            lp.snap.faults = fw
-            time.sleep(0.3)          # heartbeats of the previous state drain
-            res = run_gcs(lp.port, [{"op": "collect", "seconds": 1.0, "types": ["HEARTBEAT"]}])
-            got.append(res[0]["seen"]["HEARTBEAT"][-1])
+            o.mode, o.emergency_shutdown = mode, mode == modes.MODE_EMERGENCY_STOP
+            res = run_gcs(lp.port, [{"op": "collect", "seconds": 0.5, "types": ["HEARTBEAT"]}])
+            assert res[0]["seen"]["HEARTBEAT"][-1] == {k: v for k, v in got[cases.index((mode, lf, gf, fw, _want))].items()
+                                                       if k in res[0]["seen"]["HEARTBEAT"][-1]}
     for (mode, _lf, _gf, _fw, want), hb in zip(cases, got):
         assert (hb["custom_mode"], hb["system_status"]) == (mode, want), (mode, hb)
         armed = bool(hb["base_mode"] & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
         assert armed == (mode not in (modes.MODE_STOPPED, modes.MODE_EMERGENCY_STOP))
+        assert hb["type"] == mavlink.MAV_TYPE_GENERIC
 
 
 def test_every_law_event_has_a_status_text():
