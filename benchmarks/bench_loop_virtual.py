@@ -67,7 +67,7 @@ def run_virtual(threaded: bool, rep: int) -> tuple[float, float]:
     node = FakeIoNode(ch, threaded=threaded, heartbeat_every=5)
     node.follow_gate = True
     fw = _firmware(can.Bus(interface="virtual", channel=ch, ignore_config=True), threaded)
-    fw.poll_hook = lambda: (node.poll(), fw.can.poll())
+    fw.poll_hook = lambda timeout=0.0: (node.poll(), fw.can.poll())
     fw.boot()
     t0 = time.perf_counter()
     fw.run()

@@ -13,7 +13,14 @@ start the PIT and the watchdog. Super-loop, once per tick k:
    ``--speedup``; realtime: at the absolute deadline k*T).
 2. Open the input window of tick k, send SYNC(k) (this node is the SYNC
    producer).
-3. Wait for the inputs of tick k (the receive ISR wakes the loop).
+3. Wait for the inputs of tick k. Realtime: the CAN receive ISR runs in a
+   python-can Notifier thread and wakes the loop. Lockstep (default; the
+   Notifier with ``--rx-thread``): the super-loop, which has nothing else
+   to do while it waits, runs the same receive ISR itself (CanController.poll:
+   a blocking recv, then everything queued), like an MCU polling its CAN
+   controller's receive flag in a WFI loop; frames that arrive while the
+   control task runs wait in the controller (the socket), as in a hardware
+   receive FIFO, so nothing differs but the thread hand-off.
    Realtime: until the I/O node's four TPDOs of tick k are in or the input
    window closes, IN_WINDOW_MS after SYNC (at most T/2).
    Lockstep: no wall-clock window. The loop waits for the complete set of
@@ -230,13 +237,16 @@ class Firmware:
     """The firmware image. ``boot()``, then ``run()`` or ``cycle()`` per tick, ``shutdown()``."""
 
     def __init__(self, settings: FirmwareSettings, bus, law: GovernorLaw, *, trace: str | None = None,
-                 log_path: str | None = None, link=None, threaded: bool = True, store=None,
+                 log_path: str | None = None, link=None, threaded: bool = True, store=None, rx_polled: bool = False,
                  wall=None) -> None:
         self.settings = settings.check()
         self.law = law
         self.store = store
         self.link = link if link is not None else NullLink()
         self.threaded = threaded
+        # rx_polled: the super-loop runs the receive ISR itself while it waits (lockstep, see
+        # CanController.poll), no Notifier thread; the watchdog keeps its own thread (threaded)
+        self.rx_polled = rx_polled and threaded
         self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
         self.pic = InterruptController()
         self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
@@ -288,7 +298,9 @@ class Firmware:
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
-        self.can.start(self.threaded)
+        self.can.start(self.threaded and not self.rx_polled)
+        if self.rx_polled and self.poll_hook is None:
+            self.poll_hook = self.can.poll
         self._send_heartbeat(codec.NMT_BOOT_UP)
         self.nmt_state = codec.NMT_OPERATIONAL
         self.watchdog.start(thread=self.threaded)
@@ -335,7 +347,7 @@ class Firmware:
         inp.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
-        poll = None if self.threaded else self.poll_hook
+        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
         st = self.settings
         if st.mode == LOCKSTEP:
             # the complete set of tick k, or the ISR's proof that it will not complete;
@@ -644,6 +656,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--plant-timeout", type=_positive, default=None,
                     help=f"lockstep: wall s without any frame from the I/O node before PLANT_LOST "
                          f"(default {LOCKSTEP_PLANT_TIMEOUT:g}; realtime uses the parameter PEER_HB_MS)")
+    ap.add_argument("--rx-thread", action="store_true",
+                    help="lockstep: receive in a Notifier thread (the receive ISR of realtime) instead of "
+                         "polling the controller from the super-loop while it waits (default, faster)")
     ap.add_argument("--watchdog", type=_positive, default=None,
                     help="control task / super-loop watchdog timeout, wall s (default 0.5)")
     return ap
@@ -738,7 +753,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 3
     try:
-        fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store)
+        fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
+                      rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)
     except (ValueError, OSError) as exc:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)

@@ -320,6 +320,8 @@ class PlantNode:
         self.m_fw_hb = db.get_message_by_name(FW_HEARTBEAT_NAME)
         self.m_io_hb = db.get_message_by_name(IO_HEARTBEAT_NAME)
         self.own_ids = {m.frame_id for m in self.m_tpdo} | {self.m_io_hb.frame_id}
+        self._tx_msgs: dict[int, can.Message] = {}
+        self._reuse_tx = not isinstance(log_writer, can.SqliteWriter)
         self.rx_dispatch = {self.m_sync.frame_id: self._rx_sync,
                             self.m_rpdo[0].frame_id: self._rx_rpdo1,
                             self.m_rpdo[1].frame_id: self._rx_rpdo2,
@@ -392,8 +394,20 @@ class PlantNode:
             self.log.on_message_received(msg)
 
     def _frame(self, m, data: bytes) -> can.Message:
-        return can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
-                           is_rx=False, channel="io_node")
+        """The transmit Message of ``m`` with ``data``: one reused object per identifier
+        (the bus serialises it in send(), the log writers copy or serialise it at once),
+        except with an SQLite log, whose writer keeps the objects for a background thread."""
+        if self._reuse_tx:
+            msg = self._tx_msgs.get(m.frame_id)
+            if msg is not None:
+                msg.data = data
+                msg.dlc = len(data)
+                return msg
+        msg = can.Message(arbitration_id=m.frame_id, data=data, is_extended_id=False,
+                          is_rx=False, channel="io_node")
+        if self._reuse_tx:
+            self._tx_msgs[m.frame_id] = msg
+        return msg
 
     def send_heartbeat(self, state: int) -> None:
         self._send(self._frame(self.m_io_hb, self.m_io_hb.encode({"NmtState": state})))

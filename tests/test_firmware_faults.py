@@ -40,7 +40,7 @@ class Rig:
         self.rows: list[dict] = []
         self.fw.boot()
 
-    def _poll(self) -> None:
+    def _poll(self, timeout: float = 0.0) -> None:
         self.node.poll()
         self.fw.can.poll()
 

@@ -125,7 +125,7 @@ def test_wait_window_returns_when_complete_or_window_closes():
     pit.wait_tick()
     state = {"n": 0}
 
-    def poll():
+    def poll(timeout=0.0):
         state["n"] += 1
         wall.t += 0.001
 

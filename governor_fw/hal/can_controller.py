@@ -145,20 +145,23 @@ class CanController:
                     self._logger = None
         self.bus.shutdown()
 
-    def poll(self) -> int:
-        """Polled mode: run the ISR for every frame waiting; returns how many."""
+    def poll(self, timeout: float = 0.0) -> int:
+        """Polled mode: wait up to ``timeout`` wall s for a frame, then run the ISR
+        for it and every frame already waiting; returns how many."""
         n = 0
         recv = self.bus.recv
+        request = self.pic.request
         while True:
             try:
-                msg = recv(0.0)
+                msg = recv(timeout)
             except Exception as exc:
                 self._listener.on_error(exc)
                 return n
             if msg is None:
                 return n
-            self.pic.request(IRQ_CAN_RX, msg)
+            request(IRQ_CAN_RX, msg)
             n += 1
+            timeout = 0.0
 
     # -- ISRs ----------------------------------------------------------------------
     def _rx_isr(self, msg: can.Message) -> None:

@@ -153,7 +153,7 @@ class IntervalTimer:
         """Realtime input wait: until ``is_complete()`` or ``window`` wall s after the tick fired.
 
         Sleeps in the PIC's wait_for_interrupt (woken by the receive ISR). With
-        ``poll`` (a polled CAN controller, no receive thread), calls ``poll()``
+        ``poll`` (a polled CAN controller, no receive thread), calls ``poll(timeout)``
         instead of sleeping. Returns True if the set completed in time.
         """
         return self._wait(pic, is_complete, self._fire_wall + window, poll)
@@ -166,16 +166,17 @@ class IntervalTimer:
         ``timer`` (a SoftTimer the ISR restarts on every frame from the peer):
         when it expires the peer has been silent that long and the wait ends
         (the caller raises the fault). Sleeps in wait_for_interrupt at most
-        ``nap`` s at a time to re-check the timer; with ``poll`` calls
-        ``poll()`` instead. Returns True if ``is_done()``.
+        ``nap`` s at a time to re-check the timer; with ``poll`` (a polled CAN
+        controller) calls ``poll(timeout)`` instead, which blocks in the
+        driver's receive for at most that long. Returns True if ``is_done()``.
         """
         while not is_done():
             if self._stop.is_set() or timer.expired():
                 return is_done()
-            if poll is not None:
-                poll()
-                continue
             left = timer.timeout - timer.elapsed() if timer.running else nap
+            if poll is not None:
+                poll(min(nap, max(left, 0.0)))
+                continue
             pic.wait_for_interrupt(min(nap, max(left, 0.001)))
         return True
 
@@ -184,7 +185,7 @@ class IntervalTimer:
             if self._stop.is_set():
                 return False
             if poll is not None:
-                poll()
+                poll(max(0.0, due - self.clock.wall()))
                 if is_complete():
                     return True
                 if self.clock.wall() >= due:
