@@ -20,7 +20,7 @@ os.environ["MAVLINK20"] = "1"
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, EV_RECONFIGURED, GovernorConfig, \
+from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, EV_RECONFIGURED, \
     GovernorInputs, GovernorLaw, GovernorOutputs  # noqa: E402
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.kernel.mailbox import Mailbox  # noqa: E402

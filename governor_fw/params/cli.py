@@ -22,7 +22,7 @@ import sys
 
 from governor_fw.params.docgen import render
 from governor_fw.params.parmfile import ParmError, format_parm, format_value, load_parm
-from governor_fw.params.store import FAULT_NAMES, ParamStore
+from governor_fw.params.store import ParamStore
 from governor_fw.params.table import PARAMS, find
 
 

@@ -28,7 +28,6 @@ import ipaddress
 import math
 import os
 import socket
-import struct
 from collections import deque
 
 os.environ.setdefault("MAVLINK20", "1")
