@@ -171,3 +171,22 @@ def test_cam_reference():
     assert tab["blade_cam"] == pytest.approx([0.5, 0.4, 0.6])
     assert tab["blade_cam_error"] == pytest.approx([0, 0, 0], abs=1e-12)
     assert not add_cam_reference({"gate": np.zeros(1)}, {})
+
+
+def test_an_on_off_state_has_no_relative_margin(tmp_path):
+    s, crits = scenario(tmp_path, '''
+[[criterion]]
+name = "on_line"
+metric = "final_value"
+signal = "flag"
+min = 1.0
+[[criterion]]
+name = "speed_final"
+metric = "final_value"
+min = 0.99
+''')
+    res = C.judge(crits, s, trace())
+    on, sp = res["criteria"]
+    assert on["passed"] and on["value"] == 1.0 and on["margin"] == 0.0
+    assert on["margin_rel"] is None and on["note"] == "on/off state: no margin"
+    assert sp["margin_rel"] == pytest.approx((sp["value"] - 0.99) / 0.99) and "note" not in sp

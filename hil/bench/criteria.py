@@ -336,6 +336,13 @@ def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) 
     # relative margin: against the limit (one-sided) or against the half-width (a range)
     ref = (crit.max - crit.min) / 2.0 if bound == "range" else (crit.max if crit.max is not None else crit.min)
     rel = margin / abs(ref) if (ref and math.isfinite(margin)) else None
+    binary = False
+    if crit.metric == "final_value" and crit.signal in trace:
+        # the level of an on/off state (breaker, a DO bit): passed or not, no distance to a limit
+        col = np.asarray(trace[crit.signal], dtype=float)
+        binary = bool(col.size) and bool(np.all((col == 0.0) | (col == 1.0)))
+        if binary:
+            rel = None
     out = {
         "name": crit.name,
         "metric": crit.metric,
@@ -351,6 +358,8 @@ def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) 
     }
     if not finite:
         out["note"] = "never reached (infinite)" if value == math.inf or math.isinf(value) else "no samples in the window"
+    if binary:
+        out["note"] = "on/off state: no margin"
     if per_window:
         out["values"] = [v * scale if math.isfinite(v) else None for v in per_window]
     return out
