@@ -6,7 +6,11 @@ Three set-ups, each with the real GovernorLaw (default parameters):
   and a fake I/O node both polled in this thread (SYNC -> 4 TPDOs -> 2 RPDOs
   per tick, plus the heartbeat every 5 ticks: ~7.2 frames per tick);
 * ``virtual, threaded``: the same with the Notifier receive thread as the
-  ISR, as ``governor-fw run`` does (thread hand-offs included);
+  ISR, as ``governor-fw run --mode realtime`` (or ``--rx-thread``) does
+  (thread hand-offs included), the fake node in its own receive thread;
+* ``virtual, lockstep poll``: what ``governor-fw run`` does in lockstep by
+  default: the super-loop runs the receive ISR itself while it waits
+  (blocking poll of the controller), the fake node in its receive thread;
 * ``virtual bus alone``: the same frames sent and received without any
   firmware or node code: the ceiling the virtual bus itself puts on the
   two cases above;
@@ -54,20 +58,21 @@ class NullBus(can.BusABC):
         return None, False
 
 
-def _firmware(bus, threaded: bool) -> Firmware:
+def _firmware(bus, threaded: bool, rx_polled: bool = False) -> Firmware:
     store = ParamStore.boot(None, str(ROOT / "configs" / "params" / "default.parm"))
     law = GovernorLaw(build_config(store, 0.02))
     s = FirmwareSettings(ticks=TICKS)
     s.watchdog_timeout = 5.0   # throughput, not supervision: a VM stall must not end the run in ESD
-    return Firmware(s, bus, law, threaded=threaded, store=store)
+    return Firmware(s, bus, law, threaded=threaded, store=store, rx_polled=rx_polled)
 
 
-def run_virtual(threaded: bool, rep: int) -> tuple[float, float]:
-    ch = f"bench-{threaded}-{rep}"
+def run_virtual(threaded: bool, rep: int, rx_polled: bool = False) -> tuple[float, float]:
+    ch = f"bench-{threaded}-{rx_polled}-{rep}"
     node = FakeIoNode(ch, threaded=threaded, heartbeat_every=5)
     node.follow_gate = True
-    fw = _firmware(can.Bus(interface="virtual", channel=ch, ignore_config=True), threaded)
-    fw.poll_hook = lambda timeout=0.0: (node.poll(), fw.can.poll())
+    fw = _firmware(can.Bus(interface="virtual", channel=ch, ignore_config=True), threaded, rx_polled)
+    if not threaded:
+        fw.poll_hook = lambda timeout=0.0: (node.poll(), fw.can.poll())
     fw.boot()
     t0 = time.perf_counter()
     fw.run()
@@ -86,7 +91,7 @@ def run_no_bus(rep: int) -> tuple[float, float]:
     gate = 10923
     request = fw.pic.request
 
-    def inject():
+    def inject(timeout=0.0):
         k = fw.clock.tick
         codec.pack_tpdo1(msgs[codec.ID_TPDO1].data, k, gate, 10923, 10923)
         codec.pack_tpdo2(msgs[codec.ID_TPDO2].data, k, 200000, 29127)
@@ -139,6 +144,7 @@ def main() -> int:
     cases = (("virtual bus alone (floor)", run_bus_floor),
              ("virtual, polled", lambda r: run_virtual(False, r)),
              ("virtual, threaded", lambda r: run_virtual(True, r)),
+             ("virtual, lockstep poll", lambda r: run_virtual(True, r, rx_polled=True)),
              ("no bus (firmware path)", run_no_bus))
     print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters")
     for name, fn in cases:

@@ -72,6 +72,16 @@ Emergency shutdown (DO from the firmware) drives the guide vanes closed
 through the emergency solenoid whatever the D/A command says, and trips the
 generator breaker (unit protection).
 
+Lockstep semantics: the node never waits on a timer for the outputs of
+tick k. The firmware sends RPDO1/2 of tick k before SYNC(k+1) from the same
+socket, and a datagram transport keeps one sender's order, so when SYNC(k+1)
+arrives the outputs of tick k are in if they were sent; one still missing
+was lost on the bus (udp_multicast is best effort) or not sent: counted
+(``rpdo1_missing`` / ``rpdo2_missing``) and the last command held, and the
+``--silent-timeout`` safe reaction counts such ticks in plant time, so the
+result does not depend on how fast either process runs. The only wall-clock
+judgement in lockstep is a long silence: no SYNC for ``--lockstep-wait`` s.
+
 Silent firmware: when no output frame came for ``--silent-timeout`` s of
 plant time, the node applies its own safe reaction ``--silent-firmware``:
 ``hold`` (servo valve centred: the guide vanes stay where they are) or

@@ -386,3 +386,42 @@ def test_seed_option_changes_the_transducer_noise(ns, master, tmp_path):
     assert default != seeded                       # another noise realisation
     # both are the same true gate plus the plant file's noise (std 0.0005 pu)
     assert all(abs(a - b) < 16 * 2 * GATE_TOL for a, b in zip(default, seeded))
+
+
+def test_can_viewer_shows_the_run_live(ns, master, tmp_path):
+    """`python -m can.viewer` (curses: run under a pseudo-terminal) on the namespace's bus
+    shows the node's frames while a run goes on, and quits on 'q'."""
+    import pty
+    import select as _select
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load")
+    wait_ready(master, proc)
+    mfd, sfd = pty.openpty()
+    env = dict(os.environ, TERM="xterm", LINES="40", COLUMNS="120")
+    viewer = ns.popen([sys.executable, "-m", "can.viewer", "-i", "udp_multicast", "-c", netns.DEFAULT_GROUP,
+                       "--bus-kwargs", "hop_limit=0", "fd=False"],
+                      stdin=sfd, stdout=sfd, stderr=sfd, env=env, start_new_session=True)
+    os.close(sfd)
+    screen = b""
+    try:
+        deadline = time.monotonic() + 30.0
+        k = 0
+        while time.monotonic() < deadline and not (b"0x182" in screen and b"0x080" in screen):
+            master.sync(k)
+            master.outputs(k, gate=0.08)
+            k += 1
+            while _select.select([mfd], [], [], 0.02)[0]:
+                try:
+                    screen += os.read(mfd, 65536)
+                except OSError:
+                    break
+        assert viewer.poll() is None, screen.decode(errors="replace")[-2000:]
+        os.write(mfd, b"q")
+        assert viewer.wait(10) == 0
+    finally:
+        if viewer.poll() is None:
+            viewer.kill()
+            viewer.wait(5)
+        os.close(mfd)
+        stop(proc)
+    for cid in (b"0x080", b"0x182", b"0x282", b"0x382", b"0x482", b"0x202"):
+        assert cid in screen, f"can.viewer did not show {cid.decode()}"
