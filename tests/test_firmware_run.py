@@ -81,8 +81,11 @@ def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
 
 
 def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
+    """Also independent of the receive path: the super-loop polling the controller
+    (lockstep default) and the Notifier receive thread (--rx-thread) give the same trace."""
     traces = []
-    for i, extra in enumerate((["--ticks", "80"], ["--ticks", "80", "--speedup", "40"])):
+    for i, extra in enumerate((["--ticks", "80"], ["--ticks", "80", "--speedup", "40"],
+                               ["--ticks", "80", "--rx-thread"])):
         node = _node(f"cli-repeat{i}")
         _start_script(node)
         trace = tmp_path / f"t{i}.csv"
@@ -93,7 +96,7 @@ def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
             node.close()
         assert rc == 0
         traces.append(trace.read_text())
-    assert traces[0] == traces[1]
+    assert traces[0] == traces[1] == traces[2]
     rows = list(csv.DictReader(traces[0].splitlines()))
     assert len({r["mode"] for r in rows}) > 1          # the start script really moved the law
     assert any(float(r["gate_cmd"]) > 0.0 for r in rows)
