@@ -32,8 +32,8 @@ action = "start"
 [[event]]
 t = 2.0
 action = "param"
-name = "GATE_RATE_MAX"
-value = 0.5
+name = "NL_BT"
+value = 0.6
 
 [[criterion]]
 name = "speed_held"
@@ -104,9 +104,9 @@ def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     kinds = {k for k, _ in seen["telemetry"]}
     assert len(seen["telemetry"]) == 20 and kinds & {"NAMED_VALUE_FLOAT", "DEBUG_FLOAT_ARRAY"}
     assert "speed" in {n for _, n in seen["telemetry"]} or "DEBUG_FLOAT_ARRAY" in kinds
-    # a live firmware answered: the default 0.2 pu/s, or the 0.5 the bench's own link set at t = 2 s
+    # a live firmware answered with the value of its table (default 0.2 pu/s)
     assert seen["param"] is not None and seen["param"]["count"] > 0
-    assert seen["param"]["value"] == pytest.approx(0.2) or seen["param"]["value"] == pytest.approx(0.5)
+    assert seen["param"]["value"] == pytest.approx(0.2)
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     # both processes in realtime (the node judges silence on the wall clock)
     for proc in run["processes"]:
@@ -115,5 +115,6 @@ def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     assert run["mavlink"]["relay_endpoints"][1] == f"udpout:127.0.0.1:{port}"
     assert run["mavlink"]["relay_endpoints"][0] == run["mavlink"]["bench_link"].replace("udpin", "udpout")
     assert "14550" not in run["mavlink"]["bench_link"]
-    assert run["firmware_events"][0]["accepted"]
+    assert run["firmware_events"][0]["accepted"] and run["firmware_events"][0]["name"] == "NL_BT"
+    assert not any("next boot" in n for n in run.get("notes", []))     # NL_BT applies live
     assert run["mavlink"]["relay_counters"]["to_firmware"] >= 1

@@ -117,6 +117,9 @@ def test_run_directory_layout(passed_run):
     # the firmware-side event went over MAVLink and was acknowledged
     assert run["firmware_events"][0]["name"] == "GATE_RATE_MAX" and run["firmware_events"][0]["accepted"]
     assert run["firmware_events"][0]["ack_sim_t"] >= 4.0
+    # GATE_RATE_MAX applies only at boot: the firmware says so, and the run notes it
+    assert any("next boot" in text for text in run["firmware_events"][0]["status"])
+    assert any("GATE_RATE_MAX" in n and "only at the next boot" in n for n in run["notes"])
     # the bus recording holds SYNC frames, readable by python-can
     ids = {m.arbitration_id for m in can.BLFReader(str(out / "bus.blf"))}
     assert 0x080 in ids

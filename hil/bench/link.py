@@ -31,6 +31,9 @@ COMMANDS: dict[str, int] = {
 }
 
 
+MAX_STATUS = 2000
+
+
 class GroundLink:
     """A GCS-side MAVLink connection that plays the scenario's firmware-side events."""
 
@@ -43,6 +46,7 @@ class GroundLink:
         self.log: list[dict[str, Any]] = []
         self.errors: list[str] = []
         self.heard = False
+        self.status: list[tuple[float, str]] = []   # (firmware time s, STATUSTEXT), the first MAX_STATUS
         self._stop = threading.Event()
         self._conn = None
         self._thread: threading.Thread | None = None
@@ -72,7 +76,25 @@ class GroundLink:
         tb = getattr(msg, "time_boot_ms", None)
         if tb is not None:
             self.sim_time = max(self.sim_time, tb / 1000.0)
+        if msg.get_type() == "STATUSTEXT" and len(self.status) < MAX_STATUS:
+            text = msg.text if isinstance(msg.text, str) else bytes(msg.text).decode("ascii", "replace")
+            self.status.append((self.sim_time, text.rstrip("\x00")))
         return msg
+
+    def annotate_events(self, after: float = 2.0) -> list[str]:
+        """Attach to each logged param event the firmware's STATUSTEXT naming it (within `after` s of
+        firmware time of its acknowledgement); returns notes for parameters that apply only at boot."""
+        notes = []
+        for entry in self.log:
+            if entry["action"] != "param":
+                continue
+            t0 = entry["ack_sim_t"]
+            said = [text for ts, text in self.status if t0 - 0.5 <= ts <= t0 + after and entry["name"] in text]
+            entry["status"] = said
+            if any("next boot" in text for text in said):
+                notes.append(f"param {entry['name']} = {entry['value']} (t = {entry['t']:g} s): the firmware applies it "
+                             "only at the next boot, so it did not change this run")
+        return notes
 
     def _send(self, ev) -> None:
         name = ev.fields["name"]

@@ -359,6 +359,7 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
             info["mavlink"]["relay_counters"] = dict(relay.counters)
         if link is not None:
             link.stop()
+            info.setdefault("notes", []).extend(link.annotate_events())
             info["firmware_events"] = link.log
             if not link.heard:
                 info.setdefault("notes", []).append("no MAVLink message was heard from the firmware")
