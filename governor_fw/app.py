@@ -717,11 +717,17 @@ def build_settings(args, store) -> FirmwareSettings:
 
 
 def build_config(store, period: float) -> GovernorConfig:
-    """GovernorConfig from the parameter table (ValueError names the field)."""
+    """GovernorConfig from the parameter table, by the parameter store's boot rule
+    (governor_fw.params.boot_config): EEPROM values the law refuses at this period boot on
+    their defaults with FAULT_EEPROM_INVALID (reported as PARAMS_FAULT, messages on stderr);
+    refused defaults are a ValueError naming the defaults file."""
     if store is None:
         return GovernorConfig(period=period).validate()
-    from governor_fw.params import mapping
-    return mapping.governor_config(store, period)
+    from governor_fw.params import boot_config
+    config, _faults, messages = boot_config(store, period)
+    for m in messages:
+        print(f"governor-fw run: {m}", file=sys.stderr)
+    return config
 
 
 def open_link(args, store, firmware: Firmware):

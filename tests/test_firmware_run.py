@@ -234,6 +234,23 @@ def test_fresh_eeprom_file_is_a_first_boot_not_a_params_fault(tmp_path):
     assert ee.exists()
 
 
+def test_eeprom_value_refused_at_this_period_boots_on_its_default_with_params_fault(tmp_path, capsys):
+    """The parameter store's boot rule through the CLI: a saved GC_TN the law refuses at
+    T = 10 ms boots on its default, PARAMS_FAULT on every tick, the message on stderr."""
+    from governor_fw.hal import faults as F
+    from governor_fw.params import ParamStore
+    ee = tmp_path / "eeprom.bin"
+    s = ParamStore.boot(str(ee))
+    for name, v in (("GC_TN", 0.1), ("GC_BT", 0.6)):
+        assert s.set(name, v)[0], name
+    assert s.flush()
+    rc, node, trace, _ = _run("cli-eeprom-refused", tmp_path, "--ticks", "5", "--period", "0.01", "--eeprom", str(ee),
+                              name="refused")
+    assert rc == 0
+    assert all(int(r["faults"]) == F.PARAMS_FAULT for r in _rows(trace))
+    assert "GC_TN" in capsys.readouterr().err
+
+
 def test_degenerate_converter_span_names_the_parameters(tmp_path, capsys):
     bad = tmp_path / "span.parm"
     bad.write_text("AI_HEAD_4MA 1.0\nAI_HEAD_20MA 1.0\n")
