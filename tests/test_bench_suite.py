@@ -70,3 +70,10 @@ def test_suite_validates_every_file_first(tmp_path):
     assert done.returncode == 2
     assert f"{folder / 'a.toml'}:1:" in done.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_parallel_runs_on_one_shared_bus_are_refused(tmp_path):
+    files = [SCEN / "sensor_fault_gate.toml", SCEN / "kaplan_cam.toml"]
+    done = suite(*files, "--out", tmp_path / "out", "--jobs", "2", "--bus", "socketcan:vcan0")
+    assert done.returncode == 2 and "shared by every run" in done.stderr
+    assert not (tmp_path / "out").exists()

@@ -1,7 +1,9 @@
 """`hil-bench suite DIR_OR_FILES... --out OUT [--jobs N]`: many scenarios in parallel.
 
 Each scenario runs as its own `hil-bench run` process (its own private
-network namespace and bus when the bus is udp_multicast) into OUT/<stem>/.
+network namespace and bus when the bus is udp_multicast; a shared bus such as
+socketcan:vcan0 is refused with --jobs > 1) into OUT/<stem>/, without a live
+ground station (--gcs none).
 A tqdm progress bar counts finished runs; at the end a summary table (also
 OUT/summary.md and OUT/summary.json) gives each verdict, the worst margin and
 the wall time. Exit status: 0 when all pass, 1 when any fails, 2 when any
@@ -22,6 +24,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from hil import netns
 from hil.bench import report as R
 from hil.scenario import ScenarioError
 
@@ -102,10 +105,19 @@ def main(argv: list[str] | None = None) -> int:
     if len(set(stems)) != len(stems):
         print("hil-bench suite: two scenarios share a file name; their run directories would collide", file=sys.stderr)
         return 2
+    try:
+        bus = args.bus or netns.default_bus_spec()
+        kind = netns.parse_bus_spec(bus)["interface"]
+    except ValueError as exc:
+        print(f"hil-bench suite: --bus: {exc}", file=sys.stderr)
+        return 2
+    if kind != "udp_multicast" and args.jobs > 1:
+        # only udp_multicast gives each run a bus of its own (its private namespace)
+        print(f"hil-bench suite: --bus {bus} is one bus shared by every run: parallel runs would mix their frames; "
+              "use --jobs 1 or the udp_multicast bus", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    extra: list[str] = ["--mode", args.mode, "--gcs", "none"]  # parallel runs: no live ground station
-    if args.bus:
-        extra += ["--bus", args.bus]
+    extra: list[str] = ["--mode", args.mode, "--gcs", "none", "--bus", bus]  # parallel runs: no live ground station
     if args.speedup is not None:
         extra += ["--speedup", str(args.speedup)]
     t0 = time.monotonic()
