@@ -131,3 +131,38 @@ def test_unopenable_bus_is_an_error_run(scenario, tmp_path):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["verdict"] == "error" and "cannot listen on bus socketcan:vcan0" in metrics["reason"]
     assert json.loads((out / "run.json").read_text())["processes"][0].get("exit_code") is None   # never started
+
+
+@needs_ns
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_interrupted_run_stops_everything_and_keeps_what_was_recorded(tmp_path, sig):
+    import signal
+    import time
+    path = tmp_path / "long.toml"
+    path.write_text(SCENARIO.replace("duration = 3.0", "duration = 60.0").replace('name = "ready"', 'name = "long"')
+                    + "", encoding="utf-8")
+    out = tmp_path / "run"
+    bench = subprocess.Popen([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out),
+                              "--speedup", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        trace = out / "plant_trace.csv"
+        for _ in range(600):               # until the plant has recorded some ticks (at most 60 s)
+            if trace.is_file() and trace.read_text().count("\n") > 20:
+                break
+            time.sleep(0.1)
+        assert bench.poll() is None, bench.communicate()
+        bench.send_signal(getattr(signal, sig))
+        stdout, stderr = bench.communicate(timeout=60)
+    finally:
+        if bench.poll() is None:
+            bench.kill()
+            bench.wait()
+    assert bench.returncode == 2, stdout + stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["verdict"] == "error" and f"interrupted by {sig}" in metrics["reason"]
+    run = json.loads((out / "run.json").read_text())
+    assert all(p["ended"] in ("terminated", "killed", "exited") for p in run["processes"])
+    with (out / "trace.csv").open() as fh:
+        assert len(list(csv.DictReader(fh))) > 20      # what was recorded is kept
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert run["namespace"] not in listed

@@ -62,6 +62,17 @@ class RunError(RuntimeError):
     """Something went wrong while running; the run directory says what was recorded."""
 
 
+class Interrupted(RunError):
+    """SIGINT / SIGTERM during a run: the processes are stopped, DIR keeps what was recorded."""
+
+
+def _interrupt(signum, frame) -> None:
+    # once: a second Ctrl-C must not cut the clean-up (processes, relay, namespace) short
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
+
+
 def python_module(module: str) -> list[str]:
     return [sys.executable, "-m", module]
 
@@ -348,9 +359,9 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
             if ended[name] != "exited":
                 info.setdefault("notes", []).append(f"the {name} process did not exit by itself at the end ({ended[name]})")
     finally:
-        for p in procs:
-            stop_process(p)
         for entry, p in zip(info["processes"], procs):
+            how = stop_process(p)
+            entry.setdefault("ended", how)
             entry.setdefault("exit_code", p.returncode)
         if listener is not None:
             listener.close()
@@ -478,8 +489,17 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--bench-port must be 0..65535")
     if args.ready_timeout <= 0:
         ap.error("--ready-timeout must be > 0")
-    return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
-               args.ready_timeout)
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    if threading.current_thread() is threading.main_thread():
+        for sig in previous:
+            signal.signal(sig, _interrupt)
+    try:
+        return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
+                   args.ready_timeout)
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 if __name__ == "__main__":
