@@ -85,13 +85,14 @@ def _free_port() -> int:
 def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     path = tmp_path / "live.toml"
     path.write_text(SCENARIO, encoding="utf-8")
-    port = _free_port()
+    port, bench_port = _free_port(), _free_port()
     client = subprocess.Popen([sys.executable, "-c", CLIENT, str(port), "GATE_RATE_MAX"], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
     try:
         assert client.stdout.readline().strip() == "listening"   # bound before the run starts
         done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(tmp_path / "run"),
-                               "--mode", "realtime", "--gcs", f"udpout:127.0.0.1:{port}"],
+                               "--mode", "realtime", "--gcs", f"udpout:127.0.0.1:{port}",
+                               "--bench-port", str(bench_port)],
                               capture_output=True, text=True, cwd=REPO, timeout=120)
         out, err = client.communicate(timeout=60)
     finally:
@@ -114,7 +115,7 @@ def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     # the bench's own link is one of the relay's endpoints, next to the live one; the host's 14550 stays free
     assert run["mavlink"]["relay_endpoints"][1] == f"udpout:127.0.0.1:{port}"
     assert run["mavlink"]["relay_endpoints"][0] == run["mavlink"]["bench_link"].replace("udpin", "udpout")
-    assert "14550" not in run["mavlink"]["bench_link"]
+    assert run["mavlink"]["bench_link"] == f"udpin:127.0.0.1:{bench_port}"     # --bench-port
     assert run["firmware_events"][0]["accepted"] and run["firmware_events"][0]["name"] == "NL_BT"
     assert not any("next boot" in n for n in run.get("notes", []))     # NL_BT applies live
     assert run["mavlink"]["relay_counters"]["to_firmware"] >= 1
