@@ -126,6 +126,7 @@ def test_run_directory_layout(passed_run):
     assert (out / "telemetry.tlog").stat().st_size > 1000
     report = (out / "report.md").read_text()
     assert "**Verdict: PASS**" in report and "![timeseries](timeseries.png)" in report
+    assert "- MAVLink event at t = 4 s: param GATE_RATE_MAX = 0.5, accepted" in report
 
 
 def test_report_rejudges_without_rerunning(passed_run, tmp_path):

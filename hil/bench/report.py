@@ -123,6 +123,10 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
                 lines.append(f"- {key}: {run_info[key]}")
         for proc in run_info.get("processes", []):
             lines.append(f"- `{proc.get('name')}` exit {proc.get('exit_code')}: `{' '.join(proc.get('argv', []))}`")
+        for ev in run_info.get("firmware_events", []):
+            what = f"{ev.get('action')} {ev.get('name')}" + (f" = {ev['value']:g}" if isinstance(ev.get("value"), (int, float)) else "")
+            lines.append(f"- MAVLink event at t = {ev.get('t'):g} s: {what}, "
+                         f"{'accepted' if ev.get('accepted') else '**refused**'} (firmware time {ev.get('ack_sim_t'):g} s)")
         for note in run_info.get("notes", []):
             lines.append(f"- note: {note}")
         lines.append("")
