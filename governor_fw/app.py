@@ -287,6 +287,7 @@ class Firmware:
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
         self._seen = [0] * 8            # previous counter values (unknown id, rx err, tx err, ...)
         self._reset_prev = False
+        self._fault_reset_seen = False   # set in the task, acknowledged to the store in background
         self._psp_override = None       # MAVLink set point overrides (pu) and the LCU value they replaced
         self._fsp_override = None
         self._psp_lcu_raw = 0
@@ -456,6 +457,8 @@ class Firmware:
             ev |= EV_COMMAND
         reset = (self.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
         self._reset_prev = self.din.estop_reset
+        if reset:
+            self._fault_reset_seen = True
         if reset and self.latched:
             self._try_reset()
             if not self.latched:
@@ -609,6 +612,11 @@ class Firmware:
         if self.trace is not None:
             self.trace.row(self)
         if self.store is not None:
+            if self._fault_reset_seen:
+                # a fault reset (LCU EstopReset edge, MAVLink or mailbox command) also
+                # acknowledges a latched EEPROM fault, with or without a ground link
+                self._fault_reset_seen = False
+                self.store.reset_faults()
             self.store.service(now)
         self.link.service(now, self.snapshot)
 
@@ -650,7 +658,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--duration", type=_nonneg, help="simulated duration, s")
     ap.add_argument("--trace", metavar="CSV", help="firmware trace (one row per tick)")
     ap.add_argument("--log", metavar="FILE", help="bus log (python-can writer by suffix: .blf, .asc, .log, .csv)")
-    ap.add_argument("--mavlink", default="none", metavar="URL|none", help="MAVLink endpoint (e.g. udpout:127.0.0.1:14550)")
+    ap.add_argument("--mavlink", default="udpout:127.0.0.1:14550", metavar="URL|none",
+                    help="MAVLink endpoint (default udpout:127.0.0.1:14550, the ground-station port; none = no link)")
     ap.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log (.tlog, firmware time stamps)")
     ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
     ap.add_argument("--plant-timeout", type=_positive, default=None,

@@ -35,7 +35,7 @@ def _run(channel, tmp_path, *extra, name="fw"):
     trace = tmp_path / f"{name}_trace.csv"
     log = tmp_path / f"{name}.blf"
     try:
-        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--params", str(PARM), "--trace", str(trace),
+        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--mavlink", "none", "--params", str(PARM), "--trace", str(trace),
                        "--log", str(log), *extra])
     finally:
         node.close()
@@ -90,7 +90,7 @@ def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
         _start_script(node)
         trace = tmp_path / f"t{i}.csv"
         try:
-            rc = cli_main(["run", "--bus", f"virtual:cli-repeat{i}", "--params", str(PARM), "--trace", str(trace),
+            rc = cli_main(["run", "--bus", f"virtual:cli-repeat{i}", "--mavlink", "none", "--params", str(PARM), "--trace", str(trace),
                            *extra])
         finally:
             node.close()
@@ -118,7 +118,7 @@ def test_sigterm_ends_the_run_cleanly(tmp_path):
     t = threading.Thread(target=killer)
     t.start()
     try:
-        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--trace", str(trace), "--log", str(log),
+        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--mavlink", "none", "--trace", str(trace), "--log", str(log),
                        "--speedup", "5"])
     finally:
         t.join()
@@ -188,7 +188,7 @@ def test_udp_multicast_in_a_private_namespace(tmp_path):
         node = FakeIoNode("udp", threaded=True, heartbeat_every=5, bus=box["bus"])
         trace = tmp_path / "udp.csv"
         log = tmp_path / "udp.blf"
-        proc = ns.run([sys.executable, "-m", "governor_fw.cli", "run", "--bus", "udp_multicast", "--ticks", "50",
+        proc = ns.run([sys.executable, "-m", "governor_fw.cli", "run", "--bus", "udp_multicast", "--ticks", "50", "--mavlink", "none",
                        "--params", str(PARM), "--trace", str(trace), "--log", str(log)],
                       capture_output=True, text=True, timeout=120, cwd=str(Path(__file__).resolve().parents[1]))
         assert proc.returncode == 0, proc.stderr
@@ -257,3 +257,32 @@ def test_degenerate_converter_span_names_the_parameters(tmp_path, capsys):
     assert cli_main(["run", "--bus", "virtual:cli-span", "--params", str(bad), "--ticks", "1"]) == 2
     err = capsys.readouterr().err
     assert "AI_HEAD" in err and "span.parm" in err      # refused by the parameter store or by the firmware
+
+
+def test_mavlink_endpoint_defaults_to_the_ground_station_port():
+    """Issue contract: without --mavlink the firmware talks udpout:127.0.0.1:14550."""
+    args = app.build_parser().parse_args(["--bus", "virtual:x"])
+    assert args.mavlink == "udpout:127.0.0.1:14550"
+
+
+def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp_path):
+    """A latched EEPROM fault is cleared by a fault reset that reaches the control task
+    even with --mavlink none: here the LCU's EstopReset DI edge at tick 10."""
+    from governor_fw.hal import faults as F
+    ee = tmp_path / "eeprom.bin"
+    ee.write_bytes(b"\x00garbage" * 10)
+    node = _node("cli-eeprom-reset")
+
+    def hook(n, k):
+        n.di2 = codec.DI2_ESTOP_RESET if 10 <= k < 13 else 0
+    node.hook = hook
+    trace = tmp_path / "reset_trace.csv"
+    try:
+        rc = cli_main(["run", "--bus", "virtual:cli-eeprom-reset", "--mavlink", "none", "--params", str(PARM),
+                       "--trace", str(trace), "--ticks", "30", "--eeprom", str(ee)])
+    finally:
+        node.close()
+    assert rc == 0
+    faults = [int(r["faults"]) for r in _rows(trace)]
+    assert all(f & F.PARAMS_FAULT for f in faults[:10])       # latched from boot until the reset
+    assert not any(f & F.PARAMS_FAULT for f in faults[15:])   # acknowledged by the reset

@@ -81,7 +81,7 @@ def run_loop(tmp: Path, scenario: Path, *, mode: str = "lockstep", speedup: floa
                  "--scenario", str(scenario), "--mode", mode, "--stats", str(tmp / "node_stats.json")]
     fw_argv = [GOVERNOR_FW, "run", "--bus", bus, "--mode", mode, "--speedup", str(speedup),
                "--period", str(period), "--duration", str(duration), "--params", str(PARAMS),
-               "--eeprom", str(tmp / "eeprom.bin")]
+               "--eeprom", str(tmp / "eeprom.bin"), "--mavlink", "none"]
     if trace:
         node_argv += ["--trace", str(run.plant_trace)]
         fw_argv += ["--trace", str(run.fw_trace)]

@@ -189,8 +189,7 @@ class MavlinkLink:
     __slots__ = ("store", "kind", "addr", "sock", "peer", "mav", "post_command", "tlog", "signing",
                  "sysid", "counters", "_now_us", "_replies", "_status", "_param_cursor", "_next_hb",
                  "_next_tlm", "_last_mode", "_last_faults", "_last_fw_faults", "_tlm_period", "_fmt", "_gcs",
-                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law",
-                 "_reset_prev")
+                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law")
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
                  tlog_path: str | None = None, key_path: str | None = None,
@@ -242,7 +241,6 @@ class MavlinkLink:
         self._nvf_names = tuple(n.encode("ascii") for n in DFA_FIELDS)
         self._boot_reported = False
         self._last_generation = store.generation
-        self._reset_prev = False
         self.law = law
         if law is not None:
             store.validator = mapping.validator(law.config.period)
@@ -309,14 +307,6 @@ class MavlinkLink:
             self._boot_reported = True
             self.statustext(mavlink.MAV_SEVERITY_INFO, f"governor up, {COUNT} params")
         self._receive(snapshot)
-        if snapshot is not None:
-            # a fault reset that reached the control task this tick (MAVLink fault / e-stop
-            # reset, or the LCU's EstopReset DI edge) also acknowledges an EEPROM fault
-            i = snapshot.inputs
-            edge = i.estop_reset_request and not self._reset_prev
-            self._reset_prev = bool(i.estop_reset_request)
-            if edge or i.command == gov.CMD_FAULT_RESET or i.command == gov.CMD_ESTOP_RESET:
-                self.store.reset_faults()
         self._drain_store_messages()
         if snapshot is not None:
             self._watch(snapshot)
