@@ -88,7 +88,7 @@ from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, Gove
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
-from governor_fw.hal.busspec import BusOpenError, BusSpecError, open_bus
+from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
@@ -643,8 +643,10 @@ def _nonneg(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="governor-fw run", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bus", required=True,
-                    help="socketcan:IFACE | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL]")
+    ap.add_argument("--bus", default=None,
+                    help="socketcan:IFACE | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL] "
+                         "(default: socketcan:vcan0 where it exists, else udp_multicast, "
+                         "which needs a private network namespace)")
     ap.add_argument("--params", "--defaults", dest="params", metavar="FILE.parm",
                     help="parameter defaults file (applies to values never saved in the EEPROM)")
     ap.add_argument("--eeprom", metavar="FILE", help="EEPROM image file (emulated non-volatile storage)")
@@ -760,6 +762,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
     try:
+        if args.bus is None:
+            args.bus = default_bus_spec()
         bus = open_bus(args.bus)
     except BusSpecError as exc:
         print(f"governor-fw run: {exc}", file=sys.stderr)

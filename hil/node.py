@@ -828,7 +828,9 @@ class _Listener(can.Listener):
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="hil-plant node", description="The plant process: emulate the I/O boards on the CAN bus.")
     p.add_argument("--plant", required=True, help="plant file (configs/plants/*.toml)")
-    p.add_argument("--bus", required=True, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL]")
+    p.add_argument("--bus", default=None,
+                   help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL] (default: "
+                        "socketcan:vcan0 where it exists, else udp_multicast, which needs a private namespace)")
     p.add_argument("--scenario", help="scenario file: plant-side events, period, seed")
     p.add_argument("--dbc", default=None, help="CAN database (default configs/governor.dbc)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -945,6 +947,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
                   file=sys.stderr)
         db = _load_dbc(Path(args.dbc) if args.dbc else _default_dbc())
+        if args.bus is None:
+            args.bus = netns.default_bus_spec()
         bus_kw = netns.bus_kwargs(args.bus)
     except (ScenarioError, ValueError) as exc:
         print(f"hil-plant node: {exc}", file=sys.stderr)

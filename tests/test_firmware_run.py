@@ -161,10 +161,12 @@ def test_mailbox_codes_match_the_telemetry_link():
     assert (link.CMD_POWER_SETPOINT, link.CMD_FREQ_SETPOINT) == (app.CMD_POWER_SETPOINT, app.CMD_FREQ_SETPOINT)
 
 
-def test_udp_multicast_in_a_private_namespace(tmp_path):
+@pytest.mark.parametrize("bus_args", [["--bus", "udp_multicast"], []], ids=["explicit", "default-bus"])
+def test_udp_multicast_in_a_private_namespace(tmp_path, bus_args):
     """The deployment path without SocketCAN: firmware process and I/O node on
     udp_multicast inside a loopback-only namespace; own frames come back and
-    are dropped by identifier."""
+    are dropped by identifier. Without --bus the firmware picks udp_multicast
+    here (no vcan on this machine)."""
     import subprocess
     import sys
 
@@ -188,7 +190,7 @@ def test_udp_multicast_in_a_private_namespace(tmp_path):
         node = FakeIoNode("udp", threaded=True, heartbeat_every=5, bus=box["bus"])
         trace = tmp_path / "udp.csv"
         log = tmp_path / "udp.blf"
-        proc = ns.run([sys.executable, "-m", "governor_fw.cli", "run", "--bus", "udp_multicast", "--ticks", "50", "--mavlink", "none",
+        proc = ns.run([sys.executable, "-m", "governor_fw.cli", "run", *bus_args, "--ticks", "50", "--mavlink", "none",
                        "--params", str(PARM), "--trace", str(trace), "--log", str(log)],
                       capture_output=True, text=True, timeout=120, cwd=str(Path(__file__).resolve().parents[1]))
         assert proc.returncode == 0, proc.stderr

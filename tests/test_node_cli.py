@@ -303,6 +303,9 @@ def test_bad_configuration_is_a_clear_error(tmp_path):
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast"],
                           capture_output=True, text=True)
     assert done.returncode == 1 and "namespace" in done.stderr
+    # without --bus the node picks udp_multicast here (no vcan), so the same refusal
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS)], capture_output=True, text=True)
+    assert done.returncode == 1 and "udp_multicast" in done.stderr and "namespace" in done.stderr
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 1.0, [
         {"t": 0.1, "action": "fault", "signal": "input_frames", "kind": "bias", "value": 0.1}])
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],

@@ -73,6 +73,22 @@ def loopback_only() -> bool:
     return [line.split(":")[0].strip() for line in lines] == ["lo"]
 
 
+def socketcan_available(channel: str = "vcan0") -> bool:
+    """True when SocketCAN interface ``channel`` can be opened (a kernel without
+    AF_CAN raises a plain OSError, not a CanError)."""
+    try:
+        can.Bus(interface="socketcan", channel=channel, ignore_config=True).shutdown()
+    except (OSError, can.CanError, ImportError, ValueError):
+        return False
+    return True
+
+
+def default_bus_spec(channel: str = "vcan0") -> str:
+    """The bus when --bus is not given: ``socketcan:vcan0`` where it exists,
+    else ``udp_multicast`` (which open_bus allows only in a private namespace)."""
+    return f"socketcan:{channel}" if socketcan_available(channel) else "udp_multicast"
+
+
 def open_bus(spec: str) -> can.BusABC:
     """Open the bus named by ``spec``; BusSpecError / BusOpenError on failure.
 
