@@ -20,7 +20,11 @@ start the PIT and the watchdog. Super-loop, once per tick k:
    a blocking recv, then everything queued), like an MCU polling its CAN
    controller's receive flag in a WFI loop; frames that arrive while the
    control task runs wait in the controller (the socket), as in a hardware
-   receive FIFO, so nothing differs but the thread hand-off.
+   receive FIFO, so nothing differs but the thread hand-off. While it waits
+   it first polls the controller ``--rx-spin`` times without blocking
+   (default LOCKSTEP_RX_SPIN against a peer process; 0 on the in-process
+   virtual bus), then blocks: the plant's answer is usually due within a few
+   hundred us and a wake-up from the socket costs about as much.
    Realtime: until the I/O node's four TPDOs of tick k are in or the input
    window closes, IN_WINDOW_MS after SYNC (at most T/2).
    Lockstep: no wall-clock window. The loop waits for the complete set of
@@ -88,7 +92,7 @@ from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, Gove
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
-from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
+from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus, parse_bus_spec
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
@@ -117,6 +121,7 @@ CMD_FREQ_SETPOINT = 33
 PARAMS_FAULT_BITS = FAULT_REPORTED
 
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
+LOCKSTEP_RX_SPIN = 100         # lockstep polled receive: non-blocking polls before blocking (--rx-spin)
 
 FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
 POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
@@ -137,7 +142,7 @@ class FirmwareSettings:
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
                  "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used")
+                 "blade_used", "rx_spin")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
                  ticks: int | None = None) -> None:
@@ -159,6 +164,9 @@ class FirmwareSettings:
         self.fcap_clock_hz = 10e6
         self.rated_hz = 50.0
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
+        # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin); main()
+        # sets LOCKSTEP_RX_SPIN for a lockstep run on a bus whose peer is another process
+        self.rx_spin = 0
 
     def check(self) -> "FirmwareSettings":
         for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
@@ -171,6 +179,8 @@ class FirmwareSettings:
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
         if self.ticks is not None and self.ticks < 0:
             raise ValueError(f"ticks: must be >= 0, got {self.ticks!r}")
+        if not (isinstance(self.rx_spin, int) and 0 <= self.rx_spin <= 1_000_000):
+            raise ValueError(f"rx_spin: must be a whole number of polls in 0..1000000, got {self.rx_spin!r}")
         if self.mode not in (LOCKSTEP, REALTIME):
             raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
         return self
@@ -267,6 +277,7 @@ class Firmware:
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
         self.can.on_own = self.inputs.own_frame
+        self.can.poll_spin = settings.rx_spin
         self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
         self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
         self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
@@ -670,6 +681,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--rx-thread", action="store_true",
                     help="lockstep: receive in a Notifier thread (the receive ISR of realtime) instead of "
                          "polling the controller from the super-loop while it waits (default, faster)")
+    ap.add_argument("--rx-spin", type=int, default=None, metavar="N",
+                    help=f"lockstep polled receive: poll the controller N times without blocking before "
+                         f"sleeping in it (default {LOCKSTEP_RX_SPIN}, 0 on the in-process virtual bus; 0 = block at "
+                         f"once). Only wall time "
+                         f"and CPU use change, never the frames or the trace")
     ap.add_argument("--watchdog", type=_positive, default=None,
                     help="control task / super-loop watchdog timeout, wall s (default 0.5)")
     return ap
@@ -710,6 +726,10 @@ def build_settings(args, store) -> FirmwareSettings:
     else:
         s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
     s.heartbeat_timeout = s.plant_timeout
+    if args.rx_spin is not None:
+        if not 0 <= args.rx_spin <= 1_000_000:
+            raise ValueError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
+        s.rx_spin = args.rx_spin
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
     for chan in ("gate", "blade", "power", "head"):
@@ -771,6 +791,10 @@ def main(argv: list[str] | None = None) -> int:
     except BusOpenError as exc:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 3
+    if args.rx_spin is None and settings.mode == LOCKSTEP and parse_bus_spec(args.bus)["interface"] != "virtual":
+        # spin-then-block pays off only against a peer in another process: on the in-process
+        # virtual bus the spinning loop would hold the GIL the peer's thread needs to answer
+        settings.rx_spin = LOCKSTEP_RX_SPIN
     try:
         fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
                       rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)

@@ -7,6 +7,7 @@
                    [--lockstep-wait S] [--exit-after S] [--free-run-speedup X]
                    [--transport-delay TICKS] [--seed N] [--pulse S]
                    [--sync-window PU] [--sync-dwell S] [--dbc configs/governor.dbc]
+                   [--rx-spin N]
 
 ``--mode`` must match the firmware's (it only changes how silence is
 judged: lockstep waits for SYNC, realtime keeps the plant on the wall clock).
@@ -82,6 +83,14 @@ was lost on the bus (udp_multicast is best effort) or not sent: counted
 result does not depend on how fast either process runs. The only wall-clock
 judgement in lockstep is a long silence: no SYNC for ``--lockstep-wait`` s.
 
+Receive path: in lockstep the node's receive thread (``_SpinReceiver``, the
+same loop as ``can.Notifier``) polls the bus ``--rx-spin`` times without
+blocking after each frame before it sleeps in the socket, because the next
+frame of the lockstep exchange is usually due within a few hundred us and a
+blocked thread's wake-up costs about as much; realtime (and the in-process
+virtual bus, where a spinning thread would hold the GIL) keeps the Notifier.
+Own frames echoed by udp_multicast are dropped first thing in the listener.
+
 Silent firmware: when no output frame came for ``--silent-timeout`` s of
 plant time, the node applies its own safe reaction ``--silent-firmware``:
 ``hold`` (servo valve centred: the guide vanes stay where they are) or
@@ -147,6 +156,7 @@ HEARTBEAT_PERIOD = 0.1 # s (DBC GenMsgCycleTime of IO_Heartbeat)
 FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
 FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
 MAX_CATCH_UP = 100_000   # ticks: a larger forward jump of SYNC is a restart
+LOCKSTEP_RX_SPIN = 100   # non-blocking receive polls after a frame before blocking (--rx-spin)
 
 EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 1, 3, 4
 
@@ -329,7 +339,14 @@ class PlantNode:
         self.m_rpdo = [db.get_message_by_name(n) for n in RPDO_NAMES]
         self.m_fw_hb = db.get_message_by_name(FW_HEARTBEAT_NAME)
         self.m_io_hb = db.get_message_by_name(IO_HEARTBEAT_NAME)
-        self.own_ids = {m.frame_id for m in self.m_tpdo} | {self.m_io_hb.frame_id}
+        self.own_ids = frozenset({m.frame_id for m in self.m_tpdo} | {self.m_io_hb.frame_id})
+        # Per-tick constants, looked up once (the tick allocates no lookups).
+        ps = self.m_tpdo[3].get_signal_by_name("PowerSetpoint")
+        fs = self.m_tpdo[3].get_signal_by_name("FreqSetpoint")
+        self._ps_range = (ps.minimum, ps.maximum)
+        self._fs_range = (fs.minimum, fs.maximum)
+        self._frame_signals = tuple((name, idx) for name, (idx, _) in {**ANALOG_SIGNALS, **CAPTURE_SIGNALS}.items())
+        self._plant_inputs = {"gate_cmd": 0.0, "blade_cmd": 0.0, "load": 0.0, "breaker": False, "grid_freq": 1.0}
         self._tx_msgs: dict[int, can.Message] = {}
         self._reuse_tx = not isinstance(log_writer, can.SqliteWriter)
         self.rx_dispatch = {self.m_sync.frame_id: self._rx_sync,
@@ -528,8 +545,12 @@ class PlantNode:
     def _advance(self) -> None:
         """Finish tick k (commands, trace row), integrate to (k+1)T, start tick k+1."""
         gate_cmd, blade_cmd = self._finish_tick()
-        inputs = {"gate_cmd": gate_cmd, "blade_cmd": blade_cmd, "load": self.load,
-                  "breaker": self.breaker, "grid_freq": self.grid_freq}
+        inputs = self._plant_inputs   # one record, refilled (plant.step copies what it is given)
+        inputs["gate_cmd"] = gate_cmd
+        inputs["blade_cmd"] = blade_cmd
+        inputs["load"] = self.load
+        inputs["breaker"] = self.breaker
+        inputs["grid_freq"] = self.grid_freq
         try:
             self.state = self.plant.step(self.period, inputs)
         except ArithmeticError as exc:   # PlantDomainError: the model cannot go on
@@ -741,14 +762,16 @@ class PlantNode:
         d3["ServoLockReleased"] = 1
         d3["ControlModeRequest"] = self.control_mode
         d4 = sig[3]
-        ps = self.m_tpdo[3].get_signal_by_name("PowerSetpoint")
-        fs = self.m_tpdo[3].get_signal_by_name("FreqSetpoint")
-        d4["PowerSetpoint"] = min(max(self.power_setpoint, ps.minimum), ps.maximum)
-        d4["FreqSetpoint"] = min(max(self.freq_setpoint, fs.minimum), fs.maximum)
+        lo, hi = self._ps_range
+        d4["PowerSetpoint"] = min(max(self.power_setpoint, lo), hi)
+        lo, hi = self._fs_range
+        d4["FreqSetpoint"] = min(max(self.freq_setpoint, lo), hi)
 
-        frames = [m.encode(d, strict=False) for m, d in zip(self.m_tpdo, sig)]
+        # Every value is already inside its DBC range (clamped above), so cantools'
+        # strict range check is skipped; scaling from the DBC as always.
+        frames = [m.encode(d, scaling=True, padding=False, strict=False) for m, d in zip(self.m_tpdo, sig)]
         drop = [False] * 4
-        for name, (idx, _) in {**ANALOG_SIGNALS, **CAPTURE_SIGNALS}.items():
+        for name, idx in self._frame_signals:
             if fx.drops(name):
                 drop[idx] = True
         frames = self._frame_faults(frames, drop)
@@ -804,13 +827,64 @@ class PlantNode:
             self._finish_tick()
 
 
+class _SpinReceiver:
+    """Lockstep receive thread: what ``can.Notifier`` does (``bus.recv`` in a loop, each
+    frame to the listener, errors to ``on_error``), except that after a frame it polls
+    the bus ``spin`` times without blocking (``recv(0)``) before it blocks in the socket
+    again. In lockstep the firmware answers within ~100-300 us and waking a thread
+    blocked in the socket costs about as much again on these machines; the spin only
+    changes wall time and CPU use, never which frames come or in what order."""
+
+    def __init__(self, bus: can.BusABC, listener: "_Listener", spin: int, timeout: float = 0.05) -> None:
+        self.bus = bus
+        self.listener = listener
+        self.spin = spin
+        self.timeout = timeout
+        self._stopped = False
+        self._errors = 0
+        self._thread = threading.Thread(target=self._run, name="can.rx-spin", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        recv = self.bus.recv
+        listener = self.listener
+        spin0 = self.spin
+        spin = 0                 # no spin before the first frame
+        timeout = self.timeout
+        while not self._stopped:
+            try:
+                msg = None
+                while spin:
+                    spin -= 1
+                    msg = recv(0.0)
+                    if msg is not None:
+                        break
+                if msg is None:
+                    msg = recv(timeout)
+                if msg is not None:
+                    spin = spin0
+                    listener(msg)
+            except Exception as exc:
+                listener.on_error(exc)
+                self._errors += 1
+                if self._errors % 64 == 0:
+                    time.sleep(0.01)   # a bus that fails on every recv() must not spin a core
+
+    def stop(self, timeout: float = 1.0) -> None:
+        self._stopped = True
+        self._thread.join(timeout)
+
+
 class _Listener(can.Listener):
     """Notifier callback: the node's receive interrupt. Never lets an error kill the thread."""
 
     def __init__(self, node: PlantNode) -> None:
         self.node = node
+        self.own_ids = node.own_ids
 
     def on_message_received(self, msg: can.Message) -> None:
+        if msg.arbitration_id in self.own_ids and not msg.is_error_frame:
+            return   # our own frame echoed back (udp_multicast): dropped before any other work
         try:
             self.node.on_message(msg)
         except Exception as exc:  # a bug must not silence the node; count and report it
@@ -820,6 +894,8 @@ class _Listener(can.Listener):
     def on_error(self, exc: Exception) -> None:
         # A datagram that is not a frame (udp_multicast) or a driver error.
         self.node.counters.bus_errors += 1
+
+    __call__ = on_message_received   # the Notifier calls the listener: skip Listener.__call__'s hop
 
 
 # ---------------------------------------------------------------------------
@@ -854,6 +930,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
+    p.add_argument("--rx-spin", type=int, default=None, metavar="N",
+                   help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
+                        f"(default {LOCKSTEP_RX_SPIN} in lockstep, 0 in realtime and on the virtual bus: a plain "
+                        f"can.Notifier); only wall "
+                        f"time and CPU use change, never the frames or the trace")
     p.add_argument("--initial", default=None,
                    help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
                         "operating_point (linear plants); default: the scenario's 'initial', else standstill")
@@ -871,6 +952,8 @@ def _check_args(args, scenario) -> None:
         v = getattr(args, name)
         if not (math.isfinite(v) and v >= 0):
             raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
+    if args.rx_spin is not None and not 0 <= args.rx_spin <= 1_000_000:
+        raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
     if args.exit_after is None:
         args.exit_after = 10.0 if args.mode == "lockstep" else 0.0
     if not (math.isfinite(args.exit_after) and args.exit_after >= 0):
@@ -950,6 +1033,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.bus is None:
             args.bus = netns.default_bus_spec()
         bus_kw = netns.bus_kwargs(args.bus)
+        if args.rx_spin is None:
+            # lockstep against the firmware process; not on the in-process virtual bus,
+            # where a spinning thread would hold the GIL its peer needs
+            args.rx_spin = LOCKSTEP_RX_SPIN if args.mode == "lockstep" and bus_kw["interface"] != "virtual" else 0
     except (ScenarioError, ValueError) as exc:
         print(f"hil-plant node: {exc}", file=sys.stderr)
         return EXIT_CONFIG
@@ -974,7 +1061,10 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     listener = _Listener(node)
-    notifier = can.Notifier(bus, [listener], timeout=0.05)
+    if args.rx_spin:
+        notifier = _SpinReceiver(bus, listener, args.rx_spin, timeout=0.05)
+    else:
+        notifier = can.Notifier(bus, [listener], timeout=0.05)
     status = EXIT_OK
     try:
         with node.lock:

@@ -82,10 +82,11 @@ def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
 
 def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
     """Also independent of the receive path: the super-loop polling the controller
-    (lockstep default) and the Notifier receive thread (--rx-thread) give the same trace."""
+    (lockstep default; no spin on the virtual bus), the same spinning before it blocks
+    (--rx-spin 50) and the Notifier receive thread (--rx-thread) give the same trace."""
     traces = []
     for i, extra in enumerate((["--ticks", "80"], ["--ticks", "80", "--speedup", "40"],
-                               ["--ticks", "80", "--rx-thread"])):
+                               ["--ticks", "80", "--rx-thread"], ["--ticks", "80", "--rx-spin", "50"])):
         node = _node(f"cli-repeat{i}")
         _start_script(node)
         trace = tmp_path / f"t{i}.csv"
@@ -96,7 +97,7 @@ def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
             node.close()
         assert rc == 0
         traces.append(trace.read_text())
-    assert traces[0] == traces[1] == traces[2]
+    assert traces[0] == traces[1] == traces[2] == traces[3]
     rows = list(csv.DictReader(traces[0].splitlines()))
     assert len({r["mode"] for r in rows}) > 1          # the start script really moved the law
     assert any(float(r["gate_cmd"]) > 0.0 for r in rows)
@@ -154,6 +155,12 @@ def test_bad_parameter_file_is_a_clear_error(tmp_path, capsys):
     bad.write_text("GOV_BP not_a_number\n")
     assert cli_main(["run", "--bus", "virtual:cli-badparm", "--params", str(bad), "--ticks", "1"]) == 2
     assert "bad.parm" in capsys.readouterr().err
+
+
+def test_bad_rx_spin_is_a_clear_error(capsys):
+    assert cli_main(["run", "--bus", "virtual:cli-badspin", "--mavlink", "none", "--rx-spin", "-1",
+                     "--ticks", "1"]) == 2
+    assert "--rx-spin" in capsys.readouterr().err
 
 
 def test_mailbox_codes_match_the_telemetry_link():

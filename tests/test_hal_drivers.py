@@ -445,3 +445,47 @@ def test_no_answer_needs_heartbeats_sent_after_our_sync():
     img.open_window(10)
     _hb(h, codec.NMT_STOPPED)  # the node says it stopped: over at once
     assert img.burst_over()
+
+
+def test_controller_poll_spins_then_blocks():
+    """poll_spin = N: a waiting poll() polls N times without blocking, then blocks for its
+    timeout; a frame found while spinning or while blocked is handled the same way; the
+    drain after the first frame does not spin; an error while spinning is counted."""
+    ctrl, box = _controller("ctl-spin")
+    peer = can.Bus(interface="virtual", channel="ctl-spin", ignore_config=True)
+    real_recv = ctrl.bus._recv_internal
+    calls = []
+
+    def counting(timeout):
+        calls.append(timeout)
+        return real_recv(timeout)
+
+    ctrl.bus._recv_internal = counting
+    ctrl.poll_spin = 5
+    frame = can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(6))
+    try:
+        assert ctrl.poll(0.01) == 0
+        assert calls[:5] == [0.0] * 5 and len(calls) >= 6 and calls[5] > 0.0   # 5 spins, then blocked
+        calls.clear()
+        peer.send(frame)
+        peer.send(frame)
+        assert ctrl.poll(0.01) == 2 and len(box.got) == 2
+        assert calls[0] == 0.0 and len(calls) == 3          # found on the first spin, drained, none left
+        calls.clear()
+        timer = threading.Timer(0.05, peer.send, (frame,))
+        timer.start()
+        assert ctrl.poll(2.0) == 1 and len(box.got) == 3    # arrived while blocked
+        timer.join()
+        assert calls[:5] == [0.0] * 5 and calls[5] > 0.0
+        assert ctrl.poll(0.0) == 0                          # no wait, no spin
+        state = {"n": 0}
+
+        def failing(timeout):
+            state["n"] += 1
+            raise can.CanOperationError("malformed datagram")
+
+        ctrl.bus._recv_internal = failing
+        assert ctrl.poll(0.01) == 0 and ctrl.rx_errors == 1 and state["n"] == 1
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()

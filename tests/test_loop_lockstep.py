@@ -136,3 +136,12 @@ def test_lockstep_repeatable_on_a_loaded_machine(reference, scenario, tmp_path):
         _ok_same(run, reference)
         s = run.stats()
         assert s["outputs_stale"] == 0 and s["rpdo1_missing"] == 0 and s["tpdo_dropped"] == 1
+
+
+def test_lockstep_identical_without_the_receive_spin(reference, scenario, tmp_path):
+    """The spin-then-block receive (default in lockstep on both sides) against plain
+    blocking receive (--rx-spin 0 on both: the node on a can.Notifier): same frames, same traces."""
+    _ok(reference)
+    plain = run_loop(tmp_path / "nospin", scenario, duration=DURATION, fw_args=FW_ARGS + ("--rx-spin", "0"),
+                     node_args=("--rx-spin", "0"))
+    _ok_same(plain, reference)

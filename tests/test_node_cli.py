@@ -311,6 +311,9 @@ def test_bad_configuration_is_a_clear_error(tmp_path):
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],
                           capture_output=True, text=True)
     assert done.returncode == 1 and "s.toml" in done.stderr and "bias" in done.stderr
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--rx-spin", "-1"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and "--rx-spin" in done.stderr
 
 
 def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, tmp_path):

@@ -15,8 +15,14 @@ listener raises ``IRQ_CAN_RX`` on the interrupt controller and the ISR
 
 ``on_error`` of the listener counts the exception, raises ``IRQ_CAN_ERROR``
 and returns, so the Notifier thread never dies (python-can kills it when no
-listener handles the error). In polled mode (no thread, for the in-process
-benchmark) ``poll()`` drains the bus through the same ISR.
+listener handles the error). In polled mode (no thread: lockstep, and the
+in-process benchmark) ``poll()`` drains the bus through the same ISR. With
+``poll_spin`` = N > 0 a waiting ``poll()`` first polls the bus up to N times
+without blocking (``recv(0)``, a few us each) before it blocks for the rest
+of its timeout, as an MCU driver spins on the receive flag before it sleeps:
+in lockstep the peer answers within ~100-300 us, and waking a thread blocked
+in the socket costs about as much again on these machines. Only wall time
+and CPU use change, never which frames are received or in what order.
 
 Transmit: preallocated ``TxMailbox`` objects (one ``can.Message`` with a
 fixed bytearray each, filled with ``struct.pack_into``). ``transmit()``
@@ -79,7 +85,8 @@ class CanController:
                  "rx_frames", "rx_own", "rx_unknown", "rx_bad_length", "rx_errors", "rx_error_frames",
                  "tx_frames", "tx_errors", "tx_overflow", "last_error",
                  "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
-                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own")
+                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own",
+                 "poll_spin")
 
     def __init__(self, bus: can.BusABC, pic: InterruptController, clock: Clock,
                  own_ids, tx_depth: int = 16, log_path: str | None = None) -> None:
@@ -114,6 +121,7 @@ class CanController:
         self._err_pause = threading.Event()
         self.threaded = False
         self._closed = False
+        self.poll_spin = 0             # non-blocking polls before a waiting poll() blocks (module doc)
         pic.register(IRQ_CAN_RX, self._rx_isr, priority=2)
         pic.register(IRQ_CAN_ERROR, self._err_isr, priority=1)
 
@@ -151,9 +159,17 @@ class CanController:
         n = 0
         recv = self.bus.recv
         request = self.pic.request
+        spin = self.poll_spin if timeout > 0.0 else 0
         while True:
             try:
-                msg = recv(timeout)
+                msg = None
+                while spin:            # spin-then-block (module doc)
+                    spin -= 1
+                    msg = recv(0.0)
+                    if msg is not None:
+                        break
+                if msg is None:
+                    msg = recv(timeout)
             except Exception as exc:
                 self._listener.on_error(exc)
                 return n
@@ -162,6 +178,7 @@ class CanController:
             request(IRQ_CAN_RX, msg)
             n += 1
             timeout = 0.0
+            spin = 0
 
     # -- ISRs ----------------------------------------------------------------------
     def _rx_isr(self, msg: can.Message) -> None:
