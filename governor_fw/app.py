@@ -224,20 +224,37 @@ class TraceWriter:
         self._f = open(path, "w", newline="", encoding="ascii")
         self._w = csv.writer(self._f)
         self._w.writerow(TRACE_COLUMNS)
+        self._pending = None     # the values of the last row, not yet formatted
 
     def row(self, fw: "Firmware") -> None:
+        """Take the row of this tick (the values only: formatting and writing wait for
+        ``write_pending()``, which the super-loop calls once SYNC(k+1) is out, i.e.
+        while the plant computes, not between our outputs and the next SYNC)."""
         i = fw.gin
         o = fw.gout
         s = fw.snapshot
-        self._w.writerow((s.k, repr(s.t), repr(i.speed), int(i.speed_valid), repr(i.grid_freq),
-                          int(i.grid_freq_valid), repr(i.gate), int(i.gate_valid), repr(i.blade),
-                          int(i.blade_valid), repr(i.power), int(i.power_valid), repr(i.head),
-                          int(i.head_valid), repr(i.power_setpoint), repr(i.freq_setpoint), fw.din.bits,
-                          i.command, repr(o.gate_cmd), repr(o.blade_cmd), s.gate_cmd_count,
-                          s.blade_cmd_count, s.do_bits, o.mode, repr(o.error), s.faults, s.law_faults,
-                          s.events, s.fw_events, fw.inputs.front.present))
+        if self._pending is not None:
+            self.write_pending()
+        self._pending = (s.k, s.t, i.speed, int(i.speed_valid), i.grid_freq,
+                         int(i.grid_freq_valid), i.gate, int(i.gate_valid), i.blade,
+                         int(i.blade_valid), i.power, int(i.power_valid), i.head,
+                         int(i.head_valid), i.power_setpoint, i.freq_setpoint, fw.din.bits,
+                         i.command, o.gate_cmd, o.blade_cmd, s.gate_cmd_count,
+                         s.blade_cmd_count, s.do_bits, o.mode, o.error, s.faults, s.law_faults,
+                         s.events, s.fw_events, fw.inputs.front.present)
+
+    def write_pending(self) -> None:
+        p = self._pending
+        if p is None:
+            return
+        self._pending = None
+        self._w.writerow((p[0], repr(p[1]), repr(p[2]), p[3], repr(p[4]), p[5], repr(p[6]), p[7],
+                          repr(p[8]), p[9], repr(p[10]), p[11], repr(p[12]), p[13], repr(p[14]),
+                          repr(p[15]), p[16], p[17], repr(p[18]), repr(p[19]), *p[20:24],
+                          repr(p[24]), *p[25:]))
 
     def close(self) -> None:
+        self.write_pending()
         if not self._f.closed:
             self._f.flush()
             self._f.close()
@@ -359,6 +376,8 @@ class Firmware:
         inp.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
+        if self.trace is not None:
+            self.trace.write_pending()   # the row of k-1, while the plant works on SYNC(k)
         poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
         st = self.settings
         if st.mode == LOCKSTEP:

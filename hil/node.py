@@ -349,6 +349,7 @@ class PlantNode:
         self._plant_inputs = {"gate_cmd": 0.0, "blade_cmd": 0.0, "load": 0.0, "breaker": False, "grid_freq": 1.0}
         self._tx_msgs: dict[int, can.Message] = {}
         self._reuse_tx = not isinstance(log_writer, can.SqliteWriter)
+        self._sent: list[can.Message] = []   # TPDOs of this burst sent, to log once it is out
         self.rx_dispatch = {self.m_sync.frame_id: self._rx_sync,
                             self.m_rpdo[0].frame_id: self._rx_rpdo1,
                             self.m_rpdo[1].frame_id: self._rx_rpdo2,
@@ -405,20 +406,24 @@ class PlantNode:
         self.fatal: str | None = None
 
         self.trace = None
+        self._rows_pending: list[tuple] = []   # trace rows taken, written by _write_trace()
         if trace_file is not None:
             self.trace = csv.writer(trace_file, lineterminator="\n")
             self.trace.writerow(TRACE_COLUMNS)
 
     # -- transmit ----------------------------------------------------------
-    def _send(self, msg: can.Message) -> None:
+    def _send(self, msg: can.Message, log: bool = True) -> bool:
+        """Send; log it at once unless ``log`` is False (the caller logs the burst after
+        it went out). False if the bus refused it (counted)."""
         try:
             self.bus.send(msg)
         except (can.CanError, OSError):
             self.counters.send_errors += 1
-            return
-        if self.log is not None:
+            return False
+        if log and self.log is not None:
             msg.timestamp = time.time()
             self.log.on_message_received(msg)
+        return True
 
     def _frame(self, m, data: bytes) -> can.Message:
         """The transmit Message of ``m`` with ``data``: one reused object per identifier
@@ -535,6 +540,8 @@ class PlantNode:
             self.node_events.append(f"sync_restart:{old}->{k}")
             self.k = k
         self._sample_and_send()
+        if self.trace is not None:
+            self._write_trace()
 
     # -- the cycle ---------------------------------------------------------
     def _begin(self, k: int) -> None:
@@ -700,7 +707,8 @@ class PlantNode:
             rx1 = self.rx1
             do = self.do
             k = self.k
-            self.trace.writerow((
+            # the row's values now; formatting and writing wait until this SYNC is answered
+            self._rows_pending.append((
                 k, self.t_ticks * self.period, s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
                 int(bool(s.breaker)), s.grid_freq, s.blade_cam, s.efficiency,
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["GateCmd"]),
@@ -715,6 +723,12 @@ class PlantNode:
         self.tick_events.clear()
         self.node_events.clear()
         return gate_cmd, blade_cmd
+
+    def _write_trace(self) -> None:
+        """Write the rows taken so far (after the TPDOs went out: off the lockstep path)."""
+        if self._rows_pending:
+            self.trace.writerows(self._rows_pending)
+            self._rows_pending.clear()
 
     # -- sampling ----------------------------------------------------------
     def _sample_and_send(self) -> None:
@@ -775,12 +789,23 @@ class PlantNode:
             if fx.drops(name):
                 drop[idx] = True
         frames = self._frame_faults(frames, drop)
+        sent = self._sent
         for i, data in enumerate(frames):
             if data is None:
                 self.counters.tpdo_dropped += 1
                 continue
-            self._send(self._frame(self.m_tpdo[i], data))
+            msg = self._frame(self.m_tpdo[i], data)
+            if self._send(msg, log=False):
+                sent.append(msg)
             self.counters.tpdo_sent += 1
+        if sent:
+            # the burst is out: now the log (same frames, same order; one reused Message
+            # per identifier, so none changed in between)
+            if self.log is not None:
+                for msg in sent:
+                    msg.timestamp = time.time()
+                    self.log.on_message_received(msg)
+            sent.clear()
 
     def _frame_faults(self, frames: list, drop: list) -> list:
         fx = self.faults
@@ -817,6 +842,8 @@ class PlantNode:
             self.free_running = True
             self.node_events.append("firmware_silent_no_sync")
         self.counters.free_run_ticks += 1
+        if self.trace is not None:
+            self._write_trace()
 
     def run_complete(self) -> bool:
         return self.fw_stopped or (self.end_tick is not None and self.k is not None and self.k >= self.end_tick - 1)
@@ -825,6 +852,8 @@ class PlantNode:
         """Write the row of the last tick (its outputs, if they came)."""
         if self.k is not None and self.trace is not None:
             self._finish_tick()
+        if self.trace is not None:
+            self._write_trace()
 
 
 class _SpinReceiver:

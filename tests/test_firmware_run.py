@@ -99,6 +99,7 @@ def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
         traces.append(trace.read_text())
     assert traces[0] == traces[1] == traces[2] == traces[3]
     rows = list(csv.DictReader(traces[0].splitlines()))
+    assert [int(r["k"]) for r in rows] == list(range(80))   # every row, the last (written at close) too
     assert len({r["mode"] for r in rows}) > 1          # the start script really moved the law
     assert any(float(r["gate_cmd"]) > 0.0 for r in rows)
 
