@@ -5,7 +5,9 @@ processes in a private network namespace (created here), T = 20 ms, the
 nonlinear Francis plant starting up from standstill. The figure is ticks per
 second of wall time between the node's first and last SYNC (from the node's
 --stats JSON, so process start-up is not counted). Each configuration runs
---repeat times; medians are printed. Goal: >= 5,000 ticks/s.
+--repeat times; medians are printed. Goal: >= 5,000 ticks/s. The last line
+turns off the lockstep receive spin on both sides (``--rx-spin 0``: block in
+the socket at once, the node on a plain can.Notifier) to show what it buys.
 
     .venv/bin/python benchmarks/bench_loop_udp.py [--ticks 4000] [--repeat 3]
 """
@@ -38,11 +40,14 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_loop_udp_") as tmp:
         tmp = Path(tmp)
         scen = write_scenario(tmp / "startup.toml", PLANT, duration, [{"t": 0.5, "action": "start"}])
-        for label, record in (("bare (no trace, no log)", False), ("with traces + BLF logs", True)):
+        nospin = ("--rx-spin", "0")
+        for label, record, extra in (("bare (no trace, no log)", False, ()),
+                                     ("with traces + BLF logs", True, ()),
+                                     ("bare, --rx-spin 0 (both)", False, nospin)):
             rates = []
             for i in range(args.repeat):
-                run = run_loop(tmp / f"{record}_{i}", scen, duration=duration, period=period,
-                               trace=record, log=record, timeout=600)
+                run = run_loop(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, duration=duration, period=period,
+                               trace=record, log=record, timeout=600, fw_args=extra, node_args=extra)
                 if run.fw_rc != 0 or run.node_rc != 0:
                     print(f"run failed: firmware {run.fw_rc}, node {run.node_rc}\n{run.fw_err}\n{run.node_err}",
                           file=sys.stderr)
@@ -57,7 +62,7 @@ def main() -> int:
           f"{args.ticks} ticks x {args.repeat} runs")
     for label, rates in results.items():
         med = statistics.median(rates)
-        print(f"  {label:26s} median {med:8.0f} ticks/s  ({med * period:5.1f}x real time)  "
+        print(f"  {label:27s} median {med:8.0f} ticks/s  ({med * period:5.1f}x real time)  "
               f"runs: {', '.join(f'{r:.0f}' for r in rates)}   goal >= {GOAL:.0f}: {'met' if med >= GOAL else 'NOT met'}")
     return 0
 
