@@ -148,6 +148,7 @@ ANALOG_SIGNALS = {"gate": (0, "GateStroke"), "blade": (0, "BladeStroke"),
                   "power": (0, "ActivePower"), "head": (1, "Head")}
 CAPTURE_SIGNALS = {"unit_freq": (1, "UnitFreqCount"), "grid_freq": (2, "GridFreqCount")}
 CONTROL_MODE_CODES = {"opening": 1, "power": 2, "frequency": 3}
+SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
 CAPTURE_WINDOW = 0.5   # s: no zero crossing within this window -> 0 counts
 SYNC_WINDOW = 0.004    # pu: synchronizer slip window |n - f_grid| (0.2 Hz at 50 Hz)
@@ -347,6 +348,8 @@ class PlantNode:
         self._fs_range = (fs.minimum, fs.maximum)
         self._frame_signals = tuple((name, idx) for name, (idx, _) in {**ANALOG_SIGNALS, **CAPTURE_SIGNALS}.items())
         self._plant_inputs = {"gate_cmd": 0.0, "blade_cmd": 0.0, "load": 0.0, "breaker": False, "grid_freq": 1.0}
+        self._values: dict[str, float] = {}
+        self._sig = [{"Tick": 0}, {"Tick": 0}, {"Tick": 0}, {"Tick": 0}]
         self._tx_msgs: dict[int, can.Message] = {}
         self._reuse_tx = not isinstance(log_writer, can.SqliteWriter)
         self._sent: list[can.Message] = []   # TPDOs of this burst sent, to log once it is out
@@ -736,15 +739,19 @@ class PlantNode:
         r = self.plant.measure(self.state)
         io = self.io
         fx = self.faults
-        values = {}
-        for name in ("gate", "blade", "power", "head", "unit_freq", "grid_freq"):
+        values = self._values
+        faults = fx.faults
+        history = fx.history
+        for name in SAMPLED_SIGNALS:
             pu = float(getattr(r, name))
-            fx.record(name, pu)
-            values[name] = fx.pu_value(name, pu)
+            history[name].append(pu)           # fx.record: `delay` needs the healthy past too
+            values[name] = pu if faults[name].kind == "ok" else fx.pu_value(name, pu)
         tick = k & 0xFFFF
-        sig = [{"Tick": tick}, {"Tick": tick}, {"Tick": tick}, {"Tick": tick}]
+        sig = self._sig                        # four records, every key refilled every tick
+        for d in sig:
+            d["Tick"] = tick
         for name, (idx, dbc_name) in ANALOG_SIGNALS.items():
-            kind = fx.faults[name].kind
+            kind = faults[name].kind
             if kind == "off":
                 ma = 0.0
             elif kind == "open_circuit":
@@ -786,7 +793,7 @@ class PlantNode:
         frames = [m.encode(d, scaling=True, padding=False, strict=False) for m, d in zip(self.m_tpdo, sig)]
         drop = [False] * 4
         for name, idx in self._frame_signals:
-            if fx.drops(name):
+            if faults[name].kind == "drop" and fx.drops(name):
                 drop[idx] = True
         frames = self._frame_faults(frames, drop)
         sent = self._sent
