@@ -431,3 +431,55 @@ def test_can_viewer_shows_the_run_live(ns, master, tmp_path):
         stop(proc)
     for cid in (b"0x080", b"0x182", b"0x282", b"0x382", b"0x482", b"0x202"):
         assert cid in screen, f"can.viewer did not show {cid.decode()}"
+
+
+def test_spin_receiver_delivers_in_order_and_survives_receive_errors():
+    """The node's lockstep receive thread: frames reach the listener in bus order, a recv()
+    that raises (a malformed datagram) is counted through on_error and the thread goes on,
+    a bus with nothing to read ends in the blocking recv, stop() ends the thread."""
+    from hil.node import _SpinReceiver
+
+    class Box(can.Listener):
+        def __init__(self):
+            self.got, self.errors = [], []
+
+        def on_message_received(self, msg):
+            self.got.append(msg.arbitration_id)
+
+        def on_error(self, exc):
+            self.errors.append(exc)
+
+        __call__ = on_message_received
+
+    bus = can.Bus(interface="virtual", channel="node-spin-rx", ignore_config=True)
+    peer = can.Bus(interface="virtual", channel="node-spin-rx", ignore_config=True)
+    real_recv = bus._recv_internal
+    state = {"n": 0, "blocking": 0}
+
+    def flaky(timeout):
+        state["n"] += 1
+        if timeout:
+            state["blocking"] += 1
+        if state["n"] in (3, 4):
+            raise can.CanOperationError("malformed datagram")
+        return real_recv(timeout)
+
+    bus._recv_internal = flaky
+    box = Box()
+    rx = _SpinReceiver(bus, box, spin=5, timeout=0.02)
+    try:
+        for fid in (0x080, 0x202, 0x302):
+            peer.send(can.Message(arbitration_id=fid, is_extended_id=False, data=bytes(4)))
+        deadline = time.monotonic() + 5.0
+        while len(box.got) < 3 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert box.got == [0x080, 0x202, 0x302]
+        assert len(box.errors) == 2 and all(isinstance(e, can.CanOperationError) for e in box.errors)
+        time.sleep(0.1)
+        assert state["blocking"] >= 2          # idle: it blocks in recv(timeout), not spinning
+        assert rx._thread.is_alive()
+    finally:
+        rx.stop()
+        bus.shutdown()
+        peer.shutdown()
+    assert not rx._thread.is_alive()
