@@ -5,9 +5,10 @@ processes in a private network namespace (created here), T = 20 ms, the
 nonlinear Francis plant starting up from standstill. The figure is ticks per
 second of wall time between the node's first and last SYNC (from the node's
 --stats JSON, so process start-up is not counted). Each configuration runs
---repeat times; medians are printed. Goal: >= 5,000 ticks/s. The last line
-turns off the lockstep receive spin on both sides (``--rx-spin 0``: block in
-the socket at once, the node on a plain can.Notifier) to show what it buys.
+--repeat times; medians are printed. Goal: >= 5,000 ticks/s. The last two
+lines turn on the receive spin on both sides (``--rx-spin 100``: poll before
+blocking in the socket), which pays when the loop has two free cores to
+itself and costs when loops outnumber cores/2 (see ``governor-fw run --help``).
 
     .venv/bin/python benchmarks/bench_loop_udp.py [--ticks 4000] [--repeat 3]
 """
@@ -40,10 +41,11 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_loop_udp_") as tmp:
         tmp = Path(tmp)
         scen = write_scenario(tmp / "startup.toml", PLANT, duration, [{"t": 0.5, "action": "start"}])
-        nospin = ("--rx-spin", "0")
+        spin = ("--rx-spin", "100")
         for label, record, extra in (("bare (no trace, no log)", False, ()),
                                      ("with traces + BLF logs", True, ()),
-                                     ("bare, --rx-spin 0 (both)", False, nospin)):
+                                     ("bare, --rx-spin 100", False, spin),
+                                     ("traces + BLF, --rx-spin 100", True, spin)):
             rates = []
             for i in range(args.repeat):
                 run = run_loop(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, duration=duration, period=period,

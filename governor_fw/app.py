@@ -20,11 +20,14 @@ start the PIT and the watchdog. Super-loop, once per tick k:
    a blocking recv, then everything queued), like an MCU polling its CAN
    controller's receive flag in a WFI loop; frames that arrive while the
    control task runs wait in the controller (the socket), as in a hardware
-   receive FIFO, so nothing differs but the thread hand-off. While it waits
-   it first polls the controller ``--rx-spin`` times without blocking
-   (default LOCKSTEP_RX_SPIN against a peer process; 0 on the in-process
-   virtual bus), then blocks: the plant's answer is usually due within a few
-   hundred us and a wake-up from the socket costs about as much.
+   receive FIFO, so nothing differs but the thread hand-off. With
+   ``--rx-spin N`` it first polls the controller N times without blocking,
+   then blocks: the plant's answer is usually due within a few hundred us
+   and a wake-up from the socket costs about as much, so a loop with two
+   free cores to itself runs ~1.5-1.8x faster (SPIN_SUGGESTED = 100). Off by
+   default: with more lockstep loops than cores/2 (``hil-bench suite --jobs
+   2`` on two cores) spinning processes starve each other's peers and each
+   loop ran ~35 % slower than without it.
    Realtime: until the I/O node's four TPDOs of tick k are in or the input
    window closes, IN_WINDOW_MS after SYNC (at most T/2).
    Lockstep: no wall-clock window. The loop waits for the complete set of
@@ -92,7 +95,7 @@ from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, Gove
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
-from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus, parse_bus_spec
+from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
@@ -121,7 +124,7 @@ CMD_FREQ_SETPOINT = 33
 PARAMS_FAULT_BITS = FAULT_REPORTED
 
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
-LOCKSTEP_RX_SPIN = 100         # lockstep polled receive: non-blocking polls before blocking (--rx-spin)
+SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
 
 FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
 POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
@@ -164,8 +167,7 @@ class FirmwareSettings:
         self.fcap_clock_hz = 10e6
         self.rated_hz = 50.0
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
-        # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin); main()
-        # sets LOCKSTEP_RX_SPIN for a lockstep run on a bus whose peer is another process
+        # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin, --rx-spin)
         self.rx_spin = 0
 
     def check(self) -> "FirmwareSettings":
@@ -702,9 +704,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "polling the controller from the super-loop while it waits (default, faster)")
     ap.add_argument("--rx-spin", type=int, default=None, metavar="N",
                     help=f"lockstep polled receive: poll the controller N times without blocking before "
-                         f"sleeping in it (default {LOCKSTEP_RX_SPIN}, 0 on the in-process virtual bus; 0 = block at "
-                         f"once). Only wall time "
-                         f"and CPU use change, never the frames or the trace")
+                         f"sleeping in it (default 0; {SPIN_SUGGESTED} for a loop with two free cores to itself, "
+                         f"slower when loops outnumber cores/2). Only wall time and CPU use change, never the "
+                         f"frames or the trace")
     ap.add_argument("--watchdog", type=_positive, default=None,
                     help="control task / super-loop watchdog timeout, wall s (default 0.5)")
     return ap
@@ -810,10 +812,6 @@ def main(argv: list[str] | None = None) -> int:
     except BusOpenError as exc:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 3
-    if args.rx_spin is None and settings.mode == LOCKSTEP and parse_bus_spec(args.bus)["interface"] != "virtual":
-        # spin-then-block pays off only against a peer in another process: on the in-process
-        # virtual bus the spinning loop would hold the GIL the peer's thread needs to answer
-        settings.rx_spin = LOCKSTEP_RX_SPIN
     try:
         fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
                       rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)

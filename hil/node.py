@@ -83,13 +83,14 @@ was lost on the bus (udp_multicast is best effort) or not sent: counted
 result does not depend on how fast either process runs. The only wall-clock
 judgement in lockstep is a long silence: no SYNC for ``--lockstep-wait`` s.
 
-Receive path: in lockstep the node's receive thread (``_SpinReceiver``, the
-same loop as ``can.Notifier``) polls the bus ``--rx-spin`` times without
-blocking after each frame before it sleeps in the socket, because the next
-frame of the lockstep exchange is usually due within a few hundred us and a
-blocked thread's wake-up costs about as much; realtime (and the in-process
-virtual bus, where a spinning thread would hold the GIL) keeps the Notifier.
-Own frames echoed by udp_multicast are dropped first thing in the listener.
+Receive path: a ``can.Notifier`` thread; with ``--rx-spin N`` (lockstep
+speed, for a loop with two free cores to itself: see ``governor-fw run
+--rx-spin``, default 0) the node's own receive thread (``_SpinReceiver``,
+the same loop) polls the bus N times without blocking after each frame
+before it sleeps in the socket, because the next frame of the lockstep
+exchange is usually due within a few hundred us and a blocked thread's
+wake-up costs about as much. Own frames echoed by udp_multicast are dropped
+first thing in the listener.
 
 Silent firmware: when no output frame came for ``--silent-timeout`` s of
 plant time, the node applies its own safe reaction ``--silent-firmware``:
@@ -157,7 +158,7 @@ HEARTBEAT_PERIOD = 0.1 # s (DBC GenMsgCycleTime of IO_Heartbeat)
 FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
 FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
 MAX_CATCH_UP = 100_000   # ticks: a larger forward jump of SYNC is a restart
-LOCKSTEP_RX_SPIN = 100   # non-blocking receive polls after a frame before blocking (--rx-spin)
+SPIN_SUGGESTED = 100     # --rx-spin for a lockstep loop with two free cores to itself
 
 EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 1, 3, 4
 
@@ -966,11 +967,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--rx-spin", type=int, default=None, metavar="N",
+    p.add_argument("--rx-spin", type=int, default=0, metavar="N",
                    help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
-                        f"(default {LOCKSTEP_RX_SPIN} in lockstep, 0 in realtime and on the virtual bus: a plain "
-                        f"can.Notifier); only wall "
-                        f"time and CPU use change, never the frames or the trace")
+                        f"(default 0: a plain can.Notifier; {SPIN_SUGGESTED} for a lockstep loop with two free "
+                        f"cores to itself); only wall time and CPU use change, never the frames or the trace")
     p.add_argument("--initial", default=None,
                    help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
                         "operating_point (linear plants); default: the scenario's 'initial', else standstill")
@@ -988,7 +988,7 @@ def _check_args(args, scenario) -> None:
         v = getattr(args, name)
         if not (math.isfinite(v) and v >= 0):
             raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
-    if args.rx_spin is not None and not 0 <= args.rx_spin <= 1_000_000:
+    if not 0 <= args.rx_spin <= 1_000_000:
         raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
     if args.exit_after is None:
         args.exit_after = 10.0 if args.mode == "lockstep" else 0.0
@@ -1069,10 +1069,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.bus is None:
             args.bus = netns.default_bus_spec()
         bus_kw = netns.bus_kwargs(args.bus)
-        if args.rx_spin is None:
-            # lockstep against the firmware process; not on the in-process virtual bus,
-            # where a spinning thread would hold the GIL its peer needs
-            args.rx_spin = LOCKSTEP_RX_SPIN if args.mode == "lockstep" and bus_kw["interface"] != "virtual" else 0
     except (ScenarioError, ValueError) as exc:
         print(f"hil-plant node: {exc}", file=sys.stderr)
         return EXIT_CONFIG

@@ -82,8 +82,8 @@ def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
 
 def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
     """Also independent of the receive path: the super-loop polling the controller
-    (lockstep default; no spin on the virtual bus), the same spinning before it blocks
-    (--rx-spin 50) and the Notifier receive thread (--rx-thread) give the same trace."""
+    (lockstep default, blocking), the same spinning before it blocks (--rx-spin 50) and
+    the Notifier receive thread (--rx-thread) give the same trace."""
     traces = []
     for i, extra in enumerate((["--ticks", "80"], ["--ticks", "80", "--speedup", "40"],
                                ["--ticks", "80", "--rx-thread"], ["--ticks", "80", "--rx-spin", "50"])):

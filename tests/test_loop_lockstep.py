@@ -138,10 +138,11 @@ def test_lockstep_repeatable_on_a_loaded_machine(reference, scenario, tmp_path):
         assert s["outputs_stale"] == 0 and s["rpdo1_missing"] == 0 and s["tpdo_dropped"] == 1
 
 
-def test_lockstep_identical_without_the_receive_spin(reference, scenario, tmp_path):
-    """The spin-then-block receive (default in lockstep on both sides) against plain
-    blocking receive (--rx-spin 0 on both: the node on a can.Notifier): same frames, same traces."""
+def test_lockstep_identical_with_the_receive_spin(reference, scenario, tmp_path):
+    """The spin-then-block receive (--rx-spin on both sides: the firmware's polled driver,
+    the node's own receive thread) against the default blocking receive (the node on a
+    can.Notifier): same frames, same traces."""
     _ok(reference)
-    plain = run_loop(tmp_path / "nospin", scenario, duration=DURATION, fw_args=FW_ARGS + ("--rx-spin", "0"),
-                     node_args=("--rx-spin", "0"))
-    _ok_same(plain, reference)
+    spun = run_loop(tmp_path / "spin", scenario, duration=DURATION, fw_args=FW_ARGS + ("--rx-spin", "100"),
+                    node_args=("--rx-spin", "100"))
+    _ok_same(spun, reference)
