@@ -1,6 +1,7 @@
-"""`hil-bench suite`: shipped scenarios in parallel (each in its own private namespace), summary,
-exit status. The whole folder is timed by benchmarks/bench_suite.py (make bench); CI runs this
-subset so the test file stays well under a minute."""
+"""`hil-bench suite`: the shipped scenarios in parallel (each in its own private namespace), summary,
+exit status. The issue asks that the suite runs in CI: the first test runs the whole
+configs/scenarios/ folder (about 70-120 s of wall time on 2 cores, the longest test of the suite);
+benchmarks/bench_suite.py (make bench) times it."""
 import json
 import os
 import shutil
@@ -16,36 +17,32 @@ SCEN = REPO / "configs/scenarios"
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
                                 reason="needs root and iproute2 for the private network namespaces")
 
-# CI subset (the whole folder is ~100 s of wall time on 2 cores, too long for one test file): the grid-connected
-# power step, a sensor fault and its safe reaction, the Kaplan unit with its cam (a second plant), the static
-# characteristic (its own plot); default.toml runs in tests/test_bench_default.py, every file is validated in
-# tests/test_scenario_shipped.py, the comparison plots on a hand-made run in tests/test_bench_plots.py.
-SUBSET = ("grid_power_step", "sensor_fault_gate", "kaplan_cam", "static_characteristic")
-
 
 def suite(*args, timeout=240):
     return subprocess.run([sys.executable, "-m", "hil.bench.cli", "suite", *map(str, args)], capture_output=True,
                           text=True, cwd=REPO, timeout=timeout)
 
 
-def test_suite_of_shipped_scenarios_passes(tmp_path):
-    files = [SCEN / f"{n}.toml" for n in SUBSET]
-    done = suite(*files, "--out", tmp_path / "out", "--jobs", "2")
+def test_suite_of_all_shipped_scenarios_passes(tmp_path):
+    names = sorted(p.stem for p in SCEN.glob("*.toml"))
+    assert len(names) >= 16
+    done = suite(SCEN, "--out", tmp_path / "out", "--jobs", "2", timeout=900)
     assert done.returncode == 0, done.stdout + done.stderr
-    assert "4 scenarios: 4 pass, 0 fail, 0 error" in done.stdout
-    for n in SUBSET:
-        assert f"| {n} | PASS |" in done.stdout
-        assert json.loads((tmp_path / "out" / n / "metrics.json").read_text())["verdict"] == "pass"
+    n = len(names)
+    assert f"{n} scenarios: {n} pass, 0 fail, 0 error" in done.stdout
+    for name in names:
+        assert f"| {name} | PASS |" in done.stdout
+        assert json.loads((tmp_path / "out" / name / "metrics.json").read_text())["verdict"] == "pass"
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["counts"] == {"pass": 4, "fail": 0, "error": 0}
+    assert summary["counts"] == {"pass": n, "fail": 0, "error": 0}
     static = tmp_path / "out" / "static_characteristic"
     assert (static / "static_characteristic.png").is_file()
     assert "![static_characteristic](static_characteristic.png)" in (static / "report.md").read_text()
     assert (tmp_path / "out" / "summary.md").is_file()
     assert "hil-bench suite" in done.stderr  # the tqdm progress bar
     # each run had its own namespace
-    names = {json.loads((tmp_path / "out" / n / "run.json").read_text())["namespace"] for n in SUBSET}
-    assert len(names) == 4
+    spaces = {json.loads((tmp_path / "out" / name / "run.json").read_text())["namespace"] for name in names}
+    assert len(spaces) == n
 
 
 def test_suite_exit_nonzero_when_one_fails(tmp_path):
