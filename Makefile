@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test bench golden clean sysdeps
+.PHONY: hil test bench golden clean sysdeps test-vcan bench-vcan
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -21,8 +21,22 @@ $(STAMP): pyproject.toml | sysdeps
 hil: $(STAMP)
 	$(VENV)/bin/hil-bench run configs/scenarios/default.toml --out runs/default --force
 
+# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q
+	$(PY) -m pytest -n 2 -q -m "not socketcan"
+
+# Every socketcan-marked test on a real kernel vcan0: natively where vcan0 exists or can be
+# created, else in the throwaway QEMU VM of scripts/vcan_vm.py (it installs qemu-system-x86,
+# linux-image-amd64, busybox-static, can-utils, kmod and cpio when missing; see docs/VCAN.md).
+# pytest exit 5 (nothing collected) is a failure too.
+test-vcan: $(STAMP)
+	@$(PY) scripts/vcan_vm.py run -- $(PY) -m pytest -m socketcan -v -p no:cacheprovider; rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "test-vcan: no socketcan-marked test was collected (pytest exit 5); fix: check tests/ and the 'socketcan' marker" >&2; exit 1; fi; \
+	  exit $$rc
+
+# Lockstep ticks/s over socketcan:vcan0 against udp_multicast in the vcan VM (boots it once).
+bench-vcan: $(STAMP)
+	$(PY) benchmarks/vcan_vm_loop.py
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done

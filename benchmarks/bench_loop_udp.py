@@ -10,7 +10,10 @@ lines turn on the receive spin on both sides (``--rx-spin 100``: poll before
 blocking in the socket), which pays when the loop has two free cores to
 itself and costs when loops outnumber cores/2 (see ``governor-fw run --help``).
 
-    .venv/bin/python benchmarks/bench_loop_udp.py [--ticks 4000] [--repeat 3]
+    .venv/bin/python benchmarks/bench_loop_udp.py [--ticks 4000] [--repeat 3] [--bus SPEC]
+
+``--bus socketcan:vcan0`` runs the same loop on a kernel vcan (benchmarks/vcan_vm_loop.py
+does that in the vcan VM, against udp_multicast in the same VM).
 """
 from __future__ import annotations
 
@@ -30,17 +33,39 @@ PLANT = ROOT / "configs" / "plants" / "francis_medium_head.toml"
 GOAL = 5000.0
 
 
+class IncompleteRun(RuntimeError):
+    """A benchmark run that failed or lost ticks (its figure would mean nothing)."""
+
+
+def loop_rate(run_dir: Path, scenario: Path, ticks: int, *, bus: str = "udp_multicast", period: float = 0.02,
+              record: bool = False, extra: tuple = (), timeout: float = 600) -> float:
+    """Ticks/s of one lockstep run of `ticks` ticks over `bus`, between the node's first and last SYNC."""
+    run = run_loop(run_dir, scenario, duration=ticks * period, period=period, bus=bus, trace=record, log=record,
+                   timeout=timeout, fw_args=extra, node_args=extra)
+    if run.fw_rc != 0 or run.node_rc != 0:
+        raise IncompleteRun(f"run failed: firmware {run.fw_rc}, node {run.node_rc}\n{run.fw_err}\n{run.node_err}")
+    s = run.stats()
+    if s["sync_received"] != ticks or s["rpdo1_missing"]:
+        raise IncompleteRun(f"incomplete run: {s}")
+    return (s["sync_received"] - 1) / s["sync_wall_span"]
+
+
+def startup_scenario(tmp: Path, ticks: int, period: float = 0.02) -> Path:
+    return write_scenario(tmp / "startup.toml", PLANT, ticks * period, [{"t": 0.5, "action": "start"}])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ticks", type=int, default=4000, help="ticks per run (T = 20 ms)")
     ap.add_argument("--repeat", type=int, default=3, help="runs per configuration (median)")
+    ap.add_argument("--bus", default="udp_multicast",
+                    help="bus spec of both processes (default udp_multicast; socketcan:vcan0 needs a real vcan0)")
     args = ap.parse_args()
     period = 0.02
-    duration = args.ticks * period
     results = {}
     with tempfile.TemporaryDirectory(prefix="bench_loop_udp_") as tmp:
         tmp = Path(tmp)
-        scen = write_scenario(tmp / "startup.toml", PLANT, duration, [{"t": 0.5, "action": "start"}])
+        scen = startup_scenario(tmp, args.ticks, period)
         spin = ("--rx-spin", "100")
         for label, record, extra in (("bare (no trace, no log)", False, ()),
                                      ("with traces + BLF logs", True, ()),
@@ -48,19 +73,14 @@ def main() -> int:
                                      ("traces + BLF, --rx-spin 100", True, spin)):
             rates = []
             for i in range(args.repeat):
-                run = run_loop(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, duration=duration, period=period,
-                               trace=record, log=record, timeout=600, fw_args=extra, node_args=extra)
-                if run.fw_rc != 0 or run.node_rc != 0:
-                    print(f"run failed: firmware {run.fw_rc}, node {run.node_rc}\n{run.fw_err}\n{run.node_err}",
-                          file=sys.stderr)
+                try:
+                    rates.append(loop_rate(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, args.ticks,
+                                           bus=args.bus, period=period, record=record, extra=extra))
+                except IncompleteRun as exc:
+                    print(exc, file=sys.stderr)
                     return 1
-                s = run.stats()
-                if s["sync_received"] != args.ticks or s["rpdo1_missing"]:
-                    print(f"incomplete run: {s}", file=sys.stderr)
-                    return 1
-                rates.append((s["sync_received"] - 1) / s["sync_wall_span"])
             results[label] = rates
-    print(f"lockstep closed loop over udp_multicast, 2 processes, T = 20 ms, nonlinear plant, "
+    print(f"lockstep closed loop over {args.bus}, 2 processes, T = 20 ms, nonlinear plant, "
           f"{args.ticks} ticks x {args.repeat} runs")
     for label, rates in results.items():
         med = statistics.median(rates)

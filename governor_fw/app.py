@@ -102,7 +102,7 @@ from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
 from governor_fw.params.store import FAULT_REPORTED
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
-                                InterruptController, IntervalTimer, Mailbox, Watchdog)
+                                InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
 
 # Firmware events (``fw_events`` trace column), per tick.
 EV_INPUT_INCOMPLETE = 1 << 0   # the input set of this tick was incomplete at window close
@@ -124,6 +124,7 @@ CMD_FREQ_SETPOINT = 33
 PARAMS_FAULT_BITS = FAULT_REPORTED
 
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
+BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
 SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
 
 FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
@@ -145,7 +146,7 @@ class FirmwareSettings:
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
                  "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used", "rx_spin")
+                 "blade_used", "rx_spin", "boot_wait")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
                  ticks: int | None = None) -> None:
@@ -169,13 +170,16 @@ class FirmwareSettings:
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
         # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin, --rx-spin)
         self.rx_spin = 0
+        # boot: wall s to wait for the I/O node's heartbeat before SYNC(0) (0 = start at once);
+        # pre-operational heartbeats go out meanwhile, like a CANopen master's boot-up
+        self.boot_wait = 0.0
 
     def check(self) -> "FirmwareSettings":
         for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
-        for name in ("plant_timeout", "heartbeat_timeout", "speedup"):
+        for name in ("plant_timeout", "heartbeat_timeout", "speedup", "boot_wait"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
@@ -326,6 +330,7 @@ class Firmware:
         self._plant_lost_prev = False
         self._plant_silent = False
         self._closed = False
+        self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
@@ -333,9 +338,30 @@ class Firmware:
         if self.rx_polled and self.poll_hook is None:
             self.poll_hook = self.can.poll
         self._send_heartbeat(codec.NMT_BOOT_UP)
+        self.nmt_state = codec.NMT_PRE_OPERATIONAL
+        if self.settings.boot_wait > 0.0:
+            self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
         self.watchdog.start(thread=self.threaded)
         self.pit.start(0)
+
+    def _wait_for_peer(self, limit: float) -> bool:
+        """Boot: wait up to ``limit`` wall s for the I/O node's heartbeat, sending our
+        pre-operational heartbeat every heartbeat period meanwhile (the node answers our
+        boot-up at once; a kernel CAN bus drops frames sent before the peer's socket is
+        bound, so SYNC(0) must not go out before). False: not heard, start anyway (the
+        plant timer then judges the silence)."""
+        inp = self.inputs
+        timer = SoftTimer(self.clock, limit)
+        timer.restart()
+        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
+        step = min(self.settings.heartbeat_period, limit)
+        while not inp.peer_alive():
+            if self.pit.stopped or timer.expired():
+                return False
+            if not self.pit.wait_for(self.pic, inp.peer_alive, step, poll):
+                self._send_heartbeat(codec.NMT_PRE_OPERATIONAL)
+        return True
 
     def shutdown(self) -> None:
         """Stop the watchdog, send the 'stopped' heartbeat, flush trace and bus log."""
@@ -695,10 +721,18 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--mavlink", default="udpout:127.0.0.1:14550", metavar="URL|none",
                     help="MAVLink endpoint (default udpout:127.0.0.1:14550, the ground-station port; none = no link)")
     ap.add_argument("--tlog", metavar="FILE", help="MAVLink telemetry log (.tlog, firmware time stamps)")
+    ap.add_argument("--time-epoch", type=_nonneg, default=None, metavar="UNIX_S",
+                    help="time origin of the bus log and the tlog, s since the Unix epoch (default: wall time "
+                         "at boot); in lockstep both are stamped epoch + simulated time, in realtime the bus "
+                         "log keeps wall time")
     ap.add_argument("--mavlink-key", metavar="FILE", help="MAVLink 2 signing key (32 raw bytes or 64 hex digits)")
     ap.add_argument("--plant-timeout", type=_positive, default=None,
                     help=f"lockstep: wall s without any frame from the I/O node before PLANT_LOST "
                          f"(default {LOCKSTEP_PLANT_TIMEOUT:g}; realtime uses the parameter PEER_HB_MS)")
+    ap.add_argument("--boot-wait", type=_nonneg, default=BOOT_WAIT, metavar="S",
+                    help=f"wall s to wait at boot for the I/O node's heartbeat before SYNC(0), sending "
+                         f"pre-operational heartbeats meanwhile (default {BOOT_WAIT:g}; 0 = start at once). "
+                         f"A kernel CAN bus drops frames sent before the peer's socket is bound")
     ap.add_argument("--rx-thread", action="store_true",
                     help="lockstep: receive in a Notifier thread (the receive ISR of realtime) instead of "
                          "polling the controller from the super-loop while it waits (default, faster)")
@@ -753,6 +787,7 @@ def build_settings(args, store) -> FirmwareSettings:
         s.rx_spin = args.rx_spin
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
+    s.boot_wait = args.boot_wait
     for chan in ("gate", "blade", "power", "head"):
         lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
         hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])
@@ -788,7 +823,7 @@ def open_link(args, store, firmware: Firmware):
         return None
     from governor_fw.telemetry import link as tlink
     return tlink.open_link(args.mavlink, store=store, mailbox=firmware.mailbox, law=firmware.law,
-                           tlog_path=args.tlog, key_path=args.mavlink_key)
+                           tlog_path=args.tlog, key_path=args.mavlink_key, tlog_epoch=args.time_epoch)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -805,13 +840,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.bus is None:
             args.bus = default_bus_spec()
-        bus = open_bus(args.bus)
-    except BusSpecError as exc:
+        bus = open_bus(args.bus, list(codec.FW_RX_FILTERS))
+    except (BusSpecError, BusOpenError) as exc:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
-    except BusOpenError as exc:
-        print(f"governor-fw run: {exc}", file=sys.stderr)
-        return 3
     try:
         fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
                       rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)
@@ -819,6 +851,10 @@ def main(argv: list[str] | None = None) -> int:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
+    if args.time_epoch is None:
+        args.time_epoch = fw.clock.wall_epoch()
+    if settings.mode == LOCKSTEP:
+        fw.clock.log_epoch = args.time_epoch
     try:
         fw.link = open_link(args, store, fw) or NullLink()
     except (ValueError, OSError) as exc:
@@ -832,6 +868,9 @@ def main(argv: list[str] | None = None) -> int:
     old = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         fw.boot()
+        if fw.peer_heard_at_boot is False:
+            print(f"governor-fw run: no I/O node heartbeat within --boot-wait {settings.boot_wait:g} s; "
+                  "starting anyway", file=sys.stderr)
         rc = fw.run()
     finally:
         fw.shutdown()

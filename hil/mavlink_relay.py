@@ -100,7 +100,11 @@ class MavlinkRelay:
     """Copy datagrams between a namespace-side and a host-side loopback UDP socket."""
 
     def __init__(self, netns: str, inner_port: int = 14550, gcs="udpout:127.0.0.1:14550",
-                 inner_host: str = "127.0.0.1") -> None:
+                 inner_host: str = "127.0.0.1", host_sockets: dict[str, int] | None = None) -> None:
+        """``host_sockets``: endpoint spec -> file descriptor of a UDP socket made (and, for
+        udpin, bound) in the host namespace by a parent process, for a relay that itself runs
+        inside an unprivileged user namespace, where it can neither setns nor reach the host
+        loopback (hil.netns.run_in_user_namespace)."""
         parse_endpoint(f"udpout:{inner_host}:{inner_port}")
         specs = [gcs] if isinstance(gcs, str) else list(gcs)
         if not specs:
@@ -110,13 +114,13 @@ class MavlinkRelay:
         self.outers: list[list] = []   # [socket, kind, address or None]
         for spec in specs:
             kind, host, port = parse_endpoint(spec)
-            s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            if kind == "udpin":
-                s.bind((host, port))
-                addr = None
+            addr = None if kind == "udpin" else (host, port)
+            fd = (host_sockets or {}).get(spec)
+            if fd is not None:
+                s = socket.socket(fileno=fd)      # already bound in the host namespace
             else:
-                s.bind((host, 0))
-                addr = (host, port)
+                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                s.bind((host, port) if kind == "udpin" else (host, 0))
             s.setblocking(False)
             self.outers.append([s, kind, addr])
         self.inner = _socket_in_namespace(netns, inner_host, int(inner_port))

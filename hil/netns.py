@@ -46,7 +46,9 @@ Bus selection
 ``default_bus_spec() -> str``   ``"socketcan:vcan0"`` when present, else ``"udp_multicast"``
 ``needs_namespace(spec) -> bool``   True for ``udp_multicast`` specs
 ``parse_bus_spec(spec) -> dict`` / ``bus_kwargs(spec) -> dict``
-    parse ``socketcan:vcan0``, ``udp_multicast[:GROUP[:PORT]]`` (IPv4 group,
+    parse ``INTERFACE:CHANNEL[,key=value...]`` (any python-can interface:
+    ``socketcan:vcan0``, ``pcan:PCAN_USBBUS1,bitrate=500000``...),
+    ``udp_multicast[:GROUP[:PORT]]`` (IPv4 group,
     default ``239.74.163.2:43113``), ``virtual[:CHANNEL]`` into keyword
     arguments for ``can.Bus(**kw)`` (``ignore_config=True``; ``fd=False``
     and TTL 0 for udp_multicast). ``ValueError`` names the bad part.
@@ -56,6 +58,13 @@ Bus selection
 
 Commands need root (``ip netns``); ``NamespaceError`` (an ``OSError``) says
 which command failed and why.
+
+Without root: ``run_in_user_namespace(argv)`` runs a whole command (e.g. ``hil-bench run``)
+in a new unprivileged user + network namespace (``unshare --user --map-root-user --net``,
+where the kernel allows it: ``userns_available()``), with ``lo`` up and the multicast route;
+inside, ``in_private_namespace()`` is True and everything runs as plain child processes.
+Host-side loopback sockets (live ground stations) are handed in as inherited descriptors
+(``host_udp_sockets``, ``inherited_host_sockets``).
 """
 from __future__ import annotations
 
@@ -67,6 +76,7 @@ import itertools
 import os
 import secrets
 import signal
+import socket
 import subprocess
 import threading
 import time
@@ -263,21 +273,33 @@ def _close_all() -> None:
 
 
 # -- bus specs ----------------------------------------------------------------
-def parse_bus_spec(spec: str) -> dict[str, Any]:
-    """``socketcan:vcan0`` | ``udp_multicast[:GROUP[:PORT]]`` | ``virtual[:CHANNEL]``.
+# The firmware parses the same strings in governor_fw/hal/busspec.py (the two sides never
+# import each other); tests/test_bus_spec_contract.py pins both parsers to the same cases.
+def _option_value(text: str) -> Any:
+    low = text.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for conv in (lambda t: int(t, 0), float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
 
-    Returns ``{"interface": ..., "channel": ..., ["port": ...]}``; ValueError otherwise.
+
+def parse_bus_spec(spec: str) -> dict[str, Any]:
+    """``INTERFACE:CHANNEL[,key=value...]`` (any python-can interface, e.g. ``socketcan:vcan0``,
+    ``pcan:PCAN_USBBUS1,bitrate=500000``) | ``udp_multicast[:GROUP[:PORT]]`` | ``virtual[:CHANNEL]``.
+
+    Returns ``{"interface": ..., "channel": ..., ["port": ...], **options}``; ValueError otherwise.
     """
-    if not isinstance(spec, str) or not spec:
+    if not isinstance(spec, str) or not spec.strip():
         raise ValueError(f"bus spec: expected a string like 'udp_multicast' or 'socketcan:vcan0', got {spec!r}")
-    kind, _, rest = spec.partition(":")
-    if kind == "socketcan":
-        if not rest:
-            raise ValueError(f"bus spec {spec!r}: socketcan needs a channel, e.g. 'socketcan:vcan0'")
-        return {"interface": "socketcan", "channel": rest}
-    if kind == "virtual":
-        return {"interface": "virtual", "channel": rest or "governor"}
+    head, *options = spec.strip().split(",")
+    kind, _, rest = head.partition(":")
     if kind == "udp_multicast":
+        if options:
+            raise ValueError(f"bus spec {spec!r}: udp_multicast takes no options (udp_multicast[:GROUP[:PORT]])")
         group, _, port_text = rest.partition(":")
         group = group or DEFAULT_GROUP
         try:
@@ -292,7 +314,27 @@ def parse_bus_spec(spec: str) -> dict[str, Any]:
                 raise ValueError(f"bus spec {spec!r}: port {port_text!r} must be an integer in 1..65535")
             port = int(port_text)
         return {"interface": "udp_multicast", "channel": str(address), "port": port}
-    raise ValueError(f"bus spec {spec!r}: unknown bus kind {kind!r}; expected socketcan, udp_multicast or virtual")
+    if kind == "virtual":
+        if options or ":" in rest:
+            raise ValueError(f"bus spec {spec!r}: expected virtual[:CHANNEL]")
+        return {"interface": "virtual", "channel": rest or "governor"}
+    from can.interfaces import VALID_INTERFACES
+    if kind not in VALID_INTERFACES:
+        raise ValueError(f"bus spec {spec!r}: python-can has no interface {kind!r} "
+                         f"(known: {', '.join(sorted(VALID_INTERFACES))})")
+    if not rest:
+        raise ValueError(f"bus spec {spec!r}: expected {kind}:CHANNEL[,key=value...] "
+                         "(e.g. socketcan:vcan0, pcan:PCAN_USBBUS1,bitrate=500000)")
+    kw: dict[str, Any] = {"interface": kind, "channel": rest}
+    for opt in options:
+        key, eq, value = opt.partition("=")
+        key = key.strip()
+        if not eq or not key.isidentifier() or not value.strip():
+            raise ValueError(f"bus spec {spec!r}: option {opt!r} is not key=value")
+        if key in kw or key in ("ignore_config", "can_filters", "receive_own_messages"):
+            raise ValueError(f"bus spec {spec!r}: option {key!r} cannot be set here")
+        kw[key] = _option_value(value.strip())
+    return kw
 
 
 def bus_kwargs(spec: str) -> dict[str, Any]:
@@ -303,6 +345,99 @@ def bus_kwargs(spec: str) -> dict[str, Any]:
         kw["fd"] = False
         kw["hop_limit"] = 0  # TTL 0: a second guarantee nothing leaves the host
     return kw
+
+
+class BusOpenError(OSError):
+    """A valid bus spec whose bus cannot be opened here (the message says what to do)."""
+
+
+def open_bus(spec: str, can_filters: list | None = None):
+    """``can.Bus`` for ``spec`` with receive filters ``can_filters`` (kernel filters on SocketCAN);
+    BusOpenError with a hint (no AF_CAN, no such interface, adapter or driver missing)."""
+    import can
+    kw = bus_kwargs(spec)
+    try:
+        return can.Bus(can_filters=can_filters, **kw)
+    except Exception as exc:   # drivers raise OSError, CanError, ImportError, even NameError (kvaser)
+        errno = getattr(exc, "errno", None) or getattr(exc.__cause__, "errno", None)
+        hint = f"is the {kw['interface']} adapter connected and its driver / vendor library installed?"
+        if kw["interface"] == "socketcan" and errno == 97:
+            hint = ("this kernel has no SocketCAN (AF_CAN): use a Linux kernel with CAN "
+                    "(`make test-vcan` boots one in a VM) or udp_multicast in a private namespace")
+        elif kw["interface"] == "socketcan" and errno == 19:
+            hint = f"there is no interface {kw['channel']}: create it (ip link add dev {kw['channel']} type vcan)"
+        elif kw["interface"] == "udp_multicast":
+            hint = "udp_multicast runs only inside a private network namespace"
+        raise BusOpenError(f"cannot open bus {spec}: {exc}; {hint}") from exc
+
+
+# -- unprivileged user namespace ---------------------------------------------------
+USERNS_ENV = "HIL_NETNS"          # "userns": this process runs in run_in_user_namespace's namespace;
+                                  # "root": skip the user namespace, use ip netns
+HOST_SOCKETS_ENV = "HIL_HOST_SOCKETS"   # spec=fd,... host-side sockets handed into it
+
+
+def userns_available() -> bool:
+    """True when an unprivileged user + network namespace can be made here (util-linux unshare,
+    a kernel that allows it), probed with ``unshare --user --map-root-user --net true``."""
+    try:
+        done = subprocess.run(["unshare", "--user", "--map-root-user", "--net", "true"], capture_output=True,
+                              timeout=20)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return done.returncode == 0
+
+
+def host_udp_sockets(specs: Sequence[str]) -> dict[str, socket.socket]:
+    """Host-namespace UDP sockets for loopback endpoints (``udpin:`` bound to its port,
+    ``udpout:`` to an ephemeral one), to hand into a user namespace (they keep this namespace)."""
+    out = {}
+    for spec in specs:
+        kind, host, port = spec.split(":")
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.bind((host, int(port)) if kind == "udpin" else (host, 0))
+        out[spec] = s
+    return out
+
+
+def inherited_host_sockets() -> dict[str, int]:
+    """{endpoint spec: fd} handed to this process by run_in_user_namespace (empty elsewhere)."""
+    text = os.environ.get(HOST_SOCKETS_ENV, "")
+    out = {}
+    for item in filter(None, text.split(",")):
+        spec, _, fd = item.rpartition("=")
+        out[spec] = int(fd)
+    return out
+
+
+def run_in_user_namespace(argv: Sequence[str], host_sockets: dict[str, socket.socket] | None = None) -> int:
+    """Run ``argv`` in a new unprivileged user + network namespace (``unshare --user
+    --map-root-user --net``) with ``lo`` up and the multicast route, no root needed; returns its
+    exit status. ``host_sockets`` are passed in (inherited fds, named in HIL_HOST_SOCKETS). SIGINT
+    and SIGTERM are forwarded to it; this process waits for it to finish its clean-up."""
+    host_sockets = host_sockets or {}
+    env = dict(os.environ)
+    env[USERNS_ENV] = "userns"
+    env[HOST_SOCKETS_ENV] = ",".join(f"{spec}={s.fileno()}" for spec, s in host_sockets.items())
+    script = f'ip link set lo up && ip route add {MULTICAST_ROUTE} dev lo && exec "$@"'
+    child = subprocess.Popen(["unshare", "--user", "--map-root-user", "--net", "--", "sh", "-c", script, "sh",
+                              *[str(a) for a in argv]], env=env, pass_fds=[s.fileno() for s in host_sockets.values()])
+    forward = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _forward(signum, frame):
+        with contextlib.suppress(ProcessLookupError):
+            child.send_signal(signum)
+    if threading.current_thread() is threading.main_thread():
+        for sig in forward:
+            signal.signal(sig, _forward)
+    try:
+        return child.wait()
+    finally:
+        if threading.current_thread() is threading.main_thread():
+            for sig, handler in forward.items():
+                signal.signal(sig, handler)
+        for s in host_sockets.values():
+            s.close()
 
 
 def needs_namespace(spec: str) -> bool:

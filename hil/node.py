@@ -408,6 +408,10 @@ class PlantNode:
         self.fw_stopped = False
         self.fw_seen = False
         self.fatal: str | None = None
+        self.t_ticks = 0
+        self.k0 = 0                         # scenario tick origin (_begin)
+        self.log_epoch = (getattr(args, "time_epoch", None) or time.time()) \
+            if getattr(args, "mode", "lockstep") == "lockstep" else None
 
         self.trace = None
         self._rows_pending: list[tuple] = []   # trace rows taken, written by _write_trace()
@@ -425,9 +429,16 @@ class PlantNode:
             self.counters.send_errors += 1
             return False
         if log and self.log is not None:
-            msg.timestamp = time.time()
+            msg.timestamp = self.log_stamp()
             self.log.on_message_received(msg)
         return True
+
+    def log_stamp(self) -> float:
+        """Bus-log time stamp (Unix s): lockstep, the run's epoch + plant time (the firmware's
+        log uses the same base); realtime, wall time."""
+        if self.log_epoch is None:
+            return time.time()
+        return self.log_epoch + (self.t_ticks if self.k is not None else 0) * self.period
 
     def _frame(self, m, data: bytes) -> can.Message:
         """The transmit Message of ``m`` with ``data``: one reused object per identifier
@@ -456,6 +467,8 @@ class PlantNode:
             return   # udp_multicast echoes our own frames back (logged when sent)
         with self.lock:   # one writer at a time for the log (the supervisor sends heartbeats)
             if self.log is not None:
+                if self.log_epoch is not None:
+                    msg.timestamp = self.log_stamp()
                 self.log.on_message_received(msg)
             if msg.is_error_frame:
                 self.counters.error_frames += 1
@@ -485,6 +498,9 @@ class PlantNode:
         self.fw_seen = True
         if d["NmtState"] == NMT_STOPPED:
             self.fw_stopped = True
+        elif d["NmtState"] == NMT_BOOT:
+            # the firmware waits for our heartbeat before SYNC(0): answer its boot-up at once
+            self.send_heartbeat(NMT_PREOP if self.k is None else NMT_OPERATIONAL)
 
     def _rx_rpdo(self, msg, index: int):
         d = self._decode(self.m_rpdo[index], msg)
@@ -550,7 +566,10 @@ class PlantNode:
     # -- the cycle ---------------------------------------------------------
     def _begin(self, k: int) -> None:
         self.k = k
-        self.t_ticks = k   # plant time in periods: its clock starts at the first SYNC it hears
+        # scenario tick origin: 0 (the bench started the firmware, SYNC(0) is the first), or the
+        # first SYNC heard (--tick-origin first-sync: a controller that was already running)
+        self.k0 = k if getattr(self.args, "tick_origin", "zero") == "first-sync" else 0
+        self.t_ticks = k - self.k0   # plant time in periods: its clock starts at the first SYNC it hears
         self._tick_start()
 
     def _advance(self) -> None:
@@ -581,7 +600,7 @@ class PlantNode:
     def _tick_start(self) -> None:
         """At t = kT: scenario events, synchronizer, field breaker, protection."""
         k = self.k
-        while self.next_event < len(self.events) and self.events[self.next_event].tick <= k:
+        while self.next_event < len(self.events) and self.events[self.next_event].tick <= k - self.k0:
             self._apply_event(self.events[self.next_event])
             self.next_event += 1
         speed = float(self.state.speed)
@@ -713,7 +732,7 @@ class PlantNode:
             k = self.k
             # the row's values now; formatting and writing wait until this SYNC is answered
             self._rows_pending.append((
-                k, self.t_ticks * self.period, s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
+                k - self.k0, self.t_ticks * self.period, s.speed, s.gate, s.blade, s.power, s.head, s.flow, s.load,
                 int(bool(s.breaker)), s.grid_freq, s.blade_cam, s.efficiency,
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["GateCmd"]),
                 "" if rx1 is None else self.io.cmd_to_pu(rx1["BladeCmd"]),
@@ -810,8 +829,9 @@ class PlantNode:
             # the burst is out: now the log (same frames, same order; one reused Message
             # per identifier, so none changed in between)
             if self.log is not None:
+                stamp = self.log_stamp()
                 for msg in sent:
-                    msg.timestamp = time.time()
+                    msg.timestamp = stamp
                     self.log.on_message_received(msg)
             sent.clear()
 
@@ -854,7 +874,12 @@ class PlantNode:
             self._write_trace()
 
     def run_complete(self) -> bool:
-        return self.fw_stopped or (self.end_tick is not None and self.k is not None and self.k >= self.end_tick - 1)
+        return self.fw_stopped or (self.end_tick is not None and self.k is not None
+                                   and self.k - self.k0 >= self.end_tick - 1)
+
+    def rows_complete(self) -> bool:
+        """The trace holds every row of the scenario (the row of tick k goes out at SYNC(k+1))."""
+        return self.end_tick is not None and self.k is not None and self.k - self.k0 >= self.end_tick
 
     def finish(self) -> None:
         """Write the row of the last tick (its outputs, if they came)."""
@@ -951,6 +976,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trace", help="per-tick plant trace CSV")
     p.add_argument("--log", help="bus log (python-can writer by extension: .blf, .asc, .log, .csv)")
     p.add_argument("--stats", help="write the counters as JSON here at exit")
+    p.add_argument("--time-epoch", type=float, default=None, metavar="UNIX_S",
+                   help="lockstep: time origin of the bus log, s since the Unix epoch (stamps = epoch + plant "
+                        "time; default: wall time at start); realtime logs keep wall time")
     p.add_argument("--silent-firmware", choices=("hold", "close"), default="close",
                    help="safe reaction when the firmware falls silent (default close)")
     p.add_argument("--silent-timeout", type=float, default=0.5, help="s of plant time without outputs before the safe reaction")
@@ -971,6 +999,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
                         f"(default 0: a plain can.Notifier; {SPIN_SUGGESTED} for a lockstep loop with two free "
                         f"cores to itself); only wall time and CPU use change, never the frames or the trace")
+    p.add_argument("--tick-origin", choices=("zero", "first-sync"), default="zero",
+                   help="scenario time origin: zero = tick 0 (the bench started the firmware), first-sync = the "
+                        "first SYNC heard (a controller that was already running)")
+    p.add_argument("--exit-at-end", action="store_true",
+                   help="exit as soon as the scenario's last trace row is written, even while SYNC goes on "
+                        "(a controller the bench did not start)")
     p.add_argument("--initial", default=None,
                    help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
                         "operating_point (linear plants); default: the scenario's 'initial', else standstill")
@@ -1076,10 +1110,13 @@ def main(argv: list[str] | None = None) -> int:
         print("hil-plant node: udp_multicast is only used inside a private network namespace "
               "(run it with hil.netns / `ip netns exec`)", file=sys.stderr)
         return EXIT_CONFIG
+    # receive acceptance filter: only what the node consumes (a kernel filter on SocketCAN,
+    # python-can's software filter elsewhere, where it also drops our own echoed frames)
+    consumed = [db.get_message_by_name(n).frame_id for n in (SYNC_NAME, *RPDO_NAMES, FW_HEARTBEAT_NAME)]
     try:
-        bus = can.Bus(**bus_kw)
-    except (OSError, can.CanError, ValueError) as exc:
-        print(f"hil-plant node: cannot open bus {args.bus}: {exc}", file=sys.stderr)
+        bus = netns.open_bus(args.bus, [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in consumed])
+    except OSError as exc:
+        print(f"hil-plant node: {exc}", file=sys.stderr)
         return EXIT_CONFIG
 
     trace_file = open(args.trace, "w", newline="", encoding="utf-8") if args.trace else None
@@ -1141,6 +1178,8 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                 print(f"hil-plant node: the plant left its domain at {node.fatal}", file=sys.stderr)
                 return EXIT_PLANT_DOMAIN
             last = node.last_sync_wall
+            if args.exit_at_end and node.rows_complete():
+                return EXIT_OK       # a controller that runs on (--exit-at-end): the scenario is over
             # Heartbeat producer on the wall clock (CANopen producer time, the DBC's cycle
             # time): a liveness signal, so it must not stop while the firmware waits in lockstep.
             if now >= next_hb:

@@ -123,14 +123,21 @@ def test_live_ground_station_defaults():
 
 
 @pytest.mark.skipif(__import__("hil.netns").netns.socketcan_available("vcan0"), reason="this machine has vcan0")
-def test_unopenable_bus_is_an_error_run(scenario, tmp_path):
-    out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(out),
-                           "--bus", "socketcan:vcan0"], capture_output=True, text=True, cwd=REPO, timeout=60)
-    assert done.returncode == 2, done.stdout + done.stderr
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["verdict"] == "error" and "cannot listen on bus socketcan:vcan0" in metrics["reason"]
-    assert json.loads((out / "run.json").read_text())["processes"][0].get("exit_code") is None   # never started
+def test_unopenable_bus_is_one_line_and_no_run_directory(scenario, tmp_path):
+    """socketcan on a kernel without AF_CAN (or without that interface), a python-can
+    interface that does not exist, an adapter that is not there: exit 2, one line naming the
+    problem and the fix, nothing written."""
+    for bus, words in (("socketcan:vcan0", ("no SocketCAN", "no interface vcan0")),
+                       ("nosuchcan:0", ("python-can has no interface 'nosuchcan'",)),
+                       ("socketcan", ("expected socketcan:CHANNEL",)),
+                       ("pcan:PCAN_USBBUS1,bitrate=500000", ("pcan", "driver"))):
+        out = tmp_path / bus.replace(":", "_").replace(",", "_")
+        done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(out),
+                               "--bus", bus], capture_output=True, text=True, cwd=REPO, timeout=60)
+        assert done.returncode == 2, done.stdout + done.stderr
+        lines = [line for line in done.stderr.splitlines() if line.startswith("hil-bench run:")]
+        assert len(lines) == 1 and any(w in lines[0] for w in words), done.stderr
+        assert not out.exists(), f"{bus}: the run directory was written"
 
 
 @needs_ns

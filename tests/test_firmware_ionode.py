@@ -112,6 +112,9 @@ class FakeIoNode:
             self.status[tag] = (do, mode, faults)
         elif cid == codec.ID_HB_FW:
             self.heartbeats.append(msg.data[0])
+            if msg.data[0] == codec.NMT_BOOT_UP and not self.silent:
+                with self.lock:       # like the real node: answer the firmware's boot-up at once
+                    self._send(codec.ID_HB_IO, bytes([codec.NMT_PRE_OPERATIONAL]))
 
     def _answer(self, k: int) -> None:
         with self.lock:

@@ -144,11 +144,12 @@ def test_realtime_mode_runs_and_reports_timing(tmp_path, capsys):
 
 
 def test_bad_bus_spec_and_unavailable_socketcan(capsys):
-    assert cli_main(["run", "--bus", "pcan:0", "--ticks", "1"]) == 2
-    assert "unknown bus kind" in capsys.readouterr().err
-    if not os.environ.get("TEST_SOCKETCAN"):
-        assert cli_main(["run", "--bus", "socketcan:vcan_absent7", "--ticks", "1"]) == 3
-        assert "cannot open socketcan" in capsys.readouterr().err
+    assert cli_main(["run", "--bus", "nosuchcan:0", "--ticks", "1"]) == 2
+    assert "python-can has no interface 'nosuchcan'" in capsys.readouterr().err
+    # a missing channel (here: no AF_CAN at all, or no such interface in a VM): one line, exit 2
+    assert cli_main(["run", "--bus", "socketcan:vcan_absent7", "--ticks", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "cannot open the socketcan bus" in err and ("no SocketCAN" in err or "no interface vcan_absent7" in err)
 
 
 def test_bad_parameter_file_is_a_clear_error(tmp_path, capsys):
@@ -206,7 +207,8 @@ def test_udp_multicast_in_a_private_namespace(tmp_path, bus_args):
         assert [r["k"] for r in rows] == [str(k) for k in range(50)]
         assert all(r["faults"] == "0" for r in rows), proc.stderr
         own = int(proc.stderr.split("own-echo dropped ")[1].split()[0])
-        assert own >= 50 * 3            # SYNC, RPDO1, RPDO2 of every tick came back and were dropped
+        assert own >= 50                # the SYNC echo of every tick came back (the ordering marker);
+        # RPDO and heartbeat echoes stop at the receive filter (codec.FW_RX_IDS)
         assert sorted(node.outputs) == list(range(50))
     finally:
         if node is not None:
@@ -296,3 +298,36 @@ def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp
     faults = [int(r["faults"]) for r in _rows(trace)]
     assert all(f & F.PARAMS_FAULT for f in faults[:10])       # latched from boot until the reset
     assert not any(f & F.PARAMS_FAULT for f in faults[15:])   # acknowledged by the reset
+
+
+def test_sync_waits_for_a_node_that_starts_later(tmp_path):
+    """The start-up race of a kernel CAN bus (frames sent before a socket is bound are lost;
+    the virtual bus behaves the same: a bus opened later never sees earlier frames): the
+    firmware sends pre-operational heartbeats and no SYNC until the I/O node's heartbeat is
+    heard, so the node that comes up 0.6 s later still gets SYNC(0) first."""
+    trace = tmp_path / "late.csv"
+    box = {}
+
+    def late_node():
+        threading.Event().wait(0.6)
+        box["node"] = node = _node("cli-late")
+        node.start_heartbeat(0.05)    # a node started after the firmware's boot-up heartbeat
+    t = threading.Thread(target=late_node)
+    t.start()
+    try:
+        box["rc"] = cli_main(["run", "--bus", "virtual:cli-late", "--mavlink", "none", "--params", str(PARM),
+                              "--trace", str(trace), "--ticks", "20", "--boot-wait", "10"])
+    finally:
+        t.join(10)
+        box["node"].close()
+    node = box["node"]
+    assert box["rc"] == 0
+    assert node.syncs == list(range(20))
+    assert codec.NMT_PRE_OPERATIONAL in node.heartbeats[:node.heartbeats.index(codec.NMT_OPERATIONAL)]
+    assert [r["k"] for r in _rows(trace)] == [str(k) for k in range(20)]
+
+
+def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys):
+    assert cli_main(["run", "--bus", "virtual:cli-nonode", "--mavlink", "none", "--params", str(PARM),
+                     "--ticks", "3", "--boot-wait", "0.3", "--plant-timeout", "0.2"]) == 0
+    assert "no I/O node heartbeat within --boot-wait 0.3 s; starting anyway" in capsys.readouterr().err

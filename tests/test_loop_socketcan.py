@@ -1,24 +1,72 @@
-"""The same closed loop on a real SocketCAN interface (vcan0 on a Linux workstation).
+"""The closed loop on a real kernel SocketCAN bus (vcan0): `make test-vcan`.
 
-Gated like python-can's own CI: set TEST_SOCKETCAN=<interface> (e.g. vcan0) to run.
-This machine's kernel has no CAN stack, so here it is skipped."""
+Run where the kernel has CAN (TEST_SOCKETCAN=vcan0): natively on a Linux workstation, or in
+the throwaway VM of scripts/vcan_vm.py on a kernel without CAN (HIL_IN_VM=1 there: Python
+runs several times slower, so the scenarios are cut to their first tens of seconds, the
+bench gets longer wall-time limits, and the one realtime test is skipped). `make test`
+deselects these tests (-m "not socketcan"); `make test-vcan` runs only them.
+
+What a kernel bus does that the udp_multicast stand-in does not: frames sent before a
+socket is bound are lost (the start-up race), a socket never reads its own frames back,
+receive filters run in the kernel, an interface can go down, the transmit queue can
+overflow (ENOBUFS), and other tools (can-utils) share the bus.
+"""
 from __future__ import annotations
 
+import json
 import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
 
+import can
 import pytest
 
 from hil import netns
+from tests.scenario_cut import cut_scenario
 from tests.test_loop_harness import by_tick, csv_rows, read_rows, run_loop, tagged_frames
-from tests.test_node_harness import ROOT, write_scenario
+from tests.test_node_harness import DB, GOVERNOR_FW, HIL_PLANT, ROOT, write_scenario
 
 IFACE = os.environ.get("TEST_SOCKETCAN", "")
+IN_VM = os.environ.get("HIL_IN_VM") == "1"
 pytestmark = [
     pytest.mark.socketcan,
-    pytest.mark.skipif(not IFACE, reason="set TEST_SOCKETCAN=vcan0 to run the SocketCAN closed-loop tests"),
+    pytest.mark.timeout(1800),     # a TCG VM runs a bench run in minutes, not seconds
+    pytest.mark.skipif(not IFACE, reason="set TEST_SOCKETCAN=vcan0 to run the SocketCAN closed-loop tests "
+                                         "(make test-vcan does, natively or in a VM)"),
 ]
 
 FRANCIS = ROOT / "configs" / "plants" / "francis_medium_head.toml"
+SCENARIOS = ROOT / "configs" / "scenarios"
+HIL_BENCH = str(Path(sys.executable).parent / "hil-bench")
+# wall-time limits that hold on a TCG VM (~40 lockstep ticks/s, ~20 s to start a process)
+WALL = ["--wall-timeout", "1200", "--ready-timeout", "180"]
+BUS = f"socketcan:{IFACE}"
+
+
+def ip(*args: str) -> None:
+    subprocess.run(["ip", *args], check=True, capture_output=True, timeout=30)
+
+
+def bench(scenario: Path, out: Path, *extra: str, timeout: float = 1500) -> subprocess.CompletedProcess:
+    return subprocess.run([HIL_BENCH, "run", str(scenario), "--out", str(out), "--force", "--mode", "lockstep",
+                           *WALL, *extra], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+@pytest.fixture(autouse=True)
+def healthy_interface():
+    """Every test starts and ends with the interface up and a normal transmit queue."""
+    if IFACE:
+        ip("link", "set", IFACE, "up")
+        ip("link", "set", IFACE, "txqueuelen", "10")
+    yield
+    if IFACE:
+        ip("link", "set", IFACE, "txqueuelen", "10")
+        ip("link", "set", IFACE, "up")
 
 
 def test_socketcan_interface_is_there():
@@ -27,13 +75,216 @@ def test_socketcan_interface_is_there():
 
 
 def test_lockstep_loop_on_socketcan_is_repeatable(tmp_path):
+    """The start-up race: the firmware waits for the node's heartbeat before SYNC(0), so no
+    tick is lost on a bus that drops frames sent before the peer's socket is bound; two runs
+    at different pace give the same frames and traces."""
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 20.0, [{"t": 0.5, "action": "start"}])
-    a = run_loop(tmp_path / "a", scen, duration=20.0, bus=f"socketcan:{IFACE}")
-    b = run_loop(tmp_path / "b", scen, duration=20.0, speedup=20.0, bus=f"socketcan:{IFACE}")
+    a = run_loop(tmp_path / "a", scen, duration=20.0, bus=BUS, timeout=900)
+    b = run_loop(tmp_path / "b", scen, duration=20.0, speedup=20.0, bus=BUS, timeout=900)
     for run in (a, b):
         assert run.fw_rc == 0, run.fw_err
         assert run.node_rc == 0, run.node_err
     rows = read_rows(a.plant_trace)
-    assert len(rows) == 1000 and a.stats()["rpdo1_missing"] == 0
+    assert len(rows) == 1000 and rows[0]["k"] == "0" and a.stats()["rpdo1_missing"] == 0
     assert by_tick(tagged_frames(a.plant_log)) == by_tick(tagged_frames(b.plant_log))
     assert csv_rows(a.plant_trace) == csv_rows(b.plant_trace)
+    # SocketCAN never hands a socket its own frames back, and the receive filters pass only
+    # what each side consumes: nothing of its own, nothing unknown
+    assert "own-echo dropped 0 unknown 0" in a.fw_err, a.fw_err
+    assert a.stats()["unknown_frames"] == 0
+
+
+@pytest.mark.parametrize("name, cut", [("default", 30.0), ("sensor_fault_gate", 30.0), ("load_rejection_25", 35.0)])
+def test_lockstep_trace_is_the_same_on_vcan_and_udp_multicast(tmp_path, name, cut):
+    """Bus independence: the bench's trace.csv over socketcan:vcan0 is byte-identical to the
+    same run over udp_multicast (the default run, a sensor fault, a load rejection; cut to
+    their first seconds so that they fit a VM's budget)."""
+    scen = cut_scenario(SCENARIOS / f"{name}.toml", cut, tmp_path / f"{name}.toml")
+    runs = {}
+    for bus in (BUS, "udp_multicast"):
+        out = tmp_path / bus.split(":")[0]
+        done = bench(scen, out, "--bus", bus)
+        assert done.returncode in (0, 1), done.stdout + done.stderr
+        runs[bus] = out
+    a, b = ((runs[k] / "trace.csv").read_bytes() for k in (BUS, "udp_multicast"))
+    assert len(a.splitlines()) == int(round(cut / 0.02)) + 1
+    assert a == b, f"{name}: trace.csv differs between {BUS} and udp_multicast"
+    verdicts = {k: json.loads((v / "metrics.json").read_text())["verdict"] for k, v in runs.items()}
+    assert verdicts[BUS] == verdicts["udp_multicast"] == "pass", verdicts
+    # one time base for the recordings: the bus log in simulated time from the run's epoch
+    epoch = json.loads((runs[BUS] / "run.json").read_text())["time_epoch"]
+    stamps = [m.timestamp for m in can.LogReader(str(runs[BUS] / "bus.blf"))]
+    assert all(b >= a for a, b in zip(stamps, stamps[1:])), "bus.blf time stamps go backwards"
+    assert stamps[0] == pytest.approx(epoch, abs=1e-3) and stamps[-1] - stamps[0] == pytest.approx(cut, abs=0.05)
+
+
+@pytest.mark.skipif(IN_VM, reason="realtime cannot keep a 20 ms period in a TCG VM (Python runs several times "
+                                  "slower there); runs where vcan is native")
+def test_realtime_default_run_on_vcan_passes(tmp_path):
+    scen = cut_scenario(SCENARIOS / "default.toml", 60.0, tmp_path / "default60.toml")
+    out = tmp_path / "rt"
+    done = subprocess.run([HIL_BENCH, "run", str(scen), "--out", str(out), "--bus", BUS, "--mode", "realtime",
+                           "--gcs", "none"], capture_output=True, text=True, timeout=400, cwd=ROOT)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert json.loads((out / "metrics.json").read_text())["verdict"] == "pass"
+
+
+def _kernel_filters(iface: str) -> set[int]:
+    """CAN ids with a receive filter registered on ``iface`` (/proc/net/can/rcvlist_fil)."""
+    ids = set()
+    with open("/proc/net/can/rcvlist_fil", encoding="ascii") as f:
+        for line in f:
+            parts = line.split()
+            if len(parts) >= 3 and parts[0] == iface:
+                try:
+                    ids.add(int(parts[1], 16))
+                except ValueError:
+                    pass
+    return ids
+
+
+def test_kernel_receive_filters_and_injected_frames(tmp_path):
+    """Each side's socket has kernel filters for exactly what it consumes; frames injected by
+    can-utils' cansend while the loop runs: an unknown id never reaches either side (the
+    acceptance filter), a consumed id with a wrong DLC and a stale tick tag are counted as the
+    firmware's faults, and nothing crashes."""
+    from governor_fw.hal import codec
+    from governor_fw.hal import faults as F
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 24.0, [{"t": 0.5, "action": "start"}])
+    seen = {}
+
+    def during(ns, node, fw, run):
+        time.sleep(8.0 if IN_VM else 2.0)
+        seen["filters"] = _kernel_filters(IFACE)
+        for frame in ("123#00", f"{codec.ID_TPDO1:03X}#0102", f"{codec.ID_TPDO2:03X}#F0FF0000000000E0",
+                      "7FF#DEADBEEF"):
+            subprocess.run(["cansend", IFACE, frame], check=True, timeout=30)
+            time.sleep(0.3)
+    r = run_loop(tmp_path / "inj", scen, duration=24.0, bus=BUS, during=during, timeout=900, log=False)
+    assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
+    assert "Traceback" not in r.fw_err + r.node_err
+    fw_ids = set(codec.FW_RX_IDS)
+    node_ids = {DB.get_message_by_name(n).frame_id for n in ("SYNC", "FW_RPDO1_Actuators", "FW_RPDO2_DigitalOut",
+                                                             "FW_Heartbeat")}
+    assert fw_ids | node_ids <= seen["filters"], seen["filters"]
+    assert not ({0x123, 0x7FF} & seen["filters"])
+    faults = [int(row["faults"]) for row in read_rows(r.fw_trace)]
+    assert len(faults) == 1200
+    assert any(f & F.FRAME_LENGTH for f in faults), "the wrong-DLC TPDO1 was not counted"
+    assert any(f & F.INPUT_STALE for f in faults), "the stale-tag TPDO2 was not counted"
+    assert not any(f & F.FRAME_UNKNOWN_ID for f in faults), "an unknown id passed the acceptance filter"
+    assert r.stats()["unknown_frames"] == 0
+
+
+def test_interface_down_mid_run_is_a_fault_with_a_safe_action_then_recovers(tmp_path):
+    """`ip link set vcan0 down` for 3 s mid-run: sends fail (ENETDOWN, counted), the
+    firmware declares the plant lost and latches the emergency shutdown, no traceback; when
+    the interface is up again the loop runs on and the plant comes back."""
+    from governor_fw.app import EV_PLANT_BACK
+    from governor_fw.hal import faults as F
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 40.0, [{"t": 0.5, "action": "start"}])
+
+    def during(ns, node, fw, run):
+        time.sleep(10.0 if IN_VM else 4.0)
+        ip("link", "set", IFACE, "down")
+        time.sleep(3.0)
+        ip("link", "set", IFACE, "up")
+    r = run_loop(tmp_path / "down", scen, duration=40.0, bus=BUS, during=during, timeout=900, log=False,
+                 fw_args=("--plant-timeout", "1.0"))
+    assert "Traceback" not in r.fw_err + r.node_err, r.fw_err + r.node_err
+    assert r.fw_rc == 0, r.fw_err
+    rows = read_rows(r.fw_trace)
+    assert len(rows) == 2000
+    faults = [int(row["faults"]) for row in rows]
+    lost = [i for i, f in enumerate(faults) if f & F.PLANT_LOST]
+    assert lost and all(faults[i] & F.ESD_LATCHED for i in lost), "plant lost without the safe action"
+    assert any(f & F.CAN_TX_ERROR for f in faults), "failed sends on the downed interface were not counted"
+    back = [i for i, row in enumerate(rows) if int(row["fw_events"]) & EV_PLANT_BACK]
+    assert back and back[0] > lost[0], "the plant did not come back after the interface came up"
+    assert all(int(row["rx_present"]) == 0xF for row in rows[back[0] + 5:]), "inputs incomplete after recovery"
+
+
+def test_full_transmit_queue_is_counted_not_a_crash(tmp_path):
+    """txqueuelen 1: a burst that overflows the queue gets ENOBUFS, which the firmware's
+    controller counts as transmit errors (the frame stays queued, retried) -- no crash, and a
+    loop on that interface still completes every tick."""
+    from governor_fw.hal.busspec import open_bus
+    from governor_fw.hal.can_controller import CanController, TxMailbox
+    from governor_fw.kernel import Clock, InterruptController
+    ip("link", "set", IFACE, "txqueuelen", "1")
+    bus = open_bus(BUS, [])
+    ctrl = CanController(bus, InterruptController(), Clock(0.02), (0x080,), tx_depth=4)
+    boxes = [TxMailbox(0x080 + i, 8) for i in range(4)]
+    try:
+        for _ in range(2000):
+            for mb in boxes:
+                ctrl.transmit(mb)
+    finally:
+        ctrl.shutdown()
+    assert ctrl.tx_frames > 0 and ctrl.tx_errors > 0, "no ENOBUFS with txqueuelen 1"
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 10.0, [{"t": 0.5, "action": "start"}])
+    r = run_loop(tmp_path / "q1", scen, duration=10.0, bus=BUS, timeout=900, log=False)
+    assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
+    assert "Traceback" not in r.fw_err + r.node_err
+    assert len(read_rows(r.fw_trace)) == 500
+    # what the kernel refused was counted: every tick either complete or flagged
+    from governor_fw.hal import faults as F
+    for row in read_rows(r.fw_trace):
+        assert int(row["rx_present"]) == 0xF or int(row["faults"]) & (F.INPUT_MISSING | F.CAN_TX_ERROR) \
+            or int(row["fw_events"]) & 1
+
+
+def test_candump_log_of_a_run_decodes_with_cantools(tmp_path):
+    """can-utils' `candump -L` records a run; `cantools decode` reads the log with the DBC."""
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 6.0, [{"t": 0.5, "action": "start"}])
+    dump = tmp_path / "candump.log"
+    with open(dump, "w") as fh:
+        rec = subprocess.Popen(["candump", "-L", IFACE], stdout=fh, stderr=subprocess.DEVNULL)
+        try:
+            r = run_loop(tmp_path / "cd", scen, duration=6.0, bus=BUS, timeout=900, log=False)
+        finally:
+            rec.send_signal(signal.SIGINT)
+            rec.wait(10)
+    assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
+    frames = list(can.LogReader(str(dump)))
+    syncs = [f for f in frames if f.arbitration_id == 0x080]
+    assert len(syncs) == 300
+    done = subprocess.run([sys.executable, "-m", "cantools", "decode", str(ROOT / "configs" / "governor.dbc")],
+                          stdin=open(dump), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("SYNC(") == 300 and "IO_TPDO1_Analog(" in done.stdout and "GateCmd" in done.stdout
+
+
+def test_bench_against_a_governor_it_did_not_start(tmp_path):
+    """`hil-bench run --firmware external`: a `governor-fw run` started by this test plays
+    the external controller on vcan; the bench starts only the plant node, waits for the
+    controller's heartbeat, plays the plant-side events, records, judges and reports; the
+    plant trace equals the one of an ordinary bench run with the bench's own firmware."""
+    from hil.bench import run as R
+    from hil.scenario import load_scenario
+    scen = cut_scenario(SCENARIOS / "sensor_fault_gate.toml", 30.0, tmp_path / "sfg.toml")
+    ref = tmp_path / "ref"
+    done = bench(scen, ref, "--bus", BUS)
+    assert done.returncode == 0, done.stdout + done.stderr
+    params = R.write_firmware_params(load_scenario(scen), tmp_path)
+    ticks = int(round(30.0 / 0.02)) + 1
+    fw = subprocess.Popen([GOVERNOR_FW, "run", "--bus", BUS, "--mode", "lockstep", "--params", str(params),
+                           "--ticks", str(ticks + 200), "--mavlink", "none", "--boot-wait", "900"],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        out = tmp_path / "ext"
+        done = bench(scen, out, "--bus", BUS, "--firmware", "external")
+    finally:
+        fw.send_signal(signal.SIGTERM)
+        err = fw.communicate(timeout=60)[1]
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Traceback" not in err
+    info = json.loads((out / "run.json").read_text())
+    assert info["firmware"] == "external" and info["controller_ready"]["nmt_state"] in ("pre-operational",
+                                                                                        "operational")
+    assert [p["name"] for p in info["processes"]] == ["plant", "firmware"] and info["processes"][1]["external"]
+    assert (out / "report.md").is_file() and (out / "bus.blf").is_file()
+    assert json.loads((out / "metrics.json").read_text())["verdict"] == "pass"
+    # the scenario's rows (k < ticks): the external controller runs on past the end
+    n = ticks
+    assert csv_rows(out / "plant_trace.csv")[:n] == csv_rows(ref / "plant_trace.csv")[:n]

@@ -483,3 +483,27 @@ def test_spin_receiver_delivers_in_order_and_survives_receive_errors():
         bus.shutdown()
         peer.shutdown()
     assert not rx._thread.is_alive()
+
+
+def test_node_for_a_controller_that_was_already_running(ns, master, tmp_path):
+    """`--tick-origin first-sync --exit-at-end` (hil-bench run --firmware external): scenario
+    time starts at the first SYNC heard (here k = 5000), events apply relative to it, the trace
+    counts ticks from 0, and the node leaves once the scenario's last row is written although
+    SYNC goes on."""
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 1.0, [{"t": 0.4, "action": "start"}])
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--tick-origin", "first-sync",
+                             "--exit-at-end", scenario=scen)
+    wait_ready(master, proc)
+    k = 5000
+    while proc.poll() is None and k < 5200:
+        master.sync(k, timeout=1.0)
+        master.outputs(k, gate=0.1)
+        k += 1
+    assert proc.wait(10) == 0
+    assert 5050 <= k < 5200, "the node did not leave at the end of the scenario"
+    rows = read_trace(files["trace"])
+    assert [int(r["k"]) for r in rows][:50] == list(range(50))
+    assert float(rows[10]["t"]) == pytest.approx(0.2)
+    starts = [int(r["k"]) for r in rows if r["di_start"] == "1"]
+    assert starts and starts[0] == 20          # t = 0.4 s after the first SYNC heard
+

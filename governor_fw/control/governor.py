@@ -68,6 +68,8 @@ from dataclasses import dataclass
 from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.analog import AnalogPID, analog_to_pid
 from governor_fw.control.cam import KaplanCam
+from governor_fw.control.ident_test import (EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
+                                            IDENT_OPEN_LOOP, IdentTest)
 from governor_fw.control.modes import (
     CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
     EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
@@ -85,7 +87,7 @@ __all__ = [
     "CMD_CONTROL_OPENING", "CMD_CONTROL_POWER", "CMD_CONTROL_FREQUENCY",
     "CMD_ALGORITHM_POSITIONAL", "CMD_ALGORITHM_INCREMENTAL",
     "CMD_ALGORITHM_PSEUDO_INCREMENTAL", "CMD_ALGORITHM_ANALOG",
-    "CMD_ADAPTIVE_ON", "CMD_ADAPTIVE_OFF", "CMD_FAULT_RESET",
+    "CMD_ADAPTIVE_ON", "CMD_ADAPTIVE_OFF", "CMD_FAULT_RESET", "CMD_IDENT_START", "CMD_IDENT_STOP",
     "FAULT_SPEED_SIGNAL", "FAULT_GRID_FREQ", "FAULT_GATE_FEEDBACK",
     "FAULT_BLADE_FEEDBACK", "FAULT_POWER_SIGNAL", "FAULT_HEAD_SIGNAL",
     "FAULT_SETPOINT", "FAULT_NAN_INPUT", "FAULT_KERNEL", "FAULT_START_FAILURE",
@@ -93,6 +95,7 @@ __all__ = [
     "EV_ALGORITHM_SWITCH", "EV_GAINS_CHANGED", "EV_SPEED_SOURCE_GRID",
     "EV_COMMAND_REJECTED", "EV_FAULT_RAISED", "EV_FAULT_CLEARED",
     "EV_SYNC_PERMIT", "EV_OPENING_LIMIT", "EV_COMMAND_ACCEPTED", "EV_RECONFIGURED",
+    "EV_IDENT_STARTED", "EV_IDENT_DONE", "EV_IDENT_ABORTED",
     "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
 ]
 
@@ -118,6 +121,8 @@ CMD_ALGORITHM_ANALOG = 11
 CMD_ADAPTIVE_ON = 12
 CMD_ADAPTIVE_OFF = 13
 CMD_FAULT_RESET = 14   # clears the latched faults (start failure, overspeed)
+CMD_IDENT_START = 15   # identification test (PRBS, ident_test.py) start
+CMD_IDENT_STOP = 16    # ... and stop
 
 # fault bits (GovernorOutputs.faults: level, this tick)
 FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement lost (replaced by the grid frequency or none)
@@ -148,6 +153,7 @@ EV_SYNC_PERMIT = 1 << 22         # sync permit rose this tick
 EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
 EV_COMMAND_ACCEPTED = 1 << 24
 EV_RECONFIGURED = 1 << 25        # a configuration staged by reconfigure() took effect this tick
+# EV_IDENT_STARTED 1 << 26, EV_IDENT_DONE 1 << 27, EV_IDENT_ABORTED 1 << 28: ident_test.py
 
 # GovernorLaw.reconfigure(): the fields a running law takes over at its next
 # tick (limits, thresholds, droops, dead bands, gain sets, the adaptive table).
@@ -161,6 +167,8 @@ RECONFIGURABLE_FIELDS = (
     "freq_setpoint_default", "frequency_tracking", "tracking_range", "sync_window",
     "load_rejection_power", "load_rejection_gate", "load_rejection_band",
     "signal_loss_time", "adaptive_table",
+    "ident_register_length", "ident_clock_ticks", "ident_amplitude", "ident_seed", "ident_loop",
+    "ident_periods", "ident_speed_band",
 )
 # ... and the ones it keeps until the next boot (a new GovernorLaw): the period,
 # the rates and output limits built into the kernels and ramps at init, the
@@ -247,6 +255,14 @@ class GovernorConfig:
     adaptive_enabled: bool = False
     adaptive_table: AdaptiveGainTable | None = None
     cam: KaplanCam | None = None               # None: Francis, blade_cmd = 0
+    # identification test (ident_test.py, prbs.py): M-sequence of n bits, each held clock ticks
+    ident_register_length: int = 7             # n: period 2^n - 1 bits
+    ident_clock_ticks: int = 5                 # ticks per bit
+    ident_amplitude: float = 0.02              # a, pu of the gate / set point
+    ident_seed: int = 1                        # initial register, 1 .. 2^n - 1
+    ident_loop: int = 0                        # 0 gate (open loop), 1 set point (closed loop)
+    ident_periods: int = 3                     # whole periods, then the test ends (0: until stopped)
+    ident_speed_band: float = 0.05             # open loop: abort when |speed - X0| > band, pu
 
     def validate(self) -> "GovernorConfig":
         """Raise ValueError naming the first bad field; returns self."""
@@ -319,6 +335,16 @@ class GovernorConfig:
             raise ValueError("GovernorConfig.adaptive_enabled: True needs an adaptive_table")
         if self.cam is not None and not isinstance(self.cam, KaplanCam):
             raise ValueError("GovernorConfig.cam: must be a KaplanCam or None")
+        for n, lo, hi in (("ident_register_length", 3, 16), ("ident_clock_ticks", 1, 10000),
+                          ("ident_seed", 1, (1 << 16) - 1), ("ident_loop", 0, 1), ("ident_periods", 0, 10000)):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
+        if self.ident_seed >= 1 << self.ident_register_length:
+            raise ValueError(f"GovernorConfig.ident_seed: {self.ident_seed} does not fit a "
+                             f"{self.ident_register_length}-bit register (1..{(1 << self.ident_register_length) - 1})")
+        num("ident_amplitude", 0.0, 0.2, open_lo=True)
+        num("ident_speed_band", 0.0, 0.5, open_lo=True)
         return self
 
 
@@ -377,6 +403,7 @@ class GovernorOutputs:
     td: float = 0.0
     faults: int = 0
     events: int = 0
+    ident_test: int = 0            # identification test: 0 off, 1 open loop (gate), 2 closed loop (set point)
 
 
 class _Signal:
@@ -422,7 +449,7 @@ class GovernorLaw:
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
-        "_staged", "_staged_gains", "_staged_hold", "_reconf_pending",
+        "_staged", "_staged_gains", "_staged_hold", "_reconf_pending", "_ident",
     )
 
     def __init__(self, config: GovernorConfig) -> None:
@@ -478,6 +505,9 @@ class GovernorLaw:
         self._yfl = cfg.full_load_gate
         self._ylc = 0.0
         self._adaptive_on = cfg.adaptive_enabled
+        self._ident = IdentTest()
+        self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
+                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band)
         # reconfigure(): staging record and flag, allocated here once
         self._staged = GovernorConfig()
         self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
@@ -504,6 +534,7 @@ class GovernorLaw:
         self._lim_ramp.reset(0.0)
         self._x0_ramp.reset(self.config.freq_setpoint_default)
         self._pc_ramp.reset(0.0)
+        self._ident.reset()
         self._set_gain_set(0)
 
     # ------------------------------------------------------------------
@@ -582,6 +613,9 @@ class GovernorLaw:
         mm.load_rejection_band = cfg.load_rejection_band
         if self._gains_src != 2:            # 2: the adaptive table sets its own gains
             self._set_gain_set(self._gains_src)
+        # identification test: settings for the next start (validated with the config)
+        self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
+                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band)
 
     # ------------------------------------------------------------------
     def _apply_gains(self, kp: float, ti: float, td: float) -> None:
@@ -742,6 +776,9 @@ class GovernorLaw:
                 self._adaptive_on = False
             elif cmd == CMD_FAULT_RESET:
                 self._latched = 0
+            elif cmd == CMD_IDENT_START or cmd == CMD_IDENT_STOP:
+                if not self._ident.command(cmd == CMD_IDENT_START, self.modes.mode):
+                    cmd = -1
             else:
                 cmd = -1
             ev |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
@@ -828,6 +865,13 @@ class GovernorLaw:
         else:
             limit = self._lim_ramp.value
 
+        # identification test (ident_test.py): start / stop / abort, the PRBS of this tick
+        idt = self._ident
+        if idt.busy:
+            ev |= idt.tick(mode, faults, x, x0, y_prev)
+            x0 += idt.x0_offset
+            pc += idt.pc_offset
+
         # 7. error signal and gains ----------------------------------------
         e = 0.0
         hold = False
@@ -890,6 +934,9 @@ class GovernorLaw:
             self._take_over(y)
         elif hold:
             y = y_prev
+            self._take_over(y)
+        elif idt.state == IDENT_OPEN_LOOP:
+            y = idt.gate(y_prev, self._dy_max)     # held opening + PRBS, regulator tracking
             self._take_over(y)
         else:
             alg = self._alg
@@ -974,4 +1021,5 @@ class GovernorLaw:
         out.td = self._td
         out.faults = faults
         out.events = ev
+        out.ident_test = idt.state
         return out

@@ -32,9 +32,10 @@ counts an overflow. A mailbox already waiting is not queued twice (its data
 was updated in place: the newest value goes out).
 
 Bus log: ``log_path`` opens a python-can writer by suffix (``.blf``,
-``.asc``, ``.log``, ``.csv``...); received frames and transmitted frames are
-written with the receive / send wall time, so ``python -m can.player``,
-``cantools decode`` and ``can.viewer`` work on a run.
+``.asc``, ``.log``, ``.csv``...); frames are stamped by ``Clock.log_time()``:
+in realtime the receive / send wall time, in lockstep the run's epoch plus
+simulated time (monotonic, the same at any speed-up), so ``python -m
+can.player``, ``cantools plot`` and ``can.viewer`` show the run as it went.
 """
 from __future__ import annotations
 
@@ -189,6 +190,8 @@ class CanController:
                 self.on_own(can_id, msg.data)
             return
         if self._logger is not None:
+            if self.clock.log_epoch is not None:
+                msg.timestamp = self.clock.log_time()   # lockstep: simulated time (module doc)
             self._log(msg)
         if msg.is_error_frame:
             self.rx_error_frames += 1
@@ -247,7 +250,7 @@ class CanController:
             mb.queued = False
             self.tx_frames += 1
             if self._logger is not None:
-                mb.msg.timestamp = self.clock.wall_epoch()
+                mb.msg.timestamp = self.clock.log_time()
                 mb.msg.is_rx = False
                 self._log(mb.msg)
 

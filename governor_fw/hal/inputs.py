@@ -203,6 +203,12 @@ class InputImage:
         if can_id == codec.ID_SYNC and codec.SYNC.unpack_from(data)[0] == self.k:
             self.sync_echoed = True
 
+    def peer_alive(self) -> bool:
+        """Boot: the I/O node's heartbeat was heard (boot-up, pre-operational or operational),
+        so its receiver is bound and a SYNC sent now reaches it (a kernel CAN bus drops
+        frames sent before a socket is bound)."""
+        return self.n_heartbeat > 0 and self.hb_state != codec.NMT_STOPPED
+
     def burst_over(self) -> bool:
         """Lockstep: the set of this window is complete or will not complete (module doc)."""
         return self.complete or self.over or self.hb_state == codec.NMT_STOPPED
@@ -293,6 +299,8 @@ class InputImage:
         self.heartbeat_timer.restart()
         if not self.echo_known or self.sync_echoed:
             self.win_heartbeats += 1     # only heartbeats queued after our SYNC(k) (see module doc)
+        if self.k < 0:
+            self.pic.wake()                          # before SYNC(0): the boot waits for this
         if self.open and not self.over:
             if self.in_burst:
                 self._end_burst()                    # sent after the whole burst

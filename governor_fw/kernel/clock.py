@@ -15,7 +15,7 @@ import time
 class Clock:
     """Tick counter k (uint32 on the bus) and the control period T (s)."""
 
-    __slots__ = ("period", "tick", "_wall", "_epoch")
+    __slots__ = ("period", "tick", "_wall", "_epoch", "log_epoch")
 
     def __init__(self, period: float, wall=time.perf_counter, epoch=time.time) -> None:
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0.0):
@@ -24,6 +24,9 @@ class Clock:
         self.tick = 0
         self._wall = wall
         self._epoch = epoch
+        # bus-log time base: None = wall time (realtime); else the run's epoch (Unix s) to
+        # which simulated time is added (lockstep: the log reads like the run, at any speed)
+        self.log_epoch: float | None = None
 
     def now(self) -> float:
         """Simulated time t = k * T, s."""
@@ -40,6 +43,13 @@ class Clock:
     def wall_epoch(self) -> float:
         """Wall time since the Unix epoch, s (only for bus-log timestamps)."""
         return self._epoch()
+
+    def log_time(self) -> float:
+        """Time stamp of a bus-log record, s since the Unix epoch: ``log_epoch`` + t when a
+        run epoch is set (lockstep), else wall time."""
+        if self.log_epoch is None:
+            return self._epoch()
+        return self.log_epoch + self.tick * self.period
 
 
 class SoftTimer:

@@ -158,6 +158,10 @@ class IntervalTimer:
         """
         return self._wait(pic, is_complete, self._fire_wall + window, poll)
 
+    def wait_for(self, pic, is_done, seconds: float, poll=None) -> bool:
+        """Wait up to ``seconds`` wall s from now for ``is_done()`` (boot: the peer's heartbeat)."""
+        return self._wait(pic, is_done, self.clock.wall() + seconds, poll)
+
     def wait_event(self, pic, is_done, timer, poll=None, nap: float = 0.25) -> bool:
         """Lockstep input wait: no per-tick wall-clock window.
 

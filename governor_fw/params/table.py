@@ -189,6 +189,27 @@ def _cam() -> list[ParamDef]:
     return out
 
 
+def _ident() -> list[ParamDef]:
+    g = "Identification test"
+    return [
+        _i("IDENT_N", 7, 3, 16, "bits", "PRBS (M-sequence) register length n: period 2^n - 1 bits",
+           "ident_register_length", group=g),
+        _i("IDENT_CLOCK", 5, 1, 10000, "ticks", "PRBS clock: control periods each bit is held",
+           "ident_clock_ticks", group=g),
+        _f("IDENT_AMP", 0.02, 0.001, 0.2, "pu", "PRBS amplitude a (+-a on the gate command, or on the "
+           "set point: pu of speed for X0, of rated power for Pc)", "ident_amplitude", group=g),
+        _i("IDENT_SEED", 1, 1, 65535, "", "PRBS initial register, 1 .. 2^n - 1 (a different seed shifts "
+           "the sequence)", "ident_seed", group=g),
+        _e("IDENT_LOOP", 0, {0: "GATE_OPEN_LOOP", 1: "SETPOINT_CLOSED_LOOP"}, "Identification test: PRBS on "
+           "the gate command with the regulator suspended (open loop, opening control), or on the "
+           "speed / power set point with the regulator running (closed loop)", "ident_loop", group=g),
+        _i("IDENT_PERIODS", 3, 0, 10000, "", "Whole PRBS periods the test runs (0: until stopped)",
+           "ident_periods", group=g),
+        _f("IDENT_SPD_BAND", 0.05, 0.001, 0.5, "pu", "Open-loop test aborts when |speed - X0| exceeds "
+           "this band", "ident_speed_band", group=g),
+    ]
+
+
 def _scaling() -> list[ParamDef]:
     g = "I/O scaling"
     out = []
@@ -331,6 +352,7 @@ def _build() -> tuple[ParamDef, ...]:
     p += _scaling()
     p += _adaptive()
     p += _cam()
+    p += _ident()
     return tuple(p)
 
 

@@ -53,9 +53,10 @@ CMD_FREQ_SETPOINT = 33
 
 # COMMAND_LONG mapping (docs/MAVLINK.md)
 UNIT_COMMANDS = {1: gov.CMD_START, 2: gov.CMD_STOP, 3: gov.CMD_ESTOP, 4: gov.CMD_ESTOP_RESET,
-                 5: gov.CMD_FAULT_RESET}
+                 5: gov.CMD_FAULT_RESET, 6: gov.CMD_IDENT_START, 7: gov.CMD_IDENT_STOP}
 COMMANDS = {
-    mavlink.MAV_CMD_USER_1: "unit command: param1 1 start, 2 stop, 3 emergency stop, 4 e-stop reset, 5 fault reset",
+    mavlink.MAV_CMD_USER_1: "unit command: param1 1 start, 2 stop, 3 emergency stop, 4 e-stop reset, 5 fault reset, "
+                            "6 identification test start, 7 identification test stop",
     mavlink.MAV_CMD_USER_2: "grid control mode: param1 1 opening, 2 power, 3 frequency (breaker closed only)",
     mavlink.MAV_CMD_USER_3: "set points: param1 power set point Pc pu (breaker closed, NaN = unchanged), param2 frequency set point X0 pu (NaN or 0 = unchanged)",
     mavlink.MAV_CMD_USER_4: "regulation algorithm: param1 0 positional, 1 incremental, 2 pseudo-incremental, 3 analog-equivalent",
@@ -92,6 +93,9 @@ EVENT_TEXT = (
     (gov.EV_SYNC_PERMIT, mavlink.MAV_SEVERITY_INFO, "sync permit"),
     (gov.EV_OPENING_LIMIT, mavlink.MAV_SEVERITY_NOTICE, "opening limit active"),
     (gov.EV_RECONFIGURED, mavlink.MAV_SEVERITY_INFO, "live parameters applied"),
+    (gov.EV_IDENT_STARTED, mavlink.MAV_SEVERITY_NOTICE, "ident test started (PRBS)"),
+    (gov.EV_IDENT_DONE, mavlink.MAV_SEVERITY_NOTICE, "ident test done"),
+    (gov.EV_IDENT_ABORTED, mavlink.MAV_SEVERITY_WARNING, "IDENT TEST ABORTED"),
 )
 
 # DEBUG_FLOAT_ARRAY "gov" (array_id 1) layout; NAMED_VALUE_FLOAT uses the same names
@@ -102,6 +106,7 @@ DFA_ARRAY_ID = 1
 
 _GRID_MODES = (modes.MODE_GRID_OPENING, modes.MODE_GRID_POWER, modes.MODE_GRID_FREQUENCY)
 _RUNNING = (modes.MODE_STARTING, modes.MODE_NO_LOAD, modes.MODE_LOAD_REJECTION) + _GRID_MODES
+_REGULATED = (modes.MODE_NO_LOAD,) + _GRID_MODES    # where an identification test may run
 _MAX_RX_DATAGRAMS = 32     # per service call
 _MAX_TX_PACKETS = 48       # per service call (replies first, then status, params, telemetry)
 _PARAM_BURST = 20          # PARAM_VALUE of a list transfer per service call
@@ -162,7 +167,7 @@ class LinkSnapshot:
 
 
 def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path: str | None = None,
-              key_path: str | None = None) -> "MavlinkLink":
+              key_path: str | None = None, tlog_epoch: float = 0.0) -> "MavlinkLink":
     """What ``governor-fw run --mavlink URL`` calls.
 
     ``mailbox``: the kernel Mailbox the control task fetches commands from;
@@ -170,7 +175,7 @@ def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path:
     next tick (and PARAM_SET is checked against the law's own rules).
     """
     return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post, law=law,
-                       tlog_path=tlog_path, key_path=key_path)
+                       tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch)
 
 
 class _Tx:
@@ -193,7 +198,7 @@ class MavlinkLink:
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
                  tlog_path: str | None = None, key_path: str | None = None,
-                 wall_epoch: float | None = None) -> None:
+                 wall_epoch: float | None = None, tlog_epoch: float = 0.0) -> None:
         self.store = store
         self.kind, host, port = parse_url(url)
         self.post_command = post_command
@@ -226,7 +231,7 @@ class MavlinkLink:
             self.mav.signing.timestamp = int((wall_epoch - 1420070400) * 100000)
             self.mav.signing.sign_outgoing = True
             self.mav.signing.allow_unsigned_callback = self._allow_unsigned
-        self.tlog = TlogWriter(tlog_path) if tlog_path else None
+        self.tlog = TlogWriter(tlog_path, epoch_us=int(round(tlog_epoch * 1e6))) if tlog_path else None
         self._now_us = 0
         self._replies: deque = deque(maxlen=_QUEUE)
         self._status: deque = deque(maxlen=_QUEUE)
@@ -501,6 +506,8 @@ class MavlinkLink:
                 return TEMP, None, f"start only when stopped ({mode_name})"
             if code == gov.CMD_STOP and mode not in _RUNNING:
                 return TEMP, None, f"nothing to stop ({mode_name})"
+            if code == gov.CMD_IDENT_START and mode not in _REGULATED:
+                return TEMP, None, f"ident test: no load or grid only ({mode_name})"
             if code == gov.CMD_ESTOP_RESET and mode != modes.MODE_EMERGENCY_STOP:
                 return TEMP, None, f"no e-stop to reset ({mode_name})"
             return A, [(code, 0.0)], ""
@@ -578,6 +585,8 @@ class MavlinkLink:
         base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if mode not in (modes.MODE_STOPPED, modes.MODE_EMERGENCY_STOP):
             base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        if snapshot is not None and snapshot.outputs.ident_test:
+            base |= mavlink.MAV_MODE_FLAG_TEST_ENABLED    # identification test (PRBS) running
         return self.mav.heartbeat_encode(mavlink.MAV_TYPE_GENERIC, mavlink.MAV_AUTOPILOT_GENERIC, base, mode, status)
 
     def _telemetry(self, now: float, s: LinkSnapshot) -> None:

@@ -2,8 +2,9 @@
 
 Record = 8-byte big-endian timestamp in microseconds + the raw packet (the
 format MAVProxy writes and ``mavutil.mavlink_connection(path)`` /
-``mavlogdump.py`` read).  The timestamp is the firmware's own (simulated)
-time since boot, so a lockstep run gives the same log at any speed-up.
+``mavlogdump.py`` read).  The timestamp is the run's epoch (``epoch_us``,
+the bus log's too) plus the firmware's own (simulated) time since boot, so a
+lockstep run gives the same log at any speed-up.
 
 Writes go to a bounded in-memory buffer flushed from the super-loop's
 background work; when the buffer is full (disk stalled) packets are dropped
@@ -20,10 +21,11 @@ _TS = struct.Struct(">Q")
 
 
 class TlogWriter:
-    __slots__ = ("path", "_f", "_buf", "_limit", "records", "dropped", "errors")
+    __slots__ = ("path", "_f", "_buf", "_limit", "records", "dropped", "errors", "epoch_us")
 
-    def __init__(self, path: str, buffer_limit: int = 1 << 20) -> None:
+    def __init__(self, path: str, buffer_limit: int = 1 << 20, epoch_us: int = 0) -> None:
         self.path = str(path)
+        self.epoch_us = int(epoch_us)   # the run's epoch (Unix us), shared with the bus log
         self._f = open(self.path, "wb")
         self._buf = bytearray()
         self._limit = int(buffer_limit)
@@ -36,7 +38,7 @@ class TlogWriter:
         if len(self._buf) + 8 + len(packet) > self._limit:
             self.dropped += 1
             return
-        self._buf += _TS.pack(max(0, int(t_us)))
+        self._buf += _TS.pack(max(0, self.epoch_us + int(t_us)))
         self._buf += packet
         self.records += 1
 

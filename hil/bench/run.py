@@ -77,19 +77,26 @@ def python_module(module: str) -> list[str]:
     return [sys.executable, "-m", module]
 
 
-def plant_command(scenario: Scenario, bus: str, out: Path, mode: str) -> list[str]:
-    return [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
+def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
+                  external: bool = False) -> list[str]:
+    argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
             "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
-            "--initial", scenario.initial]
+            "--initial", scenario.initial, "--time-epoch", repr(epoch)]
+    if external:
+        # a controller the bench did not start: scenario time starts at the first SYNC heard,
+        # the node records the bus and leaves when the scenario's last row is written
+        argv += ["--tick-origin", "first-sync", "--exit-at-end", "--log", str(out / "bus.blf")]
+    return argv
 
 
 def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
-                     mavlink: str) -> list[str]:
+                     mavlink: str, epoch: float) -> list[str]:
     # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
     return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
             "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
             "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
-            "--mavlink", mavlink] + (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
+            "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
+        (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
 
 
 def _rewrite_header_path(text: str, key: str, new: str) -> str:
@@ -167,49 +174,56 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def _io_heartbeat():
-    """(frame id, decoder) of the I/O node's heartbeat, from the DBC (the single source of truth)."""
+def _heartbeats():
+    """{node name: (frame id, decoder)} of both heartbeats, from the DBC (the single source of truth)."""
     import cantools
     db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"))
-    msg = db.get_message_by_name("IO_Heartbeat")
-    return msg.frame_id, msg
+    return {name: (db.get_message_by_name(msg).frame_id, db.get_message_by_name(msg))
+            for name, msg in (("plant", "IO_Heartbeat"), ("firmware", "FW_Heartbeat"))}
 
 
 class NodeListener:
     """A receive-only bus handle of the bench, opened before the plant node starts (so its
-    boot-up heartbeat is heard), inside the run's namespace for udp_multicast."""
+    boot-up heartbeat is heard), inside the run's namespace for udp_multicast; its receive
+    filter passes the two heartbeats only."""
 
     def __init__(self, bus_spec: str, ns) -> None:
-        import can
-        self.frame_id, self._msg = _io_heartbeat()
-        kw = netns.bus_kwargs(bus_spec)
+        self._hb = _heartbeats()
+        self.frame_id, self._msg = self._hb["plant"]
+        filters = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid, _ in self._hb.values()]
         try:
             if ns is not None:
                 with ns.inside():
-                    self.bus = can.Bus(**kw)
+                    self.bus = netns.open_bus(bus_spec, filters)
             else:
-                self.bus = can.Bus(**kw)
-        except (OSError, can.CanError, ValueError) as exc:
-            raise RunError(f"the bench cannot listen on bus {bus_spec} for the plant node's heartbeat: {exc}") from exc
+                self.bus = netns.open_bus(bus_spec, filters)
+        except (OSError, ValueError) as exc:
+            raise RunError(f"the bench cannot listen on bus {bus_spec} for the heartbeats: {exc}") from exc
 
-    def wait_ready(self, proc: subprocess.Popen, timeout: float) -> tuple[int, float]:
-        """Block until the node's heartbeat says boot-up / pre-operational / operational.
+    def wait_ready(self, proc: subprocess.Popen, timeout: float, node: str = "plant") -> tuple[int, float]:
+        """Block until ``node``'s heartbeat ("plant": the I/O node, "firmware": an external
+        controller) says boot-up / pre-operational / operational.
 
-        Returns (NMT state, wall s waited); RunError when the node exits first or on timeout."""
+        Returns (NMT state, wall s waited); RunError when the plant process exits first or on timeout."""
+        frame_id, decoder = self._hb[node]
         t0 = time.monotonic()
         while True:
             waited = time.monotonic() - t0
             if proc.poll() is not None:
-                raise RunError(f"the plant process exited with code {proc.returncode} before its first heartbeat; "
-                               "see plant.log")
+                raise RunError(f"the plant process exited with code {proc.returncode} before the {node}'s "
+                               "heartbeat; see plant.log")
             if waited > timeout:
-                raise RunError(f"the plant node sent no heartbeat (0x{self.frame_id:03X}) within {timeout:g} s "
-                               "of wall time: the firmware was not started; see plant.log")
+                if node == "plant":
+                    raise RunError(f"the plant node sent no heartbeat (0x{frame_id:03X}) within {timeout:g} s "
+                                   "of wall time: the firmware was not started; see plant.log "
+                                   "(a slow machine may need a longer --ready-timeout)")
+                raise RunError(f"no heartbeat (0x{frame_id:03X}) from the external controller within {timeout:g} s "
+                               "of wall time: is it running on this bus? (--ready-timeout)")
             frame = self.bus.recv(timeout=0.05)
-            if frame is None or frame.arbitration_id != self.frame_id or frame.is_remote_frame:
+            if frame is None or frame.arbitration_id != frame_id or frame.is_remote_frame:
                 continue
             try:
-                state = int(self._msg.decode(frame.data, decode_choices=False)["NmtState"])
+                state = int(decoder.decode(frame.data, decode_choices=False)["NmtState"])
             except Exception:  # a malformed heartbeat is not a ready node
                 continue
             if state in NMT_READY:
@@ -252,37 +266,62 @@ def last_tick(trace: Path) -> int:
 
 
 def wall_timeout(scenario: Scenario, mode: str, speedup: float) -> float:
-    """Generous wall-time budget of a run (lockstep at >= 100 ticks/s on a loaded machine)."""
+    """Generous wall-time budget of a run (lockstep at >= 100 ticks/s on a loaded machine);
+    ``--wall-timeout`` replaces it (a slow machine, e.g. a TCG VM at ~40 ticks/s)."""
     if mode == "realtime":
         return scenario.duration / max(speedup, 1.0) * 1.5 + 60.0
     pace = scenario.duration / speedup if speedup > 0 else 0.0
     return max(pace * 1.5, scenario.ticks / 100.0) + 60.0
 
 
+FIRMWARES = ("python", "external")   # --firmware: who runs the governor
+
+
 def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, info: dict[str, Any],
-            gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT) -> None:
-    """Start both processes, play the scenario, stop them; fills `info` (run.json) as it goes."""
+            gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT,
+            firmware: str = "python", wall_budget: float | None = None) -> None:
+    """Start the processes, play the scenario, stop them; fills `info` (run.json) as it goes.
+
+    ``firmware="external"``: a governor the bench did not start (a controller on a real bus):
+    only the plant node is started; the bench waits for the controller's heartbeat (0x701),
+    and firmware-side events go to the controller's MAVLink endpoint, the first ``gcs`` URL
+    (none: they are reported as not applied)."""
     from hil.bench.link import GroundLink
     from hil.mavlink_relay import MavlinkRelay
+    external = firmware == "external"
+    epoch = info["time_epoch"]
     params = write_firmware_params(scenario, out)
-    ns = netns.Namespace() if netns.needs_namespace(bus) else None
+    # udp_multicast: a private namespace of this run (ip netns), unless this process already
+    # runs in one of its own (the unprivileged user namespace of run(), see netns)
+    ns = netns.Namespace() if netns.needs_namespace(bus) and not netns.in_private_namespace() else None
     fw_events = scenario.firmware_events()
-    # The firmware's MAVLink goes to the relay's inner socket (inside the namespace: its own
-    # loopback, so the usual port; without a namespace: a free host port). The relay's host-side
-    # endpoints: the bench's own ground link, which plays the firmware-side events (and gives the
-    # firmware's telemetry a peer), then every live ground station (--gcs).
-    bench_port = bench_port or _free_udp_port()
-    inner_port = INNER_MAVLINK_PORT if ns is not None else _free_udp_port()
-    mavlink_fw = f"udpout:127.0.0.1:{inner_port}"
-    endpoints = [f"udpout:127.0.0.1:{bench_port}", *(gcs or [])]
-    link = GroundLink(f"udpin:127.0.0.1:{bench_port}", fw_events)
-    relay = None
-    listener = None
-    plant_argv = plant_command(scenario, bus, out, mode)
-    fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw)
-    info["processes"] = [{"name": "plant", "argv": plant_argv}, {"name": "firmware", "argv": fw_argv}]
-    info["mavlink"] = {"firmware": mavlink_fw + (" (inside the namespace)" if ns is not None else ""),
-                       "relay_endpoints": endpoints, "bench_link": f"udpin:127.0.0.1:{bench_port}"}
+    link = relay = listener = None
+    if external:
+        fw_argv = None
+        if gcs:
+            link = GroundLink(gcs[0], fw_events)
+            info["mavlink"] = {"external_controller": gcs[0]}
+        elif fw_events:
+            info.setdefault("notes", []).append(
+                f"{len(fw_events)} firmware-side event(s) not applied: the external controller's MAVLink "
+                "endpoint was not given (--gcs URL)")
+    else:
+        # The firmware's MAVLink goes to the relay's inner socket (inside the namespace: its own
+        # loopback, so the usual port; without a namespace: a free host port). The relay's host-side
+        # endpoints: the bench's own ground link, which plays the firmware-side events (and gives the
+        # firmware's telemetry a peer), then every live ground station (--gcs).
+        bench_port = bench_port or _free_udp_port()
+        inner_port = INNER_MAVLINK_PORT if ns is not None else _free_udp_port()
+        mavlink_fw = f"udpout:127.0.0.1:{inner_port}"
+        endpoints = [f"udpout:127.0.0.1:{bench_port}", *(gcs or [])]
+        link = GroundLink(f"udpin:127.0.0.1:{bench_port}", fw_events)
+        fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw, epoch)
+        info["mavlink"] = {"firmware": mavlink_fw + (" (inside the namespace)" if ns is not None else ""),
+                           "relay_endpoints": endpoints, "bench_link": f"udpin:127.0.0.1:{bench_port}"}
+    plant_argv = plant_command(scenario, bus, out, mode, epoch, external)
+    info["processes"] = [{"name": "plant", "argv": plant_argv},
+                         {"name": "firmware", "argv": fw_argv} if fw_argv else
+                         {"name": "firmware", "external": True, "ended": "not started by the bench"}]
     procs: list[subprocess.Popen] = []
     logs = []
     plant = fw = None
@@ -290,9 +329,12 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         if ns is not None:
             ns.open()
             info["namespace"] = ns.name
-        link.open()   # host side, before the relay sends to it
-        link.start()
-        relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", inner_port, endpoints).start()
+        if link is not None:
+            link.open()   # host side, before the relay sends to it
+            link.start()
+        if not external:
+            relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", inner_port, endpoints,
+                                 host_sockets=netns.inherited_host_sockets()).start()
         listener = NodeListener(bus, ns)
 
         def spawn(argv: list[str], name: str) -> subprocess.Popen:
@@ -307,29 +349,35 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         procs.append(plant)
         try:
             state, waited = listener.wait_ready(plant, ready_timeout)
+            info["node_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
+            if external:
+                state, waited = listener.wait_ready(plant, ready_timeout, node="firmware")
+                info["controller_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
         except RunError:
             info["processes"][0]["exit_code"] = plant.returncode
-            info["processes"][1]["ended"] = "not started"
+            if not external:
+                info["processes"][1]["ended"] = "not started"
             raise
         finally:
             listener.close()
             listener = None
-        info["node_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
-        fw = spawn(fw_argv, "firmware")
-        procs.append(fw)
-        budget = wall_timeout(scenario, mode, speedup)
+        if not external:
+            fw = spawn(fw_argv, "firmware")
+            procs.append(fw)
+        budget = wall_budget if wall_budget is not None else wall_timeout(scenario, mode, speedup)
         timed_out = False
         ended: dict[str, str] = {}
         grace = None  # wall time by which the other process must follow the first one out
         while True:
             now = time.monotonic()
-            p_done, f_done = plant.poll() is not None, fw.poll() is not None
+            p_done = plant.poll() is not None
+            f_done = fw is None or fw.poll() is not None
             if p_done and f_done:
                 break
             if now - t_start > budget:
                 timed_out = True
                 break
-            if (p_done and plant.returncode != 0) or (f_done and fw.returncode != 0):
+            if (p_done and plant.returncode != 0) or (fw is not None and f_done and fw.returncode != 0):
                 break  # one side failed: stop the other at once
             if p_done or f_done:
                 # the firmware ran its ticks (then the plant sees silence after its last tick and exits),
@@ -340,22 +388,23 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
             elif last_tick(trace_path) > scenario.ticks + 50:
                 break  # belt and braces: the firmware runs on past the end
             time.sleep(0.05)
-        for name, p in (("firmware", fw), ("plant", plant)):
+        running = (("firmware", fw),) if fw is not None else ()
+        for name, p in (*running, ("plant", plant)):
             ended[name] = stop_process(p)
         info["wall_time_s"] = round(time.monotonic() - t_start, 3)
-        for entry, p, name in zip(info["processes"], (plant, fw), ("plant", "firmware")):
+        for entry, p in zip(info["processes"], procs):
             entry["exit_code"] = p.returncode
-            entry["ended"] = ended[name]
+            entry["ended"] = ended[entry["name"]]
         if timed_out:
-            raise RunError(f"the run did not finish within {budget:.0f} s of wall time")
+            raise RunError(f"the run did not finish within {budget:.0f} s of wall time (--wall-timeout)")
         if ended["plant"] == "exited" and plant.returncode != 0:
             raise RunError(f"the plant process failed with exit code {plant.returncode}; see plant.log")
-        if ended["firmware"] == "exited" and fw.returncode != 0:
+        if fw is not None and ended["firmware"] == "exited" and fw.returncode != 0:
             raise RunError(f"the firmware process failed with exit code {fw.returncode}; see firmware.log")
         reached = last_tick(trace_path)
         if reached < scenario.ticks - 1:
             raise RunError(f"the plant trace ends at tick {reached}, before the scenario's last tick {scenario.ticks - 1}")
-        for name in ("plant", "firmware"):
+        for name in ended:
             if ended[name] != "exited":
                 info.setdefault("notes", []).append(f"the {name} process did not exit by itself at the end ({ended[name]})")
     finally:
@@ -400,6 +449,19 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
         info.setdefault("notes", []).extend(notes)
 
 
+def check_bus(bus: str, firmware: str) -> str:
+    """The bus of a bench run; ValueError for one the bench cannot use (bad spec, the
+    in-process virtual bus, udp_multicast with a controller outside the run's namespace)."""
+    kind = netns.parse_bus_spec(bus)["interface"]
+    if kind == "virtual":
+        raise ValueError(f"{bus!r}: the virtual bus lives inside one process; the bench runs the plant and "
+                         "the firmware as two (use udp_multicast or socketcan)")
+    if firmware == "external" and kind == "udp_multicast":
+        raise ValueError(f"{bus!r}: an external controller cannot join the run's private namespace; use the "
+                         "bus it is on (socketcan:can0, socketcan:vcan0, pcan:..., ...)")
+    return bus
+
+
 def resolve_gcs(gcs: list[str] | None, mode: str) -> list[str]:
     """Live ground-station endpoints of the relay: --gcs as given ('none' = none); default: the
     usual udpout:127.0.0.1:14550 in realtime, none in lockstep. ValueError names a bad one."""
@@ -413,13 +475,42 @@ def resolve_gcs(gcs: list[str] | None, mode: str) -> list[str]:
 
 
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
-        gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT) -> int:
+        gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT,
+        firmware: str = "python", wall_budget: float | None = None, argv: list[str] | None = None) -> int:
+    """One bench run (module doc). ``argv``: this command's own arguments, so that a run on
+    udp_multicast without root can start itself again inside an unprivileged user namespace."""
     out = out.resolve()  # the processes run with the run directory as their working directory
     try:
         scenario, _ = R.load_checked(scenario_path)
     except ScenarioError as exc:
         print(f"hil-bench run: {exc}", file=sys.stderr)
         return 2
+    if firmware not in FIRMWARES:
+        print(f"hil-bench run: --firmware {firmware!r}: expected one of {', '.join(FIRMWARES)}", file=sys.stderr)
+        return 2
+    try:
+        bus = check_bus(bus or netns.default_bus_spec(), firmware)
+    except ValueError as exc:
+        print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
+        return 2
+    try:
+        gcs = resolve_gcs(gcs, mode)
+    except ValueError as exc:
+        print(f"hil-bench run: --gcs: {exc}", file=sys.stderr)
+        return 2
+    if not netns.needs_namespace(bus):
+        try:       # a bus the bench cannot open: one line and exit 2, before any file is written
+            netns.open_bus(bus, []).shutdown()
+        except OSError as exc:
+            print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
+            return 2
+    elif not netns.in_private_namespace():
+        if argv is not None and os.environ.get(netns.USERNS_ENV) != "root" and netns.userns_available():
+            print("hil-bench run: private network namespace: unprivileged user namespace "
+                  "(unshare --user --map-root-user --net)", file=sys.stderr, flush=True)
+            sockets = netns.host_udp_sockets(gcs)   # live ground stations stay on the host loopback
+            return netns.run_in_user_namespace([sys.executable, "-m", "hil.bench.run", *argv, "--bus", bus], sockets)
+        print("hil-bench run: private network namespace: ip netns (root)", file=sys.stderr, flush=True)
     try:
         prepare_out(out, force)
     except FileExistsError as exc:
@@ -427,19 +518,6 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         return 2
     if speedup is None:
         speedup = scenario.speedup
-    try:
-        gcs = resolve_gcs(gcs, mode)
-    except ValueError as exc:
-        print(f"hil-bench run: --gcs: {exc}", file=sys.stderr)
-        return 2
-    try:
-        bus = bus or netns.default_bus_spec()
-        if netns.parse_bus_spec(bus)["interface"] == "virtual":
-            raise ValueError(f"{bus!r}: the virtual bus lives inside one process; the bench runs the plant and "
-                             "the firmware as two (use udp_multicast or socketcan)")
-    except ValueError as exc:
-        print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
-        return 2
     save_scenario_copy(scenario, out)
     info: dict[str, Any] = {
         "scenario": str(scenario.path),
@@ -448,10 +526,15 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         "bus": bus,
         "mode": mode,
         "speedup": speedup,
+        "firmware": firmware,
+        # the recordings' common time origin (Unix s): bus.blf and telemetry.tlog are stamped
+        # epoch + simulated time in lockstep (the bus log keeps wall time in realtime)
+        "time_epoch": round(time.time(), 6),
         "versions": versions(),
     }
     try:
-        execute(scenario, out, bus, mode, speedup, info, gcs=gcs, bench_port=bench_port, ready_timeout=ready_timeout)
+        execute(scenario, out, bus, mode, speedup, info, gcs=gcs, bench_port=bench_port, ready_timeout=ready_timeout,
+                firmware=firmware, wall_budget=wall_budget)
         merge_traces(scenario, out, info)
     except (RunError, TraceFileError, OSError) as exc:
         info["error"] = str(exc)
@@ -470,7 +553,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report")
     ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="run directory to create")
-    ap.add_argument("--bus", default=None, help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] (default: hil.netns's choice)")
+    ap.add_argument("--bus", default=None,
+                    help="INTERFACE:CHANNEL[,key=value...] for any python-can interface (socketcan:vcan0, "
+                         "socketcan:can0, pcan:PCAN_USBBUS1,bitrate=500000, kvaser:0, ...) | udp_multicast"
+                         "[:GROUP[:PORT]] (default: socketcan:vcan0 where it exists, else udp_multicast in a "
+                         "private network namespace)")
+    ap.add_argument("--firmware", choices=FIRMWARES, default="python",
+                    help="python: the bench starts `governor-fw run`; external: a governor controller already on "
+                         "the bus (the bench starts only the plant, waits for the controller's heartbeat 0x701; "
+                         "firmware-side events go to its MAVLink endpoint, the first --gcs URL)")
+    ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
+                    help="wall s the run may take before it is stopped with verdict error (default: from the "
+                         "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     ap.add_argument("--speedup", type=float, default=None, help="pace lockstep at N x real time (0 = as fast as possible; default: the scenario's)")
     ap.add_argument("--force", action="store_true", help="replace an existing run directory")
@@ -482,6 +576,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="host port of the bench's own ground link (udpin; default 0 = a free port)")
     ap.add_argument("--ready-timeout", type=float, default=READY_TIMEOUT,
                     help="wall s to wait for the plant node's heartbeat before starting the firmware (error after)")
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = ap.parse_args(argv)
     if args.speedup is not None and args.speedup < 0:
         ap.error("--speedup must be >= 0")
@@ -489,13 +584,15 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--bench-port must be 0..65535")
     if args.ready_timeout <= 0:
         ap.error("--ready-timeout must be > 0")
+    if args.wall_timeout is not None and not args.wall_timeout > 0:
+        ap.error("--wall-timeout must be > 0")
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     if threading.current_thread() is threading.main_thread():
         for sig in previous:
             signal.signal(sig, _interrupt)
     try:
         return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
-                   args.ready_timeout)
+                   args.ready_timeout, args.firmware, args.wall_timeout, argv)
     finally:
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():

@@ -103,6 +103,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "T_e": (F, O, None, _pos, "> 0 s"),
         "Z_p": (F, O, None, _pos, "> 0 pu"),
         "head_loss": (F, O, 0.0, lambda v: 0 <= v < 0.5, "in [0, 0.5) pu at q = 1"),
+        # h_0: the operating (reservoir - tailwater) head; the turbine's A_t and q_NL stay at rated head
+        "static_head": (F, O, 1.0, lambda v: 0 < v <= 2.0, "in (0, 2] pu of rated head (nonlinear model only)"),
     },
     "unit": {
         "T_a": (F, R, None, _pos, "> 0 s"),
@@ -300,6 +302,9 @@ def _physical_checks(path, model, s):
         else:
             pen["Z_p"] = pen["T_w"] / pen["T_e"]
     if model == "linear":
+        if pen["static_head"] != 1.0:
+            raise _err(path, "penstock.static_head", "the linear model is linearized at its operating point; "
+                       "a static head other than 1 needs model = 'nonlinear'")
         sv = s["servo"]
         nonlinear_servo = sv["opening_time"] > 0 or sv["closing_time"] > 0 or sv["dead_zone"] > 0
         if sv["T_p"] > 0 and nonlinear_servo:

@@ -5,6 +5,8 @@ for system dynamic studies", IEEE Trans. Power Systems 7(1), 1992 (the
 HYGOV form; also Kundur, Power System Stability and Control, 9.1-9.3).
 All quantities per-unit: gate g (0..1 of full stroke), flow q (1 = flow at
 full gate and rated head), head h (1 = rated static head), speed n (1 = rated).
+The unit may operate at a static head h_0 other than rated (`penstock.static_head`,
+default 1: reservoir level); A_t and q_NL are the turbine's, taken at rated head.
 
 Turbine:   q = g sqrt(h)
            P = eta * A_t h (q - q_NL) - D g (n - 1)            (mechanical power)
@@ -15,10 +17,10 @@ Turbine:   q = g sqrt(h)
            speed model; below n_floor (default 0.3 pu) the power is divided by
            n_floor instead of n, so the torque stays finite (a stall-torque-
            like value P/n_floor at standstill): no division by zero.
-Rigid column:  T_w dq/dt = 1 - h - f q|q|     (f = head_loss at q = 1, lumped)
+Rigid column:  T_w dq/dt = h_0 - h - f q|q|   (f = head_loss at q = 1, lumped)
 Elastic penstock (method of characteristics, lossless line, reservoir at
-constant head 1, travel time T_e, surge impedance Z_p = T_w / T_e):
-           h_p(t) + Z_p q(t) = W+(t),  W+(t) = 2 - W-(t - 2 T_e),
+constant head h_0, travel time T_e, surge impedance Z_p = T_w / T_e):
+           h_p(t) + Z_p q(t) = W+(t),  W+(t) = 2 h_0 - W-(t - 2 T_e),
            W-(t) = h_p(t) - Z_p q(t),  h = h_p - f q|q|  (loss lumped at the turbine)
 i.e. the wave leaving the turbine returns, reflected by the reservoir with a
 sign change, after the round trip 2 T_e. Its transfer function is
@@ -62,7 +64,7 @@ the Francis file over 10 s: max error 1.0e-7 pu head (during the converter
 transient just after the step) and 5e-10 pu speed (test_plant_nonlinear
 asserts < 1e-7).
 Below g = G_SLAVED (0.002 pu) the rigid-column flow is slaved to its
-quasi-steady value q = g / sqrt(1 + f g^2) (its time constant g T_w / 2 is
+quasi-steady value q = g sqrt(h_0 / (1 + f g^2)) (its time constant g T_w / 2 is
 then under 3 ms).
 """
 from __future__ import annotations
@@ -159,12 +161,13 @@ class NonlinearPlant:
         self.elastic = pen["type"] == "elastic"
         self.T_w = pen["T_w"]
         self.f = pen["head_loss"]
+        self.h0 = pen["static_head"]
         self.g_fl = tb["gate_full_load"]
         self.g_nl = tb["gate_no_load"]
         self.D = tb["damping"]
         self.n_floor = tb["torque_speed_floor"]
-        self.q_nl, _ = self.steady_flow_head(self.g_nl)
-        q_fl, h_fl = self.steady_flow_head(self.g_fl)
+        self.q_nl, _ = self.steady_flow_head(self.g_nl, 1.0)  # turbine constants: at rated head
+        q_fl, h_fl = self.steady_flow_head(self.g_fl, 1.0)
         self.A_t = 1.0 / (h_fl * (q_fl - self.q_nl))
         self.T_a = s["unit"]["T_a"]
         self.e_g = s["unit"]["e_g"]
@@ -193,10 +196,12 @@ class NonlinearPlant:
         self.reset("no_load")
 
     # -- steady states ------------------------------------------------------
-    def steady_flow_head(self, g):
-        """Steady (q, h) at gate g: q = g sqrt(h), h = 1 - f q^2."""
-        q = g / _sqrt(1.0 + self.f * g * g)
-        return q, 1.0 - self.f * q * q
+    def steady_flow_head(self, g, static_head=None):
+        """Steady (q, h) at gate g: q = g sqrt(h), h = h_0 - f q^2 (h_0: the plant's static head
+        unless given)."""
+        h0 = self.h0 if static_head is None else static_head
+        q = g * _sqrt(h0) / _sqrt(1.0 + self.f * g * g)  # sqrt(1) = 1: bit-identical at rated head
+        return q, h0 - self.f * q * q
 
     def _power(self, g, h, q, n, b):
         """(P, eta, b_cam) of the turbine."""
@@ -259,7 +264,7 @@ class NonlinearPlant:
         self.cb = blade
         self.q = q
         if self.elastic:
-            wm = (1.0 - self.Z * q)  # h_p = 1 in steady state (lossless line)
+            wm = (self.h0 - self.Z * q)  # h_p = h_0 in steady state (lossless line)
             self._ring = [wm] * self._L
             self._k_last = int(math.floor(t / self._hg))  # grid points <= t hold the steady value
             self._t_last = t
@@ -336,14 +341,14 @@ class NonlinearPlant:
         else:
             dcb = db = 0.0
         if self.elastic:
-            q, h = self._boundary(g, 2.0 - self._w_minus(t - 2.0 * self.T_e))
+            q, h = self._boundary(g, 2.0 * self.h0 - self._w_minus(t - 2.0 * self.T_e))
             dq = 0.0
         elif g > G_SLAVED:
             r = q / g
             h = r * r
-            dq = (1.0 - h - self.f * q * abs(q)) / self.T_w
+            dq = (self.h0 - h - self.f * q * abs(q)) / self.T_w
         else:
-            h = 1.0 - self.f * q * q
+            h = self.h0 - self.f * q * q
             dq = 0.0
         P = self._power(g, h, q, n, b)[0]
         if bus:
@@ -386,7 +391,7 @@ class NonlinearPlant:
                     g_min = g - dt * sv.r_close
                 if g_min < G_SLAVED:
                     g_min = G_SLAVED
-                h_now = (self.q / g) ** 2 if g > G_SLAVED else 1.0
+                h_now = (self.q / g) ** 2 if g > G_SLAVED else self.h0
                 lam = 2.0 * _sqrt(max(h_now, 1.0)) / (g_min * self.T_w)
                 if 1.0 / lam < h_max:
                     h_max = 1.0 / lam
@@ -423,10 +428,10 @@ class NonlinearPlant:
                 n = 0.0
             if self.elastic:
                 self.t = t
-                qe, he = self._boundary(g, 2.0 - self._w_minus(t - 2.0 * self.T_e))
+                qe, he = self._boundary(g, 2.0 * self.h0 - self._w_minus(t - 2.0 * self.T_e))
                 self._push(t, he + self.f * qe * qe - self.Z * qe)
             elif g <= G_SLAVED:
-                q = g / _sqrt(1.0 + self.f * g * g)
+                q = g * _sqrt(self.h0) / _sqrt(1.0 + self.f * g * g)
             elif q < 0.0:
                 raise PlantDomainError(t, "flow", q, "reverse flow through the turbine")
         self.t = t
@@ -438,12 +443,12 @@ class NonlinearPlant:
         """(q, h) at the turbine now."""
         g = self.g
         if self.elastic:
-            return self._boundary(g, 2.0 - self._w_minus(self.t - 2.0 * self.T_e))
+            return self._boundary(g, 2.0 * self.h0 - self._w_minus(self.t - 2.0 * self.T_e))
         q = self.q
         if g > G_SLAVED:
             r = q / g
             return q, r * r
-        return q, 1.0 - self.f * q * q
+        return q, self.h0 - self.f * q * q
 
     def _make_state(self) -> State:
         latch = self.inputs

@@ -1,0 +1,98 @@
+"""Lockstep throughput over a kernel vcan against udp_multicast, in the vcan VM (`make bench-vcan`).
+
+The two-process loop of benchmarks/bench_loop_udp.py (`governor-fw run --mode
+lockstep --speedup 0` + `hil-plant node`, T = 20 ms, the nonlinear Francis plant
+starting up; ticks/s between the node's first and last SYNC, bare: no traces, no
+BLF logs) runs once over `socketcan:vcan0` and once over `udp_multicast` (private
+network namespace) in the same machine: the VM of scripts/vcan_vm.py on a kernel
+without CAN, natively where vcan0 exists. Prints both figures, their ratio, the
+VM's boot time and the wall times. Not a bench_*.py: `make bench` does not boot a VM.
+
+    .venv/bin/python benchmarks/vcan_vm_loop.py [--ticks 1500] [--timeout S]
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+BUSES = ("socketcan:vcan0", "udp_multicast")
+
+
+def _vcan_vm():
+    spec = importlib.util.spec_from_file_location("vcan_vm", ROOT / "scripts" / "vcan_vm.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["vcan_vm"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def inside(ticks: int, out: Path) -> int:
+    """The measurement itself (runs where vcan0 is up: in the VM or natively)."""
+    from benchmarks.bench_loop_udp import IncompleteRun, loop_rate, startup_scenario
+    results = {}
+    with tempfile.TemporaryDirectory(prefix="vcan_vm_loop_") as tmp:
+        tmp = Path(tmp)
+        scen = startup_scenario(tmp, ticks)
+        for bus in BUSES:
+            t0 = time.monotonic()
+            try:
+                rate = loop_rate(tmp / bus.split(":")[0], scen, ticks, bus=bus)
+            except IncompleteRun as exc:
+                print(f"{bus}: {exc}", file=sys.stderr)
+                return 1
+            results[bus] = {"ticks_per_s": rate, "wall_s": time.monotonic() - t0}
+            print(f"  {bus:16s} {rate:8.1f} ticks/s  (run wall {results[bus]['wall_s']:.1f} s)", flush=True)
+    out.write_text(json.dumps({"ticks": ticks, "in_vm": os.environ.get("HIL_IN_VM") == "1", "results": results}))
+    return 0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--ticks", type=int, default=1500, help="ticks per run (T = 20 ms), one run per bus")
+    ap.add_argument("--timeout", type=float, default=1500.0, help="s for the whole VM run")
+    ap.add_argument("--inside", type=Path, metavar="JSON", help=argparse.SUPPRESS)  # the part that runs on vcan0
+    args = ap.parse_args()
+    if args.inside:
+        return inside(args.ticks, args.inside)
+    vcan_vm = _vcan_vm()
+    vcan_vm.BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    result_file = vcan_vm.BUILD_DIR / f"bench-{os.getpid()}.json"
+    python = ROOT / ".venv" / "bin" / "python"
+    cmd = [str(python if python.exists() else sys.executable), str(Path(__file__).resolve()),
+           "--ticks", str(args.ticks), "--inside", str(result_file)]
+    try:
+        res = vcan_vm.run(cmd, timeout=args.timeout)
+    except vcan_vm.VcanVmError as exc:
+        print(f"vcan_vm_loop: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        data = json.loads(result_file.read_text()) if res.code == 0 and result_file.exists() else None
+    finally:
+        result_file.unlink(missing_ok=True)
+    if data is None:
+        print(f"vcan_vm_loop: no figures: the run ended with exit status {res.code} {res.error}", file=sys.stderr)
+        return res.code or 1
+    sc, udp = (data["results"][b]["ticks_per_s"] for b in BUSES)
+    where = f"VM (kernel {res.kernel}, QEMU TCG, 2 vCPUs)" if res.path == "vm" else "native vcan0"
+    print(f"lockstep closed loop, 2 processes, T = 20 ms, nonlinear plant, bare, {data['ticks']} ticks, one run "
+          f"per bus, in the {where}")
+    print(f"  socketcan:vcan0 {sc:8.1f} ticks/s   udp_multicast {udp:8.1f} ticks/s   "
+          f"ratio socketcan/udp_multicast {sc / udp:.2f}")
+    if res.path == "vm":
+        print(f"  VM boot {res.boot_s:.1f} s, in-VM run {res.cmd_s:.1f} s, wall {res.wall_s:.1f} s")
+    else:
+        print(f"  wall {res.wall_s:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
