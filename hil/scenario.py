@@ -127,6 +127,8 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: the scenario file is not UTF-8 text (byte {exc.start})") from exc
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror}") from exc
     try:
@@ -161,12 +163,14 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{where('period')}: control period must be within 1..100 ms, got {period} s")
     plant = (path.parent / str(head["plant"])).resolve()
     if not plant.is_file():
-        raise ScenarioError(f"{where('plant')}: plant file {plant} does not exist")
+        raise ScenarioError(f"{where('plant')}: plant file {plant} "
+                            f"{'is not a regular file' if plant.exists() else 'does not exist'}")
     params = None
     if "params" in head:
         params = (path.parent / str(head["params"])).resolve()
         if not params.is_file():
-            raise ScenarioError(f"{where('params')}: parameter defaults file {params} does not exist")
+            raise ScenarioError(f"{where('params')}: parameter defaults file {params} "
+                                f"{'is not a regular file' if params.exists() else 'does not exist'}")
     seed = head.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{where('seed')}: expected a non-negative integer")
@@ -179,12 +183,14 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{where('initial')}: must be one of {', '.join(INITIAL_POINTS)}, got {initial!r}")
 
     overrides: dict[str, float] = {}
+    if not isinstance(doc.get("param", {}), dict):
+        raise ScenarioError(f"{path}: 'param' must be a table ([param] with NAME = number lines)")
     for name, value in (doc.get("param") or {}).items():
         line = next((i + 1 for i, s in enumerate(text.splitlines()) if re.match(r"^\s*" + re.escape(name) + r"\s*=", s)), 1)
         overrides[name] = _finite(value, f"{path}:{line}: [param].{name}")
 
     raw_events = doc.get("event", [])
-    if not isinstance(raw_events, list):
+    if not isinstance(raw_events, list) or not all(isinstance(e, dict) for e in raw_events):
         raise ScenarioError(f"{path}: 'event' must be an array of tables ([[event]])")
     lines = _table_lines(text, "event")
     events: list[Event] = []

@@ -386,7 +386,7 @@ def boot_image(build_dir: Path, kernel: Kernel) -> Path:
         log(f"could not decompress {kernel.image}; booting it as it is (about 10 s slower under TCG)")
         return kernel.image
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
+    tmp = out.with_name(f"{out.name}.tmp-{os.getpid()}")
     tmp.write_bytes(elf)
     tmp.replace(out)
     stamp.write_text(key)
@@ -405,7 +405,7 @@ def build_initramfs(build_dir: Path, kernel: Kernel, busybox: Path, cpio: str = 
     stamp = out_dir / "initramfs.key"
     if out.exists() and stamp.exists() and stamp.read_text() == key:
         return out
-    stage = out_dir / "stage"
+    stage = out_dir / f"stage-{os.getpid()}"  # per process: two runs may build at once
     shutil.rmtree(stage, ignore_errors=True)
     stage.mkdir(parents=True)
     for arc, src in files.items():
@@ -422,7 +422,7 @@ def build_initramfs(build_dir: Path, kernel: Kernel, busybox: Path, cpio: str = 
         with contextlib.suppress(OSError):
             os.mknod(stage / "dev" / "console", 0o600 | 0o020000, os.makedev(5, 1))
     names = ["."] + sorted(str(p.relative_to(stage)) for p in stage.rglob("*"))
-    tmp = out.with_suffix(".tmp")
+    tmp = out.with_name(f"{out.name}.tmp-{os.getpid()}")
     with open(tmp, "wb") as f:
         done = subprocess.run([cpio, "--quiet", "-o", "-H", "newc", "-R", "0:0"], cwd=stage,
                               input="\n".join(names).encode() + b"\n", stdout=f, stderr=subprocess.PIPE)
@@ -434,11 +434,10 @@ def build_initramfs(build_dir: Path, kernel: Kernel, busybox: Path, cpio: str = 
     return out
 
 
-
 # ---------------------------------------------------------------- the run inside the VM
 
 def vm_env(host_env: dict[str, str], root: Path = ROOT, extra: dict[str, str] | None = None,
-           color: bool = False, columns: int = 0) -> dict[str, str]:
+           tty: bool = False, columns: int = 0) -> dict[str, str]:
     """The environment CMD gets in the VM (the parts of the host's that matter, plus the vcan ones)."""
     env = {k: v for k, v in host_env.items() if k in ENV_NAMES or k.startswith(ENV_PREFIXES)}
     venv_bin = root / ".venv" / "bin"
@@ -449,21 +448,26 @@ def vm_env(host_env: dict[str, str], root: Path = ROOT, extra: dict[str, str] | 
     env.setdefault("HOME", "/root")
     env["TEST_SOCKETCAN"] = IFACE
     env["HIL_IN_VM"] = "1"
-    env["TERM"] = host_env.get("TERM", "xterm") if color else "dumb"
-    if not color:
-        env.setdefault("PY_COLORS", "0")
-        env.setdefault("NO_COLOR", "1")
+    env["TERM"] = host_env.get("TERM", "xterm") if tty else "dumb"
+    if not tty:  # CMD writes to a pipe in the VM: stream Python's output all the same
+        env.setdefault("PYTHONUNBUFFERED", "1")
     if columns:
         env["COLUMNS"] = str(columns)
     env.update(extra or {})
     return dict(sorted(env.items()))
 
 
-def run_init_script(cmd: Sequence[str], env: dict[str, str], workdir: Path, status_file: Path, run_id: str) -> str:
+def run_init_script(cmd: Sequence[str], env: dict[str, str], workdir: Path, status_file: Path, run_id: str,
+                    tty: bool = False) -> str:
     """PID 1 of the VM after switch_root (the host's /bin/sh): vcan0 up, CMD, its status to `status_file`."""
     q = shlex.quote
     env_args = " ".join(q(f"{k}={v}") for k, v in env.items())
     mods = " ".join(CAN_MODULES)
+    run = f"env -i {env_args} {' '.join(q(c) for c in cmd)} </dev/null 2>&1"
+    if tty:
+        run += "\nrc=$?"
+    else:  # CMD's output is a pipe, not the console tty: no progress redrawing, no colours in a log
+        run = f"{{ {run}; echo $? > /run/vcan-vm.rc; }} | cat\nrc=$(cat /run/vcan-vm.rc)"
     return f"""#!/bin/sh
 # PID 1 of the vcan VM for one `scripts/vcan_vm.py run` (generated, removed afterwards)
 PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin; export PATH
@@ -482,8 +486,7 @@ ip link add dev {IFACE} type vcan || fail 'ip link add dev {IFACE} type vcan'
 ip link set up {IFACE} || fail 'ip link set up {IFACE}'
 cd {q(str(workdir))} || fail 'cd {workdir}'
 say started
-env -i {env_args} {" ".join(q(c) for c in cmd)} </dev/null 2>&1
-rc=$?
+{run}
 echo "exit $rc" > {q(str(status_file))}.tmp && mv {q(str(status_file))}.tmp {q(str(status_file))}
 sync
 say "exit:$rc"
@@ -608,10 +611,10 @@ def run_in_vm(cmd: Sequence[str], *, timeout: float, boot_timeout: float, mem: i
     console_log = build_dir / "console.log"
     status_file = run_dir / "status"
     init_script = run_dir / "init.sh"
-    color = out.isatty() if hasattr(out, "isatty") else False
-    env = vm_env(dict(os.environ), ROOT, extra_env, color=color,
-                 columns=shutil.get_terminal_size((0, 0)).columns if color else 0)
-    init_script.write_text(run_init_script(cmd, env, ROOT, status_file, run_id))
+    tty = out.isatty() if hasattr(out, "isatty") else False  # then CMD writes to the VM's console tty
+    env = vm_env(dict(os.environ), ROOT, extra_env, tty=tty,
+                 columns=shutil.get_terminal_size((0, 0)).columns if tty else 0)
+    init_script.write_text(run_init_script(cmd, env, ROOT, status_file, run_id, tty=tty))
     init_script.chmod(0o755)
     argv = qemu_argv(tools.qemu, boot_image(build_dir, kernel), initrd, init_script, run_id, mem)
     log(f"path: VM with kernel {kernel.version} (QEMU TCG, -smp 2, -m {mem}); host kernel {os.uname().release} "

@@ -207,8 +207,7 @@ def test_udp_multicast_in_a_private_namespace(tmp_path, bus_args):
         assert [r["k"] for r in rows] == [str(k) for k in range(50)]
         assert all(r["faults"] == "0" for r in rows), proc.stderr
         own = int(proc.stderr.split("own-echo dropped ")[1].split()[0])
-        assert own >= 50                # the SYNC echo of every tick came back (the ordering marker);
-        # RPDO and heartbeat echoes stop at the receive filter (codec.FW_RX_IDS)
+        assert own >= 50 * 3            # SYNC, RPDO1, RPDO2 of every tick came back and were dropped
         assert sorted(node.outputs) == list(range(50))
     finally:
         if node is not None:

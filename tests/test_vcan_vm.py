@@ -125,7 +125,7 @@ def test_vm_environment_keeps_what_matters_and_marks_the_vm():
     assert env["PATH"].endswith("/usr/bin:/bin")
     assert env["TEST_SOCKETCAN"] == "vcan0" and env["HIL_IN_VM"] == "1"
     assert env["HOME"] == "/home/u" and env["CI"] == "1" and env["PYTEST_ADDOPTS"] == "-x" and env["HIL_X"] == "y"
-    assert env["EXTRA"] == "1" and env["PY_COLORS"] == "0"
+    assert env["EXTRA"] == "1" and env["PYTHONUNBUFFERED"] == "1" and env["TERM"] == "dumb"
     assert "SSH_AUTH_SOCK" not in env and "TMPDIR" not in env  # /tmp in the VM is its own tmpfs
 
 
@@ -139,9 +139,14 @@ def test_run_init_script_sets_up_vcan_then_runs_cmd_and_writes_its_status(tmp_pa
     at = [text.index(s) for s in steps]
     assert at == sorted(at), "PID 1 steps out of order"
     assert text.rstrip().endswith("\noff") and "busybox poweroff -f" in text
-    run_line = next(line for line in text.splitlines() if line.startswith("env -i "))
-    argv = shlex.split(run_line.split("</dev/null")[0])
+    # not a tty on the host: CMD's output goes through a pipe, its status comes back through a file
+    run_line = next(line for line in text.splitlines() if line.startswith("{ env -i "))
+    assert run_line.endswith("; echo $? > /run/vcan-vm.rc; } | cat") and "rc=$(cat /run/vcan-vm.rc)" in text
+    argv = shlex.split(run_line[2:].split("</dev/null")[0])
     assert argv == ["env", "-i", "TEST_SOCKETCAN=vcan0", "HIL_IN_VM=1", *cmd]
+    tty_text = vcan_vm.run_init_script(cmd, {}, Path("/p"), status, "abc123", tty=True)
+    assert "| cat" not in tty_text and "</dev/null 2>&1\nrc=$?\n" in tty_text
+    subprocess.run(["sh", "-n", "-c", tty_text], check=True)
     for mod in ("can", "can_raw", "vcan"):
         assert mod in text
     # dash parses it (the host's /bin/sh runs it as PID 1)

@@ -45,11 +45,11 @@ ID_HB_IO = 0x700 + NODE_IO
 # Identifiers this node transmits (its own frames, dropped when echoed back).
 FW_TX_IDS = frozenset((ID_SYNC, ID_RPDO1, ID_RPDO2, ID_HB_FW))
 # Receive acceptance filter (a kernel filter on SocketCAN, python-can's software filter
-# elsewhere): what the firmware consumes, the I/O node's TPDOs and heartbeat, plus SYNC:
-# on a bus that echoes our own frames (udp_multicast) the echo of SYNC(k) marks where the
-# answer to it begins; on SocketCAN our own frames never come back, so a SYNC received
-# there is another producer's.
-FW_RX_IDS = (ID_SYNC, ID_TPDO1, ID_TPDO2, ID_TPDO3, ID_TPDO4, ID_HB_IO)
+# elsewhere): what the firmware consumes, the I/O node's TPDOs and heartbeat, plus its own
+# transmit identifiers: on a bus that echoes our frames (udp_multicast) the echo of SYNC(k)
+# marks where the answer to it begins; on SocketCAN our own frames never come back, so a
+# frame with one of our identifiers there is another sender's (a bus conflict to supervise).
+FW_RX_IDS = (ID_TPDO1, ID_TPDO2, ID_TPDO3, ID_TPDO4, ID_HB_IO, *sorted(FW_TX_IDS))
 FW_RX_FILTERS = tuple({"can_id": i, "can_mask": 0x7FF, "extended": False} for i in FW_RX_IDS)
 
 DLC_SYNC = 4

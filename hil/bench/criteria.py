@@ -251,7 +251,12 @@ def _evaluate_window(crit: Criterion, scenario: Scenario, trace: dict[str, np.nd
     if m == "max_deviation":
         ref = _ref(o.get("reference"), t, y, t0, t1, span)
         v = M.max_deviation(t, y, ref, t0, t1, o.get("direction", "both"))
-        return v / abs(ref) if o.get("relative") else v
+        if o.get("relative"):
+            if not (math.isfinite(ref) and ref != 0.0):
+                raise TraceError(f"criterion {crit.name!r}: relative to a reference of {ref!r} {crit.signal}: "
+                                 "cannot be computed (did the unit trip, or never start?)")
+            return v / abs(ref)
+        return v
     if m == "final_value":
         return M.final_value(t, y, t1, span)
     if m == "swing":
@@ -372,8 +377,8 @@ def judge(criteria: list[Criterion], scenario: Scenario, trace: dict[str, np.nda
     for c in criteria:
         try:
             results.append(evaluate(c, scenario, trace))
-        except (TraceError, ValueError) as exc:
-            errors.append(str(exc))
+        except (TraceError, ValueError, ArithmeticError) as exc:   # an error row, never a crash
+            errors.append(str(exc) if not isinstance(exc, ArithmeticError) else f"criterion {c.name!r}: {exc}")
             results.append({"name": c.name, "metric": c.metric, "value": None, "limit": c.max if c.max is not None else c.min,
                             "unit": c.unit, "passed": False, "error": str(exc), "source": c.source})
     if errors:

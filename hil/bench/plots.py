@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from hil.bench import files  # noqa: E402
 from hil.bench import metrics as M  # noqa: E402
 from hil.bench.criteria import STATIC_METRICS, Criterion, static_levels  # noqa: E402
 from hil.scenario import Scenario  # noqa: E402
@@ -72,7 +73,7 @@ def timeseries(trace: dict[str, np.ndarray], scenario: Scenario, out: Path) -> P
     fig.suptitle(f"{scenario.name}", fontsize=10)
     fig.tight_layout()
     path = out / "timeseries.png"
-    fig.savefig(path, dpi=DPI)
+    files.atomic_savefig(fig, path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -94,7 +95,7 @@ def static_characteristic(trace: dict[str, np.ndarray], scenario: Scenario, crit
     ax.legend(fontsize=8)
     fig.tight_layout()
     path = out / "static_characteristic.png"
-    fig.savefig(path, dpi=DPI)
+    files.atomic_savefig(fig, path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -117,7 +118,7 @@ def comparison(trace: dict[str, np.ndarray], scenario: Scenario, crit: Criterion
     fig.suptitle(f"{scenario.name}: {crit.name}", fontsize=10)
     fig.tight_layout()
     path = out / f"compare_{crit.name}.png"
-    fig.savefig(path, dpi=DPI)
+    files.atomic_savefig(fig, path, dpi=DPI)
     plt.close(fig)
     return path
 

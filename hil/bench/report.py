@@ -14,11 +14,14 @@ from pathlib import Path
 from typing import Any
 
 from hil.bench import criteria as C
+from hil.bench import files
 from hil.bench import plots
 from hil.bench.tracefile import TraceFileError, numeric, read_csv
 from hil.scenario import Scenario, ScenarioError, load_scenario
 
 EXIT = {"pass": 0, "fail": 1, "error": 2}
+# what `report` reads in a run directory (the copies `run` made, and what the run recorded)
+READ_FILES = ("scenario.toml", "plant.toml", "params_defaults.parm", "trace.csv", "run.json")
 
 
 def read_parm_values(path: Path | None) -> dict[str, float]:
@@ -26,7 +29,13 @@ def read_parm_values(path: Path | None) -> dict[str, float]:
     out: dict[str, float] = {}
     if path is None:
         return out
-    for raw in path.read_text(encoding="utf-8").splitlines():
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: the parameter defaults file is not UTF-8 text (byte {exc.start})") from exc
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read the parameter defaults file: {exc.strerror}") from exc
+    for raw in text.splitlines():
         fields = raw.split("#", 1)[0].replace(",", " ").split()
         if len(fields) == 2:
             try:
@@ -68,7 +77,7 @@ def _json_safe(obj: Any) -> Any:
 
 
 def write_json(path: Path, obj: Any) -> None:
-    path.write_text(json.dumps(_json_safe(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    files.atomic_write_text(path, json.dumps(_json_safe(obj), indent=2, allow_nan=False) + "\n")
 
 
 def error_metrics(name: str, reason: str, criteria: list | None = None) -> dict[str, Any]:
@@ -131,7 +140,7 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
             lines.append(f"- note: {note}")
         lines.append("")
     path = out / "report.md"
-    path.write_text("\n".join(lines), encoding="utf-8")
+    files.atomic_write_text(path, "\n".join(lines))
     return path
 
 
@@ -141,6 +150,10 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
     scenario = None
     pngs: list[Path] = []
     try:
+        for name in READ_FILES:   # nothing is read through a link out of DIR (writes replace links)
+            p = out / name
+            if p.is_symlink() and not files.inside(p, out):
+                raise files.RunFileError(f"{p}: a link out of the run directory: not followed")
         scenario, crits = load_checked(out / "scenario.toml")
         trace = numeric(read_csv(out / "trace.csv"))
         if "t" not in trace or trace["t"].size < 2:
@@ -155,10 +168,14 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
             pngs = plots.all_plots(trace, scenario, crits, out)
         except (ValueError, KeyError) as exc:
             result.setdefault("notes", []).append(f"plotting failed: {exc}")
-    except (ScenarioError, TraceFileError, OSError) as exc:
+    except (ScenarioError, TraceFileError, ValueError, OSError) as exc:
         result = error_metrics(scenario.name if scenario else out.name, str(exc))
-    if run_info is None and (out / "run.json").is_file():
-        run_info = json.loads((out / "run.json").read_text(encoding="utf-8"))
+    if run_info is None:
+        try:
+            run_info = files.read_run_json(out / "run.json")
+        except files.RunFileError as exc:
+            result["verdict"] = "error"
+            result["reason"] = str(exc) + ("; " + result["reason"] if result.get("reason") else "")
     if run_info and run_info.get("error"):
         # the run itself failed: that is the reason, whatever the partial trace says
         result["verdict"] = "error"

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Any
 
 from hil import netns
+from hil.bench import files
 from hil.bench import report as R
 from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_csv, write_csv
 from hil.scenario import Scenario, ScenarioError
@@ -55,7 +56,6 @@ READY_TIMEOUT = 20.0  # s of wall time for the plant node's first heartbeat
 INNER_MAVLINK_PORT = 14550  # the firmware's udpout port inside the run's namespace
 LIVE_GCS = "udpout:127.0.0.1:14550"  # default live ground station in realtime (MAVProxy --master=udpin:...)
 NMT_READY = {0: "boot-up", 127: "pre-operational", 5: "operational"}
-RUN_FILES = ("run.json", "scenario.toml", "metrics.json")
 
 
 class RunError(RuntimeError):
@@ -115,14 +115,15 @@ def _rewrite_header_path(text: str, key: str, new: str) -> str:
 
 
 def save_scenario_copy(scenario: Scenario, out: Path) -> None:
-    """DIR/scenario.toml + the plant and parameter files it names, so `report` works on DIR alone."""
-    text = scenario.path.read_text(encoding="utf-8")
-    shutil.copyfile(scenario.plant, out / "plant.toml")
+    """DIR/scenario.toml + the plant and parameter files it names, so `report` works on DIR alone
+    (regular files only, copies never more readable than the originals: hil.bench.files)."""
+    text = files.read_regular_text(scenario.path, "scenario")
+    files.copy_input(scenario.plant, out / "plant.toml", "plant file")
     text = _rewrite_header_path(text, "plant", "plant.toml")
     if scenario.params is not None:
-        shutil.copyfile(scenario.params, out / "params_defaults.parm")
+        files.copy_input(scenario.params, out / "params_defaults.parm", "parameter defaults file")
         text = _rewrite_header_path(text, "params", "params_defaults.parm")
-    (out / "scenario.toml").write_text(text, encoding="utf-8")
+    files.atomic_write_text(out / "scenario.toml", text)
 
 
 def write_firmware_params(scenario: Scenario, out: Path) -> Path:
@@ -131,7 +132,7 @@ def write_firmware_params(scenario: Scenario, out: Path) -> Path:
     overridden = set(scenario.param_overrides)
     if scenario.params is not None:
         lines.append(f"# from {scenario.params}")
-        for raw in scenario.params.read_text(encoding="utf-8").splitlines():
+        for raw in files.read_regular_text(scenario.params, "parameter defaults file").splitlines():
             fields = raw.split("#", 1)[0].replace(",", " ").split()
             if fields and fields[0] in overridden:
                 continue  # the scenario's [param] value wins (a .parm may set a name only once)
@@ -141,18 +142,43 @@ def write_firmware_params(scenario: Scenario, out: Path) -> Path:
         for name, value in scenario.param_overrides.items():
             lines.append(f"{name} {value!r}")
     path = out / "params.parm"
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    files.atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 
 
-def prepare_out(out: Path, force: bool) -> None:
+def is_run_dir(out: Path) -> bool:
+    """True when ``out`` holds a run record written by this bench (run.json with its keys)."""
+    try:
+        info = files.read_run_json(out / "run.json")
+    except files.RunFileError:
+        return False
+    return info is not None and "scenario" in info and "versions" in info
+
+
+def prepare_out(out: Path, force: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Create the run directory. An existing one is replaced only with ``force``, only when it
+    is a run directory of this bench (its run.json is a run record), and never when it holds
+    one of this run's own ``inputs`` (scenario, plant, parameter files): nothing else is ever
+    deleted. FileExistsError says why not."""
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise FileExistsError(f"--out {out}: is {'a link' if out.is_symlink() else 'a file'}, not a directory")
     if out.exists() and any(out.iterdir()):
         if not force:
             raise FileExistsError(f"{out} already holds a run (use --force to replace it)")
-        if not any((out / f).exists() for f in RUN_FILES):
-            raise FileExistsError(f"{out} is not empty and does not look like a run directory: not replacing it")
+        if not is_run_dir(out):
+            raise FileExistsError(f"{out} is not empty and does not look like a run directory (no run record "
+                                  "run.json of hil-bench): not replacing it")
+        held = [p for p in inputs if files.inside(p, out)]
+        if held:
+            raise FileExistsError(f"{out} holds this run's own input {held[0]}: --force would delete it; "
+                                  "run a copy kept elsewhere, or choose another --out")
         shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise FileExistsError(f"--out {out}: cannot create the run directory: {exc.strerror}") from exc
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise FileExistsError(f"--out {out}: the run directory is not writable")
 
 
 def versions() -> dict[str, str]:
@@ -449,6 +475,16 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
         info.setdefault("notes", []).extend(notes)
 
 
+def check_inputs(scenario: Scenario) -> None:
+    """The files the scenario names, checked before any process starts or anything is written:
+    regular UTF-8 files, the plant file loadable as a plant (PlantConfigError names the key)."""
+    from hil.plant import load_plant
+    files.read_regular_text(scenario.plant, "plant file")
+    load_plant(scenario.plant)
+    if scenario.params is not None:
+        files.read_regular_text(scenario.params, "parameter defaults file")
+
+
 def check_bus(bus: str, firmware: str) -> str:
     """The bus of a bench run; ValueError for one the bench cannot use (bad spec, the
     in-process virtual bus, udp_multicast with a controller outside the run's namespace)."""
@@ -485,6 +521,11 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     except ScenarioError as exc:
         print(f"hil-bench run: {exc}", file=sys.stderr)
         return 2
+    try:       # every input before anything is written: a plant file the node would refuse, a
+        check_inputs(scenario)   # parameter file that is not text, a system file named as either
+    except (files.RunFileError, ValueError) as exc:
+        print(f"hil-bench run: {exc}", file=sys.stderr)
+        return 2
     if firmware not in FIRMWARES:
         print(f"hil-bench run: --firmware {firmware!r}: expected one of {', '.join(FIRMWARES)}", file=sys.stderr)
         return 2
@@ -512,13 +553,17 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
             return netns.run_in_user_namespace([sys.executable, "-m", "hil.bench.run", *argv, "--bus", bus], sockets)
         print("hil-bench run: private network namespace: ip netns (root)", file=sys.stderr, flush=True)
     try:
-        prepare_out(out, force)
+        prepare_out(out, force, tuple(p for p in (scenario.path, scenario.plant, scenario.params) if p is not None))
     except FileExistsError as exc:
         print(f"hil-bench run: {exc}", file=sys.stderr)
         return 2
     if speedup is None:
         speedup = scenario.speedup
-    save_scenario_copy(scenario, out)
+    try:
+        save_scenario_copy(scenario, out)
+    except OSError as exc:
+        print(f"hil-bench run: cannot copy the run's inputs into {out}: {exc}", file=sys.stderr)
+        return 2
     info: dict[str, Any] = {
         "scenario": str(scenario.path),
         "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
@@ -541,8 +586,14 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         with contextlib.suppress(RunError, TraceFileError, OSError):
             if not (out / "trace.csv").exists():
                 merge_traces(scenario, out, info)  # keep what was recorded
-    R.write_json(out / "run.json", info)
-    result = R.judge_dir(out, info)
+    try:
+        R.write_json(out / "run.json", info)
+        result = R.judge_dir(out, info)
+    except OSError as exc:   # e.g. a full disk: what was written stays, each file whole or absent
+        kept = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+        print(f"hil-bench run: verdict: ERROR: cannot write the run's results in {out}: {exc.strerror or exc}; "
+              f"kept: {', '.join(kept) or 'nothing'}", file=sys.stderr)
+        return 2
     for line in R.summary_lines(result):
         print(line)
     print(f"report: {out / 'report.md'}")

@@ -25,18 +25,19 @@ from typing import Any
 from tqdm import tqdm
 
 from hil import netns
+from hil.bench import files
 from hil.bench import report as R
 from hil.scenario import ScenarioError
 
 
 def collect(paths: list[Path]) -> list[Path]:
-    files: list[Path] = []
+    found: list[Path] = []
     for p in paths:
         if p.is_dir():
-            files += sorted(p.glob("*.toml"))
+            found += sorted(p.glob("*.toml"))
         else:
-            files.append(p)
-    return files
+            found.append(p)
+    return found
 
 
 def worst_margin(metrics: dict[str, Any]) -> tuple[str, float | None]:
@@ -87,21 +88,24 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
-    files = collect(args.scenarios)
-    if not files:
+    paths = collect(args.scenarios)
+    if not paths:
         print(f"hil-bench suite: no scenario files in {', '.join(map(str, args.scenarios))}", file=sys.stderr)
         return 2
-    bad = []
-    for f in files:
+    # a scenario that does not validate is that scenario's error row (file:line), the others run
+    rows: list[dict[str, Any]] = []
+    good = []
+    for f in paths:
         try:
             R.load_checked(f)
-        except ScenarioError as exc:
-            bad.append(str(exc))
-    if bad:
-        for b in bad:
-            print(f"hil-bench suite: {b}", file=sys.stderr)
-        return 2
-    stems = [f.stem for f in files]
+        except (ScenarioError, ValueError, OSError) as exc:
+            print(f"hil-bench suite: {exc}", file=sys.stderr)
+            rows.append({"scenario": f.stem, "file": str(f), "dir": "", "exit_code": 2, "verdict": "error",
+                         "reason": str(exc), "worst_criterion": "", "worst_margin_rel": None, "wall_time_s": 0.0,
+                         "criteria": []})
+        else:
+            good.append(f)
+    stems = [f.stem for f in paths]
     if len(set(stems)) != len(stems):
         print("hil-bench suite: two scenarios share a file name; their run directories would collide", file=sys.stderr)
         return 2
@@ -121,10 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.speedup is not None:
         extra += ["--speedup", str(args.speedup)]
     t0 = time.monotonic()
-    rows: list[dict[str, Any]] = []
     with ThreadPoolExecutor(max_workers=args.jobs) as pool, \
-            tqdm(total=len(files), unit="run", desc="hil-bench suite", file=sys.stderr) as bar:
-        futures = {pool.submit(run_one, f, args.out / f.stem, extra): f for f in files}
+            tqdm(total=len(good), unit="run", desc="hil-bench suite", file=sys.stderr) as bar:
+        futures = {pool.submit(run_one, f, args.out / f.stem, extra): f for f in good}
         for fut in as_completed(futures):
             row = fut.result()
             rows.append(row)
@@ -139,8 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     print(total)
     for r in rows:
         if r["verdict"] != "pass":
-            print(f"  {r['scenario']}: {r['verdict']}: {r['reason']} ({r['dir']}/report.md)")
-    (args.out / "summary.md").write_text("# Bench suite\n\n" + "\n".join(lines) + f"\n\n{total}\n", encoding="utf-8")
+            where = f" ({r['dir']}/report.md)" if r["dir"] else ""
+            print(f"  {r['scenario']}: {r['verdict']}: {r['reason']}{where}")
+    files.atomic_write_text(args.out / "summary.md", "# Bench suite\n\n" + "\n".join(lines) + f"\n\n{total}\n")
     R.write_json(args.out / "summary.json", {"wall_time_s": wall, "jobs": args.jobs, "counts": counts, "runs": rows})
     if counts["error"]:
         return 2

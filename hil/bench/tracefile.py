@@ -10,10 +10,13 @@ whose name clashes with a plant column prefixed `fw_`.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
 import numpy as np
+
+from hil.bench import files
 
 REQUIRED = ("t", "k", "speed", "gate", "gate_cmd", "power", "head", "load", "mode")
 
@@ -40,6 +43,10 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             rows = list(csv.reader(fh))
+    except UnicodeDecodeError as exc:
+        raise TraceFileError(f"{path}: not a trace: not UTF-8 text (byte {exc.start})") from exc
+    except csv.Error as exc:
+        raise TraceFileError(f"{path}: not a trace: {exc}") from exc
     except OSError as exc:
         raise TraceFileError(f"{path}: cannot read: {exc.strerror}") from exc
     if not rows:
@@ -63,14 +70,16 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
 
 
 def write_csv(path: str | Path, table: dict[str, np.ndarray]) -> None:
+    """Write the table as CSV, atomically (temporary file + rename, hil.bench.files)."""
     names = list(table)
     n = len(next(iter(table.values()))) if table else 0
-    with Path(path).open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        cols = [table[c] for c in names]
-        for i in range(n):
-            w.writerow([_fmt(c[i]) for c in cols])
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(names)
+    cols = [table[c] for c in names]
+    for i in range(n):
+        w.writerow([_fmt(c[i]) for c in cols])
+    files.atomic_write_text(Path(path), buf.getvalue())
 
 
 def _fmt(v) -> str:

@@ -223,6 +223,8 @@ def load_config(path: str | Path) -> PlantConfig:
     p = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise PlantConfigError(f"{p}: the plant file is not UTF-8 text (byte {exc.start})") from exc
     except OSError as exc:
         raise PlantConfigError(f"{p}: cannot read plant file: {exc.strerror or exc}") from exc
     try:

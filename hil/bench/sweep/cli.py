@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     failures: list[tuple[int, str]] = []
     counts = {"pass": 0, "fail": 0, "error": 0}
     t0 = time.monotonic()
-    where_text = "nothing to run"
+    where_text = f"scheduler {args.scheduler}" if args.scheduler else f"LocalCluster, {workers} worker process(es)"
     interrupted = ""
     if todo:
         jobs = [{"point": p.index, "width": width, "out": str(out), "files": files.build(p), "mode": sweep.mode,
@@ -111,8 +111,8 @@ def main(argv: list[str] | None = None) -> int:
                 sweeper.run(jobs, on_result, on_failure)
         except KeyboardInterrupt as exc:
             interrupted = str(exc) or "interrupted"
-        except OSError as exc:  # no scheduler at ADDRESS, no worker in time
-            interrupted = f"cannot run on the cluster: {exc}"
+        except OSError as exc:  # no scheduler at ADDRESS, no worker in time, DIR not writable
+            interrupted = f"stopped: {type(exc).__name__}: {exc}"
         finally:
             if threading.current_thread() is threading.main_thread():
                 signal.signal(signal.SIGTERM, previous)
@@ -121,12 +121,19 @@ def main(argv: list[str] | None = None) -> int:
     shutil.rmtree(out / "work", ignore_errors=True)
     rows = results.read_rows(out)
     parquet = results.write_parquet(out) if rows else None
-    note = (f"This invocation: {len(todo)} point(s) to run on {where_text}, {len(points) - len(todo)} already "
-            f"finished and skipped; wall time {wall:.1f} s.")
+    note = (f"This invocation: {len(todo)} point(s) run on {where_text}, {len(points) - len(todo)} already "
+            f"finished and skipped; wall time {wall:.1f} s." if todo else
+            "This invocation: every point already had its row; nothing was run.")
+    retried = sum(1 for r in rows if isinstance(r.get("attempt"), int) and r["attempt"] > 1)
+    if retried:
+        note += f" {retried} run(s) were retried after their worker or run died (column `attempt`)."
     summary = write_summary(out, sweep, points, rows, criteria, note)
     total = {v: sum(1 for r in rows if r.get("verdict") == v) for v in ("pass", "fail", "error")}
     print(f"{len(rows)} of {len(points)} points: {total['pass']} pass, {total['fail']} fail, {total['error']} error; "
-          f"wall time {wall:.1f} s on {where_text}")
+          + (f"wall time {wall:.1f} s on {where_text}" if todo else "nothing to run (every point has its row)"))
+    retried = [r["point"] for r in rows if isinstance(r.get("attempt"), int) and r["attempt"] > 1]
+    if retried:
+        print(f"  retried after a worker or its run died: point(s) {', '.join(map(str, retried))}")
     for point, why in failures:
         print(f"  point {point}: no result: {why}")
     if interrupted:

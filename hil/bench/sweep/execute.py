@@ -109,11 +109,11 @@ def run_point(job: dict[str, Any]) -> dict[str, Any]:
                          f"{info.get('error') or _tail(folder / 'bench.log')}")
     verdict = metrics.get("verdict", "error")
     kept = ""
+    dest = out / "runs" / name
+    if dest.exists():
+        shutil.rmtree(dest)  # left by an earlier invocation that stopped before this point's row
     if job["keep"] == "all" or (job["keep"] == "failed" and verdict != "pass"):
-        dest = out / "runs" / name
         dest.parent.mkdir(parents=True, exist_ok=True)
-        if dest.exists():
-            shutil.rmtree(dest)  # left by an earlier sweep invocation that stopped before its row
         os.replace(run_dir, dest)
         kept = f"runs/{name}"
     shutil.rmtree(folder, ignore_errors=True)

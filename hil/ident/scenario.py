@@ -1,0 +1,147 @@
+r"""The identification test as a bench scenario (what `hil-bench identify --plant` runs).
+
+One run identifies the whole unit.  The turbine torque is measured only on
+the infinite bus (the electrical power is then the turbine's), and the
+rotor moves only when the unit is isolated, so the test has two phases at
+the same operating point (seed 001 ch. 14: field test organization):
+
+1. isolated (breaker open, the unit alone on a local load ``power``): the
+   unit is started at no load, loaded in steps, left to settle, then the
+   firmware's test runs with a slow PRBS (clock ~1 s, n = 6: 63 s per
+   period, longer than the rotor's settling) -- rotor T_a, self-regulation
+   e_n, load self-regulation e_g; servo and water column again;
+2. grid (breaker closed by the synchronizer): a fast PRBS (clock 0.1 s,
+   n = 8) -- servomotor T_y (T_p), water column T_w, turbine e_y, e_h.
+
+``loop = "open"``: PRBS on the gate in opening control (IDENT_LOOP 0, the
+regulator suspended); ``"closed"``: PRBS on the frequency set point in
+isolated speed control and on the power set point in grid power control
+(IDENT_LOOP 1, direct closed-loop identification).  Start and stop are the
+firmware's own (MAVLink unit command 6, then IDENT_PERIODS whole periods).
+
+The no-load / isolated gains are Kundur's temporary-droop rule for the
+plant file's T_w and T_a (a PI: transducer noise on the speed makes a
+derivative useless), the electronic gate slew is opened up (the PRBS steps
+must reach the servomotor as steps) and the isolated opening limit is
+raised so the unit can carry its load.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["TestDesign", "PhaseDesign", "design", "scenario_text", "REPO_ROOT"]
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_PARAMS = REPO_ROOT / "configs" / "params" / "default.parm"
+
+
+@dataclass
+class PhaseDesign:
+    """One PRBS test: register length n, clock in ticks, amplitude (pu), whole periods."""
+
+    name: str                # "isolated" or "grid"
+    n: int
+    clock: int
+    amplitude: float
+    periods: int
+    start: float = 0.0       # s, when the start command is sent
+
+    def duration(self, period: float) -> float:
+        return ((1 << self.n) - 1) * self.clock * self.periods * period
+
+
+@dataclass
+class TestDesign:
+    plant: Path
+    loop: str                # "open" | "closed"
+    seed: int
+    power: float             # operating point: isolated load = grid power set point, pu
+    period: float = 0.02
+    phases: list[PhaseDesign] = field(default_factory=list)
+    params: dict[str, float] = field(default_factory=dict)
+    events: list[dict] = field(default_factory=list)
+    duration: float = 0.0
+    speed_band: float = 0.1
+
+
+def _kundur(T_w: float, T_a: float) -> tuple[float, float]:
+    """Kundur's temporary droop R_T and reset time T_R (same rule as hil-bench tune)."""
+    return (2.3 - (T_w - 1.0) * 0.15) * T_w / T_a, (5.0 - (T_w - 1.0) * 0.5) * T_w
+
+
+def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float, *, period: float = 0.02,
+           periods: int = 3, settle: float = 20.0) -> TestDesign:
+    """The test plan for one plant file (ValueError on a bad loop, seed or power)."""
+    if loop not in ("open", "closed"):
+        raise ValueError(f"--loop must be open or closed, got {loop!r}")
+    if not 1 <= seed <= 63:
+        raise ValueError(f"--seed {seed}: the PRBS seed is the 6-bit register of the isolated test, 1..63")
+    if not 0.05 <= power <= 1.0:
+        raise ValueError(f"--power {power}: the operating point must be 0.05 .. 1.0 pu of rated power")
+    T_w = float(plant_doc["penstock"]["T_w"])
+    T_a = float(plant_doc["unit"]["T_a"])
+    bt, td = _kundur(T_w, T_a)
+    ticks_per_s = 1.0 / period
+    iso = PhaseDesign("isolated", 6, max(1, round(1.0 * ticks_per_s)), 0.05 if loop == "open" else 0.015, periods)
+    grid = PhaseDesign("grid", 8, max(1, round(0.1 * ticks_per_s)), 0.04, periods)
+    d = TestDesign(Path(plant_path).resolve(), loop, seed, power, period, [iso, grid])
+    d.params = {
+        "NL_BT": round(bt, 4), "NL_TDASH": round(td, 3), "NL_TN": 0.0,   # PI (Kundur) at no load / isolated
+        "NL_OPEN_LIMIT": 1.0, "GATE_RATE_MAX": 10.0,
+        "CTRL_MODE": 1 if loop == "open" else 2,                        # opening / power control on the grid
+        "IDENT_SEED": seed, "IDENT_PERIODS": periods, "IDENT_SPD_BAND": d.speed_band,
+        "IDENT_LOOP": 0 if loop == "open" else 1,
+    }
+    ev: list[dict] = [{"t": 0.0, "action": "start"},
+                      {"t": 0.0, "action": "power_setpoint", "value": power}]
+    steps = 8
+    for i in range(steps):
+        ev.append({"t": 2.0 + 2.0 * i, "action": "load", "value": round(power * (i + 1) / steps, 6)})
+    t = 2.0 + 2.0 * steps + settle
+    for ph in d.phases:
+        if ph.name == "grid":
+            ev.append({"t": round(t, 3), "action": "breaker_close"})
+            t += 30.0                      # synchronization and the regulator's recovery after the isolated test
+        for name, v in (("IDENT_N", ph.n), ("IDENT_CLOCK", ph.clock), ("IDENT_AMP", ph.amplitude)):
+            ev.append({"t": round(t - 1.0, 3), "action": "param", "name": name, "value": v})
+        ph.start = round(t, 3)
+        ev.append({"t": ph.start, "action": "command", "name": "user_1", "value": 6})
+        t += ph.duration(period) + 3.0
+    d.events = ev
+    d.duration = round(t, 3)
+    return d
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    return repr(float(v))
+
+
+def scenario_text(d: TestDesign, name: str) -> str:
+    """The scenario file of the test (hil/scenario.py format)."""
+    lines = [f"# Identification test of {d.plant.name} written by hil-bench identify",
+             f"# ({d.loop} loop, PRBS seed {d.seed}, operating point {d.power:g} pu)", "",
+             "[scenario]", f"name = {_toml_value(name)}",
+             f"description = {_toml_value(f'identification test, {d.loop} loop, isolated then grid')}",
+             f"plant = {_toml_value(str(d.plant))}", f"params = {_toml_value(str(DEFAULT_PARAMS))}",
+             f"duration = {d.duration!r}", f"period = {d.period!r}", 'initial = "no_load"', "", "[param]"]
+    for k, v in d.params.items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    for e in d.events:
+        lines += ["", "[[event]]"] + [f"{k} = {_toml_value(v)}" for k, v in e.items()]
+    band = d.speed_band + 0.05
+    lines += ["", "[[criterion]]", 'name = "speed_within_test_band"', 'metric = "max_deviation"',
+              'signal = "speed"', "reference = 1.0", 'unit = "%"', f"max = {100 * band:g}",
+              f'source = "identification test: IDENT_SPD_BAND {d.speed_band:g} pu plus the regulator\'s recovery"']
+    return "\n".join(lines) + "\n"
+
+
+def ticks(seconds: float, period: float) -> int:
+    return int(math.ceil(seconds / period - 1e-9))
