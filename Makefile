@@ -28,10 +28,14 @@ test: $(STAMP)
 # Every socketcan-marked test on a real kernel vcan0: natively where vcan0 exists or can be
 # created, else in the throwaway QEMU VM of scripts/vcan_vm.py (it installs qemu-system-x86,
 # linux-image-amd64, busybox-static, can-utils, kmod and cpio when missing; see docs/VCAN.md).
-# pytest exit 5 (nothing collected) is a failure too.
+# Only the files that say `mark.socketcan` are collected (collecting the whole suite takes
+# minutes under emulation). pytest exit 5 (nothing collected) is a failure too.
+VCAN_TIMEOUT ?= 3600
 test-vcan: $(STAMP)
-	@$(PY) scripts/vcan_vm.py run -- $(PY) -m pytest -m socketcan -v -p no:cacheprovider; rc=$$?; \
-	  if [ $$rc -eq 5 ]; then echo "test-vcan: no socketcan-marked test was collected (pytest exit 5); fix: check tests/ and the 'socketcan' marker" >&2; exit 1; fi; \
+	@files=$$(grep -l 'mark\.socketcan' tests/test_*.py); \
+	  $(PY) scripts/vcan_vm.py run --timeout $(VCAN_TIMEOUT) -- \
+	    $(PY) -m pytest -m socketcan -v -p no:cacheprovider --durations=20 $$files; rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "test-vcan: no socketcan-marked test was collected (pytest exit 5); fix: mark SocketCAN tests with pytest.mark.socketcan" >&2; exit 1; fi; \
 	  exit $$rc
 
 # Lockstep ticks/s over socketcan:vcan0 against udp_multicast in the vcan VM (boots it once).

@@ -34,20 +34,30 @@ GOAL = 5000.0
 
 
 class IncompleteRun(RuntimeError):
-    """A benchmark run that failed or lost ticks (its figure would mean nothing)."""
+    """A benchmark run that failed or lost ticks; `rate` is its ticks/s when the node saw SYNCs at all,
+    `short` says what went wrong in a few words."""
+
+    def __init__(self, message: str, short: str, rate: float | None = None) -> None:
+        super().__init__(message)
+        self.short = short
+        self.rate = rate
 
 
 def loop_rate(run_dir: Path, scenario: Path, ticks: int, *, bus: str = "udp_multicast", period: float = 0.02,
-              record: bool = False, extra: tuple = (), timeout: float = 600) -> float:
-    """Ticks/s of one lockstep run of `ticks` ticks over `bus`, between the node's first and last SYNC."""
+              record: bool = False, extra: tuple = (), node_extra: tuple = (), timeout: float = 600) -> float:
+    """Ticks/s of one lockstep run of `ticks` ticks over `bus`, between the node's first and last SYNC.
+    `extra`: options for both processes, `node_extra`: for the node only."""
     run = run_loop(run_dir, scenario, duration=ticks * period, period=period, bus=bus, trace=record, log=record,
-                   timeout=timeout, fw_args=extra, node_args=extra)
+                   timeout=timeout, fw_args=extra, node_args=extra + node_extra)
     if run.fw_rc != 0 or run.node_rc != 0:
-        raise IncompleteRun(f"run failed: firmware {run.fw_rc}, node {run.node_rc}\n{run.fw_err}\n{run.node_err}")
+        raise IncompleteRun(f"run failed: firmware {run.fw_rc}, node {run.node_rc}\n{run.fw_err}\n{run.node_err}",
+                            f"firmware exit {run.fw_rc}, node exit {run.node_rc}")
     s = run.stats()
+    rate = (s["sync_received"] - 1) / s["sync_wall_span"] if s.get("sync_wall_span") else None
     if s["sync_received"] != ticks or s["rpdo1_missing"]:
-        raise IncompleteRun(f"incomplete run: {s}")
-    return (s["sync_received"] - 1) / s["sync_wall_span"]
+        short = f"{ticks - s['sync_received']} of {ticks} SYNCs and {s['rpdo1_missing']} RPDO1s missing"
+        raise IncompleteRun(f"incomplete run: {short}: {s}", short, rate)
+    return rate
 
 
 def startup_scenario(tmp: Path, ticks: int, period: float = 0.02) -> Path:

@@ -401,13 +401,18 @@ class Firmware:
     def cycle(self, k: int) -> None:
         """One whole cycle of tick k: SYNC, input window, control task, background."""
         inp = self.inputs
+        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
+        st = self.settings
+        if poll is not None and st.mode == LOCKSTEP:
+            # what came before SYNC(k) is handled before its window opens: a heartbeat the node
+            # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
+            # a kernel bus has no echo of our SYNC to order them by)
+            poll(0.0)
         inp.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
         if self.trace is not None:
             self.trace.write_pending()   # the row of k-1, while the plant works on SYNC(k)
-        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
-        st = self.settings
         if st.mode == LOCKSTEP:
             # the complete set of tick k, or the ISR's proof that it will not complete;
             # only a long silence of the plant (plant timer) ends the wait otherwise

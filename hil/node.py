@@ -83,14 +83,18 @@ was lost on the bus (udp_multicast is best effort) or not sent: counted
 result does not depend on how fast either process runs. The only wall-clock
 judgement in lockstep is a long silence: no SYNC for ``--lockstep-wait`` s.
 
-Receive path: a ``can.Notifier`` thread; with ``--rx-spin N`` (lockstep
-speed, for a loop with two free cores to itself: see ``governor-fw run
---rx-spin``, default 0) the node's own receive thread (``_SpinReceiver``,
-the same loop) polls the bus N times without blocking after each frame
+Receive path: the node's own receive thread (``_Receiver``: what a
+``can.Notifier`` does), which is also its heartbeat producer: a heartbeat
+goes out every 100 ms of wall time, and only when no received frame is
+waiting, so it never overtakes a SYNC the node has not handled yet (the
+firmware's lockstep "heartbeats but no answer" rule relies on that; on a
+kernel bus no echo orders them). With ``--rx-spin N`` (lockstep speed, for a
+loop with two free cores to itself: see ``governor-fw run --rx-spin``,
+default 0) it polls the bus N times without blocking after each frame
 before it sleeps in the socket, because the next frame of the lockstep
 exchange is usually due within a few hundred us and a blocked thread's
-wake-up costs about as much. Own frames echoed by udp_multicast are dropped
-first thing in the listener.
+wake-up costs about as much. Own frames echoed by udp_multicast stop at the
+receive filter, or are dropped first thing in the listener.
 
 Silent firmware: when no output frame came for ``--silent-timeout`` s of
 plant time, the node applies its own safe reaction ``--silent-firmware``:
@@ -460,7 +464,7 @@ class PlantNode:
         self._send(self._frame(self.m_io_hb, self.m_io_hb.encode({"NmtState": state})))
         self.counters.heartbeats_sent += 1
 
-    # -- receive (Notifier thread: the node's CAN receive interrupt) -------
+    # -- receive (_Receiver thread: the node's CAN receive interrupt) -------
     def on_message(self, msg: can.Message) -> None:
         fid = msg.arbitration_id
         if fid in self.own_ids and not msg.is_error_frame:
@@ -889,30 +893,42 @@ class PlantNode:
             self._write_trace()
 
 
-class _SpinReceiver:
-    """Lockstep receive thread: what ``can.Notifier`` does (``bus.recv`` in a loop, each
-    frame to the listener, errors to ``on_error``), except that after a frame it polls
-    the bus ``spin`` times without blocking (``recv(0)``) before it blocks in the socket
-    again. In lockstep the firmware answers within ~100-300 us and waking a thread
-    blocked in the socket costs about as much again on these machines; the spin only
-    changes wall time and CPU use, never which frames come or in what order."""
+class _Receiver:
+    """The node's receive thread, and its heartbeat producer.
 
-    def __init__(self, bus: can.BusABC, listener: "_Listener", spin: int, timeout: float = 0.05) -> None:
+    What ``can.Notifier`` does (``bus.recv`` in a loop, each frame to the listener, errors to
+    ``on_error``), plus two things:
+
+    * the heartbeat (every HEARTBEAT_PERIOD s of wall time) goes out from this thread, and
+      only when nothing received is waiting (a non-blocking ``recv(0)`` found the socket
+      empty): so a heartbeat is never sent while a SYNC that came before it is still
+      unhandled, and the firmware's lockstep rule "heartbeats after my SYNC(k) but no TPDO:
+      the burst was withheld" is exact on any bus, however loaded the machine (on a kernel
+      bus there is no echo of the SYNC to order them by);
+    * with ``spin`` = N > 0 it polls the bus N times without blocking after a frame before
+      it blocks again (``--rx-spin``: in lockstep the firmware answers within ~100-300 us
+      and waking a blocked thread costs about as much); only wall time and CPU use change,
+      never which frames come or in what order."""
+
+    def __init__(self, bus: can.BusABC, listener: "_Listener", spin: int, node: "PlantNode",
+                 timeout: float = 0.05) -> None:
         self.bus = bus
         self.listener = listener
         self.spin = spin
+        self.node = node
         self.timeout = timeout
         self._stopped = False
         self._errors = 0
-        self._thread = threading.Thread(target=self._run, name="can.rx-spin", daemon=True)
+        self._thread = threading.Thread(target=self._run, name="can.rx", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
         recv = self.bus.recv
         listener = self.listener
+        node = self.node
         spin0 = self.spin
         spin = 0                 # no spin before the first frame
-        timeout = self.timeout
+        next_hb = time.monotonic() + HEARTBEAT_PERIOD
         while not self._stopped:
             try:
                 msg = None
@@ -922,10 +938,18 @@ class _SpinReceiver:
                     if msg is not None:
                         break
                 if msg is None:
-                    msg = recv(timeout)
+                    msg = recv(max(0.0, min(self.timeout, next_hb - time.monotonic())))
                 if msg is not None:
                     spin = spin0
                     listener(msg)
+                if time.monotonic() >= next_hb:
+                    pending = recv(0.0)
+                    if pending is not None:
+                        listener(pending)      # handle what came first; the heartbeat waits
+                        continue
+                    with node.lock:
+                        node.send_heartbeat(NMT_PREOP if node.last_sync_wall is None else NMT_OPERATIONAL)
+                    next_hb = time.monotonic() + HEARTBEAT_PERIOD
             except Exception as exc:
                 listener.on_error(exc)
                 self._errors += 1
@@ -938,7 +962,7 @@ class _SpinReceiver:
 
 
 class _Listener(can.Listener):
-    """Notifier callback: the node's receive interrupt. Never lets an error kill the thread."""
+    """Receive callback: the node's receive interrupt. Never lets an error kill the thread."""
 
     def __init__(self, node: PlantNode) -> None:
         self.node = node
@@ -957,7 +981,7 @@ class _Listener(can.Listener):
         # A datagram that is not a frame (udp_multicast) or a driver error.
         self.node.counters.bus_errors += 1
 
-    __call__ = on_message_received   # the Notifier calls the listener: skip Listener.__call__'s hop
+    __call__ = on_message_received   # the receiver calls the listener: skip Listener.__call__'s hop
 
 
 # ---------------------------------------------------------------------------
@@ -1130,17 +1154,16 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
     listener = _Listener(node)
-    if args.rx_spin:
-        notifier = _SpinReceiver(bus, listener, args.rx_spin, timeout=0.05)
-    else:
-        notifier = can.Notifier(bus, [listener], timeout=0.05)
     status = EXIT_OK
+    notifier = None
     try:
         with node.lock:
             node.send_heartbeat(NMT_BOOT)
+        notifier = _Receiver(bus, listener, args.rx_spin, node, timeout=0.05)
         status = _supervise(node, args, stop)
     finally:
-        notifier.stop(timeout=1.0)
+        if notifier is not None:
+            notifier.stop(timeout=1.0)
         with node.lock:
             node.finish()
             try:
@@ -1167,7 +1190,6 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
     """Main thread: wall-clock supervision, boot heartbeats, free run, exit."""
     period = args.period
     lockstep = args.mode == "lockstep"
-    next_hb = time.monotonic() + HEARTBEAT_PERIOD
     free_t0 = None          # wall time when the free run started
     free_k0 = 0
     free_sync = None
@@ -1180,11 +1202,7 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
             last = node.last_sync_wall
             if args.exit_at_end and node.rows_complete():
                 return EXIT_OK       # a controller that runs on (--exit-at-end): the scenario is over
-            # Heartbeat producer on the wall clock (CANopen producer time, the DBC's cycle
-            # time): a liveness signal, so it must not stop while the firmware waits in lockstep.
-            if now >= next_hb:
-                node.send_heartbeat(NMT_PREOP if last is None else NMT_OPERATIONAL)
-                next_hb = now + HEARTBEAT_PERIOD
+            # (the heartbeat producer, on the wall clock, is the receive thread's: _Receiver)
             if last is None:
                 if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, 30.0):
                     return EXIT_FIRMWARE_GONE
@@ -1219,7 +1237,7 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                         n += 1
                     wait = 0.0 if (lockstep and args.free_run_speedup == 0) else min(period, 0.01)
                 else:
-                    wait = min(0.01, max(0.0, next_hb - time.monotonic()))
+                    wait = 0.01
         if wait:
             stop.wait(wait)
     return EXIT_OK

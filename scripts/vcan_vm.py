@@ -104,25 +104,45 @@ def af_can_bind(iface: str = IFACE) -> str:
     return ""
 
 
+def _is_up(iface: str) -> bool:
+    try:
+        return bool(int(Path(f"/sys/class/net/{iface}/flags").read_text(), 16) & 0x1)  # IFF_UP
+    except (OSError, ValueError):
+        return False
+
+
+def _try(argv: list[str]) -> str:
+    """'' when `argv` ran and succeeded, else why not."""
+    try:
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"{' '.join(argv)}: {exc}"
+    return "" if done.returncode == 0 else f"{' '.join(argv)}: {done.stderr.strip() or f'exit {done.returncode}'}"
+
+
 def probe_native(iface: str = IFACE, try_create: bool = True) -> NativeProbe:
-    """Is a real `iface` usable here, creating it (root) when the kernel can?"""
+    """Is a real `iface` usable here (up), creating it or bringing it up (root) when the kernel can?"""
     why = af_can_bind(iface)
+    root = os.geteuid() == 0
     if not why:
-        return NativeProbe(True)
-    if not try_create or os.geteuid() != 0 or Path(f"/sys/class/net/{iface}").exists():
+        if _is_up(iface):
+            return NativeProbe(True)
+        err = _try(["ip", "link", "set", "up", iface]) if root else f"{iface} is down (not root: cannot bring it up)"
+        return NativeProbe(True) if not err and _is_up(iface) else NativeProbe(
+            False, f"{iface} is down ({err}); fix: ip link set up {iface}")
+    if not try_create or not root or Path(f"/sys/class/net/{iface}").exists():
         return NativeProbe(False, why)
     for mod in CAN_MODULES:
-        done = subprocess.run(["modprobe", mod], capture_output=True, text=True)
-        if done.returncode != 0:
-            return NativeProbe(False, f"{why}; modprobe {mod}: {done.stderr.strip() or 'failed'}")
-    for argv in (["ip", "link", "add", "dev", iface, "type", "vcan"], ["ip", "link", "set", "up", iface]):
-        done = subprocess.run(argv, capture_output=True, text=True)
-        if done.returncode != 0:
-            return NativeProbe(False, f"{why}; {' '.join(argv)}: {done.stderr.strip()}")
-    why = af_can_bind(iface)
-    if why:
-        subprocess.run(["ip", "link", "delete", iface], capture_output=True)
-        return NativeProbe(False, why)
+        err = _try(["modprobe", mod])
+        if err:
+            return NativeProbe(False, f"{why}; {err}")
+    err = _try(["ip", "link", "add", "dev", iface, "type", "vcan"])
+    if err:
+        return NativeProbe(False, f"{why}; {err}")
+    err = _try(["ip", "link", "set", "up", iface]) or af_can_bind(iface)
+    if err:
+        _try(["ip", "link", "delete", iface])  # ours: leave nothing behind
+        return NativeProbe(False, f"{why}; {err}")
     return NativeProbe(True, created=True)
 
 
@@ -608,7 +628,18 @@ def run_in_vm(cmd: Sequence[str], *, timeout: float, boot_timeout: float, mem: i
         raise VcanVmError(f"the build directory {build_dir} contains white space (the kernel command line "
                           f"cannot carry it); fix: use a path without spaces (--build-dir)")
     run_dir.mkdir(parents=True)
-    console_log = build_dir / "console.log"
+    try:
+        return _run_vm_dir(cmd, run_dir, run_id, t0, timeout=timeout, boot_timeout=boot_timeout, mem=mem,
+                           tools=tools, build_dir=build_dir, initrd=initrd, extra_env=extra_env, out=out)
+    finally:
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
+def _run_vm_dir(cmd, run_dir: Path, run_id: str, t0: float, *, timeout, boot_timeout, mem, tools, build_dir,
+                initrd, extra_env, out) -> RunResult:
+    kernel = tools.kernel
+    console_log = build_dir / "console.log"  # the last run's console (moved there when the run ends)
+    run_console = run_dir / "console.log"
     status_file = run_dir / "status"
     init_script = run_dir / "init.sh"
     tty = out.isatty() if hasattr(out, "isatty") else False  # then CMD writes to the VM's console tty
@@ -622,50 +653,47 @@ def run_in_vm(cmd: Sequence[str], *, timeout: float, boot_timeout: float, mem: i
     proc = None
     timed_out = ""
     started_at = ended_at = None
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
-    logf = open(console_log, "w", encoding="utf-8", errors="replace")
 
     def write(text: str) -> None:
         out.write(text)
         out.flush()
 
     filt = ConsoleFilter(run_id, write)
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    logf = open(run_console, "w", encoding="utf-8", errors="replace")
     try:
         proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 start_new_session=True)
         fd = proc.stdout.fileno()
-        exit_seen_at = None
         while True:
             ready, _, _ = select.select([fd], [], [], 0.5)
             if ready:
                 data = os.read(fd, 65536)
                 if not data:
-                    break
+                    break  # QEMU closed its console: it has ended
                 text = data.decode("utf-8", errors="replace")
                 logf.write(text)
+                logf.flush()  # readable while the VM runs
                 was_started = filt.started
                 filt.feed(text)
                 if filt.started and not was_started:
                     started_at = time.monotonic()
                     log(f"VM booted in {started_at - t0:.1f} s; {IFACE} up; running: {shlex.join(cmd)}")
-                if exit_seen_at is None and any(e.startswith(("exit:", "fail:")) for e in filt.events):
-                    exit_seen_at = ended_at = time.monotonic()
+                if ended_at is None and filt.ended:
+                    ended_at = time.monotonic()
             now = time.monotonic()
             if now - t0 > timeout:
                 timed_out = (f"timed out after {timeout:g} s (--timeout) "
                              + ("while CMD was running" if filt.started else "before CMD started"))
                 break
-            if not filt.started and now - t0 > boot_timeout and exit_seen_at is None:
+            if not filt.started and not filt.ended and now - t0 > boot_timeout:
                 timed_out = f"CMD never ran: the VM did not finish booting within {boot_timeout:g} s (--boot-timeout)"
                 break
-            if exit_seen_at is not None and now - exit_seen_at > 30:
-                break  # powered off too slowly: the status is already on disk
+            if ended_at is not None and now - ended_at > 30:
+                break  # powering off too slowly: the status file is already written
         filt.close()
-        if not timed_out:
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                pass
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            proc.wait(0 if timed_out or ended_at is not None else 30)
     except _Interrupted as exc:
         timed_out = f"interrupted by {exc}"
     finally:
@@ -674,10 +702,11 @@ def run_in_vm(cmd: Sequence[str], *, timeout: float, boot_timeout: float, mem: i
         if proc is not None:
             _kill_group(proc)
         logf.close()
+        with contextlib.suppress(OSError):
+            run_console.replace(console_log)
     if filt.started and ended_at is None:
         ended_at = time.monotonic()
     status_text = status_file.read_text() if status_file.exists() else None
-    shutil.rmtree(run_dir, ignore_errors=True)
     code, err = resolve_exit(status_text, filt.started, proc.returncode if proc else None, timed_out,
                              filt.fail_reason, console_log)
     if err and not filt.started:

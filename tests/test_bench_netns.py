@@ -69,14 +69,24 @@ def _run(tmp: Path, name: str, env_extra: dict) -> subprocess.CompletedProcess:
 @pytest.mark.skipif(os.geteuid() != 0, reason="the root path needs root")
 def test_user_namespace_and_root_path_give_the_same_run(tmp_path):
     user = _run(tmp_path, "userns", {netns.USERNS_ENV: ""})
+    # a namespace left by a bench killed with SIGKILL: the next root-path run removes it
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    stale = f"{netns.NAME_PREFIX}-{dead.pid}-0-deadbe"
+    subprocess.run(["ip", "netns", "add", stale], check=True)
     root = _run(tmp_path, "root", {netns.USERNS_ENV: "root"})
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    if stale in listed:
+        subprocess.run(["ip", "netns", "delete", stale])
+        pytest.fail(f"the stale namespace {stale} of a killed run was not removed")
     assert user.returncode == 0, user.stdout + user.stderr
     assert root.returncode == 0, root.stdout + root.stderr
     assert user.stderr.count(USERNS_LINE) == 1 and ROOT_LINE not in user.stderr
     assert root.stderr.count(ROOT_LINE) == 1 and USERNS_LINE not in root.stderr
     assert (tmp_path / "userns" / "trace.csv").read_bytes() == (tmp_path / "root" / "trace.csv").read_bytes()
     assert "namespace" not in json.loads((tmp_path / "userns" / "run.json").read_text())   # no ip netns made
-    assert json.loads((tmp_path / "root" / "run.json").read_text())["namespace"].startswith("gov-")
+    info = json.loads((tmp_path / "root" / "run.json").read_text())
+    assert info["namespace"].startswith("gov-") and any(stale in n for n in info.get("notes", []))
 
 
 def test_inherited_host_sockets_round_trip(monkeypatch):

@@ -85,7 +85,7 @@ def write_sweep(folder: Path, axes_text: str = GRID) -> Path:
     return path
 
 
-def sweep(*args, timeout=400) -> subprocess.CompletedProcess:
+def sweep(*args, timeout=800) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "hil.bench.cli", "sweep", *map(str, args)], capture_output=True,
                           text=True, cwd=REPO, timeout=timeout)
 
@@ -112,6 +112,7 @@ def check_rows(out: Path) -> list[dict[str, str]]:
 
 
 @needs_bench
+@pytest.mark.timeout(900)  # ~40 s on 2 free cores; a shared, loaded machine is many times slower
 def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path):
     path = write_sweep(tmp_path)
     out = tmp_path / "out"
@@ -128,6 +129,9 @@ def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path):
     with open(run / "trace.csv", newline="") as fh:
         head0 = float(next(csv.DictReader(fh))["head"])
     assert head0 == pytest.approx(0.95, abs=0.01)  # the no-load head at h_0 = 0.95
+    report = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(run)], capture_output=True,
+                            text=True, cwd=REPO, timeout=300)  # a kept run opens on its own
+    assert report.returncode == 0 and "verdict: PASS" in report.stdout, report.stdout + report.stderr
     summary = (out / "summary.md").read_text()
     assert "**Pass rate: 4 / 4 = 100.0 %**" in summary
     assert "![margin_worst](margin_worst.png)" in summary and (out / "margin_max_dev.png").is_file()
@@ -167,15 +171,16 @@ def _worker_running_a_point(root: psutil.Process, deadline: float) -> tuple[psut
 
 
 @needs_bench
+@pytest.mark.timeout(900)
 def test_worker_killed_mid_run_still_gives_every_row_exactly_once(tmp_path):
     path = write_sweep(tmp_path)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "hil.bench.cli", "sweep", str(path), "--out", str(out),
                              "--workers", "2"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        worker, bench_run = _worker_running_a_point(psutil.Process(proc.pid), time.monotonic() + 240)
+        worker, bench_run = _worker_running_a_point(psutil.Process(proc.pid), time.monotonic() + 600)
         os.kill(worker.pid, signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=400)
+        stdout, stderr = proc.communicate(timeout=800)
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -41,8 +41,9 @@ def scenario(tmp_path_factory):
 
 def test_plant_killed_firmware_trips_and_keeps_running(scenario, tmp_path):
     def kill_plant(ns, node, fw, run):
-        # 60 s at 5x: ~12 s of wall time. Kill the plant once the unit is turning.
-        time.sleep(4.0)
+        # 60 s at 5x: ~12 s of wall time. Kill the plant once the unit is turning (5 s of
+        # simulated time in the trace; rows are buffered), however loaded the machine is.
+        _wait_rows(run.fw_trace, 250, timeout=120.0)
         run.notes["alive"] = node.poll() is None and fw.poll() is None
         os.kill(node.pid, signal.SIGKILL)
         node.wait(5)

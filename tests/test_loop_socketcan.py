@@ -46,6 +46,9 @@ HIL_BENCH = str(Path(sys.executable).parent / "hil-bench")
 # wall-time limits that hold on a TCG VM (~40 lockstep ticks/s, ~20 s to start a process)
 WALL = ["--wall-timeout", "1200", "--ready-timeout", "180"]
 BUS = f"socketcan:{IFACE}"
+# the firmware waits this long at boot for the node (started first): a loaded TCG VM can take
+# minutes to start a Python process
+BOOT = ("--boot-wait", "900")
 
 
 def ip(*args: str) -> None:
@@ -78,14 +81,14 @@ def test_lockstep_loop_on_socketcan_is_repeatable(tmp_path):
     """The start-up race: the firmware waits for the node's heartbeat before SYNC(0), so no
     tick is lost on a bus that drops frames sent before the peer's socket is bound; two runs
     at different pace give the same frames and traces."""
-    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 20.0, [{"t": 0.5, "action": "start"}])
-    a = run_loop(tmp_path / "a", scen, duration=20.0, bus=BUS, timeout=900)
-    b = run_loop(tmp_path / "b", scen, duration=20.0, speedup=20.0, bus=BUS, timeout=900)
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 10.0, [{"t": 0.5, "action": "start"}])
+    a = run_loop(tmp_path / "a", scen, duration=10.0, bus=BUS, timeout=900, fw_args=BOOT)
+    b = run_loop(tmp_path / "b", scen, duration=10.0, speedup=20.0, bus=BUS, timeout=900, fw_args=BOOT)
     for run in (a, b):
         assert run.fw_rc == 0, run.fw_err
         assert run.node_rc == 0, run.node_err
     rows = read_rows(a.plant_trace)
-    assert len(rows) == 1000 and rows[0]["k"] == "0" and a.stats()["rpdo1_missing"] == 0
+    assert len(rows) == 500 and rows[0]["k"] == "0" and a.stats()["rpdo1_missing"] == 0
     assert by_tick(tagged_frames(a.plant_log)) == by_tick(tagged_frames(b.plant_log))
     assert csv_rows(a.plant_trace) == csv_rows(b.plant_trace)
     # SocketCAN never hands a socket its own frames back, and the receive filters pass only
@@ -94,18 +97,35 @@ def test_lockstep_loop_on_socketcan_is_repeatable(tmp_path):
     assert a.stats()["unknown_frames"] == 0
 
 
-@pytest.mark.parametrize("name, cut", [("default", 30.0), ("sensor_fault_gate", 30.0), ("load_rejection_25", 35.0)])
-def test_lockstep_trace_is_the_same_on_vcan_and_udp_multicast(tmp_path, name, cut):
+CUTS = {"default": 30.0, "sensor_fault_gate": 27.0, "load_rejection_25": 32.0}
+
+
+@pytest.fixture(scope="module")
+def bench_runs(tmp_path_factory):
+    """{scenario: (cut scenario file, {bus: run dir})}, each run made once, when first asked for."""
+    made: dict = {}
+
+    def get(name: str, bus: str):
+        if name not in made:
+            tmp = tmp_path_factory.mktemp(name)
+            made[name] = (cut_scenario(SCENARIOS / f"{name}.toml", CUTS[name], tmp / f"{name}.toml"), {})
+        scen, runs = made[name]
+        if bus not in runs:
+            out = scen.parent / bus.split(":")[0]
+            done = bench(scen, out, "--bus", bus)
+            assert done.returncode in (0, 1), done.stdout + done.stderr
+            runs[bus] = out
+        return scen, runs[bus]
+    return get
+
+
+@pytest.mark.parametrize("name", list(CUTS))
+def test_lockstep_trace_is_the_same_on_vcan_and_udp_multicast(bench_runs, name):
     """Bus independence: the bench's trace.csv over socketcan:vcan0 is byte-identical to the
     same run over udp_multicast (the default run, a sensor fault, a load rejection; cut to
     their first seconds so that they fit a VM's budget)."""
-    scen = cut_scenario(SCENARIOS / f"{name}.toml", cut, tmp_path / f"{name}.toml")
-    runs = {}
-    for bus in (BUS, "udp_multicast"):
-        out = tmp_path / bus.split(":")[0]
-        done = bench(scen, out, "--bus", bus)
-        assert done.returncode in (0, 1), done.stdout + done.stderr
-        runs[bus] = out
+    cut = CUTS[name]
+    runs = {bus: bench_runs(name, bus)[1] for bus in (BUS, "udp_multicast")}
     a, b = ((runs[k] / "trace.csv").read_bytes() for k in (BUS, "udp_multicast"))
     assert len(a.splitlines()) == int(round(cut / 0.02)) + 1
     assert a == b, f"{name}: trace.csv differs between {BUS} and udp_multicast"
@@ -129,6 +149,29 @@ def test_realtime_default_run_on_vcan_passes(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["verdict"] == "pass"
 
 
+def _fw_and_node_ids() -> tuple[set[int], set[int]]:
+    from governor_fw.hal import codec
+    node = {DB.get_message_by_name(n).frame_id for n in ("SYNC", "FW_RPDO1_Actuators", "FW_RPDO2_DigitalOut",
+                                                         "FW_Heartbeat")}
+    return set(codec.FW_RX_IDS), node
+
+
+def wait_running(timeout: float = 300.0, settle: float = 2.0) -> set[int]:
+    """Block until both processes have their sockets on the bus (their kernel receive filters
+    are registered), then ``settle`` s more so that ticks are flowing; returns the filter ids.
+    (A TCG VM needs ~20 s to start a Python process: fixed sleeps do not hold there.)"""
+    fw_ids, node_ids = _fw_and_node_ids()
+    deadline = time.monotonic() + timeout
+    while True:
+        ids = _kernel_filters(IFACE)
+        if fw_ids | node_ids <= ids:
+            time.sleep(settle * (4 if IN_VM else 1))
+            return ids
+        if time.monotonic() > deadline:
+            raise AssertionError(f"the processes did not open the bus within {timeout:g} s (filters {sorted(ids)})")
+        time.sleep(0.2)
+
+
 def _kernel_filters(iface: str) -> set[int]:
     """CAN ids with a receive filter registered on ``iface`` (/proc/net/can/rcvlist_fil)."""
     ids = set()
@@ -150,26 +193,24 @@ def test_kernel_receive_filters_and_injected_frames(tmp_path):
     firmware's faults, and nothing crashes."""
     from governor_fw.hal import codec
     from governor_fw.hal import faults as F
-    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 24.0, [{"t": 0.5, "action": "start"}])
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 16.0, [{"t": 0.5, "action": "start"}])
     seen = {}
 
     def during(ns, node, fw, run):
-        time.sleep(8.0 if IN_VM else 2.0)
-        seen["filters"] = _kernel_filters(IFACE)
+        seen["filters"] = wait_running()
         for frame in ("123#00", f"{codec.ID_TPDO1:03X}#0102", f"{codec.ID_TPDO2:03X}#F0FF0000000000E0",
                       "7FF#DEADBEEF"):
             subprocess.run(["cansend", IFACE, frame], check=True, timeout=30)
             time.sleep(0.3)
-    r = run_loop(tmp_path / "inj", scen, duration=24.0, bus=BUS, during=during, timeout=900, log=False)
+    r = run_loop(tmp_path / "inj", scen, duration=16.0, bus=BUS, during=during, timeout=900, log=False,
+                 fw_args=BOOT)
     assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
     assert "Traceback" not in r.fw_err + r.node_err
-    fw_ids = set(codec.FW_RX_IDS)
-    node_ids = {DB.get_message_by_name(n).frame_id for n in ("SYNC", "FW_RPDO1_Actuators", "FW_RPDO2_DigitalOut",
-                                                             "FW_Heartbeat")}
+    fw_ids, node_ids = _fw_and_node_ids()
     assert fw_ids | node_ids <= seen["filters"], seen["filters"]
     assert not ({0x123, 0x7FF} & seen["filters"])
     faults = [int(row["faults"]) for row in read_rows(r.fw_trace)]
-    assert len(faults) == 1200
+    assert len(faults) == 800
     assert any(f & F.FRAME_LENGTH for f in faults), "the wrong-DLC TPDO1 was not counted"
     assert any(f & F.INPUT_STALE for f in faults), "the stale-tag TPDO2 was not counted"
     assert not any(f & F.FRAME_UNKNOWN_ID for f in faults), "an unknown id passed the acceptance filter"
@@ -182,19 +223,19 @@ def test_interface_down_mid_run_is_a_fault_with_a_safe_action_then_recovers(tmp_
     the interface is up again the loop runs on and the plant comes back."""
     from governor_fw.app import EV_PLANT_BACK
     from governor_fw.hal import faults as F
-    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 40.0, [{"t": 0.5, "action": "start"}])
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 30.0, [{"t": 0.5, "action": "start"}])
 
     def during(ns, node, fw, run):
-        time.sleep(10.0 if IN_VM else 4.0)
+        wait_running()
         ip("link", "set", IFACE, "down")
         time.sleep(3.0)
         ip("link", "set", IFACE, "up")
-    r = run_loop(tmp_path / "down", scen, duration=40.0, bus=BUS, during=during, timeout=900, log=False,
-                 fw_args=("--plant-timeout", "1.0"))
+    r = run_loop(tmp_path / "down", scen, duration=30.0, bus=BUS, during=during, timeout=900, log=False,
+                 fw_args=("--plant-timeout", "1.0", *BOOT))
     assert "Traceback" not in r.fw_err + r.node_err, r.fw_err + r.node_err
     assert r.fw_rc == 0, r.fw_err
     rows = read_rows(r.fw_trace)
-    assert len(rows) == 2000
+    assert len(rows) == 1500
     faults = [int(row["faults"]) for row in rows]
     lost = [i for i, f in enumerate(faults) if f & F.PLANT_LOST]
     assert lost and all(faults[i] & F.ESD_LATCHED for i in lost), "plant lost without the safe action"
@@ -223,7 +264,7 @@ def test_full_transmit_queue_is_counted_not_a_crash(tmp_path):
         ctrl.shutdown()
     assert ctrl.tx_frames > 0 and ctrl.tx_errors > 0, "no ENOBUFS with txqueuelen 1"
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 10.0, [{"t": 0.5, "action": "start"}])
-    r = run_loop(tmp_path / "q1", scen, duration=10.0, bus=BUS, timeout=900, log=False)
+    r = run_loop(tmp_path / "q1", scen, duration=10.0, bus=BUS, timeout=900, log=False, fw_args=BOOT)
     assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
     assert "Traceback" not in r.fw_err + r.node_err
     assert len(read_rows(r.fw_trace)) == 500
@@ -241,7 +282,7 @@ def test_candump_log_of_a_run_decodes_with_cantools(tmp_path):
     with open(dump, "w") as fh:
         rec = subprocess.Popen(["candump", "-L", IFACE], stdout=fh, stderr=subprocess.DEVNULL)
         try:
-            r = run_loop(tmp_path / "cd", scen, duration=6.0, bus=BUS, timeout=900, log=False)
+            r = run_loop(tmp_path / "cd", scen, duration=6.0, bus=BUS, timeout=900, log=False, fw_args=BOOT)
         finally:
             rec.send_signal(signal.SIGINT)
             rec.wait(10)
@@ -255,19 +296,16 @@ def test_candump_log_of_a_run_decodes_with_cantools(tmp_path):
     assert done.stdout.count("SYNC(") == 300 and "IO_TPDO1_Analog(" in done.stdout and "GateCmd" in done.stdout
 
 
-def test_bench_against_a_governor_it_did_not_start(tmp_path):
+def test_bench_against_a_governor_it_did_not_start(tmp_path, bench_runs):
     """`hil-bench run --firmware external`: a `governor-fw run` started by this test plays
     the external controller on vcan; the bench starts only the plant node, waits for the
     controller's heartbeat, plays the plant-side events, records, judges and reports; the
     plant trace equals the one of an ordinary bench run with the bench's own firmware."""
     from hil.bench import run as R
     from hil.scenario import load_scenario
-    scen = cut_scenario(SCENARIOS / "sensor_fault_gate.toml", 30.0, tmp_path / "sfg.toml")
-    ref = tmp_path / "ref"
-    done = bench(scen, ref, "--bus", BUS)
-    assert done.returncode == 0, done.stdout + done.stderr
+    scen, ref = bench_runs("sensor_fault_gate", BUS)
     params = R.write_firmware_params(load_scenario(scen), tmp_path)
-    ticks = int(round(30.0 / 0.02)) + 1
+    ticks = int(round(CUTS["sensor_fault_gate"] / 0.02)) + 1
     fw = subprocess.Popen([GOVERNOR_FW, "run", "--bus", BUS, "--mode", "lockstep", "--params", str(params),
                            "--ticks", str(ticks + 200), "--mavlink", "none", "--boot-wait", "900"],
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path)

@@ -115,7 +115,8 @@ def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, mast
     s = stats(files)
     assert s["rpdo1_missing"] == 3 and s["rpdo2_missing"] == 3
     assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 2
-    assert s["malformed"] == 1 and s["unknown_frames"] == 1 and s["bus_errors"] >= 1
+    # 0x123 is not ours: stopped by the node's receive filter before it is even counted
+    assert s["malformed"] == 1 and s["unknown_frames"] == 0 and s["bus_errors"] >= 1
 
 
 def test_scenario_events_apply_at_their_tick(ns, master, tmp_path):
@@ -433,11 +434,22 @@ def test_can_viewer_shows_the_run_live(ns, master, tmp_path):
         assert cid in screen, f"can.viewer did not show {cid.decode()}"
 
 
-def test_spin_receiver_delivers_in_order_and_survives_receive_errors():
-    """The node's lockstep receive thread: frames reach the listener in bus order, a recv()
-    that raises (a malformed datagram) is counted through on_error and the thread goes on,
-    a bus with nothing to read ends in the blocking recv, stop() ends the thread."""
-    from hil.node import _SpinReceiver
+def test_receiver_delivers_in_order_survives_errors_and_produces_heartbeats_when_idle():
+    """The node's receive thread: frames reach the listener in bus order, a recv() that raises
+    (a malformed datagram) is counted through on_error and the thread goes on, a bus with
+    nothing to read ends in the blocking recv, the heartbeat goes out from this thread every
+    100 ms only once what was received is handled, stop() ends the thread."""
+    import threading
+    from hil.node import HEARTBEAT_PERIOD, NMT_PREOP, _Receiver
+
+    class Node:
+        def __init__(self):
+            self.lock = threading.RLock()
+            self.last_sync_wall = None
+            self.beats = []
+
+        def send_heartbeat(self, state):
+            self.beats.append((state, len(box.got)))
 
     class Box(can.Listener):
         def __init__(self):
@@ -466,7 +478,8 @@ def test_spin_receiver_delivers_in_order_and_survives_receive_errors():
 
     bus._recv_internal = flaky
     box = Box()
-    rx = _SpinReceiver(bus, box, spin=5, timeout=0.02)
+    node = Node()
+    rx = _Receiver(bus, box, spin=5, node=node, timeout=0.02)
     try:
         for fid in (0x080, 0x202, 0x302):
             peer.send(can.Message(arbitration_id=fid, is_extended_id=False, data=bytes(4)))
@@ -478,6 +491,9 @@ def test_spin_receiver_delivers_in_order_and_survives_receive_errors():
         time.sleep(0.1)
         assert state["blocking"] >= 2          # idle: it blocks in recv(timeout), not spinning
         assert rx._thread.is_alive()
+        time.sleep(3 * HEARTBEAT_PERIOD)
+        assert len(node.beats) >= 2 and all(st == NMT_PREOP for st, _ in node.beats)
+        assert node.beats[-1][1] == 3          # sent after every received frame was handled
     finally:
         rx.stop()
         bus.shutdown()

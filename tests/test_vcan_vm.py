@@ -268,6 +268,8 @@ def test_cli_is_not_fooled_when_cmd_did_not_finish(tmp_path, mode, extra, words)
     errors = [line for line in done.stderr.splitlines() if line.startswith("vcan_vm: error:")]
     assert len(errors) == 1 and words in errors[0], done.stderr
     assert pid and _gone(pid), "QEMU left running"
+    console = tmp_path / "build" / "console.log"
+    assert f"see {console}" in errors[0] and "Linux version fake" in console.read_text()
 
 
 def test_cli_fails_loudly_when_neither_native_vcan_nor_the_vm_is_possible(tmp_path):

@@ -507,7 +507,8 @@ class GovernorLaw:
         self._adaptive_on = cfg.adaptive_enabled
         self._ident = IdentTest()
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
-                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band)
+                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band,
+                              GOVERNOR_FAULT_MASK, hold)
         # reconfigure(): staging record and flag, allocated here once
         self._staged = GovernorConfig()
         self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
@@ -615,7 +616,8 @@ class GovernorLaw:
             self._set_gain_set(self._gains_src)
         # identification test: settings for the next start (validated with the config)
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
-                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band)
+                              cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band,
+                              GOVERNOR_FAULT_MASK, hold)
 
     # ------------------------------------------------------------------
     def _apply_gains(self, kp: float, ti: float, td: float) -> None:

@@ -16,8 +16,12 @@ Two test loops (``loop``, parameter IDENT_LOOP):
 
 A test may start (command CMD_IDENT_START) in no load and the grid modes;
 it ends after ``periods`` whole periods of the M-sequence (0: until
-CMD_IDENT_STOP), on CMD_IDENT_STOP, and aborts on any fault bit of the law,
-on any mode change and (open loop) outside the speed band.  Each start,
+CMD_IDENT_STOP), on CMD_IDENT_STOP, and aborts on any fault of the law --
+a governor fault (the law's GOVERNOR_FAULT_MASK) at once, a signal fault
+(an input the law is holding at its last good value, an invalid set point)
+once it lasts longer than the law's own signal-loss hold, so that one late
+input frame, which the firmware tolerates, does not end a test -- on any
+mode change and (open loop) outside the speed band.  Each start,
 end and abort is an event bit of the tick (the law reports them; the
 telemetry turns them into STATUSTEXT); ``state`` is the status
 (IDENT_OFF / IDENT_OPEN_LOOP / IDENT_CLOSED_LOOP).
@@ -68,7 +72,8 @@ class IdentTest:
     """State record of the identification test (see the module docstring)."""
 
     __slots__ = ("prbs", "_staged", "loop", "periods", "speed_band", "_next_loop", "_next_periods",
-                 "_next_band", "state", "request", "mode", "hold", "x0_offset", "pc_offset")
+                 "_next_band", "state", "request", "mode", "hold", "x0_offset", "pc_offset",
+                 "fault_mask", "fault_hold", "_fault_ticks")
 
     def __init__(self) -> None:
         self.prbs = PrbsState()        # the running test's generator
@@ -85,16 +90,22 @@ class IdentTest:
         self.hold = 0.0                # opening held by the open-loop test, pu
         self.x0_offset = 0.0           # PRBS on X0 this tick, pu
         self.pc_offset = 0.0           # PRBS on Pc this tick, pu
+        self.fault_mask = 0            # faults that abort at once (the law's governor faults)
+        self.fault_hold = 0            # ticks any other fault may last (the law's signal-loss hold)
+        self._fault_ticks = 0
 
     def configure(self, register_length: int, clock_ticks: int, amplitude: float, seed: int,
-                  loop: int, periods: int, speed_band: float) -> None:
-        """Settings for the next test (validated: ValueError).  Outside the tick."""
+                  loop: int, periods: int, speed_band: float, fault_mask: int = 0, fault_hold: int = 0) -> None:
+        """Settings for the next test (validated: ValueError).  Outside the tick.  fault_mask: the
+        fault bits that abort a test at once; any other fault aborts it after fault_hold ticks."""
         if loop not in (LOOP_GATE, LOOP_SETPOINT) or isinstance(loop, bool):
             raise ValueError(f"ident loop: must be {LOOP_GATE} (gate) or {LOOP_SETPOINT} (set point), got {loop!r}")
         prbs_init(self._staged, register_length, clock_ticks, amplitude, seed)
         self._next_loop = loop
         self._next_periods = int(periods)
         self._next_band = float(speed_band)
+        self.fault_mask = int(fault_mask)
+        self.fault_hold = int(fault_hold)
 
     def reset(self) -> None:
         """No test, no request."""
@@ -137,6 +148,7 @@ class IdentTest:
                 self.mode = mode
                 self.hold = gate_cmd_prev
                 self.state = IDENT_OPEN_LOOP if self.loop == LOOP_GATE else IDENT_CLOSED_LOOP
+                self._fault_ticks = 0
                 ev |= EV_IDENT_STARTED
             else:
                 ev |= EV_IDENT_ABORTED        # the mode changed or a fault rose since the command
@@ -147,7 +159,11 @@ class IdentTest:
         p = self.prbs
         band = self.speed_band
         dev = speed - x0
-        if faults != 0 or mode != self.mode or \
+        if faults != 0:
+            self._fault_ticks += 1
+        else:
+            self._fault_ticks = 0
+        if (faults & self.fault_mask) != 0 or self._fault_ticks > self.fault_hold or mode != self.mode or \
                 (self.state == IDENT_OPEN_LOOP and (dev > band or dev < -band)):
             ev |= EV_IDENT_ABORTED
             self.reset()

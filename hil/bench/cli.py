@@ -10,6 +10,7 @@ SUBCOMMANDS = {
     "report": ("hil.bench.report", "re-judge and re-plot an existing run directory"),
     "suite": ("hil.bench.suite", "run a folder of scenarios in parallel and summarize"),
     "tune": ("hil.bench.tune", "offline optimization of the adaptive gain table"),
+    "identify": ("hil.ident.cli", "identify the unit from its PRBS test data (a test run on --plant, or --run DIR)"),
     "sweep": ("hil.bench.sweep.cli", "a scenario over a grid / random draws of its inputs, on dask.distributed"),
 }
 

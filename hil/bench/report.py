@@ -30,11 +30,9 @@ def read_parm_values(path: Path | None) -> dict[str, float]:
     if path is None:
         return out
     try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: the parameter defaults file is not UTF-8 text (byte {exc.start})") from exc
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the parameter defaults file: {exc.strerror}") from exc
+        text = files.read_regular_text(path, "parameter defaults file")
+    except files.RunFileError as exc:
+        raise ScenarioError(str(exc)) from exc
     for raw in text.splitlines():
         fields = raw.split("#", 1)[0].replace(",", " ").split()
         if len(fields) == 2:

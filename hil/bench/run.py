@@ -353,6 +353,10 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
     plant = fw = None
     try:
         if ns is not None:
+            reaped = netns.remove_stale()   # namespaces of benches killed with SIGKILL before us
+            if reaped:
+                info.setdefault("notes", []).append(f"removed {len(reaped)} namespace(s) left by killed runs: "
+                                                    + ", ".join(reaped))
             ns.open()
             info["namespace"] = ns.name
         if link is not None:

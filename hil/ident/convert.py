@@ -76,7 +76,8 @@ def zoh_to_continuous(a: np.ndarray, b: np.ndarray, T: float) -> tuple[np.ndarra
         if abs(z.imag) < 1e-12 and z.real <= 0.0:
             raise NonPhysicalFit(f"discrete pole {z.real:.4g} is on the negative real axis: no continuous "
                                  "ZOH equivalent (a sampled lag has 0 < z < 1)")
-    Ad, Bd, Cd, Dd = signal.tf2ss(_zpoly(bb, n), _zpoly(a, n))
+    numz = np.trim_zeros(_zpoly(bb, n), "f")
+    Ad, Bd, Cd, Dd = signal.tf2ss(numz if numz.size else np.zeros(1), _zpoly(a, n))
     m = Bd.shape[1]
     M = np.zeros((n + m, n + m))
     M[:n, :n] = Ad

@@ -91,8 +91,8 @@ def cor_ls(cor: CorResult, n_bits: int, amplitude: float, na: int, nb: int, lags
     r_uu = r_uu - r_uu[N // 2]         # same reference for the input side
     L = lags or N // 2
     rows, rhs = [], []
-    for k in range(max(na, nb), L):
-        rows.append(np.r_[[-r[k - i] for i in range(1, na + 1)], [r_uu[(k - j) % N] for j in range(1, nb + 1)]])
+    for k in range(1, L):          # the correlation functions are periodic: r(-i) = r(N - i)
+        rows.append(np.r_[[-r[(k - i) % N] for i in range(1, na + 1)], [r_uu[(k - j) % N] for j in range(1, nb + 1)]])
         rhs.append(r[k])
     theta, *_ = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)
     return np.r_[1.0, theta[:na]], np.r_[0.0, theta[na:]]

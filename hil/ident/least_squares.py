@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Regression", "Fit", "regression", "ls", "rls", "els", "iv", "hac_covariance", "simulate"]
+__all__ = ["Regression", "Fit", "regression", "ls", "rls", "els", "iv", "hac_covariance", "source_covariance",
+           "simulate"]
 
 
 @dataclass
@@ -146,7 +147,7 @@ def _white_cov(Phi: np.ndarray, e: np.ndarray) -> np.ndarray:
 
 def ls(reg: Regression, *, lags: int = 0) -> Fit:
     """Batch least squares; covariance white (lags = 0) or Newey-West with `lags`."""
-    theta, *_ = np.linalg.lstsq(reg.Phi, reg.Y, rcond=None)
+    theta = _lstsq(reg.Phi, reg.Y)
     e = reg.Y - reg.Phi @ theta
     cov = _white_cov(reg.Phi, e) if lags == 0 else hac_covariance(reg.Phi, reg.Phi, e, lags)
     return Fit(theta, cov, e, reg.names, reg.na, reg.nb, reg.nk, 0, reg.offset, "ls")
@@ -174,11 +175,18 @@ def rls(reg: Regression, *, lam: float = 1.0, p0: float = 1e6, theta0: np.ndarra
     return fit
 
 
-def els(y: np.ndarray, inputs, na: int, nb, nk, nc: int, *, offset: bool = False, iterations: int = 30,
-        tol: float = 1e-10) -> Fit:
-    """ARMAX A y = B u + C e by extended least squares (iterated pseudo-linear regression)."""
-    reg = regression(y, inputs, na, nb, nk, offset=offset, first=nc)
-    theta, *_ = np.linalg.lstsq(reg.Phi, reg.Y, rcond=None)
+def _lstsq(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Least-squares solution by complete orthogonal factorization (LAPACK gelsy: QR with pivoting)."""
+    from scipy.linalg import lstsq
+    return lstsq(A, b, lapack_driver="gelsy", check_finite=False)[0]
+
+
+def els(y: np.ndarray, inputs, na: int, nb, nk, nc: int, *, offset: bool = False, iterations: int = 10,
+        tol: float = 1e-8, first: int = 0) -> Fit:
+    """ARMAX A y = B u + C e by extended least squares (iterated pseudo-linear regression);
+    rows from `first` (or the first row the orders allow)."""
+    reg = regression(y, inputs, na, nb, nk, offset=offset, first=max(nc, first))
+    theta = _lstsq(reg.Phi, reg.Y)
     e_full = np.zeros(np.asarray(y).size)
     e_full[reg.rows] = reg.Y - reg.Phi @ theta
     Phi_x = reg.Phi
@@ -188,25 +196,56 @@ def els(y: np.ndarray, inputs, na: int, nb, nk, nc: int, *, offset: bool = False
         E = np.column_stack([e_full[reg.rows - i] for i in range(1, nc + 1)]) if nc else np.zeros((reg.rows.size, 0))
         Phi_x = np.column_stack([reg.Phi[:, :reg.Phi.shape[1] - (1 if offset else 0)], E]
                                 + ([np.ones(reg.rows.size)] if offset else []))
-        th, *_ = np.linalg.lstsq(Phi_x, reg.Y, rcond=None)
+        th = _lstsq(Phi_x, reg.Y)
         e_full[:] = 0.0
         e_full[reg.rows] = reg.Y - Phi_x @ th
-        if th_prev is not None and np.max(np.abs(th - th_prev)) < tol:
+        if th_prev is not None and np.max(np.abs(th - th_prev)) < tol * max(1.0, np.max(np.abs(th))):
             break
         th_prev = th
     e = reg.Y - Phi_x @ th
     names = reg.names[:len(reg.names) - (1 if offset else 0)] + [f"c{i}" for i in range(1, nc + 1)] \
         + (["c0"] if offset else [])
-    return Fit(th, _white_cov(Phi_x, e), e, names, na, reg.nb, reg.nk, nc, offset, "els")
+    # covariance of the prediction-error estimate: sigma^2 (Psi^T Psi)^-1 with the gradient
+    # Psi = the regressors filtered by 1/C(q^-1) (the pseudo-linear regressors themselves underweight
+    # the low frequencies where C's zeros lie)
+    c_poly = np.r_[1.0, th[na + sum(reg.nb):na + sum(reg.nb) + nc]]
+    if nc and np.all(np.abs(np.roots(c_poly)) < 1.0):
+        from scipy.signal import lfilter
+        Psi = lfilter([1.0], c_poly, Phi_x, axis=0)
+        cov = (e @ e / max(1, e.size - Phi_x.shape[1])) * np.linalg.inv(Psi.T @ Psi)
+    else:
+        cov = _white_cov(Phi_x, e)
+    return Fit(th, cov, e, names, na, reg.nb, reg.nk, nc, offset, "els")
 
 
-def iv(reg: Regression, Z: np.ndarray, *, lags: int = 1) -> Fit:
-    """Instrumental-variable estimate with instruments Z (same shape as reg.Phi); HAC covariance."""
+def source_covariance(Phi: np.ndarray, Z: np.ndarray, sources) -> np.ndarray:
+    """Covariance of an IV estimate whose equation error is e(k) = sum_s F_s(q^-1) v_s(k) with white,
+    independent sources v_s of variance sigma_s^2 (sources = [(F_s coefficients, sigma_s^2), ...]):
+    Z^T e = sum_s sum_k v_s(k) g_s(k), g_s(k) = sum_j F_s,j z(k + j)."""
+    S = np.zeros((Z.shape[1], Z.shape[1]))
+    for F, var in sources:
+        F = np.atleast_1d(np.asarray(F, float))
+        G = np.zeros_like(Z)
+        for j, f in enumerate(F):
+            if j == 0:
+                G += f * Z
+            else:
+                G[:-j] += f * Z[j:]
+        S += var * (G.T @ G)
+    M = np.linalg.inv(Z.T @ Phi)
+    return M @ S @ M.T
+
+
+def iv(reg: Regression, Z: np.ndarray, *, lags: int = 1, sources=None) -> Fit:
+    """Instrumental-variable estimate with instruments Z (same shape as reg.Phi).
+
+    Covariance: from the equation error's known noise sources (``sources``, see
+    source_covariance) when given, else Newey-West with ``lags``."""
     if Z.shape != reg.Phi.shape:
         raise ValueError("iv: the instruments must have one column per regressor")
     theta = np.linalg.solve(Z.T @ reg.Phi, Z.T @ reg.Y)
     e = reg.Y - reg.Phi @ theta
-    cov = hac_covariance(reg.Phi, Z, e, lags)
+    cov = source_covariance(reg.Phi, Z, sources) if sources else hac_covariance(reg.Phi, Z, e, lags)
     return Fit(theta, cov, e, reg.names, reg.na, reg.nb, reg.nk, 0, reg.offset, "iv")
 
 

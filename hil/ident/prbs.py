@@ -60,10 +60,11 @@ def autocorrelation(n: int, amplitude: float = 1.0) -> np.ndarray:
     return r
 
 
-def excitation_order(u: np.ndarray, max_order: int = 12, rcond: float = 1e-6) -> int:
+def excitation_order(u: np.ndarray, max_order: int = 12, rcond: float = 1e-3) -> int:
     """Order of persistent excitation of u (seed 001 ch. 3 sec. 3): the largest n <= max_order for
     which the n x n autocovariance (Toeplitz) matrix of u is positive definite (smallest over largest
-    eigenvalue above rcond).  0 for a constant signal."""
+    eigenvalue above rcond: the sample autocovariance of a rank-deficient signal such as a sine keeps
+    finite-sample eigenvalues of order 1/N, well under 1e-3).  0 for a constant signal."""
     x = np.asarray(u, float)
     x = x - x.mean()
     N = x.size

@@ -5,13 +5,14 @@ the infinite bus (the electrical power is then the turbine's), and the
 rotor moves only when the unit is isolated, so the test has two phases at
 the same operating point (seed 001 ch. 14: field test organization):
 
-1. isolated (breaker open, the unit alone on a local load ``power``): the
-   unit is started at no load, loaded in steps, left to settle, then the
-   firmware's test runs with a slow PRBS (clock ~1 s, n = 6: 63 s per
-   period, longer than the rotor's settling) -- rotor T_a, self-regulation
-   e_n, load self-regulation e_g; servo and water column again;
-2. grid (breaker closed by the synchronizer): a fast PRBS (clock 0.1 s,
-   n = 8) -- servomotor T_y (T_p), water column T_w, turbine e_y, e_h.
+1. grid (breaker closed by the synchronizer once the unit, started and
+   loaded on its isolated load ``power``, is steady): a fast PRBS (clock
+   0.1 s, n = 8) -- servomotor T_y (T_p), water column T_w, turbine e_y, e_h;
+2. isolated (breaker opened with the isolated load equal to the unit's
+   power: a smooth transfer, the firmware's load-rejection mode hands over to
+   no load): a slow PRBS (clock ~1 s, n = 6: 63 s per period, longer than
+   the rotor's settling) -- rotor T_a, self-regulation e_n, load
+   self-regulation e_g; servo and water column again.
 
 ``loop = "open"``: PRBS on the gate in opening control (IDENT_LOOP 0, the
 regulator suspended); ``"closed"``: PRBS on the frequency set point in
@@ -57,13 +58,14 @@ class TestDesign:
     plant: Path
     loop: str                # "open" | "closed"
     seed: int
-    power: float             # operating point: isolated load = grid power set point, pu
+    power: float | None      # operating point: isolated load = grid power set point, pu
     period: float = 0.02
     phases: list[PhaseDesign] = field(default_factory=list)
     params: dict[str, float] = field(default_factory=dict)
     events: list[dict] = field(default_factory=list)
     duration: float = 0.0
     speed_band: float = 0.1
+    initial: str = "no_load"
 
 
 def _kundur(T_w: float, T_a: float) -> tuple[float, float]:
@@ -71,40 +73,66 @@ def _kundur(T_w: float, T_a: float) -> tuple[float, float]:
     return (2.3 - (T_w - 1.0) * 0.15) * T_w / T_a, (5.0 - (T_w - 1.0) * 0.5) * T_w
 
 
-def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float, *, period: float = 0.02,
-           periods: int = 3, settle: float = 20.0) -> TestDesign:
-    """The test plan for one plant file (ValueError on a bad loop, seed or power)."""
+def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float | None, *, period: float = 0.02,
+           periods: int = 3) -> TestDesign:
+    """The test plan for one plant file (ValueError on a bad loop, seed or power).
+
+    A linear plant (valid near its operating point only) starts at that point, isolated, on the
+    load that holds it (START_OPEN = its gate, so the start sequence keeps the gate where it is); a
+    nonlinear one starts at no load and is loaded in 0.05 pu steps to `power`."""
     if loop not in ("open", "closed"):
         raise ValueError(f"--loop must be open or closed, got {loop!r}")
     if not 1 <= seed <= 63:
         raise ValueError(f"--seed {seed}: the PRBS seed is the 6-bit register of the isolated test, 1..63")
+    linear = plant_doc.get("plant", {}).get("model") == "linear"
+    if linear:
+        lin = plant_doc["linear"]
+        power = float(lin.get("torque0", 0.8)) if power is None else power
+        if abs(power - float(lin.get("torque0", 0.8))) > 1e-9:
+            raise ValueError(f"--power {power}: a linear plant is identified at its own operating point "
+                             f"(torque0 = {lin.get('torque0', 0.8)}); leave --power out")
+    power = 0.7 if power is None else power
     if not 0.05 <= power <= 1.0:
         raise ValueError(f"--power {power}: the operating point must be 0.05 .. 1.0 pu of rated power")
+    if not 2 <= periods <= 20:
+        raise ValueError(f"--periods {periods}: 2 .. 20 whole PRBS periods per test")
     T_w = float(plant_doc["penstock"]["T_w"])
     T_a = float(plant_doc["unit"]["T_a"])
     bt, td = _kundur(T_w, T_a)
     ticks_per_s = 1.0 / period
     iso = PhaseDesign("isolated", 6, max(1, round(1.0 * ticks_per_s)), 0.05 if loop == "open" else 0.015, periods)
-    grid = PhaseDesign("grid", 8, max(1, round(0.1 * ticks_per_s)), 0.04, periods)
-    d = TestDesign(Path(plant_path).resolve(), loop, seed, power, period, [iso, grid])
+    grid = PhaseDesign("grid", 8, max(1, round(0.1 * ticks_per_s)), 0.04, max(2, periods - 1))
+    d = TestDesign(Path(plant_path).resolve(), loop, seed, power, period, [grid, iso])
+    d.initial = "operating_point" if linear else "no_load"
     d.params = {
         "NL_BT": round(bt, 4), "NL_TDASH": round(td, 3), "NL_TN": 0.0,   # PI (Kundur) at no load / isolated
         "NL_OPEN_LIMIT": 1.0, "GATE_RATE_MAX": 10.0,
         "CTRL_MODE": 1 if loop == "open" else 2,                        # opening / power control on the grid
-        "IDENT_SEED": seed, "IDENT_PERIODS": periods, "IDENT_SPD_BAND": d.speed_band,
+        "IDENT_SEED": seed, "IDENT_SPD_BAND": d.speed_band,
         "IDENT_LOOP": 0 if loop == "open" else 1,
     }
+    if linear:
+        d.params["START_OPEN"] = float(plant_doc["linear"].get("gate0", 0.8))
     ev: list[dict] = [{"t": 0.0, "action": "start"},
                       {"t": 0.0, "action": "power_setpoint", "value": power}]
-    steps = 8
-    for i in range(steps):
-        ev.append({"t": 2.0 + 2.0 * i, "action": "load", "value": round(power * (i + 1) / steps, 6)})
-    t = 2.0 + 2.0 * steps + settle
+    if linear:
+        t = 2.0
+    else:
+        steps = max(1, int(math.ceil(power / 0.05)))
+        for i in range(steps):
+            ev.append({"t": 2.0 + 2.5 * i, "action": "load", "value": round(power * (i + 1) / steps, 6)})
+        t = 2.0 + 2.5 * steps + 30.0       # settle: the speed back on X0 before synchronizing
     for ph in d.phases:
         if ph.name == "grid":
             ev.append({"t": round(t, 3), "action": "breaker_close"})
-            t += 30.0                      # synchronization and the regulator's recovery after the isolated test
-        for name, v in (("IDENT_N", ph.n), ("IDENT_CLOCK", ph.clock), ("IDENT_AMP", ph.amplitude)):
+            t += 8.0                       # synchronization (the unit is steady at X0)
+        else:
+            # breaker open with the isolated load equal to the unit's power: the firmware's load rejection
+            # mode hands over to no load within seconds; the regulator then settles the speed
+            ev.append({"t": round(t, 3), "action": "breaker_open"})
+            t += 20.0
+        for name, v in (("IDENT_N", ph.n), ("IDENT_CLOCK", ph.clock), ("IDENT_AMP", ph.amplitude),
+                        ("IDENT_PERIODS", ph.periods)):
             ev.append({"t": round(t - 1.0, 3), "action": "param", "name": name, "value": v})
         ph.start = round(t, 3)
         ev.append({"t": ph.start, "action": "command", "name": "user_1", "value": 6})
@@ -131,7 +159,8 @@ def scenario_text(d: TestDesign, name: str) -> str:
              "[scenario]", f"name = {_toml_value(name)}",
              f"description = {_toml_value(f'identification test, {d.loop} loop, isolated then grid')}",
              f"plant = {_toml_value(str(d.plant))}", f"params = {_toml_value(str(DEFAULT_PARAMS))}",
-             f"duration = {d.duration!r}", f"period = {d.period!r}", 'initial = "no_load"', "", "[param]"]
+             f"duration = {d.duration!r}", f"period = {d.period!r}", f"initial = {_toml_value(d.initial)}", "",
+             "[param]"]
     for k, v in d.params.items():
         lines.append(f"{k} = {_toml_value(v)}")
     for e in d.events:

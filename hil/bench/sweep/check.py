@@ -17,6 +17,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from tomlkit.exceptions import TOMLKitError
+
 from hil.bench import report as R
 from hil.bench.run import write_firmware_params
 from hil.bench.sweep.derive import PointFiles, write_files
@@ -57,7 +59,10 @@ class _Checker:
         if s_key in self._scenarios and p_key in self._plants:
             return self._scenarios[s_key] or self._plants[p_key]
         folder = self.scratch / "point"
-        scenario = write_files(self.files.build(point), folder)
+        try:
+            scenario = write_files(self.files.build(point), folder)
+        except TOMLKitError as exc:  # a plant file that is not TOML (tomllib would say the same)
+            return f"a plant file is not valid TOML: {exc}"
         if s_key not in self._scenarios:
             try:
                 R.load_checked(scenario)

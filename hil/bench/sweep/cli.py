@@ -68,12 +68,12 @@ def main(argv: list[str] | None = None) -> int:
         criteria = [{"name": c.name, "unit": c.unit} for c in crits]
         cols = results.columns(sweep, [c["name"] for c in criteria])
         results.prepare(out, results.manifest(sweep, points, cols))
+        held = results.lock(out)
         table = results.ResultsFile(out, cols)
     except SweepError as exc:
         print(f"hil-bench sweep: {exc}", file=sys.stderr)
         return 2
-    if not (out / "sweep.toml").exists():
-        shutil.copyfile(sweep.path, out / "sweep.toml")
+    shutil.copyfile(sweep.path, out / "sweep.toml")  # as run last (only non-point settings may differ)
     shutil.rmtree(out / "work", ignore_errors=True)  # attempts of an invocation that was stopped
     todo = [p for p in points if p.index not in table.done]
     width = max(4, len(str(len(points) - 1)))
@@ -83,8 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     where_text = f"scheduler {args.scheduler}" if args.scheduler else f"LocalCluster, {workers} worker process(es)"
     interrupted = ""
     if todo:
-        jobs = [{"point": p.index, "width": width, "out": str(out), "files": files.build(p), "mode": sweep.mode,
-                 "keep": args.keep} for p in todo]
+        jobs = [{"point": p.index, "width": width, "out": str(out), "files": files.build(p),
+                 "options": sweep.run_options(), "keep": args.keep} for p in todo]
         by_point = {p.index: p for p in todo}
         previous = signal.getsignal(signal.SIGTERM)
         if threading.current_thread() is threading.main_thread():
@@ -128,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     if retried:
         note += f" {retried} run(s) were retried after their worker or run died (column `attempt`)."
     summary = write_summary(out, sweep, points, rows, criteria, note)
+    held.close()
     total = {v: sum(1 for r in rows if r.get("verdict") == v) for v in ("pass", "fail", "error")}
     print(f"{len(rows)} of {len(points)} points: {total['pass']} pass, {total['fail']} fail, {total['error']} error; "
           + (f"wall time {wall:.1f} s on {where_text}" if todo else "nothing to run (every point has its row)"))

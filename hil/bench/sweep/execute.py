@@ -2,14 +2,16 @@
 
 Worker side, `run_point(job)`: writes the point's files into a fresh attempt folder
 DIR/work/<point>-<random>/, runs `python -m hil.bench.cli run inputs/scenario.toml --out
-run --bus udp_multicast --gcs none --mode M` (the command a user types: both processes,
-a private network namespace of the run, record, judge, report), reads its metrics.json
-and returns the row's result fields. The run is started under `setpriv --pdeathsig TERM`:
+run --bus udp_multicast --gcs none --mode M [--wall-timeout S] [--ready-timeout S]` (the
+command a user types: both processes, a private network namespace of the run, record,
+judge, report), reads its metrics.json and returns the row's result fields. The run is started under `setpriv --pdeathsig TERM`:
 if the worker dies, the run gets SIGTERM and stops its processes and its namespace itself
 (its documented SIGTERM path). A run that ends with a verdict (pass, fail, or error such as
 a plant leaving its domain) is a result; a run that did not end (killed, interrupted, no
-metrics.json) raises, and Dask retries the task (`retries`), also on another worker; a task
-whose worker dies is rescheduled by the scheduler (`distributed.scheduler.allowed-failures`).
+metrics.json, or stopped by a wall-clock limit of `hil-bench run`: --wall-timeout,
+--ready-timeout, which say the worker was slow, not how the point behaves) raises, and Dask
+retries the task (`retries`), also on another worker; a task whose worker dies is
+rescheduled by the scheduler (`distributed.scheduler.allowed-failures`).
 Run directories are kept under DIR/runs/<point> by the `--keep` rule, else deleted.
 
 Client side, `Sweeper`: a LocalCluster of N single-threaded worker processes bound to
@@ -40,6 +42,8 @@ KEEP = ("none", "failed", "all")
 RETRIES = 2            # a task that raised (the run did not end) runs again, up to twice
 ALLOWED_FAILURES = 3   # a task whose worker died is rescheduled up to 3 times (LocalCluster)
 WORKER_WAIT = 60.0     # s to wait for the first worker of an existing cluster
+# a run stopped by a wall-clock limit of `hil-bench run` (its error names the option): retried
+WALL_CLOCK_LIMITS = ("--wall-timeout", "--ready-timeout")
 
 
 class PointError(RuntimeError):
@@ -93,7 +97,7 @@ def run_point(job: dict[str, Any]) -> dict[str, Any]:
     scenario = write_files(job["files"], folder / "inputs")
     run_dir = folder / "run"
     argv = [*_pdeathsig(), sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(run_dir),
-            "--mode", job["mode"], "--bus", "udp_multicast", "--gcs", "none"]
+            *job["options"], "--bus", "udp_multicast", "--gcs", "none"]
     t0 = time.monotonic()
     with open(folder / "bench.log", "wb") as log:
         code = subprocess.run(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL).returncode
@@ -104,9 +108,14 @@ def run_point(job: dict[str, Any]) -> dict[str, Any]:
     except (OSError, ValueError) as exc:
         raise PointError(f"point {job['point']}: hil-bench run exited {code} without a verdict ({exc}); "
                          f"{_tail(folder / 'bench.log')}") from None
-    if code not in (0, 1, 2) or str(info.get("error", "")).startswith("interrupted by"):
+    error = str(info.get("error", ""))
+    if code not in (0, 1, 2) or error.startswith("interrupted by"):
         raise PointError(f"point {job['point']}: the run did not end (exit {code}): "
-                         f"{info.get('error') or _tail(folder / 'bench.log')}")
+                         f"{error or _tail(folder / 'bench.log')}")
+    if any(limit in error for limit in WALL_CLOCK_LIMITS):
+        # the worker was too slow for the bench's wall-clock limits: not a result of the point
+        raise PointError(f"point {job['point']}: {error} (a slow or loaded worker: raise wall_timeout / "
+                         "ready_timeout in the [sweep] table)")
     verdict = metrics.get("verdict", "error")
     kept = ""
     dest = out / "runs" / name

@@ -32,6 +32,7 @@ DPI = 90
 WORST = "worst"
 VERDICT_COLOURS = {"pass": "tab:green", "fail": "tab:red", "error": "tab:gray"}
 MAX_FACETS = 8
+REL_CLIP = 100.0  # %, colour range of relative margins
 
 
 def safe_name(text: str) -> str:
@@ -111,14 +112,17 @@ def heatmaps(out: Path, sweep: Sweep, rows: list[dict[str, Any]], criteria: list
         if finite.size == 0:
             continue
         lo, hi = float(finite.min()), float(finite.max())
+        if kind == "rel":  # beyond -100 % the value is past twice its limit: all the same deep red
+            lo, hi = max(lo, -REL_CLIP), min(hi, REL_CLIP)
         span = max(abs(lo), abs(hi), 1e-9)
         norm = TwoSlopeNorm(vcenter=0.0, vmin=min(lo, -0.05 * span), vmax=max(hi, 0.05 * span))
-        fig, axs = plt.subplots(1, len(facets), figsize=(2.0 + 3.0 * len(facets), 3.6), squeeze=False,
-                                sharey=True, dpi=DPI)
+        fig, axs = plt.subplots(1, len(facets), figsize=(2.0 + 3.0 * len(facets), 3.8), squeeze=False,
+                                sharey=True, dpi=DPI, layout="constrained")
         mesh = None
         for f, ax in enumerate(axs[0]):
+            shown = np.clip(value[f], -REL_CLIP, REL_CLIP) if kind == "rel" else value[f]
             mesh = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
-                                 np.ma.masked_invalid(value[f]), cmap="RdYlGn", norm=norm, shading="flat")
+                                 np.ma.masked_invalid(shown), cmap="RdYlGn", norm=norm, shading="flat")
             for yi in range(len(ys)):
                 for xi in range(len(xs)):
                     if not seen[f, yi, xi]:
@@ -126,8 +130,14 @@ def heatmaps(out: Path, sweep: Sweep, rows: list[dict[str, Any]], criteria: list
                     elif error[f, yi, xi] and not np.isfinite(value[f, yi, xi]):
                         text = "err"
                     else:
-                        text = f"{value[f, yi, xi]:.0f}" if kind == "rel" else f"{value[f, yi, xi]:.3g}"
-                    ax.text(xi, yi, text, ha="center", va="center", fontsize=7)
+                        v = value[f, yi, xi]
+                        if kind != "rel":
+                            text = f"{v:.3g}"
+                        else:
+                            text = f"{v:.1f}" if abs(v) < 10 else (f"{v:.0f}" if abs(v) < 1000 else f"{v:.0e}")
+                    if text:
+                        ax.text(xi, yi, text, ha="center", va="center", fontsize=7,
+                                bbox=dict(facecolor="white", alpha=0.75, linewidth=0, pad=1.0))
                     if seen[f, yi, xi] and (failing[f, yi, xi] or error[f, yi, xi]):
                         ax.add_patch(Rectangle((xi - 0.5, yi - 0.5), 1, 1, fill=False, hatch="///",
                                                edgecolor="black", linewidth=1.2))
@@ -142,7 +152,7 @@ def heatmaps(out: Path, sweep: Sweep, rows: list[dict[str, Any]], criteria: list
                 ax.set_ylabel(ax_y.key)
             if facet is not None:
                 ax.set_title(f"{facet.key} = {facets[f]}", fontsize=9)
-        fig.colorbar(mesh, ax=axs[0].tolist(), label=_label(name, kind, units.get(name, "")), shrink=0.9)
+        fig.colorbar(mesh, ax=axs[0].tolist(), label=_label(name, kind, units.get(name, "")))
         fig.suptitle(f"{sweep.name}: {'worst case over the criteria' if name == WORST else name} "
                      "(hatched: fails; line: margin 0)", fontsize=10)
         path = out / f"margin_{safe_name(name)}.png"

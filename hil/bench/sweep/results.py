@@ -15,6 +15,7 @@ DIR/results.parquet is written from the CSV where pyarrow is installed (not a de
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
 import os
 from pathlib import Path
@@ -25,6 +26,7 @@ from hil.bench.sweep.spec import Point, Sweep, SweepError
 CSV_NAME = "results.csv"
 PARQUET_NAME = "results.parquet"
 MANIFEST_NAME = "sweep.json"
+LOCK_NAME = "sweep.lock"
 RESULT_TAIL = ("wall_time_s", "worker", "attempt", "run_dir")
 
 
@@ -88,6 +90,18 @@ def prepare(out: Path, record: dict[str, Any]) -> None:
         raise SweepError(f"{out} is not empty and holds no {MANIFEST_NAME}: not a sweep folder; use another --out")
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+
+
+def lock(out: Path):
+    """Hold DIR/sweep.lock for this invocation: a second sweep on the same DIR is refused
+    (it would run the same points and clean the first one's attempts)."""
+    fh = open(out / LOCK_NAME, "a")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.close()
+        raise SweepError(f"{out}: another hil-bench sweep is running on this folder") from None
+    return fh
 
 
 class ResultsFile:

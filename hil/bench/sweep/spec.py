@@ -9,6 +9,8 @@
     seed = 1                                         # random axes: numpy Generator seed (default 0)
     samples = 20                                     # random draws per grid point (default 1)
     mode = "lockstep"                                # `hil-bench run --mode` of every point
+    wall_timeout = 600.0                             # s, optional: `hil-bench run --wall-timeout` of every
+    ready_timeout = 60.0                             #   point, `--ready-timeout` (slow or loaded workers)
 
     [axes]
     plant.penstock.static_head = [0.8, 0.9, 1.0, 1.1]        # grid: a list of values
@@ -44,7 +46,7 @@ from typing import Any
 import numpy as np
 
 MODES = ("lockstep", "realtime")
-SWEEP_KEYS = ("name", "description", "scenario", "seed", "samples", "mode")
+SWEEP_KEYS = ("name", "description", "scenario", "seed", "samples", "mode", "wall_timeout", "ready_timeout")
 SCENARIO_FIELDS = ("duration", "period", "seed", "speedup", "initial", "plant", "params")
 PATH_FIELDS = ("plant", "params")
 # distribution -> (required keys, optional keys)
@@ -144,6 +146,17 @@ class Sweep:
     axes: tuple[Axis, ...]
     line_of_scenario: int
     line_of_axes: int
+    wall_timeout: float | None = None   # s, None: the bench's own budget
+    ready_timeout: float | None = None  # s, None: the bench's default
+
+    def run_options(self) -> list[str]:
+        """The options of `hil-bench run` every point gets from the [sweep] table."""
+        opts = ["--mode", self.mode]
+        if self.wall_timeout is not None:
+            opts += ["--wall-timeout", f"{self.wall_timeout:g}"]
+        if self.ready_timeout is not None:
+            opts += ["--ready-timeout", f"{self.ready_timeout:g}"]
+        return opts
 
     @property
     def grid_axes(self) -> tuple[Axis, ...]:
@@ -369,6 +382,14 @@ def load_sweep(path: str | Path) -> Sweep:
     if mode not in MODES:
         raise SweepError(f"{at('sweep', 'mode')}: mode must be one of {', '.join(MODES)}, got {mode!r}")
 
+    timeouts = {}
+    for key in ("wall_timeout", "ready_timeout"):
+        if key in head:
+            v = head[key]
+            if not _finite(v) or v <= 0:
+                raise SweepError(f"{at('sweep', key)}: {key} must be a number of seconds > 0, got {v!r}")
+            timeouts[key] = float(v)
+
     raw_axes = doc.get("axes")
     if not isinstance(raw_axes, dict) or not raw_axes:
         raise SweepError(f"{at('axes')}: missing or empty [axes] table: nothing to sweep")
@@ -401,4 +422,5 @@ def load_sweep(path: str | Path) -> Sweep:
                          "without one every sample would repeat the same run")
     return Sweep(path=path, text=text, name=name, description=description, scenario=scenario, seed=seed,
                  samples=samples, mode=mode, axes=tuple(axes),
-                 line_of_scenario=lines.get(("sweep", "scenario"), 1), line_of_axes=lines.get(("axes",), 1))
+                 line_of_scenario=lines.get(("sweep", "scenario"), 1), line_of_axes=lines.get(("axes",), 1),
+                 **timeouts)

@@ -29,14 +29,17 @@ def _inputs(row: dict[str, Any], sweep: Sweep) -> str:
 
 
 def worst_rows(rows: list[dict[str, Any]], criteria: list[str]) -> dict[str, dict[str, Any]]:
-    """criterion -> the row with its smallest margin (relative where given; an error row first)."""
+    """criterion -> the row with its smallest margin (relative where given; a row that did not pass
+    without a margin, e.g. an error, comes first; one that passed without one, last)."""
     out = {}
     for name in criteria:
         kind = figures.margin_kind(rows, name)
 
         def key(r: dict[str, Any]) -> float:
             m = figures.margin_of(r, name, kind)
-            return -math.inf if m is None else m
+            if m is None:
+                return math.inf if figures.passed(r, name) else -math.inf
+            return m
 
         if rows:
             out[name] = min(rows, key=key)
