@@ -1214,8 +1214,12 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                 if node.run_complete():
                     if free_t0 is not None:
                         return EXIT_FIRMWARE_GONE   # the firmware died; the plant ran the scenario out
-                    if silent > min(0.5, args.lockstep_wait if lockstep else args.silent_timeout):
-                        return EXIT_OK              # normal end of the run
+                    # normal end of the run. Lockstep: the firmware's "stopped" heartbeat, which it
+                    # sends after the outputs of its last tick (same socket, so they are in), or a
+                    # long silence; no short wall-clock guess that a loaded machine can beat
+                    if (node.fw_stopped or silent > args.lockstep_wait) if lockstep \
+                            else silent > min(0.5, args.silent_timeout):
+                        return EXIT_OK
                 if args.exit_after > 0 and silent > args.exit_after:
                     return EXIT_FIRMWARE_GONE
                 gone_after = args.lockstep_wait if lockstep else max(args.silent_timeout, 2 * period)

@@ -62,13 +62,11 @@ def bench(scenario: Path, out: Path, *extra: str, timeout: float = 1500) -> subp
 
 @pytest.fixture(autouse=True)
 def healthy_interface():
-    """Every test starts and ends with the interface up and a normal transmit queue."""
-    if IFACE:
-        ip("link", "set", IFACE, "up")
-        ip("link", "set", IFACE, "txqueuelen", "10")
+    """Every test ends with the interface up and its transmit queue as it was."""
+    qlen = Path(f"/sys/class/net/{IFACE}/tx_queue_len").read_text().strip() if IFACE else ""
     yield
     if IFACE:
-        ip("link", "set", IFACE, "txqueuelen", "10")
+        ip("link", "set", IFACE, "txqueuelen", qlen)
         ip("link", "set", IFACE, "up")
 
 

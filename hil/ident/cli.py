@@ -334,6 +334,9 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:          # design(): bad loop, seed or power
         print(f"{PROG}: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:          # the bench stopped its processes on the way out
+        print(f"{PROG}: interrupted (--out may hold a partial run)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -35,11 +35,10 @@ __all__ = ["cor_channels", "compare_methods"]
 
 
 def _sample_bits(seg: Segment, name: str) -> np.ndarray:
-    """The signal one tick after each bit boundary (the plant acts on the command a tick later)."""
+    """The signal at each bit boundary: the plant acts on the command of tick k from tick k + 1, so
+    the sample at the start of bit b reflects the bits before b exactly (a ZOH at the clock rate)."""
     v = seg.signals[name]
-    idx = np.arange(0, seg.ticks, seg.clock) + 1
-    idx = idx[idx < v.size]
-    return v[idx]
+    return v[np.arange(0, min(seg.ticks, v.size), seg.clock)]
 
 
 def cor_channels(seg: Segment) -> dict[str, CorResult]:

@@ -48,9 +48,16 @@ def output_error(y: np.ndarray, u: np.ndarray, na: int, nb: int, nk: int, theta0
     y = np.asarray(y, float)
     u = np.asarray(u, float)
     start = np.r_[np.asarray(theta0, float)[:na + nb + 1], y[0]]
+    roots = np.roots(np.r_[1.0, start[:na]])
+    if np.any(np.abs(roots) >= 1.0):
+        # an unstable start has no simulation: its poles pulled inside the unit circle
+        roots = np.where(np.abs(roots) >= 1.0, 0.99 * roots / np.abs(roots), roots)
+        start[:na] = np.real(np.poly(roots))[1:]
+    big = 1e3 * (np.std(y) + 1.0)
 
     def resid(th):
-        return (y - _simulate(th, u, na, nb, nk))[first:]
+        r = (y - _simulate(th, u, na, nb, nk))[first:]
+        return r if np.all(np.isfinite(r)) else np.full(r.size, big)   # an unstable trial point
 
     res = optimize.least_squares(resid, start, method="lm", x_scale="jac")
     e = res.fun

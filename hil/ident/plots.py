@@ -41,7 +41,7 @@ def impulse_plot(cors: dict, models: dict, truths: dict, path: Path, title: str)
     axes[-1, 0].set_xlabel("lag, s")
     axes[0, 0].legend(fontsize=7)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, hspace=0.35, wspace=0.3)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 
@@ -52,7 +52,7 @@ def _ss_pair(ss_id_fn, ss_tr_fn, bus):
 
 def bode_plot(ss_id_fn, ss_tr_fn, path: Path) -> Path:
     """ss_*_fn(bus) -> hil.plant StateSpace; identified against the true linearization."""
-    w = np.logspace(-3, 1.5, 300)
+    w = np.logspace(-3, 1.5, 150)
     fig, axes = plt.subplots(2, len(CHANNELS), figsize=(14, 5.5))
     for j, (label, out, bus) in enumerate(CHANNELS):
         sid, stru = _ss_pair(ss_id_fn, ss_tr_fn, bus)
@@ -73,13 +73,13 @@ def bode_plot(ss_id_fn, ss_tr_fn, path: Path) -> Path:
     axes[1, 0].set_ylabel("phase, deg")
     axes[0, 0].legend(fontsize=7)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, hspace=0.35, wspace=0.3)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 
 
 def step_plot(ss_id_fn, ss_tr_fn, path: Path, horizon: float = 40.0) -> Path:
-    t = np.linspace(0.0, horizon, 2000)
+    t = np.linspace(0.0, horizon, 400)
     fig, axes = plt.subplots(1, len(CHANNELS), figsize=(14, 3.2))
     for j, (label, out, bus) in enumerate(CHANNELS):
         sid, stru = _ss_pair(ss_id_fn, ss_tr_fn, bus)
@@ -94,7 +94,7 @@ def step_plot(ss_id_fn, ss_tr_fn, path: Path, horizon: float = 40.0) -> Path:
         axes[j].grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, hspace=0.35, wspace=0.3)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 
@@ -105,7 +105,7 @@ def residual_plot(stages: list, path: Path) -> Path:
     fig, axes = plt.subplots(n, 1, figsize=(8, 1.7 * n), squeeze=False)
     for ax, s in zip(axes[:, 0], stages):
         w = s.white
-        ax.bar(w["lags"], w["r"], width=0.6)
+        ax.vlines(w["lags"], 0.0, w["r"], lw=2.0)
         ax.axhline(w["band"], color="r", lw=0.8)
         ax.axhline(-w["band"], color="r", lw=0.8)
         ax.set_ylabel(f"{s.name}\n(test {s.segment + 1})", fontsize=7)
@@ -113,7 +113,7 @@ def residual_plot(stages: list, path: Path) -> Path:
     axes[0, 0].set_title(f"residual autocorrelation, {int(100 * stages[0].white['confidence'])} % band")
     axes[-1, 0].set_xlabel("lag, ticks")
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, hspace=0.35, wspace=0.3)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 
@@ -129,6 +129,6 @@ def rls_plot(trajectory: np.ndarray, period: float, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.subplots_adjust(left=0.07, right=0.98, bottom=0.1, top=0.92, hspace=0.35, wspace=0.3)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path

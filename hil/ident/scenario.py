@@ -100,8 +100,16 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
     T_a = float(plant_doc["unit"]["T_a"])
     bt, td = _kundur(T_w, T_a)
     ticks_per_s = 1.0 / period
-    iso = PhaseDesign("isolated", 6, max(1, round(1.0 * ticks_per_s)), 0.05 if loop == "open" else 0.015, periods)
-    grid = PhaseDesign("grid", 8, max(1, round(0.1 * ticks_per_s)), 0.04, max(2, periods - 1))
+    # the gate steps 2a must stay in the servomotor's linear range: 2 a / T_y under its rate limit
+    sv = plant_doc.get("servo", {})
+    times = [float(sv.get(k, 0.0)) for k in ("opening_time", "closing_time")]
+    slowest = max(times)
+    a_max = 0.8 * float(sv.get("T_y", 0.0)) / slowest / 2.0 if slowest > 0 and sv.get("T_y", 0.0) > 0 else 0.05
+    a_max = round(a_max, 4)
+    a_gate = min(0.04, a_max)
+    iso = PhaseDesign("isolated", 6, max(1, round(1.0 * ticks_per_s)),
+                      min(0.05, a_max) if loop == "open" else 0.015, periods)
+    grid = PhaseDesign("grid", 8, max(1, round(0.1 * ticks_per_s)), a_gate, max(2, periods - 1))
     d = TestDesign(Path(plant_path).resolve(), loop, seed, power, period, [grid, iso])
     d.initial = "operating_point" if linear else "no_load"
     d.params = {
@@ -113,6 +121,11 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
     }
     if linear:
         d.params["START_OPEN"] = float(plant_doc["linear"].get("gate0", 0.8))
+    if "kaplan" in plant_doc:
+        d.params.update(_cam_params(plant_doc["kaplan"]))
+    if "turbine" in plant_doc:          # the firmware's gate line: this unit's no-load / full-load gates
+        d.params["NL_GATE"] = float(plant_doc["turbine"]["gate_no_load"])
+        d.params["FL_GATE"] = float(plant_doc["turbine"]["gate_full_load"])
     ev: list[dict] = [{"t": 0.0, "action": "start"},
                       {"t": 0.0, "action": "power_setpoint", "value": power}]
     if linear:
@@ -140,6 +153,22 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
     d.events = ev
     d.duration = round(t, 3)
     return d
+
+
+# the firmware's cam breakpoints (governor_fw/params/table.py CAM_GATES x CAM_HEADS)
+CAM_GATES = (0.0, 0.25, 0.5, 0.75, 1.0)
+CAM_HEADS = (0.8, 1.0, 1.2)
+
+
+def _cam_params(k: dict) -> dict:
+    """CAM_ENABLE and CAM_BL_GiHj: the plant's on-cam blade sampled at the firmware's breakpoints."""
+    from hil.plant.nonlinear import Cam
+    cam = Cam(k["cam_gate"], k["cam_head"], k["cam_blade"])
+    out: dict = {"CAM_ENABLE": 1}
+    for i, g in enumerate(CAM_GATES):
+        for j, h in enumerate(CAM_HEADS):
+            out[f"CAM_BL_G{i + 1}H{j + 1}"] = round(float(min(1.0, max(0.0, cam(g, h)))), 6)
+    return out
 
 
 def _toml_value(v) -> str:

@@ -13,10 +13,11 @@ so each block is identified from its own input and output (a multi-stage
 grey box), each stage with the estimator its noise calls for:
 
 * servo (u -> y, per tick): the command is exact and held over the tick, the
-  stroke is measured with white noise -> ARMAX by extended least squares,
-  orders 1..3 by the F-test/AIC, delay nk by the loss; discrete -> continuous
-  by the ZOH inverse (matrix logarithm): T_y (and the converter lag T_p
-  when the second order is chosen), static gain K_s.
+  stroke is measured with white noise -> maximum likelihood (output error,
+  ch. 5) started from ARMAX by extended least squares, orders 1..3 by the
+  F-test/AIC, delay nk by the loss; discrete -> continuous by the ZOH
+  inverse (matrix logarithm): T_y (and the converter lag T_p when the second
+  order is chosen and resolved), static gain K_s.
 * water column (y -> h): the stroke is a measured, smooth signal -> ARX
   h(k) + a_1 h(k-1) = b_0 y(k) + b_1 y(k-1) by instrumental variables
   (instruments: the servo model's noise-free stroke and the auxiliary
@@ -64,6 +65,7 @@ __all__ = ["CONFIDENCE", "Estimate", "StageResult", "UnitResult", "Identificatio
            "servo_stage", "column_stage", "turbine_stage", "rotor_stage", "load_stage", "PHYSICAL"]
 
 CONFIDENCE = 0.99
+ORDER_RISK = 1.0 - CONFIDENCE       # the F-test's risk of a higher order the data do not need
 PHYSICAL = ("T_w", "T_a", "e_n", "e_h", "e_x", "e_y", "T_y")   # the parameters the bounds apply to
 
 
@@ -184,12 +186,23 @@ def servo_stage(seg: Segment, max_order: int = 3) -> StageResult:
     _check_finite(seg, "u", "gate")
     u, y, T = seg.signals["u"], seg.signals["gate"], seg.period
     first = 2 * max_order + 2
-    # delay: 1 (the command of tick k acts from k to k+1) or more
-    losses = {nk: ls(regression(y, [u], 1, 1, nk, offset=True, first=4)).loss for nk in (1, 2, 3)}
-    nk = min(losses, key=losses.get)
-    fits = {na: els(y, [u], na, na, nk, na, offset=True, first=first + nk) for na in range(1, max_order + 1)}
+    # maximum likelihood (output error) from ELS estimates: the command is exact and the stroke's
+    # noise white, and a slow servomotor sampled per tick moves little against that noise
+
+    def ml(na: int, nk: int) -> Fit:
+        f0 = els(y, [u], na, na, nk, na, offset=True, first=first + 3)
+        f = output_error(y, u, na, na, nk, np.r_[f0.theta[:2 * na], f0.constant], first=first + 3)
+        return f if f.extra["converged"] else f0
+
+    # delay: 1 (the command of tick k acts from k to k+1) or more, by the loss of a second-order model
+    # (a first-order one would take an unmodelled lag for dead time)
+    by_nk = {nk: ml(2, nk) for nk in (1, 2, 3)}
+    nk = min(by_nk, key=lambda d: by_nk[d].loss)
+    fits = {na: (by_nk[nk] if na == 2 else ml(na, nk)) for na in range(1, max_order + 1)}
     N = min(f.residuals.size for f in fits.values())     # the same rows for the order test
-    table = select_order(fits, N)
+    for f in fits.values():
+        f.residuals = f.residuals[-N:]
+    table = select_order(fits, N, alpha=ORDER_RISK)
     notes = []
     z = stats.norm.ppf(0.5 + CONFIDENCE / 2.0)
 
@@ -228,8 +241,10 @@ def servo_stage(seg: Segment, max_order: int = 3) -> StageResult:
                              "(opening limit, stroke limits)")
     na, fit, num, den, vals, cov = chosen
     names = ["T_y", "K_s"] + (["T_p"] if na >= 2 else []) + [f"T_{i}" for i in range(3, na + 1)]
-    sim = simulate(fit.a, [fit.b(0)], [u], fit.constant)
-    return StageResult("servo", seg.index, f"ELS ARMAX({na},{na},{na}), nk = {nk}", fit, table, num, den,
+    sim = fit.extra["sim"] if "sim" in fit.extra else simulate(fit.a, [fit.b(0)], [u], fit.constant)
+    method = (f"ML (output error) ({na},{na}), nk = {nk}, from ELS ARMAX({na},{na},{na})" if fit.method == "oe"
+              else f"ELS ARMAX({na},{na},{na}), nk = {nk}")
+    return StageResult("servo", seg.index, method, fit, table, num, den,
                        dict(zip(names, map(float, vals))), cov, sim, y, whiteness(fit.residuals), notes)
 
 
@@ -242,7 +257,7 @@ def column_stage(seg: Segment, servo: StageResult, e_qy: float) -> StageResult:
     N = min(f.residuals.size for f in fits.values())
     for f in fits.values():
         f.residuals = f.residuals[-N:]
-    table = select_order(fits, N)
+    table = select_order(fits, N, alpha=ORDER_RISK)
     fit = fits[1]
     notes = []
     if table.chosen_f != 1:
@@ -272,14 +287,12 @@ def turbine_stage(seg: Segment, servo: StageResult, column: StageResult) -> Stag
     """power = e_y y + e_h h + c on the grid, IV with the models' stroke and head as instruments."""
     _check_finite(seg, "gate", "head", "power")
     y, h, p = seg.signals["gate"], seg.signals["head"], seg.signals["power"]
-    Phi = np.column_stack([y, h, np.ones(y.size)])
     Z = np.column_stack([servo.sim, column.sim, np.ones(y.size)])
     reg = regression(p, [y, h], 0, (1, 1), (0, 0), offset=True)
     fit = iv(reg, Z[reg.rows], lags=0)
     vals = {"e_y": float(fit.theta[0]), "e_h": float(fit.theta[1])}
     cov = fit.cov[:2, :2]
     sim = Z @ fit.theta
-    del Phi
     return StageResult("turbine", seg.index, "IV static p = e_y y + e_h h", fit, None, np.array([fit.theta[0]]),
                        np.array([1.0]), vals, cov, sim, p, whiteness(fit.residuals))
 
@@ -311,7 +324,7 @@ def rotor_stage(seg: Segment, servo: StageResult, column: StageResult, turbine: 
     N = min(f.residuals.size for f in fits.values())
     for f in fits.values():
         f.residuals = f.residuals[-N:]
-    table = select_order(fits, N)
+    table = select_order(fits, N, alpha=ORDER_RISK)
     notes = []
     if table.chosen_f != 1:
         notes.append(f"rotor: the F-test prefers order {table.chosen_f}; the rigid rotor (order 1) gives T_a, e_n")
@@ -392,12 +405,23 @@ def identify_unit(segments: list[Segment]) -> UnitResult:
         notes += [f"{s.name} (test {s.segment + 1}): {n}" for n in s.notes]
     phys: dict[str, Estimate] = {}
     sg, si = servo_g.estimates(), servo_i.estimates()
-    for key in ("T_y", "K_s"):
-        phys[key] = _combine([sg[key], si[key]])
-    if "T_p" in sg and "T_p" in si:
-        phys["T_p"] = _combine([sg["T_p"], si["T_p"]])
-    elif "T_p" in sg or "T_p" in si:
-        phys["T_p"] = (sg if "T_p" in sg else si)["T_p"]
+    z = stats.norm.ppf(0.5 + CONFIDENCE / 2.0)
+    if abs(sg["T_y"].value - si["T_y"].value) > z * math.hypot(sg["T_y"].std, si["T_y"].std) \
+            or ("T_p" in sg) != ("T_p" in si):
+        # the two tests disagree on the servomotor (a test that hardly excites it, e.g. a smooth
+        # closed-loop command, can trade T_y against a second lag): the better determined one is used
+        best = min((sg, si), key=lambda e: e["T_y"].std / e["T_y"].value)
+        which = "grid" if best is sg else "isolated"
+        notes.append(f"servo: the two tests disagree (T_y {sg['T_y'].value:.4g} s on the grid, "
+                     f"{si['T_y'].value:.4g} s isolated); the better determined {which} test is used")
+        for key in ("T_y", "K_s", "T_p"):
+            if key in best:
+                phys[key] = best[key]
+    else:
+        for key in ("T_y", "K_s"):
+            phys[key] = _combine([sg[key], si[key]])
+        if "T_p" in sg:
+            phys["T_p"] = _combine([sg["T_p"], si["T_p"]])
     cg, ci = column_g.estimates(), column_i.estimates()
     for key in ("T_w", "e_qh", "r_f"):
         phys[key] = _combine([cg[key], ci[key]])
