@@ -65,6 +65,7 @@ class Segment:
     aborted: bool
     signals: dict[str, np.ndarray] = field(default_factory=dict)
     before: dict[str, float] = field(default_factory=dict)   # mean of each signal over 2 s before the test
+    abort_reason: str = ""
 
     @property
     def ticks(self) -> int:
@@ -86,7 +87,7 @@ class Segment:
         return (f"test {self.index + 1} ({self.phase}, {self.loop} loop, PRBS on the {self.target}: n = {self.n}, "
                 f"clock {self.clock} ticks, a = {self.amplitude:g} pu, seed {self.seed}; ticks {self.k0}..{self.k1}, "
                 f"{self.ticks * self.period:.1f} s = {self.ticks / self.period_ticks:.2f} periods"
-                + (", ABORTED" if self.aborted else "") + ")")
+                + (f", ABORTED: {self.abort_reason}" if self.aborted else "") + ")")
 
 
 @dataclass
@@ -122,6 +123,31 @@ def _column(trace: dict, name: str, path: Path) -> np.ndarray:
         raise RecordError(f"{path}: trace.csv has no column {name!r}: not a bench run of this project "
                           "(hil-bench run writes it)")
     return np.asarray(trace[name], float)
+
+
+MODE_NAMES = ("stopped", "starting", "no load", "grid opening", "grid power", "grid frequency",
+              "load rejection", "normal stop", "emergency stop")
+
+
+def _abort_reason(trace: dict, ev: np.ndarray, mode: np.ndarray, e: int, t: np.ndarray, n: int) -> str:
+    """Why a test ended early, from the trace around its end (fault words as hex: the firmware's
+    names are in governor_fw/hal/faults.py and governor_fw/control/governor.py)."""
+    if e >= n:
+        return f"the record ends at t = {t[-1]:.1f} s before the test's end"
+    parts = [f"at t = {t[e]:.2f} s"]
+    i = min(e + 1, n - 1)
+    for col, what in (("law_faults", "law faults"), ("faults", "firmware faults")):
+        if col in trace:
+            v = int(np.nan_to_num(np.asarray(trace[col], float)[e:i + 1]).max())
+            if v:
+                parts.append(f"{what} 0x{v:X}")
+    m0, m1 = int(mode[max(0, e - 1)]), int(mode[i])
+    if m1 != m0:
+        name = MODE_NAMES[m1] if 0 <= m1 < len(MODE_NAMES) else str(m1)
+        parts.append(f"mode change to {name}")
+    if len(parts) == 1:
+        parts.append("speed outside IDENT_SPD_BAND or a stop command")
+    return ", ".join(parts)
 
 
 def read_run(run_dir: str | Path) -> RunRecord:
@@ -187,6 +213,8 @@ def read_run(run_dir: str | Path) -> RunRecord:
                       int(p["IDENT_SEED"]), int(p["IDENT_PERIODS"]), aborted,
                       {key: v[s:e].copy() for key, v in sig.items()},
                       {key: float(np.mean(v[b0:s])) if s > b0 else float(v[s]) for key, v in sig.items()})
+        if aborted:
+            seg.abort_reason = _abort_reason(trace, ev, mode, e, t, k.size)
         segments.append(seg)
     plant_path = run_dir / "plant.toml"
     return RunRecord(run_dir, period, segments, plant_path if plant_path.is_file() else None, params, notes)

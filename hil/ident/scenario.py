@@ -138,7 +138,9 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
     for ph in d.phases:
         if ph.name == "grid":
             ev.append({"t": round(t, 3), "action": "breaker_close"})
-            t += 8.0                       # synchronization (the unit is steady at X0)
+            # synchronization: a linear unit starts steady on X0; a loaded nonlinear one (a Kaplan's slow
+            # blades) may still be settling into the sync window
+            t += 8.0 if linear else 30.0
         else:
             # breaker open with the isolated load equal to the unit's power: the firmware's load rejection
             # mode hands over to no load within seconds; the regulator then settles the speed
