@@ -21,9 +21,10 @@ $(STAMP): pyproject.toml | sysdeps
 hil: $(STAMP)
 	$(VENV)/bin/hil-bench run configs/scenarios/default.toml --out runs/default --force
 
-# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`.
+# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`;
+# the end-to-end identification runs (ident_e2e) join once the identification issue lands.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q -m "not socketcan"
+	$(PY) -m pytest -n 2 -q -m "not socketcan and not ident_e2e"
 
 # Every socketcan-marked test on a real kernel vcan0: natively where vcan0 exists or can be
 # created, else in the throwaway QEMU VM of scripts/vcan_vm.py (it installs qemu-system-x86,

@@ -24,6 +24,8 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy as np
+
 from hil.ident.convert import NonPhysicalFit
 from hil.ident.methods import compare_methods, cor_channels
 from hil.ident.prbs import excitation_order
@@ -106,7 +108,12 @@ def analyse(rec: RunRecord) -> tuple[UnitResult, dict, list[dict], list[str]]:
                                   "the record needs one isolated and one grid identification test "
                                   f"(found: {', '.join(s.describe() for s in rec.segments)})")
     notes += [f"not used: {p}" for p in problems]
-    unit = identify_unit(usable)
+    try:
+        unit = identify_unit(usable)
+    except (np.linalg.LinAlgError, FloatingPointError, ZeroDivisionError) as exc:
+        raise IdentificationError(f"the identification failed numerically ({exc}): the record does not fit the "
+                                  "unit's model structure (see docs/IDENTIFICATION.md); check the transducers "
+                                  "and the test segments") from exc
     cors: dict = {}
     methods: list[dict] = []
     for seg in usable:

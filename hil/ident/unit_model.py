@@ -254,6 +254,12 @@ def column_stage(seg: Segment, servo: StageResult, e_qy: float) -> StageResult:
     y, h, T = seg.signals["gate"], seg.signals["head"], seg.period
     var_gate = _noise_variance(y - servo.sim)
     fits = {na: _aux_iv(h, y, servo.sim, na, na + 1, 0, x_noise=[([1.0], var_gate)]) for na in (1, 2)}
+    if not fits[1].extra["stable"]:
+        raise IdentificationError(
+            f"{seg.describe()}: the water-column model (stroke -> head) comes out unstable: the head does not "
+            "follow the stroke as a rigid column does (check the head transducer; a Kaplan unit's blade channel or "
+            "an elastic penstock is outside this model)")
+    fits = {k: f for k, f in fits.items() if f.extra["stable"]}
     N = min(f.residuals.size for f in fits.values())
     for f in fits.values():
         f.residuals = f.residuals[-N:]
@@ -320,7 +326,18 @@ def rotor_stage(seg: Segment, servo: StageResult, column: StageResult, turbine: 
                             input_sources=[([e_y, e_y], var_gate), ([e_h, e_h], var_head)])
 
     e_y, e_h = turbine["e_y"].value, turbine["e_h"].value
-    fits = {1: iv_for(e_y, e_h, 1), 2: iv_for(e_y, e_h, 2)}
+    fits = {}
+    for na in (1, 2):
+        try:
+            f = iv_for(e_y, e_h, na)
+        except np.linalg.LinAlgError:
+            continue
+        if np.all(np.isfinite(f.theta)) and f.extra["stable"]:
+            fits[na] = f
+    if 1 not in fits:
+        raise IdentificationError(f"{seg.describe()}: the rotor model (turbine torque -> speed) cannot be fitted: "
+                                  "the speed does not follow the turbine torque as a rigid rotor does (check the "
+                                  "speed and power transducers)")
     N = min(f.residuals.size for f in fits.values())
     for f in fits.values():
         f.residuals = f.residuals[-N:]
@@ -396,7 +413,18 @@ def identify_unit(segments: list[Segment]) -> UnitResult:
     column_g = column_stage(g, servo_g, e_qy)
     turb = turbine_stage(g, servo_g, column_g)
     servo_i = servo_stage(i)
-    column_i = column_stage(i, servo_i, math.sqrt(max(i.before["head"], 1e-6)))
+    try:
+        column_i = column_stage(i, servo_i, math.sqrt(max(i.before["head"], 1e-6)))
+    except IdentificationError as exc:
+        # the slow isolated test may not determine the column (a Kaplan's slow blades move the flow too):
+        # the grid test's column model, driven by this test's stroke, stands in for it
+        notes.append(f"water column (test {i.index + 1}): {exc}; the grid test's column model is used there")
+        f = column_g.fit
+        hh = simulate(f.a, [f.b(0)], [servo_i.sim], f.constant)
+        hh += float(np.mean(i.signals["head"]) - np.mean(hh))
+        column_i = StageResult("water column", i.index, "the grid test's model (this test's did not fit)", f,
+                               None, column_g.num, column_g.den, {}, np.zeros((0, 0)), hh, i.signals["head"],
+                               whiteness(i.signals["head"] - hh), [])
     te = turb.estimates()
     rotor = rotor_stage(i, servo_i, column_i, te, turb.cov)
     load = load_stage(i, rotor)
@@ -424,7 +452,7 @@ def identify_unit(segments: list[Segment]) -> UnitResult:
             phys["T_p"] = _combine([sg["T_p"], si["T_p"]])
     cg, ci = column_g.estimates(), column_i.estimates()
     for key in ("T_w", "e_qh", "r_f"):
-        phys[key] = _combine([cg[key], ci[key]])
+        phys[key] = _combine([cg[key]] + ([ci[key]] if key in ci else []))
     phys["e_y"], phys["e_h"] = te["e_y"], te["e_h"]
     re = rotor.estimates()
     phys["T_a"], phys["e_n"] = re["T_a"], re["e_n"]
