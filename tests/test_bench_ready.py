@@ -46,6 +46,14 @@ SLOW_START = ("import runpy, sys, time; time.sleep(float(sys.argv[1])); sys.argv
               "runpy.run_module('hil.plant.cli', run_name='__main__')")
 
 
+@pytest.fixture(autouse=True)
+def in_process_namespace(monkeypatch):
+    """These tests patch the bench in this process (R.plant_command, ...): the root namespace path
+    keeps the run here, where the unprivileged one would start the bench again in a new process
+    (that path: tests/test_bench_netns.py)."""
+    monkeypatch.setenv("HIL_NETNS", "root")
+
+
 @pytest.fixture
 def scenario(tmp_path):
     path = tmp_path / "ready.toml"

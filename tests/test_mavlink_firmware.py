@@ -40,6 +40,8 @@ def free_port() -> int:
     return port
 
 
+TIME_EPOCH = 1_800_000_000.0   # --time-epoch: the tlog is stamped epoch + firmware time
+
 class Bench:
     """Namespace + plant node + firmware + relay; the ground station runs on the host side."""
 
@@ -58,7 +60,8 @@ class Bench:
                                     "--exit-after", "30"], stdout=subprocess.DEVNULL, stderr=self.perr)
         argv = [os.path.join(BIN, "governor-fw"), "run", "--bus", "udp_multicast", "--eeprom", str(tmp_path / "ee.bin"),
                 "--params", os.path.join(ROOT, "configs", "params", "default.parm"),
-                "--mavlink", f"udpout:127.0.0.1:{inner}", "--tlog", self.tlog, "--speedup", "4", "--duration", "3000"]
+                "--mavlink", f"udpout:127.0.0.1:{inner}", "--tlog", self.tlog, "--speedup", "4", "--duration", "3000",
+                "--time-epoch", repr(TIME_EPOCH)]
         if key is not None:
             (tmp_path / "key.hex").write_text(key.hex() + "\n")
             argv += ["--mavlink-key", str(tmp_path / "key.hex")]
@@ -128,7 +131,7 @@ def test_tune_command_restart_and_tlog(tmp_path):
     # a fresh EEPROM file is a first boot, not a fault
     assert not any("params_fault" in t for t in texts(res)), texts(res)
 
-    # the tlog, read back with pymavlink: both directions, stamped with firmware time
+    # the tlog, read back with pymavlink: both directions, stamped with the run's epoch + firmware time
     log = mavutil.mavlink_connection(b.tlog)
     kinds, stamps, boot_ms = set(), [], []
     while (m := log.recv_match()) is not None:
@@ -139,7 +142,7 @@ def test_tune_command_restart_and_tlog(tmp_path):
     assert {"HEARTBEAT", "PARAM_REQUEST_LIST", "PARAM_SET", "PARAM_VALUE", "COMMAND_LONG", "COMMAND_ACK",
             "STATUSTEXT", "NAMED_VALUE_FLOAT", "SYSTEM_TIME"} <= kinds
     assert stamps == sorted(stamps)
-    assert all(abs(t * 1000.0 - ms) < 1.0 for t, ms in boot_ms)   # tlog time == firmware time
+    assert boot_ms and all(abs((t - TIME_EPOCH) * 1000.0 - ms) < 1.0 for t, ms in boot_ms)   # epoch + firmware time
     dump = subprocess.run([sys.executable, os.path.join(BIN, "mavlogdump.py"), "--types", "PARAM_VALUE", b.tlog],
                           capture_output=True, text=True, timeout=60)
     assert dump.returncode == 0 and "GC_BT" in dump.stdout

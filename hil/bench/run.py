@@ -236,8 +236,8 @@ class NodeListener:
         while True:
             waited = time.monotonic() - t0
             if proc.poll() is not None:
-                raise RunError(f"the plant process exited with code {proc.returncode} before the {node}'s "
-                               "heartbeat; see plant.log")
+                whose = "its first heartbeat" if node == "plant" else "the external controller's heartbeat"
+                raise RunError(f"the plant process exited with code {proc.returncode} before {whose}; see plant.log")
             if waited > timeout:
                 if node == "plant":
                     raise RunError(f"the plant node sent no heartbeat (0x{frame_id:03X}) within {timeout:g} s "
