@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test bench golden clean sysdeps test-vcan bench-vcan
+.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -21,10 +21,15 @@ $(STAMP): pyproject.toml | sysdeps
 hil: $(STAMP)
 	$(VENV)/bin/hil-bench run configs/scenarios/default.toml --out runs/default --force
 
-# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`;
+# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`,
+# the long end-to-end runs (e2e: every shipped scenario in one suite) in `make test-e2e`;
 # the end-to-end identification runs (ident_e2e) join once the identification issue lands.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q -m "not socketcan and not ident_e2e"
+	$(PY) -m pytest -n 2 -q -m "not socketcan and not e2e and not ident_e2e"
+
+# The long end-to-end bench runs (minutes each); CI runs them after make test.
+test-e2e: $(STAMP)
+	$(PY) -m pytest -n 2 -q -m "e2e and not socketcan" --durations=10
 
 # Every socketcan-marked test on a real kernel vcan0: natively where vcan0 exists or can be
 # created, else in the throwaway QEMU VM of scripts/vcan_vm.py (it installs qemu-system-x86,

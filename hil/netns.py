@@ -463,6 +463,16 @@ def default_bus_spec(channel: str = "vcan0") -> str:
     return f"socketcan:{channel}" if socketcan_available(channel) else "udp_multicast"
 
 
+def namespace_id(name: str | None = None) -> str:
+    """The kernel's identity of a network namespace, ``net:[inode]``: the ip netns ``name``, or
+    this process's own (two runs in the same namespace would share their bus)."""
+    path = f"/run/netns/{name}" if name is not None else "/proc/thread-self/ns/net"
+    try:
+        return f"net:[{os.stat(path).st_ino}]"
+    except OSError as exc:
+        raise NamespaceError(f"cannot read the network namespace {name or 'of this process'}: {exc}") from exc
+
+
 def in_private_namespace() -> bool:
     """True when this process's network namespace has only the loopback interface."""
     try:

@@ -23,6 +23,8 @@ def suite(*args, timeout=240):
                           text=True, cwd=REPO, timeout=timeout)
 
 
+@pytest.mark.e2e
+@pytest.mark.timeout(1200)  # ~180 s on 2 free cores; the suite's own limit is 900 s
 def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     names = sorted(p.stem for p in SCEN.glob("*.toml"))
     assert len(names) >= 16
@@ -40,8 +42,8 @@ def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     assert "![static_characteristic](static_characteristic.png)" in (static / "report.md").read_text()
     assert (tmp_path / "out" / "summary.md").is_file()
     assert "hil-bench suite" in done.stderr  # the tqdm progress bar
-    # each run had its own namespace
-    spaces = {json.loads((tmp_path / "out" / name / "run.json").read_text())["namespace"] for name in names}
+    # each run had its own network namespace (ip netns as root, else an unprivileged user namespace)
+    spaces = {json.loads((tmp_path / "out" / name / "run.json").read_text())["network_namespace"] for name in names}
     assert len(spaces) == n
 
 
@@ -60,13 +62,17 @@ def test_suite_exit_nonzero_when_one_fails(tmp_path):
 
 
 def test_suite_validates_every_file_first(tmp_path):
+    """A scenario that does not validate is its own error row (file:line), never a run directory."""
     folder = tmp_path / "scen"
     folder.mkdir()
     (folder / "a.toml").write_text('[scenario]\nname = "a"\nduration = 1.0\n', encoding="utf-8")
     done = suite(folder, "--out", tmp_path / "out")
     assert done.returncode == 2
     assert f"{folder / 'a.toml'}:1:" in done.stderr
-    assert not (tmp_path / "out").exists()
+    assert "| a | ERROR |" in done.stdout and "1 scenarios: 0 pass, 0 fail, 1 error" in done.stdout
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["counts"] == {"pass": 0, "fail": 0, "error": 1}
+    assert not (tmp_path / "out" / "a").exists()
 
 
 def test_parallel_runs_on_one_shared_bus_are_refused(tmp_path):

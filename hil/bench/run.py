@@ -359,6 +359,8 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
                                                     + ", ".join(reaped))
             ns.open()
             info["namespace"] = ns.name
+        if netns.needs_namespace(bus):
+            info["network_namespace"] = netns.namespace_id(ns.name if ns is not None else None)
         if link is not None:
             link.open()   # host side, before the relay sends to it
             link.start()
