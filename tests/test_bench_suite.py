@@ -42,9 +42,13 @@ def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     assert "![static_characteristic](static_characteristic.png)" in (static / "report.md").read_text()
     assert (tmp_path / "out" / "summary.md").is_file()
     assert "hil-bench suite" in done.stderr  # the tqdm progress bar
-    # each run had its own network namespace (ip netns as root, else an unprivileged user namespace)
-    spaces = {json.loads((tmp_path / "out" / name / "run.json").read_text())["network_namespace"] for name in names}
-    assert len(spaces) == n
+    # each run had its own network namespace (ip netns as root, else an unprivileged user namespace):
+    # runs that overlapped in time never shared one (the kernel reuses the identity of a freed one)
+    infos = [json.loads((tmp_path / "out" / name / "run.json").read_text()) for name in names]
+    spans = [(i["time_epoch"], i["time_epoch"] + i["wall_time_s"], i["network_namespace"]) for i in infos]
+    overlapping = [(a, b) for i, a in enumerate(spans) for b in spans[i + 1:] if a[0] < b[1] and b[0] < a[1]]
+    assert overlapping, "--jobs 2: no two runs overlapped in time"
+    assert all(a[2] != b[2] for a, b in overlapping), "two runs at the same time shared a network namespace"
 
 
 def test_suite_exit_nonzero_when_one_fails(tmp_path):

@@ -125,8 +125,11 @@ def test_lockstep_trace_is_the_same_on_vcan_and_udp_multicast(bench_runs, name):
     cut = CUTS[name]
     runs = {bus: bench_runs(name, bus)[1] for bus in (BUS, "udp_multicast")}
     a, b = ((runs[k] / "trace.csv").read_bytes() for k in (BUS, "udp_multicast"))
-    assert len(a.splitlines()) == int(round(cut / 0.02)) + 1
-    assert a == b, f"{name}: trace.csv differs between {BUS} and udp_multicast"
+    assert len(a.splitlines()) == int(round(cut / 0.02)) + 2   # the header, then ticks 0 .. cut/T
+    rows_a, rows_b = a.splitlines(), b.splitlines()
+    first = next((i for i, (x, y) in enumerate(zip(rows_a, rows_b)) if x != y), min(len(rows_a), len(rows_b)))
+    assert a == b, (f"{name}: trace.csv differs between {BUS} and udp_multicast from line {first + 1}: "
+                    f"{rows_a[first:first + 1]} != {rows_b[first:first + 1]}")
     verdicts = {k: json.loads((v / "metrics.json").read_text())["verdict"] for k, v in runs.items()}
     assert verdicts[BUS] == verdicts["udp_multicast"] == "pass", verdicts
     # one time base for the recordings: the bus log in simulated time from the run's epoch
@@ -243,14 +246,27 @@ def test_interface_down_mid_run_is_a_fault_with_a_safe_action_then_recovers(tmp_
     assert all(int(row["rx_present"]) == 0xF for row in rows[back[0] + 5:]), "inputs incomplete after recovery"
 
 
-def test_full_transmit_queue_is_counted_not_a_crash(tmp_path):
-    """txqueuelen 1: a burst that overflows the queue gets ENOBUFS, which the firmware's
-    controller counts as transmit errors (the frame stays queued, retried) -- no crash, and a
-    loop on that interface still completes every tick."""
+def _shape(*tbf: str) -> None:
+    """A token-bucket queue on the interface (vcan has none of its own: it transmits at once,
+    so its txqueuelen never fills); frames beyond its limit are refused with ENOBUFS, as on
+    a real adapter whose transmit queue is full."""
+    subprocess.run(["tc", "qdisc", "replace", "dev", IFACE, "root", "tbf", *tbf], check=True, capture_output=True)
+
+
+@pytest.fixture
+def shaped_interface():
+    yield _shape
+    subprocess.run(["tc", "qdisc", "del", "dev", IFACE, "root"], capture_output=True)
+
+
+def test_full_transmit_queue_is_counted_not_a_crash(tmp_path, shaped_interface):
+    """A full transmit queue (a 1 kbit/s token bucket of 1 frame): a burst gets ENOBUFS, which
+    the firmware's controller counts as transmit errors (the frame stays queued, retried) -- no
+    crash; a loop on a queue that refuses bursts beyond 8 frames still completes every tick."""
     from governor_fw.hal.busspec import open_bus
     from governor_fw.hal.can_controller import CanController, TxMailbox
     from governor_fw.kernel import Clock, InterruptController
-    ip("link", "set", IFACE, "txqueuelen", "1")
+    shaped_interface("rate", "1kbit", "burst", "16", "limit", "16")
     bus = open_bus(BUS, [])
     ctrl = CanController(bus, InterruptController(), Clock(0.02), (0x080,), tx_depth=4)
     boxes = [TxMailbox(0x080 + i, 8) for i in range(4)]
@@ -260,7 +276,8 @@ def test_full_transmit_queue_is_counted_not_a_crash(tmp_path):
                 ctrl.transmit(mb)
     finally:
         ctrl.shutdown()
-    assert ctrl.tx_frames > 0 and ctrl.tx_errors > 0, "no ENOBUFS with txqueuelen 1"
+    assert ctrl.tx_frames > 0 and ctrl.tx_errors > 0, "no ENOBUFS from a full transmit queue"
+    shaped_interface("rate", "10mbit", "burst", "128", "limit", "128")
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 10.0, [{"t": 0.5, "action": "start"}])
     r = run_loop(tmp_path / "q1", scen, duration=10.0, bus=BUS, timeout=900, log=False, fw_args=BOOT)
     assert r.fw_rc == 0 and r.node_rc == 0, r.fw_err + r.node_err
@@ -313,7 +330,8 @@ def test_bench_against_a_governor_it_did_not_start(tmp_path, bench_runs):
     finally:
         fw.send_signal(signal.SIGTERM)
         err = fw.communicate(timeout=60)[1]
-    assert done.returncode == 0, done.stdout + done.stderr
+    logs = "".join(f"\n--- {p.name}:\n{p.read_text(errors='replace')[-3000:]}" for p in sorted(out.glob("*.log")))
+    assert done.returncode == 0, done.stdout + done.stderr + "\n--- governor-fw:\n" + err[-3000:] + logs
     assert "Traceback" not in err
     info = json.loads((out / "run.json").read_text())
     assert info["firmware"] == "external" and info["controller_ready"]["nmt_state"] in ("pre-operational",

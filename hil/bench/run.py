@@ -403,8 +403,9 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         while True:
             now = time.monotonic()
             p_done = plant.poll() is not None
-            f_done = fw is None or fw.poll() is not None
-            if p_done and f_done:
+            # an external controller is not ours to wait for: the node leaves at the scenario's end
+            f_done = fw is not None and fw.poll() is not None
+            if p_done and (f_done or fw is None):
                 break
             if now - t_start > budget:
                 timed_out = True
