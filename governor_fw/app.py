@@ -136,6 +136,11 @@ TRACE_COLUMNS = ("k", "t", "speed", "speed_valid", "grid_freq", "grid_freq_valid
                  "power_setpoint", "freq_setpoint", "di", "command", "gate_cmd", "blade_cmd",
                  "gate_cmd_count", "blade_cmd_count", "do", "mode", "error", "faults", "law_faults",
                  "events", "fw_events", "rx_present")
+# appended when the self-tuning governor is enabled at boot (STUNE_ENABLE = 1; without it the
+# trace is exactly TRACE_COLUMNS): its state (selftune.py STUNE_*), the estimated stroke -> power
+# model K, tau, T_z, the confidence sigma^2 trace(P), the rule's gains, the active gains, retunes
+SELFTUNE_TRACE_COLUMNS = ("stune_state", "stune_gain", "stune_tau", "stune_tz", "stune_cov",
+                          "stune_kp_target", "stune_ki_target", "kp", "ti", "stune_retunes")
 
 
 class FirmwareSettings:
@@ -226,11 +231,13 @@ class NullLink:
 class TraceWriter:
     """firmware_trace.csv: one row per tick, columns TRACE_COLUMNS."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, selftune=None) -> None:
         self._f = open(path, "w", newline="", encoding="ascii")
         self._w = csv.writer(self._f)
-        self._w.writerow(TRACE_COLUMNS)
+        self._stune = selftune   # the law's SelfTuner when its columns are traced, else None
+        self._w.writerow(TRACE_COLUMNS + (SELFTUNE_TRACE_COLUMNS if selftune is not None else ()))
         self._pending = None     # the values of the last row, not yet formatted
+        self._pending_st = None
 
     def row(self, fw: "Firmware") -> None:
         """Take the row of this tick (the values only: formatting and writing wait for
@@ -248,16 +255,25 @@ class TraceWriter:
                          i.command, o.gate_cmd, o.blade_cmd, s.gate_cmd_count,
                          s.blade_cmd_count, s.do_bits, o.mode, o.error, s.faults, s.law_faults,
                          s.events, s.fw_events, fw.inputs.front.present)
+        st = self._stune
+        if st is not None:
+            self._pending_st = (st.state, st.gain, st.column_time, st.zero_time, st.covariance,
+                                st.kp_target, st.ki_target, o.kp, o.ti, st.retunes)
 
     def write_pending(self) -> None:
         p = self._pending
         if p is None:
             return
         self._pending = None
-        self._w.writerow((p[0], repr(p[1]), repr(p[2]), p[3], repr(p[4]), p[5], repr(p[6]), p[7],
-                          repr(p[8]), p[9], repr(p[10]), p[11], repr(p[12]), p[13], repr(p[14]),
-                          repr(p[15]), p[16], p[17], repr(p[18]), repr(p[19]), *p[20:24],
-                          repr(p[24]), *p[25:]))
+        row = (p[0], repr(p[1]), repr(p[2]), p[3], repr(p[4]), p[5], repr(p[6]), p[7],
+               repr(p[8]), p[9], repr(p[10]), p[11], repr(p[12]), p[13], repr(p[14]),
+               repr(p[15]), p[16], p[17], repr(p[18]), repr(p[19]), *p[20:24],
+               repr(p[24]), *p[25:])
+        q = self._pending_st
+        if q is not None:
+            row += (q[0], repr(q[1]), repr(q[2]), repr(q[3]), repr(q[4]), repr(q[5]), repr(q[6]),
+                    repr(q[7]), repr(q[8]), q[9])
+        self._w.writerow(row)
 
     def close(self) -> None:
         self.write_pending()
@@ -310,7 +326,8 @@ class Firmware:
         self.gout = GovernorOutputs()
         self.snapshot = FirmwareSnapshot(self.gin, self.gout)
         self.snapshot.timing = self.pit.stats
-        self.trace = TraceWriter(trace) if trace else None
+        self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
+            if trace else None
         self.poll_hook = None           # polled mode: called while waiting for the inputs
         self.latched = 0                # latched fault bits (faults.LATCHED)
         self.faults = 0

@@ -364,6 +364,9 @@ class PlantNode:
                             self.m_fw_hb.frame_id: self._rx_fw_heartbeat}
 
         self.events = list(scenario.plant_events()) if scenario is not None else []
+        if any(e.action == "static_head" for e in self.events) and not hasattr(plant, "set_static_head"):
+            raise ValueError(f"scenario {scenario.path}: static_head events need a nonlinear plant "
+                             f"(a linear model is linearized at its operating point)")
         self.next_event = 0
         self.end_tick = scenario.ticks if scenario is not None else None
         max_delay = max([int(e.value) for e in self.events
@@ -377,6 +380,9 @@ class PlantNode:
         self.grid_freq = float(getattr(self.state, "grid_freq", 1.0))
         self.grid_target = self.grid_freq
         self.grid_ramp = 0.0
+        self.head_target = float(getattr(plant, "h0", 1.0))   # static head h_0 (static_head events)
+        self.head_now = self.head_target
+        self.head_ramp = 0.0
         self.breaker = bool(getattr(self.state, "breaker", False))
         self.sync_armed = False
         self.sync_in_window = 0
@@ -599,6 +605,13 @@ class PlantNode:
                 self.grid_freq = self.grid_target
             else:
                 self.grid_freq += step if self.grid_target > self.grid_freq else -step
+        if self.head_ramp > 0.0 and self.head_now != self.head_target:
+            step = self.head_ramp * self.period
+            if abs(self.head_target - self.head_now) <= step:
+                self.head_now = self.head_target
+            else:
+                self.head_now += step if self.head_target > self.head_now else -step
+            self.plant.set_static_head(self.head_now)
         self._tick_start()
 
     def _tick_start(self) -> None:
@@ -663,6 +676,16 @@ class PlantNode:
                 self.grid_ramp = 0.0
                 self.grid_freq = self.grid_target
             label = f"grid_freq={e.value}" + (f"@{ramp}" if ramp else "")
+        elif a == "static_head":
+            self.head_target = float(e.value)
+            ramp = e.fields.get("ramp")
+            if ramp:
+                self.head_ramp = abs(float(ramp))
+            else:
+                self.head_ramp = 0.0
+                self.head_now = self.head_target
+                self.plant.set_static_head(self.head_now)
+            label = f"static_head={e.value}" + (f"@{ramp}" if ramp else "")
         elif a == "power_setpoint":
             self.power_setpoint = float(e.value)
             label = f"power_setpoint={e.value}"

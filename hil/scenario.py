@@ -26,6 +26,7 @@ PLANT_ACTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "breaker_open": ((), ()),
     "load": (("value",), ()),
     "grid_freq": (("value",), ("ramp",)),
+    "static_head": (("value",), ("ramp",)),
     "power_setpoint": (("value",), ()),
     "freq_setpoint": (("value",), ()),
     "control_mode": (("value",), ()),
@@ -243,6 +244,9 @@ def load_scenario(path: str | Path) -> Scenario:
             value = _finite(value, f"{at} ({action}).value")
         if "ramp" in extra:
             extra["ramp"] = _finite(extra["ramp"], f"{at} ({action}).ramp")
+        if action == "static_head" and not 0.0 < value <= 2.0:
+            raise ScenarioError(f"{path}:{_key_line(text, line, 'value')}: event #{index + 1} (static_head): "
+                                f"value = {value} pu is outside (0, 2] (pu of rated head)")
         tick = int(math.ceil(t / period - 1e-9))
         events.append(Event(t=t, tick=tick, action=action, value=value, fields=extra, line=line))
 

@@ -139,11 +139,12 @@ class AdaptiveGainTable:
                                    u_name="heads", v_name="powers")
         n0 = len(self._grid.u_axis)
         n1 = len(self._grid.v_axis)
-        self._kp = self._grid.values
-        if min(min(r) for r in self._kp) <= 0.0:
+        if min(min(r) for r in self._grid.values) <= 0.0:
             raise ValueError("adaptive.kp: table values must be > 0")
-        self._ki = _grid("adaptive.ki", ki, n0, n1, 0.0)
-        self._kd = _grid("adaptive.kd", kd, n0, n1, 0.0)
+        # working copies (rows allocated here once): the self-tuning governor retunes cells
+        self._kp = [list(r) for r in self._grid.values]
+        self._ki = [list(r) for r in _grid("adaptive.ki", ki, n0, n1, 0.0)]
+        self._kd = [list(r) for r in _grid("adaptive.kd", kd, n0, n1, 0.0)]
         self.clamped = False
         self.kp = 0.0
         self.ti = math.inf
@@ -187,3 +188,54 @@ class AdaptiveGainTable:
         self.td = kd / kp
         self.clamped = g.clamped
         return True
+
+    def cell_value(self, key: str, i: int, j: int) -> float:
+        """The value of grid point (head i, power j) of table ``key`` ("kp", "ki", "kd")."""
+        return {"kp": self._kp, "ki": self._ki, "kd": self._kd}[key][i][j]
+
+    def retune(self, head: float, power: float, kp: float, ki: float, step_max: float,
+               kp_lo: float, kp_hi: float, ki_lo: float, ki_hi: float) -> None:
+        """Move the cell of the operating point (head, power) towards the gains (kp, ki).
+
+        The cell is the grid rectangle the point lies in (clamped at the edges).
+        Its four corners move by the minimum-norm correction that makes the
+        interpolated gain at the point equal the target, corner c by w_c /
+        sum(w^2) of it (w the bilinear weights), the correction first limited to
+        step_max of the interpolated value and each corner then kept inside
+        [lo, hi].  Kd is left as it is.  Finite inputs (the caller checks);
+        nothing is allocated.
+        """
+        g = self._grid
+        g.locate(head, power)
+        i = g._i
+        j = g._j
+        fu = g._fu
+        fv = g._fv
+        w00 = (1.0 - fu) * (1.0 - fv)
+        w01 = (1.0 - fu) * fv
+        w10 = fu * (1.0 - fv)
+        w11 = fu * fv
+        inv = 1.0 / (w00 * w00 + w01 * w01 + w10 * w10 + w11 * w11)
+        _retune_cell(self._kp, i, j, w00, w01, w10, w11, inv, g.interp(self._kp), kp, step_max, kp_lo, kp_hi)
+        _retune_cell(self._ki, i, j, w00, w01, w10, w11, inv, g.interp(self._ki), ki, step_max, ki_lo, ki_hi)
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _retune_cell(t, i: int, j: int, w00: float, w01: float, w10: float, w11: float, inv: float,
+                 now: float, target: float, step_max: float, lo: float, hi: float) -> None:
+    d = target - now
+    lim = step_max * now
+    if d > lim:
+        d = lim
+    elif d < -lim:
+        d = -lim
+    d *= inv
+    r0 = t[i]
+    r1 = t[i + 1]
+    r0[j] = _clamp(r0[j] + w00 * d, lo, hi)
+    r0[j + 1] = _clamp(r0[j + 1] + w01 * d, lo, hi)
+    r1[j] = _clamp(r1[j] + w10 * d, lo, hi)
+    r1[j + 1] = _clamp(r1[j + 1] + w11 * d, lo, hi)

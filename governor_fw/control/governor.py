@@ -77,6 +77,7 @@ from governor_fw.control.modes import (
     MODE_STARTING, MODE_STOPPED, ModeMachine,
 )
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
+from governor_fw.control.selftune import EV_STUNE_RETUNED, SelfTuner
 from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
 
 __all__ = [
@@ -95,8 +96,8 @@ __all__ = [
     "EV_ALGORITHM_SWITCH", "EV_GAINS_CHANGED", "EV_SPEED_SOURCE_GRID",
     "EV_COMMAND_REJECTED", "EV_FAULT_RAISED", "EV_FAULT_CLEARED",
     "EV_SYNC_PERMIT", "EV_OPENING_LIMIT", "EV_COMMAND_ACCEPTED", "EV_RECONFIGURED",
-    "EV_IDENT_STARTED", "EV_IDENT_DONE", "EV_IDENT_ABORTED",
-    "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
+    "EV_IDENT_STARTED", "EV_IDENT_DONE", "EV_IDENT_ABORTED", "EV_STUNE_RETUNED",
+    "RECONFIGURABLE_FIELDS", "BOOT_FIELDS", "SELFTUNE_FIELDS",
 ]
 
 ALGORITHM_POSITIONAL = 0
@@ -154,6 +155,16 @@ EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
 EV_COMMAND_ACCEPTED = 1 << 24
 EV_RECONFIGURED = 1 << 25        # a configuration staged by reconfigure() took effect this tick
 # EV_IDENT_STARTED 1 << 26, EV_IDENT_DONE 1 << 27, EV_IDENT_ABORTED 1 << 28: ident_test.py
+# EV_STUNE_RETUNED 1 << 29: selftune.py
+
+# the self-tuning governor's settings (selftune.py), in SelfTuner.configure's order after
+# ``enabled`` and ``period``
+SELFTUNE_FIELDS = (
+    "selftune_enabled", "selftune_forgetting", "selftune_decimation", "selftune_excitation_min",
+    "selftune_covariance_max", "selftune_min_updates", "selftune_zeta", "selftune_servo_time",
+    "selftune_kp_min", "selftune_kp_max", "selftune_ki_min", "selftune_ki_max", "selftune_step_max",
+    "selftune_prbs_amplitude", "selftune_prbs_clock",
+)
 
 # GovernorLaw.reconfigure(): the fields a running law takes over at its next
 # tick (limits, thresholds, droops, dead bands, gain sets, the adaptive table).
@@ -169,7 +180,7 @@ RECONFIGURABLE_FIELDS = (
     "signal_loss_time", "adaptive_table",
     "ident_register_length", "ident_clock_ticks", "ident_amplitude", "ident_seed", "ident_loop",
     "ident_periods", "ident_speed_band",
-)
+) + SELFTUNE_FIELDS
 # ... and the ones it keeps until the next boot (a new GovernorLaw): the period,
 # the rates and output limits built into the kernels and ramps at init, the
 # mode machine's timeouts, the gate line and the cam; ``algorithm``,
@@ -263,6 +274,22 @@ class GovernorConfig:
     ident_loop: int = 0                        # 0 gate (open loop), 1 set point (closed loop)
     ident_periods: int = 3                     # whole periods, then the test ends (0: until stopped)
     ident_speed_band: float = 0.05             # open loop: abort when |speed - X0| > band, pu
+    # self-tuning governor (selftune.py, rls.py, tuning.py): power control with the adaptive table
+    selftune_enabled: bool = False
+    selftune_forgetting: float = 0.98          # RLS forgetting factor lambda (per sample)
+    selftune_decimation: int = 5               # control periods per RLS sample (block average)
+    selftune_excitation_min: float = 1e-6      # EW mean square of the stroke increments below which nothing is learnt, pu^2
+    selftune_covariance_max: float = 0.01      # confident when sigma^2 trace(P) <= this
+    selftune_min_updates: int = 20             # ... and at least this many RLS steps since the reset
+    selftune_zeta: float = 0.8                 # damping ratio the retuned power loop is given
+    selftune_servo_time: float = 0.55          # T_y (+ pilot valve and sampling lags) in the rule, s
+    selftune_kp_min: float = 0.2               # bounds of the retuned gains (Kp; Ki 1/s)
+    selftune_kp_max: float = 20.0
+    selftune_ki_min: float = 0.2
+    selftune_ki_max: float = 40.0
+    selftune_step_max: float = 0.05            # largest relative move of the table per retune
+    selftune_prbs_amplitude: float = 0.0       # optional PRBS on Pc while self-tuning, pu (0: none)
+    selftune_prbs_clock: int = 25              # ... ticks per bit
 
     def validate(self) -> "GovernorConfig":
         """Raise ValueError naming the first bad field; returns self."""
@@ -345,6 +372,26 @@ class GovernorConfig:
                              f"{self.ident_register_length}-bit register (1..{(1 << self.ident_register_length) - 1})")
         num("ident_amplitude", 0.0, 0.2, open_lo=True)
         num("ident_speed_band", 0.0, 0.5, open_lo=True)
+        if not isinstance(self.selftune_enabled, bool):
+            raise ValueError(f"GovernorConfig.selftune_enabled: must be a bool, got {self.selftune_enabled!r}")
+        for n, lo, hi in (("selftune_decimation", 1, 100), ("selftune_min_updates", 1, 100000),
+                          ("selftune_prbs_clock", 1, 10000)):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
+        num("selftune_forgetting", 0.9, 1.0)
+        num("selftune_excitation_min", 0.0, 1.0, open_lo=True)
+        num("selftune_covariance_max", 0.0, 100.0, open_lo=True)
+        num("selftune_zeta", 0.0, 1.0, open_lo=True)
+        num("selftune_servo_time", 0.0, 10.0, open_lo=True)
+        for n in ("selftune_kp_min", "selftune_kp_max", "selftune_ki_min", "selftune_ki_max"):
+            num(n, 0.0, 100.0, open_lo=True)
+        if self.selftune_kp_max < self.selftune_kp_min:
+            raise ValueError("GovernorConfig.selftune_kp_max: must be >= selftune_kp_min")
+        if self.selftune_ki_max < self.selftune_ki_min:
+            raise ValueError("GovernorConfig.selftune_ki_max: must be >= selftune_ki_min")
+        num("selftune_step_max", 0.0, 1.0, open_lo=True)
+        num("selftune_prbs_amplitude", 0.0, 0.1)
         return self
 
 
@@ -449,7 +496,7 @@ class GovernorLaw:
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
-        "_staged", "_staged_gains", "_staged_hold", "_reconf_pending", "_ident",
+        "_staged", "_staged_gains", "_staged_hold", "_reconf_pending", "_ident", "_stune",
     )
 
     def __init__(self, config: GovernorConfig) -> None:
@@ -509,6 +556,8 @@ class GovernorLaw:
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
                               cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band,
                               GOVERNOR_FAULT_MASK, hold)
+        self._stune = SelfTuner()
+        self._configure_selftune(cfg)
         # reconfigure(): staging record and flag, allocated here once
         self._staged = GovernorConfig()
         self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
@@ -536,6 +585,7 @@ class GovernorLaw:
         self._x0_ramp.reset(self.config.freq_setpoint_default)
         self._pc_ramp.reset(0.0)
         self._ident.reset()
+        self._stune.reset()
         self._set_gain_set(0)
 
     # ------------------------------------------------------------------
@@ -618,6 +668,33 @@ class GovernorLaw:
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
                               cfg.ident_seed, cfg.ident_loop, cfg.ident_periods, cfg.ident_speed_band,
                               GOVERNOR_FAULT_MASK, hold)
+        # self-tuning: new settings restart the estimator; unchanged ones keep it running
+        stn = self._stune
+        if stn.enabled != cfg.selftune_enabled or stn.turbine.forgetting != cfg.selftune_forgetting \
+                or stn.decimation != cfg.selftune_decimation \
+                or stn.excitation_min != cfg.selftune_excitation_min \
+                or stn.covariance_max != cfg.selftune_covariance_max \
+                or stn.min_updates != cfg.selftune_min_updates or stn.zeta != cfg.selftune_zeta \
+                or stn.servo_time != cfg.selftune_servo_time or stn.kp_min != cfg.selftune_kp_min \
+                or stn.kp_max != cfg.selftune_kp_max or stn.ki_min != cfg.selftune_ki_min \
+                or stn.ki_max != cfg.selftune_ki_max or stn.step_max != cfg.selftune_step_max:
+            self._configure_selftune(cfg)
+        elif stn.prbs_amplitude != cfg.selftune_prbs_amplitude \
+                or stn.prbs.clock_ticks != cfg.selftune_prbs_clock:
+            stn.configure_prbs(cfg.selftune_prbs_amplitude, cfg.selftune_prbs_clock)
+
+    def _configure_selftune(self, cfg: GovernorConfig) -> None:
+        self._stune.configure(cfg.selftune_enabled, cfg.period, cfg.selftune_forgetting,
+                              cfg.selftune_decimation, cfg.selftune_excitation_min,
+                              cfg.selftune_covariance_max, cfg.selftune_min_updates, cfg.selftune_zeta,
+                              cfg.selftune_servo_time, cfg.selftune_kp_min, cfg.selftune_kp_max,
+                              cfg.selftune_ki_min, cfg.selftune_ki_max, cfg.selftune_step_max,
+                              cfg.selftune_prbs_amplitude, cfg.selftune_prbs_clock)
+
+    @property
+    def selftuner(self) -> SelfTuner:
+        """The self-tuning governor's state record (read-only use: telemetry, trace)."""
+        return self._stune
 
     # ------------------------------------------------------------------
     def _apply_gains(self, kp: float, ti: float, td: float) -> None:
@@ -873,6 +950,19 @@ class GovernorLaw:
             ev |= idt.tick(mode, faults, x, x0, y_prev)
             x0 += idt.x0_offset
             pc += idt.pc_offset
+        # self-tuning governor (selftune.py): in power control with the adaptive table on and
+        # every signal it uses good; its optional PRBS goes on Pc
+        stn = self._stune
+        if stn.enabled:
+            if mode == MODE_GRID_POWER and self._adaptive_on and ga.ok and pw.ok and hd.ok \
+                    and not (faults & GOVERNOR_FAULT_MASK) and not idt.busy:
+                if stn.tick(gate, head, power, cfg.power_droop):
+                    cfg.adaptive_table.retune(head, power, stn.kp_target, stn.ki_target, stn.step_max,
+                                              stn.kp_min, stn.kp_max, stn.ki_min, stn.ki_max)
+                    ev |= EV_STUNE_RETUNED
+                pc += stn.pc_offset
+            else:
+                stn.idle()
 
         # 7. error signal and gains ----------------------------------------
         e = 0.0

@@ -210,6 +210,43 @@ def _ident() -> list[ParamDef]:
     ]
 
 
+def _selftune() -> list[ParamDef]:
+    g = "Self-tuning governor"
+    src = " Source: ASSUMED engineering default (docs/IDENTIFICATION.md, \"Self-tuning governor\")."
+    return [
+        _e("STUNE_ENABLE", 0, OFF_ON, "Self-tuning governor: in power control with the adaptive gain table ON, "
+           "RLS identification of the stroke -> power model and retuning of the table cell of the operating "
+           "point when the estimate is confident" + src, "selftune_enabled", group=g),
+        _f("STUNE_LAMBDA", 0.98, 0.9, 1.0, "", "RLS forgetting factor lambda per sample (memory about "
+           "1/(1 - lambda) samples)" + src, "selftune_forgetting", group=g),
+        _i("STUNE_DECIM", 5, 1, 100, "ticks", "Control periods per RLS sample (block average of stroke "
+           "and power)" + src, "selftune_decimation", group=g),
+        _f("STUNE_EXC_MIN", 1e-6, 1e-9, 1.0, "pu^2", "Excitation check: no RLS step and no retune while "
+           "the EW variance of the stroke samples is below this" + src, "selftune_excitation_min", group=g),
+        _f("STUNE_COV_MAX", 0.01, 1e-6, 100.0, "", "Confidence: retune only when sigma^2 trace(P), the "
+           "estimate's covariance trace, is at most this" + src, "selftune_covariance_max", group=g),
+        _i("STUNE_MIN_UPD", 20, 1, 100000, "", "Confidence: RLS steps needed since the estimator's "
+           "reset before the first retune" + src, "selftune_min_updates", group=g),
+        _f("STUNE_ZETA", 0.8, 0.05, 1.0, "", "Damping ratio the retuned power loop is given "
+           "(governor_fw/control/tuning.py)" + src, "selftune_zeta", group=g),
+        _f("STUNE_TY", 0.55, 0.01, 10.0, "s", "Servomotor time constant T_y plus the other loop lags "
+           "in the retuning rule (source: the plant's commissioning data, T_y + T_p)", "selftune_servo_time",
+           group=g),
+        _f("STUNE_KP_MIN", 0.2, 0.01, 100.0, "", "Lower bound of a retuned Kp" + src, "selftune_kp_min", group=g),
+        _f("STUNE_KP_MAX", 20.0, 0.01, 100.0, "", "Upper bound of a retuned Kp" + src, "selftune_kp_max", group=g),
+        _f("STUNE_KI_MIN", 0.2, 0.01, 100.0, "1/s", "Lower bound of a retuned Ki" + src, "selftune_ki_min",
+           group=g),
+        _f("STUNE_KI_MAX", 40.0, 0.01, 100.0, "1/s", "Upper bound of a retuned Ki" + src, "selftune_ki_max",
+           group=g),
+        _f("STUNE_STEP_MAX", 0.05, 0.001, 1.0, "", "Largest relative move of the table's gains per retune "
+           "(one retune per RLS sample at most)" + src, "selftune_step_max", group=g),
+        _f("STUNE_PRBS_AMP", 0.0, 0.0, 0.1, "pu", "Optional PRBS (7-bit M-sequence) on the power set point "
+           "while self-tuning runs, pu of rated power (0: none)" + src, "selftune_prbs_amplitude", group=g),
+        _i("STUNE_PRBS_CLK", 25, 1, 10000, "ticks", "Self-tuning PRBS clock: control periods each bit is "
+           "held" + src, "selftune_prbs_clock", group=g),
+    ]
+
+
 def _scaling() -> list[ParamDef]:
     g = "I/O scaling"
     out = []
@@ -353,6 +390,7 @@ def _build() -> tuple[ParamDef, ...]:
     p += _adaptive()
     p += _cam()
     p += _ident()
+    p += _selftune()
     return tuple(p)
 
 
@@ -386,6 +424,10 @@ CONSTRAINTS: tuple[tuple[tuple[str, ...], object, str], ...] = (
     (("AO_GATE_4MA", "AO_GATE_20MA"), lambda v: v["AO_GATE_4MA"] != v["AO_GATE_20MA"], "AO_GATE span is zero"),
     (("AO_BLADE_4MA", "AO_BLADE_20MA"), lambda v: v["AO_BLADE_4MA"] != v["AO_BLADE_20MA"], "AO_BLADE span is zero"),
     (("NL_GATE", "FL_GATE"), lambda v: v["NL_GATE"] < v["FL_GATE"], "NL_GATE must be < FL_GATE"),
+    (("STUNE_KP_MIN", "STUNE_KP_MAX"), lambda v: v["STUNE_KP_MIN"] <= v["STUNE_KP_MAX"],
+     "STUNE_KP_MIN must be <= STUNE_KP_MAX"),
+    (("STUNE_KI_MIN", "STUNE_KI_MAX"), lambda v: v["STUNE_KI_MIN"] <= v["STUNE_KI_MAX"],
+     "STUNE_KI_MIN must be <= STUNE_KI_MAX"),
     (("STOPPED_SPD", "START_REL_SPD"), lambda v: v["STOPPED_SPD"] < v["START_REL_SPD"],
      "STOPPED_SPD must be < START_REL_SPD"),
 ) + tuple(

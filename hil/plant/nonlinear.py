@@ -195,6 +195,14 @@ class NonlinearPlant:
         self.inputs = InputLatch()
         self.reset("no_load")
 
+    def set_static_head(self, h0: float) -> None:
+        """Change the static head h_0 (pu of rated head, in (0, 2]) from the next step on: the
+        reservoir / tailwater levels of a scenario (`static_head` events); the column answers
+        through its own dynamics."""
+        if not (isinstance(h0, (int, float)) and math.isfinite(h0) and 0.0 < h0 <= 2.0):
+            raise ValueError(f"static head: must be in (0, 2] pu, got {h0!r}")
+        self.h0 = float(h0)
+
     # -- steady states ------------------------------------------------------
     def steady_flow_head(self, g, static_head=None):
         """Steady (q, h) at gate g: q = g sqrt(h), h = h_0 - f q^2 (h_0: the plant's static head
@@ -227,6 +235,7 @@ class NonlinearPlant:
         """"standstill" (n = 0, gate 0, column at rest), "no_load" (rated speed,
         no-load gate), "full_load" or a dict with any of gate, speed, blade,
         load, breaker, grid_freq, t (the rest steady). Returns the initial State."""
+        self.h0 = self.config.sections["penstock"]["static_head"]   # a run starts at the file's head
         op = operating_point
         extra = {}
         if isinstance(op, str):
