@@ -20,9 +20,9 @@ operating point):
 * the caller decides whether a sample is exciting enough to be used at all
   (selftune.py's excitation check); a step that is skipped changes nothing.
 
-``rls_step`` also keeps sigma2, an exponentially weighted (lambda) mean of
-eps^2: the noise variance estimate, so sigma2 * P(i, i) is the variance of
-theta_i.  P is kept symmetric by using only its upper triangle's update and
+``rls_step`` also keeps sigma2, the mean of eps^2 (the plain mean over the
+first 1/(1 - lambda) steps, then exponentially weighted with 1 - lambda): the
+noise variance estimate, so sigma2 * P(i, i) is the variance of theta_i.  P is kept symmetric by using only its upper triangle's update and
 mirroring it (the way the C port writes it).
 
 C equivalent: ``typedef struct { uint8_t n; double theta[4], P[4][4], pphi[4],
@@ -158,6 +158,10 @@ def rls_step(st: RlsState, y: float) -> int:
             row[j] = v
             P[j][i] = v
     st.eps = eps
-    st.sigma2 = lam * st.sigma2 + (1.0 - lam) * eps * eps
     st.updates = (st.updates + 1) & _U32
+    # sigma2: the mean of eps^2 over the first steps, then EW with the weight 1 - lambda
+    w = 1.0 - lam
+    if st.updates > 0 and st.updates * w < 1.0:
+        w = 1.0 / st.updates
+    st.sigma2 += w * (eps * eps - st.sigma2)
     return 1
