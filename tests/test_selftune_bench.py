@@ -4,6 +4,7 @@ MAVLink) passes; the same file with STUNE_ENABLE = 0, the fixed table, overshoot
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -48,6 +49,11 @@ def test_fixed_table_overshoots_at_low_head(tmp_path):
     text = SCENARIO.read_text()
     assert "\nSTUNE_ENABLE = 1 " in text
     off = tmp_path / "self_tuning_off.toml"
+    # the PRBS parameter events act only while self-tuning runs: without them the run is the same
+    # and has no firmware-side event whose MAVLink acknowledgement a loaded machine could delay
+    text, n = re.subn(r'\[\[event\]\]\nt = [0-9.]+\naction = "param"\nname = "STUNE_PRBS_AMP"\nvalue = [0-9.]+\n',
+                      "", text)
+    assert n == 2
     off.write_text(text.replace("\nSTUNE_ENABLE = 1 ", "\nSTUNE_ENABLE = 0 ")
                    .replace('plant = "../plants/', f'plant = "{REPO}/configs/plants/')
                    .replace('params = "adaptive', f'params = "{REPO}/configs/scenarios/adaptive'))
@@ -56,6 +62,6 @@ def test_fixed_table_overshoots_at_low_head(tmp_path):
     assert metrics["verdict"] == "fail"
     assert crit["overshoot_rated_head"]["passed"]               # the table is right where it was tuned
     assert not crit["overshoot_low_head"]["passed"]
-    assert crit["overshoot_low_head"]["value"] > 12.0            # measured 15.5 %; self-tuned 6.7 %
+    assert crit["overshoot_low_head"]["value"] > 12.0            # measured 15.9 %; self-tuned 6.6 %
     with open(tmp_path / "run" / "trace.csv", newline="") as f:
         assert "stune_state" not in next(csv.reader(f))         # feature off: the trace's own columns
