@@ -181,6 +181,19 @@ TRACE_COLUMNS = (
 )
 
 
+
+def _ramp_toward(value: float, target: float, step: float) -> float:
+    """One tick of a ramp: value moved by at most step (> 0) towards target."""
+    if abs(target - value) <= step:
+        return target
+    return value + (step if target > value else -step)
+
+
+def _ramp_of(e) -> tuple[float, str]:
+    """(rate, log label) of an event with a value and an optional ramp (pu/s; 0 = a step)."""
+    ramp = e.fields.get("ramp")
+    return (abs(float(ramp)) if ramp else 0.0), f"{e.action}={e.value}" + (f"@{ramp}" if ramp else "")
+
 class NodeConfigError(ValueError):
     """A node option, plant file or DBC that cannot be used."""
 
@@ -600,17 +613,9 @@ class PlantNode:
         self.k += 1
         self.counters.ticks += 1
         if self.grid_ramp > 0.0 and self.grid_freq != self.grid_target:
-            step = self.grid_ramp * self.period
-            if abs(self.grid_target - self.grid_freq) <= step:
-                self.grid_freq = self.grid_target
-            else:
-                self.grid_freq += step if self.grid_target > self.grid_freq else -step
+            self.grid_freq = _ramp_toward(self.grid_freq, self.grid_target, self.grid_ramp * self.period)
         if self.head_ramp > 0.0 and self.head_now != self.head_target:
-            step = self.head_ramp * self.period
-            if abs(self.head_target - self.head_now) <= step:
-                self.head_now = self.head_target
-            else:
-                self.head_now += step if self.head_target > self.head_now else -step
+            self.head_now = _ramp_toward(self.head_now, self.head_target, self.head_ramp * self.period)
             self.plant.set_static_head(self.head_now)
         self._tick_start()
 
@@ -669,23 +674,15 @@ class PlantNode:
             label = f"load={e.value}"
         elif a == "grid_freq":
             self.grid_target = float(e.value)
-            ramp = e.fields.get("ramp")
-            if ramp:
-                self.grid_ramp = abs(float(ramp))
-            else:
-                self.grid_ramp = 0.0
+            self.grid_ramp, label = _ramp_of(e)
+            if not self.grid_ramp:
                 self.grid_freq = self.grid_target
-            label = f"grid_freq={e.value}" + (f"@{ramp}" if ramp else "")
         elif a == "static_head":
             self.head_target = float(e.value)
-            ramp = e.fields.get("ramp")
-            if ramp:
-                self.head_ramp = abs(float(ramp))
-            else:
-                self.head_ramp = 0.0
+            self.head_ramp, label = _ramp_of(e)
+            if not self.head_ramp:
                 self.head_now = self.head_target
                 self.plant.set_static_head(self.head_now)
-            label = f"static_head={e.value}" + (f"@{ramp}" if ramp else "")
         elif a == "power_setpoint":
             self.power_setpoint = float(e.value)
             label = f"power_setpoint={e.value}"

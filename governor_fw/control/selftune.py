@@ -192,12 +192,6 @@ class SelfTuner:
         rls_reset(self.turbine, self._theta_turbine)
         rls_reset(self.column, self._theta_column)
         prbs_reset(self.prbs)
-        self.state = STUNE_IDLE if self.enabled else STUNE_OFF
-        self._n = 0
-        self._sum_y = 0.0
-        self._sum_h = 0.0
-        self._sum_p = 0.0
-        self._have_prev = False
         self.excitation = 0.0
         self.covariance = 0.0
         self.gain = 0.0
@@ -206,7 +200,8 @@ class SelfTuner:
         self.zero_time = 0.0
         self.kp_target = 0.0
         self.ki_target = 0.0
-        self.pc_offset = 0.0
+        self.idle()
+        self.state = STUNE_IDLE if self.enabled else STUNE_OFF
 
     def idle(self) -> None:
         """A tick in which self-tuning cannot run (another mode, a signal fault, the table
