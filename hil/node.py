@@ -377,9 +377,6 @@ class PlantNode:
                             self.m_fw_hb.frame_id: self._rx_fw_heartbeat}
 
         self.events = list(scenario.plant_events()) if scenario is not None else []
-        if any(e.action == "static_head" for e in self.events) and not hasattr(plant, "set_static_head"):
-            raise ValueError(f"scenario {scenario.path}: static_head events need a nonlinear plant "
-                             f"(a linear model is linearized at its operating point)")
         self.next_event = 0
         self.end_tick = scenario.ticks if scenario is not None else None
         max_delay = max([int(e.value) for e in self.events
@@ -1098,6 +1095,16 @@ def _check_args(args, scenario) -> None:
             assert kind in FAULT_KINDS
 
 
+def _check_plant_events(scenario, plant) -> None:
+    """Events the plant model cannot apply, refused before the bus opens."""
+    if scenario is None or hasattr(plant, "set_static_head"):
+        return
+    for e in scenario.plant_events():
+        if e.action == "static_head":
+            raise NodeConfigError(f"{scenario.path}:{e.line}: static_head needs a nonlinear plant (the linear "
+                                  f"model is linearized at its operating point; sweep its coefficients instead)")
+
+
 def _default_dbc() -> Path:
     return Path(__file__).resolve().parent.parent / "configs" / "governor.dbc"
 
@@ -1140,6 +1147,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.noise_seed is not None:
             plant.transducers.seed = args.noise_seed   # used by every reset()
         plant.reset(args.initial)   # refuse a bad operating point before the bus opens
+        _check_plant_events(scenario, plant)
         if scenario is not None and Path(args.plant).resolve() != scenario.plant:
             print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
                   file=sys.stderr)
