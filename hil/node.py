@@ -181,6 +181,19 @@ TRACE_COLUMNS = (
 )
 
 
+
+def _ramp_toward(value: float, target: float, step: float) -> float:
+    """One tick of a ramp: value moved by at most step (> 0) towards target."""
+    if abs(target - value) <= step:
+        return target
+    return value + (step if target > value else -step)
+
+
+def _ramp_of(e) -> tuple[float, str]:
+    """(rate, log label) of an event with a value and an optional ramp (pu/s; 0 = a step)."""
+    ramp = e.fields.get("ramp")
+    return (abs(float(ramp)) if ramp else 0.0), f"{e.action}={e.value}" + (f"@{ramp}" if ramp else "")
+
 class NodeConfigError(ValueError):
     """A node option, plant file or DBC that cannot be used."""
 
@@ -377,6 +390,9 @@ class PlantNode:
         self.grid_freq = float(getattr(self.state, "grid_freq", 1.0))
         self.grid_target = self.grid_freq
         self.grid_ramp = 0.0
+        self.head_target = float(getattr(plant, "h0", 1.0))   # static head h_0 (static_head events)
+        self.head_now = self.head_target
+        self.head_ramp = 0.0
         self.breaker = bool(getattr(self.state, "breaker", False))
         self.sync_armed = False
         self.sync_in_window = 0
@@ -594,11 +610,10 @@ class PlantNode:
         self.k += 1
         self.counters.ticks += 1
         if self.grid_ramp > 0.0 and self.grid_freq != self.grid_target:
-            step = self.grid_ramp * self.period
-            if abs(self.grid_target - self.grid_freq) <= step:
-                self.grid_freq = self.grid_target
-            else:
-                self.grid_freq += step if self.grid_target > self.grid_freq else -step
+            self.grid_freq = _ramp_toward(self.grid_freq, self.grid_target, self.grid_ramp * self.period)
+        if self.head_ramp > 0.0 and self.head_now != self.head_target:
+            self.head_now = _ramp_toward(self.head_now, self.head_target, self.head_ramp * self.period)
+            self.plant.set_static_head(self.head_now)
         self._tick_start()
 
     def _tick_start(self) -> None:
@@ -656,13 +671,15 @@ class PlantNode:
             label = f"load={e.value}"
         elif a == "grid_freq":
             self.grid_target = float(e.value)
-            ramp = e.fields.get("ramp")
-            if ramp:
-                self.grid_ramp = abs(float(ramp))
-            else:
-                self.grid_ramp = 0.0
+            self.grid_ramp, label = _ramp_of(e)
+            if not self.grid_ramp:
                 self.grid_freq = self.grid_target
-            label = f"grid_freq={e.value}" + (f"@{ramp}" if ramp else "")
+        elif a == "static_head":
+            self.head_target = float(e.value)
+            self.head_ramp, label = _ramp_of(e)
+            if not self.head_ramp:
+                self.head_now = self.head_target
+                self.plant.set_static_head(self.head_now)
         elif a == "power_setpoint":
             self.power_setpoint = float(e.value)
             label = f"power_setpoint={e.value}"
@@ -1078,6 +1095,16 @@ def _check_args(args, scenario) -> None:
             assert kind in FAULT_KINDS
 
 
+def _check_plant_events(scenario, plant) -> None:
+    """Events the plant model cannot apply, refused before the bus opens."""
+    if scenario is None or hasattr(plant, "set_static_head"):
+        return
+    for e in scenario.plant_events():
+        if e.action == "static_head":
+            raise NodeConfigError(f"{scenario.path}:{e.line}: static_head needs a nonlinear plant (the linear "
+                                  f"model is linearized at its operating point; sweep its coefficients instead)")
+
+
 def _default_dbc() -> Path:
     return Path(__file__).resolve().parent.parent / "configs" / "governor.dbc"
 
@@ -1120,6 +1147,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.noise_seed is not None:
             plant.transducers.seed = args.noise_seed   # used by every reset()
         plant.reset(args.initial)   # refuse a bad operating point before the bus opens
+        _check_plant_events(scenario, plant)
         if scenario is not None and Path(args.plant).resolve() != scenario.plant:
             print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
                   file=sys.stderr)
