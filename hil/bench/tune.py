@@ -19,12 +19,6 @@ temporary-droop rule (Power System Stability and Control, 9.1.4, after
 Hovey): R_T = [2.3 - (T_w - 1) 0.15] T_w / T_M, T_R = [5.0 - (T_w - 1) 0.5] T_w,
 i.e. Kp = 1/R_T, T_I = T_R.
 
-For the power criterion every point also reports the firmware's own tuning rule
-(governor_fw/control/tuning.py: the PI zero on the water column's pole, the loop gain for
-the damping zeta_min, the servomotor T_y + T_p), the rule the self-tuning governor applies
-on line to the model it estimates; here it is applied to the true linearization, so the
-two tuners can be compared ("rule" in the JSON report, columns "rule Kp T_I zeta").
-
 Output: a .parm defaults file with ADT_ENABLE, the grid breakpoints
 ADT_HEAD_i / ADT_PWR_j and ADT_KP/KI/KD_HiPj (Ki = Kp/T_I, Kd = Kp T_D: the
 format governor_fw/params' table accepts), and beside it a JSON file with
@@ -43,7 +37,6 @@ from typing import Any
 import numpy as np
 from scipy import optimize
 
-from governor_fw.control.tuning import power_model_of_linearization, power_pi_gains
 from hil.plant import PlantConfigError, discretize_zoh, load_plant
 
 DEFAULT_HEADS = (0.8, 1.0, 1.2)    # = ADT_HEADS of the firmware's parameter table
@@ -266,20 +259,6 @@ def operating_gate(plant, head: float, power: float) -> tuple[float | None, str]
     return float(optimize.brentq(f, lo, hi, xtol=1e-9)), ""
 
 
-def rule_gains(coeffs, T_w: float, servo_time: float, droop: float, zeta: float,
-               m: LoopModel, horizon: float) -> dict[str, Any]:
-    """The firmware's power-loop rule (governor_fw/control/tuning.py) on one linearization,
-    evaluated on the same closed loop as the optimum; {"note": why} where it does not apply."""
-    K, tau, tz = power_model_of_linearization(coeffs.e_y, coeffs.e_h, coeffs.e_qy, coeffs.e_qh, T_w)
-    try:
-        kp, ki = power_pi_gains(K, tau, max(tz, 0.0), servo_time, droop, min(zeta, 1.0))
-    except ValueError as exc:
-        return {"note": str(exc)}
-    ev = evaluate(m, kp, kp / ki, 0.0, horizon, zeta)
-    return {"K": K, "tau": tau, "T_z": tz, "servo_time": servo_time, "kp": kp, "ki": ki, "ti": kp / ki,
-            "zeta": ev["zeta"], "itae": ev["itae"]}
-
-
 def plant_times(plant) -> tuple[float, float]:
     """(T_w, T_a) of a plant (the tuner's reference for Kundur's rule)."""
     return float(plant.T_w), float(plant.T_a)
@@ -289,8 +268,6 @@ def tune_table(plant_path: Path, period: float, heads, powers, droop: float, zet
                criterion: str = "speed") -> dict[str, Any]:
     plant = load_plant(plant_path)
     T_w, T_a = plant_times(plant)
-    servo = plant.config.sections["servo"]
-    servo_time = float(servo["T_y"]) + float(servo.get("T_p", 0.0))   # the rule's T_y: servomotor + pilot
     points = []
     cache: dict[tuple, dict[str, Any]] = {}
     for i, h in enumerate(heads):
@@ -306,8 +283,6 @@ def tune_table(plant_path: Path, period: float, heads, powers, droop: float, zet
                 cache[key] = optimize_gains(m, T_w, T_a, zeta_min, form)
             best = dict(cache[key])
             best.update({"head": h, "power": p, "gate": g, "note": note, "coefficients": dict(coeffs._asdict())})
-            if criterion == "power" and droop > 0.0:
-                best["rule"] = rule_gains(coeffs, T_w, servo_time, droop, zeta_min, m, best["horizon_s"])
             row.append(best)
         points.append(row)
     text = {"speed": "ITAE of the speed deviation after an isolated load step (e = -x - b_p y)",
@@ -334,14 +309,6 @@ def write_parm(table: dict[str, Any], path: Path) -> None:
                              + (f"  # T_I {pt['ti']:.3g} s, T_D {pt['td']:.3g} s, zeta {pt['zeta']:.3f}, ITAE {pt['itae']:.4g}"
                                 if key == "kp" else ""))
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-
-
-def _rule_text(rule: dict[str, Any] | None) -> str:
-    if not rule:
-        return ""
-    if "kp" not in rule:
-        return f" | rule: {rule['note']}"
-    return f" | {rule['kp']:.3f} {rule['ti']:.3f} {rule['zeta']:.3f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -378,14 +345,13 @@ def main(argv: list[str] | None = None) -> int:
     args.out.with_suffix(".json").write_text(json.dumps(table, indent=1, default=float) + "\n", encoding="utf-8")
     speed = args.criterion == "speed"
     print(f"{'head':>5s} {'power':>5s} {'gate':>6s} {'Kp':>7s} {'T_I':>7s} {'T_D':>6s} {'zeta':>6s} {'ITAE':>9s}"
-          + (" | Kundur Kp T_I" if speed else " | rule Kp T_I zeta"))
+          + (" | Kundur Kp T_I" if speed else ""))
     for row in table["points"]:
         for pt in row:
             g = "-" if pt["gate"] is None else f"{pt['gate']:.3f}"
             k = pt["kundur"]
             print(f"{pt['head']:5.2f} {pt['power']:5.2f} {g:>6s} {pt['kp']:7.3f} {pt['ti']:7.2f} {pt['td']:6.2f} "
-                  f"{pt['zeta']:6.3f} {pt['itae']:9.4g}" + (f" | {k['kp']:.3f} {k['ti']:.2f}" if speed else
-                                                           _rule_text(pt.get("rule")))
+                  f"{pt['zeta']:6.3f} {pt['itae']:9.4g}" + (f" | {k['kp']:.3f} {k['ti']:.2f}" if speed else "")
                   + (f"  ({pt['note']})" if pt["note"] else ""))
     print(f"wrote {args.out} and {args.out.with_suffix('.json')}")
     return 0
