@@ -22,10 +22,10 @@ hil: $(STAMP)
 	$(VENV)/bin/hil-bench run configs/scenarios/default.toml --out runs/default --force
 
 # The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`,
-# the long end-to-end runs (e2e: every shipped scenario in one suite) in `make test-e2e`;
-# the end-to-end identification runs (ident_e2e) join once the identification issue lands.
+# the long end-to-end runs (e2e: every shipped scenario in one suite, identification through the
+# bench) in `make test-e2e`.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q -m "not socketcan and not e2e and not ident_e2e"
+	$(PY) -m pytest -n 2 -q -m "not socketcan and not e2e"
 
 # The long end-to-end bench runs (minutes each); CI runs them after make test.
 test-e2e: $(STAMP)

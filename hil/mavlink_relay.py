@@ -61,6 +61,20 @@ def parse_endpoint(spec: str) -> tuple[str, str, int]:
     return kind, host, port
 
 
+RECEIVE_BUFFER = 4 << 20   # bytes: a lockstep firmware sends telemetry tens of times faster than
+                           # real time; a reader descheduled for a moment must not lose an answer
+
+
+def enlarge_receive_buffer(sock: socket.socket, size: int = RECEIVE_BUFFER) -> int:
+    """Give a UDP socket a receive buffer of ``size`` bytes (beyond net.core.rmem_max where this
+    process may: SO_RCVBUFFORCE); returns the size the kernel granted (it doubles for bookkeeping)."""
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, getattr(socket, "SO_RCVBUFFORCE", 33), size)
+    except OSError:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)   # capped at rmem_max
+    return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+
+
 def _ns_path(netns: str) -> str:
     return netns if "/" in netns else f"/run/netns/{netns}"
 
@@ -122,8 +136,10 @@ class MavlinkRelay:
                 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
                 s.bind((host, port) if kind == "udpin" else (host, 0))
             s.setblocking(False)
+            enlarge_receive_buffer(s)
             self.outers.append([s, kind, addr])
         self.inner = _socket_in_namespace(netns, inner_host, int(inner_port))
+        enlarge_receive_buffer(self.inner)
         self.fw_addr = None
         self.counters = {"to_gcs": 0, "to_firmware": 0, "dropped": 0}
         self._stop = threading.Event()

@@ -19,6 +19,8 @@ from typing import Any
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
+from hil.mavlink_relay import enlarge_receive_buffer  # noqa: E402
+
 # Device command names (scenario `command` events) -> MAVLink command ids. The
 # firmware's telemetry maps MAV_CMD_USER_1..5 to its own commands; see
 # governor_fw/telemetry for the table it implements.
@@ -54,6 +56,9 @@ class GroundLink:
     def open(self) -> None:
         """Create the socket (call from the namespace the firmware lives in)."""
         self._conn = mavutil.mavlink_connection(self.url, source_system=self.source_system, source_component=190)
+        sock = getattr(self._conn, "port", None)
+        if sock is not None:
+            enlarge_receive_buffer(sock)   # an answer lost to a full buffer would fail the event
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._run, name="mavlink-gcs", daemon=True)

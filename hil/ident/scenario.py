@@ -53,6 +53,10 @@ class PhaseDesign:
         return ((1 << self.n) - 1) * self.clock * self.periods * period
 
 
+TEST_SLACK = 15.0       # s after a test's planned end before the next plant-side event (a late start)
+SETTINGS_AFTER = 10.0   # s after a test's planned end: the next test's settings (it has ended by then)
+
+
 @dataclass
 class TestDesign:
     plant: Path
@@ -135,7 +139,17 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
         for i in range(steps):
             ev.append({"t": 2.0 + 2.5 * i, "action": "load", "value": round(power * (i + 1) / steps, 6)})
         t = 2.0 + 2.5 * steps + 30.0       # settle: the speed back on X0 before synchronizing
-    for ph in d.phases:
+    # The firmware-side events land when the bench's link sees the firmware's time reach them, a
+    # round trip late (in lockstep, more on a loaded machine): the first test's settings are in the
+    # boot parameter table (exact), a later test's go out in the quiet gap after the previous test,
+    # and each test gets TEST_SLACK s after its planned end before the next plant-side event.
+    for index, ph in enumerate(d.phases):
+        settings = {"IDENT_N": ph.n, "IDENT_CLOCK": ph.clock, "IDENT_AMP": ph.amplitude, "IDENT_PERIODS": ph.periods}
+        if index == 0:
+            d.params.update(settings)
+        else:
+            for name, v in settings.items():
+                ev.append({"t": round(t - TEST_SLACK + SETTINGS_AFTER, 3), "action": "param", "name": name, "value": v})
         if ph.name == "grid":
             ev.append({"t": round(t, 3), "action": "breaker_close"})
             # synchronization: a linear unit starts steady on X0; a loaded nonlinear one (a Kaplan's slow
@@ -146,12 +160,9 @@ def design(plant_path: Path, plant_doc: dict, loop: str, seed: int, power: float
             # mode hands over to no load within seconds; the regulator then settles the speed
             ev.append({"t": round(t, 3), "action": "breaker_open"})
             t += 20.0
-        for name, v in (("IDENT_N", ph.n), ("IDENT_CLOCK", ph.clock), ("IDENT_AMP", ph.amplitude),
-                        ("IDENT_PERIODS", ph.periods)):
-            ev.append({"t": round(t - 1.0, 3), "action": "param", "name": name, "value": v})
         ph.start = round(t, 3)
         ev.append({"t": ph.start, "action": "command", "name": "user_1", "value": 6})
-        t += ph.duration(period) + 3.0
+        t += ph.duration(period) + TEST_SLACK
     d.events = ev
     d.duration = round(t, 3)
     return d
