@@ -827,8 +827,11 @@ def open_link(args, store, firmware: Firmware):
     if args.mavlink == "none":
         return None
     from governor_fw.telemetry import link as tlink
+    # the receive work of one pass is bounded in wall time by a kernel timer (and in packets)
+    budget = SoftTimer(firmware.clock, tlink.RX_BUDGET_S)
     return tlink.open_link(args.mavlink, store=store, mailbox=firmware.mailbox, law=firmware.law,
-                           tlog_path=args.tlog, key_path=args.mavlink_key, tlog_epoch=args.time_epoch)
+                           tlog_path=args.tlog, key_path=args.mavlink_key, tlog_epoch=args.time_epoch,
+                           budget=budget)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -890,6 +893,8 @@ def main(argv: list[str] | None = None) -> int:
         msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
                 f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")
     print(msg, file=sys.stderr)
+    if hasattr(fw.link, "summary"):
+        print(f"governor-fw run: {fw.link.summary()}", file=sys.stderr)
     return rc
 
 

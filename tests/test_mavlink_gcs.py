@@ -129,7 +129,7 @@ def _main(argv: list[str]) -> int:
                     d = {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in d.items()
                          if not isinstance(v, (bytes, bytearray))}
                     seen.setdefault(msg.get_type(), []).append(d)
-            r["seen"] = {k: v[-20:] for k, v in seen.items()}
+            r["seen"] = {k: v[-40:] for k, v in seen.items()}   # > one telemetry set (21 names)
             r["counts"] = {k: len(v) for k, v in seen.items()}
         elif op == "sleep":
             recv((), st["seconds"])

@@ -31,6 +31,14 @@ super-loop's background work, never the control tick): a change marks the
 store dirty; once no parameter changed for ``PARAM_SAVE_S`` (firmware time)
 the saved values are written atomically.  A value written equal to the
 saved one writes nothing.
+
+Explicit saves (MAV_CMD_PREFLIGHT_STORAGE) are coalesced: :meth:`ParamStore.request_save`
+writes at once only when the last write is at least ``SAVE_MIN_INTERVAL_S`` (or
+``PARAM_SAVE_S`` when longer) of firmware time ago, else it marks one save due that
+:meth:`ParamStore.service` does when the interval has passed; an image identical to the one
+last written (nothing dirty, no fault to repair) is not written at all.  So a burst of
+thousands of save requests costs at most one write per interval (``save_requests``,
+``saves_coalesced`` count them); no path writes more often, the debounced save included.
 """
 
 from __future__ import annotations
@@ -44,7 +52,7 @@ from governor_fw.params.table import (CONSTRAINTS, COUNT, FLOAT, INDEX, PARAMS, 
 
 __all__ = ["ParamStore", "FAULT_EEPROM_MISSING", "FAULT_EEPROM_CORRUPT", "FAULT_EEPROM_INVALID",
            "FAULT_EEPROM_WRITE", "FAULT_NAMES", "FAULT_REPORTED", "FAULT_LATCHED", "SEV_INFO", "SEV_NOTICE", "SEV_WARNING", "SEV_ERROR",
-           "SEV_CRITICAL"]
+           "SEV_CRITICAL", "SAVE_MIN_INTERVAL_S", "SAVE_WRITTEN", "SAVE_IDENTICAL", "SAVE_QUEUED", "SAVE_FAILED"]
 
 # fault bits of the parameter subsystem (ParamStore.faults)
 FAULT_EEPROM_MISSING = 1 << 0   # no image: booted on defaults (first boot or file deleted)
@@ -63,6 +71,13 @@ SEV_CRITICAL, SEV_ERROR, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 3, 4, 5, 6
 
 _SAVE_IDX = INDEX["PARAM_SAVE_S"]
 _WRITE_RETRY_S = 5.0
+SAVE_MIN_INTERVAL_S = 1.0      # at most one EEPROM write per this much firmware time
+
+# request_save() results
+SAVE_WRITTEN = 0     # written now
+SAVE_IDENTICAL = 1   # the image would be the one already written: nothing to do
+SAVE_QUEUED = 2      # one write is due at the end of the interval (coalesced)
+SAVE_FAILED = 3      # the write failed (FAULT_EEPROM_WRITE, retried)
 
 
 class ParamStore:
@@ -79,7 +94,8 @@ class ParamStore:
 
     __slots__ = ("path", "values", "defaults", "saved", "generation", "faults", "messages",
                  "sequence", "saves", "_dirty", "_changed", "_last_change", "_retry_at", "dropped_messages",
-                 "_keep_bad", "validator", "parm_path", "_operator")
+                 "_keep_bad", "validator", "parm_path", "_operator", "_last_write", "_save_due", "_ack_due",
+                 "save_requests", "saves_coalesced")
 
     def __init__(self, path: str | None = None, parm_defaults: dict[str, float | int] | None = None) -> None:
         self.path = None if path is None else str(path)
@@ -105,6 +121,11 @@ class ParamStore:
         self.validator = None   # optional callable(values) -> "" or a reason (e.g. the law's rules)
         self.parm_path = None   # the defaults file the defaults came from (for messages)
         self._operator = False  # unsaved changes made by the operator (set, wipe)
+        self._last_write = -1.0e30  # firmware time of the last write attempt
+        self._save_due = False  # an explicit save waits for the end of the write interval
+        self._ack_due = False   # ... and it acknowledges the latched faults
+        self.save_requests = 0  # explicit save requests received
+        self.saves_coalesced = 0  # of them, answered without a write of their own
 
     # -- boot ----------------------------------------------------------------
     @classmethod
@@ -251,14 +272,48 @@ class ParamStore:
     def dirty(self) -> bool:
         return self._dirty
 
+    def _interval(self) -> float:
+        d = float(self.values[_SAVE_IDX])
+        return d if d > SAVE_MIN_INTERVAL_S else SAVE_MIN_INTERVAL_S
+
+    def _needs_write(self) -> bool:
+        """The image on file differs from what a save would write (or is not ours)."""
+        return self._dirty or bool(self.faults & (FAULT_LATCHED | FAULT_EEPROM_WRITE | FAULT_EEPROM_MISSING))
+
+    def request_save(self, now: float, *, acknowledge: bool = False) -> int:
+        """An explicit save (MAV_CMD_PREFLIGHT_STORAGE), coalesced (module doc) -> SAVE_*."""
+        self.save_requests += 1
+        if self.path is None:
+            return SAVE_FAILED
+        if not self._needs_write():
+            self.saves_coalesced += 1
+            return SAVE_IDENTICAL
+        if self._save_due or now - self._last_write < self._interval() or now < self._retry_at:
+            if self._save_due:
+                self.saves_coalesced += 1
+            self._save_due = True
+            self._ack_due = self._ack_due or acknowledge
+            return SAVE_QUEUED
+        return SAVE_WRITTEN if self.save(now, acknowledge=acknowledge) else SAVE_FAILED
+
     def service(self, now: float) -> bool:
-        """Super-loop background work: save when changes have settled. -> True if saved."""
+        """Super-loop background work: a due explicit save once its interval has passed, else
+        save when changes have settled; never more than one write per interval. -> True if saved."""
         if self._changed:
             self._changed = False
             self._last_change = now
-        if not self._dirty or self.path is None:
+        if self.path is None or now < self._retry_at or now - self._last_write < self._interval():
             return False
-        if now - self._last_change < float(self.values[_SAVE_IDX]) or now < self._retry_at:
+        if self._save_due:
+            ack = self._ack_due
+            self._save_due = False
+            self._ack_due = False
+            if not self._needs_write():
+                return False
+            return self.save(now, acknowledge=ack)
+        if not self._dirty:
+            return False
+        if now - self._last_change < float(self.values[_SAVE_IDX]):
             return False
         return self.save(now)
 
@@ -275,6 +330,7 @@ class ParamStore:
         """
         if self.path is None:
             return False
+        self._last_write = now
         data = self.image()
         try:
             if self._keep_bad:
@@ -301,5 +357,6 @@ class ParamStore:
         return True
 
     def flush(self) -> bool:
-        """Shutdown: save pending changes regardless of the debounce."""
-        return self.save() if self._dirty and self.path is not None else False
+        """Shutdown: save pending changes (or a due explicit save) regardless of the debounce."""
+        due = self._dirty or (self._save_due and self._needs_write())
+        return self.save(self._last_write, acknowledge=self._ack_due) if due and self.path is not None else False

@@ -16,7 +16,24 @@ the control task's mailbox as ``GovernorInputs.command`` codes.
 Never blocks: the socket is non-blocking, each :meth:`service` call receives
 and sends a bounded number of packets, replies wait in fixed-size queues,
 telemetry over the budget or refused by the socket is dropped and counted
-(``counters``).  All timing is firmware time (``now``), none is wall time;
+(``counters``).
+
+Bounded work per pass, whatever arrives (issue 17): the receive budget counts
+*packets*, not datagrams (one datagram can carry ~195 short packets):
+``_MAX_RX_PACKETS`` per pass and at most ``_MAX_DATAGRAM_PACKETS`` of one datagram
+(the rest of a larger one is dropped, ``rx_excess_dropped``), and a wall-time
+budget (``budget``: a kernel SoftTimer the firmware hands in, restarted at every
+pass); what is left of a datagram at the end of a pass waits in the parser for
+the next pass (one datagram at most), the rest waits in the socket, whose own
+overflow the kernel counts (``rx_overflow``, SO_RXQ_OVFL). EEPROM saves
+requested by MAV_CMD_PREFLIGHT_STORAGE are coalesced by the store (at most one
+write per interval, identical images skipped). Transmit order per pass:
+status and fault texts, heartbeat, telemetry, then replies, then the texts
+that answer refused requests (their own small queue: a flood of refused
+requests never pushes a fault text out), then a list transfer. The drop
+counters go out as the ``rx_drop`` / ``tx_drop`` telemetry fields, as a
+"link: dropped ..." NOTICE at most every ``_DROP_TEXT_S`` of firmware time
+while they grow, and in the run's summary line (``summary()``).  All timing is firmware time (``now``), none is wall time;
 the only wall-clock use is the MAVLink signing timestamp base, which the
 signing protocol defines as real time (``wall_epoch``).
 """
@@ -37,12 +54,12 @@ from governor_fw.control import governor as gov  # noqa: E402
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.hal import faults as hal_faults  # noqa: E402
 from governor_fw.params import mapping  # noqa: E402
-from governor_fw.params.store import ParamStore  # noqa: E402
+from governor_fw.params.store import SAVE_FAILED, ParamStore  # noqa: E402
 from governor_fw.params.table import COUNT, FLOAT, INDEX, PARAMS  # noqa: E402
 from governor_fw.telemetry.tlog import TlogWriter  # noqa: E402
 
 __all__ = ["MavlinkLink", "LinkSnapshot", "open_link", "parse_url", "load_key", "DEFAULT_URL",
-           "CMD_POWER_SETPOINT", "CMD_FREQ_SETPOINT", "COMMANDS", "FAULT_NAMES", "DFA_FIELDS"]
+           "CMD_POWER_SETPOINT", "CMD_FREQ_SETPOINT", "COMMANDS", "FAULT_NAMES", "DFA_FIELDS", "RX_BUDGET_S"]
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"
 
@@ -101,16 +118,22 @@ EVENT_TEXT = (
 # DEBUG_FLOAT_ARRAY "gov" (array_id 1) layout; NAMED_VALUE_FLOAT uses the same names
 DFA_FIELDS = ("speed", "grid_freq", "gate", "gate_cmd", "blade", "blade_cmd", "power", "head",
               "error", "mode", "faults", "fw_faults", "freq_sp", "power_sp", "open_lim", "kp", "ti", "td",
-              "tick")
+              "tick", "rx_drop", "tx_drop")
 DFA_ARRAY_ID = 1
 
 _GRID_MODES = (modes.MODE_GRID_OPENING, modes.MODE_GRID_POWER, modes.MODE_GRID_FREQUENCY)
 _RUNNING = (modes.MODE_STARTING, modes.MODE_NO_LOAD, modes.MODE_LOAD_REJECTION) + _GRID_MODES
 _REGULATED = (modes.MODE_NO_LOAD,) + _GRID_MODES    # where an identification test may run
-_MAX_RX_DATAGRAMS = 32     # per service call
-_MAX_TX_PACKETS = 48       # per service call (replies first, then status, params, telemetry)
+_MAX_RX_PACKETS = 32       # packets handled per service call (a datagram may carry ~195)
+_MAX_DATAGRAM_PACKETS = 32 # packets taken from one datagram; the rest is dropped and counted
+RX_BUDGET_S = 0.002        # wall time for the receive part of one service call (kernel timer)
+_MAX_TX_PACKETS = 48       # per service call (status, heartbeat, telemetry, replies, refusals, params)
 _PARAM_BURST = 20          # PARAM_VALUE of a list transfer per service call
 _QUEUE = 32                # fixed size of the reply and status queues
+_REFUSAL_QUEUE = 8         # fixed size of the queue of texts answering refused requests
+_DROP_TEXT_S = 5.0         # at most one "link: dropped" notice per this much firmware time
+_RX_BUFSIZE = 4096         # one datagram
+_SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)   # Linux: datagrams the socket dropped, per recvmsg
 
 
 def parse_url(url: str) -> tuple[str, str, int]:
@@ -167,15 +190,16 @@ class LinkSnapshot:
 
 
 def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path: str | None = None,
-              key_path: str | None = None, tlog_epoch: float = 0.0) -> "MavlinkLink":
+              key_path: str | None = None, tlog_epoch: float = 0.0, budget=None) -> "MavlinkLink":
     """What ``governor-fw run --mavlink URL`` calls.
 
     ``mailbox``: the kernel Mailbox the control task fetches commands from;
     ``law``: the running GovernorLaw, so that live parameters reach it at the
-    next tick (and PARAM_SET is checked against the law's own rules).
+    next tick (and PARAM_SET is checked against the law's own rules);
+    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time.
     """
     return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post, law=law,
-                       tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch)
+                       tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget)
 
 
 class _Tx:
@@ -194,11 +218,12 @@ class MavlinkLink:
     __slots__ = ("store", "kind", "addr", "sock", "peer", "mav", "post_command", "tlog", "signing",
                  "sysid", "counters", "_now_us", "_replies", "_status", "_param_cursor", "_next_hb",
                  "_next_tlm", "_last_mode", "_last_faults", "_last_fw_faults", "_tlm_period", "_fmt", "_gcs",
-                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law")
+                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law",
+                 "budget", "_refusals", "_rx_src", "_rx_taken", "_next_drop_text", "_drops_told", "_anc_size")
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
                  tlog_path: str | None = None, key_path: str | None = None,
-                 wall_epoch: float | None = None, tlog_epoch: float = 0.0) -> None:
+                 wall_epoch: float | None = None, tlog_epoch: float = 0.0, budget=None) -> None:
         self.store = store
         self.kind, host, port = parse_url(url)
         self.post_command = post_command
@@ -206,11 +231,17 @@ class MavlinkLink:
         self.counters = dict.fromkeys((
             "rx_packets", "rx_malformed", "rx_foreign", "rx_unsigned_refused", "tx_packets", "tx_dropped",
             "tx_socket_errors", "param_set_accepted", "param_set_refused", "commands_accepted",
-            "commands_refused", "status_dropped", "reply_dropped"), 0)
+            "commands_refused", "status_dropped", "reply_dropped", "refusal_dropped", "rx_excess_dropped",
+            "rx_overflow", "rx_deferred", "tx_no_peer", "rx_budget_passes", "eeprom_save_requests", "eeprom_saves_coalesced"), 0)
         key = load_key(key_path) if key_path else None
         self.signing = key is not None
         sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         sock.setblocking(False)
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, _SO_RXQ_OVFL, 1)   # the kernel counts what it drops
+            self._anc_size = socket.CMSG_SPACE(4)
+        except OSError:
+            self._anc_size = 0
         if self.kind == "udpin":
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             sock.bind((host, port))
@@ -235,6 +266,12 @@ class MavlinkLink:
         self._now_us = 0
         self._replies: deque = deque(maxlen=_QUEUE)
         self._status: deque = deque(maxlen=_QUEUE)
+        self._refusals: deque = deque(maxlen=_REFUSAL_QUEUE)
+        self.budget = budget          # kernel SoftTimer (restart()/expired()) or None: packets only
+        self._rx_src = None           # source of the datagram being parsed
+        self._rx_taken = 0            # packets taken from it so far
+        self._next_drop_text = 0.0
+        self._drops_told = 0
         self._param_cursor = COUNT  # == COUNT: no list transfer in progress
         self._next_hb = 0.0
         self._next_tlm = 0.0
@@ -271,7 +308,7 @@ class MavlinkLink:
         if self.tlog is not None:
             self.tlog.write(self._now_us, buf)
         if self.peer is None:
-            self.counters["tx_dropped"] += 1
+            self.counters["tx_no_peer"] += 1     # udpin before any ground station spoke
             return
         try:
             self.sock.sendto(buf, self.peer)
@@ -298,6 +335,31 @@ class MavlinkLink:
             self.counters["status_dropped"] += 1
         self._status.append((severity, text[:50]))
 
+    def refusal_text(self, severity: int, text: str) -> None:
+        """Queue the text answering a refused request: its own small queue, sent after the
+        replies, so that a flood of refused requests never pushes a status or fault text out."""
+        if len(self._refusals) == self._refusals.maxlen:
+            self.counters["refusal_dropped"] += 1
+        self._refusals.append((severity, text[:50]))
+
+    def dropped(self) -> tuple[int, int]:
+        """(received packets or datagrams dropped, packets not sent) since boot."""
+        c = self.counters
+        rx = c["rx_excess_dropped"] + c["rx_overflow"] + c["rx_malformed"]
+        tx = c["tx_dropped"] + c["status_dropped"] + c["reply_dropped"] + c["refusal_dropped"]
+        return rx, tx
+
+    def summary(self) -> str:
+        """One line for the run's log (firmware.log)."""
+        c = self.counters
+        rx, tx = self.dropped()
+        return (f"mavlink rx {c['rx_packets']} tx {c['tx_packets']} dropped {rx + tx} (rx {rx}: excess "
+                f"{c['rx_excess_dropped']} overflow {c['rx_overflow']} malformed {c['rx_malformed']}; tx {tx}: "
+                f"socket {c['tx_dropped']} status {c['status_dropped']} replies {c['reply_dropped']} refusal texts "
+                f"{c['refusal_dropped']}), deferred {c['rx_deferred']}, budget-limited passes {c['rx_budget_passes']}, "
+                f"refused unsigned {c['rx_unsigned_refused']}, eeprom save requests {self.store.save_requests} "
+                f"coalesced {self.store.saves_coalesced} writes {self.store.saves}")
+
     def _reply(self, msg) -> None:
         if len(self._replies) == self._replies.maxlen:
             self.counters["reply_dropped"] += 1
@@ -323,17 +385,17 @@ class MavlinkLink:
                     mapping.apply_live(self.law, self.store)
                 except ValueError as exc:   # guarded by the validator; never leaves a half state
                     self.statustext(mavlink.MAV_SEVERITY_ERROR, f"params not applied: {exc}"[:50])
-        # replies first (they answer the ground station), then status, then params, then periodic
-        while self._replies and self._tx_budget > 0:
-            self._send(self._replies.popleft())
+        rx_drop, tx_drop = self.dropped()
+        if rx_drop + tx_drop != self._drops_told and now >= self._next_drop_text:
+            self._drops_told = rx_drop + tx_drop
+            self._next_drop_text = now + _DROP_TEXT_S
+            self.statustext(mavlink.MAV_SEVERITY_NOTICE, f"link: dropped rx {rx_drop} tx {tx_drop}")
+        # status and fault texts first, then what is periodic, then the replies, then the texts
+        # answering refused requests, then a list transfer (module doc: a flood of requests
+        # never starves a fault text or the telemetry)
         while self._status and self._tx_budget > 0:
             sev, text = self._status.popleft()
             self._send(self.mav.statustext_encode(sev, text.encode("ascii", "replace")))
-        n = 0
-        while self._param_cursor < COUNT and n < _PARAM_BURST and self._tx_budget > 0:
-            self._send(self._param_value(self._param_cursor))
-            self._param_cursor += 1
-            n += 1
         if now >= self._next_hb:
             self._next_hb = now + 1.0 if now - self._next_hb > 1.0 else self._next_hb + 1.0
             self._send(self._heartbeat(snapshot))
@@ -342,6 +404,16 @@ class MavlinkLink:
             self._next_tlm = now + self._tlm_period if now - self._next_tlm > self._tlm_period \
                 else self._next_tlm + self._tlm_period
             self._telemetry(now, snapshot)
+        while self._replies and self._tx_budget > 0:
+            self._send(self._replies.popleft())
+        while self._refusals and self._tx_budget > 0:
+            sev, text = self._refusals.popleft()
+            self._send(self.mav.statustext_encode(sev, text.encode("ascii", "replace")))
+        n = 0
+        while self._param_cursor < COUNT and n < _PARAM_BURST and self._tx_budget > 0:
+            self._send(self._param_value(self._param_cursor))
+            self._param_cursor += 1
+            n += 1
         if self.tlog is not None:
             self.tlog.flush()
 
@@ -351,41 +423,105 @@ class MavlinkLink:
         self.sock.close()
 
     # -- receive ----------------------------------------------------------------------------------
-    def _receive(self, snapshot) -> None:
+    def _recv_datagram(self) -> bool:
+        """Read one datagram into the parser; False when the socket has none."""
+        try:
+            if self._anc_size:
+                data, anc, _flags, src = self.sock.recvmsg(_RX_BUFSIZE, self._anc_size)
+                for level, kind, blob in anc:
+                    if level == socket.SOL_SOCKET and kind == _SO_RXQ_OVFL and len(blob) >= 4:
+                        total = int.from_bytes(blob[:4], "little")   # cumulative, per socket
+                        if total > self.counters["rx_overflow"]:
+                            self.counters["rx_overflow"] = total
+            else:
+                data, src = self.sock.recvfrom(_RX_BUFSIZE)
+        except (BlockingIOError, InterruptedError):
+            return False
+        except OSError:
+            return False  # e.g. ECONNREFUSED reported on a udpout socket: nothing to read
+        if self.kind == "udpin" and not ipaddress.ip_address(src[0]).is_loopback:
+            return True   # read and ignored
         mav = self.mav
-        for _ in range(_MAX_RX_DATAGRAMS):
-            try:
-                data, src = self.sock.recvfrom(4096)
-            except (BlockingIOError, InterruptedError):
+        mav.buf.extend(data)
+        mav.total_bytes_received += len(data)
+        self._rx_src = src
+        self._rx_taken = 0
+        return True
+
+    def _reset_parser(self) -> None:
+        mav = self.mav
+        mav.buf = bytearray()
+        mav.buf_index = 0
+        mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+
+    def _receive(self, snapshot) -> None:
+        """At most _MAX_RX_PACKETS packets and the wall-time budget per pass (module doc)."""
+        mav = self.mav
+        budget = self.budget
+        if budget is not None:
+            budget.restart()
+        handled = 0
+        while True:
+            if handled >= _MAX_RX_PACKETS or (budget is not None and handled and budget.expired()):
+                if mav.buf_len() > 0 or handled >= _MAX_RX_PACKETS:
+                    self.counters["rx_budget_passes"] += 1
+                if mav.buf_len() > 0:
+                    self.counters["rx_deferred"] += 1
                 return
-            except OSError:
-                return  # e.g. ECONNREFUSED reported on a udpout socket: nothing to read
-            if self.kind == "udpin":
-                if not ipaddress.ip_address(src[0]).is_loopback:
+            if mav.buf_len() == 0:
+                if not self._recv_datagram():
+                    return
+                if mav.buf_len() == 0:
                     continue
+            if self._rx_taken >= _MAX_DATAGRAM_PACKETS:
+                self.counters["rx_excess_dropped"] += max(1, self._count_packets())
+                self._reset_parser()
+                continue
             try:
-                msgs = mav.parse_buffer(data) or []
+                msg = mav.parse_char(b"")
             except Exception:  # pymavlink raises on some malformed input even when robust
-                msgs = []
+                msg = None
                 self.counters["rx_malformed"] += 1
-            if mav.buf_len() > 0:  # a datagram carries whole packets: a tail is garbage
-                self.counters["rx_malformed"] += 1
-                mav.buf = bytearray()
-                mav.buf_index = 0
-                mav.expected_length = mavlink.HEADER_LEN_V1 + 2
-            for msg in msgs:
-                if msg.get_type() == "BAD_DATA":
-                    if "signature" in str(getattr(msg, "reason", "")):
-                        pass  # counted in _allow_unsigned / as refused
-                    else:
-                        self.counters["rx_malformed"] += 1
-                    continue
-                if self.tlog is not None:
-                    self.tlog.write(self._now_us, bytes(msg.get_msgbuf()))
-                self.counters["rx_packets"] += 1
-                if self.kind == "udpin" and msg.get_srcSystem() != self.sysid:
-                    self.peer = src
-                self._handle(msg, snapshot)
+                self._reset_parser()
+                continue
+            if msg is None:
+                if mav.buf_len() > 0:  # a datagram carries whole packets: a tail is garbage
+                    self.counters["rx_malformed"] += 1
+                    self._reset_parser()
+                continue
+            handled += 1
+            self._rx_taken += 1
+            if msg.get_type() == "BAD_DATA":
+                if "signature" in str(getattr(msg, "reason", "")):
+                    pass  # counted in _allow_unsigned / as refused
+                else:
+                    self.counters["rx_malformed"] += 1
+                continue
+            if self.tlog is not None:
+                self.tlog.write(self._now_us, bytes(msg.get_msgbuf()))
+            self.counters["rx_packets"] += 1
+            if self.kind == "udpin" and msg.get_srcSystem() != self.sysid:
+                self.peer = self._rx_src
+            self._handle(msg, snapshot)
+
+    def _count_packets(self) -> int:
+        """Packets left in the parser's buffer, counted by their headers only (no decoding)."""
+        mav = self.mav
+        buf = mav.buf
+        i = mav.buf_index
+        end = len(buf)
+        n = 0
+        while i + 3 <= end and n < 4096:
+            magic = buf[i]
+            if magic == mavlink.PROTOCOL_MARKER_V2:
+                size = mavlink.HEADER_LEN_V2 + 2 + buf[i + 1] + (13 if buf[i + 2] & 1 else 0)
+            elif magic == mavlink.PROTOCOL_MARKER_V1:
+                size = mavlink.HEADER_LEN_V1 + 2 + buf[i + 1]
+            else:
+                break
+            i += size
+            n += 1
+        return n
 
     def _foreign(self, msg) -> bool:
         """Addressed to another system/component, or from a system that is not our ground station."""
@@ -432,12 +568,12 @@ class MavlinkLink:
             if msg.param_index < COUNT:
                 self._reply(self._param_value(msg.param_index))
             else:
-                self.statustext(mavlink.MAV_SEVERITY_WARNING, f"param index {msg.param_index} out of range")
+                self.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"param index {msg.param_index} out of range")
             return
         name = self._name(msg.param_id)
         i = INDEX.get(name)
         if i is None:
-            self.statustext(mavlink.MAV_SEVERITY_WARNING, f"unknown param {name[:16]}")
+            self.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"unknown param {name[:16]}")
         else:
             self._reply(self._param_value(i))
 
@@ -446,7 +582,7 @@ class MavlinkLink:
         i = INDEX.get(name)
         if i is None:
             self.counters["param_set_refused"] += 1
-            self.statustext(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET refused: unknown {name[:16]}")
+            self.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"PARAM_SET refused: unknown {name[:16]}")
             return
         d = PARAMS[i]
         want = mavlink.MAV_PARAM_TYPE_REAL32 if d.ptype == FLOAT else mavlink.MAV_PARAM_TYPE_INT32
@@ -469,7 +605,7 @@ class MavlinkLink:
                 self.statustext(mavlink.MAV_SEVERITY_NOTICE, f"{name} saved, applies at next boot")
         else:
             self.counters["param_set_refused"] += 1
-            self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{reason}"[:50])
+            self.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"{reason}"[:50])
         self._reply(self._param_value(i))   # new value, or the old one echoed
 
     # -- commands ---------------------------------------------------------------------------------------
@@ -490,7 +626,7 @@ class MavlinkLink:
         else:
             self.counters["commands_refused"] += 1
             if value:
-                self.statustext(mavlink.MAV_SEVERITY_WARNING, f"cmd {cmd} refused: {value}"[:50])
+                self.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"cmd {cmd} refused: {value}"[:50])
         self._reply(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()))
 
     def _decide(self, cmd: int, msg, mode: int):
@@ -548,8 +684,12 @@ class MavlinkLink:
             return A, [(gov.CMD_ADAPTIVE_ON if p1 == 1.0 else gov.CMD_ADAPTIVE_OFF, 0.0)], ""
         if cmd == mavlink.MAV_CMD_PREFLIGHT_STORAGE:
             if p1 == 1.0:
-                return (A, None, "") if self.store.save(self._now_us * 1e-6, acknowledge=True) else \
-                    (mavlink.MAV_RESULT_FAILED, None, "EEPROM write failed")
+                # coalesced by the store: at most one write per interval, none of an identical image
+                done = self.store.request_save(self._now_us * 1e-6, acknowledge=True)
+                self.counters["eeprom_save_requests"] = self.store.save_requests
+                self.counters["eeprom_saves_coalesced"] = self.store.saves_coalesced
+                return (mavlink.MAV_RESULT_FAILED, None, "EEPROM write failed") if done == SAVE_FAILED else \
+                    (A, None, "")
             if p1 == 2.0:
                 if mode != modes.MODE_STOPPED:
                     return TEMP, None, f"wipe only when stopped ({mode_name})"
@@ -597,6 +737,8 @@ class MavlinkLink:
         v[8], v[9], v[10], v[11] = o.error, float(o.mode), float(o.faults), float(s.faults)
         v[12], v[13], v[14], v[15] = o.freq_setpoint, o.power_setpoint, o.opening_limit, o.kp
         v[16], v[17], v[18] = o.ti, o.td, float(s.k)
+        rx_drop, tx_drop = self.dropped()
+        v[19], v[20] = float(rx_drop), float(tx_drop)
         for n in range(len(DFA_FIELDS)):
             x = v[n]
             if x != x or x in (math.inf, -math.inf):
