@@ -384,3 +384,24 @@ def test_boot_config_refuses_defaults_the_law_rejects_naming_the_file(tmp_path):
     with pytest.raises(ValueError) as exc:
         boot_config(ParamStore.boot(str(tmp_path / "ee.bin"), str(parm)), 0.01)
     assert "fast.parm" in str(exc.value) and "acceleration_time" in str(exc.value)
+
+
+def test_explicit_saves_are_coalesced_one_write_per_interval(tmp_path):
+    """MAV_CMD_PREFLIGHT_STORAGE bursts (issue 17): at most one write per interval, none of an
+    identical image, a request within the interval makes exactly one write due at its end."""
+    from governor_fw.params import eeprom
+    from governor_fw.params.store import SAVE_IDENTICAL, SAVE_QUEUED, SAVE_WRITTEN
+    ee = tmp_path / "ee.bin"
+    s = ParamStore(str(ee))
+    s.load()                                             # missing: a write is needed
+    assert s.request_save(0.0, acknowledge=True) == SAVE_WRITTEN
+    assert [s.request_save(0.001 * i, acknowledge=True) for i in range(1, 2000)] == [SAVE_IDENTICAL] * 1999
+    assert s.saves == 1
+    assert s.set("GOV_BP", 0.05)[0]
+    assert all(s.request_save(0.5 + 0.0001 * i) == SAVE_QUEUED for i in range(1000))
+    assert s.saves == 1 and not s.service(0.9)           # within the interval: nothing written
+    assert s.service(1.0) and s.saves == 2               # the one due write, at the interval's end
+    assert not s.service(5.0) and s.saves == 2           # and only one
+    assert eeprom.decode(ee.read_bytes())[1] == 2
+    assert ParamStore.boot(str(ee)).get("GOV_BP") == 0.05
+    assert s.save_requests == 3000 and s.saves_coalesced == 1999 + 999   # all but the two writes
