@@ -416,9 +416,10 @@ class Firmware:
         if st.mode == LOCKSTEP:
             # the complete set of tick k, or the ISR's proof that it will not complete;
             # only a long silence of the plant (plant timer) ends the wait otherwise
-            if inp.plant_timer.expired():
-                # the plant is lost: keep running at one period of wall time per tick,
-                # so that a plant that comes back is heard within its tick
+            if inp.plant_timer.expired() or inp.peer_stopped:
+                # the plant is lost or said "stopped": keep running at one period of wall time
+                # per tick, so that a plant that comes back is heard within its tick (and
+                # taken up again: inputs.py, peer_stopped)
                 self.pit.wait_window(self.pic, inp.burst_over, st.period, poll)
             else:
                 self.pit.wait_event(self.pic, inp.burst_over, inp.plant_timer, poll)
@@ -626,7 +627,9 @@ class Firmware:
             fault |= F.OVERRUN
         if self.inputs.heartbeat_timer.expired():
             fault |= F.HEARTBEAT_LOST
-        if (self.inputs.plant_timer.expired() or self.inputs.hb_state == codec.NMT_STOPPED) \
+        stopped = self.inputs.n_stopped != seen[4]     # a "stopped" heartbeat since the last tick
+        seen[4] = self.inputs.n_stopped
+        if (self.inputs.plant_timer.expired() or self.inputs.peer_stopped or stopped) \
                 and not (self.latched & F.PLANT_LOST):
             self._trip(F.PLANT_LOST)
         if self.store is not None and self.store.faults & PARAMS_FAULT_BITS:
@@ -643,7 +646,7 @@ class Firmware:
         """Emergency-stop reset: clear each latched cause that is gone."""
         with self.pic.critical_section():
             if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired() \
-                    and self.inputs.hb_state != codec.NMT_STOPPED:
+                    and not self.inputs.peer_stopped:
                 self.latched &= ~F.PLANT_LOST
             if self.latched & F.WATCHDOG:
                 self.watchdog.reset()

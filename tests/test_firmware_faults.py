@@ -449,3 +449,27 @@ def test_tick_tags_wrap_without_faults(rig):
     by_k = {r["k"]: r for r in rig.rows}
     assert by_k[65545]["faults"] == 0       # documented limit: a tag 65536 ticks (21.8 min at 20 ms) old aliases
     assert by_k[65546]["faults"] == F.INPUT_DUPLICATE and by_k[65546]["fw_events"] & EV_INPUT_INCOMPLETE
+
+
+def test_lockstep_stopped_node_that_answers_again_is_taken_up_and_reset(request):
+    """One 'stopped' heartbeat, then the node answers as before (a spoofed frame, or a restart):
+    PLANT_LOST at once, the next bursts are taken up again (the window waits for them), and the
+    LCU's e-stop reset clears the latch (issue 17, point 3)."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    try:
+        r.tick(3)
+
+        def script(node, k):
+            if k == 3:
+                node.bus.send(can.Message(arbitration_id=codec.ID_HB_IO, is_extended_id=False,
+                                          data=bytes([codec.NMT_STOPPED])))
+            node.di2 = codec.DI2_ESTOP_RESET if 8 <= k < 10 else 0
+        r.node.hook = script
+        r.tick(12)
+        assert r.rows[3]["faults"] & F.PLANT_LOST
+        assert r.fw.inputs.n_peer_back == 1 and not r.fw.inputs.peer_stopped
+        assert all(not row["fw_events"] & EV_INPUT_INCOMPLETE for row in r.rows[5:])
+        assert any(row["fw_events"] & EV_ESD_RESET for row in r.rows[8:11])
+        assert not r.rows[-1]["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
+    finally:
+        r.close()

@@ -46,6 +46,14 @@ ends a window, so the loop cannot fall one tick out of phase.
 
 A node that sends nothing (no frame, no heartbeat) is judged by the
 firmware's plant timer (PLANT_LOST), never by a per-tick window.
+
+A node that says NMT "stopped" (``peer_stopped``) ends the window it came in
+and is PLANT_LOST at once; while it stays stopped the loop gives each tick at
+most one period of wall time. A CANopen node in "stopped" sends no PDO, so any
+TPDO-id frame from it afterwards (whatever its tag or length), or a heartbeat in
+another state, means it is back: ``peer_stopped`` clears and the windows wait
+for its burst again (a spoofed "stopped" frame, or a plant process restarting,
+no longer leaves the polled lockstep receive path deaf).
 """
 from __future__ import annotations
 
@@ -89,7 +97,8 @@ class InputImage:
                  "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
                  "n_heartbeat", "hb_state", "_seen_late", "_seen_dup", "_seen_stale",
                  "_seen_length", "_seen_frames", "n_tpdo", "_seen_tpdo", "plant_timer", "heartbeat_timer", "frames_this_window",
-                 "over", "in_burst", "win_heartbeats", "n_no_answer", "echo_known", "sync_echoed")
+                 "over", "in_burst", "win_heartbeats", "n_no_answer", "echo_known", "sync_echoed",
+                 "peer_stopped", "n_peer_back", "n_stopped")
 
     def __init__(self, pic: InterruptController, clock: Clock,
                  plant_timeout: float, heartbeat_timeout: float) -> None:
@@ -121,6 +130,9 @@ class InputImage:
         self.n_no_answer = 0     # windows closed by the no-answer heartbeat rule
         self.echo_known = False  # the bus hands our own frames back (udp_multicast)
         self.sync_echoed = False # ... and the echo of this window's SYNC(k) came
+        self.peer_stopped = False  # the node's last word was NMT "stopped" (module doc)
+        self.n_peer_back = 0     # times a stopped node was taken up again
+        self.n_stopped = 0       # "stopped" heartbeats received (each one trips PLANT_LOST)
         self.plant_timer = SoftTimer(clock, plant_timeout)          # any frame from the I/O node
         self.heartbeat_timer = SoftTimer(clock, heartbeat_timeout)  # its heartbeat (after the first)
 
@@ -142,6 +154,7 @@ class InputImage:
         self.n_length += 1
         self.n_frames += 1
         self.n_tpdo += 1
+        self._peer_back()
         self.plant_timer.restart()
         self.in_burst = True
         if can_id == codec.ID_TPDO4:
@@ -207,11 +220,16 @@ class InputImage:
         """Boot: the I/O node's heartbeat was heard (boot-up, pre-operational or operational),
         so its receiver is bound and a SYNC sent now reaches it (a kernel CAN bus drops
         frames sent before a socket is bound)."""
-        return self.n_heartbeat > 0 and self.hb_state != codec.NMT_STOPPED
+        return self.n_heartbeat > 0 and not self.peer_stopped
 
     def burst_over(self) -> bool:
         """Lockstep: the set of this window is complete or will not complete (module doc)."""
-        return self.complete or self.over or self.hb_state == codec.NMT_STOPPED
+        return self.complete or self.over
+
+    def _peer_back(self) -> None:
+        if self.peer_stopped:
+            self.peer_stopped = False
+            self.n_peer_back += 1
 
     def _end_burst(self) -> None:
         if self.open and not self.over:
@@ -223,6 +241,8 @@ class InputImage:
         """Tick-tag check; returns the buffer to write or None (frame dropped)."""
         self.n_frames += 1
         self.n_tpdo += 1
+        if self.peer_stopped:
+            self._peer_back()
         if self.n_tpdo - self._seen_tpdo == 1:
             self.plant_timer.restart()   # once per window is enough (it is a long timeout)
         if tag == self.tag:
@@ -295,6 +315,11 @@ class InputImage:
         self.n_frames += 1
         self.n_heartbeat += 1
         self.hb_state = data[0]
+        if data[0] == codec.NMT_STOPPED:
+            self.peer_stopped = True
+            self.n_stopped += 1
+        else:
+            self._peer_back()
         self.plant_timer.restart()
         self.heartbeat_timer.restart()
         if not self.echo_known or self.sync_echoed:
