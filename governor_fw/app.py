@@ -68,6 +68,11 @@ Faults and safe actions (bit masks in governor_fw/hal/faults.py):
   PLANT_LOST, emergency shutdown latched (ESD DO energised, gate D/A to the
   closed end, law in emergency stop). The heartbeat consumer
   (HEARTBEAT_LOST) uses the same time.
+* bus conflict: a frame with one of the firmware's own transmit identifiers
+  (SYNC, RPDO1/2, its heartbeat) that it did not send (hal/can_controller.py:
+  on a bus that echoes, not one of the echoes it expects): BUS_CONFLICT,
+  latched, the same emergency shutdown (another producer may be driving the
+  plant); clears at an e-stop reset once no such frame came since the tick.
 * watchdog (control task or super-loop background hung or overran, wall
   time ``--watchdog``, frozen while the process is stopped; the lockstep
   wait for the plant is not supervised): WATCHDOG, same emergency
@@ -627,6 +632,13 @@ class Firmware:
             fault |= F.OVERRUN
         if self.inputs.heartbeat_timer.expired():
             fault |= F.HEARTBEAT_LOST
+        if c.rx_conflict != seen[5]:
+            # a frame with our own identifier that we did not send: a second SYNC / RPDO
+            # producer on the bus; the plant may follow it, so the unit is shut down
+            seen[5] = c.rx_conflict
+            fault |= F.BUS_CONFLICT
+            if not self.latched & F.BUS_CONFLICT:
+                self._trip(F.BUS_CONFLICT)
         stopped = self.inputs.n_stopped != seen[4]     # a "stopped" heartbeat since the last tick
         seen[4] = self.inputs.n_stopped
         if (self.inputs.plant_timer.expired() or self.inputs.peer_stopped or stopped) \
@@ -651,7 +663,9 @@ class Firmware:
             if self.latched & F.WATCHDOG:
                 self.watchdog.reset()
                 self.latched &= ~F.WATCHDOG
-            if not self.latched & (F.PLANT_LOST | F.WATCHDOG):
+            if self.latched & F.BUS_CONFLICT and self.can.rx_conflict == self._seen[5]:
+                self.latched &= ~F.BUS_CONFLICT      # no conflicting frame since this tick's check
+            if not self.latched & (F.PLANT_LOST | F.WATCHDOG | F.BUS_CONFLICT):
                 self.latched &= ~F.ESD_LATCHED
                 self.dout.reset_latch()
 
@@ -891,7 +905,7 @@ def main(argv: list[str] | None = None) -> int:
     c = fw.can
     msg = (f"governor-fw run: {fw.ticks_run} ticks, faults 0x{fw.faults:08x} ({F.describe(fw.faults)}), "
            f"rx {c.rx_frames} tx {c.tx_frames} own-echo dropped {c.rx_own} unknown {c.rx_unknown} "
-           f"rx errors {c.rx_errors}")
+           f"rx errors {c.rx_errors} bus conflicts {c.rx_conflict}")
     if settings.mode == REALTIME:
         msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
                 f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")

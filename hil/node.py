@@ -24,9 +24,21 @@ The node is CANopen node 2, a SYNC consumer. Per control period T:
    synchronizer, samples the transducers at kT, applies injected faults and
    sends TPDO1..4 tagged k mod 65536.
 2. ``RPDO1/2`` (tagged k) are stored for the next SYNC; a tag that is not
-   the current tick is stale (counted, never used), a second copy is a
-   duplicate (counted, first kept), a frame that does not decode is
-   malformed (counted).
+   the current tick is stale (counted, never used), a second identical copy
+   is a duplicate (counted, first kept), a second copy that differs is a
+   conflict (two producers answer this SYNC, e.g. a spoofed RPDO: neither is
+   used for the tick, the last command is held; ``outputs_conflict``), a
+   frame that does not decode is malformed (counted).
+
+SYNC counter (CANopen's consumer check): SYNC(k+1) advances one tick, a
+repeated SYNC(k) is a duplicate; a forward jump of up to ``MAX_SYNC_GAP``
+ticks (SYNCs lost on a best-effort bus; in realtime plus the ticks the wall
+time since the last SYNC accounts for: the firmware skips the cycles it
+missed) is integrated through; any other count starts a new sequence only
+after the firmware's boot-up heartbeat (a restart) or when the node had
+declared the firmware gone (free run), else the frame is refused
+(``sync_refused``, not answered, plant time does not move): a second SYNC
+producer or a stray SYNC(0) must not jump the plant.
 
 Frames are encoded and decoded with cantools straight from
 ``configs/governor.dbc`` (``--dbc``); nothing is shared with the firmware's
@@ -161,7 +173,7 @@ SYNC_DWELL = 0.1       # s: inside the window this long before the breaker close
 HEARTBEAT_PERIOD = 0.1 # s (DBC GenMsgCycleTime of IO_Heartbeat)
 FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
 FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
-MAX_CATCH_UP = 100_000   # ticks: a larger forward jump of SYNC is a restart
+MAX_SYNC_GAP = 8         # ticks: SYNCs lost on a best-effort bus are caught up; a larger jump is refused
 SPIN_SUGGESTED = 100     # --rx-spin for a lockstep loop with two free cores to itself
 
 EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 1, 3, 4
@@ -315,7 +327,7 @@ class Counters:
              "malformed", "unknown_frames", "error_frames", "bus_errors",
              "tpdo_sent", "tpdo_dropped", "tpdo_garbage", "send_errors", "heartbeats_sent",
              "safe_reactions", "free_run_ticks", "events_applied", "breaker_closed_by_sync",
-             "firmware_heartbeats")
+             "firmware_heartbeats", "sync_refused", "outputs_conflict")
 
     def __init__(self) -> None:
         for n in self.NAMES:
@@ -393,6 +405,7 @@ class PlantNode:
         self.k: int | None = None           # current tick (sampled, outputs pending)
         self.rx1 = None                    # decoded RPDO1 for tick k
         self.rx2 = None
+        self.rx_conflict = [False, False]  # two different copies of RPDO1 / RPDO2 for tick k
         self.gate_cmd = float(self.state.gate)    # last received (held)
         self.blade_cmd = float(self.state.blade)
         for _ in range(args.transport_delay):     # what is in the pipe at start: hold
@@ -411,6 +424,7 @@ class PlantNode:
         self.start_wall = time.monotonic()
         self.fw_stopped = False
         self.fw_seen = False
+        self.fw_booted = False              # firmware boot-up heartbeat since the last SYNC taken
         self.fatal: str | None = None
         self.t_ticks = 0
         self.k0 = 0                         # scenario tick origin (_begin)
@@ -503,6 +517,7 @@ class PlantNode:
         if d["NmtState"] == NMT_STOPPED:
             self.fw_stopped = True
         elif d["NmtState"] == NMT_BOOT:
+            self.fw_booted = True            # a new SYNC sequence may start (_rx_sync)
             # the firmware waits for our heartbeat before SYNC(0): answer its boot-up at once
             self.send_heartbeat(NMT_PREOP if self.k is None else NMT_OPERATIONAL)
 
@@ -518,38 +533,71 @@ class PlantNode:
     def _rx_rpdo1(self, msg) -> None:
         d = self._rx_rpdo(msg, 0)
         if d is not None:
-            if self.rx1 is not None:
-                self.counters.outputs_duplicate += 1
-            else:
-                self.rx1 = d
+            self.rx1 = self._take_copy(0, self.rx1, d)
 
     def _rx_rpdo2(self, msg) -> None:
         d = self._rx_rpdo(msg, 1)
         if d is not None:
-            if self.rx2 is not None:
-                self.counters.outputs_duplicate += 1
-            else:
-                self.rx2 = d
+            self.rx2 = self._take_copy(1, self.rx2, d)
+
+    def _take_copy(self, index: int, have, d):
+        """This tick's RPDO ``index`` after a copy ``d`` (tagged k, after SYNC(k)) arrived: the
+        first copy is kept; a second identical one is a duplicate (counted, first kept); a second
+        one that differs means two producers answer this SYNC (a spoofed RPDO): neither is used
+        for this tick (``outputs_conflict``; the last command is held, as for a missing one) and
+        no later copy of this tick is taken."""
+        c = self.counters
+        if self.rx_conflict[index]:
+            c.outputs_conflict += 1
+            return None
+        if have is None:
+            return d
+        if have == d:
+            c.outputs_duplicate += 1
+            return have
+        c.outputs_conflict += 1
+        self.rx_conflict[index] = True
+        self.tick_events.append(f"outputs_conflict:rpdo{index + 1}")
+        return None
 
     def _rx_sync(self, msg) -> None:
         d = self._decode(self.m_sync, msg)
         if d is None:
             return
         k = int(d["SyncTick"])
-        self.last_sync_wall = time.monotonic()
+        now = time.monotonic()
+        c = self.counters
+        if self.k is not None and k != self.k + 1 and k != self.k:
+            # SYNC counter jumps (CANopen: the consumer checks the SYNC counter): a few lost
+            # SYNCs are caught up; in realtime the firmware skips the ticks it missed, at most as
+            # many as the wall time since the last SYNC says; anything else is a new sequence only
+            # after the firmware's boot-up heartbeat (a restart) or after the node declared the
+            # firmware gone (free run), else it is refused: a second SYNC producer or a stray
+            # frame must not move plant time (counted, noted once per 1000, not answered)
+            gap = k - self.k
+            limit = MAX_SYNC_GAP
+            if self.args.mode == "realtime" and self.last_sync_wall is not None:
+                limit += int((now - self.last_sync_wall) / self.period)
+            if not (1 < gap <= limit) and not self.fw_booted and not self.free_running:
+                c.sync_refused += 1
+                if c.sync_refused % 1000 == 1:
+                    self.tick_events.append(f"sync_refused:{self.k}->{k}")
+                return
+        self.last_sync_wall = now
         if self.first_sync_wall is None:
             self.first_sync_wall = self.last_sync_wall
         self.fw_seen = True
-        c = self.counters
         c.sync_received += 1
         if self.free_running:
             self.free_running = False
             self.node_events.append("firmware_back")
         if self.k is None:
+            self.fw_booted = False
             self._begin(k)
         elif k == self.k + 1:
             self._advance()
-        elif self.k + 1 < k <= self.k + MAX_CATCH_UP:
+        elif 1 < k - self.k <= MAX_SYNC_GAP or (self.args.mode == "realtime" and not self.fw_booted
+                                                and self.k + 1 < k):
             c.sync_missed += k - self.k - 1
             while self.k < k:
                 self._advance()
@@ -557,7 +605,9 @@ class PlantNode:
             c.sync_duplicate += 1
             return
         else:
-            # The firmware restarted (or jumped): keep the plant, follow the new count.
+            # The firmware restarted (its boot-up heartbeat came) or came back after the node
+            # declared it gone: keep the plant, follow the new count.
+            self.fw_booted = False
             c.sync_restart += 1
             old = self.k
             self._advance()                  # one period of plant time passed all the same
@@ -631,6 +681,7 @@ class PlantNode:
             self.field_breaker = False   # de-excited on stop or emergency shutdown
         self.rx1 = None
         self.rx2 = None
+        self.rx_conflict[0] = self.rx_conflict[1] = False
 
     def _apply_event(self, e) -> None:
         a = e.action

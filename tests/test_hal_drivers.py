@@ -253,11 +253,12 @@ def test_controller_dispatch_own_unknown_length_and_special_frames():
         peer.send(can.Message(arbitration_id=0x555, is_extended_id=False, data=b"\x01"))
         peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=True, data=bytes(6)))
         peer.send(can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, is_remote_frame=True, dlc=6))
-        peer.send(can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=bytes(4)))  # "own" id
+        peer.send(can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=bytes(4)))  # our id, not ours
         peer.send(can.Message(is_error_frame=True))
         ctrl.poll()
         assert box.got == [bytes(6)] and box.bad == [codec.ID_TPDO4]
-        assert ctrl.rx_unknown == 3 and ctrl.rx_own == 1 and ctrl.rx_error_frames == 1
+        # the virtual bus never echoes: a frame with our own identifier is another sender's
+        assert ctrl.rx_unknown == 3 and ctrl.rx_own == 0 and ctrl.rx_conflict == 1 and ctrl.rx_error_frames == 1
         assert ctrl.rx_bad_length == 1
     finally:
         peer.shutdown()
@@ -486,6 +487,39 @@ def test_controller_poll_spins_then_blocks():
 
         ctrl.bus._recv_internal = failing
         assert ctrl.poll(0.01) == 0 and ctrl.rx_errors == 1 and state["n"] == 1
+    finally:
+        peer.shutdown()
+        ctrl.shutdown()
+
+
+def test_controller_tells_its_own_echo_from_another_sender_with_its_identifier():
+    """On a bus that echoes (udp_multicast; here a virtual bus with receive_own_messages), the
+    echo of each frame sent is expected in order; a frame with our identifier that we did not
+    send is a bus conflict, never an echo, and a lost echo does not make the next one a conflict."""
+    from governor_fw.hal.can_controller import TxMailbox
+    from governor_fw.kernel import Clock, InterruptController
+    bus = can.Bus(interface="virtual", channel="ctl-echo", ignore_config=True, receive_own_messages=True)
+    peer = can.Bus(interface="virtual", channel="ctl-echo", ignore_config=True)
+    pic = InterruptController()
+    ctrl = CanController(bus, pic, Clock(0.02), codec.FW_TX_IDS)
+    own = []
+    ctrl.on_own = lambda i, d: own.append((i, bytes(d)))
+    try:
+        assert ctrl.echoes
+        mb = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
+        for k in (1, 2):
+            codec.pack_sync(mb.data, k)
+            assert ctrl.transmit(mb)
+        ctrl.poll()
+        assert own == [(codec.ID_SYNC, (1).to_bytes(4, "little")), (codec.ID_SYNC, (2).to_bytes(4, "little"))]
+        peer.send(can.Message(arbitration_id=codec.ID_SYNC, is_extended_id=False, data=(5000).to_bytes(4, "little")))
+        ctrl.poll()
+        assert ctrl.rx_conflict == 1 and ctrl.last_conflict_id == codec.ID_SYNC and ctrl.rx_own == 2
+        ctrl._echo_expect(mb)            # an echo that will never come (lost on the bus) ...
+        codec.pack_sync(mb.data, 3)
+        assert ctrl.transmit(mb)
+        ctrl.poll()                      # ... does not turn the next one into a conflict
+        assert ctrl.rx_conflict == 1 and ctrl.rx_own == 3
     finally:
         peer.shutdown()
         ctrl.shutdown()

@@ -90,7 +90,8 @@ def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, mast
         if k == 20:
             master.outputs(k - 1, gate=0.9)             # stale tag: must not be used
             master.outputs(k, gate=0.2)
-            master.outputs(k, gate=0.95)                # duplicate: first copy kept
+            master.outputs(k, gate=0.95)                # a second, different copy: a conflict (issue 17),
+                                                        # neither used, the last command (0.2) held
             continue
         if k == 30:
             master.send_raw(RPDO1.frame_id, b"\x1e\x00\x01")        # wrong length
@@ -113,8 +114,8 @@ def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, mast
         assert float(rows[k]["gate_cmd"]) == pytest.approx(0.1, abs=1e-4)
     assert float(rows[20]["gate_cmd"]) == pytest.approx(0.2, abs=1e-4)
     s = stats(files)
-    assert s["rpdo1_missing"] == 3 and s["rpdo2_missing"] == 3
-    assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 2
+    assert s["rpdo1_missing"] == 3 + 1 and s["rpdo2_missing"] == 3   # + the conflicting RPDO1 of tick 20
+    assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 1 and s["outputs_conflict"] == 1
     # 0x123 is not ours: stopped by the node's receive filter before it is even counted
     assert s["malformed"] == 1 and s["unknown_frames"] == 0 and s["bus_errors"] >= 1
 
@@ -367,16 +368,42 @@ def test_missed_duplicate_and_restarted_sync(ns, master, tmp_path):
     master.outputs(12, gate=0.1)
     assert master.sync(12, timeout=0.3) == {}            # duplicate: no second answer
     run_ticks(master, 13, 15, gate=0.1)
-    assert set(master.sync(3)) == set(TPDO_IDS)          # the firmware restarted: follow it
+    assert master.sync(3, timeout=0.3) == {}             # a jump without a boot-up: refused (issue 17)
+    assert master.sync(15 + 5000, timeout=0.3) == {}     # ... forward too (a second SYNC producer)
+    master.send_raw(0x701, bytes([0x00]))                # the firmware restarted: boot-up heartbeat,
+    assert set(master.sync(3)) == set(TPDO_IDS)          # then its new count: follow it
     master.outputs(3, gate=0.1)
     assert stop(proc) == 0
     rows = read_trace(files["trace"])
     assert [int(r["k"]) for r in rows] == list(range(15)) + [3]
     assert [rows[k]["outputs"] for k in (10, 11)] == ["missing", "missing"]
     assert "sync_restart:14->3" in rows[15]["node_events"]
-    assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on
+    assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on, one period per SYNC taken
     s = stats(files)
     assert s["sync_missed"] == 2 and s["sync_duplicate"] == 1 and s["sync_restart"] == 1
+    assert s["sync_refused"] == 2
+
+
+def test_conflicting_rpdo_copies_are_not_used(ns, master, tmp_path):
+    """Two different RPDO1 tagged k after SYNC(k) (a spoofed one first): neither drives the plant,
+    the last command is held; an identical second copy is only a duplicate (issue 17)."""
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-timeout", "10")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 5, gate=0.2)
+    master.sync(5)
+    master.outputs(5, gate=1.0)                          # the spoofer, faster than the firmware
+    master.outputs(5, gate=0.2)                          # the firmware's own
+    master.sync(6)
+    master.outputs(6, gate=0.2)
+    master.outputs(6, gate=0.2)                          # an identical copy: duplicate
+    master.sync(7)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    assert float(rows[5]["gate_cmd"]) == pytest.approx(0.2, abs=1e-3) and rows[5]["outputs"] == "missing"
+    assert "outputs_conflict:rpdo1" in rows[5]["events"]
+    assert all(float(r["gate_cmd"]) < 0.25 for r in rows)
+    s = stats(files)
+    assert s["outputs_conflict"] >= 1 and s["outputs_duplicate"] >= 1
 
 
 def test_seed_option_changes_the_transducer_noise(ns, master, tmp_path):

@@ -8,6 +8,14 @@ listener raises ``IRQ_CAN_RX`` on the interrupt controller and the ISR
   a bus its own frames back) are dropped and counted; ``on_own(id, data)``
   sees them first (the echo of our SYNC(k) marks where, in the receive
   order, frames sent after SYNC(k) begin);
+* a frame with one of our own identifiers that we did not send is a bus
+  conflict (CANopen: two producers of one COB-ID), counted in
+  ``rx_conflict`` and logged, never taken for an echo: on a bus that does
+  not echo (SocketCAN, virtual) every such frame is one; on a bus that does
+  (udp_multicast) the echo of each frame sent is expected, in order, per
+  identifier (a fixed ring of ``ECHO_DEPTH`` payloads per id, filled when
+  a frame is sent); a frame matching none of them is a conflict (an echo
+  lost on the best-effort bus only skips ring entries);
 * error / remote / extended / FD frames and unknown identifiers are counted
   and dropped;
 * a known identifier with a wrong DLC is counted and dropped;
@@ -44,6 +52,14 @@ import threading
 import can
 
 from governor_fw.kernel import IRQ_CAN_ERROR, IRQ_CAN_RX, Clock, InterruptController
+
+ECHO_DEPTH = 8     # frames per own identifier whose echo may still be on its way
+ECHO_DLC = 8       # classic CAN payload
+
+
+def bus_echoes(bus) -> bool:
+    """True when ``bus`` hands a sender its own frames back (udp_multicast always does)."""
+    return type(bus).__name__ == "UdpMulticastBus" or bool(getattr(bus, "receive_own_messages", False))
 
 
 class TxMailbox:
@@ -87,7 +103,8 @@ class CanController:
                  "tx_frames", "tx_errors", "tx_overflow", "last_error",
                  "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
                  "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own",
-                 "poll_spin")
+                 "poll_spin", "echoes", "rx_conflict", "last_conflict_id", "_echo_slot", "_echo_buf",
+                 "_echo_len", "_echo_head", "_echo_count", "_echo_lock")
 
     def __init__(self, bus: can.BusABC, pic: InterruptController, clock: Clock,
                  own_ids, tx_depth: int = 16, log_path: str | None = None) -> None:
@@ -123,6 +140,17 @@ class CanController:
         self.threaded = False
         self._closed = False
         self.poll_spin = 0             # non-blocking polls before a waiting poll() blocks (module doc)
+        # own-frame echo supervision (module doc): all allocated here, fixed size
+        self.echoes = bus_echoes(bus)
+        self.rx_conflict = 0
+        self.last_conflict_id = -1
+        ids = sorted(self.own_ids)
+        self._echo_slot = {i: n for n, i in enumerate(ids)}
+        self._echo_buf = [bytearray(ECHO_DEPTH * ECHO_DLC) for _ in ids]
+        self._echo_len = [bytearray(ECHO_DEPTH) for _ in ids]
+        self._echo_head = [0] * len(ids)
+        self._echo_count = [0] * len(ids)
+        self._echo_lock = threading.Lock()
         pic.register(IRQ_CAN_RX, self._rx_isr, priority=2)
         pic.register(IRQ_CAN_ERROR, self._err_isr, priority=1)
 
@@ -182,12 +210,75 @@ class CanController:
             spin = 0
 
     # -- ISRs ----------------------------------------------------------------------
+    # -- own-frame echoes ------------------------------------------------------------
+    def _echo_expect(self, mb: TxMailbox) -> None:
+        """A frame of ours goes out now: its echo is expected (bus that echoes only)."""
+        n = self._echo_slot.get(mb.msg.arbitration_id)
+        if n is None:
+            return
+        data = mb.data
+        dlc = len(data)
+        with self._echo_lock:
+            count = self._echo_count[n]
+            if count == ECHO_DEPTH:          # full: the oldest echo never came, forget it
+                self._echo_head[n] = (self._echo_head[n] + 1) % ECHO_DEPTH
+                count -= 1
+            slot = (self._echo_head[n] + count) % ECHO_DEPTH
+            buf = self._echo_buf[n]
+            off = slot * ECHO_DLC
+            for i in range(dlc):
+                buf[off + i] = data[i]
+            self._echo_len[n][slot] = dlc
+            self._echo_count[n] = count + 1
+
+    def _echo_unexpect(self, mb: TxMailbox) -> None:
+        """The send failed: the frame did not go out, take back its expected echo."""
+        n = self._echo_slot.get(mb.msg.arbitration_id)
+        if n is None:
+            return
+        with self._echo_lock:
+            if self._echo_count[n]:
+                self._echo_count[n] -= 1
+
+    def _is_echo(self, can_id: int, data) -> bool:
+        """Our own frame handed back (the oldest matching expected echo, older ones skipped)."""
+        if not self.echoes:
+            return False
+        n = self._echo_slot[can_id]
+        dlc = len(data)
+        with self._echo_lock:
+            head = self._echo_head[n]
+            count = self._echo_count[n]
+            buf = self._echo_buf[n]
+            lens = self._echo_len[n]
+            for j in range(count):
+                slot = (head + j) % ECHO_DEPTH
+                if lens[slot] != dlc:
+                    continue
+                off = slot * ECHO_DLC
+                i = 0
+                while i < dlc and buf[off + i] == data[i]:
+                    i += 1
+                if i == dlc:
+                    self._echo_head[n] = (slot + 1) % ECHO_DEPTH
+                    self._echo_count[n] = count - j - 1
+                    return True
+        return False
+
     def _rx_isr(self, msg: can.Message) -> None:
         can_id = msg.arbitration_id
-        if can_id in self.own_ids and not msg.is_extended_id:
-            self.rx_own += 1           # our own frame handed back (udp_multicast)
-            if self.on_own is not None:
-                self.on_own(can_id, msg.data)
+        if can_id in self.own_ids and not msg.is_extended_id and not msg.is_error_frame:
+            if self._is_echo(can_id, msg.data):
+                self.rx_own += 1           # our own frame handed back (udp_multicast)
+                if self.on_own is not None:
+                    self.on_own(can_id, msg.data)
+                return
+            self.rx_conflict += 1          # another sender with our identifier (module doc)
+            self.last_conflict_id = can_id
+            if self._logger is not None:
+                if self.clock.log_epoch is not None:
+                    msg.timestamp = self.clock.log_time()
+                self._log(msg)
             return
         if self._logger is not None:
             if self.clock.log_epoch is not None:
@@ -238,9 +329,13 @@ class CanController:
         fifo = self._fifo
         while self._count:
             mb = fifo[self._head]
+            if self.echoes:
+                self._echo_expect(mb)     # before the send: the echo may come back at once
             try:
                 self.bus.send(mb.msg, timeout=0.0)
             except (can.CanError, OSError, ValueError) as exc:
+                if self.echoes:
+                    self._echo_unexpect(mb)
                 self.tx_errors += 1
                 self.last_error = exc
                 return

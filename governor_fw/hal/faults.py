@@ -32,13 +32,14 @@ CAN_TX_ERROR = 1 << 19      # transmit failed or transmit queue overflow
 HEARTBEAT_LOST = 1 << 20    # I/O node heartbeat (after a first one) not seen within the consumer time
 PARAMS_FAULT = 1 << 21      # parameter store booted with an EEPROM fault (defaults used)
 SETPOINT_RANGE = 1 << 22    # LCU set point outside its plausible range -> invalid, law holds the last good
-ESD_LATCHED = 1 << 23       # emergency shutdown output latched by the firmware (plant lost, watchdog)
+ESD_LATCHED = 1 << 23       # emergency shutdown output latched by the firmware (plant lost, watchdog, bus conflict)
+BUS_CONFLICT = 1 << 24      # latched: a frame with one of this node's own transmit ids that it did not send (a second SYNC / RPDO producer) -> emergency shutdown
 
 # The speed measurement's loss and its redundant replacement (grid frequency
 # with the breaker closed), and the trip when no speed is left, are decided
 # by the law from speed_valid / grid_freq_valid (governor.py FAULT_SPEED_*).
 
-LATCHED = PLANT_LOST | WATCHDOG | ESD_LATCHED
+LATCHED = PLANT_LOST | WATCHDOG | BUS_CONFLICT | ESD_LATCHED
 
 # Bits passed to the law as GovernorInputs.io_faults (any of them raises its
 # FAULT_IO -> governor fault DO, ready cleared): loss of the I/O link or of
@@ -46,7 +47,7 @@ LATCHED = PLANT_LOST | WATCHDOG | ESD_LATCHED
 # *_valid flags instead (it holds, replaces or trips per signal), and
 # discarded frames (late, duplicate, stale, wrong length, unknown id) and
 # NAMUR warnings are reported on the bus and in the trace only.
-LAW_MASK = INPUT_MISSING | PLANT_LOST | WATCHDOG | CAN_RX_ERROR | CAN_TX_ERROR | ESD_LATCHED
+LAW_MASK = INPUT_MISSING | PLANT_LOST | WATCHDOG | BUS_CONFLICT | CAN_RX_ERROR | CAN_TX_ERROR | ESD_LATCHED
 
 NAMES = {
     INPUT_MISSING: "input_missing", INPUT_LATE: "input_late", INPUT_DUPLICATE: "input_duplicate",
@@ -56,7 +57,7 @@ NAMES = {
     HEAD_MEAS_FAIL: "head_meas_fail", UNIT_FREQ_FAIL: "unit_freq_fail", GRID_FREQ_FAIL: "grid_freq_fail",
     PLANT_LOST: "plant_lost", WATCHDOG: "watchdog", OVERRUN: "overrun", CAN_RX_ERROR: "can_rx_error",
     CAN_TX_ERROR: "can_tx_error", HEARTBEAT_LOST: "heartbeat_lost", PARAMS_FAULT: "params_fault",
-    SETPOINT_RANGE: "setpoint_range", ESD_LATCHED: "esd_latched",
+    SETPOINT_RANGE: "setpoint_range", ESD_LATCHED: "esd_latched", BUS_CONFLICT: "bus_conflict",
 }
 
 

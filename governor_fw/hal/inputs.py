@@ -24,9 +24,9 @@ once (one lock hold, one socket), and a datagram transport keeps the order
 of one sender. So, besides a complete set, the burst of tick k is over
 (``burst_over``) as soon as either
 
-* a TPDO4-id frame of this burst arrived (any tag but k - 1, or a wrong
-  length): it is the last frame of a burst, so an earlier frame still
-  missing was lost or withheld;
+* a TPDO4-id frame of this burst arrived (any tag but k - 1; a frame of the
+  wrong length is discarded and changes nothing): it is the last frame of a
+  burst, so an earlier frame still missing was lost or withheld;
 * an I/O-node heartbeat arrived after a frame of this burst: it was sent
   after the whole burst (same sender), so what is missing is lost;
 
@@ -147,18 +147,14 @@ class InputImage:
     def bad_length(self, can_id: int) -> None:
         """Called by the CAN controller for a known id with a wrong DLC.
 
-        The frame is dropped, but it is the I/O node talking (a corrupted
-        PDO, not a silent node): it ends phase 1 of a lockstep window and
-        keeps the plant timer alive; the missing data is INPUT_MISSING. A
-        TPDO4-id frame ends the burst like a good one."""
+        The frame is discarded and flagged (FRAME_LENGTH), and that is all: it
+        is not known to come from the I/O node (anyone can send a short frame
+        with its identifier), so it neither ends nor shortens the wait for this
+        tick's valid set (not even a TPDO4-id frame), nor counts as a sign of life
+        (plant timer), nor takes a stopped node up again. If the node's own frame
+        was the corrupt one, its set is judged by the other rules (its heartbeat
+        after the burst, the no-answer heartbeats): INPUT_MISSING."""
         self.n_length += 1
-        self.n_frames += 1
-        self.n_tpdo += 1
-        self._peer_back()
-        self.plant_timer.restart()
-        self.in_burst = True
-        if can_id == codec.ID_TPDO4:
-            self._end_burst()
 
     # -- control-task side (critical sections) --------------------------------
     def open_window(self, k: int) -> None:
