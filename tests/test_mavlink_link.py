@@ -478,3 +478,41 @@ def test_socket_refusing_to_send_is_dropped_and_counted(tmp_path):
     assert max(per_call) <= 48 and c["tx_packets"] > 0
     assert refused > sum(per_call) // 2, (refused, c)
     assert c["tx_dropped"] >= refused                # each one counted (plus the budget's drops)
+
+
+def test_forged_far_future_packet_does_not_lock_out_the_signed_station(tmp_path):
+    """A packet on the ground station's stream (link 0, system 255, component 190), signed with a
+    wrong key and stamped ten years ahead, sent to the link's socket: refused, and the legitimate
+    signed station is still heard afterwards (pymavlink stores the stream timestamp before it
+    checks the signature; issue 17, point 6). A *valid* signature still moves the stream on:
+    a replay of an older timestamp is refused."""
+    import time as _time
+    key = bytes(range(32))
+    with Loop(tmp_path, key=key) as lp:
+        forger = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        forger.signing.secret_key = b"\x07" * 32
+        forger.signing.link_id = 0
+        forger.signing.timestamp = int((_time.time() + 10 * 365 * 86400 - 1420070400) * 100000)
+        forger.signing.sign_outgoing = True
+        target = ("127.0.0.1", lp.link.sock.getsockname()[1])
+        tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            for _ in range(3):
+                tx.sendto(forger.param_set_encode(1, 1, b"GC_BT", 0.9, 9).pack(forger), target)
+            _time.sleep(0.3)
+            assert lp.store.get("GC_BT") == 0.5
+            signed = run_gcs(lp.port, [{"op": "set", "name": "GC_BT", "value": 0.6, "type": 9},
+                                       {"op": "cmd", "command": USER_1, "params": [1]}], key=key)
+            assert signed[0]["value"] is not None and signed[0]["value"][1] == pytest.approx(0.6)
+            assert signed[1]["result"] == mavlink.MAV_RESULT_ACCEPTED
+            # a correctly signed packet with an old timestamp (a replay) is still refused
+            replay = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+            replay.signing.secret_key = key
+            replay.signing.link_id = 0
+            replay.signing.timestamp = int((_time.time() - 30 - 1420070400) * 100000)
+            replay.signing.sign_outgoing = True
+            tx.sendto(replay.param_set_encode(1, 1, b"GC_BT", 0.7, 9).pack(replay), target)
+            _time.sleep(0.3)
+            assert lp.store.get("GC_BT") == 0.6
+        finally:
+            tx.close()

@@ -41,6 +41,8 @@ signing protocol defines as real time (``wall_epoch``).
 from __future__ import annotations
 
 import errno
+import hashlib
+import hmac
 import ipaddress
 import math
 import os
@@ -202,6 +204,47 @@ def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path:
                        tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget)
 
 
+class _SigningMAVLink(mavlink.MAVLink):
+    """pymavlink's MAVLink with the incoming-signature check in the safe order.
+
+    pymavlink's ``check_signature`` stores the stream's timestamp *before* it checks the
+    signature, so one forged packet (any key) with a far-future timestamp on a ground station's
+    stream (link id, system, component) makes every later genuine packet "old": a lock-out. Here
+    the signature is checked first (constant-time compare), and only a packet with a valid
+    signature moves its stream's timestamp on (and our own, as the protocol says); the replay
+    rules are pymavlink's: a known stream's timestamp must grow, a new stream's must not be
+    more than a minute behind ours. The per-stream table is bounded (``MAX_STREAMS``; a full
+    table drops a new stream, so streams that signed correctly are never evicted by others)."""
+
+    MAX_STREAMS = 64
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
+        sg = self.signing
+        if sg.secret_key is None or len(msgbuf) < 13:
+            return False
+        h = hashlib.sha256()
+        h.update(sg.secret_key)
+        h.update(msgbuf[:-6])
+        if not hmac.compare_digest(h.digest()[:6], bytes(msgbuf[-6:])):
+            return False                      # forged: no state changes at all
+        tlow, thigh = self.mav_sign_unpacker.unpack(msgbuf[-12:-6])
+        timestamp = tlow + (thigh << 32)
+        stream_key = (msgbuf[-13], srcSystem, srcComponent)
+        last = sg.stream_timestamps.get(stream_key)
+        if last is not None:
+            if timestamp <= last:
+                return False                  # replayed or old
+        else:
+            if timestamp + 6000 * 1000 < sg.timestamp:
+                return False                  # a new stream more than a minute behind
+            if len(sg.stream_timestamps) >= self.MAX_STREAMS:
+                return False
+        sg.stream_timestamps[stream_key] = timestamp
+        if timestamp > sg.timestamp:
+            sg.timestamp = timestamp
+        return True
+
+
 class _Tx:
     """File-like sink for pymavlink's ``MAVLink.send``: non-blocking sendto + tlog."""
 
@@ -251,7 +294,7 @@ class MavlinkLink:
             self.peer = (host, port)
         self.addr = (host, port)
         self.sock = sock
-        self.mav = mavlink.MAVLink(_Tx(self), srcSystem=self.sysid, srcComponent=mavlink.MAV_COMP_ID_AUTOPILOT1)
+        self.mav = _SigningMAVLink(_Tx(self), srcSystem=self.sysid, srcComponent=mavlink.MAV_COMP_ID_AUTOPILOT1)
         self.mav.robust_parsing = True
         if key is not None:
             if wall_epoch is None:
