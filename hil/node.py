@@ -1194,8 +1194,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hil-plant node: {exc}", file=sys.stderr)
         return EXIT_CONFIG
 
-    trace_file = open(args.trace, "w", newline="", encoding="utf-8") if args.trace else None
-    log_writer = can.Logger(args.log) if args.log else None
+    trace_file = log_writer = None
+    try:
+        trace_file = open(args.trace, "w", newline="", encoding="utf-8") if args.trace else None
+        log_writer = can.Logger(args.log) if args.log else None
+    except (OSError, ValueError) as exc:
+        # an unwritable --trace / --log path, or a --log suffix python-can cannot write
+        what = "--trace" if trace_file is None and args.trace else "--log"
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        print(f"hil-plant node: {what} {args.trace if what == '--trace' else args.log}: {why}"
+              + (" (python-can writes .blf, .asc, .log, .csv, .mf4, .trc, .db)" if isinstance(exc, ValueError) else ""),
+              file=sys.stderr)
+        if trace_file is not None:
+            trace_file.close()
+        bus.shutdown()
+        return EXIT_CONFIG
     node = PlantNode(args, plant, plant_cfg, db, scenario, bus, log_writer, trace_file)
     stop = threading.Event()
 

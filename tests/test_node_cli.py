@@ -550,3 +550,18 @@ def test_node_for_a_controller_that_was_already_running(ns, master, tmp_path):
     starts = [int(r["k"]) for r in rows if r["di_start"] == "1"]
     assert starts and starts[0] == 20          # t = 0.4 s after the first SYNC heard
 
+
+
+@pytest.mark.parametrize("option, path, says", [
+    ("--trace", "/nonexistent-dir/plant_trace.csv", "--trace /nonexistent-dir/plant_trace.csv: No such file"),
+    ("--log", "{tmp}/bus.unknownformat", "No write support for unknown log format"),
+    ("--log", "/nonexistent-dir/bus.blf", "--log /nonexistent-dir/bus.blf: No such file"),
+])
+def test_unwritable_trace_or_unknown_log_format_is_a_clear_error(tmp_path, option, path, says):
+    """Issue 17, point 4: one line saying what is wrong, exit status 1 (bad configuration), no
+    traceback, nothing left behind."""
+    p = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", option,
+                        path.format(tmp=tmp_path), "--exit-after", "1"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 1, p.stderr
+    assert says in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert not list(tmp_path.iterdir())
