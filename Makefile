@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan
+.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan fuzz
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -47,6 +47,18 @@ test-vcan: $(STAMP)
 # Lockstep ticks/s over socketcan:vcan0 against udp_multicast in the vcan VM (boots it once).
 bench-vcan: $(STAMP)
 	$(PY) benchmarks/vcan_vm_loop.py
+
+# Fuzzing of every decoder (tests/test_fuzz_decoders.py): FUZZ_CASES cases per decoder (make test
+# runs the same tests with 100 each, seeded); prints cases and crashes per decoder, the report is
+# runs/fuzz_report.jsonl. Not part of make test (about half an hour at 100,000 on one core).
+FUZZ_CASES ?= 100000
+fuzz: $(STAMP)
+	@mkdir -p runs; rm -f runs/fuzz_report.jsonl
+	FUZZ_CASES=$(FUZZ_CASES) FUZZ_REPORT=runs/fuzz_report.jsonl $(PY) -m pytest -p no:xdist -p no:cacheprovider \
+	  -q -s --timeout 0 tests/test_fuzz_decoders.py
+	@$(PY) -c 'import json; rows = [json.loads(l) for l in open("runs/fuzz_report.jsonl")]; \
+	  [print("%-22s %8d cases  %d crashes" % (r["decoder"], r["cases"], r["crashes"])) for r in rows]; \
+	  print("%-22s %8d cases  %d crashes" % ("total", sum(r["cases"] for r in rows), sum(r["crashes"] for r in rows)))'
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done

@@ -201,7 +201,7 @@ def load_scenario(path: str | Path) -> Scenario:
         if "action" not in raw:
             raise ScenarioError(f"{at}: missing the field 'action'")
         action = raw["action"]
-        if action not in ACTIONS:
+        if not isinstance(action, str) or action not in ACTIONS:
             raise ScenarioError(f"{at}: unknown action {action!r}; known: {', '.join(sorted(ACTIONS))}")
         if "t" not in raw:
             raise ScenarioError(f"{at} ({action}): missing the field 't'")

@@ -106,7 +106,7 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
             raise ScenarioError(f"{at}: duplicate criterion name")
         seen.add(name)
         metric = raw.get("metric")
-        if metric not in METRICS:
+        if not isinstance(metric, str) or metric not in METRICS:
             raise ScenarioError(f"{at}: unknown or missing metric {metric!r}; known: {', '.join(sorted(METRICS))}")
         kind, default_signal, options = METRICS[metric]
         for key in raw:

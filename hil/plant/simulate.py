@@ -51,7 +51,11 @@ def read_inputs(path: str):
     except OSError as exc:
         raise InputError(f"{path}: cannot read input CSV: {exc.strerror or exc}") from exc
     with fh:
-        lines = [(i + 1, ln) for i, ln in enumerate(fh.read().splitlines())]
+        try:
+            text = fh.read()
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: the input CSV is not UTF-8 text (byte {exc.start})") from None
+        lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())]
     lines = [(n, ln) for n, ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError(f"{path}: empty input CSV (a header row and at least one data row are needed)")
