@@ -473,3 +473,62 @@ def test_lockstep_stopped_node_that_answers_again_is_taken_up_and_reset(request)
         assert not r.rows[-1]["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
     finally:
         r.close()
+
+
+def test_head_blade_and_grid_signals_lost_are_flagged_and_invalid(request):
+    """Open-circuit head and blade transducers (Kaplan: blade feedback supervised) and a lost
+    grid frequency capture: each channel invalid with its own fault bit, last good value held."""
+    r = Rig(f"fw-{request.node.name}", blade_used=True)
+    try:
+        r.tick(3)
+        r.node.head = ma_to_count(1.0)
+        r.node.blade = ma_to_count(1.0)
+        r.node.grid_count = 0
+        row = r.tick()
+        assert row["faults"] & F.HEAD_MEAS_FAIL and not row["head_valid"]
+        assert row["faults"] & F.BLADE_FB_FAIL and row["faults"] & F.AI_OPEN_CIRCUIT
+        assert row["faults"] & F.GRID_FREQ_FAIL and not row["grid_valid"]
+        assert not r.fw.gin.blade_valid
+    finally:
+        r.close()
+
+
+def test_failed_transmit_is_flagged_and_the_firmware_keeps_running(rig):
+    """The controller refuses sends (bus off, a full adapter queue): CAN_TX_ERROR, the frames stay
+    queued and go out once the bus takes them again."""
+    rig.tick(3)
+    real_send = rig.fw.can.bus.send
+
+    def refuse(msg, timeout=None):
+        raise can.CanOperationError("bus off")
+    rig.fw.can.bus.send = refuse
+    try:
+        row = rig.tick()
+    finally:
+        rig.fw.can.bus.send = real_send
+    assert row["faults"] & F.CAN_TX_ERROR and rig.fw.can.tx_errors > 0
+    rig.tick(3)
+    assert not rig.rows[-1]["faults"] & F.CAN_TX_ERROR
+    assert len(rig.rows) == 7
+
+
+def test_realtime_cycle_longer_than_the_period_is_an_overrun(request):
+    from governor_fw.kernel import REALTIME
+
+    class SlowLaw(GovernorLaw):
+        def step(self, inp):
+            if self.calls == 4:
+                threading.Event().wait(0.035)   # one cycle longer than T (20 ms)
+            self.calls += 1
+            return super().step(inp)
+
+    law = SlowLaw(GovernorConfig())
+    law.calls = 0
+    r = Rig(f"fw-{request.node.name}", law=law, mode=REALTIME)
+    try:
+        r.tick(8)
+        assert r.fw.pit.stats.overruns + r.fw.pit.stats.missed >= 1
+        assert any(row["faults"] & F.OVERRUN for row in r.rows[5:])
+        assert not any(row["faults"] & F.ESD_LATCHED for row in r.rows)   # reported, no trip
+    finally:
+        r.close()
