@@ -114,6 +114,9 @@ def test_run_directory_layout(passed_run):
     assert all(p["exit_code"] == 0 for p in run["processes"])
     assert "--bus" in run["processes"][1]["argv"] and run["bus"] == "udp_multicast"
     assert run["versions"]["python"]
+    # the firmware link's own counters (issue 17): what it handled and what it dropped
+    link = run["mavlink"]["firmware_link_counters"]
+    assert link["rx_packets"] > 0 and link["tx_packets"] > 0 and "dropped" in link
     # the firmware-side event went over MAVLink and was acknowledged
     assert run["firmware_events"][0]["name"] == "GATE_RATE_MAX" and run["firmware_events"][0]["accepted"]
     assert run["firmware_events"][0]["ack_sim_t"] >= 4.0

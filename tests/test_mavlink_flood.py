@@ -138,3 +138,19 @@ def test_fault_text_and_telemetry_keep_priority_over_a_refused_flood(tmp_path, c
     # TLM_RATE_HZ (default 10 Hz) while flooded: nearly every telemetry pass gets out
     assert len(during) >= 0.8 * 10 * (t1 - t0 - 0.7), (len(during), t0, t1)
     assert any(t.startswith("link: dropped") for t in texts), str([t for t in texts if not t.startswith("unknown")])[:3000]
+
+
+def test_the_bench_reads_the_link_counters_of_the_summary_line():
+    """The firmware's summary line and the bench's parser (run.json mavlink.firmware_link_counters)
+    are pinned together."""
+    from governor_fw.params import ParamStore
+    from governor_fw.telemetry.link import MavlinkLink
+    from hil.bench.run import firmware_link_counters
+    link = MavlinkLink(ParamStore(), f"udpout:127.0.0.1:{free_port()}")
+    try:
+        link.counters.update(rx_packets=7, tx_packets=9, rx_excess_dropped=3, rx_overflow=2, status_dropped=1)
+        got = firmware_link_counters("x\ngovernor-fw run: 5 ticks\ngovernor-fw run: " + link.summary() + "\n")
+    finally:
+        link.close()
+    assert got is not None and got["rx_packets"] == 7 and got["tx_packets"] == 9
+    assert got["rx_excess_dropped"] == 3 and got["rx_overflow"] == 2 and got["dropped"] == 6

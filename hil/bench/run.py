@@ -461,8 +461,34 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
             ns.close()
         for fh in logs:
             fh.close()
+        try:
+            counters = firmware_link_counters((out / "firmware.log").read_text(encoding="utf-8", errors="replace"))
+        except OSError:
+            counters = None
+        if counters is not None:
+            info.setdefault("mavlink", {})["firmware_link_counters"] = counters
     if link is not None and link.errors:
         raise RunError("firmware-side events failed: " + "; ".join(link.errors))
+
+
+# The firmware's MAVLink link counters, its last stderr line (governor_fw/telemetry/link.py
+# MavlinkLink.summary(); tests/test_mavlink_flood.py pins the two together).
+LINK_SUMMARY = re.compile(
+    r"governor-fw run: mavlink rx (\d+) tx (\d+) dropped (\d+) \(rx (\d+): excess (\d+) overflow (\d+) malformed "
+    r"(\d+); tx (\d+): socket (\d+) status (\d+) replies (\d+) refusal texts (\d+)\), deferred (\d+), "
+    r"budget-limited passes (\d+), refused unsigned (\d+), eeprom save requests (\d+) coalesced (\d+) writes (\d+)")
+LINK_SUMMARY_KEYS = ("rx_packets", "tx_packets", "dropped", "rx_dropped", "rx_excess_dropped", "rx_overflow",
+                     "rx_malformed", "tx_dropped", "tx_socket_dropped", "status_dropped", "reply_dropped",
+                     "refusal_dropped", "rx_deferred", "rx_budget_passes", "rx_unsigned_refused",
+                     "eeprom_save_requests", "eeprom_saves_coalesced", "eeprom_writes")
+
+
+def firmware_link_counters(text: str) -> dict[str, int] | None:
+    """The link counters of the firmware's summary line in ``text`` (firmware.log), or None."""
+    found = None
+    for found in LINK_SUMMARY.finditer(text):
+        pass
+    return None if found is None else dict(zip(LINK_SUMMARY_KEYS, (int(g) for g in found.groups())))
 
 
 def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
