@@ -516,3 +516,18 @@ def test_forged_far_future_packet_does_not_lock_out_the_signed_station(tmp_path)
             assert lp.store.get("GC_BT") == 0.6
         finally:
             tx.close()
+
+
+def test_flight_termination_is_an_estop_only_with_param1_exactly_1(tmp_path):
+    """MAV_CMD_DO_FLIGHTTERMINATION: param1 = 1 is the emergency stop; 0.6 (or anything else but 1)
+    is refused, as docs/MAVLINK.md says (issue 17, point 8)."""
+    from governor_fw.control.governor import CMD_ESTOP
+    with Loop(tmp_path) as lp:
+        res = run_gcs(lp.port, [{"op": "cmd", "command": 185, "params": [0.6]},
+                                {"op": "cmd", "command": 185, "params": [2]},
+                                {"op": "cmd", "command": 185, "params": [1]}])
+        first = lp.fetch()
+        second = lp.fetch()
+    assert [r["result"] for r in res[:3]] == [mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_DENIED,
+                                              mavlink.MAV_RESULT_ACCEPTED]
+    assert first == (CMD_ESTOP, 0.0) and second == (0, 0.0)

@@ -691,7 +691,7 @@ class MavlinkLink:
                 return TEMP, None, f"no e-stop to reset ({mode_name})"
             return A, [(code, 0.0)], ""
         if cmd == mavlink.MAV_CMD_DO_FLIGHTTERMINATION:
-            if p1 > 0.5:
+            if p1 == 1.0:          # exactly 1 (docs/MAVLINK.md): anything else is refused
                 return A, [(gov.CMD_ESTOP, 0.0)], ""
             return DENIED, None, "param1 must be 1"
         if cmd == mavlink.MAV_CMD_USER_2:
