@@ -46,6 +46,7 @@ FAULT_KINDS_WITH_VALUE = ("bias", "noise", "delay")
 HEADER_REQUIRED = ("name", "plant", "duration")
 HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup", "initial")
 # `initial`: the plant's initial operating point (`hil-plant node --initial`), passed by the bench.
+MAX_DURATION_S = 86400.0   # one day of simulated time (4.3 million ticks at 20 ms): a longer run is a typo
 INITIAL_POINTS = ("standstill", "no_load", "full_load", "operating_point")
 
 
@@ -159,6 +160,9 @@ def load_scenario(path: str | Path) -> Scenario:
     period = _finite(head.get("period", 0.02), where("period"))
     if duration <= 0:
         raise ScenarioError(f"{where('duration')}: must be > 0 s, got {duration}")
+    if duration > MAX_DURATION_S:
+        raise ScenarioError(f"{where('duration')}: at most {MAX_DURATION_S:g} s (one day of simulated time), "
+                            f"got {duration:g}")
     if not 0.001 <= period <= 0.1:
         raise ScenarioError(f"{where('period')}: control period must be within 1..100 ms, got {period} s")
     plant = (path.parent / str(head["plant"])).resolve()

@@ -45,6 +45,8 @@ CASES = {
     "unknown_command": (HEAD + '\n[[event]]\nt = 1.0\naction = "command"\nname = "launch"\n' + OK_CRIT, 6,
                         "the bench sends only user_1"),
     "unknown_metric": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "vibes"\nmax = 1\n', 6, "unknown or missing metric 'vibes'"),
+    "duration_1e12": (HEAD.replace("duration = 10.0", "duration = 1e12") + OK_CRIT, 4,
+                      "at most 86400 s (one day of simulated time), got 1e+12"),
     "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
     "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,
                              "must lie within 0..10.0 s"),
