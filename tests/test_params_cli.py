@@ -70,3 +70,15 @@ def test_cli_shows_the_boot_values_at_the_control_period(tmp_path):
     assert " 0 " in first and "eeprom" not in first and "0.6" in second          # GC_TN on its default
     assert ee in fast.stderr and "GC_TN" in fast.stderr and "refused" in fast.stderr
     assert ParamStore.boot(ee).get("GC_TN") == 0.1              # showing never rewrites the EEPROM
+
+
+def test_check_refuses_what_the_firmware_would_refuse_at_boot(tmp_path):
+    """`params check` passed GATE_MIN > GATE_MAX, which `governor-fw run` then refused (issue 17,
+    point 8): the table's cross rules and the law's rules are checked too, naming the file."""
+    bad = tmp_path / "bad.parm"
+    bad.write_text("GATE_MIN 0.9\nGATE_MAX 0.5\n", encoding="utf-8")
+    p = _cli("check", str(bad), check=False)
+    assert p.returncode == 2 and "GATE_MIN must be < GATE_MAX" in p.stderr and str(bad) in p.stderr
+    from governor_fw.cli import main as fw_main
+    assert fw_main(["run", "--bus", "virtual:params-check", "--mavlink", "none", "--params", str(bad),
+                    "--ticks", "1", "--boot-wait", "0"]) == 2     # the firmware agrees: refused

@@ -61,7 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("name")
     p.add_argument("value")
     common(sub.add_parser("export", help="current values as a .parm file")).add_argument("-o", "--output")
-    sub.add_parser("check", help="validate a .parm file").add_argument("file")
+    p = sub.add_parser("check", help="validate a .parm file (lines, ranges, the table's cross rules and "
+                                     "the control law's rules, as the firmware boots it)")
+    p.add_argument("file")
+    p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
     common(sub.add_parser("wipe", help="forget every saved value"), True)
     p = sub.add_parser("docs", help="generate the parameter reference")
     p.add_argument("-o", "--output")
@@ -89,6 +92,16 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "check":
             values = load_parm(args.file)
+            # what `governor-fw run --params FILE` does with it next: the table's cross rules
+            # (GATE_MIN < GATE_MAX...) and the control law's rules at the period, so that a file
+            # that passes here is never refused at boot
+            from governor_fw.params.boot import boot_config
+            try:
+                store = ParamStore(None, values)
+            except ValueError as exc:
+                raise ValueError(f"{args.file}: {exc}") from None
+            store.parm_path = args.file
+            boot_config(store, args.period)
             print(f"{args.file}: {len(values)} parameters OK")
             return 0
         store = _store(args)
