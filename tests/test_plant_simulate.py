@@ -165,3 +165,17 @@ def test_domain_error_exits_3_and_keeps_rows(tmp_path):
     assert "head" in r.stderr and "t = " in r.stderr
     rows = read_out(out)
     assert 60 < len(rows) < 250  # the rows up to the error (2 T_e = 1.6 s after the closure)
+
+
+def test_an_unbounded_run_is_refused_before_anything_is_written(tmp_path):
+    """An input CSV spanning 1e9 s (or a tiny --period) would write without bound (~250 MB in
+    40 s, issue 17 point 8): refused at once, exit 2, no output file."""
+    inp = tmp_path / "in.csv"
+    inp.write_text("t,gate_cmd\n0,0.5\n1e9,0.5\n", encoding="utf-8")
+    out = tmp_path / "out.csv"
+    p = run("--plant", PLANTS / "francis_medium_head.toml", "--input", inp, "--out", out)
+    assert p.returncode == 2 and "more than 1000000" in p.stderr and "larger --period" in p.stderr, p.stderr
+    assert not out.exists()
+    inp.write_text("t,gate_cmd\n0,0.5\n10,0.5\n", encoding="utf-8")
+    p = run("--plant", PLANTS / "francis_medium_head.toml", "--input", inp, "--out", out, "--period", "1e-9")
+    assert p.returncode == 2 and not out.exists(), p.stderr

@@ -24,7 +24,8 @@ closed at t0), gate = the first gate_cmd, water column and servomotors at
 rest, i.e. the start of an identification experiment (seed 001).
 
 Exit status: 0 done; 2 bad plant file, bad input CSV or bad option (message
-on stderr names the file and key or line); 3 the state left the model's
+on stderr names the file and key or line), or a run of more than
+MAX_OUTPUT_ROWS (1,000,000) output rows (refused before anything is written); 3 the state left the model's
 domain (PlantDomainError on stderr; the rows computed so far are written).
 """
 from __future__ import annotations
@@ -36,6 +37,7 @@ import sys
 
 from hil.plant import READING_FIELDS, STATE_FIELDS, PlantConfigError, PlantDomainError, load_plant
 
+MAX_OUTPUT_ROWS = 1_000_000   # one output row per period; more is refused before anything is written
 INPUT_REQUIRED = ("t", "gate_cmd")
 INPUT_OPTIONAL = ("load", "breaker", "grid_freq", "blade_cmd")
 
@@ -158,6 +160,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = first[idx["t"]]
     t_end = rows[-1][idx["t"]]
     n_steps = int(math.floor((t_end - t0) / T + 1e-9))
+    if n_steps + 1 > MAX_OUTPUT_ROWS:
+        print(f"hil-plant simulate: {args.input}: t = {t0:g} .. {t_end:g} s at --period {T:g} s is "
+              f"{n_steps + 1} output rows, more than {MAX_OUTPUT_ROWS} (~{MAX_OUTPUT_ROWS * 400 // 10**6} MB); "
+              "use a larger --period or a shorter input", file=sys.stderr)
+        return 2
     times = [r[idx["t"]] for r in rows]
     cols = list(STATE_FIELDS) + ["meas_" + f for f in READING_FIELDS if f != "t"]
     try:
