@@ -168,3 +168,31 @@ def test_transducer_noise_is_seeded_and_has_its_std():
     assert a == b  # deterministic, restarted by reset
     assert statistics.pstdev(a) == pytest.approx(0.01, rel=0.05)
     assert statistics.fmean(a) == pytest.approx(st.head, abs=0.001)
+
+
+@pytest.mark.parametrize("key, value, says", [
+    ("unit.T_a", 1e-9, "unit.T_a: must be >= 0.1 s"),
+    ("servo.T_y", 1e-7, "servo.T_y: must be 0 or >= 0.001 s"),
+    ("servo.T_p", 1e-6, "servo.T_p: must be 0 or >= 0.001 s"),
+    ("penstock.T_w", 1e-6, "penstock.T_w: must be >= 0.05 s"),
+    ("solver.max_substep", 1e-9, "solver.max_substep: must be >= 0.0001 s"),
+])
+def test_time_constants_too_small_to_integrate_are_refused(tmp_path, key, value, says):
+    """Tiny time constants hung the plant ~30 s with a misleading error, T_a = 1e-9 gave a speed of
+    4.6e10 pu (issue 17, point 8): refused at load, naming the file and the key."""
+    doc = tomllib.loads((PLANTS / "francis_medium_head.toml").read_text(encoding="utf-8"))
+    section, name = key.split(".")
+    doc.setdefault(section, {})[name] = value
+    lines = []
+    for sec, table in doc.items():
+        lines.append(f"[{sec}]")
+        lines += [f"{k} = {v!r}" if not isinstance(v, str) else f'{k} = "{v}"' for k, v in table.items()
+                  if not isinstance(v, dict)]
+        for sub, t in table.items():
+            if isinstance(t, dict):
+                lines.append(f"[{sec}.{sub}]")
+                lines += [f"{k} = {v!r}" for k, v in t.items()]
+    path = tmp_path / "tiny.toml"
+    path.write_text("\n".join(lines).replace("True", "true").replace("False", "false"), encoding="utf-8")
+    with pytest.raises(PlantConfigError, match=r"tiny\.toml: " + says.replace(".", r"\.")):
+        load_plant(path)

@@ -276,7 +276,32 @@ def config_from_dict(doc: dict, path: str = "<dict>") -> PlantConfig:
     return PlantConfig(path=path, name=head["name"], model=model, sections=sections)
 
 
+# Smallest time constants the plant integrates (nonlinear: fixed-step RK4 with sub-steps of at
+# most tau/4, T_e/2 and the flow stiffness near closure, so smaller constants mean unbounded
+# sub-steps per tick, i.e. a plant that hangs; linear: an exact discretization, but a unit with
+# a mechanical starting time of microseconds has no physical meaning and overflows). Far below
+# any hydro unit (T_a 2..15 s, T_w 0.5..4 s, servo lags 20 ms..1 s), so no real file meets them.
+MIN_TAU_S = 1e-3            # servo / converter lags T_y, T_p (when not 0), travel time T_e
+MIN_T_A_S = 0.1             # mechanical starting time
+MIN_T_W_S = 0.05            # water starting time
+MIN_SUBSTEP_S = 1e-4        # solver.max_substep (at most 200 sub-steps per 20 ms tick)
+
+
 def _physical_checks(path, model, s):
+    if s["unit"]["T_a"] < MIN_T_A_S:
+        raise _err(path, "unit.T_a", f"must be >= {MIN_T_A_S:g} s (a hydro unit's mechanical starting time is "
+                   f"2..15 s; below {MIN_T_A_S:g} s the speed equation cannot be integrated), got {s['unit']['T_a']:g}")
+    if "solver" in s and s["solver"]["max_substep"] < MIN_SUBSTEP_S:
+        raise _err(path, "solver.max_substep", f"must be >= {MIN_SUBSTEP_S:g} s (more sub-steps per tick would "
+                   f"stall the plant), got {s['solver']['max_substep']:g}")
+    for sv in ("servo", "blade_servo"):
+        if sv not in s:
+            continue
+        for k in ("T_p", "T_y"):
+            v = s[sv][k]
+            if 0 < v < MIN_TAU_S:
+                raise _err(path, f"{sv}.{k}", f"must be 0 or >= {MIN_TAU_S:g} s (the integrator takes sub-steps of "
+                           f"{k}/4: a smaller lag would stall the plant), got {v:g}")
     for sv in ("servo", "blade_servo"):
         if sv not in s:
             continue
@@ -303,6 +328,11 @@ def _physical_checks(path, model, s):
             pen["T_w"] = pen["Z_p"] * pen["T_e"]
         else:
             pen["Z_p"] = pen["T_w"] / pen["T_e"]
+        if pen["T_e"] < MIN_TAU_S:
+            raise _err(path, "penstock.T_e", f"must be >= {MIN_TAU_S:g} s (sub-steps of T_e/2), got {pen['T_e']:g}")
+    if pen["T_w"] is not None and pen["T_w"] < MIN_T_W_S:
+        raise _err(path, "penstock.T_w", f"must be >= {MIN_T_W_S:g} s (water starting times are 0.5..4 s; the flow "
+                   f"equation's stiffness near closure grows as 1/T_w), got {pen['T_w']:g}")
     if model == "linear":
         if pen["static_head"] != 1.0:
             raise _err(path, "penstock.static_head", "the linear model is linearized at its operating point; "
