@@ -1112,21 +1112,7 @@ def _check_args(args, scenario) -> None:
         args.initial = getattr(scenario, "initial", None) or "standstill"
     if args.seed < 0:
         raise NodeConfigError(f"--seed: must be >= 0, got {args.seed}")
-    if scenario is not None:
-        for e in scenario.plant_events():
-            if e.action != "fault":
-                continue
-            sig, kind = e.fields["signal"], e.fields["kind"]
-            where = f"{scenario.path}:{e.line}: fault on {sig}"
-            if sig == "input_frames" and kind in ("bias", "noise", "open_circuit"):
-                raise NodeConfigError(f"{where}: kind {kind!r} does not apply to frames (use off, drop, delay, stuck, garbage, ok)")
-            if kind == "delay" and (e.value != int(e.value) or not 0 <= e.value <= 10_000):
-                raise NodeConfigError(f"{where}: delay value must be a whole number of ticks in 0..10000, got {e.value}")
-            if kind == "drop" and e.value is not None and not 0 <= e.value <= 1:
-                raise NodeConfigError(f"{where}: drop value is a probability in 0..1, got {e.value}")
-            if kind in ("noise",) and e.value < 0:
-                raise NodeConfigError(f"{where}: noise std must be >= 0, got {e.value}")
-            assert kind in FAULT_KINDS
+    # the fault values of the scenario are checked by hil/scenario.py (shared with the bench)
 
 
 def _default_dbc() -> Path:

@@ -123,6 +123,23 @@ def _finite(value: Any, where: str) -> float:
     return float(value)
 
 
+MAX_FAULT_DELAY_TICKS = 10_000
+
+
+def _check_fault_value(where: str, signal: str, kind: str, value: float | None) -> None:
+    """The value rules of the node's fault injection (hil/node.py), checked here so that the bench
+    refuses a bad value before any process starts (it used to surface as "see plant.log")."""
+    if signal == "input_frames" and kind in ("bias", "noise", "open_circuit"):
+        raise ScenarioError(f"{where}: kind {kind!r} does not apply to frames (use off, drop, delay, stuck, garbage, ok)")
+    if kind == "delay" and (value != int(value) or not 0 <= value <= MAX_FAULT_DELAY_TICKS):
+        raise ScenarioError(f"{where}: delay value must be a whole number of ticks in 0..{MAX_FAULT_DELAY_TICKS}, "
+                            f"got {value}")
+    if kind == "drop" and value is not None and not 0 <= value <= 1:
+        raise ScenarioError(f"{where}: drop value is a probability in 0..1, got {value}")
+    if kind == "noise" and value < 0:
+        raise ScenarioError(f"{where}: noise std must be >= 0, got {value}")
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Parse and validate a scenario file. Raises ScenarioError."""
     path = Path(path)
@@ -238,6 +255,7 @@ def load_scenario(path: str | Path) -> Scenario:
                 value = _finite(value, f"{at} (fault).value")
             elif value is not None:
                 value = _finite(value, f"{at} (fault).value")
+            _check_fault_value(f"{path}:{line}: fault on {extra['signal']}", extra["signal"], extra["kind"], value)
         elif action in ("param", "command"):
             if not isinstance(extra["name"], str) or not extra["name"]:
                 raise ScenarioError(f"{at} ({action}): 'name' must be a non-empty string")

@@ -47,6 +47,13 @@ CASES = {
     "unknown_metric": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "vibes"\nmax = 1\n', 6, "unknown or missing metric 'vibes'"),
     "duration_1e12": (HEAD.replace("duration = 10.0", "duration = 1e12") + OK_CRIT, 4,
                       "at most 86400 s (one day of simulated time), got 1e+12"),
+    # fault values the plant node refuses: refused by the bench before anything starts (issue 17)
+    "fault_delay_fraction": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "gate"\nkind = "delay"\n'
+                             'value = 2.5\n' + OK_CRIT, 6, "delay value must be a whole number of ticks in 0..10000"),
+    "fault_drop_probability": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "gate"\nkind = "drop"\n'
+                               'value = 5.0\n' + OK_CRIT, 6, "drop value is a probability in 0..1, got 5.0"),
+    "fault_noise_negative": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "head"\nkind = "noise"\n'
+                             'value = -1.0\n' + OK_CRIT, 6, "noise std must be >= 0"),
     "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
     "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,
                              "must lie within 0..10.0 s"),
