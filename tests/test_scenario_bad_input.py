@@ -125,3 +125,19 @@ def test_criterion_errors_name_the_line(tmp_path):
     path.write_text(HEAD + '\n[[criterion]]\nname = "a"\nmetric = "droop_error"\ndroop = "GOV_XX"\nmax = 3\n', encoding="utf-8")
     with pytest.raises(ScenarioError, match="names no parameter"):
         parse_criteria(load_scenario(path))
+
+
+@pytest.mark.parametrize("parm, param_table, says", [
+    ("GATE_MIN 0.9\nGATE_MAX 0.5\n", "", "GATE_MIN must be < GATE_MAX"),
+    ("NO_SUCH 1\n", "", "unknown parameter 'NO_SUCH'"),
+    ("GATE_MIN 0.1\n", "\n[param]\nGATE_MAX = 0.05\n", "GATE_MIN must be < GATE_MAX"),
+])
+def test_parameters_the_firmware_refuses_are_refused_before_anything_starts(tmp_path, parm, param_table, says):
+    """A .parm (or [param]) the firmware refuses at boot surfaced only after both processes had
+    started, as 'see firmware.log' (issue 17, point 8): now one line, exit 2, nothing written."""
+    (tmp_path / "bad.parm").write_text(parm, encoding="utf-8")
+    text = HEAD.replace("duration = 10.0", 'duration = 10.0\nparams = "bad.parm"') + param_table + OK_CRIT
+    done, path, out = run_bench(tmp_path, text)
+    assert done.returncode == 2, done.stderr
+    assert "the firmware refuses these parameters" in done.stderr and says in done.stderr, done.stderr
+    assert not out.exists()

@@ -515,6 +515,28 @@ def check_inputs(scenario: Scenario) -> None:
     load_plant(scenario.plant)
     if scenario.params is not None:
         files.read_regular_text(scenario.params, "parameter defaults file")
+    check_params(scenario)
+
+
+def check_params(scenario: Scenario) -> None:
+    """What the firmware boots with (the defaults file + [param], as params.parm will hold), checked
+    by the firmware's own `governor-fw params check` at the scenario's period before anything
+    starts: a refused parameter is one line and exit 2, not a firmware that exits at boot
+    ("see firmware.log"). ValueError names the scenario's files."""
+    import tempfile
+    if scenario.params is None and not scenario.param_overrides:
+        return
+    with tempfile.TemporaryDirectory(prefix="hil-params-") as tmp:
+        path = write_firmware_params(scenario, Path(tmp))
+        done = subprocess.run([*python_module("governor_fw.cli"), "params", "check", str(path),
+                               "--period", repr(scenario.period)], capture_output=True, text=True, timeout=120)
+    if done.returncode == 0:
+        return
+    text = (done.stderr.strip() or done.stdout.strip() or f"exit {done.returncode}").splitlines()[-1]
+    text = text.removeprefix("error: ").replace(f"{path}: ", "").replace(str(path), "params.parm")
+    where = scenario.params if scenario.params is not None else scenario.path
+    raise ValueError(f"{where}: the firmware refuses these parameters (with the scenario's [param]; "
+                     f"governor-fw params check): {text}")
 
 
 def check_bus(bus: str, firmware: str) -> str:
