@@ -120,7 +120,7 @@ with status 3 after ``--exit-after`` wall seconds without SYNC (default 10 s
 in lockstep, never in realtime), or when the free run reaches the scenario's
 last tick. After the scenario's last tick, or when the firmware's heartbeat
 says "stopped", silence is the normal end of the run (exit 0, no safe
-reaction). Status 1: bad configuration; 4: the plant left its model's domain. SIGTERM/SIGINT: flush the trace and the log,
+reaction). Status 2: bad configuration (plant file, scenario, --dbc, --trace, --log, bus) or usage; 4: the plant left its model's domain. SIGTERM/SIGINT: flush the trace and the log,
 exit 0. A one-line JSON summary of the counters goes to stderr at exit (and
 to ``--stats``).
 
@@ -176,7 +176,8 @@ FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
 MAX_SYNC_GAP = 8         # ticks: SYNCs lost on a best-effort bus are caught up; a larger jump is refused
 SPIN_SUGGESTED = 100     # --rx-spin for a lockstep loop with two free cores to itself
 
-EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 1, 3, 4
+# bad configuration is bad input like a bad option: exit 2, as governor-fw and hil-bench (issue 17)
+EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 2, 3, 4
 
 TRACE_COLUMNS = (
     "k", "t",                          # tick, plant time (s) of the sample

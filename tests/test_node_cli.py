@@ -297,25 +297,30 @@ def test_bad_configuration_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[plant]\nname = 'x'\n")
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(bad), "--bus", "virtual"], capture_output=True, text=True)
-    assert done.returncode == 1 and "bad.toml" in done.stderr
+    assert done.returncode == 2 and "bad.toml" in done.stderr
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast:10.1.1.1"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "multicast" in done.stderr
+    assert done.returncode == 2 and "multicast" in done.stderr
     # udp_multicast outside a private namespace is refused (nothing may leave loopback).
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "namespace" in done.stderr
+    assert done.returncode == 2 and "namespace" in done.stderr
     # without --bus the node picks udp_multicast here (no vcan), so the same refusal
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS)], capture_output=True, text=True)
-    assert done.returncode == 1 and "udp_multicast" in done.stderr and "namespace" in done.stderr
+    assert done.returncode == 2 and "udp_multicast" in done.stderr and "namespace" in done.stderr
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 1.0, [
         {"t": 0.1, "action": "fault", "signal": "input_frames", "kind": "bias", "value": 0.1}])
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "s.toml" in done.stderr and "bias" in done.stderr
+    assert done.returncode == 2 and "s.toml" in done.stderr and "bias" in done.stderr
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--rx-spin", "-1"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "--rx-spin" in done.stderr
+    assert done.returncode == 2 and "--rx-spin" in done.stderr
+    # a CAN database that does not load: exit 2 like every other bad input (was 1, issue 17)
+    (tmp_path / "bad.dbc").write_text("garbage\n")
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--dbc",
+                           str(tmp_path / "bad.dbc")], capture_output=True, text=True)
+    assert done.returncode == 2 and "bad.dbc: cannot load the CAN database" in done.stderr
 
 
 def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, tmp_path):
@@ -558,10 +563,10 @@ def test_node_for_a_controller_that_was_already_running(ns, master, tmp_path):
     ("--log", "/nonexistent-dir/bus.blf", "--log /nonexistent-dir/bus.blf: No such file"),
 ])
 def test_unwritable_trace_or_unknown_log_format_is_a_clear_error(tmp_path, option, path, says):
-    """Issue 17, point 4: one line saying what is wrong, exit status 1 (bad configuration), no
+    """Issue 17, point 4: one line saying what is wrong, exit status 2 (bad configuration), no
     traceback, nothing left behind."""
     p = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", option,
                         path.format(tmp=tmp_path), "--exit-after", "1"], capture_output=True, text=True, timeout=60)
-    assert p.returncode == 1, p.stderr
+    assert p.returncode == 2, p.stderr
     assert says in p.stderr and "Traceback" not in p.stderr, p.stderr
     assert not list(tmp_path.iterdir())
