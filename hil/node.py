@@ -584,6 +584,8 @@ class PlantNode:
                 if c.sync_refused % 1000 == 1:
                     self.tick_events.append(f"sync_refused:{self.k}->{k}")
                 return
+        booted = self.fw_booted
+        self.fw_booted = False               # a boot-up heartbeat opens one new sequence, no more
         self.last_sync_wall = now
         if self.first_sync_wall is None:
             self.first_sync_wall = self.last_sync_wall
@@ -593,11 +595,10 @@ class PlantNode:
             self.free_running = False
             self.node_events.append("firmware_back")
         if self.k is None:
-            self.fw_booted = False
             self._begin(k)
         elif k == self.k + 1:
             self._advance()
-        elif 1 < k - self.k <= MAX_SYNC_GAP or (self.args.mode == "realtime" and not self.fw_booted
+        elif 1 < k - self.k <= MAX_SYNC_GAP or (self.args.mode == "realtime" and not booted
                                                 and self.k + 1 < k):
             c.sync_missed += k - self.k - 1
             while self.k < k:
@@ -608,7 +609,6 @@ class PlantNode:
         else:
             # The firmware restarted (its boot-up heartbeat came) or came back after the node
             # declared it gone: keep the plant, follow the new count.
-            self.fw_booted = False
             c.sync_restart += 1
             old = self.k
             self._advance()                  # one period of plant time passed all the same
