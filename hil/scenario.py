@@ -47,6 +47,7 @@ FAULT_KINDS_WITH_VALUE = ("bias", "noise", "delay")
 HEADER_REQUIRED = ("name", "plant", "duration")
 HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup", "initial")
 # `initial`: the plant's initial operating point (`hil-plant node --initial`), passed by the bench.
+MAX_DURATION_S = 86400.0   # one day of simulated time (4.3 million ticks at 20 ms): a longer run is a typo
 INITIAL_POINTS = ("standstill", "no_load", "full_load", "operating_point")
 
 
@@ -123,6 +124,23 @@ def _finite(value: Any, where: str) -> float:
     return float(value)
 
 
+MAX_FAULT_DELAY_TICKS = 10_000
+
+
+def _check_fault_value(where: str, signal: str, kind: str, value: float | None) -> None:
+    """The value rules of the node's fault injection (hil/node.py), checked here so that the bench
+    refuses a bad value before any process starts (it used to surface as "see plant.log")."""
+    if signal == "input_frames" and kind in ("bias", "noise", "open_circuit"):
+        raise ScenarioError(f"{where}: kind {kind!r} does not apply to frames (use off, drop, delay, stuck, garbage, ok)")
+    if kind == "delay" and (value != int(value) or not 0 <= value <= MAX_FAULT_DELAY_TICKS):
+        raise ScenarioError(f"{where}: delay value must be a whole number of ticks in 0..{MAX_FAULT_DELAY_TICKS}, "
+                            f"got {value}")
+    if kind == "drop" and value is not None and not 0 <= value <= 1:
+        raise ScenarioError(f"{where}: drop value is a probability in 0..1, got {value}")
+    if kind == "noise" and value < 0:
+        raise ScenarioError(f"{where}: noise std must be >= 0, got {value}")
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Parse and validate a scenario file. Raises ScenarioError."""
     path = Path(path)
@@ -160,6 +178,9 @@ def load_scenario(path: str | Path) -> Scenario:
     period = _finite(head.get("period", 0.02), where("period"))
     if duration <= 0:
         raise ScenarioError(f"{where('duration')}: must be > 0 s, got {duration}")
+    if duration > MAX_DURATION_S:
+        raise ScenarioError(f"{where('duration')}: at most {MAX_DURATION_S:g} s (one day of simulated time), "
+                            f"got {duration:g}")
     if not 0.001 <= period <= 0.1:
         raise ScenarioError(f"{where('period')}: control period must be within 1..100 ms, got {period} s")
     plant = (path.parent / str(head["plant"])).resolve()
@@ -202,7 +223,7 @@ def load_scenario(path: str | Path) -> Scenario:
         if "action" not in raw:
             raise ScenarioError(f"{at}: missing the field 'action'")
         action = raw["action"]
-        if action not in ACTIONS:
+        if not isinstance(action, str) or action not in ACTIONS:
             raise ScenarioError(f"{at}: unknown action {action!r}; known: {', '.join(sorted(ACTIONS))}")
         if "t" not in raw:
             raise ScenarioError(f"{at} ({action}): missing the field 't'")
@@ -235,6 +256,7 @@ def load_scenario(path: str | Path) -> Scenario:
                 value = _finite(value, f"{at} (fault).value")
             elif value is not None:
                 value = _finite(value, f"{at} (fault).value")
+            _check_fault_value(f"{path}:{line}: fault on {extra['signal']}", extra["signal"], extra["kind"], value)
         elif action in ("param", "command"):
             if not isinstance(extra["name"], str) or not extra["name"]:
                 raise ScenarioError(f"{at} ({action}): 'name' must be a non-empty string")

@@ -90,7 +90,8 @@ def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, mast
         if k == 20:
             master.outputs(k - 1, gate=0.9)             # stale tag: must not be used
             master.outputs(k, gate=0.2)
-            master.outputs(k, gate=0.95)                # duplicate: first copy kept
+            master.outputs(k, gate=0.95)                # a second, different copy: a conflict (issue 17),
+                                                        # neither used, the last command (0.2) held
             continue
         if k == 30:
             master.send_raw(RPDO1.frame_id, b"\x1e\x00\x01")        # wrong length
@@ -113,8 +114,8 @@ def test_missing_stale_and_malformed_outputs_are_counted_and_never_used(ns, mast
         assert float(rows[k]["gate_cmd"]) == pytest.approx(0.1, abs=1e-4)
     assert float(rows[20]["gate_cmd"]) == pytest.approx(0.2, abs=1e-4)
     s = stats(files)
-    assert s["rpdo1_missing"] == 3 and s["rpdo2_missing"] == 3
-    assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 2
+    assert s["rpdo1_missing"] == 3 + 1 and s["rpdo2_missing"] == 3   # + the conflicting RPDO1 of tick 20
+    assert s["outputs_stale"] == 2 and s["outputs_duplicate"] == 1 and s["outputs_conflict"] == 1
     # 0x123 is not ours: stopped by the node's receive filter before it is even counted
     assert s["malformed"] == 1 and s["unknown_frames"] == 0 and s["bus_errors"] >= 1
 
@@ -296,25 +297,30 @@ def test_bad_configuration_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[plant]\nname = 'x'\n")
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(bad), "--bus", "virtual"], capture_output=True, text=True)
-    assert done.returncode == 1 and "bad.toml" in done.stderr
+    assert done.returncode == 2 and "bad.toml" in done.stderr
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast:10.1.1.1"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "multicast" in done.stderr
+    assert done.returncode == 2 and "multicast" in done.stderr
     # udp_multicast outside a private namespace is refused (nothing may leave loopback).
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "udp_multicast"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "namespace" in done.stderr
+    assert done.returncode == 2 and "namespace" in done.stderr
     # without --bus the node picks udp_multicast here (no vcan), so the same refusal
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS)], capture_output=True, text=True)
-    assert done.returncode == 1 and "udp_multicast" in done.stderr and "namespace" in done.stderr
+    assert done.returncode == 2 and "udp_multicast" in done.stderr and "namespace" in done.stderr
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 1.0, [
         {"t": 0.1, "action": "fault", "signal": "input_frames", "kind": "bias", "value": 0.1}])
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--scenario", str(scen)],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "s.toml" in done.stderr and "bias" in done.stderr
+    assert done.returncode == 2 and "s.toml" in done.stderr and "bias" in done.stderr
     done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--rx-spin", "-1"],
                           capture_output=True, text=True)
-    assert done.returncode == 1 and "--rx-spin" in done.stderr
+    assert done.returncode == 2 and "--rx-spin" in done.stderr
+    # a CAN database that does not load: exit 2 like every other bad input (was 1, issue 17)
+    (tmp_path / "bad.dbc").write_text("garbage\n")
+    done = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", "--dbc",
+                           str(tmp_path / "bad.dbc")], capture_output=True, text=True)
+    assert done.returncode == 2 and "bad.dbc: cannot load the CAN database" in done.stderr
 
 
 def test_synchronizer_grid_ramp_breaker_open_and_emergency_shutdown(ns, master, tmp_path):
@@ -367,16 +373,42 @@ def test_missed_duplicate_and_restarted_sync(ns, master, tmp_path):
     master.outputs(12, gate=0.1)
     assert master.sync(12, timeout=0.3) == {}            # duplicate: no second answer
     run_ticks(master, 13, 15, gate=0.1)
-    assert set(master.sync(3)) == set(TPDO_IDS)          # the firmware restarted: follow it
+    assert master.sync(3, timeout=0.3) == {}             # a jump without a boot-up: refused (issue 17)
+    assert master.sync(15 + 5000, timeout=0.3) == {}     # ... forward too (a second SYNC producer)
+    master.send_raw(0x701, bytes([0x00]))                # the firmware restarted: boot-up heartbeat,
+    assert set(master.sync(3)) == set(TPDO_IDS)          # then its new count: follow it
     master.outputs(3, gate=0.1)
     assert stop(proc) == 0
     rows = read_trace(files["trace"])
     assert [int(r["k"]) for r in rows] == list(range(15)) + [3]
     assert [rows[k]["outputs"] for k in (10, 11)] == ["missing", "missing"]
     assert "sync_restart:14->3" in rows[15]["node_events"]
-    assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on
+    assert float(rows[15]["t"]) == pytest.approx(0.3)   # plant time goes on, one period per SYNC taken
     s = stats(files)
     assert s["sync_missed"] == 2 and s["sync_duplicate"] == 1 and s["sync_restart"] == 1
+    assert s["sync_refused"] == 2
+
+
+def test_conflicting_rpdo_copies_are_not_used(ns, master, tmp_path):
+    """Two different RPDO1 tagged k after SYNC(k) (a spoofed one first): neither drives the plant,
+    the last command is held; an identical second copy is only a duplicate (issue 17)."""
+    proc, files = start_node(ns, tmp_path, FRANCIS, "--initial", "no_load", "--silent-timeout", "10")
+    wait_ready(master, proc)
+    run_ticks(master, 0, 5, gate=0.2)
+    master.sync(5)
+    master.outputs(5, gate=1.0)                          # the spoofer, faster than the firmware
+    master.outputs(5, gate=0.2)                          # the firmware's own
+    master.sync(6)
+    master.outputs(6, gate=0.2)
+    master.outputs(6, gate=0.2)                          # an identical copy: duplicate
+    master.sync(7)
+    assert stop(proc) == 0
+    rows = read_trace(files["trace"])
+    assert float(rows[5]["gate_cmd"]) == pytest.approx(0.2, abs=1e-3) and rows[5]["outputs"] == "missing"
+    assert "outputs_conflict:rpdo1" in rows[5]["events"]
+    assert all(float(r["gate_cmd"]) < 0.25 for r in rows)
+    s = stats(files)
+    assert s["outputs_conflict"] >= 1 and s["outputs_duplicate"] >= 1
 
 
 def test_seed_option_changes_the_transducer_noise(ns, master, tmp_path):
@@ -523,3 +555,18 @@ def test_node_for_a_controller_that_was_already_running(ns, master, tmp_path):
     starts = [int(r["k"]) for r in rows if r["di_start"] == "1"]
     assert starts and starts[0] == 20          # t = 0.4 s after the first SYNC heard
 
+
+
+@pytest.mark.parametrize("option, path, says", [
+    ("--trace", "/nonexistent-dir/plant_trace.csv", "--trace /nonexistent-dir/plant_trace.csv: No such file"),
+    ("--log", "{tmp}/bus.unknownformat", "No write support for unknown log format"),
+    ("--log", "/nonexistent-dir/bus.blf", "--log /nonexistent-dir/bus.blf: No such file"),
+])
+def test_unwritable_trace_or_unknown_log_format_is_a_clear_error(tmp_path, option, path, says):
+    """Issue 17, point 4: one line saying what is wrong, exit status 2 (bad configuration), no
+    traceback, nothing left behind."""
+    p = subprocess.run([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", "virtual", option,
+                        path.format(tmp=tmp_path), "--exit-after", "1"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stderr
+    assert says in p.stderr and "Traceback" not in p.stderr, p.stderr
+    assert not list(tmp_path.iterdir())

@@ -45,6 +45,15 @@ CASES = {
     "unknown_command": (HEAD + '\n[[event]]\nt = 1.0\naction = "command"\nname = "launch"\n' + OK_CRIT, 6,
                         "the bench sends only user_1"),
     "unknown_metric": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "vibes"\nmax = 1\n', 6, "unknown or missing metric 'vibes'"),
+    "duration_1e12": (HEAD.replace("duration = 10.0", "duration = 1e12") + OK_CRIT, 4,
+                      "at most 86400 s (one day of simulated time), got 1e+12"),
+    # fault values the plant node refuses: refused by the bench before anything starts (issue 17)
+    "fault_delay_fraction": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "gate"\nkind = "delay"\n'
+                             'value = 2.5\n' + OK_CRIT, 6, "delay value must be a whole number of ticks in 0..10000"),
+    "fault_drop_probability": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "gate"\nkind = "drop"\n'
+                               'value = 5.0\n' + OK_CRIT, 6, "drop value is a probability in 0..1, got 5.0"),
+    "fault_noise_negative": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "head"\nkind = "noise"\n'
+                             'value = -1.0\n' + OK_CRIT, 6, "noise std must be >= 0"),
     "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
     "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,
                              "must lie within 0..10.0 s"),
@@ -116,3 +125,19 @@ def test_criterion_errors_name_the_line(tmp_path):
     path.write_text(HEAD + '\n[[criterion]]\nname = "a"\nmetric = "droop_error"\ndroop = "GOV_XX"\nmax = 3\n', encoding="utf-8")
     with pytest.raises(ScenarioError, match="names no parameter"):
         parse_criteria(load_scenario(path))
+
+
+@pytest.mark.parametrize("parm, param_table, says", [
+    ("GATE_MIN 0.9\nGATE_MAX 0.5\n", "", "GATE_MIN must be < GATE_MAX"),
+    ("NO_SUCH 1\n", "", "unknown parameter 'NO_SUCH'"),
+    ("GATE_MIN 0.1\n", "\n[param]\nGATE_MAX = 0.05\n", "GATE_MIN must be < GATE_MAX"),
+])
+def test_parameters_the_firmware_refuses_are_refused_before_anything_starts(tmp_path, parm, param_table, says):
+    """A .parm (or [param]) the firmware refuses at boot surfaced only after both processes had
+    started, as 'see firmware.log' (issue 17, point 8): now one line, exit 2, nothing written."""
+    (tmp_path / "bad.parm").write_text(parm, encoding="utf-8")
+    text = HEAD.replace("duration = 10.0", 'duration = 10.0\nparams = "bad.parm"') + param_table + OK_CRIT
+    done, path, out = run_bench(tmp_path, text)
+    assert done.returncode == 2, done.stderr
+    assert "the firmware refuses these parameters" in done.stderr and says in done.stderr, done.stderr
+    assert not out.exists()

@@ -462,8 +462,34 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
             ns.close()
         for fh in logs:
             fh.close()
+        try:
+            counters = firmware_link_counters((out / "firmware.log").read_text(encoding="utf-8", errors="replace"))
+        except OSError:
+            counters = None
+        if counters is not None:
+            info.setdefault("mavlink", {})["firmware_link_counters"] = counters
     if link is not None and link.errors:
         raise RunError("firmware-side events failed: " + "; ".join(link.errors))
+
+
+# The firmware's MAVLink link counters, its last stderr line (governor_fw/telemetry/link.py
+# MavlinkLink.summary(); tests/test_mavlink_flood.py pins the two together).
+LINK_SUMMARY = re.compile(
+    r"governor-fw run: mavlink rx (\d+) tx (\d+) dropped (\d+) \(rx (\d+): excess (\d+) overflow (\d+) malformed "
+    r"(\d+); tx (\d+): socket (\d+) status (\d+) replies (\d+) refusal texts (\d+)\), deferred (\d+), "
+    r"budget-limited passes (\d+), refused unsigned (\d+), eeprom save requests (\d+) coalesced (\d+) writes (\d+)")
+LINK_SUMMARY_KEYS = ("rx_packets", "tx_packets", "dropped", "rx_dropped", "rx_excess_dropped", "rx_overflow",
+                     "rx_malformed", "tx_dropped", "tx_socket_dropped", "status_dropped", "reply_dropped",
+                     "refusal_dropped", "rx_deferred", "rx_budget_passes", "rx_unsigned_refused",
+                     "eeprom_save_requests", "eeprom_saves_coalesced", "eeprom_writes")
+
+
+def firmware_link_counters(text: str) -> dict[str, int] | None:
+    """The link counters of the firmware's summary line in ``text`` (firmware.log), or None."""
+    found = None
+    for found in LINK_SUMMARY.finditer(text):
+        pass
+    return None if found is None else dict(zip(LINK_SUMMARY_KEYS, (int(g) for g in found.groups())))
 
 
 def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
@@ -490,6 +516,28 @@ def check_inputs(scenario: Scenario) -> None:
     load_plant(scenario.plant)
     if scenario.params is not None:
         files.read_regular_text(scenario.params, "parameter defaults file")
+    check_params(scenario)
+
+
+def check_params(scenario: Scenario) -> None:
+    """What the firmware boots with (the defaults file + [param], as params.parm will hold), checked
+    by the firmware's own `governor-fw params check` at the scenario's period before anything
+    starts: a refused parameter is one line and exit 2, not a firmware that exits at boot
+    ("see firmware.log"). ValueError names the scenario's files."""
+    import tempfile
+    if scenario.params is None and not scenario.param_overrides:
+        return
+    with tempfile.TemporaryDirectory(prefix="hil-params-") as tmp:
+        path = write_firmware_params(scenario, Path(tmp))
+        done = subprocess.run([*python_module("governor_fw.cli"), "params", "check", str(path),
+                               "--period", repr(scenario.period)], capture_output=True, text=True, timeout=120)
+    if done.returncode == 0:
+        return
+    text = (done.stderr.strip() or done.stdout.strip() or f"exit {done.returncode}").splitlines()[-1]
+    text = text.removeprefix("error: ").replace(f"{path}: ", "").replace(str(path), "params.parm")
+    where = scenario.params if scenario.params is not None else scenario.path
+    raise ValueError(f"{where}: the firmware refuses these parameters (with the scenario's [param]; "
+                     f"governor-fw params check): {text}")
 
 
 def check_bus(bus: str, firmware: str) -> str:
