@@ -1078,6 +1078,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lockstep-wait", type=float, default=5.0, help="lockstep: wall s without SYNC before the firmware is declared gone")
     p.add_argument("--exit-after", type=float, default=None,
                    help="wall s without SYNC before the node exits with status 3 (default 10 in lockstep, 0 = never in realtime)")
+    p.add_argument("--boot-wait", type=float, default=60.0,
+                   help="lockstep: wall s from the node's start for the firmware's first frame before it exits with "
+                        "status 3 (a slow machine takes tens of seconds to start a Python process)")
     p.add_argument("--free-run-speedup", type=float, default=1.0, help="pace of the plant clock while the firmware is gone (0 = as fast as possible)")
     p.add_argument("--transport-delay", type=int, default=0, help="output transport delay, ticks")
     p.add_argument("--seed", type=int, default=None,
@@ -1121,6 +1124,8 @@ def _check_args(args, scenario) -> None:
         args.exit_after = 10.0 if args.mode == "lockstep" else 0.0
     if not (math.isfinite(args.exit_after) and args.exit_after >= 0):
         raise NodeConfigError(f"--exit-after: must be >= 0, got {args.exit_after}")
+    if not (math.isfinite(args.boot_wait) and args.boot_wait > 0):
+        raise NodeConfigError(f"--boot-wait: must be > 0, got {args.boot_wait}")
     if not 0 <= args.transport_delay <= 10_000:
         raise NodeConfigError(f"--transport-delay: must be within 0..10000 ticks, got {args.transport_delay}")
     args.noise_seed = args.seed   # None: keep the plant file's [io] seed
@@ -1283,7 +1288,7 @@ def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
                 return EXIT_OK       # a controller that runs on (--exit-at-end): the scenario is over
             # (the heartbeat producer, on the wall clock, is the receive thread's: _Receiver)
             if last is None:
-                if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, 30.0):
+                if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, args.boot_wait):
                     return EXIT_FIRMWARE_GONE
                 wait = 0.01
             else:

@@ -160,17 +160,14 @@ def test_failing_criterion_exits_1_and_never_overwrites(tmp_path):
     assert again.returncode == 2 and "--force" in again.stderr
 
 
-def test_a_run_that_errors_leaves_what_was_recorded(tmp_path):
-    # the firmware refuses to boot on an out-of-range parameter: error, exit 2, DIR kept
+def test_a_parameter_the_firmware_refuses_stops_the_run_before_it_starts(tmp_path):
+    # an out-of-range parameter: checked by the firmware's own rules (governor-fw params check)
+    # before any process starts: exit 2, one message naming it, no run directory. (A run that
+    # errors once started keeps what it recorded: tests/test_bench_ready.py, test_bench_files.py.)
     path = tmp_path / "bad_param.toml"
     path.write_text(SCENARIO.replace("LIMIT", "1.0").replace("PSP_RAMP = 0.2", "PSP_RAMP = 50.0"), encoding="utf-8")
     out = tmp_path / "run"
     done = bench("run", path, "--out", out)
     assert done.returncode == 2, done.stdout + done.stderr
-    metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["verdict"] == "error"
-    assert "firmware" in metrics["reason"]
-    run = json.loads((out / "run.json").read_text())
-    assert run["error"] and run["processes"][1]["exit_code"] not in (0, None)
-    assert "PSP_RAMP" in (out / "firmware.log").read_text()
-    assert (out / "report.md").is_file()
+    assert "PSP_RAMP" in done.stderr and "outside" in done.stderr and "Traceback" not in done.stderr
+    assert not out.exists()

@@ -157,20 +157,27 @@ def _fw_and_node_ids() -> tuple[set[int], set[int]]:
     return set(codec.FW_RX_IDS), node
 
 
-def wait_running(timeout: float = 300.0, settle: float = 2.0) -> set[int]:
+def wait_running(timeout: float = 300.0, ticks: int = 25) -> set[int]:
     """Block until both processes have their sockets on the bus (their kernel receive filters
-    are registered), then ``settle`` s more so that ticks are flowing; returns the filter ids.
-    (A TCG VM needs ~20 s to start a Python process: fixed sleeps do not hold there.)"""
+    are registered) and the loop is past its boot: SYNC(k) with k >= ``ticks`` seen on the bus;
+    returns the filter ids. (A TCG VM needs ~20 s to start a Python process and the firmware
+    then waits for the node: fixed sleeps do not hold there.)"""
     fw_ids, node_ids = _fw_and_node_ids()
     deadline = time.monotonic() + timeout
     while True:
         ids = _kernel_filters(IFACE)
         if fw_ids | node_ids <= ids:
-            time.sleep(settle * (4 if IN_VM else 1))
-            return ids
+            break
         if time.monotonic() > deadline:
             raise AssertionError(f"the processes did not open the bus within {timeout:g} s (filters {sorted(ids)})")
         time.sleep(0.2)
+    sync_id = DB.get_message_by_name("SYNC").frame_id
+    with can.Bus(interface="socketcan", channel=IFACE, can_filters=[{"can_id": sync_id, "can_mask": 0x7FF}]) as mon:
+        while time.monotonic() < deadline:
+            msg = mon.recv(timeout=0.5)
+            if msg is not None and len(msg.data) >= 4 and int.from_bytes(msg.data[:4], "little") >= ticks:
+                return ids
+    raise AssertionError(f"the loop did not reach tick {ticks} within {timeout:g} s")
 
 
 def _kernel_filters(iface: str) -> set[int]:

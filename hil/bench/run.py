@@ -78,10 +78,12 @@ def python_module(module: str) -> list[str]:
 
 
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
-                  external: bool = False) -> list[str]:
+                  external: bool = False, boot_wait: float = 60.0) -> list[str]:
+    # boot_wait: the node waits for the firmware's first frame as long as the bench waits for the
+    # node (--ready-timeout) and at least its own default: the firmware starts after the node
     argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
             "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
-            "--initial", scenario.initial, "--time-epoch", repr(epoch)]
+            "--initial", scenario.initial, "--time-epoch", repr(epoch), "--boot-wait", f"{max(boot_wait, 60.0):g}"]
     if external:
         # a controller the bench did not start: scenario time starts at the first SYNC heard,
         # the node records the bus and leaves when the scenario's last row is written
@@ -344,7 +346,7 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw, epoch)
         info["mavlink"] = {"firmware": mavlink_fw + (" (inside the namespace)" if ns is not None else ""),
                            "relay_endpoints": endpoints, "bench_link": f"udpin:127.0.0.1:{bench_port}"}
-    plant_argv = plant_command(scenario, bus, out, mode, epoch, external)
+    plant_argv = plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout)
     info["processes"] = [{"name": "plant", "argv": plant_argv},
                          {"name": "firmware", "argv": fw_argv} if fw_argv else
                          {"name": "firmware", "external": True, "ended": "not started by the bench"}]
