@@ -400,8 +400,10 @@ def test_every_law_event_has_a_status_text():
     from governor_fw.telemetry.link import EVENT_TEXT
     texted = {bit for bit, _sev, _text in EVENT_TEXT}
     # reported otherwise: the mode change as "mode X", faults as "FAULT x" / "fault cleared x",
-    # an accepted command by its COMMAND_ACK
-    other = {modes.EV_MODE_CHANGE, gov.EV_FAULT_RAISED, gov.EV_FAULT_CLEARED, gov.EV_COMMAND_ACCEPTED}
+    # an accepted command by its COMMAND_ACK, a self-tuning retune (up to one per RLS sample, too
+    # many for text) by the active gains kp/ti in the DEBUG_FLOAT_ARRAY telemetry
+    other = {modes.EV_MODE_CHANGE, gov.EV_FAULT_RAISED, gov.EV_FAULT_CLEARED, gov.EV_COMMAND_ACCEPTED,
+             gov.EV_STUNE_RETUNED}
     for mod in (modes, gov):
         for name in dir(mod):
             if name.startswith("EV_"):
