@@ -22,6 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from governor_fw.params import COUNT  # noqa: E402
 from tests.test_mavlink_gcs import run_gcs  # noqa: E402
+from tests.test_mavlink_link import free_port  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.dirname(sys.executable)
@@ -30,14 +31,6 @@ USER_1 = 31010
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
                                 reason="needs root and iproute2 for a private network namespace")
-
-
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 TIME_EPOCH = 1_800_000_000.0   # --time-epoch: the tlog is stamped epoch + firmware time

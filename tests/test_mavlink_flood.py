@@ -13,7 +13,6 @@ import csv
 import json
 import os
 import re
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -26,18 +25,11 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.analog import ma_to_count
 from governor_fw.params import eeprom
 from tests.test_firmware_ionode import FakeIoNode, pu_to_ma
+from tests.test_mavlink_link import free_port  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 PARM = HERE.parent / "configs" / "params" / "default.parm"
 FLOODER = HERE / "mavlink_flood_gcs.py"
-
-
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def _rows(path):
