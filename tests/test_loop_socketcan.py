@@ -248,9 +248,11 @@ def test_interface_down_mid_run_is_a_fault_with_a_safe_action_then_recovers(tmp_
     lost = [i for i, f in enumerate(faults) if f & F.PLANT_LOST]
     assert lost and all(faults[i] & F.ESD_LATCHED for i in lost), "plant lost without the safe action"
     assert any(f & F.CAN_TX_ERROR for f in faults), "failed sends on the downed interface were not counted"
+    # a frame still queued when the interface went down may take the plant up once more before the
+    # outage is over: the recovery is the last time the plant came back
     back = [i for i, row in enumerate(rows) if int(row["fw_events"]) & EV_PLANT_BACK]
-    assert back and back[0] > lost[0], "the plant did not come back after the interface came up"
-    assert all(int(row["rx_present"]) == 0xF for row in rows[back[0] + 5:]), "inputs incomplete after recovery"
+    assert back and back[-1] > lost[0], "the plant did not come back after the interface came up"
+    assert all(int(row["rx_present"]) == 0xF for row in rows[back[-1] + 5:]), "inputs incomplete after recovery"
 
 
 def _shape(*tbf: str) -> None:
