@@ -115,7 +115,7 @@ EV_ESD_TRIP = 1 << 1           # the firmware latched the emergency shutdown thi
 EV_ESD_RESET = 1 << 2          # latched faults cleared by an emergency-stop reset
 EV_WATCHDOG = 1 << 3           # the watchdog tripped (this or the previous cycle)
 EV_PLANT_LOST = 1 << 4
-EV_PLANT_BACK = 1 << 5         # frames from the I/O node again after PLANT_LOST
+EV_PLANT_BACK = 1 << 5         # frames from the I/O node again after a silence with PLANT_LOST latched
 EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
 
 # Mailbox codes beyond the law's CMD_* (governor_fw/telemetry/link.py): a
@@ -552,6 +552,10 @@ class Firmware:
         lost = bool(self.latched & F.PLANT_LOST)
         if lost and not self._plant_lost_prev:
             ev |= EV_PLANT_LOST
+            self._plant_silent = True
+        elif lost and self.inputs.plant_timer.expired():
+            # silent again while the latch holds (a frame still in flight when the link went
+            # down took it "back" once): the next frames are the plant coming back
             self._plant_silent = True
         if self._plant_silent and present:
             ev |= EV_PLANT_BACK          # frames again (the latch stays until a reset)

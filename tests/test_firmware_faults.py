@@ -307,6 +307,17 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
         assert [bool(row["fw_events"] & app.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
+        before = len(r.rows)
+        r.node.silent = True                # silent again before a reset: the latch holds, no new
+        for _ in range(200):                # PLANT_LOST event, and the next frames are "back" again
+            row = r.tick()
+            if r.fw.inputs.plant_timer.expired():
+                break
+        assert r.fw.inputs.plant_timer.expired() and not any(x["fw_events"] & EV_PLANT_LOST for x in r.rows[n:])
+        r.node.silent = False
+        r.tick(3)
+        assert [bool(row["fw_events"] & app.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
+        n += len(r.rows) - before
         r.node.di2 = codec.DI2_ESTOP_RESET
         row = r.tick()
         r.node.di2 = 0
