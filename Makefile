@@ -65,6 +65,7 @@ bench: $(STAMP)
 
 golden: $(STAMP)
 	$(PY) -m tests.golden.generate
+	$(PY) -m tests.golden.default_trace
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info
