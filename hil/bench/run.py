@@ -45,7 +45,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hil import netns
+from hil import bus_names, netns
 from hil.bench import files
 from hil.bench import report as R
 from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_csv, write_csv
@@ -55,7 +55,6 @@ STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
 READY_TIMEOUT = 20.0  # s of wall time for the plant node's first heartbeat
 INNER_MAVLINK_PORT = 14550  # the firmware's udpout port inside the run's namespace
 LIVE_GCS = "udpout:127.0.0.1:14550"  # default live ground station in realtime (MAVProxy --master=udpin:...)
-NMT_READY = {0: "boot-up", 127: "pre-operational", 5: "operational"}
 
 
 class RunError(RuntimeError):
@@ -203,11 +202,14 @@ def _free_udp_port() -> int:
 
 
 def _heartbeats():
-    """{node name: (frame id, decoder)} of both heartbeats, from the DBC (the single source of truth)."""
-    import cantools
-    db = cantools.database.load_file(str(Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"))
-    return {name: (db.get_message_by_name(msg).frame_id, db.get_message_by_name(msg))
-            for name, msg in (("plant", "IO_Heartbeat"), ("firmware", "FW_Heartbeat"))}
+    """{node name: (frame id, decoder, {NMT state: name} of a ready node)} of both heartbeats, from
+    the DBC (the single source of truth); a "stopped" node is not ready."""
+    db = bus_names.database()
+    out = {}
+    for name, msg in (("plant", "IO_Heartbeat"), ("firmware", "FW_Heartbeat")):
+        ready = {code: state for code, state in bus_names.nmt_states(msg).items() if state != "stopped"}
+        out[name] = (db.get_message_by_name(msg).frame_id, db.get_message_by_name(msg), ready)
+    return out
 
 
 class NodeListener:
@@ -217,8 +219,7 @@ class NodeListener:
 
     def __init__(self, bus_spec: str, ns) -> None:
         self._hb = _heartbeats()
-        self.frame_id, self._msg = self._hb["plant"]
-        filters = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid, _ in self._hb.values()]
+        filters = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid, _, _ in self._hb.values()]
         try:
             if ns is not None:
                 with ns.inside():
@@ -232,8 +233,8 @@ class NodeListener:
         """Block until ``node``'s heartbeat ("plant": the I/O node, "firmware": an external
         controller) says boot-up / pre-operational / operational.
 
-        Returns (NMT state, wall s waited); RunError when the plant process exits first or on timeout."""
-        frame_id, decoder = self._hb[node]
+        Returns (NMT state name, wall s waited); RunError when the plant process exits first or on timeout."""
+        frame_id, decoder, ready = self._hb[node]
         t0 = time.monotonic()
         while True:
             waited = time.monotonic() - t0
@@ -254,8 +255,8 @@ class NodeListener:
                 state = int(decoder.decode(frame.data, decode_choices=False)["NmtState"])
             except Exception:  # a malformed heartbeat is not a ready node
                 continue
-            if state in NMT_READY:
-                return state, waited
+            if state in ready:
+                return ready[state], waited
 
     def close(self) -> None:
         self.bus.shutdown()
@@ -383,10 +384,10 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         procs.append(plant)
         try:
             state, waited = listener.wait_ready(plant, ready_timeout)
-            info["node_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
+            info["node_ready"] = {"nmt_state": state, "wall_s": round(waited, 3)}
             if external:
                 state, waited = listener.wait_ready(plant, ready_timeout, node="firmware")
-                info["controller_ready"] = {"nmt_state": NMT_READY[state], "wall_s": round(waited, 3)}
+                info["controller_ready"] = {"nmt_state": state, "wall_s": round(waited, 3)}
         except RunError:
             info["processes"][0]["exit_code"] = plant.returncode
             if not external:
