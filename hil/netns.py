@@ -45,6 +45,8 @@ Bus selection
 ``socketcan_available(channel="vcan0") -> bool``   probes with python-can (OSError = no)
 ``default_bus_spec() -> str``   ``"socketcan:vcan0"`` when present, else ``"udp_multicast"``
 ``needs_namespace(spec) -> bool``   True for ``udp_multicast`` specs
+``bus_namespace(spec) -> BusNamespace``   HOST (not udp_multicast), INSIDE (udp_multicast, this
+    process already in a private namespace) or TO_MAKE (udp_multicast, a namespace to make)
 ``parse_bus_spec(spec) -> dict`` / ``bus_kwargs(spec) -> dict``
     parse ``INTERFACE:CHANNEL[,key=value...]`` (any python-can interface:
     ``socketcan:vcan0``, ``pcan:PCAN_USBBUS1,bitrate=500000``...),
@@ -71,6 +73,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import ctypes
+import enum
 import ipaddress
 import itertools
 import os
@@ -442,6 +445,21 @@ def run_in_user_namespace(argv: Sequence[str], host_sockets: dict[str, socket.so
 
 def needs_namespace(spec: str) -> bool:
     return parse_bus_spec(spec)["interface"] == "udp_multicast"
+
+
+class BusNamespace(enum.Enum):
+    """Where the traffic of a bus lives, seen from this process (``bus_namespace``)."""
+    HOST = "host"            # not udp_multicast: the bus is opened where this process runs
+    INSIDE = "inside"        # udp_multicast, and this process already runs in a private namespace
+    TO_MAKE = "to make"      # udp_multicast from a namespace with more than loopback: one must be made
+
+
+def bus_namespace(spec: str) -> BusNamespace:
+    """The namespace switch of a bus spec, decided in one place (``needs_namespace`` and
+    ``in_private_namespace``); ValueError for a bad spec."""
+    if not needs_namespace(spec):
+        return BusNamespace.HOST
+    return BusNamespace.INSIDE if in_private_namespace() else BusNamespace.TO_MAKE
 
 
 def socketcan_available(channel: str = "vcan0") -> bool:

@@ -99,3 +99,19 @@ def test_inherited_host_sockets_round_trip(monkeypatch):
             s.close()
     monkeypatch.delenv(netns.HOST_SOCKETS_ENV)
     assert netns.inherited_host_sockets() == {}
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")
+def test_bus_namespace_is_decided_by_the_bus_and_where_this_process_runs():
+    """The one namespace switch of a run (netns.bus_namespace): a non-multicast bus stays where the
+    bench runs; udp_multicast needs a namespace made from the host, none from inside a private one."""
+    assert netns.bus_namespace("socketcan:vcan0") is netns.BusNamespace.HOST
+    assert netns.bus_namespace("virtual") is netns.BusNamespace.HOST
+    if not netns.in_private_namespace():
+        assert netns.bus_namespace("udp_multicast:239.74.163.9:43200") is netns.BusNamespace.TO_MAKE
+    with netns.Namespace() as ns:
+        done = ns.run([sys.executable, "-c", "import hil.netns as n; print(n.bus_namespace('udp_multicast').name)"],
+                      capture_output=True, text=True, check=True, cwd=REPO)
+    assert done.stdout.strip() == "INSIDE"
+    with pytest.raises(ValueError):
+        netns.bus_namespace("nosuchbus")

@@ -322,7 +322,8 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
     params = write_firmware_params(scenario, out)
     # udp_multicast: a private namespace of this run (ip netns), unless this process already
     # runs in one of its own (the unprivileged user namespace of run(), see netns)
-    ns = netns.Namespace() if netns.needs_namespace(bus) and not netns.in_private_namespace() else None
+    where = netns.bus_namespace(bus)
+    ns = netns.Namespace() if where is netns.BusNamespace.TO_MAKE else None
     fw_events = scenario.firmware_events()
     link = relay = listener = None
     if external:
@@ -362,7 +363,7 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
                                                     + ", ".join(reaped))
             ns.open()
             info["namespace"] = ns.name
-        if netns.needs_namespace(bus):
+        if where is not netns.BusNamespace.HOST:
             info["network_namespace"] = netns.namespace_id(ns.name if ns is not None else None)
         if link is not None:
             link.open()   # host side, before the relay sends to it
@@ -597,13 +598,14 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     except ValueError as exc:
         print(f"hil-bench run: --gcs: {exc}", file=sys.stderr)
         return 2
-    if not netns.needs_namespace(bus):
+    where = netns.bus_namespace(bus)
+    if where is netns.BusNamespace.HOST:
         try:       # a bus the bench cannot open: one line and exit 2, before any file is written
             netns.open_bus(bus, []).shutdown()
         except OSError as exc:
             print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
             return 2
-    elif not netns.in_private_namespace():
+    elif where is netns.BusNamespace.TO_MAKE:
         if argv is not None and os.environ.get(netns.USERNS_ENV) != "root" and netns.userns_available():
             print("hil-bench run: private network namespace: unprivileged user namespace "
                   "(unshare --user --map-root-user --net)", file=sys.stderr, flush=True)
