@@ -30,10 +30,8 @@ from __future__ import annotations
 import argparse
 import contextlib
 import datetime as dt
-import json
 import os
 import re
-import shutil
 import signal
 import socket
 import subprocess
@@ -48,6 +46,9 @@ from typing import Any
 from hil import bus_names, netns
 from hil.bench import files
 from hil.bench import report as R
+from hil.bench.commands import firmware_command, plant_command
+from hil.bench.inputs import check_inputs, save_scenario_copy, write_firmware_params
+from hil.bench.outdir import prepare_out
 from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_csv, write_csv
 from hil.scenario import Scenario, ScenarioError
 
@@ -70,116 +71,6 @@ def _interrupt(signum, frame) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
-
-
-def python_module(module: str) -> list[str]:
-    return [sys.executable, "-m", module]
-
-
-def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
-                  external: bool = False, boot_wait: float = 60.0) -> list[str]:
-    # boot_wait: the node waits for the firmware's first frame as long as the bench waits for the
-    # node (--ready-timeout) and at least its own default: the firmware starts after the node
-    argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
-            "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
-            "--initial", scenario.initial, "--time-epoch", repr(epoch), "--boot-wait", f"{max(boot_wait, 60.0):g}"]
-    if external:
-        # a controller the bench did not start: scenario time starts at the first SYNC heard,
-        # the node records the bus and leaves when the scenario's last row is written
-        argv += ["--tick-origin", "first-sync", "--exit-at-end", "--log", str(out / "bus.blf")]
-    return argv
-
-
-def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
-                     mavlink: str, epoch: float) -> list[str]:
-    # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
-    return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
-            "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
-            "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
-            "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
-        (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
-
-
-def _rewrite_header_path(text: str, key: str, new: str) -> str:
-    """Replace `key = "..."` inside [scenario] by a new value, on the same line (line numbers kept)."""
-    lines = text.splitlines(keepends=True)
-    in_head = False
-    for i, line in enumerate(lines):
-        s = line.strip()
-        if s.startswith("["):
-            in_head = s == "[scenario]"
-            continue
-        if in_head and re.match(rf"^\s*{key}\s*=", line):
-            end = "\n" if line.endswith("\n") else ""
-            lines[i] = f'{key} = "{new}"{end}'
-    return "".join(lines)
-
-
-def save_scenario_copy(scenario: Scenario, out: Path) -> None:
-    """DIR/scenario.toml + the plant and parameter files it names, so `report` works on DIR alone
-    (regular files only, copies never more readable than the originals: hil.bench.files)."""
-    text = files.read_regular_text(scenario.path, "scenario")
-    files.copy_input(scenario.plant, out / "plant.toml", "plant file")
-    text = _rewrite_header_path(text, "plant", "plant.toml")
-    if scenario.params is not None:
-        files.copy_input(scenario.params, out / "params_defaults.parm", "parameter defaults file")
-        text = _rewrite_header_path(text, "params", "params_defaults.parm")
-    files.atomic_write_text(out / "scenario.toml", text)
-
-
-def write_firmware_params(scenario: Scenario, out: Path) -> Path:
-    """DIR/params.parm: the scenario's defaults file followed by its [param] overrides (what the firmware boots with)."""
-    lines = [f"# firmware defaults for scenario {scenario.name}, written by hil-bench run"]
-    overridden = set(scenario.param_overrides)
-    if scenario.params is not None:
-        lines.append(f"# from {scenario.params}")
-        for raw in files.read_regular_text(scenario.params, "parameter defaults file").splitlines():
-            fields = raw.split("#", 1)[0].replace(",", " ").split()
-            if fields and fields[0] in overridden:
-                continue  # the scenario's [param] value wins (a .parm may set a name only once)
-            lines.append(raw)
-    if scenario.param_overrides:
-        lines.append(f"# [param] of {scenario.path.name}")
-        for name, value in scenario.param_overrides.items():
-            lines.append(f"{name} {value!r}")
-    path = out / "params.parm"
-    files.atomic_write_text(path, "\n".join(lines) + "\n")
-    return path
-
-
-def is_run_dir(out: Path) -> bool:
-    """True when ``out`` holds a run record written by this bench (run.json with its keys)."""
-    try:
-        info = files.read_run_json(out / "run.json")
-    except files.RunFileError:
-        return False
-    return info is not None and "scenario" in info and "versions" in info
-
-
-def prepare_out(out: Path, force: bool, inputs: tuple[Path, ...] = ()) -> None:
-    """Create the run directory. An existing one is replaced only with ``force``, only when it
-    is a run directory of this bench (its run.json is a run record), and never when it holds
-    one of this run's own ``inputs`` (scenario, plant, parameter files): nothing else is ever
-    deleted. FileExistsError says why not."""
-    if out.is_symlink() or (out.exists() and not out.is_dir()):
-        raise FileExistsError(f"--out {out}: is {'a link' if out.is_symlink() else 'a file'}, not a directory")
-    if out.exists() and any(out.iterdir()):
-        if not force:
-            raise FileExistsError(f"{out} already holds a run (use --force to replace it)")
-        if not is_run_dir(out):
-            raise FileExistsError(f"{out} is not empty and does not look like a run directory (no run record "
-                                  "run.json of hil-bench): not replacing it")
-        held = [p for p in inputs if files.inside(p, out)]
-        if held:
-            raise FileExistsError(f"{out} holds this run's own input {held[0]}: --force would delete it; "
-                                  "run a copy kept elsewhere, or choose another --out")
-        shutil.rmtree(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise FileExistsError(f"--out {out}: cannot create the run directory: {exc.strerror}") from exc
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise FileExistsError(f"--out {out}: the run directory is not writable")
 
 
 def versions() -> dict[str, str]:
@@ -510,38 +401,6 @@ def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
     write_csv(out / "trace.csv", merged)
     if notes:
         info.setdefault("notes", []).extend(notes)
-
-
-def check_inputs(scenario: Scenario) -> None:
-    """The files the scenario names, checked before any process starts or anything is written:
-    regular UTF-8 files, the plant file loadable as a plant (PlantConfigError names the key)."""
-    from hil.plant import load_plant
-    files.read_regular_text(scenario.plant, "plant file")
-    load_plant(scenario.plant)
-    if scenario.params is not None:
-        files.read_regular_text(scenario.params, "parameter defaults file")
-    check_params(scenario)
-
-
-def check_params(scenario: Scenario) -> None:
-    """What the firmware boots with (the defaults file + [param], as params.parm will hold), checked
-    by the firmware's own `governor-fw params check` at the scenario's period before anything
-    starts: a refused parameter is one line and exit 2, not a firmware that exits at boot
-    ("see firmware.log"). ValueError names the scenario's files."""
-    import tempfile
-    if scenario.params is None and not scenario.param_overrides:
-        return
-    with tempfile.TemporaryDirectory(prefix="hil-params-") as tmp:
-        path = write_firmware_params(scenario, Path(tmp))
-        done = subprocess.run([*python_module("governor_fw.cli"), "params", "check", str(path),
-                               "--period", repr(scenario.period)], capture_output=True, text=True, timeout=120)
-    if done.returncode == 0:
-        return
-    text = (done.stderr.strip() or done.stdout.strip() or f"exit {done.returncode}").splitlines()[-1]
-    text = text.removeprefix("error: ").replace(f"{path}: ", "").replace(str(path), "params.parm")
-    where = scenario.params if scenario.params is not None else scenario.path
-    raise ValueError(f"{where}: the firmware refuses these parameters (with the scenario's [param]; "
-                     f"governor-fw params check): {text}")
 
 
 def check_bus(bus: str, firmware: str) -> str:

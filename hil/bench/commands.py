@@ -1,0 +1,39 @@
+"""The command lines of a bench run's two processes: the plant node (`hil-plant node`) and the
+firmware (`governor-fw run`). DESIGN.md "CAN bus" (start-up) and "Run directory"."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hil.scenario import Scenario
+
+
+def python_module(module: str) -> list[str]:
+    """``python -m module`` with this interpreter (the venv's: the code under test)."""
+    return [sys.executable, "-m", module]
+
+
+def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
+                  external: bool = False, boot_wait: float = 60.0) -> list[str]:
+    """argv of the plant node; ``epoch``: the recordings' time origin (Unix s), ``boot_wait`` in wall s."""
+    # boot_wait: the node waits for the firmware's first frame as long as the bench waits for the
+    # node (--ready-timeout) and at least its own default: the firmware starts after the node
+    argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
+            "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
+            "--initial", scenario.initial, "--time-epoch", repr(epoch), "--boot-wait", f"{max(boot_wait, 60.0):g}"]
+    if external:
+        # a controller the bench did not start: scenario time starts at the first SYNC heard,
+        # the node records the bus and leaves when the scenario's last row is written
+        argv += ["--tick-origin", "first-sync", "--exit-at-end", "--log", str(out / "bus.blf")]
+    return argv
+
+
+def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
+                     mavlink: str, epoch: float) -> list[str]:
+    """argv of the firmware; ``speedup``: lockstep pace (x real time, 0 = as fast as possible)."""
+    # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
+    return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
+            "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
+            "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
+            "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
+        (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
