@@ -31,39 +31,31 @@ import argparse
 import contextlib
 import datetime as dt
 import os
-import re
 import signal
 import socket
 import subprocess
 import sys
 import threading
 import time
-import tomllib
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from hil import bus_names, netns
+from hil import netns
 from hil.bench import files
 from hil.bench import report as R
 from hil.bench.commands import firmware_command, plant_command
 from hil.bench.inputs import check_inputs, save_scenario_copy, write_firmware_params
+from hil.bench.errors import Interrupted, RunError
 from hil.bench.outdir import prepare_out
-from hil.bench.tracefile import TraceFileError, add_cam_reference, merge, read_csv, write_csv
+from hil.bench.ready import READY_TIMEOUT, NodeListener
+from hil.bench.recording import firmware_link_counters, last_tick, merge_traces
+from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
 
 STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
-READY_TIMEOUT = 20.0  # s of wall time for the plant node's first heartbeat
 INNER_MAVLINK_PORT = 14550  # the firmware's udpout port inside the run's namespace
 LIVE_GCS = "udpout:127.0.0.1:14550"  # default live ground station in realtime (MAVProxy --master=udpin:...)
-
-
-class RunError(RuntimeError):
-    """Something went wrong while running; the run directory says what was recorded."""
-
-
-class Interrupted(RunError):
-    """SIGINT / SIGTERM during a run: the processes are stopped, DIR keeps what was recorded."""
 
 
 def _interrupt(signum, frame) -> None:
@@ -92,67 +84,6 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
-def _heartbeats():
-    """{node name: (frame id, decoder, {NMT state: name} of a ready node)} of both heartbeats, from
-    the DBC (the single source of truth); a "stopped" node is not ready."""
-    db = bus_names.database()
-    out = {}
-    for name, msg in (("plant", "IO_Heartbeat"), ("firmware", "FW_Heartbeat")):
-        ready = {code: state for code, state in bus_names.nmt_states(msg).items() if state != "stopped"}
-        out[name] = (db.get_message_by_name(msg).frame_id, db.get_message_by_name(msg), ready)
-    return out
-
-
-class NodeListener:
-    """A receive-only bus handle of the bench, opened before the plant node starts (so its
-    boot-up heartbeat is heard), inside the run's namespace for udp_multicast; its receive
-    filter passes the two heartbeats only."""
-
-    def __init__(self, bus_spec: str, ns) -> None:
-        self._hb = _heartbeats()
-        filters = [{"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid, _, _ in self._hb.values()]
-        try:
-            if ns is not None:
-                with ns.inside():
-                    self.bus = netns.open_bus(bus_spec, filters)
-            else:
-                self.bus = netns.open_bus(bus_spec, filters)
-        except (OSError, ValueError) as exc:
-            raise RunError(f"the bench cannot listen on bus {bus_spec} for the heartbeats: {exc}") from exc
-
-    def wait_ready(self, proc: subprocess.Popen, timeout: float, node: str = "plant") -> tuple[int, float]:
-        """Block until ``node``'s heartbeat ("plant": the I/O node, "firmware": an external
-        controller) says boot-up / pre-operational / operational.
-
-        Returns (NMT state name, wall s waited); RunError when the plant process exits first or on timeout."""
-        frame_id, decoder, ready = self._hb[node]
-        t0 = time.monotonic()
-        while True:
-            waited = time.monotonic() - t0
-            if proc.poll() is not None:
-                whose = "its first heartbeat" if node == "plant" else "the external controller's heartbeat"
-                raise RunError(f"the plant process exited with code {proc.returncode} before {whose}; see plant.log")
-            if waited > timeout:
-                if node == "plant":
-                    raise RunError(f"the plant node sent no heartbeat (0x{frame_id:03X}) within {timeout:g} s "
-                                   "of wall time: the firmware was not started; see plant.log "
-                                   "(a slow machine may need a longer --ready-timeout)")
-                raise RunError(f"no heartbeat (0x{frame_id:03X}) from the external controller within {timeout:g} s "
-                               "of wall time: is it running on this bus? (--ready-timeout)")
-            frame = self.bus.recv(timeout=0.05)
-            if frame is None or frame.arbitration_id != frame_id or frame.is_remote_frame:
-                continue
-            try:
-                state = int(decoder.decode(frame.data, decode_choices=False)["NmtState"])
-            except Exception:  # a malformed heartbeat is not a ready node
-                continue
-            if state in ready:
-                return ready[state], waited
-
-    def close(self) -> None:
-        self.bus.shutdown()
-
-
 def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> str:
     """SIGTERM, then SIGKILL after timeout. Returns how it ended."""
     if proc.poll() is not None:
@@ -165,24 +96,6 @@ def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> str:
         proc.kill()
         proc.wait(timeout)
         return "killed"
-
-
-def last_tick(trace: Path) -> int:
-    """Tick k of the last complete row of a growing trace CSV (-1 if none yet)."""
-    try:
-        with trace.open("rb") as fh:
-            fh.seek(0, os.SEEK_END)
-            size = fh.tell()
-            fh.seek(max(0, size - 4096))
-            tail = fh.read().decode("utf-8", "replace")
-    except OSError:
-        return -1
-    lines = tail.split("\n")
-    for line in reversed(lines[:-1]):  # the text after the last newline may be a partial row
-        head = line.split(",", 1)[0]
-        if head.isdigit():
-            return int(head)
-    return -1
 
 
 def wall_timeout(scenario: Scenario, mode: str, speedup: float) -> float:
@@ -367,42 +280,6 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         raise RunError("firmware-side events failed: " + "; ".join(link.errors))
 
 
-# The firmware's MAVLink link counters, its last stderr line (governor_fw/telemetry/link.py
-# MavlinkLink.summary(); tests/test_mavlink_flood.py pins the two together).
-LINK_SUMMARY = re.compile(
-    r"governor-fw run: mavlink rx (\d+) tx (\d+) dropped (\d+) \(rx (\d+): excess (\d+) overflow (\d+) malformed "
-    r"(\d+); tx (\d+): socket (\d+) status (\d+) replies (\d+) refusal texts (\d+)\), deferred (\d+), "
-    r"budget-limited passes (\d+), refused unsigned (\d+), eeprom save requests (\d+) coalesced (\d+) writes (\d+)")
-LINK_SUMMARY_KEYS = ("rx_packets", "tx_packets", "dropped", "rx_dropped", "rx_excess_dropped", "rx_overflow",
-                     "rx_malformed", "tx_dropped", "tx_socket_dropped", "status_dropped", "reply_dropped",
-                     "refusal_dropped", "rx_deferred", "rx_budget_passes", "rx_unsigned_refused",
-                     "eeprom_save_requests", "eeprom_saves_coalesced", "eeprom_writes")
-
-
-def firmware_link_counters(text: str) -> dict[str, int] | None:
-    """The link counters of the firmware's summary line in ``text`` (firmware.log), or None."""
-    found = None
-    for found in LINK_SUMMARY.finditer(text):
-        pass
-    return None if found is None else dict(zip(LINK_SUMMARY_KEYS, (int(g) for g in found.groups())))
-
-
-def merge_traces(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
-    plant_path, fw_path = out / "plant_trace.csv", out / "firmware_trace.csv"
-    if not plant_path.is_file():
-        raise TraceFileError(f"{plant_path}: the plant process wrote no trace")
-    plant = read_csv(plant_path)
-    firmware = read_csv(fw_path) if fw_path.is_file() else {}
-    merged, notes = merge(plant, firmware, scenario.period)
-    keep = merged["k"] <= scenario.ticks  # the processes run a few ticks past the end until stopped
-    merged = {name: col[keep] for name, col in merged.items()}
-    with contextlib.suppress(OSError, ValueError):
-        add_cam_reference(merged, tomllib.loads(scenario.plant.read_text(encoding="utf-8")))
-    write_csv(out / "trace.csv", merged)
-    if notes:
-        info.setdefault("notes", []).extend(notes)
-
-
 def check_bus(bus: str, firmware: str) -> str:
     """The bus of a bench run; ValueError for one the bench cannot use (bad spec, the
     in-process virtual bus, udp_multicast with a controller outside the run's namespace)."""
@@ -426,6 +303,12 @@ def resolve_gcs(gcs: list[str] | None, mode: str) -> list[str]:
     for g in specs:
         parse_endpoint(g)
     return specs
+
+
+def _merge(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
+    notes = merge_traces(scenario, out)
+    if notes:
+        info.setdefault("notes", []).extend(notes)
 
 
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
@@ -499,12 +382,12 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     try:
         execute(scenario, out, bus, mode, speedup, info, gcs=gcs, bench_port=bench_port, ready_timeout=ready_timeout,
                 firmware=firmware, wall_budget=wall_budget)
-        merge_traces(scenario, out, info)
+        _merge(scenario, out, info)
     except (RunError, TraceFileError, OSError) as exc:
         info["error"] = str(exc)
         with contextlib.suppress(RunError, TraceFileError, OSError):
             if not (out / "trace.csv").exists():
-                merge_traces(scenario, out, info)  # keep what was recorded
+                _merge(scenario, out, info)  # keep what was recorded
     try:
         R.write_json(out / "run.json", info)
         result = R.judge_dir(out, info)
