@@ -32,7 +32,6 @@ import contextlib
 import datetime as dt
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -47,16 +46,13 @@ from hil.bench import report as R
 from hil.bench.commands import firmware_command, plant_command
 from hil.bench.inputs import check_inputs, save_scenario_copy, write_firmware_params
 from hil.bench.errors import Interrupted, RunError
+from hil.bench.mavlink_wiring import LIVE_GCS, resolve_gcs, wire_firmware
 from hil.bench.outdir import prepare_out
+from hil.bench.processes import spawn, stop_process, supervise, wall_timeout
 from hil.bench.ready import READY_TIMEOUT, NodeListener
 from hil.bench.recording import firmware_link_counters, last_tick, merge_traces
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
-
-STOP_TIMEOUT = 5.0  # s between SIGTERM and SIGKILL
-INNER_MAVLINK_PORT = 14550  # the firmware's udpout port inside the run's namespace
-LIVE_GCS = "udpout:127.0.0.1:14550"  # default live ground station in realtime (MAVProxy --master=udpin:...)
-
 
 def _interrupt(signum, frame) -> None:
     # once: a second Ctrl-C must not cut the clean-up (processes, relay, namespace) short
@@ -76,35 +72,6 @@ def versions() -> dict[str, str]:
         if rev.returncode == 0:
             out["git"] = rev.stdout.strip()
     return out
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def stop_process(proc: subprocess.Popen, timeout: float = STOP_TIMEOUT) -> str:
-    """SIGTERM, then SIGKILL after timeout. Returns how it ended."""
-    if proc.poll() is not None:
-        return "exited"
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(timeout)
-        return "terminated"
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait(timeout)
-        return "killed"
-
-
-def wall_timeout(scenario: Scenario, mode: str, speedup: float) -> float:
-    """Generous wall-time budget of a run (lockstep at >= 100 ticks/s on a loaded machine);
-    ``--wall-timeout`` replaces it (a slow machine, e.g. a TCG VM at ~40 ticks/s)."""
-    if mode == "realtime":
-        return scenario.duration / max(speedup, 1.0) * 1.5 + 60.0
-    pace = scenario.duration / speedup if speedup > 0 else 0.0
-    return max(pace * 1.5, scenario.ticks / 100.0) + 60.0
 
 
 FIRMWARES = ("python", "external")   # --firmware: who runs the governor
@@ -129,7 +96,7 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
     where = netns.bus_namespace(bus)
     ns = netns.Namespace() if where is netns.BusNamespace.TO_MAKE else None
     fw_events = scenario.firmware_events()
-    link = relay = listener = None
+    link = relay = listener = wiring = None
     if external:
         fw_argv = None
         if gcs:
@@ -140,25 +107,16 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
                 f"{len(fw_events)} firmware-side event(s) not applied: the external controller's MAVLink "
                 "endpoint was not given (--gcs URL)")
     else:
-        # The firmware's MAVLink goes to the relay's inner socket (inside the namespace: its own
-        # loopback, so the usual port; without a namespace: a free host port). The relay's host-side
-        # endpoints: the bench's own ground link, which plays the firmware-side events (and gives the
-        # firmware's telemetry a peer), then every live ground station (--gcs).
-        bench_port = bench_port or _free_udp_port()
-        inner_port = INNER_MAVLINK_PORT if ns is not None else _free_udp_port()
-        mavlink_fw = f"udpout:127.0.0.1:{inner_port}"
-        endpoints = [f"udpout:127.0.0.1:{bench_port}", *(gcs or [])]
-        link = GroundLink(f"udpin:127.0.0.1:{bench_port}", fw_events)
-        fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, mavlink_fw, epoch)
-        info["mavlink"] = {"firmware": mavlink_fw + (" (inside the namespace)" if ns is not None else ""),
-                           "relay_endpoints": endpoints, "bench_link": f"udpin:127.0.0.1:{bench_port}"}
+        wiring = wire_firmware(bench_port, gcs or [], ns is not None)
+        link = GroundLink(wiring.bench_link_url, fw_events)
+        fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch)
+        info["mavlink"] = wiring.as_record()
     plant_argv = plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout)
     info["processes"] = [{"name": "plant", "argv": plant_argv},
                          {"name": "firmware", "argv": fw_argv} if fw_argv else
                          {"name": "firmware", "external": True, "ended": "not started by the bench"}]
     procs: list[subprocess.Popen] = []
     logs = []
-    plant = fw = None
     try:
         if ns is not None:
             reaped = netns.remove_stale()   # namespaces of benches killed with SIGKILL before us
@@ -172,20 +130,13 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         if link is not None:
             link.open()   # host side, before the relay sends to it
             link.start()
-        if not external:
-            relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", inner_port, endpoints,
-                                 host_sockets=netns.inherited_host_sockets()).start()
+        if wiring is not None:
+            relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", wiring.inner_port,
+                                 wiring.relay_endpoints, host_sockets=netns.inherited_host_sockets()).start()
         listener = NodeListener(bus, ns)
-
-        def spawn(argv: list[str], name: str) -> subprocess.Popen:
-            fh = open(out / f"{name}.log", "wb")
-            logs.append(fh)
-            kw = dict(cwd=out, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-            return ns.popen(argv, **kw) if ns is not None else subprocess.Popen(argv, **kw)
-
         trace_path = out / "plant_trace.csv"
         t_start = time.monotonic()
-        plant = spawn(plant_argv, "plant")
+        plant = spawn(plant_argv, "plant", out, ns, logs)
         procs.append(plant)
         try:
             state, waited = listener.wait_ready(plant, ready_timeout)
@@ -201,37 +152,12 @@ def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, 
         finally:
             listener.close()
             listener = None
+        fw = None
         if not external:
-            fw = spawn(fw_argv, "firmware")
+            fw = spawn(fw_argv, "firmware", out, ns, logs)
             procs.append(fw)
         budget = wall_budget if wall_budget is not None else wall_timeout(scenario, mode, speedup)
-        timed_out = False
-        ended: dict[str, str] = {}
-        grace = None  # wall time by which the other process must follow the first one out
-        while True:
-            now = time.monotonic()
-            p_done = plant.poll() is not None
-            # an external controller is not ours to wait for: the node leaves at the scenario's end
-            f_done = fw is not None and fw.poll() is not None
-            if p_done and (f_done or fw is None):
-                break
-            if now - t_start > budget:
-                timed_out = True
-                break
-            if (p_done and plant.returncode != 0) or (fw is not None and f_done and fw.returncode != 0):
-                break  # one side failed: stop the other at once
-            if p_done or f_done:
-                # the firmware ran its ticks (then the plant sees silence after its last tick and exits),
-                # or the plant finished (the firmware's heartbeat said "stopped")
-                grace = grace or now + 15.0
-                if now > grace:
-                    break
-            elif last_tick(trace_path) > scenario.ticks + 50:
-                break  # belt and braces: the firmware runs on past the end
-            time.sleep(0.05)
-        running = (("firmware", fw),) if fw is not None else ()
-        for name, p in (*running, ("plant", plant)):
-            ended[name] = stop_process(p)
+        ended, timed_out = supervise(plant, fw, trace_path, scenario.ticks, t_start, budget)
         info["wall_time_s"] = round(time.monotonic() - t_start, 3)
         for entry, p in zip(info["processes"], procs):
             entry["exit_code"] = p.returncode
@@ -291,18 +217,6 @@ def check_bus(bus: str, firmware: str) -> str:
         raise ValueError(f"{bus!r}: an external controller cannot join the run's private namespace; use the "
                          "bus it is on (socketcan:can0, socketcan:vcan0, pcan:..., ...)")
     return bus
-
-
-def resolve_gcs(gcs: list[str] | None, mode: str) -> list[str]:
-    """Live ground-station endpoints of the relay: --gcs as given ('none' = none); default: the
-    usual udpout:127.0.0.1:14550 in realtime, none in lockstep. ValueError names a bad one."""
-    from hil.mavlink_relay import parse_endpoint
-    if gcs is None:
-        return [LIVE_GCS] if mode == "realtime" else []
-    specs = [g for g in gcs if g != "none"]
-    for g in specs:
-        parse_endpoint(g)
-    return specs
 
 
 def _merge(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
