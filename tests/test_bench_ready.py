@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from hil.bench import commands, mavlink_wiring
 from hil.bench import run as R
 
 REPO = Path(__file__).resolve().parent.parent
@@ -48,7 +49,7 @@ SLOW_START = ("import runpy, sys, time; time.sleep(float(sys.argv[1])); sys.argv
 
 @pytest.fixture(autouse=True)
 def in_process_namespace(monkeypatch):
-    """These tests patch the bench in this process (R.plant_command, ...): the root namespace path
+    """These tests patch the bench in this process (commands.plant_command, ...): the root namespace path
     keeps the run here, where the unprivileged one would start the bench again in a new process
     (that path: tests/test_bench_netns.py)."""
     monkeypatch.setenv("HIL_NETNS", "root")
@@ -63,14 +64,14 @@ def scenario(tmp_path):
 
 @needs_ns
 def test_slow_node_still_gets_sync_zero(scenario, tmp_path, monkeypatch, capsys):
-    real = R.plant_command
+    real = commands.plant_command
 
     def slow(*a, **kw):   # the node's interpreter takes 3 s before it even opens the bus
         argv = real(*a, **kw)
         assert argv[1:3] == ["-m", "hil.plant.cli"]
         return [argv[0], "-c", SLOW_START, "3.0", *argv[3:]]
 
-    monkeypatch.setattr(R, "plant_command", slow)
+    monkeypatch.setattr(commands, "plant_command", slow)
     out = tmp_path / "run"
     assert R.main([str(scenario), "--out", str(out)]) == 0, capsys.readouterr()
     run = json.loads((out / "run.json").read_text())
@@ -86,7 +87,7 @@ def test_slow_node_still_gets_sync_zero(scenario, tmp_path, monkeypatch, capsys)
 
 @needs_ns
 def test_node_without_heartbeat_is_an_error_and_the_firmware_never_starts(scenario, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(R, "plant_command", lambda *a, **kw: [sys.executable, "-c", "import time; time.sleep(60)"])
+    monkeypatch.setattr(commands, "plant_command", lambda *a, **kw: [sys.executable, "-c", "import time; time.sleep(60)"])
     out = tmp_path / "run"
     assert R.main([str(scenario), "--out", str(out), "--ready-timeout", "2"]) == 2
     assert "no heartbeat (0x702)" in capsys.readouterr().out
@@ -100,7 +101,7 @@ def test_node_without_heartbeat_is_an_error_and_the_firmware_never_starts(scenar
 
 @needs_ns
 def test_node_that_dies_before_its_heartbeat_is_an_error(scenario, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(R, "plant_command", lambda *a, **kw: [sys.executable, "-c", "raise SystemExit(7)"])
+    monkeypatch.setattr(commands, "plant_command", lambda *a, **kw: [sys.executable, "-c", "raise SystemExit(7)"])
     out = tmp_path / "run"
     assert R.main([str(scenario), "--out", str(out)]) == 2
     metrics = json.loads((out / "metrics.json").read_text())
@@ -121,13 +122,13 @@ def test_bad_options_exit_2_before_any_process(scenario, tmp_path, args, message
 
 
 def test_live_ground_station_defaults():
-    assert R.resolve_gcs(None, "realtime") == ["udpout:127.0.0.1:14550"]
-    assert R.resolve_gcs(None, "lockstep") == []
-    assert R.resolve_gcs(["none"], "realtime") == []
-    assert R.resolve_gcs(["udpin:127.0.0.1:14560", "udpout:127.0.0.1:14550"], "lockstep") == \
+    assert mavlink_wiring.resolve_gcs(None, "realtime") == ["udpout:127.0.0.1:14550"]
+    assert mavlink_wiring.resolve_gcs(None, "lockstep") == []
+    assert mavlink_wiring.resolve_gcs(["none"], "realtime") == []
+    assert mavlink_wiring.resolve_gcs(["udpin:127.0.0.1:14560", "udpout:127.0.0.1:14550"], "lockstep") == \
         ["udpin:127.0.0.1:14560", "udpout:127.0.0.1:14550"]
     with pytest.raises(ValueError):
-        R.resolve_gcs(["udpout:192.168.1.2:14550"], "realtime")
+        mavlink_wiring.resolve_gcs(["udpout:192.168.1.2:14550"], "realtime")
 
 
 @pytest.mark.skipif(__import__("hil.netns").netns.socketcan_available("vcan0"), reason="this machine has vcan0")

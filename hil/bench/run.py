@@ -32,178 +32,38 @@ import contextlib
 import datetime as dt
 import os
 import signal
-import subprocess
 import sys
 import threading
 import time
-from importlib import metadata
 from pathlib import Path
-from typing import Any
 
 from hil import netns
 from hil.bench import files
 from hil.bench import report as R
-from hil.bench.commands import firmware_command, plant_command
-from hil.bench.inputs import check_inputs, save_scenario_copy, write_firmware_params
 from hil.bench.errors import Interrupted, RunError
-from hil.bench.mavlink_wiring import LIVE_GCS, resolve_gcs, wire_firmware
+from hil.bench.inputs import check_inputs, save_scenario_copy
+from hil.bench.mavlink_wiring import LIVE_GCS, resolve_gcs
 from hil.bench.outdir import prepare_out
-from hil.bench.processes import spawn, stop_process, supervise, wall_timeout
-from hil.bench.ready import READY_TIMEOUT, NodeListener
-from hil.bench.recording import firmware_link_counters, last_tick, merge_traces
+from hil.bench.ready import READY_TIMEOUT
+from hil.bench.recording import merge_traces
+from hil.bench.run_record import RunRecord, versions
+from hil.bench.session import execute
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
+
+# names importers of the single-file run.py still take from here (hil/bench/sweep/check.py,
+# tests/test_loop_socketcan.py, tests/test_mavlink_flood.py); their homes are the modules above
+from hil.bench.inputs import write_firmware_params  # noqa: F401
+from hil.bench.recording import firmware_link_counters  # noqa: F401
+
+FIRMWARES = ("python", "external")   # --firmware: who runs the governor
+
 
 def _interrupt(signum, frame) -> None:
     # once: a second Ctrl-C must not cut the clean-up (processes, relay, namespace) short
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     raise Interrupted(f"interrupted by {signal.Signals(signum).name}")
-
-
-def versions() -> dict[str, str]:
-    out = {"python": sys.version.split()[0]}
-    for dist in ("hydro-governor-emulator", "python-can", "pymavlink", "cantools", "numpy", "scipy", "matplotlib"):
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            out[dist] = metadata.version(dist)
-    with contextlib.suppress(OSError, subprocess.SubprocessError):
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        if rev.returncode == 0:
-            out["git"] = rev.stdout.strip()
-    return out
-
-
-FIRMWARES = ("python", "external")   # --firmware: who runs the governor
-
-
-def execute(scenario: Scenario, out: Path, bus: str, mode: str, speedup: float, info: dict[str, Any],
-            gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT,
-            firmware: str = "python", wall_budget: float | None = None) -> None:
-    """Start the processes, play the scenario, stop them; fills `info` (run.json) as it goes.
-
-    ``firmware="external"``: a governor the bench did not start (a controller on a real bus):
-    only the plant node is started; the bench waits for the controller's heartbeat (0x701),
-    and firmware-side events go to the controller's MAVLink endpoint, the first ``gcs`` URL
-    (none: they are reported as not applied)."""
-    from hil.bench.link import GroundLink
-    from hil.mavlink_relay import MavlinkRelay
-    external = firmware == "external"
-    epoch = info["time_epoch"]
-    params = write_firmware_params(scenario, out)
-    # udp_multicast: a private namespace of this run (ip netns), unless this process already
-    # runs in one of its own (the unprivileged user namespace of run(), see netns)
-    where = netns.bus_namespace(bus)
-    ns = netns.Namespace() if where is netns.BusNamespace.TO_MAKE else None
-    fw_events = scenario.firmware_events()
-    link = relay = listener = wiring = None
-    if external:
-        fw_argv = None
-        if gcs:
-            link = GroundLink(gcs[0], fw_events)
-            info["mavlink"] = {"external_controller": gcs[0]}
-        elif fw_events:
-            info.setdefault("notes", []).append(
-                f"{len(fw_events)} firmware-side event(s) not applied: the external controller's MAVLink "
-                "endpoint was not given (--gcs URL)")
-    else:
-        wiring = wire_firmware(bench_port, gcs or [], ns is not None)
-        link = GroundLink(wiring.bench_link_url, fw_events)
-        fw_argv = firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch)
-        info["mavlink"] = wiring.as_record()
-    plant_argv = plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout)
-    info["processes"] = [{"name": "plant", "argv": plant_argv},
-                         {"name": "firmware", "argv": fw_argv} if fw_argv else
-                         {"name": "firmware", "external": True, "ended": "not started by the bench"}]
-    procs: list[subprocess.Popen] = []
-    logs = []
-    try:
-        if ns is not None:
-            reaped = netns.remove_stale()   # namespaces of benches killed with SIGKILL before us
-            if reaped:
-                info.setdefault("notes", []).append(f"removed {len(reaped)} namespace(s) left by killed runs: "
-                                                    + ", ".join(reaped))
-            ns.open()
-            info["namespace"] = ns.name
-        if where is not netns.BusNamespace.HOST:
-            info["network_namespace"] = netns.namespace_id(ns.name if ns is not None else None)
-        if link is not None:
-            link.open()   # host side, before the relay sends to it
-            link.start()
-        if wiring is not None:
-            relay = MavlinkRelay(ns.name if ns is not None else "/proc/self/ns/net", wiring.inner_port,
-                                 wiring.relay_endpoints, host_sockets=netns.inherited_host_sockets()).start()
-        listener = NodeListener(bus, ns)
-        trace_path = out / "plant_trace.csv"
-        t_start = time.monotonic()
-        plant = spawn(plant_argv, "plant", out, ns, logs)
-        procs.append(plant)
-        try:
-            state, waited = listener.wait_ready(plant, ready_timeout)
-            info["node_ready"] = {"nmt_state": state, "wall_s": round(waited, 3)}
-            if external:
-                state, waited = listener.wait_ready(plant, ready_timeout, node="firmware")
-                info["controller_ready"] = {"nmt_state": state, "wall_s": round(waited, 3)}
-        except RunError:
-            info["processes"][0]["exit_code"] = plant.returncode
-            if not external:
-                info["processes"][1]["ended"] = "not started"
-            raise
-        finally:
-            listener.close()
-            listener = None
-        fw = None
-        if not external:
-            fw = spawn(fw_argv, "firmware", out, ns, logs)
-            procs.append(fw)
-        budget = wall_budget if wall_budget is not None else wall_timeout(scenario, mode, speedup)
-        ended, timed_out = supervise(plant, fw, trace_path, scenario.ticks, t_start, budget)
-        info["wall_time_s"] = round(time.monotonic() - t_start, 3)
-        for entry, p in zip(info["processes"], procs):
-            entry["exit_code"] = p.returncode
-            entry["ended"] = ended[entry["name"]]
-        if timed_out:
-            raise RunError(f"the run did not finish within {budget:.0f} s of wall time (--wall-timeout)")
-        if ended["plant"] == "exited" and plant.returncode != 0:
-            raise RunError(f"the plant process failed with exit code {plant.returncode}; see plant.log")
-        if fw is not None and ended["firmware"] == "exited" and fw.returncode != 0:
-            raise RunError(f"the firmware process failed with exit code {fw.returncode}; see firmware.log")
-        reached = last_tick(trace_path)
-        if reached < scenario.ticks - 1:
-            raise RunError(f"the plant trace ends at tick {reached}, before the scenario's last tick {scenario.ticks - 1}")
-        for name in ended:
-            if ended[name] != "exited":
-                info.setdefault("notes", []).append(f"the {name} process did not exit by itself at the end ({ended[name]})")
-    finally:
-        for entry, p in zip(info["processes"], procs):
-            how = stop_process(p)
-            entry.setdefault("ended", how)
-            entry.setdefault("exit_code", p.returncode)
-        if listener is not None:
-            listener.close()
-        if relay is not None:
-            relay.stop()
-            info["mavlink"]["relay_counters"] = dict(relay.counters)
-        if link is not None:
-            link.stop()
-            info.setdefault("notes", []).extend(link.annotate_events())
-            info["firmware_events"] = link.log
-            if not link.heard:
-                info.setdefault("notes", []).append("no MAVLink message was heard from the firmware")
-            if link.errors:
-                info.setdefault("link_errors", []).extend(link.errors)
-        if ns is not None:
-            ns.close()
-        for fh in logs:
-            fh.close()
-        try:
-            counters = firmware_link_counters((out / "firmware.log").read_text(encoding="utf-8", errors="replace"))
-        except OSError:
-            counters = None
-        if counters is not None:
-            info.setdefault("mavlink", {})["firmware_link_counters"] = counters
-    if link is not None and link.errors:
-        raise RunError("firmware-side events failed: " + "; ".join(link.errors))
 
 
 def check_bus(bus: str, firmware: str) -> str:
@@ -219,10 +79,11 @@ def check_bus(bus: str, firmware: str) -> str:
     return bus
 
 
-def _merge(scenario: Scenario, out: Path, info: dict[str, Any]) -> None:
+def _merge(scenario: Scenario, out: Path, record: RunRecord) -> None:
+    """DIR/trace.csv; the merge's notes go to the run record."""
     notes = merge_traces(scenario, out)
     if notes:
-        info.setdefault("notes", []).extend(notes)
+        record.add_notes(notes)
 
 
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
@@ -280,29 +141,21 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     except OSError as exc:
         print(f"hil-bench run: cannot copy the run's inputs into {out}: {exc}", file=sys.stderr)
         return 2
-    info: dict[str, Any] = {
-        "scenario": str(scenario.path),
-        "started": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-        "argv": sys.argv,
-        "bus": bus,
-        "mode": mode,
-        "speedup": speedup,
-        "firmware": firmware,
-        # the recordings' common time origin (Unix s): bus.blf and telemetry.tlog are stamped
-        # epoch + simulated time in lockstep (the bus log keeps wall time in realtime)
-        "time_epoch": round(time.time(), 6),
-        "versions": versions(),
-    }
+    record = RunRecord(scenario=str(scenario.path),
+                       started=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+                       argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware,
+                       time_epoch=round(time.time(), 6), versions=versions())
     try:
-        execute(scenario, out, bus, mode, speedup, info, gcs=gcs, bench_port=bench_port, ready_timeout=ready_timeout,
-                firmware=firmware, wall_budget=wall_budget)
-        _merge(scenario, out, info)
+        execute(scenario, out, bus, where, mode, speedup, record, gcs=gcs, bench_port=bench_port,
+                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget)
+        _merge(scenario, out, record)
     except (RunError, TraceFileError, OSError) as exc:
-        info["error"] = str(exc)
+        record.error = str(exc)
         with contextlib.suppress(RunError, TraceFileError, OSError):
             if not (out / "trace.csv").exists():
-                _merge(scenario, out, info)  # keep what was recorded
+                _merge(scenario, out, record)  # keep what was recorded
     try:
+        info = record.as_json()
         R.write_json(out / "run.json", info)
         result = R.judge_dir(out, info)
     except OSError as exc:   # e.g. a full disk: what was written stays, each file whole or absent
