@@ -1,29 +1,11 @@
-"""`hil-bench run SCENARIO.toml --out DIR`: one bench run, recorded, judged and reported.
+"""`hil-bench run SCENARIO.toml --out DIR`: the command of one bench run -- its options, the checks
+made before any process starts or anything is written (a bad input: one line, exit 2), the
+namespace switch for udp_multicast (an unprivileged user namespace, else ip netns), then the run
+itself (hil/bench/session.py), run.json and the verdict (hil/bench/report.py).
 
-1. The scenario and its criteria are validated before any process starts
-   (a bad file: a message naming file and line, exit 2, nothing started).
-2. The plant process (`hil-plant node --mode M`) starts on the chosen bus --
-   by default the one hil.netns picks: SocketCAN vcan0 where it exists, else
-   udp_multicast in a private network namespace of this run. The bench
-   listens on the bus (from inside the namespace) and starts the firmware
-   process (`governor-fw run --mode M`) only once the node's heartbeat
-   (IO_Heartbeat 0x702, NMT boot-up / pre-operational / operational) is on
-   the bus, so SYNC(0) is never lost (no heartbeat within --ready-timeout:
-   verdict error).
-3. The plant node applies the scenario's plant-side events itself; the
-   bench sends `param`/`command` events over MAVLink. The firmware's MAVLink
-   (`udpout:127.0.0.1:14550` inside the namespace) reaches the host loopback
-   through the relay (hil/mavlink_relay.py), whose ground-station endpoints
-   are the bench's own link (udpin on an automatic host port, --bench-port)
-   and every `--gcs URL` (default in realtime: udpout:127.0.0.1:14550, where
-   MAVProxy listens; none in lockstep), so a run is watchable live.
-4. When the plant node has played the scenario to its end it exits; the
-   firmware is then stopped (SIGTERM, SIGKILL after a timeout).
-5. DIR receives trace.csv (merged on tick k), metrics.json, plots, report.md,
-   run.json, the bus log and the telemetry log.
-
-Exit status: 0 pass, 1 fail, 2 error (a run that errors still writes DIR
-with what was recorded and metrics.json "verdict": "error" with the reason).
+Exit status: 0 pass, 1 fail, 2 error (a run that errors still writes DIR with what was recorded
+and metrics.json "verdict": "error" with the reason). DESIGN.md "Run directory" and "CAN bus"
+(bus specs, the private namespace of a udp_multicast run).
 """
 from __future__ import annotations
 
