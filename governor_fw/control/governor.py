@@ -68,16 +68,29 @@ from dataclasses import dataclass
 from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.analog import AnalogPID, analog_to_pid
 from governor_fw.control.cam import KaplanCam
-from governor_fw.control.ident_test import (EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
-                                            IDENT_OPEN_LOOP, IdentTest)
-from governor_fw.control.modes import (
+from governor_fw.control.codes import (  # the numbers live in codes.py; re-exported here
+    ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_NAMES, ALGORITHM_POSITIONAL,
+    ALGORITHM_PSEUDO_INCREMENTAL,
+    CMD_ADAPTIVE_OFF, CMD_ADAPTIVE_ON, CMD_ALGORITHM_ANALOG, CMD_ALGORITHM_INCREMENTAL,
+    CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_CONTROL_FREQUENCY,
+    CMD_CONTROL_OPENING, CMD_CONTROL_POWER, CMD_ESTOP, CMD_ESTOP_RESET, CMD_FAULT_RESET,
+    CMD_IDENT_START, CMD_IDENT_STOP, CMD_NONE, CMD_START, CMD_STOP,
     CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
-    EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
-    MODE_GRID_POWER, MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP,
-    MODE_STARTING, MODE_STOPPED, ModeMachine,
+    EV_ALGORITHM_SWITCH, EV_COMMAND_ACCEPTED, EV_COMMAND_REJECTED, EV_FAULT_CLEARED,
+    EV_FAULT_RAISED, EV_GAINS_CHANGED, EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
+    EV_OPENING_LIMIT, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_START_FAILED, EV_STUNE_RETUNED,
+    EV_SYNC_PERMIT,
+    FAULT_BLADE_FEEDBACK, FAULT_GATE_FEEDBACK, FAULT_GRID_FREQ, FAULT_HEAD_SIGNAL, FAULT_IO,
+    FAULT_KERNEL, FAULT_NAN_INPUT, FAULT_OVERSPEED, FAULT_POWER_SIGNAL, FAULT_SETPOINT,
+    FAULT_SPEED_LOST, FAULT_SPEED_SIGNAL, FAULT_START_FAILURE, GOVERNOR_FAULT_MASK,
+    IDENT_OPEN_LOOP,
+    MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
+    MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP, MODE_STARTING, MODE_STOPPED,
 )
+from governor_fw.control.ident_test import IdentTest
+from governor_fw.control.modes import ModeMachine
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
-from governor_fw.control.selftune import EV_STUNE_RETUNED, SelfTuner
+from governor_fw.control.selftune import SelfTuner
 from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
 
 __all__ = [
@@ -99,63 +112,6 @@ __all__ = [
     "EV_IDENT_STARTED", "EV_IDENT_DONE", "EV_IDENT_ABORTED", "EV_STUNE_RETUNED",
     "RECONFIGURABLE_FIELDS", "BOOT_FIELDS", "SELFTUNE_FIELDS",
 ]
-
-ALGORITHM_POSITIONAL = 0
-ALGORITHM_INCREMENTAL = 1
-ALGORITHM_PSEUDO_INCREMENTAL = 2
-ALGORITHM_ANALOG = 3
-ALGORITHM_NAMES = ("positional", "incremental", "pseudo_incremental", "analog")
-
-# command codes (GovernorInputs.command, from MAVLink; 0 = none)
-CMD_NONE = 0
-CMD_START = 1
-CMD_STOP = 2
-CMD_ESTOP = 3
-CMD_ESTOP_RESET = 4
-CMD_CONTROL_OPENING = 5
-CMD_CONTROL_POWER = 6
-CMD_CONTROL_FREQUENCY = 7
-CMD_ALGORITHM_POSITIONAL = 8
-CMD_ALGORITHM_INCREMENTAL = 9
-CMD_ALGORITHM_PSEUDO_INCREMENTAL = 10
-CMD_ALGORITHM_ANALOG = 11
-CMD_ADAPTIVE_ON = 12
-CMD_ADAPTIVE_OFF = 13
-CMD_FAULT_RESET = 14   # clears the latched faults (start failure, overspeed)
-CMD_IDENT_START = 15   # identification test (PRBS, ident_test.py) start
-CMD_IDENT_STOP = 16    # ... and stop
-
-# fault bits (GovernorOutputs.faults: level, this tick)
-FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement lost (replaced by the grid frequency or none)
-FAULT_GRID_FREQ = 1 << 1
-FAULT_GATE_FEEDBACK = 1 << 2
-FAULT_BLADE_FEEDBACK = 1 << 3
-FAULT_POWER_SIGNAL = 1 << 4
-FAULT_HEAD_SIGNAL = 1 << 5
-FAULT_SETPOINT = 1 << 6        # power or frequency set point invalid (held)
-FAULT_NAN_INPUT = 1 << 7       # a non-finite value flagged valid
-FAULT_KERNEL = 1 << 8          # the regulation kernel reported a fault
-FAULT_START_FAILURE = 1 << 9   # latched until CMD_FAULT_RESET
-FAULT_OVERSPEED = 1 << 10      # latched until CMD_FAULT_RESET
-FAULT_IO = 1 << 11             # io_faults from the HAL non-zero
-FAULT_SPEED_LOST = 1 << 12     # no usable speed at all (no redundant measurement)
-# faults that raise the governor_fault DO and clear `ready`
-GOVERNOR_FAULT_MASK = (FAULT_SPEED_SIGNAL | FAULT_GATE_FEEDBACK | FAULT_KERNEL
-                       | FAULT_START_FAILURE | FAULT_OVERSPEED | FAULT_IO | FAULT_SPEED_LOST)
-
-# event bits of the law (modes.py uses bits 0..10)
-EV_ALGORITHM_SWITCH = 1 << 16
-EV_GAINS_CHANGED = 1 << 17       # a different gain set (mode set or adaptive) applied
-EV_SPEED_SOURCE_GRID = 1 << 18   # switched to the grid frequency as speed measurement
-EV_COMMAND_REJECTED = 1 << 19
-EV_FAULT_RAISED = 1 << 20
-EV_FAULT_CLEARED = 1 << 21
-EV_SYNC_PERMIT = 1 << 22         # sync permit rose this tick
-EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
-EV_COMMAND_ACCEPTED = 1 << 24
-EV_RECONFIGURED = 1 << 25        # a configuration staged by reconfigure() took effect this tick
-# EV_IDENT_STARTED 1 << 26, EV_IDENT_DONE 1 << 27, EV_IDENT_ABORTED 1 << 28: ident_test.py
-# EV_STUNE_RETUNED 1 << 29: selftune.py
 
 # the self-tuning governor's settings (selftune.py), in SelfTuner.configure's order after
 # ``enabled`` and ``period``

@@ -37,7 +37,9 @@ test and one for the staged settings; ``ident_request``, ``ident_tick``,
 
 from __future__ import annotations
 
-from governor_fw.control.modes import (MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
+from governor_fw.control.codes import (EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,  # re-exported
+                                       IDENT_CLOSED_LOOP, IDENT_OFF, IDENT_OPEN_LOOP, IDENT_STATE_NAMES,
+                                       MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
                                        MODE_NO_LOAD)
 from governor_fw.control.prbs import PrbsState, prbs_copy, prbs_init, prbs_step
 
@@ -47,17 +49,6 @@ __all__ = ["IdentTest", "LOOP_GATE", "LOOP_SETPOINT", "IDENT_OFF", "IDENT_OPEN_L
 
 LOOP_GATE = 0          # PRBS on the gate command, regulator suspended (open loop)
 LOOP_SETPOINT = 1      # PRBS on the speed / power set point (closed loop)
-
-IDENT_OFF = 0
-IDENT_OPEN_LOOP = 1
-IDENT_CLOSED_LOOP = 2
-IDENT_STATE_NAMES = ("off", "open_loop", "closed_loop")
-
-# event bits (the law's event word: governor.py re-exports them; modes.py uses 0..10,
-# governor.py 16..25)
-EV_IDENT_STARTED = 1 << 26
-EV_IDENT_DONE = 1 << 27        # periods complete or stopped by command
-EV_IDENT_ABORTED = 1 << 28     # fault, mode change or speed outside the band
 
 _REQ_NONE = 0
 _REQ_START = 1

@@ -6,19 +6,19 @@ and the event bits of this tick in the record.  What each mode does with the
 gate is the control law's job (``governor.py``); the machine only decides
 *which* mode applies.
 
-Modes (``mode`` codes, also the ``mode`` output of the law)::
+Modes (the ``mode`` output of the law; the numbers are in ``codes.py``)::
 
-    0 STOPPED          gate closed, waiting for a start request
-    1 STARTING         start opening limit: gate opened to the start opening,
-                       held until the speed reaches ``start_release_speed``
-    2 NO_LOAD          speed control, no-load gains, frequency tracking and
-                       synchronization permit
-    3 GRID_OPENING     breaker closed, opening control (droop b_p on stroke)
-    4 GRID_POWER       breaker closed, power control (droop e_p on power)
-    5 GRID_FREQUENCY   breaker closed, frequency control (b_p, no artificial dead band)
-    6 LOAD_REJECTION   breaker opened while loaded: no-load gains, regain speed
-    7 NORMAL_STOP      gate closed at a controlled rate
-    8 EMERGENCY_STOP   gate closed at maximum rate, shutdown solenoid energized
+    STOPPED          gate closed, waiting for a start request
+    STARTING         start opening limit: gate opened to the start opening,
+                     held until the speed reaches ``start_release_speed``
+    NO_LOAD          speed control, no-load gains, frequency tracking and
+                     synchronization permit
+    GRID_OPENING     breaker closed, opening control (droop b_p on stroke)
+    GRID_POWER       breaker closed, power control (droop e_p on power)
+    GRID_FREQUENCY   breaker closed, frequency control (b_p, no artificial dead band)
+    LOAD_REJECTION   breaker opened while loaded: no-load gains, regain speed
+    NORMAL_STOP      gate closed at a controlled rate
+    EMERGENCY_STOP   gate closed at maximum rate, shutdown solenoid energized
 
 Transitions::
 
@@ -46,6 +46,14 @@ from __future__ import annotations
 
 import math
 
+from governor_fw.control.codes import (  # the numbers live in codes.py; re-exported here
+    CONTROL_FREQUENCY, CONTROL_NONE, CONTROL_OPENING, CONTROL_POWER,
+    EV_BREAKER_CLOSED, EV_BREAKER_OPENED, EV_CONTROL_MODE_CHANGE, EV_ESTOP, EV_ESTOP_RESET,
+    EV_LOAD_REJECTION, EV_MODE_CHANGE, EV_REQUEST_IGNORED, EV_START, EV_START_FAILED, EV_STOP,
+    MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
+    MODE_LOAD_REJECTION, MODE_NAMES, MODE_NO_LOAD, MODE_NORMAL_STOP, MODE_STARTING, MODE_STOPPED,
+)
+
 __all__ = [
     "MODE_STOPPED", "MODE_STARTING", "MODE_NO_LOAD", "MODE_GRID_OPENING",
     "MODE_GRID_POWER", "MODE_GRID_FREQUENCY", "MODE_LOAD_REJECTION",
@@ -56,38 +64,6 @@ __all__ = [
     "EV_CONTROL_MODE_CHANGE", "EV_ESTOP_RESET", "EV_REQUEST_IGNORED",
     "ModeMachine", "is_grid_mode",
 ]
-
-MODE_STOPPED = 0
-MODE_STARTING = 1
-MODE_NO_LOAD = 2
-MODE_GRID_OPENING = 3
-MODE_GRID_POWER = 4
-MODE_GRID_FREQUENCY = 5
-MODE_LOAD_REJECTION = 6
-MODE_NORMAL_STOP = 7
-MODE_EMERGENCY_STOP = 8
-
-MODE_NAMES = ("stopped", "starting", "no_load", "grid_opening", "grid_power",
-              "grid_frequency", "load_rejection", "normal_stop", "emergency_stop")
-
-# grid control mode (control_mode_request DI / command); 0 = no request
-CONTROL_NONE = 0
-CONTROL_OPENING = 1
-CONTROL_POWER = 2
-CONTROL_FREQUENCY = 3
-
-# event bits set by the mode machine (the law adds its own, see governor.py)
-EV_MODE_CHANGE = 1 << 0
-EV_START = 1 << 1             # start request accepted
-EV_STOP = 1 << 2              # normal stop begun
-EV_ESTOP = 1 << 3             # emergency stop begun
-EV_BREAKER_CLOSED = 1 << 4
-EV_BREAKER_OPENED = 1 << 5
-EV_LOAD_REJECTION = 1 << 6
-EV_START_FAILED = 1 << 7      # speed did not rise within start_timeout
-EV_CONTROL_MODE_CHANGE = 1 << 8
-EV_ESTOP_RESET = 1 << 9
-EV_REQUEST_IGNORED = 1 << 10  # a start/stop/reset request not allowed in this mode
 
 
 def is_grid_mode(mode: int) -> bool:

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 
+from governor_fw.control.codes import EV_STUNE_RETUNED  # re-exported
 from governor_fw.control.prbs import PrbsState, prbs_init, prbs_reset, prbs_step
 from governor_fw.control.rls import RlsState, rls_init, rls_reset, rls_step, rls_trace
 from governor_fw.control.tuning import power_loop_gain
@@ -65,9 +66,6 @@ STUNE_IDLE = 1         # enabled, not in power control with valid signals and th
 STUNE_ESTIMATING = 2   # estimating, not (yet) confident or not excited
 STUNE_CONFIDENT = 3    # the last sample gave a confident, plausible model
 STUNE_STATE_NAMES = ("off", "idle", "estimating", "confident")
-
-# event bit of the law's event word (governor.py: 16..25, ident_test.py: 26..28)
-EV_STUNE_RETUNED = 1 << 29     # the adaptive table's cell was retuned this tick
 
 # plausible stroke -> power models: (lo, hi) of K [pu/pu], tau [s], T_z [s]
 MODEL_BOUNDS = {"gain": (0.1, 5.0), "column_time": (0.01, 10.0), "zero_time": (0.0, 20.0)}
