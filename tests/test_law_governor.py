@@ -18,7 +18,7 @@ from governor_fw.control.governor import (
     CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_STOP,
     EV_ALGORITHM_SWITCH, EV_COMMAND_REJECTED, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_SYNC_PERMIT,
     FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_NAN_INPUT, FAULT_SETPOINT, FAULT_SPEED_SIGNAL,
-    GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
+    ConfigFieldError, GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
 )
 
 from tests.test_law_modes import Rig
@@ -53,8 +53,12 @@ def test_records_have_slots_and_defaults_validate():
 ])
 def test_config_errors_name_the_field(field, value):
     cfg = GovernorConfig(**{field: value})
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ConfigFieldError, match=field) as exc:
         GovernorLaw(cfg)
+    # .field is what params/boot.py reverts; a cross-field rule names the upper field of the pair
+    assert exc.value.field == {"no_load_gate": "full_load_gate"}.get(field, field)
+    assert isinstance(exc.value, ValueError)
+    assert str(exc.value).startswith(f"GovernorConfig.{exc.value.field}: ")
 
 
 def test_config_rejects_derivative_on_stroke_droop_loop():
@@ -431,8 +435,9 @@ def test_refused_reconfigure_leaves_the_law_untouched(bad, field):
     # staged A, refused B: A still applies at the next tick
     law2 = GovernorLaw(GovernorConfig())
     law2.reconfigure(GovernorConfig(sync_window=0.003))
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(ConfigFieldError, match=field) as exc:
         law2.reconfigure(GovernorConfig(**bad))
+    assert exc.value.field == field
     assert law2.reconfigure_pending and law2.config.sync_window == 0.002
     assert law2.step(GovernorInputs()).events & EV_RECONFIGURED and law2.config.sync_window == 0.003
 

@@ -1,6 +1,6 @@
 """The control law's configuration record and its validation (docs/DESIGN.md, "Control law").
 
-    cfg = GovernorConfig(period=0.02, ...).validate()   # ValueError naming the first bad field
+    cfg = GovernorConfig(period=0.02, ...).validate()   # ConfigFieldError(ValueError) .field
 
 ``GovernorConfig`` is a plain record built from the parameter table
 (``params.mapping.governor_config``); ``RECONFIGURABLE_FIELDS`` are the
@@ -19,9 +19,19 @@ from governor_fw.control.cam import KaplanCam
 from governor_fw.control.codes import (ALGORITHM_NAMES, ALGORITHM_POSITIONAL, CONTROL_FREQUENCY,
                                        CONTROL_OPENING, CONTROL_POWER)
 
-__all__ = ["GovernorConfig", "RECONFIGURABLE_FIELDS", "BOOT_FIELDS", "SELFTUNE_FIELDS"]
+__all__ = ["GovernorConfig", "ConfigFieldError", "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
+           "SELFTUNE_FIELDS"]
 
 _INF = math.inf
+
+
+class ConfigFieldError(ValueError):
+    """A GovernorConfig value the law refuses: ``field`` names it, the message
+    ("GovernorConfig.<field>: <reason>") says why."""
+
+    def __init__(self, field: str, reason: str) -> None:
+        super().__init__(f"GovernorConfig.{field}: {reason}")
+        self.field = field
 
 # the self-tuning governor's settings (selftune.py), in SelfTuner.configure's order after
 # ``enabled`` and ``period``
@@ -156,21 +166,21 @@ class GovernorConfig:
     selftune_prbs_clock: int = 25              # ... ticks per bit
 
     def validate(self) -> "GovernorConfig":
-        """Raise ValueError naming the first bad field; returns self."""
+        """Raise ConfigFieldError (a ValueError) naming the first bad field; returns self."""
         def num(name: str, lo: float = -_INF, hi: float = _INF, *, open_lo: bool = False) -> None:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"GovernorConfig.{name}: must be a number, got {v!r}")
+                raise ConfigFieldError(name, f"must be a number, got {v!r}")
             if not math.isfinite(v):
-                raise ValueError(f"GovernorConfig.{name}: must be finite, got {v!r}")
+                raise ConfigFieldError(name, f"must be finite, got {v!r}")
             if (v <= lo if open_lo else v < lo) or v > hi:
                 b = "(" if open_lo else "["
-                raise ValueError(f"GovernorConfig.{name}: {v!r} outside {b}{lo}, {hi}]")
+                raise ConfigFieldError(name, f"{v!r} outside {b}{lo}, {hi}]")
 
         num("period", 0.0, 1.0, open_lo=True)
         if self.algorithm not in (0, 1, 2, 3) or isinstance(self.algorithm, bool):
-            raise ValueError(f"GovernorConfig.algorithm: must be 0..3 "
-                             f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
+            raise ConfigFieldError("algorithm", f"must be 0..3 "
+                                                f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
         for n in ("temporary_droop", "no_load_temporary_droop", "dashpot_time",
                   "no_load_dashpot_time", "power_temporary_droop", "power_dashpot_time",
                   "servo_time", "gate_rate_max",
@@ -190,9 +200,9 @@ class GovernorConfig:
                   "load_rejection_gate"):
             num(n, 0.0, 1.0)
         if self.gate_min >= self.gate_max:
-            raise ValueError(f"GovernorConfig.gate_max: {self.gate_max!r} must be > gate_min {self.gate_min!r}")
+            raise ConfigFieldError("gate_max", f"{self.gate_max!r} must be > gate_min {self.gate_min!r}")
         if self.no_load_gate >= self.full_load_gate:
-            raise ValueError(f"GovernorConfig.full_load_gate: {self.full_load_gate!r} must be > no_load_gate {self.no_load_gate!r}")
+            raise ConfigFieldError("full_load_gate", f"{self.full_load_gate!r} must be > no_load_gate {self.no_load_gate!r}")
         for n in ("start_release_speed", "stopped_speed", "speed_relay_high",
                   "speed_relay_low", "load_rejection_power"):
             num(n, 0.0, 1.5)
@@ -207,42 +217,43 @@ class GovernorConfig:
                                      self.acceleration_time)
         a = self.permanent_droop * kp * t_d / self.period
         if a >= 0.5:
-            raise ValueError(
-                f"GovernorConfig.acceleration_time: b_p Kp T_D / T = {a:.3g} >= 0.5 with "
+            raise ConfigFieldError(
+                "acceleration_time",
+                f"b_p Kp T_D / T = {a:.3g} >= 0.5 with "
                 f"permanent_droop {self.permanent_droop!r}: the derivative on the stroke droop "
                 f"would oscillate; lower T_n (grid set) or b_p")
         if self.start_release_speed <= self.stopped_speed:
-            raise ValueError("GovernorConfig.start_release_speed: must be > stopped_speed")
+            raise ConfigFieldError("start_release_speed", "must be > stopped_speed")
         if self.control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
                 or isinstance(self.control_mode, bool):
-            raise ValueError(f"GovernorConfig.control_mode: must be 1 (opening), 2 (power) "
-                             f"or 3 (frequency), got {self.control_mode!r}")
+            raise ConfigFieldError("control_mode", f"must be 1 (opening), 2 (power) "
+                                                   f"or 3 (frequency), got {self.control_mode!r}")
         for n in ("frequency_tracking", "adaptive_enabled"):
             if not isinstance(getattr(self, n), bool):
-                raise ValueError(f"GovernorConfig.{n}: must be a bool, got {getattr(self, n)!r}")
+                raise ConfigFieldError(n, f"must be a bool, got {getattr(self, n)!r}")
         if self.adaptive_table is not None and not isinstance(self.adaptive_table, AdaptiveGainTable):
-            raise ValueError("GovernorConfig.adaptive_table: must be an AdaptiveGainTable or None")
+            raise ConfigFieldError("adaptive_table", "must be an AdaptiveGainTable or None")
         if self.adaptive_enabled and self.adaptive_table is None:
-            raise ValueError("GovernorConfig.adaptive_enabled: True needs an adaptive_table")
+            raise ConfigFieldError("adaptive_enabled", "True needs an adaptive_table")
         if self.cam is not None and not isinstance(self.cam, KaplanCam):
-            raise ValueError("GovernorConfig.cam: must be a KaplanCam or None")
+            raise ConfigFieldError("cam", "must be a KaplanCam or None")
         for n, lo, hi in (("ident_register_length", 3, 16), ("ident_clock_ticks", 1, 10000),
                           ("ident_seed", 1, (1 << 16) - 1), ("ident_loop", 0, 1), ("ident_periods", 0, 10000)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
+                raise ConfigFieldError(n, f"must be an integer {lo}..{hi}, got {v!r}")
         if self.ident_seed >= 1 << self.ident_register_length:
-            raise ValueError(f"GovernorConfig.ident_seed: {self.ident_seed} does not fit a "
-                             f"{self.ident_register_length}-bit register (1..{(1 << self.ident_register_length) - 1})")
+            raise ConfigFieldError("ident_seed", f"{self.ident_seed} does not fit a "
+                                                 f"{self.ident_register_length}-bit register (1..{(1 << self.ident_register_length) - 1})")
         num("ident_amplitude", 0.0, 0.2, open_lo=True)
         num("ident_speed_band", 0.0, 0.5, open_lo=True)
         if not isinstance(self.selftune_enabled, bool):
-            raise ValueError(f"GovernorConfig.selftune_enabled: must be a bool, got {self.selftune_enabled!r}")
+            raise ConfigFieldError("selftune_enabled", f"must be a bool, got {self.selftune_enabled!r}")
         for n, lo, hi in (("selftune_decimation", 1, 100), ("selftune_min_updates", 1, 100000),
                           ("selftune_prbs_clock", 1, 10000)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
+                raise ConfigFieldError(n, f"must be an integer {lo}..{hi}, got {v!r}")
         num("selftune_forgetting", 0.9, 1.0)
         num("selftune_excitation_min", 0.0, 1.0, open_lo=True)
         num("selftune_covariance_max", 0.0, 100.0, open_lo=True)
@@ -251,9 +262,9 @@ class GovernorConfig:
         for n in ("selftune_kp_min", "selftune_kp_max", "selftune_ki_min", "selftune_ki_max"):
             num(n, 0.0, 100.0, open_lo=True)
         if self.selftune_kp_max < self.selftune_kp_min:
-            raise ValueError("GovernorConfig.selftune_kp_max: must be >= selftune_kp_min")
+            raise ConfigFieldError("selftune_kp_max", "must be >= selftune_kp_min")
         if self.selftune_ki_max < self.selftune_ki_min:
-            raise ValueError("GovernorConfig.selftune_ki_max: must be >= selftune_ki_min")
+            raise ConfigFieldError("selftune_ki_max", "must be >= selftune_ki_min")
         num("selftune_step_max", 0.0, 1.0, open_lo=True)
         num("selftune_prbs_amplitude", 0.0, 0.1)
         return self

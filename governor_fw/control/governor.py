@@ -86,7 +86,7 @@ from governor_fw.control.codes import (  # the numbers live in codes.py; re-expo
     MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP, MODE_STARTING, MODE_STOPPED,
 )
 from governor_fw.control.config import (  # re-exported for old importers
-    BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS, GovernorConfig,
+    BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS, ConfigFieldError, GovernorConfig,
 )
 from governor_fw.control.ident_test import IdentTest
 from governor_fw.control.modes import ModeMachine
@@ -95,7 +95,7 @@ from governor_fw.control.selftune import SelfTuner
 from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
 
 __all__ = [
-    "GovernorConfig", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
+    "GovernorConfig", "ConfigFieldError", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
     "ALGORITHM_POSITIONAL", "ALGORITHM_INCREMENTAL", "ALGORITHM_PSEUDO_INCREMENTAL",
     "ALGORITHM_ANALOG", "ALGORITHM_NAMES",
     "CMD_NONE", "CMD_START", "CMD_STOP", "CMD_ESTOP", "CMD_ESTOP_RESET",
@@ -336,11 +336,11 @@ class GovernorLaw:
         """
         cfg = config.validate()
         if cfg.period != self.T:
-            raise ValueError(f"GovernorConfig.period: {cfg.period!r} s differs from the running "
-                             f"law's {self.T!r} s (the period is fixed at boot)")
+            raise ConfigFieldError("period", f"{cfg.period!r} s differs from the running "
+                                             f"law's {self.T!r} s (the period is fixed at boot)")
         if cfg.adaptive_table is None and (self._adaptive_on or self.config.adaptive_enabled):
-            raise ValueError("GovernorConfig.adaptive_table: None while the adaptive gain table "
-                             "is in use (switch it off first)")
+            raise ConfigFieldError("adaptive_table", "None while the adaptive gain table "
+                                                     "is in use (switch it off first)")
         gains = (analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
                                cfg.no_load_acceleration_time),
                  analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time),

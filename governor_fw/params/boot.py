@@ -11,7 +11,7 @@ be refused at T = 10 ms (e.g. the derivative on the stroke droop,
 b_p Kp T_D / T >= 1/2).  Rather than refusing to boot, the firmware boots on
 defaults for the offending values, raises a fault and says so:
 
-1. the ValueError names a GovernorConfig field; the EEPROM-saved parameters
+1. the ConfigFieldError names a GovernorConfig field (``.field``); the EEPROM-saved parameters
    mapped to that field go back to their defaults (defaults file, else the
    table) and the build is retried (each field once);
 2. if that is not enough (the same field again, or no saved parameter maps
@@ -31,15 +31,13 @@ the next save writes the image without them.  Run at boot only (allocates).
 
 from __future__ import annotations
 
-import re
-
+from governor_fw.control.config import ConfigFieldError
 from governor_fw.params.mapping import governor_config
 from governor_fw.params.store import FAULT_EEPROM_INVALID, SEV_ERROR, ParamStore
 from governor_fw.params.table import PARAMS
 
 __all__ = ["boot_config"]
 
-_FIELD = re.compile(r"GovernorConfig\.(\w+)")
 _GOV = tuple((i, d) for i, d in enumerate(PARAMS) if d.target == "governor")
 
 
@@ -59,8 +57,8 @@ def boot_config(store: ParamStore, period: float):
             return config, store.faults, messages
         except ValueError as exc:
             reason = str(exc)
-            m = _FIELD.search(reason)
-            field = m.group(1) if m else None
+            # a rule of the law names its field; any other refusal (a table, the cam) names none
+            field = exc.field if isinstance(exc, ConfigFieldError) else None
             if field == "period":
                 raise ValueError(f"control period {period!r} s: {reason}") from None
             idx = _saved_differing(store, field) if field is not None and field not in tried else []
