@@ -15,9 +15,14 @@ from governor_fw.params.mapping import LIVE_FIELDS, apply_live, governor_config,
 def test_live_fields_are_taken_over_by_the_running_law():
     """Each live field is read from the config record every tick, or pushed into its block (or the
     gain sets re-applied) when a staged configuration is taken over."""
-    read = set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw.step)))
-    read |= set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw._take_staged)))
-    read |= set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(GovernorLaw._set_gain_set)))
+    # the tick's phases, the take-over of a staged configuration and the gain-apply path:
+    # every method but the constructor and reconfigure() (which reads the *new* config)
+    ticked = [f for n, f in vars(GovernorLaw).items()
+              if inspect.isfunction(getattr(f, "__func__", f)) and n not in ("__init__", "reconfigure")]
+    assert {"step", "_take_staged", "_apply_gains"} <= {getattr(f, "__func__", f).__name__ for f in ticked}
+    read = set()
+    for f in ticked:
+        read |= set(re.findall(r"\bcfg\.(\w+)", inspect.getsource(getattr(f, "__func__", f))))
     read |= set(re.findall(r"\bcfg\.(signal_loss_time)", inspect.getsource(GovernorLaw.reconfigure)))
     gains = {n for _s, names in mapping.GAIN_FIELDS for n in names}
     missing = LIVE_FIELDS - read - gains

@@ -78,6 +78,7 @@ from governor_fw.control.codes import (  # the numbers live in codes.py; re-expo
     EV_FAULT_RAISED, EV_GAINS_CHANGED, EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
     EV_OPENING_LIMIT, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_START_FAILED, EV_STUNE_RETUNED,
     EV_SYNC_PERMIT,
+    GAINS_ADAPTIVE, GAINS_GRID, GAINS_NO_LOAD, GAINS_POWER,
     FAULT_BLADE_FEEDBACK, FAULT_GATE_FEEDBACK, FAULT_GRID_FREQ, FAULT_HEAD_SIGNAL, FAULT_IO,
     FAULT_KERNEL, FAULT_NAN_INPUT, FAULT_OVERSPEED, FAULT_POWER_SIGNAL, FAULT_SETPOINT,
     FAULT_SPEED_LOST, FAULT_SPEED_SIGNAL, FAULT_START_FAILURE, GOVERNOR_FAULT_MASK,
@@ -240,7 +241,7 @@ class GovernorLaw:
                                  cfg.no_load_acceleration_time, cfg.servo_time, T, **lim)
         self._kernels = (self._pos, self._inc, self._pseudo, self._analog)
         self._alg = cfg.algorithm
-        self._gains_src = 0      # 0 no-load set, 1 grid set, 2 adaptive, 3 power set
+        self._gains_src = GAINS_NO_LOAD      # GAINS_* (codes.py): the set the kernel runs with
         self._kp, self._ti, self._td = kp, ti, td
         hold = int(round(cfg.signal_loss_time / T))
         self._speed = _Signal(0.0, hold)
@@ -307,7 +308,7 @@ class GovernorLaw:
         self._pc_ramp.reset(0.0)
         self._ident.reset()
         self._stune.reset()
-        self._set_gain_set(0)
+        self._set_gain_set(GAINS_NO_LOAD)
 
     # ------------------------------------------------------------------
     def reconfigure(self, config: GovernorConfig) -> None:
@@ -383,7 +384,7 @@ class GovernorLaw:
         mm.load_rejection_power = cfg.load_rejection_power
         mm.load_rejection_gate = cfg.load_rejection_gate
         mm.load_rejection_band = cfg.load_rejection_band
-        if self._gains_src != 2:            # 2: the adaptive table sets its own gains
+        if self._gains_src != GAINS_ADAPTIVE:   # the adaptive table sets its own gains
             self._set_gain_set(self._gains_src)
         # identification test: settings for the next start (validated with the config)
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
@@ -418,45 +419,48 @@ class GovernorLaw:
         return self._stune
 
     # ------------------------------------------------------------------
-    def _apply_gains(self, kp: float, ti: float, td: float) -> None:
-        if self._alg == ALGORITHM_ANALOG:
-            if not self._analog.set_gains(kp, ti, td):
-                return
-        else:
-            self._kernels[self._alg].set_gains(kp, ti, td)
-        self._kp = kp
-        self._ti = ti
-        self._td = td
-
     @staticmethod
     def _mode_gain_set(mode: int) -> int:
+        """The named gain set (GAINS_*) of a mode."""
         if mode == MODE_GRID_POWER:
-            return 3
+            return GAINS_POWER
         if mode == MODE_GRID_OPENING or mode == MODE_GRID_FREQUENCY:
-            return 1
-        return 0
+            return GAINS_GRID
+        return GAINS_NO_LOAD
 
     def _set_gain_set(self, src: int) -> None:
-        """Apply the no-load (0), grid (1) or power (3) set to the active kernel, bumpless."""
-        cfg = self.config
-        self._gains_src = src
-        if src == 0:
+        """Apply the named set GAINS_NO_LOAD, GAINS_GRID or GAINS_POWER (its Kp, T_I, T_D)."""
+        if src == GAINS_NO_LOAD:
             kp, ti, td = self._nl_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
-                                        cfg.no_load_acceleration_time, servo_time=cfg.servo_time)
-        elif src == 3:
+        elif src == GAINS_POWER:
             kp, ti, td = self._power_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
-                                        cfg.power_acceleration_time, servo_time=cfg.servo_time)
         else:
             kp, ti, td = self._grid_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.temporary_droop, cfg.dashpot_time,
-                                        cfg.acceleration_time, servo_time=cfg.servo_time)
-        if self._alg != ALGORITHM_ANALOG:
-            self._kernels[self._alg].set_gains(kp, ti, td)
+        self._apply_gains(src, kp, ti, td)
+
+    def _apply_gains(self, src: int, kp: float, ti: float, td: float) -> None:
+        """The one path by which gains reach the active kernel (bumpless): set ``src``
+        (GAINS_*) with Kp, T_I s, T_D s.  The analog structure takes a named set as its
+        own b_t, T_d, T_n and the adaptive table's gains through pid_to_analog; gains
+        with no analog realisation leave it as it was (source still GAINS_ADAPTIVE)."""
+        self._gains_src = src
+        alg = self._alg
+        if alg == ALGORITHM_ANALOG:
+            an = self._analog
+            cfg = self.config
+            if src == GAINS_NO_LOAD:
+                an.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                              cfg.no_load_acceleration_time, servo_time=cfg.servo_time)
+            elif src == GAINS_POWER:
+                an.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                              cfg.power_acceleration_time, servo_time=cfg.servo_time)
+            elif src == GAINS_GRID:
+                an.set_analog(cfg.temporary_droop, cfg.dashpot_time,
+                              cfg.acceleration_time, servo_time=cfg.servo_time)
+            elif not an.set_gains(kp, ti, td):
+                return
+        else:
+            self._kernels[alg].set_gains(kp, ti, td)
         self._kp = kp
         self._ti = ti
         self._td = td
@@ -470,10 +474,12 @@ class GovernorLaw:
             return
         self._alg = alg
         src = self._gains_src
-        self._set_gain_set(self._mode_gain_set(self.modes.mode) if src == 2 else src)
-        if src == 2:
-            self._gains_src = 2
-            self._apply_gains(self._kp, self._ti, self._td)
+        if src == GAINS_ADAPTIVE:
+            # the mode's set first, then kept as the table's (its next update re-applies it)
+            self._set_gain_set(self._mode_gain_set(self.modes.mode))
+            self._apply_gains(GAINS_ADAPTIVE, self._kp, self._ti, self._td)
+        else:
+            self._set_gain_set(src)
         self._take_over(self._gate_cmd)
 
     # ------------------------------------------------------------------
@@ -622,7 +628,8 @@ class GovernorLaw:
             if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
                 y0 = gate
             gset = self._mode_gain_set(mode)
-            if self._gains_src != gset and not (self._gains_src == 2 and gset != 0):
+            if self._gains_src != gset and not (self._gains_src == GAINS_ADAPTIVE
+                                                and gset != GAINS_NO_LOAD):
                 self._set_gain_set(gset)
                 ev |= EV_GAINS_CHANGED
             if MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
@@ -721,13 +728,12 @@ class GovernorLaw:
             if grid_mode and self._adaptive_on:
                 tab = cfg.adaptive_table
                 if tab.update(head, power if not pw.lost else pc):
-                    if self._gains_src != 2 or tab.kp != self._kp or tab.ti != self._ti \
+                    if self._gains_src != GAINS_ADAPTIVE or tab.kp != self._kp or tab.ti != self._ti \
                             or tab.td != self._td:
-                        if self._gains_src != 2:
+                        if self._gains_src != GAINS_ADAPTIVE:
                             ev |= EV_GAINS_CHANGED
-                        self._gains_src = 2
-                        self._apply_gains(tab.kp, tab.ti, tab.td)
-            elif self._gains_src == 2:
+                        self._apply_gains(GAINS_ADAPTIVE, tab.kp, tab.ti, tab.td)
+            elif self._gains_src == GAINS_ADAPTIVE:
                 self._set_gain_set(self._mode_gain_set(mode))
                 ev |= EV_GAINS_CHANGED
 
