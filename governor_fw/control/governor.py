@@ -3,14 +3,28 @@
     law = GovernorLaw(GovernorConfig())
     out = law.step(inp)        # inp: GovernorInputs; out: the same GovernorOutputs every tick
 
-Per tick: validate the inputs -> choose the speed measurement -> commands
--> mode machine (modes.py) -> set points (frequency tracking, power ramp,
-opening set point) -> error signal with droop and dead bands (signal.py) ->
-gain set (mode set or adaptive table) -> regulation kernel -> opening limit
-and output limiter -> Kaplan cam -> DO bits, faults, events.
+Per tick, ``step`` calls its phases in order; they hand each other what they
+found through the tick record ``_Tick`` (allocated at init):
 
-Regulation structures (``algorithm``): 0 positional, 1 incremental,
-2 pseudo-incremental (pid.py), 3 analog-equivalent (analog.py).  All four
+1. ``_read_inputs``          last-good hold of each analog, input fault bits
+2. ``_select_speed``         unit speed, else the grid frequency, else none
+3. ``_decode_command``       the pending command and the DI requests
+4. ``_step_modes``           protections and the mode machine (modes.py)
+5. ``_take_over_on_change``  on a mode change: gain set, ramps, bumpless take-over
+6. ``_set_points``           X0 (tracking, ramp), Pc (ramp), the opening limit
+   ``_ident_and_selftune``   identification test PRBS, self-tuning (ident_test.py, selftune.py)
+7. ``_error_signal``         e(k) with droop and dead bands (signal.py)
+   ``_gains``                adaptive table or the mode's named set (one path: ``_apply_gains``)
+8. ``_gate_command``         the mode's gate command or the regulation kernel's
+9. ``_limit_output``         opening limit and stroke limits
+10. ``_kaplan_cam``          runner-blade command
+11. ``_publish``             DO bits, faults, events into the output record
+
+The numbers (modes, commands, faults, events, gain sets) are in codes.py,
+the configuration record in config.py.
+
+Regulation structures (``algorithm``, ALGORITHM_*): positional, incremental,
+pseudo-incremental (pid.py), analog-equivalent (analog.py).  All four
 kernels are allocated at init; only the active one is stepped; a switch
 makes the new one take over from the current gate command (``track``).
 
@@ -73,7 +87,7 @@ from governor_fw.control.codes import (  # the numbers live in codes.py; re-expo
     CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_CONTROL_FREQUENCY,
     CMD_CONTROL_OPENING, CMD_CONTROL_POWER, CMD_ESTOP, CMD_ESTOP_RESET, CMD_FAULT_RESET,
     CMD_IDENT_START, CMD_IDENT_STOP, CMD_NONE, CMD_START, CMD_STOP,
-    CONTROL_OPENING,
+    CONTROL_NONE, CONTROL_OPENING,
     EV_ALGORITHM_SWITCH, EV_COMMAND_ACCEPTED, EV_COMMAND_REJECTED, EV_FAULT_CLEARED,
     EV_FAULT_RAISED, EV_GAINS_CHANGED, EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
     EV_OPENING_LIMIT, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_START_FAILED, EV_STUNE_RETUNED,
@@ -90,7 +104,7 @@ from governor_fw.control.config import (  # re-exported for old importers
     BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS, ConfigFieldError, GovernorConfig,
 )
 from governor_fw.control.ident_test import IdentTest
-from governor_fw.control.modes import ModeMachine
+from governor_fw.control.modes import ModeMachine, is_grid_mode
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
 from governor_fw.control.selftune import SelfTuner
 from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
@@ -206,6 +220,38 @@ class _Signal:
         return self.value
 
 
+class _Tick:
+    """What one tick's phases hand each other (allocated once, overwritten every tick)."""
+
+    __slots__ = ("events", "faults", "breaker", "speed", "speed_known", "freq_term", "start",
+                 "stop", "estop", "reset", "control_request", "y_prev", "grid_mode", "running",
+                 "regulated", "x0", "pc", "limit", "error", "hold", "gate_cmd", "blade_cmd")
+
+    def __init__(self) -> None:
+        self.events = 0                # event word of this tick (EV_*)
+        self.faults = 0                # fault word of this tick (FAULT_*)
+        self.breaker = False           # generator breaker closed (DI)
+        self.speed = 0.0               # X, the speed measurement used, pu
+        self.speed_known = False       # a usable speed measurement exists
+        self.freq_term = False         # the error has a frequency term
+        self.start = False             # requests of this tick (DI or command)
+        self.stop = False
+        self.estop = False
+        self.reset = False
+        self.control_request = CONTROL_NONE
+        self.y_prev = 0.0              # gate command the kernel continues from, pu
+        self.grid_mode = False
+        self.running = False           # the opening limit acts
+        self.regulated = False         # the regulation kernel runs (no load, grid, load rejection)
+        self.x0 = 0.0                  # active X0, pu (after tracking, ramp and test offsets)
+        self.pc = 0.0                  # active Pc, pu
+        self.limit = 0.0               # active opening limit, pu
+        self.error = 0.0               # e(k), pu
+        self.hold = False              # gate held (gate feedback lost)
+        self.gate_cmd = 0.0            # Y before the output limits, pu
+        self.blade_cmd = 0.0           # runner-blade command, pu
+
+
 class GovernorLaw:
     """The control law; see the module docstring for the tick and policies."""
 
@@ -219,6 +265,7 @@ class GovernorLaw:
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
         "_staged", "_staged_gains", "_staged_hold", "_reconf_pending", "_ident", "_stune",
+        "_tick",
     )
 
     def __init__(self, config: GovernorConfig) -> None:
@@ -285,6 +332,7 @@ class GovernorLaw:
         self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
         self._staged_hold = hold
         self._reconf_pending = False
+        self._tick = _Tick()
         self.reset()
 
     # ------------------------------------------------------------------
@@ -484,31 +532,49 @@ class GovernorLaw:
 
     # ------------------------------------------------------------------
     def step(self, inp: GovernorInputs) -> GovernorOutputs:
-        ev = 0
+        """One control-law tick: the phases in order, over the tick record ``_tick``."""
+        tk = self._tick
+        tk.events = 0
         if self._reconf_pending:
             self._take_staged()
-            ev = EV_RECONFIGURED
-        cfg = self.config
-        out = self.out
-        faults = 0
+            tk.events = EV_RECONFIGURED
+        self._read_inputs(inp)
+        self._select_speed()
+        self._decode_command(inp)
+        self._step_modes()
+        tk.y_prev = self._gate_cmd
+        if self.modes.changed:
+            self._take_over_on_change()
+        self._set_points()
+        self._ident_and_selftune()
+        self._error_signal()
+        self._gains()
+        self._gate_command()
+        self._limit_output()
+        self._kaplan_cam()
+        return self._publish()
 
-        # 1. inputs ------------------------------------------------------
+    def _read_inputs(self, inp: GovernorInputs) -> None:
+        """1. Inputs: last-good hold of each analog and set point; the input fault bits."""
+        tk = self._tick
         sp = self._speed
         sp.update(inp.speed, inp.speed_valid)
         gr = self._grid
         gr.update(inp.grid_freq, inp.grid_freq_valid)
         ga = self._gate
-        gate = ga.update(inp.gate, inp.gate_valid)
+        ga.update(inp.gate, inp.gate_valid)
         bl = self._blade
         bl.update(inp.blade, inp.blade_valid)
         pw = self._power
-        power = pw.update(inp.power, inp.power_valid)
+        pw.update(inp.power, inp.power_valid)
         hd = self._head
-        head = hd.update(inp.head, inp.head_valid)
-        pc_in = self._pc_in.update(inp.power_setpoint, inp.power_setpoint_valid)
-        x0_in = self._x0_in.update(inp.freq_setpoint, inp.freq_setpoint_valid)
-        if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan \
-                or self._pc_in.nan or self._x0_in.nan:
+        hd.update(inp.head, inp.head_valid)
+        pci = self._pc_in
+        pci.update(inp.power_setpoint, inp.power_setpoint_valid)
+        x0i = self._x0_in
+        x0i.update(inp.freq_setpoint, inp.freq_setpoint_valid)
+        faults = 0
+        if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan or pci.nan or x0i.nan:
             faults |= FAULT_NAN_INPUT
         if sp.lost:
             faults |= FAULT_SPEED_SIGNAL
@@ -516,44 +582,45 @@ class GovernorLaw:
             faults |= FAULT_GRID_FREQ
         if ga.lost:
             faults |= FAULT_GATE_FEEDBACK
-        if bl.lost and cfg.cam is not None:
+        if bl.lost and self.config.cam is not None:
             faults |= FAULT_BLADE_FEEDBACK
         if pw.lost:
             faults |= FAULT_POWER_SIGNAL
         if hd.lost:
             faults |= FAULT_HEAD_SIGNAL
-        if not (self._pc_in.ok and self._x0_in.ok):
+        if not (pci.ok and x0i.ok):
             faults |= FAULT_SETPOINT
         if inp.io_faults:
             faults |= FAULT_IO
-        breaker = bool(inp.breaker_closed)
+        tk.faults = faults
+        tk.breaker = bool(inp.breaker_closed)
 
-        # 2. speed measurement ------------------------------------------
-        speed_known = True
-        freq_term = True
+    def _select_speed(self) -> None:
+        """2. Speed measurement X: the unit's, else the grid frequency (breaker closed), else none."""
+        tk = self._tick
+        sp = self._speed
+        gr = self._grid
+        tk.speed_known = True
+        tk.freq_term = True
         if not sp.lost:
-            x = sp.value
-            if self._speed_from_grid:
-                self._speed_from_grid = False
-        elif breaker and not gr.lost:
-            x = gr.value
+            tk.speed = sp.value
+            self._speed_from_grid = False
+        elif tk.breaker and not gr.lost:
+            tk.speed = gr.value
             if not self._speed_from_grid:
                 self._speed_from_grid = True
-                ev |= EV_SPEED_SOURCE_GRID
+                tk.events |= EV_SPEED_SOURCE_GRID
         else:
             self._speed_from_grid = False
-            x = sp.value
-            speed_known = False
-            faults |= FAULT_SPEED_LOST
-            freq_term = False
+            tk.speed = sp.value
+            tk.speed_known = False
+            tk.faults |= FAULT_SPEED_LOST
+            tk.freq_term = False            # no frequency term: the droop / power loop holds
 
-        # 3. commands ------------------------------------------------------
+    def _decode_command(self, inp: GovernorInputs) -> None:
+        """3. The pending command (CMD_*) and the DI requests -> this tick's requests."""
+        tk = self._tick
         cmd = inp.command
-        start = inp.start_request
-        stop = inp.stop_request
-        estop = inp.estop_request
-        reset = inp.estop_reset_request
-        ctrl_req = inp.control_mode_request
         # command pulses become one-tick levels so the machine sees an edge
         self._cmd_start = self._cmd_stop = self._cmd_reset = False
         if cmd != CMD_NONE:
@@ -572,9 +639,9 @@ class GovernorLaw:
                 alg = cmd - CMD_ALGORITHM_POSITIONAL
                 if alg != self._alg:
                     self._switch_algorithm(alg)
-                    ev |= EV_ALGORITHM_SWITCH
+                    tk.events |= EV_ALGORITHM_SWITCH
             elif cmd == CMD_ADAPTIVE_ON:
-                if cfg.adaptive_table is None:
+                if self.config.adaptive_table is None:
                     cmd = -1
                 else:
                     self._adaptive_on = True
@@ -587,124 +654,161 @@ class GovernorLaw:
                     cmd = -1
             else:
                 cmd = -1
-            ev |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+            tk.events |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+        reset = inp.estop_reset_request
         if reset:
             self._cmd_estop = False             # a DI reset also clears a commanded estop
-        start = start or self._cmd_start
-        stop = stop or self._cmd_stop
-        estop = estop or self._cmd_estop
-        reset = reset or self._cmd_reset
-        if ctrl_req == 0 and self._cmd_ctrl:
+        tk.start = inp.start_request or self._cmd_start
+        tk.stop = inp.stop_request or self._cmd_stop
+        tk.estop = inp.estop_request or self._cmd_estop
+        tk.reset = reset or self._cmd_reset
+        ctrl_req = inp.control_mode_request
+        if ctrl_req == CONTROL_NONE and self._cmd_ctrl:
             ctrl_req = self._cmd_ctrl
+        tk.control_request = ctrl_req
         self._cmd_ctrl = 0
 
-        # 4. protections and mode machine ---------------------------------
+    def _step_modes(self) -> None:
+        """4. Protections (overspeed, speed lost with the breaker open) and the mode machine."""
+        tk = self._tick
+        cfg = self.config
         mm = self.modes
         mode = mm.mode
+        x = tk.speed
+        speed_known = tk.speed_known
         if speed_known and x > cfg.overspeed_trip:
             self._latched |= FAULT_OVERSPEED
         running_open = (mode == MODE_STARTING or mode == MODE_NO_LOAD
-                        or mode == MODE_LOAD_REJECTION) and not breaker
+                        or mode == MODE_LOAD_REJECTION) and not tk.breaker
         trip = (not speed_known and running_open) or \
             (speed_known and x > cfg.overspeed_trip)
-        start_allowed = speed_known and not (faults & (FAULT_GATE_FEEDBACK | FAULT_IO)) \
+        start_allowed = speed_known and not (tk.faults & (FAULT_GATE_FEEDBACK | FAULT_IO)) \
             and not self._latched
-        mode = mm.step(breaker_closed=breaker, start=start, stop=stop, estop=estop,
-                       estop_reset=reset, control_mode_request=ctrl_req, speed=x,
-                       speed_known=speed_known, power=power, power_known=not pw.lost,
-                       gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
-                       trip=trip, shutdown=False, start_allowed=start_allowed)
+        pw = self._power
+        mm.step(breaker_closed=tk.breaker, start=tk.start, stop=tk.stop, estop=tk.estop,
+                estop_reset=tk.reset, control_mode_request=tk.control_request, speed=x,
+                speed_known=speed_known, power=pw.value, power_known=not pw.lost,
+                gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
+                trip=trip, shutdown=False, start_allowed=start_allowed)
         if mm.events & EV_START_FAILED:
             self._latched |= FAULT_START_FAILURE
-        ev |= mm.events
-        faults |= self._latched
-        changed = mm.changed
-        prev_mode = mm.prev_mode
+        tk.events |= mm.events
+        tk.faults |= self._latched
 
-        # 5. take-over on a mode change ----------------------------------
-        y_prev = self._gate_cmd
-        if changed:
-            y0 = y_prev
-            if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
-                y0 = gate
-            gset = self._mode_gain_set(mode)
-            if self._gains_src != gset and not (self._gains_src == GAINS_ADAPTIVE
-                                                and gset != GAINS_NO_LOAD):
-                self._set_gain_set(gset)
-                ev |= EV_GAINS_CHANGED
-            if MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
-                # set points start from where the unit is
-                if mode == MODE_GRID_POWER:
-                    self._pc_ramp.reset(power)
-                else:
-                    self._pc_ramp.reset((y0 - self._ynl) / (self._yfl - self._ynl))
-            elif mode == MODE_NORMAL_STOP:
-                self._stop_ramp.reset(y0)
-            if mode == MODE_STARTING:
-                self._start_ramp.reset(y0)
-                self._lim_ramp.reset(cfg.start_opening)
-            elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
-                self._lim_ramp.reset(cfg.gate_min)
-            self._take_over(y0)
-            y_prev = y0
+    def _take_over_on_change(self) -> None:
+        """5. A mode change: the new mode's gain set, ramps started from where the unit is,
+        the kernel continuing from the previous gate command (or the measured stroke when
+        the servomotor did not follow)."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        y_prev = tk.y_prev
+        ga = self._gate
+        gate = ga.value
+        y0 = y_prev
+        if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
+            y0 = gate
+        gset = self._mode_gain_set(mode)
+        if self._gains_src != gset and not (self._gains_src == GAINS_ADAPTIVE
+                                            and gset != GAINS_NO_LOAD):
+            self._set_gain_set(gset)
+            tk.events |= EV_GAINS_CHANGED
+        if is_grid_mode(mode):
+            # set points start from where the unit is
+            if mode == MODE_GRID_POWER:
+                self._pc_ramp.reset(self._power.value)
+            else:
+                self._pc_ramp.reset((y0 - self._ynl) / (self._yfl - self._ynl))
+        elif mode == MODE_NORMAL_STOP:
+            self._stop_ramp.reset(y0)
+        if mode == MODE_STARTING:
+            self._start_ramp.reset(y0)
+            self._lim_ramp.reset(cfg.start_opening)
+        elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
+            self._lim_ramp.reset(cfg.gate_min)
+        self._take_over(y0)
+        tk.y_prev = y0
 
-        # 6. set points ----------------------------------------------------
-        grid_mode = MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY
+    def _set_points(self) -> None:
+        """6. Set points: X0 (frequency tracking at no load, ramp), Pc (ramp, grid modes) and
+        the opening limit moving toward the mode's target."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        gr = self._grid
+        grid_mode = is_grid_mode(mode)
         if mode == MODE_NO_LOAD and cfg.frequency_tracking and not gr.lost \
                 and -cfg.tracking_range <= gr.value - 1.0 <= cfg.tracking_range:
             x0_target = gr.value
         elif mode == MODE_LOAD_REJECTION:
             x0_target = cfg.freq_setpoint_default
         else:
-            x0_target = x0_in
-        x0 = self._x0_ramp.step(x0_target)
-        pc = self._pc_ramp.step(pc_in) if grid_mode else self._pc_ramp.value
-
+            x0_target = self._x0_in.value
+        tk.x0 = self._x0_ramp.step(x0_target)
+        tk.pc = self._pc_ramp.step(self._pc_in.value) if grid_mode else self._pc_ramp.value
         # opening limit: moves toward the mode's target, acts in the running modes
         running = mode == MODE_STARTING or mode == MODE_NO_LOAD or grid_mode \
             or mode == MODE_LOAD_REJECTION
         if mode == MODE_STARTING:
-            limit = self._lim_ramp.step(cfg.start_opening)
+            tk.limit = self._lim_ramp.step(cfg.start_opening)
         elif grid_mode:
-            limit = self._lim_ramp.step(cfg.opening_limit)
+            tk.limit = self._lim_ramp.step(cfg.opening_limit)
         elif running:
-            limit = self._lim_ramp.step(cfg.no_load_opening_limit)
+            tk.limit = self._lim_ramp.step(cfg.no_load_opening_limit)
         else:
-            limit = self._lim_ramp.value
+            tk.limit = self._lim_ramp.value
+        tk.grid_mode = grid_mode
+        tk.running = running
 
-        # identification test (ident_test.py): start / stop / abort, the PRBS of this tick
+    def _ident_and_selftune(self) -> None:
+        """6b. Identification test (ident_test.py: start / stop / abort, the PRBS of this tick)
+        and the self-tuning governor (selftune.py: in power control with the adaptive table on
+        and every signal it uses good; its optional PRBS goes on Pc)."""
+        tk = self._tick
+        mode = self.modes.mode
         idt = self._ident
         if idt.busy:
-            ev |= idt.tick(mode, faults, x, x0, y_prev)
-            x0 += idt.x0_offset
-            pc += idt.pc_offset
-        # self-tuning governor (selftune.py): in power control with the adaptive table on and
-        # every signal it uses good; its optional PRBS goes on Pc
+            tk.events |= idt.tick(mode, tk.faults, tk.speed, tk.x0, tk.y_prev)
+            tk.x0 += idt.x0_offset
+            tk.pc += idt.pc_offset
         stn = self._stune
         if stn.enabled:
+            ga = self._gate
+            pw = self._power
+            hd = self._head
             if mode == MODE_GRID_POWER and self._adaptive_on and ga.ok and pw.ok and hd.ok \
-                    and not (faults & GOVERNOR_FAULT_MASK) and not idt.busy:
-                if stn.tick(gate, head, power, cfg.power_droop):
+                    and not (tk.faults & GOVERNOR_FAULT_MASK) and not idt.busy:
+                cfg = self.config
+                head = hd.value
+                power = pw.value
+                if stn.tick(ga.value, head, power, cfg.power_droop):
                     cfg.adaptive_table.retune(head, power, stn.kp_target, stn.ki_target, stn.step_max,
                                               stn.kp_min, stn.kp_max, stn.ki_min, stn.ki_max)
-                    ev |= EV_STUNE_RETUNED
-                pc += stn.pc_offset
+                    tk.events |= EV_STUNE_RETUNED
+                tk.pc += stn.pc_offset
             else:
                 stn.idle()
 
-        # 7. error signal and gains ----------------------------------------
+    def _error_signal(self) -> None:
+        """7. Error e(k) in the regulated modes: frequency term through the two dead bands,
+        plus the power droop e_p [Pc - P] or the stroke droop b_p [Yc - Y]."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        grid_mode = tk.grid_mode
         e = 0.0
         hold = False
-        run_kernel = False
-        if mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode:
-            run_kernel = True
-            xm = self._fdb.apply(x0, x)
-            ef = x0 - xm if freq_term else 0.0
+        regulated = mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode
+        if regulated:
+            x0 = tk.x0
+            pc = tk.pc
+            xm = self._fdb.apply(x0, tk.speed)
+            ef = x0 - xm if tk.freq_term else 0.0
             bp = 0.0
             droop = 0.0
             if mode == MODE_GRID_POWER:
                 ef = self._adb.apply(ef)
-                droop = cfg.power_droop * (pc - power)
+                droop = cfg.power_droop * (pc - self._power.value)
             elif mode == MODE_GRID_OPENING:
                 ef = self._adb.apply(ef)
                 bp = cfg.permanent_droop
@@ -720,24 +824,41 @@ class GovernorLaw:
                 an.stroke_setpoint = ylc
                 e = ef + droop
             else:
-                e = ef + droop + bp * (ylc - y_prev)
+                e = ef + droop + bp * (ylc - tk.y_prev)
             # gate feedback lost: hold the gate in no-load and grid operation
-            if ga.lost and (mode == MODE_NO_LOAD or grid_mode):
+            if self._gate.lost and (mode == MODE_NO_LOAD or grid_mode):
                 hold = True
-            # adaptive gains in grid operation
-            if grid_mode and self._adaptive_on:
-                tab = cfg.adaptive_table
-                if tab.update(head, power if not pw.lost else pc):
-                    if self._gains_src != GAINS_ADAPTIVE or tab.kp != self._kp or tab.ti != self._ti \
-                            or tab.td != self._td:
-                        if self._gains_src != GAINS_ADAPTIVE:
-                            ev |= EV_GAINS_CHANGED
-                        self._apply_gains(GAINS_ADAPTIVE, tab.kp, tab.ti, tab.td)
-            elif self._gains_src == GAINS_ADAPTIVE:
-                self._set_gain_set(self._mode_gain_set(mode))
-                ev |= EV_GAINS_CHANGED
+        tk.error = e
+        tk.hold = hold
+        tk.regulated = regulated
 
-        # 8. gate command ------------------------------------------------------
+    def _gains(self) -> None:
+        """7b. Gains in the regulated modes: the adaptive table's in grid operation with the
+        table on, else back to the mode's named set."""
+        tk = self._tick
+        if not tk.regulated:
+            return
+        if tk.grid_mode and self._adaptive_on:
+            tab = self.config.adaptive_table
+            pw = self._power
+            if tab.update(self._head.value, pw.value if not pw.lost else tk.pc):
+                if self._gains_src != GAINS_ADAPTIVE or tab.kp != self._kp or tab.ti != self._ti \
+                        or tab.td != self._td:
+                    if self._gains_src != GAINS_ADAPTIVE:
+                        tk.events |= EV_GAINS_CHANGED
+                    self._apply_gains(GAINS_ADAPTIVE, tab.kp, tab.ti, tab.td)
+        elif self._gains_src == GAINS_ADAPTIVE:
+            self._set_gain_set(self._mode_gain_set(self.modes.mode))
+            tk.events |= EV_GAINS_CHANGED
+
+    def _gate_command(self) -> None:
+        """8. Gate command Y: the mode's own (closed, ramps, held, open-loop test) or the
+        active regulation kernel's; a kernel fault or a non-finite result holds Y."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        y_prev = tk.y_prev
+        idt = self._ident
         kern_fault = False
         if mode == MODE_STOPPED:
             y = cfg.gate_min
@@ -751,7 +872,7 @@ class GovernorLaw:
         elif mode == MODE_STARTING:
             y = self._start_ramp.step(cfg.start_opening)
             self._take_over(y)
-        elif hold:
+        elif tk.hold:
             y = y_prev
             self._take_over(y)
         elif idt.state == IDENT_OPEN_LOOP:
@@ -759,6 +880,7 @@ class GovernorLaw:
             self._take_over(y)
         else:
             alg = self._alg
+            e = tk.error
             if alg == ALGORITHM_POSITIONAL:
                 y = self._pos.step(e)
                 kern_fault = self._pos.fault
@@ -767,45 +889,66 @@ class GovernorLaw:
                 y = self._inc.accumulator
                 kern_fault = self._inc.fault
             elif alg == ALGORITHM_PSEUDO_INCREMENTAL:
-                ym = gate if ga.ok else y_prev
+                ga = self._gate
+                ym = ga.value if ga.ok else y_prev
                 y = ym + self._pseudo.step(e, ym)
                 kern_fault = self._pseudo.fault
             else:
                 an = self._analog
                 # the opening limit is an end stop of the analog servomotor
+                limit = tk.limit
                 an.out_max = limit if limit < cfg.gate_max else cfg.gate_max
                 y = an.step(e)
                 kern_fault = an.fault
         if kern_fault or y - y != 0.0:
-            faults |= FAULT_KERNEL
+            tk.faults |= FAULT_KERNEL
             if y - y != 0.0:
                 y = y_prev
                 self._take_over(y)
+        tk.gate_cmd = y
 
-        # 9. opening limit and output limiter ----------------------------
+    def _limit_output(self) -> None:
+        """9. Opening limit (running modes) and the stroke limits; no wind-up behind the limit."""
+        tk = self._tick
+        cfg = self.config
+        y = tk.gate_cmd
         lim_hit = False
-        if running and y > limit:
-            y = limit
+        if tk.running and y > tk.limit:
+            y = tk.limit
             lim_hit = True
         if y > cfg.gate_max:
             y = cfg.gate_max
         elif y < cfg.gate_min:
             y = cfg.gate_min
-        if lim_hit and run_kernel and not hold and self._alg != ALGORITHM_ANALOG:
+        if lim_hit and tk.regulated and not tk.hold and self._alg != ALGORITHM_ANALOG:
             self._take_over(y)      # no wind-up behind the opening limit
         if lim_hit and not self._lim_active:
-            ev |= EV_OPENING_LIMIT
+            tk.events |= EV_OPENING_LIMIT
         self._lim_active = lim_hit
         self._gate_cmd = y
 
-        # 10. blade (Kaplan cam) ------------------------------------------------
-        if cfg.cam is not None:
-            blade = cfg.cam.blade(gate if ga.ok else y, head)
+    def _kaplan_cam(self) -> None:
+        """10. Runner-blade command from the Kaplan cam (0 for a Francis unit)."""
+        tk = self._tick
+        cam = self.config.cam
+        if cam is not None:
+            ga = self._gate
+            tk.blade_cmd = cam.blade(ga.value if ga.ok else self._gate_cmd, self._head.value)
         else:
-            blade = 0.0
+            tk.blade_cmd = 0.0
 
-        # 11. DO bits, faults, events -----------------------------------------
-        sync = (mode == MODE_NO_LOAD and sp.ok and not gr.lost
+    def _publish(self) -> GovernorOutputs:
+        """11. DO bits, sync permit, fault and event words into the output record."""
+        tk = self._tick
+        cfg = self.config
+        mm = self.modes
+        mode = mm.mode
+        x = tk.speed
+        speed_known = tk.speed_known
+        faults = tk.faults
+        ev = tk.events
+        gr = self._grid
+        sync = (mode == MODE_NO_LOAD and self._speed.ok and not gr.lost
                 and -cfg.sync_window < x - gr.value < cfg.sync_window
                 and not (faults & GOVERNOR_FAULT_MASK))
         if sync and not self._sync:
@@ -819,8 +962,9 @@ class GovernorLaw:
         self._faults = faults
         gfault = (faults & GOVERNOR_FAULT_MASK) != 0
 
-        out.gate_cmd = y
-        out.blade_cmd = blade
+        out = self.out
+        out.gate_cmd = self._gate_cmd
+        out.blade_cmd = tk.blade_cmd
         out.emergency_shutdown = mode == MODE_EMERGENCY_STOP
         out.speed_relay_95 = speed_known and x > cfg.speed_relay_high
         out.speed_relay_5 = speed_known and x < cfg.speed_relay_low
@@ -830,15 +974,15 @@ class GovernorLaw:
         out.mode = mode
         out.control_mode = mm.control_mode
         out.algorithm = self._alg
-        out.error = e
+        out.error = tk.error
         out.speed = x
-        out.freq_setpoint = x0
-        out.power_setpoint = pc
-        out.opening_limit = limit
+        out.freq_setpoint = tk.x0
+        out.power_setpoint = tk.pc
+        out.opening_limit = tk.limit
         out.kp = self._kp
         out.ti = self._ti
         out.td = self._td
         out.faults = faults
         out.events = ev
-        out.ident_test = idt.state
+        out.ident_test = self._ident.state
         return out
