@@ -367,7 +367,7 @@ def test_mode_machine_pure_unit():
     kw = dict(breaker_closed=False, start=False, stop=False, estop=False, estop_reset=False,
               control_mode_request=0, speed=0.0, speed_known=True, power=0.0,
               power_known=True, gate_cmd=0.0, freq_setpoint=1.0, trip=False,
-              shutdown=False, start_allowed=True)
+              start_allowed=True)
     assert mm.step(**kw) == M.MODE_STOPPED
     assert mm.step(**{**kw, "start": True}) == M.MODE_STARTING and mm.changed
     assert mm.step(**{**kw, "start": True, "speed": 0.95}) == M.MODE_NO_LOAD
@@ -382,7 +382,7 @@ def test_mode_machine_pure_unit():
     for _ in range(5):
         mm.step(**{**kw, "speed": 1.0})
     assert mm.mode == M.MODE_NO_LOAD
-    assert mm.step(**{**kw, "speed": 1.0, "shutdown": True}) == M.MODE_NORMAL_STOP
+    assert mm.step(**{**kw, "speed": 1.0, "stop": True}) == M.MODE_NORMAL_STOP
     assert mm.step(**{**kw, "speed": 0.0, "gate_cmd": 0.0}) == M.MODE_STOPPED
     assert mm.step(**{**kw, "trip": True}) == M.MODE_EMERGENCY_STOP
     with pytest.raises(ValueError, match="control_mode"):

@@ -1,4 +1,4 @@
-"""Error signal, droops, the two dead bands, limiter, ramps, opening limit."""
+"""The two dead bands, limiter, ramps, opening limit (the error signal itself: test_law_governor.py)."""
 
 from __future__ import annotations
 
@@ -8,22 +8,7 @@ import pytest
 
 from governor_fw.control.signal import (
     ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit, RateLimiter,
-    power_droop_error, stroke_droop_error,
 )
-
-
-def test_error_signal_power_droop_seed_form():
-    # e = [X0 - X] + e_p [Pc - P]
-    assert power_droop_error(1.0, 0.99, 0.04, 0.8, 0.5) == pytest.approx(0.01 + 0.04 * 0.3)
-    assert power_droop_error(1.0, 1.0, 0.04, 0.5, 0.5) == 0.0
-    # steady state of an integrating law: e = 0 -> P = Pc + (X0 - X)/e_p
-    x = 1.002
-    p = 0.5 + (1.0 - x) / 0.04
-    assert power_droop_error(1.0, x, 0.04, 0.5, p) == pytest.approx(0.0, abs=1e-15)
-
-
-def test_error_signal_stroke_droop():
-    assert stroke_droop_error(1.0, 1.01, 0.05, 0.6, 0.4) == pytest.approx(-0.01 + 0.05 * 0.2)
 
 
 def test_frequency_dead_band_is_a_measurement_band_without_offset():
@@ -44,9 +29,6 @@ def test_artificial_dead_band_is_continuous_on_the_error():
     assert adb.apply(-0.005) == pytest.approx(-0.003)
     # continuity at the edges
     assert abs(adb.apply(0.002 + 1e-9)) < 2e-9
-    adb.enabled = False
-    assert adb.apply(0.0015) == 0.0015
-    adb.enabled = True
     assert math.isnan(adb.apply(math.nan))
 
 

@@ -107,7 +107,8 @@ from governor_fw.control.ident_test import IdentTest
 from governor_fw.control.modes import ModeMachine, is_grid_mode
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
 from governor_fw.control.selftune import SelfTuner
-from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
+from governor_fw.control.signal import (ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit,
+                                        RateLimiter)
 
 __all__ = [
     "GovernorConfig", "ConfigFieldError", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
@@ -260,7 +261,8 @@ class GovernorLaw:
         "_kernels", "_pos", "_inc", "_pseudo", "_analog", "_alg",
         "_grid_gains", "_nl_gains", "_power_gains", "_gains_src", "_kp", "_ti", "_td",
         "_speed", "_grid", "_gate", "_blade", "_power", "_head", "_pc_in", "_x0_in",
-        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_lim_ramp", "_start_ramp", "_stop_ramp",
+        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_opening_limit", "_stroke_limit", "_start_ramp",
+        "_stop_ramp",
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
@@ -306,7 +308,8 @@ class GovernorLaw:
         self._x0_ramp = RateLimiter(cfg.freq_setpoint_rate, cfg.freq_setpoint_rate, T,
                                     cfg.freq_setpoint_default)
         self._pc_ramp = RateLimiter(cfg.power_setpoint_rate, cfg.power_setpoint_rate, T, 0.0)
-        self._lim_ramp = RateLimiter(cfg.opening_limit_rate, cfg.opening_limit_rate, T, 0.0)
+        self._opening_limit = OpeningLimit(0.0, cfg.opening_limit_rate, T)
+        self._stroke_limit = Limiter(cfg.gate_min, cfg.gate_max)
         self._start_ramp = RateLimiter(cfg.start_opening_rate, _INF, T, 0.0)
         self._stop_ramp = RateLimiter(_INF, cfg.normal_stop_rate, T, 0.0)
         self.modes = ModeMachine(T, start_release_speed=cfg.start_release_speed,
@@ -351,7 +354,7 @@ class GovernorLaw:
         self._lim_active = False
         self._cmd_start = self._cmd_stop = self._cmd_estop = self._cmd_reset = False
         self._cmd_ctrl = 0
-        self._lim_ramp.reset(0.0)
+        self._opening_limit.reset(0.0)
         self._x0_ramp.reset(self.config.freq_setpoint_default)
         self._pc_ramp.reset(0.0)
         self._ident.reset()
@@ -689,7 +692,7 @@ class GovernorLaw:
                 estop_reset=tk.reset, control_mode_request=tk.control_request, speed=x,
                 speed_known=speed_known, power=pw.value, power_known=not pw.lost,
                 gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
-                trip=trip, shutdown=False, start_allowed=start_allowed)
+                trip=trip, start_allowed=start_allowed)
         if mm.events & EV_START_FAILED:
             self._latched |= FAULT_START_FAILURE
         tk.events |= mm.events
@@ -723,9 +726,9 @@ class GovernorLaw:
             self._stop_ramp.reset(y0)
         if mode == MODE_STARTING:
             self._start_ramp.reset(y0)
-            self._lim_ramp.reset(cfg.start_opening)
+            self._opening_limit.reset(cfg.start_opening)
         elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
-            self._lim_ramp.reset(cfg.gate_min)
+            self._opening_limit.reset(cfg.gate_min)
         self._take_over(y0)
         tk.y_prev = y0
 
@@ -749,14 +752,15 @@ class GovernorLaw:
         # opening limit: moves toward the mode's target, acts in the running modes
         running = mode == MODE_STARTING or mode == MODE_NO_LOAD or grid_mode \
             or mode == MODE_LOAD_REJECTION
+        ol = self._opening_limit
         if mode == MODE_STARTING:
-            tk.limit = self._lim_ramp.step(cfg.start_opening)
+            tk.limit = ol.step(cfg.start_opening)
         elif grid_mode:
-            tk.limit = self._lim_ramp.step(cfg.opening_limit)
+            tk.limit = ol.step(cfg.opening_limit)
         elif running:
-            tk.limit = self._lim_ramp.step(cfg.no_load_opening_limit)
+            tk.limit = ol.step(cfg.no_load_opening_limit)
         else:
-            tk.limit = self._lim_ramp.value
+            tk.limit = ol.value
         tk.grid_mode = grid_mode
         tk.running = running
 
@@ -910,16 +914,13 @@ class GovernorLaw:
     def _limit_output(self) -> None:
         """9. Opening limit (running modes) and the stroke limits; no wind-up behind the limit."""
         tk = self._tick
-        cfg = self.config
         y = tk.gate_cmd
         lim_hit = False
-        if tk.running and y > tk.limit:
-            y = tk.limit
-            lim_hit = True
-        if y > cfg.gate_max:
-            y = cfg.gate_max
-        elif y < cfg.gate_min:
-            y = cfg.gate_min
+        if tk.running:
+            ol = self._opening_limit
+            y = ol.apply(y)
+            lim_hit = ol.active
+        y = self._stroke_limit.apply(y)
         if lim_hit and tk.regulated and not tk.hold and self._alg != ALGORITHM_ANALOG:
             self._take_over(y)      # no wind-up behind the opening limit
         if lim_hit and not self._lim_active:

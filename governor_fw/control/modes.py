@@ -32,7 +32,7 @@ Transitions::
     GRID_*         --control mode request-->             GRID_<requested>
     GRID_POWER     --power measurement lost-->           GRID_OPENING
     LOAD_REJECTION --|speed - X0| < band for settle time--> NO_LOAD
-    STARTING, NO_LOAD, GRID_*, LOAD_REJECTION --stop (edge) / shutdown--> NORMAL_STOP
+    STARTING, NO_LOAD, GRID_*, LOAD_REJECTION --stop (edge)--> NORMAL_STOP
     NORMAL_STOP    --gate command 0 and speed < stopped_speed--> STOPPED
     EMERGENCY_STOP --reset (edge), no estop, no trip, speed < stopped_speed
                      (or unknown)-->                     STOPPED
@@ -88,7 +88,7 @@ class ModeMachine:
     """
 
     __slots__ = (
-        "mode", "prev_mode", "control_mode", "events", "changed",
+        "mode", "control_mode", "events", "changed",
         "_start_prev", "_stop_prev", "_reset_prev", "_breaker_prev",
         "_ticks_in_mode", "_settle", "_start_ticks", "_settle_ticks",
         "start_release_speed", "stopped_speed", "load_rejection_power",
@@ -125,7 +125,6 @@ class ModeMachine:
 
     def reset(self) -> None:
         self.mode = MODE_STOPPED
-        self.prev_mode = MODE_STOPPED
         self.events = 0
         self.changed = False
         self._start_prev = False
@@ -146,13 +145,11 @@ class ModeMachine:
     def step(self, *, breaker_closed: bool, start: bool, stop: bool, estop: bool,
              estop_reset: bool, control_mode_request: int, speed: float,
              speed_known: bool, power: float, power_known: bool, gate_cmd: float,
-             freq_setpoint: float, trip: bool, shutdown: bool,
-             start_allowed: bool) -> int:
+             freq_setpoint: float, trip: bool, start_allowed: bool) -> int:
         """Advance one tick; returns the new mode (also in ``mode``).
 
         ``trip``: a protection demands an emergency stop (overspeed, speed
-        lost with the breaker open...).  ``shutdown``: the law demands a
-        normal stop.  ``start_allowed``: no fault blocks a start.
+        lost with the breaker open...).  ``start_allowed``: no fault blocks a start.
         """
         start_edge = start and not self._start_prev
         stop_edge = stop and not self._stop_prev
@@ -170,9 +167,7 @@ class ModeMachine:
             ev |= EV_BREAKER_OPENED
         self.events = ev
         self.changed = False
-        prev = self.mode
-        self.prev_mode = prev
-        m = prev
+        m = self.mode
         self._ticks_in_mode += 1
 
         cm = self.control_mode
@@ -218,7 +213,7 @@ class ModeMachine:
             return self.mode
 
         # running modes: STARTING, NO_LOAD, GRID_*, LOAD_REJECTION
-        if stop_edge or shutdown:
+        if stop_edge:
             self._go(MODE_NORMAL_STOP)
             self.events |= EV_STOP
             return self.mode

@@ -1,10 +1,11 @@
-"""Error signal, droops, dead bands, limits and set-point ramps (seed 000, 002).
+"""Blocks of the error signal and the gate command: dead bands, limiters, set-point ramps
+(seed 000, 002).  The law forms the error itself (governor.py ``_error_signal``).
 
 Everything is per-unit: speed/frequency X (1.0 = rated), power P (pu of
 rated), stroke Y (0..1 of full stroke).  The blocks are state records with
 ``__slots__``; their ``step``/``apply`` methods allocate nothing.
 
-Error signal (seed 000)::
+Error signal (seed 000), as the law forms it::
 
     e(k) = [X0(k) - X(k)] + e_p [Pc(k) - P(k)]      power droop e_p
     e(k) = [X0(k) - X(k)] + b_p [Yc(k) - Y(k)]      permanent droop on stroke b_p
@@ -27,26 +28,12 @@ from __future__ import annotations
 import math
 
 __all__ = [
-    "power_droop_error",
-    "stroke_droop_error",
     "FrequencyDeadBand",
     "ArtificialDeadBand",
     "Limiter",
     "RateLimiter",
     "OpeningLimit",
 ]
-
-
-def power_droop_error(freq_setpoint: float, speed: float, power_droop: float,
-                      power_setpoint: float, power: float) -> float:
-    """e = [X0 - X] + e_p [Pc - P]  (all pu).  ``power_droop`` is e_p."""
-    return (freq_setpoint - speed) + power_droop * (power_setpoint - power)
-
-
-def stroke_droop_error(freq_setpoint: float, speed: float, permanent_droop: float,
-                       stroke_setpoint: float, stroke: float) -> float:
-    """e = [X0 - X] + b_p [Yc - Y]  (all pu).  ``permanent_droop`` is b_p."""
-    return (freq_setpoint - speed) + permanent_droop * (stroke_setpoint - stroke)
 
 
 def _check_nonneg(name: str, value: float) -> float:
@@ -78,19 +65,16 @@ class ArtificialDeadBand:
     """Intentional dead band on the frequency error (人工失灵区), pu.
 
     ``apply(ef)`` -> 0 inside +-width, ef -/+ width outside (continuous).
-    Meant for the grid-connected modes only; the governor bypasses it
-    elsewhere (``enabled`` flag).
+    Meant for the grid-connected modes only; the law applies it in opening
+    and power control and nowhere else.
     """
 
-    __slots__ = ("width", "enabled")
+    __slots__ = ("width",)
 
     def __init__(self, width: float = 0.0) -> None:
         self.width = _check_nonneg("artificial_dead_band", width)
-        self.enabled = True
 
     def apply(self, freq_error: float) -> float:
-        if not self.enabled:
-            return freq_error
         w = self.width
         if freq_error > w:
             return freq_error - w
