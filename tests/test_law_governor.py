@@ -456,7 +456,7 @@ def test_reconfigure_keeps_boot_fields_and_the_adaptive_rule():
     cfg = law.config
     assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (0.2, 1.0, ALGORITHM_POSITIONAL)   # boot fields
     assert law.out.algorithm == ALGORITHM_POSITIONAL          # the algorithm changes by command only
-    assert cfg.signal_loss_time == 0.2 and law._speed._hold == 10       # live, pushed into the blocks
+    assert cfg.signal_loss_time == 0.2 and law._speed.hold_ticks == 10       # live, pushed into the blocks
     assert law.modes.start_release_speed == 0.8 and law._fdb.width == 0.001
 
 

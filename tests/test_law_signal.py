@@ -1,4 +1,4 @@
-"""The two dead bands, limiter, ramps, opening limit (the error signal itself: test_law_governor.py)."""
+"""Input hold, the two dead bands, limiter, ramps, opening limit (the error signal itself: test_law_governor.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,20 @@ import math
 import pytest
 
 from governor_fw.control.signal import (
-    ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit, RateLimiter,
+    ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit, RateLimiter, SignalHold,
 )
+
+
+def test_signal_hold_keeps_the_last_good_value_for_the_hold_then_loses_it():
+    h = SignalHold(1.0, 2)
+    assert h.lost and not h.ok and h.value == 1.0          # lost until a first good sample
+    assert h.update(0.5, True) == 0.5 and h.ok and not h.lost
+    assert h.update(0.7, False) == 0.5 and not h.ok and not h.lost and not h.nan
+    assert h.update(math.nan, True) == 0.5 and h.nan and not h.lost    # flagged valid, not finite
+    assert h.update(math.inf, True) == 0.5 and h.lost                   # the third bad sample in a row
+    assert h.update(0.6, True) == 0.6 and h.ok and not h.lost and not h.nan
+    h.hold_ticks = 0                                                    # reconfigured: no hold
+    assert h.update(0.8, False) == 0.6 and h.lost
 
 
 def test_frequency_dead_band_is_a_measurement_band_without_offset():

@@ -108,7 +108,7 @@ from governor_fw.control.modes import ModeMachine, is_grid_mode
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
 from governor_fw.control.selftune import SelfTuner
 from governor_fw.control.signal import (ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit,
-                                        RateLimiter)
+                                        RateLimiter, SignalHold)
 
 __all__ = [
     "GovernorConfig", "ConfigFieldError", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
@@ -190,37 +190,6 @@ class GovernorOutputs:
     ident_test: int = 0            # identification test: 0 off, 1 open loop (gate), 2 closed loop (set point)
 
 
-class _Signal:
-    """Last-good hold of one analog input."""
-
-    __slots__ = ("value", "ok", "lost", "nan", "_miss", "_hold")
-
-    def __init__(self, initial: float, hold_ticks: int) -> None:
-        self.value = initial
-        self.ok = False
-        self.lost = True
-        self.nan = False
-        self._miss = hold_ticks
-        self._hold = hold_ticks
-
-    def update(self, x: float, valid: bool) -> float:
-        if valid and x - x == 0.0:      # finite
-            self.value = x
-            self.ok = True
-            self.lost = False
-            self.nan = False
-            self._miss = 0
-        else:
-            self.ok = False
-            self.nan = valid            # flagged valid but not finite
-            if self._miss < self._hold:
-                self._miss += 1
-                self.lost = False
-            else:
-                self.lost = True
-        return self.value
-
-
 class _Tick:
     """What one tick's phases hand each other (allocated once, overwritten every tick)."""
 
@@ -293,14 +262,14 @@ class GovernorLaw:
         self._gains_src = GAINS_NO_LOAD      # GAINS_* (codes.py): the set the kernel runs with
         self._kp, self._ti, self._td = kp, ti, td
         hold = int(round(cfg.signal_loss_time / T))
-        self._speed = _Signal(0.0, hold)
-        self._grid = _Signal(1.0, hold)
-        self._gate = _Signal(0.0, hold)
-        self._blade = _Signal(0.0, hold)
-        self._power = _Signal(0.0, hold)
-        self._head = _Signal(1.0, hold)
-        self._pc_in = _Signal(0.0, 0)
-        self._x0_in = _Signal(cfg.freq_setpoint_default, 0)
+        self._speed = SignalHold(0.0, hold)
+        self._grid = SignalHold(1.0, hold)
+        self._gate = SignalHold(0.0, hold)
+        self._blade = SignalHold(0.0, hold)
+        self._power = SignalHold(0.0, hold)
+        self._head = SignalHold(1.0, hold)
+        self._pc_in = SignalHold(0.0, 0)
+        self._x0_in = SignalHold(cfg.freq_setpoint_default, 0)
         self._pc_in.value = 0.0
         self._x0_in.value = cfg.freq_setpoint_default
         self._fdb = FrequencyDeadBand(cfg.frequency_dead_band)
@@ -423,12 +392,12 @@ class GovernorLaw:
         self._adb.width = cfg.artificial_dead_band
         self._pseudo.follow_band = cfg.follow_band
         hold = self._staged_hold
-        self._speed._hold = hold
-        self._grid._hold = hold
-        self._gate._hold = hold
-        self._blade._hold = hold
-        self._power._hold = hold
-        self._head._hold = hold
+        self._speed.hold_ticks = hold
+        self._grid.hold_ticks = hold
+        self._gate.hold_ticks = hold
+        self._blade.hold_ticks = hold
+        self._power.hold_ticks = hold
+        self._head.hold_ticks = hold
         mm = self.modes
         mm.start_release_speed = cfg.start_release_speed
         mm.stopped_speed = cfg.stopped_speed

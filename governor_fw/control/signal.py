@@ -1,5 +1,5 @@
-"""Blocks of the error signal and the gate command: dead bands, limiters, set-point ramps
-(seed 000, 002).  The law forms the error itself (governor.py ``_error_signal``).
+"""Blocks of the error signal and the gate command: input hold, dead bands, limiters,
+set-point ramps (seed 000, 002).  The law forms the error itself (governor.py ``_error_signal``).
 
 Everything is per-unit: speed/frequency X (1.0 = rated), power P (pu of
 rated), stroke Y (0..1 of full stroke).  The blocks are state records with
@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 
 __all__ = [
+    "SignalHold",
     "FrequencyDeadBand",
     "ArtificialDeadBand",
     "Limiter",
@@ -41,6 +42,44 @@ def _check_nonneg(name: str, value: float) -> float:
     if not math.isfinite(value) or value < 0.0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return value
+
+
+class SignalHold:
+    """Last-good hold of one analog input (pu).
+
+    ``update(x, valid)`` takes a finite, valid sample as the new ``value``;
+    otherwise the last good value is held and the signal counts as *lost*
+    once ``hold_ticks`` bad samples in a row have passed.  ``ok``: this
+    tick's sample was good; ``nan``: it was flagged valid but not finite.
+    Starts lost, at ``initial``.
+    """
+
+    __slots__ = ("value", "ok", "lost", "nan", "hold_ticks", "_miss")
+
+    def __init__(self, initial: float, hold_ticks: int) -> None:
+        self.value = initial
+        self.ok = False
+        self.lost = True
+        self.nan = False
+        self.hold_ticks = hold_ticks
+        self._miss = hold_ticks
+
+    def update(self, x: float, valid: bool) -> float:
+        if valid and x - x == 0.0:      # finite
+            self.value = x
+            self.ok = True
+            self.lost = False
+            self.nan = False
+            self._miss = 0
+        else:
+            self.ok = False
+            self.nan = valid            # flagged valid but not finite
+            if self._miss < self.hold_ticks:
+                self._miss += 1
+                self.lost = False
+            else:
+                self.lost = True
+        return self.value
 
 
 class FrequencyDeadBand:
