@@ -910,13 +910,11 @@ class GovernorLaw:
     def _publish(self) -> GovernorOutputs:
         """11. DO bits, sync permit, fault and event words into the output record."""
         tk = self._tick
-        cfg = self.config
-        mm = self.modes
-        mode = mm.mode
-        x = tk.speed
-        speed_known = tk.speed_known
         faults = tk.faults
         ev = tk.events
+        cfg = self.config
+        mode = self.modes.mode
+        x = tk.speed
         gr = self._grid
         sync = (mode == MODE_NO_LOAD and self._speed.ok and not gr.lost
                 and -cfg.sync_window < x - gr.value < cfg.sync_window
@@ -936,13 +934,13 @@ class GovernorLaw:
         out.gate_cmd = self._gate_cmd
         out.blade_cmd = tk.blade_cmd
         out.emergency_shutdown = mode == MODE_EMERGENCY_STOP
-        out.speed_relay_95 = speed_known and x > cfg.speed_relay_high
-        out.speed_relay_5 = speed_known and x < cfg.speed_relay_low
+        out.speed_relay_95 = tk.speed_known and x > cfg.speed_relay_high
+        out.speed_relay_5 = tk.speed_known and x < cfg.speed_relay_low
         out.governor_fault = gfault
         out.ready = not gfault and mode != MODE_EMERGENCY_STOP
         out.sync_permit = sync
         out.mode = mode
-        out.control_mode = mm.control_mode
+        out.control_mode = self.modes.control_mode
         out.algorithm = self._alg
         out.error = tk.error
         out.speed = x
