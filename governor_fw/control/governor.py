@@ -96,7 +96,7 @@ from governor_fw.control.codes import (  # the numbers live in codes.py; re-expo
     FAULT_BLADE_FEEDBACK, FAULT_GATE_FEEDBACK, FAULT_GRID_FREQ, FAULT_HEAD_SIGNAL, FAULT_IO,
     FAULT_KERNEL, FAULT_NAN_INPUT, FAULT_OVERSPEED, FAULT_POWER_SIGNAL, FAULT_SETPOINT,
     FAULT_SPEED_LOST, FAULT_SPEED_SIGNAL, FAULT_START_FAILURE, GOVERNOR_FAULT_MASK,
-    IDENT_OPEN_LOOP,
+    IDENT_OFF, IDENT_OPEN_LOOP,
     MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
     MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP, MODE_STARTING, MODE_STOPPED,
 )
@@ -132,6 +132,7 @@ __all__ = [
 
 _INF = math.inf
 
+
 @dataclass(slots=True)
 class GovernorInputs:
     """One tick of inputs (pu; each analog with its ``*_valid`` flag from the HAL)."""
@@ -157,7 +158,7 @@ class GovernorInputs:
     stop_request: bool = False
     estop_request: bool = False
     estop_reset_request: bool = False
-    control_mode_request: int = 0  # 0 none, 1 opening, 2 power, 3 frequency
+    control_mode_request: int = CONTROL_NONE   # CONTROL_* (codes.py), CONTROL_NONE = no request
     command: int = CMD_NONE        # pending command code (CMD_*), 0 = none
     io_faults: int = 0             # bit mask from the HAL
 
@@ -187,7 +188,7 @@ class GovernorOutputs:
     td: float = 0.0
     faults: int = 0
     events: int = 0
-    ident_test: int = 0            # identification test: 0 off, 1 open loop (gate), 2 closed loop (set point)
+    ident_test: int = IDENT_OFF    # identification test state IDENT_* (codes.py)
 
 
 class _Tick:
@@ -230,8 +231,8 @@ class GovernorLaw:
         "_kernels", "_pos", "_inc", "_pseudo", "_analog", "_alg",
         "_grid_gains", "_nl_gains", "_power_gains", "_gains_src", "_kp", "_ti", "_td",
         "_speed", "_grid", "_gate", "_blade", "_power", "_head", "_pc_in", "_x0_in",
-        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_opening_limit", "_stroke_limit", "_start_ramp",
-        "_stop_ramp",
+        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_start_ramp", "_stop_ramp",
+        "_opening_limit", "_stroke_limit",
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
@@ -514,7 +515,6 @@ class GovernorLaw:
         self._select_speed()
         self._decode_command(inp)
         self._step_modes()
-        tk.y_prev = self._gate_cmd
         if self.modes.changed:
             self._take_over_on_change()
         self._set_points()
@@ -527,7 +527,8 @@ class GovernorLaw:
         return self._publish()
 
     def _read_inputs(self, inp: GovernorInputs) -> None:
-        """1. Inputs: last-good hold of each analog and set point; the input fault bits."""
+        """1. Inputs: last-good hold of each analog and set point; the input fault bits;
+        the previous gate command."""
         tk = self._tick
         sp = self._speed
         sp.update(inp.speed, inp.speed_valid)
@@ -566,6 +567,7 @@ class GovernorLaw:
             faults |= FAULT_IO
         tk.faults = faults
         tk.breaker = bool(inp.breaker_closed)
+        tk.y_prev = self._gate_cmd          # Y(k-1): the law's own gate command, noise-free
 
     def _select_speed(self) -> None:
         """2. Speed measurement X: the unit's, else the grid frequency (breaker closed), else none."""
