@@ -16,8 +16,9 @@ from dataclasses import dataclass
 from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.analog import analog_to_pid
 from governor_fw.control.cam import KaplanCam
-from governor_fw.control.codes import (ALGORITHM_NAMES, ALGORITHM_POSITIONAL, CONTROL_FREQUENCY,
-                                       CONTROL_OPENING, CONTROL_POWER)
+from governor_fw.control.codes import (ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_NAMES,
+                                       ALGORITHM_POSITIONAL, ALGORITHM_PSEUDO_INCREMENTAL,
+                                       CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER)
 
 __all__ = ["GovernorConfig", "ConfigFieldError", "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
            "SELFTUNE_FIELDS"]
@@ -178,7 +179,9 @@ class GovernorConfig:
                 raise ConfigFieldError(name, f"{v!r} outside {b}{lo}, {hi}]")
 
         num("period", 0.0, 1.0, open_lo=True)
-        if self.algorithm not in (0, 1, 2, 3) or isinstance(self.algorithm, bool):
+        if self.algorithm not in (ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL,
+                                  ALGORITHM_PSEUDO_INCREMENTAL, ALGORITHM_ANALOG) \
+                or isinstance(self.algorithm, bool):
             raise ConfigFieldError("algorithm", f"must be 0..3 "
                                                 f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
         for n in ("temporary_droop", "no_load_temporary_droop", "dashpot_time",
