@@ -3,14 +3,28 @@
     law = GovernorLaw(GovernorConfig())
     out = law.step(inp)        # inp: GovernorInputs; out: the same GovernorOutputs every tick
 
-Per tick: validate the inputs -> choose the speed measurement -> commands
--> mode machine (modes.py) -> set points (frequency tracking, power ramp,
-opening set point) -> error signal with droop and dead bands (signal.py) ->
-gain set (mode set or adaptive table) -> regulation kernel -> opening limit
-and output limiter -> Kaplan cam -> DO bits, faults, events.
+Per tick, ``step`` calls its phases in order; they hand each other what they
+found through the tick record ``_Tick`` (allocated at init):
 
-Regulation structures (``algorithm``): 0 positional, 1 incremental,
-2 pseudo-incremental (pid.py), 3 analog-equivalent (analog.py).  All four
+1. ``_read_inputs``          last-good hold of each analog, input fault bits
+2. ``_select_speed``         unit speed, else the grid frequency, else none
+3. ``_decode_command``       the pending command and the DI requests
+4. ``_step_modes``           protections and the mode machine (modes.py)
+5. ``_take_over_on_change``  on a mode change: gain set, ramps, bumpless take-over
+6. ``_set_points``           X0 (tracking, ramp), Pc (ramp), the opening limit
+   ``_ident_and_selftune``   identification test PRBS, self-tuning (ident_test.py, selftune.py)
+7. ``_error_signal``         e(k) with droop and dead bands (signal.py)
+   ``_gains``                adaptive table or the mode's named set (one path: ``_apply_gains``)
+8. ``_gate_command``         the mode's gate command or the regulation kernel's
+9. ``_limit_output``         opening limit and stroke limits
+10. ``_kaplan_cam``          runner-blade command
+11. ``_publish``             DO bits, faults, events into the output record
+
+The numbers (modes, commands, faults, events, gain sets) are in codes.py,
+the configuration record in config.py.
+
+Regulation structures (``algorithm``, ALGORITHM_*): positional, incremental,
+pseudo-incremental (pid.py), analog-equivalent (analog.py).  All four
 kernels are allocated at init; only the active one is stepped; a switch
 makes the new one take over from the current gate command (``track``).
 
@@ -65,23 +79,39 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.analog import AnalogPID, analog_to_pid
-from governor_fw.control.cam import KaplanCam
-from governor_fw.control.ident_test import (EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
-                                            IDENT_OPEN_LOOP, IdentTest)
-from governor_fw.control.modes import (
-    CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER,
-    EV_START_FAILED, MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING,
-    MODE_GRID_POWER, MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP,
-    MODE_STARTING, MODE_STOPPED, ModeMachine,
+from governor_fw.control.codes import (  # the numbers live in codes.py; re-exported here
+    ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_NAMES, ALGORITHM_POSITIONAL,
+    ALGORITHM_PSEUDO_INCREMENTAL,
+    CMD_ADAPTIVE_OFF, CMD_ADAPTIVE_ON, CMD_ALGORITHM_ANALOG, CMD_ALGORITHM_INCREMENTAL,
+    CMD_ALGORITHM_POSITIONAL, CMD_ALGORITHM_PSEUDO_INCREMENTAL, CMD_CONTROL_FREQUENCY,
+    CMD_CONTROL_OPENING, CMD_CONTROL_POWER, CMD_ESTOP, CMD_ESTOP_RESET, CMD_FAULT_RESET,
+    CMD_IDENT_START, CMD_IDENT_STOP, CMD_NONE, CMD_START, CMD_STOP,
+    CONTROL_NONE, CONTROL_OPENING,
+    EV_ALGORITHM_SWITCH, EV_COMMAND_ACCEPTED, EV_COMMAND_REJECTED, EV_FAULT_CLEARED,
+    EV_FAULT_RAISED, EV_GAINS_CHANGED, EV_IDENT_ABORTED, EV_IDENT_DONE, EV_IDENT_STARTED,
+    EV_OPENING_LIMIT, EV_RECONFIGURED, EV_SPEED_SOURCE_GRID, EV_START_FAILED, EV_STUNE_RETUNED,
+    EV_SYNC_PERMIT,
+    GAINS_ADAPTIVE, GAINS_GRID, GAINS_NO_LOAD, GAINS_POWER,
+    FAULT_BLADE_FEEDBACK, FAULT_GATE_FEEDBACK, FAULT_GRID_FREQ, FAULT_HEAD_SIGNAL, FAULT_IO,
+    FAULT_KERNEL, FAULT_NAN_INPUT, FAULT_OVERSPEED, FAULT_POWER_SIGNAL, FAULT_SETPOINT,
+    FAULT_SPEED_LOST, FAULT_SPEED_SIGNAL, FAULT_START_FAILURE, GOVERNOR_FAULT_MASK,
+    IDENT_OFF, IDENT_OPEN_LOOP,
+    MODE_EMERGENCY_STOP, MODE_GRID_FREQUENCY, MODE_GRID_OPENING, MODE_GRID_POWER,
+    MODE_LOAD_REJECTION, MODE_NO_LOAD, MODE_NORMAL_STOP, MODE_STARTING, MODE_STOPPED,
 )
+from governor_fw.control.config import (  # re-exported for old importers
+    BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS, ConfigFieldError, GovernorConfig,
+)
+from governor_fw.control.ident_test import IdentTest
+from governor_fw.control.modes import ModeMachine, is_grid_mode
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
-from governor_fw.control.selftune import EV_STUNE_RETUNED, SelfTuner
-from governor_fw.control.signal import ArtificialDeadBand, FrequencyDeadBand, RateLimiter
+from governor_fw.control.selftune import SelfTuner
+from governor_fw.control.signal import (ArtificialDeadBand, FrequencyDeadBand, Limiter, OpeningLimit,
+                                        RateLimiter, SignalHold)
 
 __all__ = [
-    "GovernorConfig", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
+    "GovernorConfig", "ConfigFieldError", "GovernorInputs", "GovernorOutputs", "GovernorLaw",
     "ALGORITHM_POSITIONAL", "ALGORITHM_INCREMENTAL", "ALGORITHM_PSEUDO_INCREMENTAL",
     "ALGORITHM_ANALOG", "ALGORITHM_NAMES",
     "CMD_NONE", "CMD_START", "CMD_STOP", "CMD_ESTOP", "CMD_ESTOP_RESET",
@@ -100,299 +130,7 @@ __all__ = [
     "RECONFIGURABLE_FIELDS", "BOOT_FIELDS", "SELFTUNE_FIELDS",
 ]
 
-ALGORITHM_POSITIONAL = 0
-ALGORITHM_INCREMENTAL = 1
-ALGORITHM_PSEUDO_INCREMENTAL = 2
-ALGORITHM_ANALOG = 3
-ALGORITHM_NAMES = ("positional", "incremental", "pseudo_incremental", "analog")
-
-# command codes (GovernorInputs.command, from MAVLink; 0 = none)
-CMD_NONE = 0
-CMD_START = 1
-CMD_STOP = 2
-CMD_ESTOP = 3
-CMD_ESTOP_RESET = 4
-CMD_CONTROL_OPENING = 5
-CMD_CONTROL_POWER = 6
-CMD_CONTROL_FREQUENCY = 7
-CMD_ALGORITHM_POSITIONAL = 8
-CMD_ALGORITHM_INCREMENTAL = 9
-CMD_ALGORITHM_PSEUDO_INCREMENTAL = 10
-CMD_ALGORITHM_ANALOG = 11
-CMD_ADAPTIVE_ON = 12
-CMD_ADAPTIVE_OFF = 13
-CMD_FAULT_RESET = 14   # clears the latched faults (start failure, overspeed)
-CMD_IDENT_START = 15   # identification test (PRBS, ident_test.py) start
-CMD_IDENT_STOP = 16    # ... and stop
-
-# fault bits (GovernorOutputs.faults: level, this tick)
-FAULT_SPEED_SIGNAL = 1 << 0    # unit speed measurement lost (replaced by the grid frequency or none)
-FAULT_GRID_FREQ = 1 << 1
-FAULT_GATE_FEEDBACK = 1 << 2
-FAULT_BLADE_FEEDBACK = 1 << 3
-FAULT_POWER_SIGNAL = 1 << 4
-FAULT_HEAD_SIGNAL = 1 << 5
-FAULT_SETPOINT = 1 << 6        # power or frequency set point invalid (held)
-FAULT_NAN_INPUT = 1 << 7       # a non-finite value flagged valid
-FAULT_KERNEL = 1 << 8          # the regulation kernel reported a fault
-FAULT_START_FAILURE = 1 << 9   # latched until CMD_FAULT_RESET
-FAULT_OVERSPEED = 1 << 10      # latched until CMD_FAULT_RESET
-FAULT_IO = 1 << 11             # io_faults from the HAL non-zero
-FAULT_SPEED_LOST = 1 << 12     # no usable speed at all (no redundant measurement)
-# faults that raise the governor_fault DO and clear `ready`
-GOVERNOR_FAULT_MASK = (FAULT_SPEED_SIGNAL | FAULT_GATE_FEEDBACK | FAULT_KERNEL
-                       | FAULT_START_FAILURE | FAULT_OVERSPEED | FAULT_IO | FAULT_SPEED_LOST)
-
-# event bits of the law (modes.py uses bits 0..10)
-EV_ALGORITHM_SWITCH = 1 << 16
-EV_GAINS_CHANGED = 1 << 17       # a different gain set (mode set or adaptive) applied
-EV_SPEED_SOURCE_GRID = 1 << 18   # switched to the grid frequency as speed measurement
-EV_COMMAND_REJECTED = 1 << 19
-EV_FAULT_RAISED = 1 << 20
-EV_FAULT_CLEARED = 1 << 21
-EV_SYNC_PERMIT = 1 << 22         # sync permit rose this tick
-EV_OPENING_LIMIT = 1 << 23       # the opening limit started clipping this tick
-EV_COMMAND_ACCEPTED = 1 << 24
-EV_RECONFIGURED = 1 << 25        # a configuration staged by reconfigure() took effect this tick
-# EV_IDENT_STARTED 1 << 26, EV_IDENT_DONE 1 << 27, EV_IDENT_ABORTED 1 << 28: ident_test.py
-# EV_STUNE_RETUNED 1 << 29: selftune.py
-
-# the self-tuning governor's settings (selftune.py), in SelfTuner.configure's order after
-# ``enabled`` and ``period``
-SELFTUNE_FIELDS = (
-    "selftune_enabled", "selftune_forgetting", "selftune_decimation", "selftune_excitation_min",
-    "selftune_covariance_max", "selftune_min_updates", "selftune_zeta", "selftune_servo_time",
-    "selftune_kp_min", "selftune_kp_max", "selftune_ki_min", "selftune_ki_max", "selftune_step_max",
-    "selftune_prbs_amplitude", "selftune_prbs_clock",
-)
-
-# GovernorLaw.reconfigure(): the fields a running law takes over at its next
-# tick (limits, thresholds, droops, dead bands, gain sets, the adaptive table).
-RECONFIGURABLE_FIELDS = (
-    "temporary_droop", "dashpot_time", "acceleration_time",
-    "power_temporary_droop", "power_dashpot_time", "power_acceleration_time",
-    "no_load_temporary_droop", "no_load_dashpot_time", "no_load_acceleration_time",
-    "servo_time", "permanent_droop", "power_droop", "frequency_dead_band", "artificial_dead_band",
-    "opening_limit", "no_load_opening_limit", "follow_band", "start_opening",
-    "start_release_speed", "stopped_speed", "speed_relay_high", "speed_relay_low", "overspeed_trip",
-    "freq_setpoint_default", "frequency_tracking", "tracking_range", "sync_window",
-    "load_rejection_power", "load_rejection_gate", "load_rejection_band",
-    "signal_loss_time", "adaptive_table",
-    "ident_register_length", "ident_clock_ticks", "ident_amplitude", "ident_seed", "ident_loop",
-    "ident_periods", "ident_speed_band",
-) + SELFTUNE_FIELDS
-# ... and the ones it keeps until the next boot (a new GovernorLaw): the period,
-# the rates and output limits built into the kernels and ramps at init, the
-# mode machine's timeouts, the gate line and the cam; ``algorithm``,
-# ``adaptive_enabled`` and ``control_mode`` are the boot selections (a running
-# law changes them by command, CMD_ALGORITHM_* / CMD_ADAPTIVE_* / LCU request).
-BOOT_FIELDS = (
-    "period", "algorithm", "control_mode", "adaptive_enabled", "gate_min", "gate_max",
-    "gate_rate_max", "opening_limit_rate", "start_opening_rate", "start_timeout",
-    "normal_stop_rate", "no_load_gate", "full_load_gate", "freq_setpoint_rate",
-    "power_setpoint_rate", "load_rejection_settle_time", "cam",
-)
-
 _INF = math.inf
-
-
-@dataclass(slots=True)
-class GovernorConfig:
-    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: a
-    medium-head Francis unit (T_w ~ 1.5 s, T_a ~ 8 s), T = 20 ms.
-
-    Gains are set the way a commissioning engineer sets an analog PID
-    governor (b_t, T_d, T_n); all four structures derive from them
-    (Kp = (T_d+T_n)/(b_t T_d), T_I = T_d + T_n, T_D = T_n T_d/(T_d+T_n)).
-    """
-
-    period: float = 0.02                       # T, s
-    algorithm: int = ALGORITHM_POSITIONAL      # 0 pos, 1 incr, 2 pseudo, 3 analog
-    # grid-connected gain set
-    temporary_droop: float = 0.5               # b_t
-    dashpot_time: float = 5.0                  # T_d, s
-    acceleration_time: float = 0.0             # T_n (derivative / acceleration time), s; PI in grid
-    # power-control gain set (grid, power control: e = [X0 - X] + e_p [Pc - P];
-    # the small e_p needs a stiffer set than opening control)
-    power_temporary_droop: float = 0.1
-    power_dashpot_time: float = 2.0
-    power_acceleration_time: float = 0.0
-    # no-load / load-rejection gain set
-    no_load_temporary_droop: float = 0.8
-    no_load_dashpot_time: float = 6.0
-    no_load_acceleration_time: float = 1.0
-    servo_time: float = 0.1                    # T_AL = b_lambda T_y, analog structure, s
-    permanent_droop: float = 0.04              # b_p, on stroke
-    power_droop: float = 0.04                  # e_p, on power
-    frequency_dead_band: float = 0.0           # measurement dead band, pu
-    artificial_dead_band: float = 0.0          # 人工失灵区 on the frequency error, pu (grid modes)
-    # output and limits
-    gate_min: float = 0.0
-    gate_max: float = 1.0
-    gate_rate_max: float = 0.2                 # command slew, pu/s
-    opening_limit: float = 1.0                 # grid operation, pu
-    no_load_opening_limit: float = 0.35        # no-load / load rejection, pu
-    opening_limit_rate: float = 0.1            # pu/s
-    follow_band: float = 0.05                  # servomotor follow band, pu
-    # start / stop
-    start_opening: float = 0.25                # start opening limit, pu
-    start_opening_rate: float = 0.05           # gate opening rate while starting, pu/s
-    start_release_speed: float = 0.9
-    start_timeout: float = 120.0               # s
-    normal_stop_rate: float = 0.05             # controlled closing, pu/s
-    stopped_speed: float = 0.05
-    speed_relay_high: float = 0.95             # speed_relay_95 threshold
-    speed_relay_low: float = 0.05              # speed_relay_5 threshold
-    overspeed_trip: float = 1.45               # electrical overspeed -> emergency stop
-    # gate line used for the opening set point
-    no_load_gate: float = 0.12
-    full_load_gate: float = 0.95
-    # set points
-    freq_setpoint_default: float = 1.0         # X0 until the LCU sends one
-    freq_setpoint_rate: float = 0.01           # X0 ramp (tracking / LCU changes), pu/s
-    power_setpoint_rate: float = 0.02          # Pc ramp, pu/s
-    frequency_tracking: bool = True            # no-load X0 follows the grid frequency
-    tracking_range: float = 0.05               # grid frequency accepted for tracking, |fg - 1|
-    sync_window: float = 0.002                 # |speed - grid| for the sync permit, pu
-    control_mode: int = CONTROL_OPENING        # grid control mode at breaker closing
-    # load rejection
-    load_rejection_power: float = 0.05
-    load_rejection_gate: float = 0.2
-    load_rejection_band: float = 0.01
-    load_rejection_settle_time: float = 2.0
-    # input validation
-    signal_loss_time: float = 0.1              # hold last good value this long, s
-    # adaptive table and Kaplan cam
-    adaptive_enabled: bool = False
-    adaptive_table: AdaptiveGainTable | None = None
-    cam: KaplanCam | None = None               # None: Francis, blade_cmd = 0
-    # identification test (ident_test.py, prbs.py): M-sequence of n bits, each held clock ticks
-    ident_register_length: int = 7             # n: period 2^n - 1 bits
-    ident_clock_ticks: int = 5                 # ticks per bit
-    ident_amplitude: float = 0.02              # a, pu of the gate / set point
-    ident_seed: int = 1                        # initial register, 1 .. 2^n - 1
-    ident_loop: int = 0                        # 0 gate (open loop), 1 set point (closed loop)
-    ident_periods: int = 3                     # whole periods, then the test ends (0: until stopped)
-    ident_speed_band: float = 0.05             # open loop: abort when |speed - X0| > band, pu
-    # self-tuning governor (selftune.py, rls.py, tuning.py): power control with the adaptive table
-    selftune_enabled: bool = False
-    selftune_forgetting: float = 0.98          # RLS forgetting factor lambda (per sample)
-    selftune_decimation: int = 5               # control periods per RLS sample (block average)
-    selftune_excitation_min: float = 1e-6      # EW mean square of the stroke increments below which nothing is learnt, pu^2
-    selftune_covariance_max: float = 0.01      # confident when sigma^2 trace(P) <= this
-    selftune_min_updates: int = 20             # ... and at least this many RLS steps since the reset
-    selftune_zeta: float = 0.8                 # damping ratio the retuned power loop is given
-    selftune_servo_time: float = 0.55          # T_y (+ pilot valve and sampling lags) in the rule, s
-    selftune_kp_min: float = 0.2               # bounds of the retuned gains (Kp; Ki 1/s)
-    selftune_kp_max: float = 20.0
-    selftune_ki_min: float = 0.2
-    selftune_ki_max: float = 40.0
-    selftune_step_max: float = 0.05            # largest relative move of the table per retune
-    selftune_prbs_amplitude: float = 0.0       # optional PRBS on Pc while self-tuning, pu (0: none)
-    selftune_prbs_clock: int = 25              # ... ticks per bit
-
-    def validate(self) -> "GovernorConfig":
-        """Raise ValueError naming the first bad field; returns self."""
-        def num(name: str, lo: float = -_INF, hi: float = _INF, *, open_lo: bool = False) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"GovernorConfig.{name}: must be a number, got {v!r}")
-            if not math.isfinite(v):
-                raise ValueError(f"GovernorConfig.{name}: must be finite, got {v!r}")
-            if (v <= lo if open_lo else v < lo) or v > hi:
-                b = "(" if open_lo else "["
-                raise ValueError(f"GovernorConfig.{name}: {v!r} outside {b}{lo}, {hi}]")
-
-        num("period", 0.0, 1.0, open_lo=True)
-        if self.algorithm not in (0, 1, 2, 3) or isinstance(self.algorithm, bool):
-            raise ValueError(f"GovernorConfig.algorithm: must be 0..3 "
-                             f"({', '.join(ALGORITHM_NAMES)}), got {self.algorithm!r}")
-        for n in ("temporary_droop", "no_load_temporary_droop", "dashpot_time",
-                  "no_load_dashpot_time", "power_temporary_droop", "power_dashpot_time",
-                  "servo_time", "gate_rate_max",
-                  "opening_limit_rate", "follow_band", "start_opening_rate",
-                  "start_timeout", "normal_stop_rate", "freq_setpoint_rate",
-                  "power_setpoint_rate", "load_rejection_band", "signal_loss_time"):
-            num(n, 0.0, open_lo=True)
-        for n in ("acceleration_time", "no_load_acceleration_time", "power_acceleration_time"):
-            num(n, 0.0)
-        for n in ("permanent_droop", "power_droop"):
-            num(n, 0.0, 0.5)
-        for n in ("frequency_dead_band", "artificial_dead_band", "tracking_range",
-                  "sync_window"):
-            num(n, 0.0, 0.1)
-        for n in ("gate_min", "gate_max", "opening_limit", "no_load_opening_limit",
-                  "start_opening", "no_load_gate", "full_load_gate",
-                  "load_rejection_gate"):
-            num(n, 0.0, 1.0)
-        if self.gate_min >= self.gate_max:
-            raise ValueError(f"GovernorConfig.gate_max: {self.gate_max!r} must be > gate_min {self.gate_min!r}")
-        if self.no_load_gate >= self.full_load_gate:
-            raise ValueError(f"GovernorConfig.full_load_gate: {self.full_load_gate!r} must be > no_load_gate {self.no_load_gate!r}")
-        for n in ("start_release_speed", "stopped_speed", "speed_relay_high",
-                  "speed_relay_low", "load_rejection_power"):
-            num(n, 0.0, 1.5)
-        num("overspeed_trip", 1.0, 2.0, open_lo=True)
-        num("freq_setpoint_default", 0.8, 1.2)
-        num("load_rejection_settle_time", 0.0)
-        # The stroke droop uses the previous gate command, so the derivative of
-        # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
-        # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure
-        # carries b_p on its servomotor and has no such loop.)
-        kp, _ti, t_d = analog_to_pid(self.temporary_droop, self.dashpot_time,
-                                     self.acceleration_time)
-        a = self.permanent_droop * kp * t_d / self.period
-        if a >= 0.5:
-            raise ValueError(
-                f"GovernorConfig.acceleration_time: b_p Kp T_D / T = {a:.3g} >= 0.5 with "
-                f"permanent_droop {self.permanent_droop!r}: the derivative on the stroke droop "
-                f"would oscillate; lower T_n (grid set) or b_p")
-        if self.start_release_speed <= self.stopped_speed:
-            raise ValueError("GovernorConfig.start_release_speed: must be > stopped_speed")
-        if self.control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
-                or isinstance(self.control_mode, bool):
-            raise ValueError(f"GovernorConfig.control_mode: must be 1 (opening), 2 (power) "
-                             f"or 3 (frequency), got {self.control_mode!r}")
-        for n in ("frequency_tracking", "adaptive_enabled"):
-            if not isinstance(getattr(self, n), bool):
-                raise ValueError(f"GovernorConfig.{n}: must be a bool, got {getattr(self, n)!r}")
-        if self.adaptive_table is not None and not isinstance(self.adaptive_table, AdaptiveGainTable):
-            raise ValueError("GovernorConfig.adaptive_table: must be an AdaptiveGainTable or None")
-        if self.adaptive_enabled and self.adaptive_table is None:
-            raise ValueError("GovernorConfig.adaptive_enabled: True needs an adaptive_table")
-        if self.cam is not None and not isinstance(self.cam, KaplanCam):
-            raise ValueError("GovernorConfig.cam: must be a KaplanCam or None")
-        for n, lo, hi in (("ident_register_length", 3, 16), ("ident_clock_ticks", 1, 10000),
-                          ("ident_seed", 1, (1 << 16) - 1), ("ident_loop", 0, 1), ("ident_periods", 0, 10000)):
-            v = getattr(self, n)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
-        if self.ident_seed >= 1 << self.ident_register_length:
-            raise ValueError(f"GovernorConfig.ident_seed: {self.ident_seed} does not fit a "
-                             f"{self.ident_register_length}-bit register (1..{(1 << self.ident_register_length) - 1})")
-        num("ident_amplitude", 0.0, 0.2, open_lo=True)
-        num("ident_speed_band", 0.0, 0.5, open_lo=True)
-        if not isinstance(self.selftune_enabled, bool):
-            raise ValueError(f"GovernorConfig.selftune_enabled: must be a bool, got {self.selftune_enabled!r}")
-        for n, lo, hi in (("selftune_decimation", 1, 100), ("selftune_min_updates", 1, 100000),
-                          ("selftune_prbs_clock", 1, 10000)):
-            v = getattr(self, n)
-            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                raise ValueError(f"GovernorConfig.{n}: must be an integer {lo}..{hi}, got {v!r}")
-        num("selftune_forgetting", 0.9, 1.0)
-        num("selftune_excitation_min", 0.0, 1.0, open_lo=True)
-        num("selftune_covariance_max", 0.0, 100.0, open_lo=True)
-        num("selftune_zeta", 0.0, 1.0, open_lo=True)
-        num("selftune_servo_time", 0.0, 10.0, open_lo=True)
-        for n in ("selftune_kp_min", "selftune_kp_max", "selftune_ki_min", "selftune_ki_max"):
-            num(n, 0.0, 100.0, open_lo=True)
-        if self.selftune_kp_max < self.selftune_kp_min:
-            raise ValueError("GovernorConfig.selftune_kp_max: must be >= selftune_kp_min")
-        if self.selftune_ki_max < self.selftune_ki_min:
-            raise ValueError("GovernorConfig.selftune_ki_max: must be >= selftune_ki_min")
-        num("selftune_step_max", 0.0, 1.0, open_lo=True)
-        num("selftune_prbs_amplitude", 0.0, 0.1)
-        return self
 
 
 @dataclass(slots=True)
@@ -420,7 +158,7 @@ class GovernorInputs:
     stop_request: bool = False
     estop_request: bool = False
     estop_reset_request: bool = False
-    control_mode_request: int = 0  # 0 none, 1 opening, 2 power, 3 frequency
+    control_mode_request: int = CONTROL_NONE   # CONTROL_* (codes.py), CONTROL_NONE = no request
     command: int = CMD_NONE        # pending command code (CMD_*), 0 = none
     io_faults: int = 0             # bit mask from the HAL
 
@@ -450,38 +188,39 @@ class GovernorOutputs:
     td: float = 0.0
     faults: int = 0
     events: int = 0
-    ident_test: int = 0            # identification test: 0 off, 1 open loop (gate), 2 closed loop (set point)
+    ident_test: int = IDENT_OFF    # identification test state IDENT_* (codes.py)
 
 
-class _Signal:
-    """Last-good hold of one analog input."""
+class _Tick:
+    """What one tick's phases hand each other (allocated once, overwritten every tick)."""
 
-    __slots__ = ("value", "ok", "lost", "nan", "_miss", "_hold")
+    __slots__ = ("events", "faults", "breaker", "speed", "speed_known", "freq_term", "start",
+                 "stop", "estop", "reset", "control_request", "y_prev", "grid_mode", "running",
+                 "regulated", "x0", "pc", "limit", "error", "hold", "gate_cmd", "blade_cmd")
 
-    def __init__(self, initial: float, hold_ticks: int) -> None:
-        self.value = initial
-        self.ok = False
-        self.lost = True
-        self.nan = False
-        self._miss = hold_ticks
-        self._hold = hold_ticks
-
-    def update(self, x: float, valid: bool) -> float:
-        if valid and x - x == 0.0:      # finite
-            self.value = x
-            self.ok = True
-            self.lost = False
-            self.nan = False
-            self._miss = 0
-        else:
-            self.ok = False
-            self.nan = valid            # flagged valid but not finite
-            if self._miss < self._hold:
-                self._miss += 1
-                self.lost = False
-            else:
-                self.lost = True
-        return self.value
+    def __init__(self) -> None:
+        self.events = 0                # event word of this tick (EV_*)
+        self.faults = 0                # fault word of this tick (FAULT_*)
+        self.breaker = False           # generator breaker closed (DI)
+        self.speed = 0.0               # X, the speed measurement used, pu
+        self.speed_known = False       # a usable speed measurement exists
+        self.freq_term = False         # the error has a frequency term
+        self.start = False             # requests of this tick (DI or command)
+        self.stop = False
+        self.estop = False
+        self.reset = False
+        self.control_request = CONTROL_NONE
+        self.y_prev = 0.0              # gate command the kernel continues from, pu
+        self.grid_mode = False
+        self.running = False           # the opening limit acts
+        self.regulated = False         # the regulation kernel runs (no load, grid, load rejection)
+        self.x0 = 0.0                  # active X0, pu (after tracking, ramp and test offsets)
+        self.pc = 0.0                  # active Pc, pu
+        self.limit = 0.0               # active opening limit, pu
+        self.error = 0.0               # e(k), pu
+        self.hold = False              # gate held (gate feedback lost)
+        self.gate_cmd = 0.0            # Y before the output limits, pu
+        self.blade_cmd = 0.0           # runner-blade command, pu
 
 
 class GovernorLaw:
@@ -492,11 +231,13 @@ class GovernorLaw:
         "_kernels", "_pos", "_inc", "_pseudo", "_analog", "_alg",
         "_grid_gains", "_nl_gains", "_power_gains", "_gains_src", "_kp", "_ti", "_td",
         "_speed", "_grid", "_gate", "_blade", "_power", "_head", "_pc_in", "_x0_in",
-        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_lim_ramp", "_start_ramp", "_stop_ramp",
+        "_fdb", "_adb", "_x0_ramp", "_pc_ramp", "_start_ramp", "_stop_ramp",
+        "_opening_limit", "_stroke_limit",
         "_gate_cmd", "_faults", "_latched", "_speed_from_grid", "_sync",
         "_lim_active", "_adaptive_on", "_cmd_start", "_cmd_stop", "_cmd_estop",
         "_cmd_reset", "_cmd_ctrl", "_dy_max", "_ylc", "_ynl", "_yfl",
         "_staged", "_staged_gains", "_staged_hold", "_reconf_pending", "_ident", "_stune",
+        "_tick",
     )
 
     def __init__(self, config: GovernorConfig) -> None:
@@ -519,17 +260,17 @@ class GovernorLaw:
                                  cfg.no_load_acceleration_time, cfg.servo_time, T, **lim)
         self._kernels = (self._pos, self._inc, self._pseudo, self._analog)
         self._alg = cfg.algorithm
-        self._gains_src = 0      # 0 no-load set, 1 grid set, 2 adaptive, 3 power set
+        self._gains_src = GAINS_NO_LOAD      # GAINS_* (codes.py): the set the kernel runs with
         self._kp, self._ti, self._td = kp, ti, td
         hold = int(round(cfg.signal_loss_time / T))
-        self._speed = _Signal(0.0, hold)
-        self._grid = _Signal(1.0, hold)
-        self._gate = _Signal(0.0, hold)
-        self._blade = _Signal(0.0, hold)
-        self._power = _Signal(0.0, hold)
-        self._head = _Signal(1.0, hold)
-        self._pc_in = _Signal(0.0, 0)
-        self._x0_in = _Signal(cfg.freq_setpoint_default, 0)
+        self._speed = SignalHold(0.0, hold)
+        self._grid = SignalHold(1.0, hold)
+        self._gate = SignalHold(0.0, hold)
+        self._blade = SignalHold(0.0, hold)
+        self._power = SignalHold(0.0, hold)
+        self._head = SignalHold(1.0, hold)
+        self._pc_in = SignalHold(0.0, 0)
+        self._x0_in = SignalHold(cfg.freq_setpoint_default, 0)
         self._pc_in.value = 0.0
         self._x0_in.value = cfg.freq_setpoint_default
         self._fdb = FrequencyDeadBand(cfg.frequency_dead_band)
@@ -537,7 +278,8 @@ class GovernorLaw:
         self._x0_ramp = RateLimiter(cfg.freq_setpoint_rate, cfg.freq_setpoint_rate, T,
                                     cfg.freq_setpoint_default)
         self._pc_ramp = RateLimiter(cfg.power_setpoint_rate, cfg.power_setpoint_rate, T, 0.0)
-        self._lim_ramp = RateLimiter(cfg.opening_limit_rate, cfg.opening_limit_rate, T, 0.0)
+        self._opening_limit = OpeningLimit(0.0, cfg.opening_limit_rate, T)
+        self._stroke_limit = Limiter(cfg.gate_min, cfg.gate_max)
         self._start_ramp = RateLimiter(cfg.start_opening_rate, _INF, T, 0.0)
         self._stop_ramp = RateLimiter(_INF, cfg.normal_stop_rate, T, 0.0)
         self.modes = ModeMachine(T, start_release_speed=cfg.start_release_speed,
@@ -563,6 +305,7 @@ class GovernorLaw:
         self._staged_gains = (self._nl_gains, self._grid_gains, self._power_gains)
         self._staged_hold = hold
         self._reconf_pending = False
+        self._tick = _Tick()
         self.reset()
 
     # ------------------------------------------------------------------
@@ -581,12 +324,12 @@ class GovernorLaw:
         self._lim_active = False
         self._cmd_start = self._cmd_stop = self._cmd_estop = self._cmd_reset = False
         self._cmd_ctrl = 0
-        self._lim_ramp.reset(0.0)
+        self._opening_limit.reset(0.0)
         self._x0_ramp.reset(self.config.freq_setpoint_default)
         self._pc_ramp.reset(0.0)
         self._ident.reset()
         self._stune.reset()
-        self._set_gain_set(0)
+        self._set_gain_set(GAINS_NO_LOAD)
 
     # ------------------------------------------------------------------
     def reconfigure(self, config: GovernorConfig) -> None:
@@ -615,11 +358,11 @@ class GovernorLaw:
         """
         cfg = config.validate()
         if cfg.period != self.T:
-            raise ValueError(f"GovernorConfig.period: {cfg.period!r} s differs from the running "
-                             f"law's {self.T!r} s (the period is fixed at boot)")
+            raise ConfigFieldError("period", f"{cfg.period!r} s differs from the running "
+                                             f"law's {self.T!r} s (the period is fixed at boot)")
         if cfg.adaptive_table is None and (self._adaptive_on or self.config.adaptive_enabled):
-            raise ValueError("GovernorConfig.adaptive_table: None while the adaptive gain table "
-                             "is in use (switch it off first)")
+            raise ConfigFieldError("adaptive_table", "None while the adaptive gain table "
+                                                     "is in use (switch it off first)")
         gains = (analog_to_pid(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
                                cfg.no_load_acceleration_time),
                  analog_to_pid(cfg.temporary_droop, cfg.dashpot_time, cfg.acceleration_time),
@@ -650,19 +393,19 @@ class GovernorLaw:
         self._adb.width = cfg.artificial_dead_band
         self._pseudo.follow_band = cfg.follow_band
         hold = self._staged_hold
-        self._speed._hold = hold
-        self._grid._hold = hold
-        self._gate._hold = hold
-        self._blade._hold = hold
-        self._power._hold = hold
-        self._head._hold = hold
+        self._speed.hold_ticks = hold
+        self._grid.hold_ticks = hold
+        self._gate.hold_ticks = hold
+        self._blade.hold_ticks = hold
+        self._power.hold_ticks = hold
+        self._head.hold_ticks = hold
         mm = self.modes
         mm.start_release_speed = cfg.start_release_speed
         mm.stopped_speed = cfg.stopped_speed
         mm.load_rejection_power = cfg.load_rejection_power
         mm.load_rejection_gate = cfg.load_rejection_gate
         mm.load_rejection_band = cfg.load_rejection_band
-        if self._gains_src != 2:            # 2: the adaptive table sets its own gains
+        if self._gains_src != GAINS_ADAPTIVE:   # the adaptive table sets its own gains
             self._set_gain_set(self._gains_src)
         # identification test: settings for the next start (validated with the config)
         self._ident.configure(cfg.ident_register_length, cfg.ident_clock_ticks, cfg.ident_amplitude,
@@ -697,45 +440,48 @@ class GovernorLaw:
         return self._stune
 
     # ------------------------------------------------------------------
-    def _apply_gains(self, kp: float, ti: float, td: float) -> None:
-        if self._alg == ALGORITHM_ANALOG:
-            if not self._analog.set_gains(kp, ti, td):
-                return
-        else:
-            self._kernels[self._alg].set_gains(kp, ti, td)
-        self._kp = kp
-        self._ti = ti
-        self._td = td
-
     @staticmethod
     def _mode_gain_set(mode: int) -> int:
+        """The named gain set (GAINS_*) of a mode."""
         if mode == MODE_GRID_POWER:
-            return 3
+            return GAINS_POWER
         if mode == MODE_GRID_OPENING or mode == MODE_GRID_FREQUENCY:
-            return 1
-        return 0
+            return GAINS_GRID
+        return GAINS_NO_LOAD
 
     def _set_gain_set(self, src: int) -> None:
-        """Apply the no-load (0), grid (1) or power (3) set to the active kernel, bumpless."""
-        cfg = self.config
-        self._gains_src = src
-        if src == 0:
+        """Apply the named set GAINS_NO_LOAD, GAINS_GRID or GAINS_POWER (its Kp, T_I, T_D)."""
+        if src == GAINS_NO_LOAD:
             kp, ti, td = self._nl_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
-                                        cfg.no_load_acceleration_time, servo_time=cfg.servo_time)
-        elif src == 3:
+        elif src == GAINS_POWER:
             kp, ti, td = self._power_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
-                                        cfg.power_acceleration_time, servo_time=cfg.servo_time)
         else:
             kp, ti, td = self._grid_gains
-            if self._alg == ALGORITHM_ANALOG:
-                self._analog.set_analog(cfg.temporary_droop, cfg.dashpot_time,
-                                        cfg.acceleration_time, servo_time=cfg.servo_time)
-        if self._alg != ALGORITHM_ANALOG:
-            self._kernels[self._alg].set_gains(kp, ti, td)
+        self._apply_gains(src, kp, ti, td)
+
+    def _apply_gains(self, src: int, kp: float, ti: float, td: float) -> None:
+        """The one path by which gains reach the active kernel (bumpless): set ``src``
+        (GAINS_*) with Kp, T_I s, T_D s.  The analog structure takes a named set as its
+        own b_t, T_d, T_n and the adaptive table's gains through pid_to_analog; gains
+        with no analog realisation leave it as it was (source still GAINS_ADAPTIVE)."""
+        self._gains_src = src
+        alg = self._alg
+        if alg == ALGORITHM_ANALOG:
+            an = self._analog
+            cfg = self.config
+            if src == GAINS_NO_LOAD:
+                an.set_analog(cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
+                              cfg.no_load_acceleration_time, servo_time=cfg.servo_time)
+            elif src == GAINS_POWER:
+                an.set_analog(cfg.power_temporary_droop, cfg.power_dashpot_time,
+                              cfg.power_acceleration_time, servo_time=cfg.servo_time)
+            elif src == GAINS_GRID:
+                an.set_analog(cfg.temporary_droop, cfg.dashpot_time,
+                              cfg.acceleration_time, servo_time=cfg.servo_time)
+            elif not an.set_gains(kp, ti, td):
+                return
+        else:
+            self._kernels[alg].set_gains(kp, ti, td)
         self._kp = kp
         self._ti = ti
         self._td = td
@@ -749,39 +495,59 @@ class GovernorLaw:
             return
         self._alg = alg
         src = self._gains_src
-        self._set_gain_set(self._mode_gain_set(self.modes.mode) if src == 2 else src)
-        if src == 2:
-            self._gains_src = 2
-            self._apply_gains(self._kp, self._ti, self._td)
+        if src == GAINS_ADAPTIVE:
+            # the mode's set first, then kept as the table's (its next update re-applies it)
+            self._set_gain_set(self._mode_gain_set(self.modes.mode))
+            self._apply_gains(GAINS_ADAPTIVE, self._kp, self._ti, self._td)
+        else:
+            self._set_gain_set(src)
         self._take_over(self._gate_cmd)
 
     # ------------------------------------------------------------------
     def step(self, inp: GovernorInputs) -> GovernorOutputs:
-        ev = 0
+        """One control-law tick: the phases in order, over the tick record ``_tick``."""
+        tk = self._tick
+        tk.events = 0
         if self._reconf_pending:
             self._take_staged()
-            ev = EV_RECONFIGURED
-        cfg = self.config
-        out = self.out
-        faults = 0
+            tk.events = EV_RECONFIGURED
+        self._read_inputs(inp)
+        self._select_speed()
+        self._decode_command(inp)
+        self._step_modes()
+        if self.modes.changed:
+            self._take_over_on_change()
+        self._set_points()
+        self._ident_and_selftune()
+        self._error_signal()
+        self._gains()
+        self._gate_command()
+        self._limit_output()
+        self._kaplan_cam()
+        return self._publish()
 
-        # 1. inputs ------------------------------------------------------
+    def _read_inputs(self, inp: GovernorInputs) -> None:
+        """1. Inputs: last-good hold of each analog and set point; the input fault bits;
+        the previous gate command."""
+        tk = self._tick
         sp = self._speed
         sp.update(inp.speed, inp.speed_valid)
         gr = self._grid
         gr.update(inp.grid_freq, inp.grid_freq_valid)
         ga = self._gate
-        gate = ga.update(inp.gate, inp.gate_valid)
+        ga.update(inp.gate, inp.gate_valid)
         bl = self._blade
         bl.update(inp.blade, inp.blade_valid)
         pw = self._power
-        power = pw.update(inp.power, inp.power_valid)
+        pw.update(inp.power, inp.power_valid)
         hd = self._head
-        head = hd.update(inp.head, inp.head_valid)
-        pc_in = self._pc_in.update(inp.power_setpoint, inp.power_setpoint_valid)
-        x0_in = self._x0_in.update(inp.freq_setpoint, inp.freq_setpoint_valid)
-        if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan \
-                or self._pc_in.nan or self._x0_in.nan:
+        hd.update(inp.head, inp.head_valid)
+        pci = self._pc_in
+        pci.update(inp.power_setpoint, inp.power_setpoint_valid)
+        x0i = self._x0_in
+        x0i.update(inp.freq_setpoint, inp.freq_setpoint_valid)
+        faults = 0
+        if sp.nan or gr.nan or ga.nan or bl.nan or pw.nan or hd.nan or pci.nan or x0i.nan:
             faults |= FAULT_NAN_INPUT
         if sp.lost:
             faults |= FAULT_SPEED_SIGNAL
@@ -789,44 +555,46 @@ class GovernorLaw:
             faults |= FAULT_GRID_FREQ
         if ga.lost:
             faults |= FAULT_GATE_FEEDBACK
-        if bl.lost and cfg.cam is not None:
+        if bl.lost and self.config.cam is not None:
             faults |= FAULT_BLADE_FEEDBACK
         if pw.lost:
             faults |= FAULT_POWER_SIGNAL
         if hd.lost:
             faults |= FAULT_HEAD_SIGNAL
-        if not (self._pc_in.ok and self._x0_in.ok):
+        if not (pci.ok and x0i.ok):
             faults |= FAULT_SETPOINT
         if inp.io_faults:
             faults |= FAULT_IO
-        breaker = bool(inp.breaker_closed)
+        tk.faults = faults
+        tk.breaker = bool(inp.breaker_closed)
+        tk.y_prev = self._gate_cmd          # Y(k-1): the law's own gate command, noise-free
 
-        # 2. speed measurement ------------------------------------------
-        speed_known = True
-        freq_term = True
+    def _select_speed(self) -> None:
+        """2. Speed measurement X: the unit's, else the grid frequency (breaker closed), else none."""
+        tk = self._tick
+        sp = self._speed
+        gr = self._grid
+        tk.speed_known = True
+        tk.freq_term = True
         if not sp.lost:
-            x = sp.value
-            if self._speed_from_grid:
-                self._speed_from_grid = False
-        elif breaker and not gr.lost:
-            x = gr.value
+            tk.speed = sp.value
+            self._speed_from_grid = False
+        elif tk.breaker and not gr.lost:
+            tk.speed = gr.value
             if not self._speed_from_grid:
                 self._speed_from_grid = True
-                ev |= EV_SPEED_SOURCE_GRID
+                tk.events |= EV_SPEED_SOURCE_GRID
         else:
             self._speed_from_grid = False
-            x = sp.value
-            speed_known = False
-            faults |= FAULT_SPEED_LOST
-            freq_term = False
+            tk.speed = sp.value
+            tk.speed_known = False
+            tk.faults |= FAULT_SPEED_LOST
+            tk.freq_term = False            # no frequency term: the droop / power loop holds
 
-        # 3. commands ------------------------------------------------------
+    def _decode_command(self, inp: GovernorInputs) -> None:
+        """3. The pending command (CMD_*) and the DI requests -> this tick's requests."""
+        tk = self._tick
         cmd = inp.command
-        start = inp.start_request
-        stop = inp.stop_request
-        estop = inp.estop_request
-        reset = inp.estop_reset_request
-        ctrl_req = inp.control_mode_request
         # command pulses become one-tick levels so the machine sees an edge
         self._cmd_start = self._cmd_stop = self._cmd_reset = False
         if cmd != CMD_NONE:
@@ -845,9 +613,9 @@ class GovernorLaw:
                 alg = cmd - CMD_ALGORITHM_POSITIONAL
                 if alg != self._alg:
                     self._switch_algorithm(alg)
-                    ev |= EV_ALGORITHM_SWITCH
+                    tk.events |= EV_ALGORITHM_SWITCH
             elif cmd == CMD_ADAPTIVE_ON:
-                if cfg.adaptive_table is None:
+                if self.config.adaptive_table is None:
                     cmd = -1
                 else:
                     self._adaptive_on = True
@@ -860,123 +628,162 @@ class GovernorLaw:
                     cmd = -1
             else:
                 cmd = -1
-            ev |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+            tk.events |= EV_COMMAND_REJECTED if cmd == -1 else EV_COMMAND_ACCEPTED
+        reset = inp.estop_reset_request
         if reset:
             self._cmd_estop = False             # a DI reset also clears a commanded estop
-        start = start or self._cmd_start
-        stop = stop or self._cmd_stop
-        estop = estop or self._cmd_estop
-        reset = reset or self._cmd_reset
-        if ctrl_req == 0 and self._cmd_ctrl:
+        tk.start = inp.start_request or self._cmd_start
+        tk.stop = inp.stop_request or self._cmd_stop
+        tk.estop = inp.estop_request or self._cmd_estop
+        tk.reset = reset or self._cmd_reset
+        ctrl_req = inp.control_mode_request
+        if ctrl_req == CONTROL_NONE and self._cmd_ctrl:
             ctrl_req = self._cmd_ctrl
+        tk.control_request = ctrl_req
         self._cmd_ctrl = 0
 
-        # 4. protections and mode machine ---------------------------------
+    def _step_modes(self) -> None:
+        """4. Protections (overspeed, speed lost with the breaker open) and the mode machine."""
+        tk = self._tick
+        cfg = self.config
         mm = self.modes
         mode = mm.mode
+        x = tk.speed
+        speed_known = tk.speed_known
         if speed_known and x > cfg.overspeed_trip:
             self._latched |= FAULT_OVERSPEED
         running_open = (mode == MODE_STARTING or mode == MODE_NO_LOAD
-                        or mode == MODE_LOAD_REJECTION) and not breaker
+                        or mode == MODE_LOAD_REJECTION) and not tk.breaker
         trip = (not speed_known and running_open) or \
             (speed_known and x > cfg.overspeed_trip)
-        start_allowed = speed_known and not (faults & (FAULT_GATE_FEEDBACK | FAULT_IO)) \
+        start_allowed = speed_known and not (tk.faults & (FAULT_GATE_FEEDBACK | FAULT_IO)) \
             and not self._latched
-        mode = mm.step(breaker_closed=breaker, start=start, stop=stop, estop=estop,
-                       estop_reset=reset, control_mode_request=ctrl_req, speed=x,
-                       speed_known=speed_known, power=power, power_known=not pw.lost,
-                       gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
-                       trip=trip, shutdown=False, start_allowed=start_allowed)
+        pw = self._power
+        mm.step(breaker_closed=tk.breaker, start=tk.start, stop=tk.stop, estop=tk.estop,
+                estop_reset=tk.reset, control_mode_request=tk.control_request, speed=x,
+                speed_known=speed_known, power=pw.value, power_known=not pw.lost,
+                gate_cmd=self._gate_cmd, freq_setpoint=self._x0_ramp.value,
+                trip=trip, start_allowed=start_allowed)
         if mm.events & EV_START_FAILED:
             self._latched |= FAULT_START_FAILURE
-        ev |= mm.events
-        faults |= self._latched
-        changed = mm.changed
-        prev_mode = mm.prev_mode
+        tk.events |= mm.events
+        tk.faults |= self._latched
 
-        # 5. take-over on a mode change ----------------------------------
-        y_prev = self._gate_cmd
-        if changed:
-            y0 = y_prev
-            if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
-                y0 = gate
-            gset = self._mode_gain_set(mode)
-            if self._gains_src != gset and not (self._gains_src == 2 and gset != 0):
-                self._set_gain_set(gset)
-                ev |= EV_GAINS_CHANGED
-            if MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY:
-                # set points start from where the unit is
-                if mode == MODE_GRID_POWER:
-                    self._pc_ramp.reset(power)
-                else:
-                    self._pc_ramp.reset((y0 - self._ynl) / (self._yfl - self._ynl))
-            elif mode == MODE_NORMAL_STOP:
-                self._stop_ramp.reset(y0)
-            if mode == MODE_STARTING:
-                self._start_ramp.reset(y0)
-                self._lim_ramp.reset(cfg.start_opening)
-            elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
-                self._lim_ramp.reset(cfg.gate_min)
-            self._take_over(y0)
-            y_prev = y0
+    def _take_over_on_change(self) -> None:
+        """5. A mode change: the new mode's gain set, ramps started from where the unit is,
+        the kernel continuing from the previous gate command (or the measured stroke when
+        the servomotor did not follow)."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        y_prev = tk.y_prev
+        ga = self._gate
+        gate = ga.value
+        y0 = y_prev
+        if ga.ok and (gate - y_prev > cfg.follow_band or y_prev - gate > cfg.follow_band):
+            y0 = gate
+        gset = self._mode_gain_set(mode)
+        if self._gains_src != gset and not (self._gains_src == GAINS_ADAPTIVE
+                                            and gset != GAINS_NO_LOAD):
+            self._set_gain_set(gset)
+            tk.events |= EV_GAINS_CHANGED
+        if is_grid_mode(mode):
+            # set points start from where the unit is
+            if mode == MODE_GRID_POWER:
+                self._pc_ramp.reset(self._power.value)
+            else:
+                self._pc_ramp.reset((y0 - self._ynl) / (self._yfl - self._ynl))
+        elif mode == MODE_NORMAL_STOP:
+            self._stop_ramp.reset(y0)
+        if mode == MODE_STARTING:
+            self._start_ramp.reset(y0)
+            self._opening_limit.reset(cfg.start_opening)
+        elif mode == MODE_STOPPED or mode == MODE_EMERGENCY_STOP:
+            self._opening_limit.reset(cfg.gate_min)
+        self._take_over(y0)
+        tk.y_prev = y0
 
-        # 6. set points ----------------------------------------------------
-        grid_mode = MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY
+    def _set_points(self) -> None:
+        """6. Set points: X0 (frequency tracking at no load, ramp), Pc (ramp, grid modes) and
+        the opening limit moving toward the mode's target."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        gr = self._grid
+        grid_mode = is_grid_mode(mode)
         if mode == MODE_NO_LOAD and cfg.frequency_tracking and not gr.lost \
                 and -cfg.tracking_range <= gr.value - 1.0 <= cfg.tracking_range:
             x0_target = gr.value
         elif mode == MODE_LOAD_REJECTION:
             x0_target = cfg.freq_setpoint_default
         else:
-            x0_target = x0_in
-        x0 = self._x0_ramp.step(x0_target)
-        pc = self._pc_ramp.step(pc_in) if grid_mode else self._pc_ramp.value
-
+            x0_target = self._x0_in.value
+        tk.x0 = self._x0_ramp.step(x0_target)
+        tk.pc = self._pc_ramp.step(self._pc_in.value) if grid_mode else self._pc_ramp.value
         # opening limit: moves toward the mode's target, acts in the running modes
         running = mode == MODE_STARTING or mode == MODE_NO_LOAD or grid_mode \
             or mode == MODE_LOAD_REJECTION
+        ol = self._opening_limit
         if mode == MODE_STARTING:
-            limit = self._lim_ramp.step(cfg.start_opening)
+            tk.limit = ol.step(cfg.start_opening)
         elif grid_mode:
-            limit = self._lim_ramp.step(cfg.opening_limit)
+            tk.limit = ol.step(cfg.opening_limit)
         elif running:
-            limit = self._lim_ramp.step(cfg.no_load_opening_limit)
+            tk.limit = ol.step(cfg.no_load_opening_limit)
         else:
-            limit = self._lim_ramp.value
+            tk.limit = ol.value
+        tk.grid_mode = grid_mode
+        tk.running = running
 
-        # identification test (ident_test.py): start / stop / abort, the PRBS of this tick
+    def _ident_and_selftune(self) -> None:
+        """6b. Identification test (ident_test.py: start / stop / abort, the PRBS of this tick)
+        and the self-tuning governor (selftune.py: in power control with the adaptive table on
+        and every signal it uses good; its optional PRBS goes on Pc)."""
+        tk = self._tick
+        mode = self.modes.mode
         idt = self._ident
         if idt.busy:
-            ev |= idt.tick(mode, faults, x, x0, y_prev)
-            x0 += idt.x0_offset
-            pc += idt.pc_offset
-        # self-tuning governor (selftune.py): in power control with the adaptive table on and
-        # every signal it uses good; its optional PRBS goes on Pc
+            tk.events |= idt.tick(mode, tk.faults, tk.speed, tk.x0, tk.y_prev)
+            tk.x0 += idt.x0_offset
+            tk.pc += idt.pc_offset
         stn = self._stune
         if stn.enabled:
+            ga = self._gate
+            pw = self._power
+            hd = self._head
             if mode == MODE_GRID_POWER and self._adaptive_on and ga.ok and pw.ok and hd.ok \
-                    and not (faults & GOVERNOR_FAULT_MASK) and not idt.busy:
-                if stn.tick(gate, head, power, cfg.power_droop):
+                    and not (tk.faults & GOVERNOR_FAULT_MASK) and not idt.busy:
+                cfg = self.config
+                head = hd.value
+                power = pw.value
+                if stn.tick(ga.value, head, power, cfg.power_droop):
                     cfg.adaptive_table.retune(head, power, stn.kp_target, stn.ki_target, stn.step_max,
                                               stn.kp_min, stn.kp_max, stn.ki_min, stn.ki_max)
-                    ev |= EV_STUNE_RETUNED
-                pc += stn.pc_offset
+                    tk.events |= EV_STUNE_RETUNED
+                tk.pc += stn.pc_offset
             else:
                 stn.idle()
 
-        # 7. error signal and gains ----------------------------------------
+    def _error_signal(self) -> None:
+        """7. Error e(k) in the regulated modes: frequency term through the two dead bands,
+        plus the power droop e_p [Pc - P] or the stroke droop b_p [Yc - Y]."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        grid_mode = tk.grid_mode
         e = 0.0
         hold = False
-        run_kernel = False
-        if mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode:
-            run_kernel = True
-            xm = self._fdb.apply(x0, x)
-            ef = x0 - xm if freq_term else 0.0
+        regulated = mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode
+        if regulated:
+            x0 = tk.x0
+            pc = tk.pc
+            xm = self._fdb.apply(x0, tk.speed)
+            ef = x0 - xm if tk.freq_term else 0.0
             bp = 0.0
             droop = 0.0
             if mode == MODE_GRID_POWER:
                 ef = self._adb.apply(ef)
-                droop = cfg.power_droop * (pc - power)
+                droop = cfg.power_droop * (pc - self._power.value)
             elif mode == MODE_GRID_OPENING:
                 ef = self._adb.apply(ef)
                 bp = cfg.permanent_droop
@@ -992,25 +799,41 @@ class GovernorLaw:
                 an.stroke_setpoint = ylc
                 e = ef + droop
             else:
-                e = ef + droop + bp * (ylc - y_prev)
+                e = ef + droop + bp * (ylc - tk.y_prev)
             # gate feedback lost: hold the gate in no-load and grid operation
-            if ga.lost and (mode == MODE_NO_LOAD or grid_mode):
+            if self._gate.lost and (mode == MODE_NO_LOAD or grid_mode):
                 hold = True
-            # adaptive gains in grid operation
-            if grid_mode and self._adaptive_on:
-                tab = cfg.adaptive_table
-                if tab.update(head, power if not pw.lost else pc):
-                    if self._gains_src != 2 or tab.kp != self._kp or tab.ti != self._ti \
-                            or tab.td != self._td:
-                        if self._gains_src != 2:
-                            ev |= EV_GAINS_CHANGED
-                        self._gains_src = 2
-                        self._apply_gains(tab.kp, tab.ti, tab.td)
-            elif self._gains_src == 2:
-                self._set_gain_set(self._mode_gain_set(mode))
-                ev |= EV_GAINS_CHANGED
+        tk.error = e
+        tk.hold = hold
+        tk.regulated = regulated
 
-        # 8. gate command ------------------------------------------------------
+    def _gains(self) -> None:
+        """7b. Gains in the regulated modes: the adaptive table's in grid operation with the
+        table on, else back to the mode's named set."""
+        tk = self._tick
+        if not tk.regulated:
+            return
+        if tk.grid_mode and self._adaptive_on:
+            tab = self.config.adaptive_table
+            pw = self._power
+            if tab.update(self._head.value, pw.value if not pw.lost else tk.pc):
+                if self._gains_src != GAINS_ADAPTIVE or tab.kp != self._kp or tab.ti != self._ti \
+                        or tab.td != self._td:
+                    if self._gains_src != GAINS_ADAPTIVE:
+                        tk.events |= EV_GAINS_CHANGED
+                    self._apply_gains(GAINS_ADAPTIVE, tab.kp, tab.ti, tab.td)
+        elif self._gains_src == GAINS_ADAPTIVE:
+            self._set_gain_set(self._mode_gain_set(self.modes.mode))
+            tk.events |= EV_GAINS_CHANGED
+
+    def _gate_command(self) -> None:
+        """8. Gate command Y: the mode's own (closed, ramps, held, open-loop test) or the
+        active regulation kernel's; a kernel fault or a non-finite result holds Y."""
+        tk = self._tick
+        cfg = self.config
+        mode = self.modes.mode
+        y_prev = tk.y_prev
+        idt = self._ident
         kern_fault = False
         if mode == MODE_STOPPED:
             y = cfg.gate_min
@@ -1024,7 +847,7 @@ class GovernorLaw:
         elif mode == MODE_STARTING:
             y = self._start_ramp.step(cfg.start_opening)
             self._take_over(y)
-        elif hold:
+        elif tk.hold:
             y = y_prev
             self._take_over(y)
         elif idt.state == IDENT_OPEN_LOOP:
@@ -1032,6 +855,7 @@ class GovernorLaw:
             self._take_over(y)
         else:
             alg = self._alg
+            e = tk.error
             if alg == ALGORITHM_POSITIONAL:
                 y = self._pos.step(e)
                 kern_fault = self._pos.fault
@@ -1040,45 +864,61 @@ class GovernorLaw:
                 y = self._inc.accumulator
                 kern_fault = self._inc.fault
             elif alg == ALGORITHM_PSEUDO_INCREMENTAL:
-                ym = gate if ga.ok else y_prev
+                ga = self._gate
+                ym = ga.value if ga.ok else y_prev
                 y = ym + self._pseudo.step(e, ym)
                 kern_fault = self._pseudo.fault
             else:
                 an = self._analog
                 # the opening limit is an end stop of the analog servomotor
+                limit = tk.limit
                 an.out_max = limit if limit < cfg.gate_max else cfg.gate_max
                 y = an.step(e)
                 kern_fault = an.fault
         if kern_fault or y - y != 0.0:
-            faults |= FAULT_KERNEL
+            tk.faults |= FAULT_KERNEL
             if y - y != 0.0:
                 y = y_prev
                 self._take_over(y)
+        tk.gate_cmd = y
 
-        # 9. opening limit and output limiter ----------------------------
+    def _limit_output(self) -> None:
+        """9. Opening limit (running modes) and the stroke limits; no wind-up behind the limit."""
+        tk = self._tick
+        y = tk.gate_cmd
         lim_hit = False
-        if running and y > limit:
-            y = limit
-            lim_hit = True
-        if y > cfg.gate_max:
-            y = cfg.gate_max
-        elif y < cfg.gate_min:
-            y = cfg.gate_min
-        if lim_hit and run_kernel and not hold and self._alg != ALGORITHM_ANALOG:
+        if tk.running:
+            ol = self._opening_limit
+            y = ol.apply(y)
+            lim_hit = ol.active
+        y = self._stroke_limit.apply(y)
+        if lim_hit and tk.regulated and not tk.hold and self._alg != ALGORITHM_ANALOG:
             self._take_over(y)      # no wind-up behind the opening limit
         if lim_hit and not self._lim_active:
-            ev |= EV_OPENING_LIMIT
+            tk.events |= EV_OPENING_LIMIT
         self._lim_active = lim_hit
         self._gate_cmd = y
 
-        # 10. blade (Kaplan cam) ------------------------------------------------
-        if cfg.cam is not None:
-            blade = cfg.cam.blade(gate if ga.ok else y, head)
+    def _kaplan_cam(self) -> None:
+        """10. Runner-blade command from the Kaplan cam (0 for a Francis unit)."""
+        tk = self._tick
+        cam = self.config.cam
+        if cam is not None:
+            ga = self._gate
+            tk.blade_cmd = cam.blade(ga.value if ga.ok else self._gate_cmd, self._head.value)
         else:
-            blade = 0.0
+            tk.blade_cmd = 0.0
 
-        # 11. DO bits, faults, events -----------------------------------------
-        sync = (mode == MODE_NO_LOAD and sp.ok and not gr.lost
+    def _publish(self) -> GovernorOutputs:
+        """11. DO bits, sync permit, fault and event words into the output record."""
+        tk = self._tick
+        faults = tk.faults
+        ev = tk.events
+        cfg = self.config
+        mode = self.modes.mode
+        x = tk.speed
+        gr = self._grid
+        sync = (mode == MODE_NO_LOAD and self._speed.ok and not gr.lost
                 and -cfg.sync_window < x - gr.value < cfg.sync_window
                 and not (faults & GOVERNOR_FAULT_MASK))
         if sync and not self._sync:
@@ -1092,26 +932,27 @@ class GovernorLaw:
         self._faults = faults
         gfault = (faults & GOVERNOR_FAULT_MASK) != 0
 
-        out.gate_cmd = y
-        out.blade_cmd = blade
+        out = self.out
+        out.gate_cmd = self._gate_cmd
+        out.blade_cmd = tk.blade_cmd
         out.emergency_shutdown = mode == MODE_EMERGENCY_STOP
-        out.speed_relay_95 = speed_known and x > cfg.speed_relay_high
-        out.speed_relay_5 = speed_known and x < cfg.speed_relay_low
+        out.speed_relay_95 = tk.speed_known and x > cfg.speed_relay_high
+        out.speed_relay_5 = tk.speed_known and x < cfg.speed_relay_low
         out.governor_fault = gfault
         out.ready = not gfault and mode != MODE_EMERGENCY_STOP
         out.sync_permit = sync
         out.mode = mode
-        out.control_mode = mm.control_mode
+        out.control_mode = self.modes.control_mode
         out.algorithm = self._alg
-        out.error = e
+        out.error = tk.error
         out.speed = x
-        out.freq_setpoint = x0
-        out.power_setpoint = pc
-        out.opening_limit = limit
+        out.freq_setpoint = tk.x0
+        out.power_setpoint = tk.pc
+        out.opening_limit = tk.limit
         out.kp = self._kp
         out.ti = self._ti
         out.td = self._td
         out.faults = faults
         out.events = ev
-        out.ident_test = idt.state
+        out.ident_test = self._ident.state
         return out
