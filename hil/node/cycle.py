@@ -1149,7 +1149,7 @@ def _check_plant_events(scenario, plant) -> None:
 
 
 def _default_dbc() -> Path:
-    return Path(__file__).resolve().parent.parent / "configs" / "governor.dbc"
+    return Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"
 
 
 def _load_dbc(path: Path):
