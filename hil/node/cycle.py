@@ -149,22 +149,11 @@ import cantools
 import numpy as np
 
 from hil import netns
-from hil.scenario import FAULT_KINDS, FAULT_SIGNALS, ScenarioError, load_scenario
+from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, CONTROL_MODE_CODES, FW_HEARTBEAT_NAME,
+                             IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
+                             RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
+from hil.scenario import FAULT_SIGNALS, ScenarioError, load_scenario
 
-NODE_ID = 2
-FW_NODE_ID = 1
-SYNC_NAME = "SYNC"
-TPDO_NAMES = ("IO_TPDO1_Analog", "IO_TPDO2_UnitFreqHead", "IO_TPDO3_GridFreqDI", "IO_TPDO4_LcuSetpoints")
-RPDO_NAMES = ("FW_RPDO1_Actuators", "FW_RPDO2_DigitalOut")
-FW_HEARTBEAT_NAME = "FW_Heartbeat"
-IO_HEARTBEAT_NAME = "IO_Heartbeat"
-NMT_BOOT, NMT_STOPPED, NMT_OPERATIONAL, NMT_PREOP = 0, 4, 5, 127
-
-# Which signal rides in which TPDO (index into TPDO_NAMES), and its DBC signal name.
-ANALOG_SIGNALS = {"gate": (0, "GateStroke"), "blade": (0, "BladeStroke"),
-                  "power": (0, "ActivePower"), "head": (1, "Head")}
-CAPTURE_SIGNALS = {"unit_freq": (1, "UnitFreqCount"), "grid_freq": (2, "GridFreqCount")}
-CONTROL_MODE_CODES = {"opening": 1, "power": 2, "frequency": 3}
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
 CAPTURE_WINDOW = 0.5   # s: no zero crossing within this window -> 0 counts
@@ -1148,26 +1137,16 @@ def _check_plant_events(scenario, plant) -> None:
                                   f"model is linearized at its operating point; sweep its coefficients instead)")
 
 
-def _default_dbc() -> Path:
-    return Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"
-
-
-def _load_dbc(path: Path):
-    try:
-        db = cantools.database.load_file(str(path))
-    except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
-        raise NodeConfigError(f"{path}: cannot load the CAN database: {exc}") from exc
-    needed = {SYNC_NAME: ("SyncTick",),
-              TPDO_NAMES[0]: ("Tick", "GateStroke", "BladeStroke", "ActivePower"),
-              TPDO_NAMES[1]: ("Tick", "UnitFreqCount", "Head"),
-              TPDO_NAMES[2]: ("Tick", "GridFreqCount", "GenBreakerClosed", "FieldBreakerClosed", "StartRequest",
-                              "StopRequest", "EstopRequest", "ServoLockReleased", "ControlModeRequest", "EstopReset"),
-              TPDO_NAMES[3]: ("Tick", "PowerSetpoint", "FreqSetpoint"),
-              RPDO_NAMES[0]: ("Tick", "GateCmd", "BladeCmd"),
-              RPDO_NAMES[1]: ("Tick", "EmergencyShutdown", "SpeedRelay95", "SpeedRelay5", "GovernorFault",
-                              "Ready", "SyncPermit", "GovernorMode", "FaultMask"),
-              FW_HEARTBEAT_NAME: ("NmtState",), IO_HEARTBEAT_NAME: ("NmtState",)}
-    for name, sigs in needed.items():
+def _load_dbc(path: Path | None):
+    """The CAN database at ``path`` (None: configs/governor.dbc), checked for what the node uses."""
+    if path is None:
+        path, db = DEFAULT_DBC, default_database()
+    else:
+        try:
+            db = cantools.database.load_file(str(path))
+        except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
+            raise NodeConfigError(f"{path}: cannot load the CAN database: {exc}") from exc
+    for name, sigs in REQUIRED_SIGNALS.items():
         try:
             m = db.get_message_by_name(name)
         except KeyError:
@@ -1194,7 +1173,7 @@ def main(argv: list[str] | None = None) -> int:
         if scenario is not None and Path(args.plant).resolve() != scenario.plant:
             print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
                   file=sys.stderr)
-        db = _load_dbc(Path(args.dbc) if args.dbc else _default_dbc())
+        db = _load_dbc(Path(args.dbc) if args.dbc else None)
         if args.bus is None:
             args.bus = netns.default_bus_spec()
         bus_kw = netns.bus_kwargs(args.bus)
