@@ -152,6 +152,7 @@ from hil import netns
 from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, CONTROL_MODE_CODES, FW_HEARTBEAT_NAME,
                              IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
                              RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
+from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
 from hil.scenario import FAULT_SIGNALS, ScenarioError, load_scenario
 
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
@@ -159,11 +160,9 @@ SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 CAPTURE_WINDOW = 0.5   # s: no zero crossing within this window -> 0 counts
 SYNC_WINDOW = 0.004    # pu: synchronizer slip window |n - f_grid| (0.2 Hz at 50 Hz)
 SYNC_DWELL = 0.1       # s: inside the window this long before the breaker closes
-HEARTBEAT_PERIOD = 0.1 # s (DBC GenMsgCycleTime of IO_Heartbeat)
 FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
 FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
 MAX_SYNC_GAP = 8         # ticks: SYNCs lost on a best-effort bus are caught up; a larger jump is refused
-SPIN_SUGGESTED = 100     # --rx-spin for a lockstep loop with two free cores to itself
 
 # bad configuration is bad input like a bad option: exit 2, as governor-fw and hil-bench (issue 17)
 EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 2, 3, 4
@@ -487,8 +486,6 @@ class PlantNode:
     # -- receive (_Receiver thread: the node's CAN receive interrupt) -------
     def on_message(self, msg: can.Message) -> None:
         fid = msg.arbitration_id
-        if fid in self.own_ids and not msg.is_error_frame:
-            return   # udp_multicast echoes our own frames back (logged when sent)
         with self.lock:   # one writer at a time for the log (the supervisor sends heartbeats)
             if self.log is not None:
                 if self.log_epoch is not None:
@@ -949,97 +946,6 @@ class PlantNode:
             self._finish_tick()
         if self.trace is not None:
             self._write_trace()
-
-
-class _Receiver:
-    """The node's receive thread, and its heartbeat producer.
-
-    What ``can.Notifier`` does (``bus.recv`` in a loop, each frame to the listener, errors to
-    ``on_error``), plus two things:
-
-    * the heartbeat (every HEARTBEAT_PERIOD s of wall time) goes out from this thread, and
-      only when nothing received is waiting (a non-blocking ``recv(0)`` found the socket
-      empty): so a heartbeat is never sent while a SYNC that came before it is still
-      unhandled, and the firmware's lockstep rule "heartbeats after my SYNC(k) but no TPDO:
-      the burst was withheld" is exact on any bus, however loaded the machine (on a kernel
-      bus there is no echo of the SYNC to order them by);
-    * with ``spin`` = N > 0 it polls the bus N times without blocking after a frame before
-      it blocks again (``--rx-spin``: in lockstep the firmware answers within ~100-300 us
-      and waking a blocked thread costs about as much); only wall time and CPU use change,
-      never which frames come or in what order."""
-
-    def __init__(self, bus: can.BusABC, listener: "_Listener", spin: int, node: "PlantNode",
-                 timeout: float = 0.05) -> None:
-        self.bus = bus
-        self.listener = listener
-        self.spin = spin
-        self.node = node
-        self.timeout = timeout
-        self._stopped = False
-        self._errors = 0
-        self._thread = threading.Thread(target=self._run, name="can.rx", daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        recv = self.bus.recv
-        listener = self.listener
-        node = self.node
-        spin0 = self.spin
-        spin = 0                 # no spin before the first frame
-        next_hb = time.monotonic() + HEARTBEAT_PERIOD
-        while not self._stopped:
-            try:
-                msg = None
-                while spin:
-                    spin -= 1
-                    msg = recv(0.0)
-                    if msg is not None:
-                        break
-                if msg is None:
-                    msg = recv(max(0.0, min(self.timeout, next_hb - time.monotonic())))
-                if msg is not None:
-                    spin = spin0
-                    listener(msg)
-                if time.monotonic() >= next_hb:
-                    pending = recv(0.0)
-                    if pending is not None:
-                        listener(pending)      # handle what came first; the heartbeat waits
-                        continue
-                    with node.lock:
-                        node.send_heartbeat(NMT_PREOP if node.last_sync_wall is None else NMT_OPERATIONAL)
-                    next_hb = time.monotonic() + HEARTBEAT_PERIOD
-            except Exception as exc:
-                listener.on_error(exc)
-                self._errors += 1
-                if self._errors % 64 == 0:
-                    time.sleep(0.01)   # a bus that fails on every recv() must not spin a core
-
-    def stop(self, timeout: float = 1.0) -> None:
-        self._stopped = True
-        self._thread.join(timeout)
-
-
-class _Listener(can.Listener):
-    """Receive callback: the node's receive interrupt. Never lets an error kill the thread."""
-
-    def __init__(self, node: PlantNode) -> None:
-        self.node = node
-        self.own_ids = node.own_ids
-
-    def on_message_received(self, msg: can.Message) -> None:
-        if msg.arbitration_id in self.own_ids and not msg.is_error_frame:
-            return   # our own frame echoed back (udp_multicast): dropped before any other work
-        try:
-            self.node.on_message(msg)
-        except Exception as exc:  # a bug must not silence the node; count and report it
-            self.node.counters.bus_errors += 1
-            print(f"hil-plant node: error handling frame 0x{msg.arbitration_id:03x}: {exc!r}", file=sys.stderr)
-
-    def on_error(self, exc: Exception) -> None:
-        # A datagram that is not a frame (udp_multicast) or a driver error.
-        self.node.counters.bus_errors += 1
-
-    __call__ = on_message_received   # the receiver calls the listener: skip Listener.__call__'s hop
 
 
 # ---------------------------------------------------------------------------
