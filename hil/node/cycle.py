@@ -149,6 +149,7 @@ import cantools
 import numpy as np
 
 from hil import netns
+from hil.node.boards import IoBoards
 from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, CONTROL_MODE_CODES, FW_HEARTBEAT_NAME,
                              IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
                              RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
@@ -157,7 +158,6 @@ from hil.scenario import FAULT_SIGNALS, ScenarioError, load_scenario
 
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
-CAPTURE_WINDOW = 0.5   # s: no zero crossing within this window -> 0 counts
 SYNC_WINDOW = 0.004    # pu: synchronizer slip window |n - f_grid| (0.2 Hz at 50 Hz)
 SYNC_DWELL = 0.1       # s: inside the window this long before the breaker closes
 FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
@@ -197,66 +197,6 @@ def _ramp_of(e) -> tuple[float, str]:
 
 class NodeConfigError(ValueError):
     """A node option, plant file or DBC that cannot be used."""
-
-
-# ---------------------------------------------------------------------------
-# I/O boards: per-unit readings -> converter counts (and back for commands)
-# ---------------------------------------------------------------------------
-class IoBoards:
-    """Conversion between per-unit values and the DBC's physical units (mA, counts)."""
-
-    def __init__(self, plant_cfg, db, period: float) -> None:
-        sec = plant_cfg.sections
-        self.spans: dict[str, tuple[float, float]] = {}
-        for name in ANALOG_SIGNALS:
-            ch = sec.get(f"io.{name}")
-            if ch is not None:
-                lo, hi = ch["range"]
-                self.spans[name] = (float(lo), float(hi))
-        if "blade" not in self.spans:
-            self.spans["blade"] = (0.0, 1.0)   # no blade transducer: the channel reads 4 mA
-            self.has_blade = False
-        else:
-            self.has_blade = True
-        io = sec["io"]
-        self.clock_hz = float(io["counter_clock_hz"])
-        rpm = float(sec["unit"]["rated_speed_rpm"])
-        self.unit_pulse_hz = rpm / 60.0 * int(sec["io.unit_freq"]["pulses_per_revolution"])
-        self.grid_pulse_hz = float(sec["grid"]["rated_frequency_hz"]) * int(sec["io.grid_freq"]["pulses_per_cycle"])
-        tp1 = db.get_message_by_name(TPDO_NAMES[0])
-        sig = tp1.get_signal_by_name("GateStroke")
-        self.ma_min = float(sig.minimum if sig.minimum is not None else 0.0)
-        self.ma_max = float(sig.maximum if sig.maximum is not None else 24.0)
-        self.ma_per_count = float(sig.scale)
-        self.adc_max_counts = (1 << sig.length) - 1
-        cap = db.get_message_by_name(TPDO_NAMES[1]).get_signal_by_name("UnitFreqCount")
-        self.capture_max = (1 << cap.length) - 1
-        self.period = period
-        # D/A command spans: the same 4-20 mA convention, stroke 0..1 (DBC comment).
-        self.cmd_span = (0.0, 1.0)
-
-    def to_ma(self, name: str, pu: float) -> float:
-        lo, hi = self.spans[name]
-        ma = 4.0 + 16.0 * (pu - lo) / (hi - lo)
-        return self._clamp_ma(ma)
-
-    def _clamp_ma(self, ma: float) -> float:
-        if not math.isfinite(ma):
-            return self.ma_max
-        return self.ma_min if ma < self.ma_min else (self.ma_max if ma > self.ma_max else ma)
-
-    def capture(self, pu: float, pulse_hz: float) -> int:
-        f = pu * pulse_hz
-        if not math.isfinite(f) or f * CAPTURE_WINDOW < 1.0:
-            return 0
-        counts = int(round(self.clock_hz / f))
-        return counts if counts <= self.capture_max else 0
-
-    def cmd_to_pu(self, ma: float) -> float:
-        """D/A command mA -> stroke command pu (4 mA = 0, 20 mA = 1; below 4 mA: 0)."""
-        lo, hi = self.cmd_span
-        pu = lo + (hi - lo) * (ma - 4.0) / 16.0
-        return lo if pu < lo else (hi if pu > hi else pu)
 
 
 # ---------------------------------------------------------------------------
@@ -351,7 +291,7 @@ class PlantNode:
         self.period = args.period
         self.lock = threading.RLock()
         self.counters = Counters()
-        self.io = IoBoards(plant_cfg, db, self.period)
+        self.io = IoBoards(plant.transducers, db)
         self.rng = np.random.default_rng(args.seed)
 
         self.m_sync = db.get_message_by_name(SYNC_NAME)
@@ -835,11 +775,9 @@ class PlantNode:
                 ma = 0.0
             elif kind == "open_circuit":
                 v = fx.faults[name].value
-                ma = io._clamp_ma(0.0 if v is None else float(v))
+                ma = io.clamp_ma(0.0 if v is None else float(v))
             elif kind == "garbage":
                 ma = int(self.rng.integers(0, io.adc_max_counts + 1)) * io.ma_per_count
-            elif name == "blade" and not io.has_blade:
-                ma = 4.0
             else:
                 ma = io.to_ma(name, values[name])
             sig[idx][dbc_name] = ma
@@ -850,7 +788,7 @@ class PlantNode:
             elif kind == "garbage":
                 counts = int(self.rng.integers(0, io.capture_max + 1))
             else:
-                counts = io.capture(values[name], io.unit_pulse_hz if name == "unit_freq" else io.grid_pulse_hz)
+                counts = io.capture(name, values[name])
             sig[idx][dbc_name] = counts
         d3 = sig[2]
         d3["GenBreakerClosed"] = int(self.breaker)

@@ -16,10 +16,11 @@ by every `plant.reset(...)`, draws standard normals in blocks (no per-step
 numpy allocation) consumed in a fixed channel order, so a run is
 reproducible bit for bit.
 
-Conversion to converter counts is the I/O node's job; it reads the ranges
-from `Transducer.range_lo`/`range_hi` (or `current_ma`) and, for the
-frequency channels, `counter_clock_hz` and `pulse_hz_at_rated` (pulses per
-second at 1 pu), so that count = counter_clock_hz / (reading * pulse_hz_at_rated).
+Conversion to converter counts is the I/O node's job (hil/node/boards.py); it
+uses `Transducer.current_ma` (the 4-20 mA mapping, `ma_at_pu`/`pu_at_ma`, which
+also serves its D/A commands) and, for the frequency channels,
+`counter_clock_hz` and `pulse_hz_at_rated` (pulses per second at 1 pu), so that
+count = counter_clock_hz / (reading * pulse_hz_at_rated).
 """
 from __future__ import annotations
 
@@ -30,6 +31,16 @@ from hil.plant.records import Readings
 NAMUR_LOW_MA = 3.8
 NAMUR_HIGH_MA = 20.5
 _BLOCK = 4096
+
+
+def ma_at_pu(pu: float, lo: float, hi: float) -> float:
+    """Loop current (mA) of a 4-20 mA channel whose linear range is lo (pu at 4 mA) .. hi (pu at 20 mA)."""
+    return 4.0 + 16.0 * (pu - lo) / (hi - lo)
+
+
+def pu_at_ma(ma: float, lo: float, hi: float) -> float:
+    """pu value a 4-20 mA channel of linear range lo (4 mA) .. hi (20 mA) stands for at ``ma`` mA."""
+    return lo + (ma - 4.0) / 16.0 * (hi - lo)
 
 
 class Transducer:
@@ -57,11 +68,11 @@ class Transducer:
 
     def pu_at_ma(self, ma: float) -> float:
         """pu value the transducer reports as `ma` milliamperes (linear range)."""
-        return self.range_lo + (ma - 4.0) / 16.0 * (self.range_hi - self.range_lo)
+        return pu_at_ma(ma, self.range_lo, self.range_hi)
 
     def current_ma(self, reading: float) -> float:
         """Loop current (mA) for a reading (pu) of this analog channel."""
-        return 4.0 + 16.0 * (reading - self.range_lo) / (self.range_hi - self.range_lo)
+        return ma_at_pu(reading, self.range_lo, self.range_hi)
 
     def convert(self, value: float, z: float) -> float:
         v = value + self.offset + self.noise_std * z
