@@ -150,11 +150,12 @@ import numpy as np
 
 from hil import netns
 from hil.node.boards import IoBoards
+from hil.node.faults import FaultInjector
 from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, CONTROL_MODE_CODES, FW_HEARTBEAT_NAME,
                              IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
                              RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
 from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
-from hil.scenario import FAULT_SIGNALS, ScenarioError, load_scenario
+from hil.scenario import ScenarioError, load_scenario
 
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
@@ -200,67 +201,6 @@ class NodeConfigError(ValueError):
 
 
 # ---------------------------------------------------------------------------
-# Fault injection
-# ---------------------------------------------------------------------------
-class SignalFault:
-    __slots__ = ("kind", "value", "frozen", "onset")
-
-    def __init__(self) -> None:
-        self.kind = "ok"
-        self.value = None
-        self.frozen = None
-        self.onset = True
-
-
-class FaultInjector:
-    """Fault state per signal; the history needed by `delay` is preallocated."""
-
-    def __init__(self, rng: np.random.Generator, max_delay: int) -> None:
-        self.rng = rng
-        self.faults = {name: SignalFault() for name in FAULT_SIGNALS}
-        self.history = {name: collections.deque(maxlen=max_delay + 1)
-                        for name in FAULT_SIGNALS if name != "input_frames"}
-        self.frame_history: collections.deque = collections.deque(maxlen=max_delay + 1)
-
-    def set(self, signal_name: str, kind: str, value) -> None:
-        f = self.faults[signal_name]
-        f.kind = kind
-        f.value = value
-        f.frozen = None
-        f.onset = True
-
-    def record(self, name: str, pu: float) -> None:
-        self.history[name].append(pu)
-
-    def pu_value(self, name: str, pu: float) -> float:
-        """Faults acting on the per-unit reading (before conversion)."""
-        f = self.faults[name]
-        kind = f.kind
-        if kind == "ok":
-            return pu
-        if kind == "stuck":
-            if f.frozen is None:
-                f.frozen = pu
-            return f.frozen
-        if kind == "bias":
-            return pu + f.value
-        if kind == "noise":
-            return pu + float(self.rng.normal(0.0, f.value)) if f.value > 0 else pu
-        if kind == "delay":
-            hist = self.history[name]
-            d = int(f.value)
-            return hist[-1 - d] if len(hist) > d else hist[0]
-        return pu
-
-    def drops(self, name: str) -> bool:
-        f = self.faults[name]
-        if f.kind != "drop":
-            return False
-        p = 1.0 if f.value is None else f.value
-        return p >= 1.0 or float(self.rng.random()) < p
-
-
-# ---------------------------------------------------------------------------
 # The node
 # ---------------------------------------------------------------------------
 class Counters:
@@ -292,7 +232,6 @@ class PlantNode:
         self.lock = threading.RLock()
         self.counters = Counters()
         self.io = IoBoards(plant.transducers, db)
-        self.rng = np.random.default_rng(args.seed)
 
         self.m_sync = db.get_message_by_name(SYNC_NAME)
         self.m_tpdo = [db.get_message_by_name(n) for n in TPDO_NAMES]
@@ -305,7 +244,6 @@ class PlantNode:
         fs = self.m_tpdo[3].get_signal_by_name("FreqSetpoint")
         self._ps_range = (ps.minimum, ps.maximum)
         self._fs_range = (fs.minimum, fs.maximum)
-        self._frame_signals = tuple((name, idx) for name, (idx, _) in {**ANALOG_SIGNALS, **CAPTURE_SIGNALS}.items())
         self._plant_inputs = {"gate_cmd": 0.0, "blade_cmd": 0.0, "load": 0.0, "breaker": False, "grid_freq": 1.0}
         self._values: dict[str, float] = {}
         self._sig = [{"Tick": 0}, {"Tick": 0}, {"Tick": 0}, {"Tick": 0}]
@@ -322,7 +260,7 @@ class PlantNode:
         self.end_tick = scenario.ticks if scenario is not None else None
         max_delay = max([int(e.value) for e in self.events
                          if e.action == "fault" and e.fields.get("kind") == "delay"] + [0])
-        self.faults = FaultInjector(self.rng, max_delay)
+        self.faults = FaultInjector(np.random.default_rng(args.seed), max_delay, self.io, self.counters)
         self.delay_line: collections.deque = collections.deque(maxlen=args.transport_delay + 1)
 
         # Plant and LCU state.
@@ -756,40 +694,18 @@ class PlantNode:
     def _sample_and_send(self) -> None:
         k = self.k
         r = self.plant.measure(self.state)
-        io = self.io
         fx = self.faults
         values = self._values
-        faults = fx.faults
-        history = fx.history
         for name in SAMPLED_SIGNALS:
-            pu = float(getattr(r, name))
-            history[name].append(pu)           # fx.record: `delay` needs the healthy past too
-            values[name] = pu if faults[name].kind == "ok" else fx.pu_value(name, pu)
+            values[name] = fx.reading(name, float(getattr(r, name)))
         tick = k & 0xFFFF
         sig = self._sig                        # four records, every key refilled every tick
         for d in sig:
             d["Tick"] = tick
         for name, (idx, dbc_name) in ANALOG_SIGNALS.items():
-            kind = faults[name].kind
-            if kind == "off":
-                ma = 0.0
-            elif kind == "open_circuit":
-                v = fx.faults[name].value
-                ma = io.clamp_ma(0.0 if v is None else float(v))
-            elif kind == "garbage":
-                ma = int(self.rng.integers(0, io.adc_max_counts + 1)) * io.ma_per_count
-            else:
-                ma = io.to_ma(name, values[name])
-            sig[idx][dbc_name] = ma
+            sig[idx][dbc_name] = fx.analog_ma(name, values[name])
         for name, (idx, dbc_name) in CAPTURE_SIGNALS.items():
-            kind = fx.faults[name].kind
-            if kind in ("off", "open_circuit"):
-                counts = 0
-            elif kind == "garbage":
-                counts = int(self.rng.integers(0, io.capture_max + 1))
-            else:
-                counts = io.capture(name, values[name])
-            sig[idx][dbc_name] = counts
+            sig[idx][dbc_name] = fx.capture_counts(name, values[name])
         d3 = sig[2]
         d3["GenBreakerClosed"] = int(self.breaker)
         d3["FieldBreakerClosed"] = int(self.field_breaker)
@@ -808,11 +724,7 @@ class PlantNode:
         # Every value is already inside its DBC range (clamped above), so cantools'
         # strict range check is skipped; scaling from the DBC as always.
         frames = [m.encode(d, scaling=True, padding=False, strict=False) for m, d in zip(self.m_tpdo, sig)]
-        drop = [False] * 4
-        for name, idx in self._frame_signals:
-            if faults[name].kind == "drop" and fx.drops(name):
-                drop[idx] = True
-        frames = self._frame_faults(frames, drop)
+        frames = fx.frames(frames)
         sent = self._sent
         for i, data in enumerate(frames):
             if data is None:
@@ -831,27 +743,6 @@ class PlantNode:
                     msg.timestamp = stamp
                     self.log.on_message_received(msg)
             sent.clear()
-
-    def _frame_faults(self, frames: list, drop: list) -> list:
-        fx = self.faults
-        f = fx.faults["input_frames"]
-        fx.frame_history.append(frames)
-        kind = f.kind
-        if kind == "off" or (kind == "drop" and fx.drops("input_frames")):
-            return [None] * 4
-        if kind == "delay":
-            hist = fx.frame_history
-            d = int(f.value)
-            frames = hist[-1 - d] if len(hist) > d else [None] * 4
-        elif kind == "stuck":
-            if f.frozen is None:
-                f.frozen = frames
-            frames = f.frozen
-        elif kind == "garbage":
-            self.counters.tpdo_garbage += 4
-            frames = [bytes(self.rng.integers(0, 256, int(self.rng.integers(0, 9)), dtype=np.uint8))
-                      for _ in frames]
-        return [None if drop[i] else data for i, data in enumerate(frames)]
 
     # -- free run (firmware silent) -----------------------------------------
     def free_run_step(self) -> None:
