@@ -151,18 +151,16 @@ import numpy as np
 from hil import netns
 from hil.node.boards import IoBoards
 from hil.node.faults import FaultInjector
-from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, CONTROL_MODE_CODES, FW_HEARTBEAT_NAME,
+from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, FW_HEARTBEAT_NAME,
                              IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
                              RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
+from hil.node.site import ACTIONS as SITE_ACTIONS, SiteConditions
+from hil.node.unit_control import ACTIONS as UNIT_ACTIONS, SYNC_DWELL, SYNC_WINDOW, UnitControl
 from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
 from hil.scenario import ScenarioError, load_scenario
 
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
-SYNC_WINDOW = 0.004    # pu: synchronizer slip window |n - f_grid| (0.2 Hz at 50 Hz)
-SYNC_DWELL = 0.1       # s: inside the window this long before the breaker closes
-FIELD_BREAKER_ON = 0.90  # pu speed: excitation applied above this during a start
-FIELD_BREAKER_OFF = 0.50 # pu speed: de-excited below this
 MAX_SYNC_GAP = 8         # ticks: SYNCs lost on a best-effort bus are caught up; a larger jump is refused
 
 # bad configuration is bad input like a bad option: exit 2, as governor-fw and hil-bench (issue 17)
@@ -183,18 +181,6 @@ TRACE_COLUMNS = (
 )
 
 
-
-def _ramp_toward(value: float, target: float, step: float) -> float:
-    """One tick of a ramp: value moved by at most step (> 0) towards target."""
-    if abs(target - value) <= step:
-        return target
-    return value + (step if target > value else -step)
-
-
-def _ramp_of(e) -> tuple[float, str]:
-    """(rate, log label) of an event with a value and an optional ramp (pu/s; 0 = a step)."""
-    ramp = e.fields.get("ramp")
-    return (abs(float(ramp)) if ramp else 0.0), f"{e.action}={e.value}" + (f"@{ramp}" if ramp else "")
 
 class NodeConfigError(ValueError):
     """A node option, plant file or DBC that cannot be used."""
@@ -263,26 +249,14 @@ class PlantNode:
         self.faults = FaultInjector(np.random.default_rng(args.seed), max_delay, self.io, self.counters)
         self.delay_line: collections.deque = collections.deque(maxlen=args.transport_delay + 1)
 
-        # Plant and LCU state.
+        self.tick_events: list[str] = []    # scenario events applied at tick k (trace)
+        self.node_events: list[str] = []    # what the node itself did at tick k (trace)
+
+        # Plant, its surroundings, the LCU and switchgear.
         self.state = plant.reset(args.initial)
-        self.load = float(getattr(self.state, "load", 0.0))
-        self.grid_freq = float(getattr(self.state, "grid_freq", 1.0))
-        self.grid_target = self.grid_freq
-        self.grid_ramp = 0.0
-        self.head_target = float(getattr(plant, "h0", 1.0))   # static head h_0 (static_head events)
-        self.head_now = self.head_target
-        self.head_ramp = 0.0
-        self.breaker = bool(getattr(self.state, "breaker", False))
-        self.sync_armed = False
-        self.sync_in_window = 0
-        self.field_breaker = False
-        self.start_until = -1
-        self.stop_until = -1
-        self.estop_until = -1
-        self.estop_reset_until = -1
-        self.control_mode = 0
-        self.power_setpoint = 0.0
-        self.freq_setpoint = 1.0
+        self.site = SiteConditions(plant, self.state)
+        self.unit = UnitControl(bool(getattr(self.state, "breaker", False)), self.period, args.pulse,
+                                args.sync_window, args.sync_dwell, self.counters, self.node_events)
 
         # Outputs received.
         self.k: int | None = None           # current tick (sampled, outputs pending)
@@ -300,8 +274,6 @@ class PlantNode:
         self.safe_gate = 0.0
         self.blade_hold = 0.0
         self.free_running = False
-        self.tick_events: list[str] = []
-        self.node_events: list[str] = []
         self.last_sync_wall = None
         self.first_sync_wall = None
         self.start_wall = time.monotonic()
@@ -513,9 +485,10 @@ class PlantNode:
         inputs = self._plant_inputs   # one record, refilled (plant.step copies what it is given)
         inputs["gate_cmd"] = gate_cmd
         inputs["blade_cmd"] = blade_cmd
-        inputs["load"] = self.load
-        inputs["breaker"] = self.breaker
-        inputs["grid_freq"] = self.grid_freq
+        site = self.site
+        inputs["load"] = site.load
+        inputs["breaker"] = self.unit.breaker
+        inputs["grid_freq"] = site.grid_freq
         try:
             self.state = self.plant.step(self.period, inputs)
         except ArithmeticError as exc:   # PlantDomainError: the model cannot go on
@@ -524,11 +497,7 @@ class PlantNode:
         self.t_ticks += 1
         self.k += 1
         self.counters.ticks += 1
-        if self.grid_ramp > 0.0 and self.grid_freq != self.grid_target:
-            self.grid_freq = _ramp_toward(self.grid_freq, self.grid_target, self.grid_ramp * self.period)
-        if self.head_ramp > 0.0 and self.head_now != self.head_target:
-            self.head_now = _ramp_toward(self.head_now, self.head_target, self.head_ramp * self.period)
-            self.plant.set_static_head(self.head_now)
+        site.step(self.period)
         self._tick_start()
 
     def _tick_start(self) -> None:
@@ -537,77 +506,24 @@ class PlantNode:
         while self.next_event < len(self.events) and self.events[self.next_event].tick <= k - self.k0:
             self._apply_event(self.events[self.next_event])
             self.next_event += 1
-        speed = float(self.state.speed)
-        if self.do["EmergencyShutdown"] and self.breaker and not self.free_running:
-            self.breaker = False
-            self.sync_armed = False
-            self.node_events.append("breaker_tripped_by_esd")
-        if self.sync_armed and not self.breaker:
-            # automatic synchronizer: the governor's SyncPermit DO (its own, narrower slip
-            # window) AND this synchronizer's slip window, both held for the dwell
-            if self.do["SyncPermit"] and abs(speed - self.grid_freq) <= self.args.sync_window:
-                self.sync_in_window += 1
-                if self.sync_in_window * self.period >= self.args.sync_dwell - 1e-9:
-                    self.breaker = True
-                    self.sync_armed = False
-                    self.counters.breaker_closed_by_sync += 1
-                    self.node_events.append("breaker_closed_by_synchronizer")
-            else:
-                self.sync_in_window = 0
-        esd = self.do["EmergencyShutdown"]
-        if not self.field_breaker and speed >= FIELD_BREAKER_ON and not esd:
-            self.field_breaker = True
-        elif self.field_breaker and (speed < FIELD_BREAKER_OFF or esd):
-            self.field_breaker = False   # de-excited on stop or emergency shutdown
+        do = self.do
+        self.unit.tick(float(self.state.speed), self.site.grid_freq, do["EmergencyShutdown"], do["SyncPermit"],
+                       self.free_running)
         self.rx1 = None
         self.rx2 = None
         self.rx_conflict[0] = self.rx_conflict[1] = False
 
     def _apply_event(self, e) -> None:
         a = e.action
-        k = self.k
-        pulse_ticks = max(1, int(round(self.args.pulse / self.period)))
-        label = a
-        if a == "start":
-            self.start_until = k + pulse_ticks
-        elif a == "stop":
-            self.stop_until = k + pulse_ticks
-        elif a == "estop":
-            self.estop_until = k + pulse_ticks
-        elif a == "estop_reset":
-            self.estop_reset_until = k + pulse_ticks
-        elif a == "breaker_close":
-            self.sync_armed = not self.breaker
-            self.sync_in_window = 0
-        elif a == "breaker_open":
-            self.breaker = False
-            self.sync_armed = False
-        elif a == "load":
-            self.load = float(e.value)
-            label = f"load={e.value}"
-        elif a == "grid_freq":
-            self.grid_target = float(e.value)
-            self.grid_ramp, label = _ramp_of(e)
-            if not self.grid_ramp:
-                self.grid_freq = self.grid_target
-        elif a == "static_head":
-            self.head_target = float(e.value)
-            self.head_ramp, label = _ramp_of(e)
-            if not self.head_ramp:
-                self.head_now = self.head_target
-                self.plant.set_static_head(self.head_now)
-        elif a == "power_setpoint":
-            self.power_setpoint = float(e.value)
-            label = f"power_setpoint={e.value}"
-        elif a == "freq_setpoint":
-            self.freq_setpoint = float(e.value)
-            label = f"freq_setpoint={e.value}"
-        elif a == "control_mode":
-            self.control_mode = CONTROL_MODE_CODES[e.value]
-            label = f"control_mode={e.value}"
+        if a in UNIT_ACTIONS:
+            label = self.unit.apply(e, self.k)
+        elif a in SITE_ACTIONS:
+            label = self.site.apply(e)
         elif a == "fault":
             self.faults.set(e.fields["signal"], e.fields["kind"], e.value)
             label = f"fault:{e.fields['signal']}:{e.fields['kind']}" + ("" if e.value is None else f"={e.value}")
+        else:
+            label = a
         self.counters.events_applied += 1
         self.tick_events.append(label)
 
@@ -666,6 +582,7 @@ class PlantNode:
             s = self.state
             rx1 = self.rx1
             do = self.do
+            u = self.unit
             k = self.k
             # the row's values now; formatting and writing wait until this SYNC is answered
             self._rows_pending.append((
@@ -676,9 +593,9 @@ class PlantNode:
                 gate_cmd, blade_cmd,
                 do["EmergencyShutdown"], do["SpeedRelay95"], do["SpeedRelay5"], do["GovernorFault"],
                 do["Ready"], do["SyncPermit"], do["GovernorMode"], do["FaultMask"], status,
-                int(k < self.start_until), int(k < self.stop_until), int(k < self.estop_until),
-                int(k < self.estop_reset_until),
-                self.control_mode, self.power_setpoint, self.freq_setpoint,
+                int(k < u.start_until), int(k < u.stop_until), int(k < u.estop_until),
+                int(k < u.estop_reset_until),
+                u.control_mode, u.power_setpoint, u.freq_setpoint,
                 ";".join(self.tick_events), ";".join(self.node_events)))
         self.tick_events.clear()
         self.node_events.clear()
@@ -706,20 +623,21 @@ class PlantNode:
             sig[idx][dbc_name] = fx.analog_ma(name, values[name])
         for name, (idx, dbc_name) in CAPTURE_SIGNALS.items():
             sig[idx][dbc_name] = fx.capture_counts(name, values[name])
+        u = self.unit
         d3 = sig[2]
-        d3["GenBreakerClosed"] = int(self.breaker)
-        d3["FieldBreakerClosed"] = int(self.field_breaker)
-        d3["StartRequest"] = int(k < self.start_until)
-        d3["StopRequest"] = int(k < self.stop_until)
-        d3["EstopRequest"] = int(k < self.estop_until)
-        d3["EstopReset"] = int(k < self.estop_reset_until)
+        d3["GenBreakerClosed"] = int(u.breaker)
+        d3["FieldBreakerClosed"] = int(u.field_breaker)
+        d3["StartRequest"] = int(k < u.start_until)
+        d3["StopRequest"] = int(k < u.stop_until)
+        d3["EstopRequest"] = int(k < u.estop_until)
+        d3["EstopReset"] = int(k < u.estop_reset_until)
         d3["ServoLockReleased"] = 1
-        d3["ControlModeRequest"] = self.control_mode
+        d3["ControlModeRequest"] = u.control_mode
         d4 = sig[3]
         lo, hi = self._ps_range
-        d4["PowerSetpoint"] = min(max(self.power_setpoint, lo), hi)
+        d4["PowerSetpoint"] = min(max(u.power_setpoint, lo), hi)
         lo, hi = self._fs_range
-        d4["FreqSetpoint"] = min(max(self.freq_setpoint, lo), hi)
+        d4["FreqSetpoint"] = min(max(u.freq_setpoint, lo), hi)
 
         # Every value is already inside its DBC range (clamped above), so cantools'
         # strict range check is skipped; scaling from the DBC as always.
