@@ -133,38 +133,24 @@ set-point columns) of tick k itself.
 """
 from __future__ import annotations
 
-import argparse
 import collections
 import csv
-import json
-import math
-import signal
-import sys
 import threading
 import time
-from pathlib import Path
 
 import can
-import cantools
 import numpy as np
 
-from hil import netns
 from hil.node.boards import IoBoards
 from hil.node.faults import FaultInjector
-from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, FW_HEARTBEAT_NAME,
-                             IO_HEARTBEAT_NAME, NMT_BOOT, NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, REQUIRED_SIGNALS,
-                             RPDO_NAMES, SYNC_NAME, TPDO_NAMES, DEFAULT_DBC, default_database)
+from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, FW_HEARTBEAT_NAME, IO_HEARTBEAT_NAME, NMT_BOOT,
+                             NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, RPDO_NAMES, SYNC_NAME, TPDO_NAMES)
 from hil.node.site import ACTIONS as SITE_ACTIONS, SiteConditions
-from hil.node.unit_control import ACTIONS as UNIT_ACTIONS, SYNC_DWELL, SYNC_WINDOW, UnitControl
-from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
-from hil.scenario import ScenarioError, load_scenario
+from hil.node.unit_control import ACTIONS as UNIT_ACTIONS, UnitControl
 
 SAMPLED_SIGNALS = ("gate", "blade", "power", "head", "unit_freq", "grid_freq")
 
 MAX_SYNC_GAP = 8         # ticks: SYNCs lost on a best-effort bus are caught up; a larger jump is refused
-
-# bad configuration is bad input like a bad option: exit 2, as governor-fw and hil-bench (issue 17)
-EXIT_OK, EXIT_USAGE, EXIT_CONFIG, EXIT_FIRMWARE_GONE, EXIT_PLANT_DOMAIN = 0, 2, 2, 3, 4
 
 TRACE_COLUMNS = (
     "k", "t",                          # tick, plant time (s) of the sample
@@ -180,10 +166,6 @@ TRACE_COLUMNS = (
     "node_events",                     # what the node itself did at tick k
 )
 
-
-
-class NodeConfigError(ValueError):
-    """A node option, plant file or DBC that cannot be used."""
 
 
 # ---------------------------------------------------------------------------
@@ -208,13 +190,13 @@ class Counters:
 class PlantNode:
     """The node's state machine. Every entry point runs under `self.lock`."""
 
-    def __init__(self, args, plant, plant_cfg, db, scenario, bus, log_writer, trace_file) -> None:
-        self.args = args
+    def __init__(self, settings, plant, plant_cfg, db, scenario, bus, log_writer, trace_file) -> None:
+        self.settings = settings
         self.plant = plant
         self.db = db
         self.bus = bus
         self.log = log_writer
-        self.period = args.period
+        self.period = settings.period
         self.lock = threading.RLock()
         self.counters = Counters()
         self.io = IoBoards(plant.transducers, db)
@@ -246,17 +228,17 @@ class PlantNode:
         self.end_tick = scenario.ticks if scenario is not None else None
         max_delay = max([int(e.value) for e in self.events
                          if e.action == "fault" and e.fields.get("kind") == "delay"] + [0])
-        self.faults = FaultInjector(np.random.default_rng(args.seed), max_delay, self.io, self.counters)
-        self.delay_line: collections.deque = collections.deque(maxlen=args.transport_delay + 1)
+        self.faults = FaultInjector(np.random.default_rng(settings.seed), max_delay, self.io, self.counters)
+        self.delay_line: collections.deque = collections.deque(maxlen=settings.transport_delay + 1)
 
         self.tick_events: list[str] = []    # scenario events applied at tick k (trace)
         self.node_events: list[str] = []    # what the node itself did at tick k (trace)
 
         # Plant, its surroundings, the LCU and switchgear.
-        self.state = plant.reset(args.initial)
+        self.state = plant.reset(settings.initial)
         self.site = SiteConditions(plant, self.state)
-        self.unit = UnitControl(bool(getattr(self.state, "breaker", False)), self.period, args.pulse,
-                                args.sync_window, args.sync_dwell, self.counters, self.node_events)
+        self.unit = UnitControl(bool(getattr(self.state, "breaker", False)), self.period, settings.pulse,
+                                settings.sync_window, settings.sync_dwell, self.counters, self.node_events)
 
         # Outputs received.
         self.k: int | None = None           # current tick (sampled, outputs pending)
@@ -265,7 +247,7 @@ class PlantNode:
         self.rx_conflict = [False, False]  # two different copies of RPDO1 / RPDO2 for tick k
         self.gate_cmd = float(self.state.gate)    # last received (held)
         self.blade_cmd = float(self.state.blade)
-        for _ in range(args.transport_delay):     # what is in the pipe at start: hold
+        for _ in range(settings.transport_delay):     # what is in the pipe at start: hold
             self.delay_line.append((self.gate_cmd, self.blade_cmd))
         self.do = {"EmergencyShutdown": 0, "SpeedRelay95": 0, "SpeedRelay5": 0, "GovernorFault": 0,
                    "Ready": 0, "SyncPermit": 0, "GovernorMode": 0, "FaultMask": 0}
@@ -283,8 +265,7 @@ class PlantNode:
         self.fatal: str | None = None
         self.t_ticks = 0
         self.k0 = 0                         # scenario tick origin (_begin)
-        self.log_epoch = (getattr(args, "time_epoch", None) or time.time()) \
-            if getattr(args, "mode", "lockstep") == "lockstep" else None
+        self.log_epoch = (settings.time_epoch or time.time()) if settings.mode == "lockstep" else None
 
         self.trace = None
         self._rows_pending: list[tuple] = []   # trace rows taken, written by _write_trace()
@@ -429,7 +410,7 @@ class PlantNode:
             # frame must not move plant time (counted, noted once per 1000, not answered)
             gap = k - self.k
             limit = MAX_SYNC_GAP
-            if self.args.mode == "realtime" and self.last_sync_wall is not None:
+            if self.settings.mode == "realtime" and self.last_sync_wall is not None:
                 limit += int((now - self.last_sync_wall) / self.period)
             if not (1 < gap <= limit) and not self.fw_booted and not self.free_running:
                 c.sync_refused += 1
@@ -450,7 +431,7 @@ class PlantNode:
             self._begin(k)
         elif k == self.k + 1:
             self._advance()
-        elif 1 < k - self.k <= MAX_SYNC_GAP or (self.args.mode == "realtime" and not booted
+        elif 1 < k - self.k <= MAX_SYNC_GAP or (self.settings.mode == "realtime" and not booted
                                                 and self.k + 1 < k):
             c.sync_missed += k - self.k - 1
             while self.k < k:
@@ -475,7 +456,7 @@ class PlantNode:
         self.k = k
         # scenario tick origin: 0 (the bench started the firmware, SYNC(0) is the first), or the
         # first SYNC heard (--tick-origin first-sync: a controller that was already running)
-        self.k0 = k if getattr(self.args, "tick_origin", "zero") == "first-sync" else 0
+        self.k0 = k if self.settings.tick_origin == "first-sync" else 0
         self.t_ticks = k - self.k0   # plant time in periods: its clock starts at the first SYNC it hears
         self._tick_start()
 
@@ -553,7 +534,7 @@ class PlantNode:
         else:
             self.ticks_without_outputs += 1
             if self.safe is None and (self.free_running or
-                                      self.ticks_without_outputs * self.period >= self.args.silent_timeout - 1e-9):
+                                      self.ticks_without_outputs * self.period >= self.settings.silent_timeout - 1e-9):
                 self._engage_safe()
         self.delay_line.append((self.gate_cmd, self.blade_cmd))
         gate, blade = self.delay_line[0]
@@ -570,7 +551,7 @@ class PlantNode:
         return gate, blade, status
 
     def _engage_safe(self) -> None:
-        self.safe = self.args.silent_firmware
+        self.safe = self.settings.silent_firmware
         self.safe_gate = float(self.state.gate)
         self.blade_hold = float(self.state.blade)
         self.counters.safe_reactions += 1
@@ -695,269 +676,3 @@ class PlantNode:
             self._write_trace()
 
 
-# ---------------------------------------------------------------------------
-# Command line
-# ---------------------------------------------------------------------------
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hil-plant node", description="The plant process: emulate the I/O boards on the CAN bus.")
-    p.add_argument("--plant", required=True, help="plant file (configs/plants/*.toml)")
-    p.add_argument("--bus", default=None,
-                   help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL] (default: "
-                        "socketcan:vcan0 where it exists, else udp_multicast, which needs a private namespace)")
-    p.add_argument("--scenario", help="scenario file: plant-side events, period, seed")
-    p.add_argument("--dbc", default=None, help="CAN database (default configs/governor.dbc)")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--period", type=float, default=None, help="control period T, s (default: scenario's, else 0.02)")
-    p.add_argument("--trace", help="per-tick plant trace CSV")
-    p.add_argument("--log", help="bus log (python-can writer by extension: .blf, .asc, .log, .csv)")
-    p.add_argument("--stats", help="write the counters as JSON here at exit")
-    p.add_argument("--time-epoch", type=float, default=None, metavar="UNIX_S",
-                   help="lockstep: time origin of the bus log, s since the Unix epoch (stamps = epoch + plant "
-                        "time; default: wall time at start); realtime logs keep wall time")
-    p.add_argument("--silent-firmware", choices=("hold", "close"), default="close",
-                   help="safe reaction when the firmware falls silent (default close)")
-    p.add_argument("--silent-timeout", type=float, default=0.5, help="s of plant time without outputs before the safe reaction")
-    p.add_argument("--lockstep-wait", type=float, default=5.0, help="lockstep: wall s without SYNC before the firmware is declared gone")
-    p.add_argument("--exit-after", type=float, default=None,
-                   help="wall s without SYNC before the node exits with status 3 (default 10 in lockstep, 0 = never in realtime)")
-    p.add_argument("--boot-wait", type=float, default=60.0,
-                   help="lockstep: wall s from the node's start for the firmware's first frame before it exits with "
-                        "status 3 (a slow machine takes tens of seconds to start a Python process)")
-    p.add_argument("--free-run-speedup", type=float, default=1.0, help="pace of the plant clock while the firmware is gone (0 = as fast as possible)")
-    p.add_argument("--transport-delay", type=int, default=0, help="output transport delay, ticks")
-    p.add_argument("--seed", type=int, default=None,
-                   help="run seed: fault-injection RNG and, when given, also the transducer noise "
-                        "(default: fault RNG from the scenario's seed, noise from the plant file's [io] seed)")
-    p.add_argument("--pulse", type=float, default=0.2, help="length of the LCU start/stop DI pulses, s")
-    p.add_argument("--sync-window", type=float, default=SYNC_WINDOW,
-                   help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
-    p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
-                   help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--rx-spin", type=int, default=0, metavar="N",
-                   help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
-                        f"(default 0: a plain can.Notifier; {SPIN_SUGGESTED} for a lockstep loop with two free "
-                        f"cores to itself); only wall time and CPU use change, never the frames or the trace")
-    p.add_argument("--tick-origin", choices=("zero", "first-sync"), default="zero",
-                   help="scenario time origin: zero = tick 0 (the bench started the firmware), first-sync = the "
-                        "first SYNC heard (a controller that was already running)")
-    p.add_argument("--exit-at-end", action="store_true",
-                   help="exit as soon as the scenario's last trace row is written, even while SYNC goes on "
-                        "(a controller the bench did not start)")
-    p.add_argument("--initial", default=None,
-                   help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
-                        "operating_point (linear plants); default: the scenario's 'initial', else standstill")
-    return p
-
-
-def _check_args(args, scenario) -> None:
-    if args.period is None:
-        args.period = scenario.period if scenario is not None else 0.02
-    elif scenario is not None and abs(args.period - scenario.period) > 1e-12:
-        raise NodeConfigError(f"--period {args.period} differs from the scenario's period {scenario.period} ({scenario.path})")
-    if not (math.isfinite(args.period) and 0.001 <= args.period <= 0.1):
-        raise NodeConfigError(f"--period: must be within 0.001..0.1 s, got {args.period}")
-    for name in ("silent_timeout", "lockstep_wait", "free_run_speedup", "pulse", "sync_window", "sync_dwell"):
-        v = getattr(args, name)
-        if not (math.isfinite(v) and v >= 0):
-            raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
-    if not 0 <= args.rx_spin <= 1_000_000:
-        raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
-    if args.exit_after is None:
-        args.exit_after = 10.0 if args.mode == "lockstep" else 0.0
-    if not (math.isfinite(args.exit_after) and args.exit_after >= 0):
-        raise NodeConfigError(f"--exit-after: must be >= 0, got {args.exit_after}")
-    if not (math.isfinite(args.boot_wait) and args.boot_wait > 0):
-        raise NodeConfigError(f"--boot-wait: must be > 0, got {args.boot_wait}")
-    if not 0 <= args.transport_delay <= 10_000:
-        raise NodeConfigError(f"--transport-delay: must be within 0..10000 ticks, got {args.transport_delay}")
-    args.noise_seed = args.seed   # None: keep the plant file's [io] seed
-    if args.seed is None:
-        args.seed = scenario.seed if scenario is not None else 0
-    if args.initial is None:
-        args.initial = getattr(scenario, "initial", None) or "standstill"
-    if args.seed < 0:
-        raise NodeConfigError(f"--seed: must be >= 0, got {args.seed}")
-    # the fault values of the scenario are checked by hil/scenario.py (shared with the bench)
-
-
-def _check_plant_events(scenario, plant) -> None:
-    """Events the plant model cannot apply, refused before the bus opens."""
-    if scenario is None or hasattr(plant, "set_static_head"):
-        return
-    for e in scenario.plant_events():
-        if e.action == "static_head":
-            raise NodeConfigError(f"{scenario.path}:{e.line}: static_head needs a nonlinear plant (the linear "
-                                  f"model is linearized at its operating point; sweep its coefficients instead)")
-
-
-def _load_dbc(path: Path | None):
-    """The CAN database at ``path`` (None: configs/governor.dbc), checked for what the node uses."""
-    if path is None:
-        path, db = DEFAULT_DBC, default_database()
-    else:
-        try:
-            db = cantools.database.load_file(str(path))
-        except (OSError, cantools.database.UnsupportedDatabaseFormatError, ValueError) as exc:
-            raise NodeConfigError(f"{path}: cannot load the CAN database: {exc}") from exc
-    for name, sigs in REQUIRED_SIGNALS.items():
-        try:
-            m = db.get_message_by_name(name)
-        except KeyError:
-            raise NodeConfigError(f"{path}: message {name} is missing") from None
-        have = {s.name for s in m.signals}
-        for s in sigs:
-            if s not in have:
-                raise NodeConfigError(f"{path}: message {name} has no signal {s}")
-    return db
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        scenario = load_scenario(args.scenario) if args.scenario else None
-        _check_args(args, scenario)
-        from hil.plant import load_plant
-        plant = load_plant(Path(args.plant))
-        plant_cfg = plant.config
-        if args.noise_seed is not None:
-            plant.transducers.seed = args.noise_seed   # used by every reset()
-        plant.reset(args.initial)   # refuse a bad operating point before the bus opens
-        _check_plant_events(scenario, plant)
-        if scenario is not None and Path(args.plant).resolve() != scenario.plant:
-            print(f"hil-plant node: warning: --plant {args.plant} is not the scenario's plant {scenario.plant}",
-                  file=sys.stderr)
-        db = _load_dbc(Path(args.dbc) if args.dbc else None)
-        if args.bus is None:
-            args.bus = netns.default_bus_spec()
-        bus_kw = netns.bus_kwargs(args.bus)
-    except (ScenarioError, ValueError) as exc:
-        print(f"hil-plant node: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
-    if bus_kw["interface"] == "udp_multicast" and not netns.in_private_namespace():
-        print("hil-plant node: udp_multicast is only used inside a private network namespace "
-              "(run it with hil.netns / `ip netns exec`)", file=sys.stderr)
-        return EXIT_CONFIG
-    # receive acceptance filter: only what the node consumes (a kernel filter on SocketCAN,
-    # python-can's software filter elsewhere, where it also drops our own echoed frames)
-    consumed = [db.get_message_by_name(n).frame_id for n in (SYNC_NAME, *RPDO_NAMES, FW_HEARTBEAT_NAME)]
-    try:
-        bus = netns.open_bus(args.bus, [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in consumed])
-    except OSError as exc:
-        print(f"hil-plant node: {exc}", file=sys.stderr)
-        return EXIT_CONFIG
-
-    trace_file = log_writer = None
-    try:
-        trace_file = open(args.trace, "w", newline="", encoding="utf-8") if args.trace else None
-        log_writer = can.Logger(args.log) if args.log else None
-    except (OSError, ValueError) as exc:
-        # an unwritable --trace / --log path, or a --log suffix python-can cannot write
-        what = "--trace" if trace_file is None and args.trace else "--log"
-        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        print(f"hil-plant node: {what} {args.trace if what == '--trace' else args.log}: {why}"
-              + (" (python-can writes .blf, .asc, .log, .csv, .mf4, .trc, .db)" if isinstance(exc, ValueError) else ""),
-              file=sys.stderr)
-        if trace_file is not None:
-            trace_file.close()
-        bus.shutdown()
-        return EXIT_CONFIG
-    node = PlantNode(args, plant, plant_cfg, db, scenario, bus, log_writer, trace_file)
-    stop = threading.Event()
-
-    def _on_signal(signum, frame):
-        stop.set()
-
-    signal.signal(signal.SIGTERM, _on_signal)
-    signal.signal(signal.SIGINT, _on_signal)
-    listener = _Listener(node)
-    status = EXIT_OK
-    notifier = None
-    try:
-        with node.lock:
-            node.send_heartbeat(NMT_BOOT)
-        notifier = _Receiver(bus, listener, args.rx_spin, node, timeout=0.05)
-        status = _supervise(node, args, stop)
-    finally:
-        if notifier is not None:
-            notifier.stop(timeout=1.0)
-        with node.lock:
-            node.finish()
-            try:
-                node.send_heartbeat(NMT_STOPPED)
-            except Exception:
-                pass
-        bus.shutdown()
-        if log_writer is not None:
-            log_writer.stop()
-        if trace_file is not None:
-            trace_file.close()
-        summary = {"exit": status, "last_tick": node.k, **node.counters.as_dict()}
-        summary["cpu_s"] = round(time.process_time(), 3)
-        if node.first_sync_wall is not None:
-            # wall s from the first to the last SYNC: lockstep throughput for the benchmarks
-            summary["sync_wall_span"] = node.last_sync_wall - node.first_sync_wall
-        print("hil-plant node: " + json.dumps(summary), file=sys.stderr)
-        if args.stats:
-            Path(args.stats).write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
-    return status
-
-
-def _supervise(node: PlantNode, args, stop: threading.Event) -> int:
-    """Main thread: wall-clock supervision, boot heartbeats, free run, exit."""
-    period = args.period
-    lockstep = args.mode == "lockstep"
-    free_t0 = None          # wall time when the free run started
-    free_k0 = 0
-    free_sync = None
-    while not stop.is_set():
-        now = time.monotonic()
-        with node.lock:
-            if node.fatal is not None:
-                print(f"hil-plant node: the plant left its domain at {node.fatal}", file=sys.stderr)
-                return EXIT_PLANT_DOMAIN
-            last = node.last_sync_wall
-            if args.exit_at_end and node.rows_complete():
-                return EXIT_OK       # a controller that runs on (--exit-at-end): the scenario is over
-            # (the heartbeat producer, on the wall clock, is the receive thread's: _Receiver)
-            if last is None:
-                if args.exit_after > 0 and node.fw_seen is False and now - node.start_wall > max(args.exit_after, args.boot_wait):
-                    return EXIT_FIRMWARE_GONE
-                wait = 0.01
-            else:
-                silent = now - last
-                if free_t0 is not None and last != free_sync:
-                    free_t0 = None          # SYNC came back
-                if node.run_complete():
-                    if free_t0 is not None:
-                        return EXIT_FIRMWARE_GONE   # the firmware died; the plant ran the scenario out
-                    # normal end of the run. Lockstep: the firmware's "stopped" heartbeat, which it
-                    # sends after the outputs of its last tick (same socket, so they are in), or a
-                    # long silence; no short wall-clock guess that a loaded machine can beat
-                    if (node.fw_stopped or silent > args.lockstep_wait) if lockstep \
-                            else silent > min(0.5, args.silent_timeout):
-                        return EXIT_OK
-                if args.exit_after > 0 and silent > args.exit_after:
-                    return EXIT_FIRMWARE_GONE
-                gone_after = args.lockstep_wait if lockstep else max(args.silent_timeout, 2 * period)
-                if silent > gone_after and not node.run_complete():
-                    if free_t0 is None:
-                        free_sync = last
-                        if lockstep:
-                            free_t0, free_k0 = now, node.k
-                        else:
-                            free_t0, free_k0 = last, node.k   # the plant kept running since the last SYNC
-                    if lockstep and args.free_run_speedup == 0:
-                        due = node.k + 1
-                    else:
-                        pace = 1.0 if not lockstep else args.free_run_speedup
-                        due = free_k0 + int((now - free_t0) * pace / period)
-                    n = 0
-                    while node.k < due and n < 1000 and not node.run_complete():
-                        node.free_run_step()
-                        n += 1
-                    wait = 0.0 if (lockstep and args.free_run_speedup == 0) else min(period, 0.01)
-                else:
-                    wait = 0.01
-        if wait:
-            stop.wait(wait)
-    return EXIT_OK
