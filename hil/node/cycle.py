@@ -1,135 +1,36 @@
-"""The plant process (`hil-plant node`): the hydro unit and its remote I/O boards on the bus.
+"""The node's cycle, CANopen node 2 as a SYNC consumer: PlantNode takes SYNC and RPDOs, advances
+the plant, samples it, sends TPDO1..4 and takes the trace rows (docs/DESIGN.md "CAN bus": the
+lockstep ordering and CAN trust).
 
-    hil-plant node --plant configs/plants/X.toml --bus SPEC [--scenario S.toml]
-                   [--mode lockstep|realtime] [--period T] [--initial standstill|no_load|...]
-                   [--trace plant_trace.csv] [--log bus_plant.blf] [--stats stats.json]
-                   [--silent-firmware hold|close] [--silent-timeout S]
-                   [--lockstep-wait S] [--exit-after S] [--free-run-speedup X]
-                   [--transport-delay TICKS] [--seed N] [--pulse S]
-                   [--sync-window PU] [--sync-dwell S] [--dbc configs/governor.dbc]
-                   [--rx-spin N]
+Per control period T:
 
-``--mode`` must match the firmware's (it only changes how silence is
-judged: lockstep waits for SYNC, realtime keeps the plant on the wall clock).
-``--initial`` is the operating point given to ``plant.reset`` (the linear
-plant has no standstill: use ``operating_point`` or ``no_load``).
+1. ``SYNC(k)`` arrives. The node finishes tick k-1 (outputs of k-1 if they came, else it holds
+   the last ones and counts the miss; zero-order hold through an optional transport delay of
+   ``--transport-delay`` ticks), integrates the plant from (k-1)T to kT, takes the trace row of
+   k-1, applies the scenario's plant-side events of tick k, runs the unit control
+   (hil/node/unit_control.py), samples the transducers at kT, applies injected faults
+   (hil/node/faults.py) and sends TPDO1..4 tagged k mod 65536.
+2. ``RPDO1/2`` (tagged k) are stored for the next SYNC; a tag that is not the current tick is
+   stale (counted, never used), a second identical copy is a duplicate (counted, first kept), a
+   second copy that differs is a conflict (neither is used for the tick, the last command is
+   held; ``outputs_conflict``), a frame that does not decode is malformed (counted).
 
-The node is CANopen node 2, a SYNC consumer. Per control period T:
+The SYNC counter check (DESIGN "CAN trust") catches up a forward jump of up to ``MAX_SYNC_GAP``
+ticks (in realtime plus the ticks the wall time since the last SYNC accounts for).
 
-1. ``SYNC(k)`` arrives. The node finishes tick k-1 (outputs of k-1 if they
-   came, else it holds the last ones and counts the miss; zero-order hold
-   through an optional transport delay of ``--transport-delay`` ticks),
-   integrates the plant from (k-1)T to kT, writes the trace row of k-1,
-   applies the scenario's plant-side events of tick k, runs the
-   synchronizer, samples the transducers at kT, applies injected faults and
-   sends TPDO1..4 tagged k mod 65536.
-2. ``RPDO1/2`` (tagged k) are stored for the next SYNC; a tag that is not
-   the current tick is stale (counted, never used), a second identical copy
-   is a duplicate (counted, first kept), a second copy that differs is a
-   conflict (two producers answer this SYNC, e.g. a spoofed RPDO: neither is
-   used for the tick, the last command is held; ``outputs_conflict``), a
-   frame that does not decode is malformed (counted).
+Lockstep: the node never waits on a timer for the outputs of tick k. They come before SYNC(k+1)
+from the firmware's one socket, so one still missing then was lost or not sent: counted
+(``rpdo1_missing`` / ``rpdo2_missing``), the last command held, and the ``--silent-timeout``
+safe reaction counts such ticks in plant time, so the result does not depend on how fast either
+process runs. The safe reaction ``--silent-firmware``: ``hold`` (servo valve centred: the guide
+vanes stay where they are) or ``close`` (guide vanes closed). The firmware's EmergencyShutdown
+DO closes the guide vanes through the emergency solenoid whatever the D/A command says.
 
-SYNC counter (CANopen's consumer check): SYNC(k+1) advances one tick, a
-repeated SYNC(k) is a duplicate; a forward jump of up to ``MAX_SYNC_GAP``
-ticks (SYNCs lost on a best-effort bus; in realtime plus the ticks the wall
-time since the last SYNC accounts for: the firmware skips the cycles it
-missed) is integrated through; any other count starts a new sequence only
-after the firmware's boot-up heartbeat (a restart) or when the node had
-declared the firmware gone (free run), else the frame is refused
-(``sync_refused``, not answered, plant time does not move): a second SYNC
-producer or a stray SYNC(0) must not jump the plant.
-
-Frames are encoded and decoded with cantools straight from
-``configs/governor.dbc`` (``--dbc``); nothing is shared with the firmware's
-hand-written codec, so every run cross-checks it. Counts come from the plant
-file: ``[io.<channel>].range`` is the per-unit value at 4 mA and at 20 mA,
-the DBC scale turns mA into A/D counts (saturated at the converter's ends);
-frequency captures count ``[io].counter_clock_hz`` over one period of the
-unit's pulse train (``pulses_per_revolution`` at ``unit.rated_speed_rpm``) or
-of the grid PT (``pulses_per_cycle`` at ``grid.rated_frequency_hz``); 0 when
-no zero crossing comes within the capture window (``CAPTURE_WINDOW`` s).
-
-Scenario actions (docs/DESIGN.md) at the first tick with k*T >= t:
-``start``, ``stop``, ``estop``, ``estop_reset`` pulse their LCU DI bit
-(StartRequest, StopRequest, EstopRequest, EstopReset) for ``--pulse`` s; ``breaker_close`` arms the
-synchronizer (an automatic synchronizer's emulation), which closes the
-breaker once, for ``--sync-dwell`` s without interruption, both the
-governor's SyncPermit DO is on (the firmware's own slip and mode check, as
-received in RPDO2 of the previous tick) and its own slip check
-|speed - grid_freq| <= ``--sync-window`` pu holds; either one dropping
-restarts the dwell; ``breaker_open`` trips it; ``load``, ``grid_freq`` (+
-``ramp`` pu/s), ``power_setpoint``, ``freq_setpoint``, ``control_mode``;
-``fault`` on ``gate``/``blade``/``power``/``head``/``unit_freq``/``grid_freq``:
-
-=============  =========================================================
-ok             healthy again
-off            transducer unpowered: 0 mA (capture: 0 counts)
-open_circuit   loop broken: ``value`` mA (default 0.0; capture: 0 counts)
-stuck          frozen at the reading of the fault's first tick
-garbage        uniform random converter counts over the full range (seeded)
-bias           reading + ``value`` pu
-noise          reading + N(0, ``value``) pu (seeded)
-drop           the frame carrying the signal is not sent (``value`` =
-               probability per tick, default 1)
-delay          the reading is ``value`` ticks old
-=============  =========================================================
-
-and on ``input_frames``: ``off`` (no TPDO at all), ``drop`` (all TPDOs of a
-tick dropped with probability ``value``, default 1), ``delay`` (``value``
-ticks: the TPDOs sent are those of tick k - value, tags included, i.e.
-stale), ``stuck`` (the TPDOs of the fault's first tick, repeated), ``garbage``
-(random payload bytes and length), ``ok``.
-
-Emergency shutdown (DO from the firmware) drives the guide vanes closed
-through the emergency solenoid whatever the D/A command says, and trips the
-generator breaker (unit protection).
-
-Lockstep semantics: the node never waits on a timer for the outputs of
-tick k. The firmware sends RPDO1/2 of tick k before SYNC(k+1) from the same
-socket, and a datagram transport keeps one sender's order, so when SYNC(k+1)
-arrives the outputs of tick k are in if they were sent; one still missing
-was lost on the bus (udp_multicast is best effort) or not sent: counted
-(``rpdo1_missing`` / ``rpdo2_missing``) and the last command held, and the
-``--silent-timeout`` safe reaction counts such ticks in plant time, so the
-result does not depend on how fast either process runs. The only wall-clock
-judgement in lockstep is a long silence: no SYNC for ``--lockstep-wait`` s.
-
-Receive path: the node's own receive thread (``_Receiver``: what a
-``can.Notifier`` does), which is also its heartbeat producer: a heartbeat
-goes out every 100 ms of wall time, and only when no received frame is
-waiting, so it never overtakes a SYNC the node has not handled yet (the
-firmware's lockstep "heartbeats but no answer" rule relies on that; on a
-kernel bus no echo orders them). With ``--rx-spin N`` (lockstep speed, for a
-loop with two free cores to itself: see ``governor-fw run --rx-spin``,
-default 0) it polls the bus N times without blocking after each frame
-before it sleeps in the socket, because the next frame of the lockstep
-exchange is usually due within a few hundred us and a blocked thread's
-wake-up costs about as much. Own frames echoed by udp_multicast stop at the
-receive filter, or are dropped first thing in the listener.
-
-Silent firmware: when no output frame came for ``--silent-timeout`` s of
-plant time, the node applies its own safe reaction ``--silent-firmware``:
-``hold`` (servo valve centred: the guide vanes stay where they are) or
-``close`` (guide vanes closed). In lockstep the plant time only advances
-with SYNC; when no SYNC comes for ``--lockstep-wait`` wall seconds the
-firmware is declared gone and the plant free-runs under the safe reaction at
-``--free-run-speedup`` x wall time (0 = as fast as possible); in realtime the
-plant keeps running on the wall clock from the last SYNC. The node exits
-with status 3 after ``--exit-after`` wall seconds without SYNC (default 10 s
-in lockstep, never in realtime), or when the free run reaches the scenario's
-last tick. After the scenario's last tick, or when the firmware's heartbeat
-says "stopped", silence is the normal end of the run (exit 0, no safe
-reaction). Status 2: bad configuration (plant file, scenario, --dbc, --trace, --log, bus) or usage; 4: the plant left its model's domain. SIGTERM/SIGINT: flush the trace and the log,
-exit 0. A one-line JSON summary of the counters goes to stderr at exit (and
-to ``--stats``).
-
-Trace (``--trace``, CSV, one row per tick, plant truth, per-unit): see
-``TRACE_COLUMNS``. The state columns are the plant at t = kT; the plant
-inputs a row shows (load, breaker, grid_freq) are those applied over the
-step that ended at kT, so an input changed by an event at tick k appears in
-row k + 1, while LCU bits and set points show in the TPDOs (and the di_* /
-set-point columns) of tick k itself.
+Trace (``--trace``, CSV, one row per tick, plant truth, per-unit): ``TRACE_COLUMNS``. The state
+columns are the plant at t = kT; the plant inputs a row shows (load, breaker, grid_freq) are
+those applied over the step that ended at kT, so an input changed by an event at tick k appears
+in row k + 1, while LCU bits and set points show in the TPDOs (and the di_* / set-point columns)
+of tick k itself.
 """
 from __future__ import annotations
 
@@ -167,11 +68,9 @@ TRACE_COLUMNS = (
 )
 
 
-
-# ---------------------------------------------------------------------------
-# The node
-# ---------------------------------------------------------------------------
 class Counters:
+    """The node's named event counters (the exit summary and ``--stats``, in NAMES order)."""
+
     NAMES = ("sync_received", "sync_duplicate", "sync_missed", "sync_restart", "ticks",
              "rpdo1_missing", "rpdo2_missing", "outputs_stale", "outputs_duplicate",
              "malformed", "unknown_frames", "error_frames", "bus_errors",
@@ -188,7 +87,12 @@ class Counters:
 
 
 class PlantNode:
-    """The node's state machine. Every entry point runs under `self.lock`."""
+    """The node's state machine. Every entry point runs under `self.lock`.
+
+    ``settings``: a NodeSettings (hil/node/cli.py); ``plant_cfg``: the plant's configuration (not
+    read: the boards take its ranges from ``plant.transducers``; kept for the callers);
+    ``scenario``: None for none;
+    ``log_writer``, ``trace_file``: None for no bus log, no trace."""
 
     def __init__(self, settings, plant, plant_cfg, db, scenario, bus, log_writer, trace_file) -> None:
         self.settings = settings
