@@ -91,8 +91,7 @@ class PlantNode:
 
     ``settings``: a NodeSettings (hil/node/cli.py); ``plant_cfg``: the plant's configuration (not
     read: the boards take its ranges from ``plant.transducers``; kept for the callers);
-    ``scenario``: None for none;
-    ``log_writer``, ``trace_file``: None for no bus log, no trace."""
+    ``scenario``, ``log_writer``, ``trace_file``: None for no scenario, bus log, trace."""
 
     def __init__(self, settings, plant, plant_cfg, db, scenario, bus, log_writer, trace_file) -> None:
         self.settings = settings
