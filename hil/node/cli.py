@@ -40,7 +40,7 @@ from hil.node.cycle import PlantNode
 from hil.node.frames import DEFAULT_DBC, FW_HEARTBEAT_NAME, NMT_BOOT, NMT_STOPPED, REQUIRED_SIGNALS, RPDO_NAMES, \
     SYNC_NAME, default_database
 from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
-from hil.node.supervise import EXIT_FIRMWARE_GONE, EXIT_OK, EXIT_PLANT_DOMAIN, supervise  # noqa: F401
+from hil.node.supervise import EXIT_OK, supervise
 from hil.node.unit_control import SYNC_DWELL, SYNC_WINDOW
 from hil.scenario import ScenarioError, load_scenario
 
