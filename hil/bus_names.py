@@ -19,10 +19,16 @@ def database():
     return cantools.database.load_file(str(DBC_PATH))
 
 
+def value_table(message: str, signal: str, db=None) -> dict[str, int]:
+    """{name as the DBC spells it: raw value} of the value table of ``signal`` in ``message`` of
+    ``db`` (default: the repository's DBC); empty: no table."""
+    choices = (db or database()).get_message_by_name(message).get_signal_by_name(signal).choices or {}
+    return {str(name): int(code) for code, name in choices.items()}
+
+
 def value_names(message: str, signal: str) -> dict[int, str]:
     """{raw value: name} of the value table of ``signal`` in ``message`` (empty: no table)."""
-    choices = database().get_message_by_name(message).get_signal_by_name(signal).choices or {}
-    return {int(code): str(name).replace("_", "-") for code, name in choices.items()}
+    return {code: name.replace("_", "-") for name, code in value_table(message, signal).items()}
 
 
 def nmt_states(heartbeat: str) -> dict[int, str]:

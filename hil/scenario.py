@@ -128,7 +128,7 @@ MAX_FAULT_DELAY_TICKS = 10_000
 
 
 def _check_fault_value(where: str, signal: str, kind: str, value: float | None) -> None:
-    """The value rules of the node's fault injection (hil/node.py), checked here so that the bench
+    """The value rules of the node's fault injection (hil/node/faults.py), checked here so that the bench
     refuses a bad value before any process starts (it used to surface as "see plant.log")."""
     if signal == "input_frames" and kind in ("bias", "noise", "open_circuit"):
         raise ScenarioError(f"{where}: kind {kind!r} does not apply to frames (use off, drop, delay, stuck, garbage, ok)")

@@ -1,7 +1,7 @@
 """In-process fake I/O node for the firmware tests and the benchmark, and the
 tests of the fake node itself (its frames must decode with cantools).
 
-The real plant process is hil/node.py; this node only answers SYNC(k) with
+The real plant process is the package hil/node/; this node only answers SYNC(k) with
 the four TPDOs of tick k carrying counts the test sets, records the
 firmware's RPDOs, and injects link faults on demand. It packs with the
 firmware codec's *input* packers (the firmware itself only unpacks them),

@@ -231,11 +231,11 @@ def plant_node():
     from hil.plant import load_plant
     args = node_mod.build_parser().parse_args(["--plant", str(ROOT / "configs/plants/francis_medium_head.toml"),
                                                "--bus", "virtual:fuzz-node", "--initial", "no_load"])
-    node_mod._check_args(args, None)
-    plant = load_plant(Path(args.plant))
-    plant.reset(args.initial)
+    settings = node_mod.NodeSettings.from_args(args, None)
+    plant = load_plant(Path(settings.plant))
+    plant.reset(settings.initial)
     bus = _NoBus()
-    node = node_mod.PlantNode(args, plant, plant.config, DB, None, bus, None, None)
+    node = node_mod.PlantNode(settings, plant, plant.config, DB, None, bus, None, None)
     yield node
     bus.shutdown()
 

@@ -58,7 +58,7 @@ BUS_CONFLICT = 1 << 24
 ESD_LATCHED = 1 << 23
 FRAME_LENGTH = 1 << 4
 ID_SYNC, ID_RPDO1, ID_TPDO4 = 0x080, 0x202, 0x482
-MODE_EMERGENCY_STOP = 8     # governor_fw/control/modes.py
+MODE_EMERGENCY_STOP = 8     # governor_fw/control/codes.py
 PERIOD = 0.02
 
 

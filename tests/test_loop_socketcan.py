@@ -325,10 +325,10 @@ def test_bench_against_a_governor_it_did_not_start(tmp_path, bench_runs):
     the external controller on vcan; the bench starts only the plant node, waits for the
     controller's heartbeat, plays the plant-side events, records, judges and reports; the
     plant trace equals the one of an ordinary bench run with the bench's own firmware."""
-    from hil.bench import run as R
+    from hil.bench.inputs import write_firmware_params
     from hil.scenario import load_scenario
     scen, ref = bench_runs("sensor_fault_gate", BUS)
-    params = R.write_firmware_params(load_scenario(scen), tmp_path)
+    params = write_firmware_params(load_scenario(scen), tmp_path)
     ticks = int(round(CUTS["sensor_fault_gate"] / 0.02)) + 1
     fw = subprocess.Popen([GOVERNOR_FW, "run", "--bus", BUS, "--mode", "lockstep", "--params", str(params),
                            "--ticks", str(ticks + 200), "--mavlink", "none", "--boot-wait", "900"],

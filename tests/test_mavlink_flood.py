@@ -138,7 +138,7 @@ def test_the_bench_reads_the_link_counters_of_the_summary_line():
     are pinned together."""
     from governor_fw.params import ParamStore
     from governor_fw.telemetry.link import MavlinkLink
-    from hil.bench.run import firmware_link_counters
+    from hil.bench.recording import firmware_link_counters
     link = MavlinkLink(ParamStore(), f"udpout:127.0.0.1:{free_port()}")
     try:
         link.counters.update(rx_packets=7, tx_packets=9, rx_excess_dropped=3, rx_overflow=2, status_dropped=1)

@@ -35,8 +35,6 @@ from hil.scenario import Scenario, ScenarioError
 
 # names importers of the single-file run.py still take from here (hil/bench/sweep/check.py,
 # tests/test_loop_socketcan.py, tests/test_mavlink_flood.py); their homes are the modules above
-from hil.bench.inputs import write_firmware_params  # noqa: F401
-from hil.bench.recording import firmware_link_counters  # noqa: F401
 
 FIRMWARES = ("python", "external")   # --firmware: who runs the governor
 

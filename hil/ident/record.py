@@ -131,7 +131,7 @@ MODE_NAMES = ("stopped", "starting", "no load", "grid opening", "grid power", "g
 
 def _abort_reason(trace: dict, ev: np.ndarray, mode: np.ndarray, e: int, t: np.ndarray, n: int) -> str:
     """Why a test ended early, from the trace around its end (fault words as hex: the firmware's
-    names are in governor_fw/hal/faults.py and governor_fw/control/governor.py)."""
+    names are in governor_fw/hal/faults.py and governor_fw/control/codes.py)."""
     if e >= n:
         return f"the record ends at t = {t[-1]:.1f} s before the test's end"
     parts = [f"at t = {t[e]:.2f} s"]

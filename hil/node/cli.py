@@ -179,14 +179,6 @@ class NodeSettings:
             initial=args.initial if args.initial is not None else (getattr(scenario, "initial", None) or "standstill"))
 
 
-def _check_args(args: argparse.Namespace, scenario) -> NodeSettings:
-    """NodeSettings.from_args, also written back into ``args`` (the older interface: a test
-    builds a PlantNode from the namespace)."""
-    settings = NodeSettings.from_args(args, scenario)
-    vars(args).update(dataclasses.asdict(settings))
-    return settings
-
-
 def _check_plant_events(scenario, plant) -> None:
     """Events the plant model cannot apply, refused before the bus opens."""
     if scenario is None or hasattr(plant, "set_static_head"):
@@ -234,11 +226,11 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
         db = _load_dbc(Path(settings.dbc) if settings.dbc else None)
         bus_spec = settings.bus if settings.bus is not None else netns.default_bus_spec()
-        bus_kw = netns.bus_kwargs(bus_spec)
+        netns.bus_kwargs(bus_spec)          # a bad spec is a configuration error
     except (ScenarioError, ValueError) as exc:
         print(f"hil-plant node: {exc}", file=sys.stderr)
         return EXIT_CONFIG
-    if bus_kw["interface"] == "udp_multicast" and not netns.in_private_namespace():
+    if netns.bus_namespace(bus_spec) is netns.BusNamespace.TO_MAKE:
         print("hil-plant node: udp_multicast is only used inside a private network namespace "
               "(run it with hil.netns / `ip netns exec`)", file=sys.stderr)
         return EXIT_CONFIG

@@ -7,13 +7,11 @@ shared with the firmware's hand-written codec, so every run cross-checks it.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
-import cantools
+from hil import bus_names
 
 NODE_ID = 2          # CANopen node id of the I/O node (this process)
 FW_NODE_ID = 1       # the firmware's
-DEFAULT_DBC = Path(__file__).resolve().parents[2] / "configs" / "governor.dbc"
+DEFAULT_DBC = bus_names.DBC_PATH
 
 SYNC_NAME = "SYNC"
 TPDO_NAMES = ("IO_TPDO1_Analog", "IO_TPDO2_UnitFreqHead", "IO_TPDO3_GridFreqDI", "IO_TPDO4_LcuSetpoints")
@@ -42,25 +40,16 @@ ANALOG_SIGNALS = {"gate": (0, "GateStroke"), "blade": (0, "BladeStroke"),
 CAPTURE_SIGNALS = {"unit_freq": (1, "UnitFreqCount"), "grid_freq": (2, "GridFreqCount")}
 
 
-def value_table(db, message: str, signal: str) -> dict[str, int]:
-    """A signal's DBC value table (VAL_), name -> code."""
-    choices = db.get_message_by_name(message).get_signal_by_name(signal).choices
-    return {str(name): int(code) for code, name in choices.items()}
-
-
-_DEFAULT_DB = cantools.database.load_file(str(DEFAULT_DBC))
-
-
 def default_database():
     """configs/governor.dbc, loaded once (the node does not change it)."""
-    return _DEFAULT_DB
+    return bus_names.database()
 
 
 # CANopen NMT states (the two heartbeats share the table); the DBC spells boot_up, pre_operational.
-NMT_STATES = value_table(_DEFAULT_DB, IO_HEARTBEAT_NAME, "NmtState")
+NMT_STATES = bus_names.value_table(IO_HEARTBEAT_NAME, "NmtState")
 NMT_BOOT = NMT_STATES["boot_up"]
 NMT_STOPPED = NMT_STATES["stopped"]
 NMT_OPERATIONAL = NMT_STATES["operational"]
 NMT_PREOP = NMT_STATES["pre_operational"]
 # LCU control-mode request (TPDO3): none, opening, power, frequency, as the scenario names them.
-CONTROL_MODE_CODES = value_table(_DEFAULT_DB, TPDO_NAMES[2], "ControlModeRequest")
+CONTROL_MODE_CODES = bus_names.value_table(TPDO_NAMES[2], "ControlModeRequest")

@@ -1,6 +1,6 @@
 """The simulated hydro unit: turbine, penstock, servomotors, generator/grid, transducers.
 
-API (used by the plant process `hil/node.py` and the bench's offline tuner)::
+API (used by the plant process `hil/node/` and the bench's offline tuner)::
 
     from hil.plant import load_plant, PlantConfigError, PlantDomainError
     plant = load_plant("configs/plants/francis_medium_head.toml")

@@ -2,7 +2,7 @@
 
 Each point's files are read by the same loaders `hil-bench run` and the plant node use
 (scenario + criteria: `hil.bench.report.load_checked`; plant file: `hil.plant.load_plant`),
-and the parameter file the firmware would boot with (`hil.bench.run.write_firmware_params`)
+and the parameter file the firmware would boot with (`hil.bench.inputs.write_firmware_params`)
 by the firmware's own check, `governor-fw params check` (the bench and the firmware meet on
 the command line, never by import). Each axis is first tried alone, so a bad value is
 reported at its own line; then every whole point (values that are fine alone but not
@@ -20,7 +20,7 @@ from typing import Any
 from tomlkit.exceptions import TOMLKitError
 
 from hil.bench import report as R
-from hil.bench.run import write_firmware_params
+from hil.bench.inputs import write_firmware_params
 from hil.bench.sweep.derive import PointFiles, write_files
 from hil.bench.sweep.spec import Point, Sweep, SweepError
 from hil.plant import PlantConfigError, load_plant
