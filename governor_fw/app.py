@@ -105,7 +105,8 @@ from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
-from governor_fw.params.store import FAULT_REPORTED
+from governor_fw.params import mapping
+from governor_fw.params.store import FAULT_REPORTED, SEV_ERROR
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
                                 InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
 
@@ -296,6 +297,9 @@ class Firmware:
         self.settings = settings.check()
         self.law = law
         self.store = store
+        if store is not None:   # the law's own rules refuse a parameter change from now on
+            store.validator = mapping.validator(law.config.period)
+        self._params_generation = store.generation if store is not None else 0
         self.link = link if link is not None else NullLink()
         self.threaded = threaded
         # rx_polled: the super-loop runs the receive ISR itself while it waits (lockstep, see
@@ -720,6 +724,13 @@ class Firmware:
                 self.store.reset_faults()
             self.store.service(now)
         self.link.service(now, self.snapshot)
+        if self.store is not None and self.store.generation != self._params_generation:
+            # a parameter changed (the link's PARAM_SET, a wipe): live ones reach the law at the next tick
+            self._params_generation = self.store.generation
+            try:
+                mapping.apply_live(self.law, self.store)
+            except ValueError as exc:   # guarded by the validator; never leaves a half state
+                self.store.say(SEV_ERROR, f"params not applied: {exc}"[:50])
 
     def _send_heartbeat(self, state: int) -> None:
         codec.pack_heartbeat(self.tx_hb.data, state)

@@ -25,7 +25,7 @@ from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, EV_REC
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.kernel.mailbox import Mailbox  # noqa: E402
 from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
-from governor_fw.params.mapping import governor_config  # noqa: E402
+from governor_fw.params.mapping import apply_live, governor_config, validator  # noqa: E402
 from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, LinkSnapshot, MavlinkLink, load_key,  # noqa: E402
                                         parse_url)
 from tests.test_mavlink_gcs import run_gcs  # noqa: E402
@@ -42,13 +42,18 @@ def free_port() -> int:
 
 
 class Loop:
-    """The endpoint plus a stand-in super-loop in a thread (firmware time +20 ms per call)."""
+    """The endpoint plus a stand-in super-loop in a thread (firmware time +20 ms per call). With a
+    law it does what the firmware does: the law's validator on the store at boot, the live
+    parameters into the law when the store's generation moves (app.Firmware.background)."""
 
     def __init__(self, tmp_path, *, key=None, law=False, parm=None):
         self.port = free_port()
         self.store = ParamStore.boot(str(tmp_path / "ee.bin"), parm)
         self.mailbox = Mailbox(8)
         self.law = GovernorLaw(governor_config(self.store)) if law else None
+        if self.law is not None:
+            self.store.validator = validator(self.law.config.period)
+        self.generation = self.store.generation
         keyfile = None
         if key is not None:
             keyfile = tmp_path / "key.bin"
@@ -66,6 +71,9 @@ class Loop:
             self.now += 0.02
             self.snap.k += 1
             self.link.service(self.now, self.snap)
+            if self.law is not None and self.store.generation != self.generation:
+                self.generation = self.store.generation
+                apply_live(self.law, self.store)
             self.store.service(self.now)
             time.sleep(0.002)
 
@@ -327,7 +335,7 @@ def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
         assert res[0]["value"][1] == pytest.approx(0.4)
         deadline = time.monotonic() + 5
         while not law.reconfigure_pending and time.monotonic() < deadline:
-            time.sleep(0.01)          # the link's background pass stages it through law.reconfigure
+            time.sleep(0.01)          # the background pass stages it through law.reconfigure
         assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
         out = law.step(inp)           # ... and the next tick takes it over
         stop.set()

@@ -92,3 +92,28 @@ def test_apply_live_refused_leaves_the_law_running_as_it_was():
 def store_index(name):
     from governor_fw.params import INDEX
     return INDEX[name]
+
+
+def test_the_firmware_guards_the_store_with_the_law_rules_and_applies_live_changes():
+    """The firmware image, not the ground link, owns both ends: the law's validator on the store from
+    boot, and the live parameters carried into the law by its background work when the store's
+    generation moves (the link only changes the store)."""
+    import can
+
+    from governor_fw.app import Firmware, FirmwareSettings
+    store = ParamStore()
+    law = GovernorLaw(governor_config(store))
+    bus = can.Bus(interface="virtual", channel="params-live-firmware")
+    fw = Firmware(FirmwareSettings(ticks=1), bus, law, store=store)
+    try:
+        ok, reason = store.set("GC_TN", 20.0)             # the law's cross-field rule
+        assert not ok and "GovernorConfig" in reason and store.get("GC_TN") == 0.0
+        fw.background(0)
+        assert not law.reconfigure_pending                 # nothing changed: nothing staged
+        assert store.set("NL_BT", 0.4)[0]
+        fw.background(1)
+        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
+        law.step(GovernorInputs())
+        assert law.config.no_load_temporary_droop == 0.4 and not law.reconfigure_pending
+    finally:
+        fw.shutdown()

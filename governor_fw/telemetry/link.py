@@ -196,9 +196,8 @@ def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path:
     """What ``governor-fw run --mavlink URL`` calls.
 
     ``mailbox``: the kernel Mailbox the control task fetches commands from;
-    ``law``: the running GovernorLaw, so that live parameters reach it at the
-    next tick (and PARAM_SET is checked against the law's own rules);
-    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time.
+    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time;
+    ``law``: accepted and unused (see MavlinkLink).
     """
     return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post, law=law,
                        tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget)
@@ -258,10 +257,15 @@ class _Tx:
 
 
 class MavlinkLink:
+    """``post_command``: the mailbox post (code, value) -> bool.
+
+    ``law`` is accepted and unused: the firmware installs the store's validator at boot and
+    applies live parameters itself (Firmware.background); kept while callers still pass it."""
+
     __slots__ = ("store", "kind", "addr", "sock", "peer", "mav", "post_command", "tlog", "signing",
                  "sysid", "counters", "_now_us", "_replies", "_status", "_param_cursor", "_next_hb",
                  "_next_tlm", "_last_mode", "_last_faults", "_last_fw_faults", "_tlm_period", "_fmt", "_gcs",
-                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation", "law",
+                 "_tx_budget", "_dfa", "_nvf_names", "_boot_reported", "_last_generation",
                  "budget", "_refusals", "_rx_src", "_rx_taken", "_next_drop_text", "_drops_told", "_anc_size")
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
@@ -326,9 +330,6 @@ class MavlinkLink:
         self._nvf_names = tuple(n.encode("ascii") for n in DFA_FIELDS)
         self._boot_reported = False
         self._last_generation = store.generation
-        self.law = law
-        if law is not None:
-            store.validator = mapping.validator(law.config.period)
         self._apply_link_params()
 
     # -- parameters that concern the link itself --------------------------------------------
@@ -423,11 +424,6 @@ class MavlinkLink:
         if self.store.generation != self._last_generation:
             self._last_generation = self.store.generation
             self._apply_link_params()
-            if self.law is not None:
-                try:
-                    mapping.apply_live(self.law, self.store)
-                except ValueError as exc:   # guarded by the validator; never leaves a half state
-                    self.statustext(mavlink.MAV_SEVERITY_ERROR, f"params not applied: {exc}"[:50])
         rx_drop, tx_drop = self.dropped()
         if rx_drop + tx_drop != self._drops_told and now >= self._next_drop_text:
             self._drops_told = rx_drop + tx_drop
@@ -639,10 +635,10 @@ class MavlinkLink:
             self.counters["param_set_accepted"] += 1
             kind = mapping.live_kind(d)
             v = self.store.values[i]
-            if kind == "command" and self.law is not None:
+            if kind == "command" and self.post_command is not None:
                 code = gov.CMD_ALGORITHM_POSITIONAL + int(v) if name == "GOV_ALGO" else \
                     (gov.CMD_ADAPTIVE_ON if v else gov.CMD_ADAPTIVE_OFF)
-                if self.post_command is None or not self.post_command(code, 0.0):
+                if not self.post_command(code, 0.0):
                     self.statustext(mavlink.MAV_SEVERITY_WARNING, f"{name} saved; mailbox full, next boot")
             elif kind == "boot":
                 self.statustext(mavlink.MAV_SEVERITY_NOTICE, f"{name} saved, applies at next boot")
