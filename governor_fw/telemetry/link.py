@@ -628,7 +628,7 @@ class MavlinkLink:
         # the parameter's own type decides; REAL32 is also taken for an int parameter (the
         # MAVLink default of clients that do not track types) when the value is integral
         if msg.param_type != want and msg.param_type != mavlink.MAV_PARAM_TYPE_REAL32:
-            ok, reason = False, f"{name} type must be {'REAL32' if want == 9 else 'INT32'}"
+            ok, reason = False, f"{name} type must be {'REAL32' if want == mavlink.MAV_PARAM_TYPE_REAL32 else 'INT32'}"
         else:
             ok, reason = self.store.set(i, float(msg.param_value))
         if ok:
