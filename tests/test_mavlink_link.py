@@ -110,6 +110,25 @@ def test_url_and_key_validation(tmp_path):
         load_key(str(tmp_path / "bad"))
 
 
+def test_the_real_link_and_the_null_link_implement_the_declared_link_protocol():
+    """telemetry/interface.py holds the contract: what the firmware calls on its link, and the
+    snapshot record the link reads (the firmware's own snapshot carries every field of it)."""
+    from governor_fw.app import FirmwareSnapshot
+    from governor_fw.telemetry.interface import Link, NullLink
+    link = MavlinkLink(ParamStore(), f"udpout:127.0.0.1:{free_port()}")
+    try:
+        assert isinstance(link, Link) and "mavlink rx 0 tx 0" in link.summary()
+    finally:
+        link.close()
+    null = NullLink()
+    assert isinstance(null, Link)
+    null.service(0.0, LinkSnapshot(GovernorInputs(), GovernorOutputs()))
+    null.close()
+    assert null.summary() == ""
+    assert not isinstance(object(), Link)
+    assert set(LinkSnapshot.__slots__) <= set(FirmwareSnapshot.__slots__)
+
+
 def test_param_protocol_list_read_set(tmp_path):
     with Loop(tmp_path) as lp:
         res = run_gcs(lp.port, [

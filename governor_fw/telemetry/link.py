@@ -58,6 +58,7 @@ from governor_fw.hal import faults as hal_faults  # noqa: E402
 from governor_fw.params import mapping  # noqa: E402
 from governor_fw.params.store import SAVE_FAILED, ParamStore  # noqa: E402
 from governor_fw.params.table import COUNT, FLOAT, INDEX, PARAMS  # noqa: E402
+from governor_fw.telemetry.interface import LinkSnapshot  # noqa: E402
 from governor_fw.telemetry.tlog import TlogWriter  # noqa: E402
 
 __all__ = ["MavlinkLink", "LinkSnapshot", "open_link", "parse_url", "load_key", "DEFAULT_URL",
@@ -176,21 +177,6 @@ def load_key(path: str) -> bytes:
     raise ValueError(f"{path}: signing key must be 32 raw bytes or 64 hex digits, got {len(data)} bytes")
 
 
-class LinkSnapshot:
-    """What the link reads each service call (the attributes of app.FirmwareSnapshot it uses):
-    ``k`` tick, ``inputs``/``outputs`` the law's records, ``faults`` the firmware/HAL fault word."""
-
-    __slots__ = ("k", "t", "inputs", "outputs", "faults", "events")
-
-    def __init__(self, inputs: gov.GovernorInputs, outputs: gov.GovernorOutputs) -> None:
-        self.k = -1
-        self.t = 0.0
-        self.inputs = inputs
-        self.outputs = outputs
-        self.faults = 0
-        self.events = 0
-
-
 def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path: str | None = None,
               key_path: str | None = None, tlog_epoch: float = 0.0, budget=None) -> "MavlinkLink":
     """What ``governor-fw run --mavlink URL`` calls.
@@ -257,7 +243,7 @@ class _Tx:
 
 
 class MavlinkLink:
-    """``post_command``: the mailbox post (code, value) -> bool.
+    """The real ``interface.Link``. ``post_command``: the mailbox post (code, value) -> bool.
 
     ``law`` is accepted and unused: the firmware installs the store's validator at boot and
     applies live parameters itself (Firmware.background); kept while callers still pass it."""
