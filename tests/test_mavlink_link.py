@@ -405,7 +405,7 @@ def test_heartbeat_status_follows_mode_and_faults(tmp_path):
         o = snap.outputs
         o.mode, o.faults, o.governor_fault, o.emergency_shutdown = mode, lf, gf, mode == modes.MODE_EMERGENCY_STOP
         snap.faults = fw
-        got.append(link._heartbeat(snap).to_dict())
+        got.append(link.stream.heartbeat(snap).to_dict())
     link.close()
     # and over the wire, as a ground station sees it, for the two states no other test reaches
     with Loop(tmp_path) as lp:
@@ -492,10 +492,10 @@ def test_socket_refusing_to_send_is_dropped_and_counted(tmp_path):
     store = ParamStore()
     store.set("TLM_RATE_HZ", 50.0)
     link = MavlinkLink(store, "udpout:127.0.0.1:9", tlog_path=str(tmp_path / "t.tlog"))
-    link.sock.close()
+    link.transport.sock.close()
     tx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     tx.setblocking(False)
-    link.sock, link.peer = tx, path
+    link.transport.sock, link.transport.peer = tx, path
     snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
     try:
         per_call = _flood(link, snap, 100)
