@@ -449,10 +449,10 @@ def _flood(link, snap, ticks: int, *, request_list=None) -> list[int]:
             link.statustext(6, f"event {k}.{n}")
         if request_list is not None:
             request_list()
-        before = link.tlog.records - link.counters["rx_packets"]
+        before = link.transport.tlog.records - link.counters["rx_packets"]
         snap.k = k
         link.service(k * 0.02, snap)
-        per_call.append(link.tlog.records - link.counters["rx_packets"] - before)
+        per_call.append(link.transport.tlog.records - link.counters["rx_packets"] - before)
         assert len(link._status) <= 32 and len(link._replies) <= 32
     return per_call
 
@@ -472,7 +472,7 @@ def test_receiver_that_never_reads_does_not_block_or_queue(tmp_path):
     gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     req = gcs.param_request_list_encode(1, 1).pack(gcs)
     try:
-        per_call = _flood(link, snap, 300, request_list=lambda: rx.sendto(req, link.sock.getsockname()))
+        per_call = _flood(link, snap, 300, request_list=lambda: rx.sendto(req, link.transport.sock.getsockname()))
     finally:
         link.close()
         rx.close()
@@ -523,7 +523,7 @@ def test_forged_far_future_packet_does_not_lock_out_the_signed_station(tmp_path)
         forger.signing.link_id = 0
         forger.signing.timestamp = int((_time.time() + 10 * 365 * 86400 - 1420070400) * 100000)
         forger.signing.sign_outgoing = True
-        target = ("127.0.0.1", lp.link.sock.getsockname()[1])
+        target = ("127.0.0.1", lp.link.transport.sock.getsockname()[1])
         tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             for _ in range(3):

@@ -91,17 +91,9 @@ class MavlinkLink:
         self.stream.configure(self.store)
         self._gcs = int(self.store.get("MAV_GCS_SYSID"))
 
-    # -- what tests and tools read ----------------------------------------------------------------
+    # -- the queues, for tests/test_fuzz_decoders.py's bounds --------------------------------------
     @property
-    def sock(self):
-        return self.transport.sock
-
-    @property
-    def tlog(self):
-        return self.transport.tlog
-
-    @property
-    def _status(self):      # the queues, for tests/test_fuzz_decoders.py's bounds
+    def _status(self):
         return self.outbox.status
 
     @property
