@@ -14,8 +14,9 @@ the contract it implements is ``interface.Link``.
 
 Never blocks; bounded work per pass. Transmit order per pass: status and fault texts,
 heartbeat, telemetry, then replies, then the texts that answer refused requests (a flood of
-refused requests never pushes a fault text out), then a list transfer. All timing is firmware
-time (``now``).
+refused requests never pushes a fault text out), then a list transfer. What is dropped is
+counted (``counters``) and told: the ``rx_drop`` / ``tx_drop`` telemetry fields, a "link:
+dropped" notice, the run's summary line (``summary()``). All timing is firmware time (``now``).
 """
 
 from __future__ import annotations
