@@ -25,7 +25,7 @@ from governor_fw.control.governor import CMD_ALGORITHM_ANALOG, CMD_START, EV_REC
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.kernel.mailbox import Mailbox  # noqa: E402
 from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
-from governor_fw.params.mapping import governor_config  # noqa: E402
+from governor_fw.params.mapping import apply_live, governor_config, validator  # noqa: E402
 from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, LinkSnapshot, MavlinkLink, load_key,  # noqa: E402
                                         parse_url)
 from tests.test_mavlink_gcs import run_gcs  # noqa: E402
@@ -42,13 +42,18 @@ def free_port() -> int:
 
 
 class Loop:
-    """The endpoint plus a stand-in super-loop in a thread (firmware time +20 ms per call)."""
+    """The endpoint plus a stand-in super-loop in a thread (firmware time +20 ms per call). With a
+    law it does what the firmware does: the law's validator on the store at boot, the live
+    parameters into the law when the store's generation moves (app.Firmware.background)."""
 
     def __init__(self, tmp_path, *, key=None, law=False, parm=None):
         self.port = free_port()
         self.store = ParamStore.boot(str(tmp_path / "ee.bin"), parm)
         self.mailbox = Mailbox(8)
         self.law = GovernorLaw(governor_config(self.store)) if law else None
+        if self.law is not None:
+            self.store.validator = validator(self.law.config.period)
+        self.generation = self.store.generation
         keyfile = None
         if key is not None:
             keyfile = tmp_path / "key.bin"
@@ -66,6 +71,9 @@ class Loop:
             self.now += 0.02
             self.snap.k += 1
             self.link.service(self.now, self.snap)
+            if self.law is not None and self.store.generation != self.generation:
+                self.generation = self.store.generation
+                apply_live(self.law, self.store)
             self.store.service(self.now)
             time.sleep(0.002)
 
@@ -100,6 +108,25 @@ def test_url_and_key_validation(tmp_path):
     (tmp_path / "bad").write_text("short")
     with pytest.raises(ValueError, match="bad"):
         load_key(str(tmp_path / "bad"))
+
+
+def test_the_real_link_and_the_null_link_implement_the_declared_link_protocol():
+    """telemetry/interface.py holds the contract: what the firmware calls on its link, and the
+    snapshot record the link reads (the firmware's own snapshot carries every field of it)."""
+    from governor_fw.app import FirmwareSnapshot
+    from governor_fw.telemetry.interface import Link, NullLink
+    link = MavlinkLink(ParamStore(), f"udpout:127.0.0.1:{free_port()}")
+    try:
+        assert isinstance(link, Link) and "mavlink rx 0 tx 0" in link.summary()
+    finally:
+        link.close()
+    null = NullLink()
+    assert isinstance(null, Link)
+    null.service(0.0, LinkSnapshot(GovernorInputs(), GovernorOutputs()))
+    null.close()
+    assert null.summary() == ""
+    assert not isinstance(object(), Link)
+    assert set(LinkSnapshot.__slots__) <= set(FirmwareSnapshot.__slots__)
 
 
 def test_param_protocol_list_read_set(tmp_path):
@@ -327,7 +354,7 @@ def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
         assert res[0]["value"][1] == pytest.approx(0.4)
         deadline = time.monotonic() + 5
         while not law.reconfigure_pending and time.monotonic() < deadline:
-            time.sleep(0.01)          # the link's background pass stages it through law.reconfigure
+            time.sleep(0.01)          # the background pass stages it through law.reconfigure
         assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
         out = law.step(inp)           # ... and the next tick takes it over
         stop.set()
@@ -378,7 +405,7 @@ def test_heartbeat_status_follows_mode_and_faults(tmp_path):
         o = snap.outputs
         o.mode, o.faults, o.governor_fault, o.emergency_shutdown = mode, lf, gf, mode == modes.MODE_EMERGENCY_STOP
         snap.faults = fw
-        got.append(link._heartbeat(snap).to_dict())
+        got.append(link.stream.heartbeat(snap).to_dict())
     link.close()
     # and over the wire, as a ground station sees it, for the two states no other test reaches
     with Loop(tmp_path) as lp:
@@ -422,10 +449,10 @@ def _flood(link, snap, ticks: int, *, request_list=None) -> list[int]:
             link.statustext(6, f"event {k}.{n}")
         if request_list is not None:
             request_list()
-        before = link.tlog.records - link.counters["rx_packets"]
+        before = link.transport.tlog.records - link.counters["rx_packets"]
         snap.k = k
         link.service(k * 0.02, snap)
-        per_call.append(link.tlog.records - link.counters["rx_packets"] - before)
+        per_call.append(link.transport.tlog.records - link.counters["rx_packets"] - before)
         assert len(link._status) <= 32 and len(link._replies) <= 32
     return per_call
 
@@ -445,7 +472,7 @@ def test_receiver_that_never_reads_does_not_block_or_queue(tmp_path):
     gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     req = gcs.param_request_list_encode(1, 1).pack(gcs)
     try:
-        per_call = _flood(link, snap, 300, request_list=lambda: rx.sendto(req, link.sock.getsockname()))
+        per_call = _flood(link, snap, 300, request_list=lambda: rx.sendto(req, link.transport.sock.getsockname()))
     finally:
         link.close()
         rx.close()
@@ -465,10 +492,10 @@ def test_socket_refusing_to_send_is_dropped_and_counted(tmp_path):
     store = ParamStore()
     store.set("TLM_RATE_HZ", 50.0)
     link = MavlinkLink(store, "udpout:127.0.0.1:9", tlog_path=str(tmp_path / "t.tlog"))
-    link.sock.close()
+    link.transport.sock.close()
     tx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     tx.setblocking(False)
-    link.sock, link.peer = tx, path
+    link.transport.sock, link.transport.peer = tx, path
     snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
     try:
         per_call = _flood(link, snap, 100)
@@ -496,7 +523,7 @@ def test_forged_far_future_packet_does_not_lock_out_the_signed_station(tmp_path)
         forger.signing.link_id = 0
         forger.signing.timestamp = int((_time.time() + 10 * 365 * 86400 - 1420070400) * 100000)
         forger.signing.sign_outgoing = True
-        target = ("127.0.0.1", lp.link.sock.getsockname()[1])
+        target = ("127.0.0.1", lp.link.transport.sock.getsockname()[1])
         tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             for _ in range(3):
