@@ -104,7 +104,7 @@ from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
-from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
+from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
 from governor_fw.params.store import FAULT_REPORTED
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
                                 InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
@@ -465,7 +465,7 @@ class Firmware:
         present = front.present
         gi = self.gin
         ev = 0
-        if present != 0xF:
+        if present != PDO_ALL:
             ev |= EV_INPUT_INCOMPLETE
             self._miss_run += 1
         else:
