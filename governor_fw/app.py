@@ -104,6 +104,7 @@ from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
+from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
 from governor_fw.params.store import FAULT_REPORTED
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
@@ -291,16 +292,17 @@ class Firmware:
     """The firmware image. ``boot()``, then ``run()`` or ``cycle()`` per tick, ``shutdown()``."""
 
     def __init__(self, settings: FirmwareSettings, bus, law: GovernorLaw, *, trace: str | None = None,
-                 log_path: str | None = None, link=None, threaded: bool = True, store=None, rx_polled: bool = False,
-                 wall=None) -> None:
+                 log_path: str | None = None, link=None, store=None,
+                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None) -> None:
+        """``receive``: who runs the CAN receive ISR (hal/input_wait.py); ``poll(timeout)``: the
+        receive poll of the polled modes (default: the CAN controller's)."""
         self.settings = settings.check()
         self.law = law
         self.store = store
         self.link = link if link is not None else NullLink()
-        self.threaded = threaded
-        # rx_polled: the super-loop runs the receive ISR itself while it waits (lockstep, see
-        # CanController.poll), no Notifier thread; the watchdog keeps its own thread (threaded)
-        self.rx_polled = rx_polled and threaded
+        self.receive = ReceiveMode(receive)
+        if poll is not None and self.receive == ReceiveMode.THREADED_ISR:
+            raise ValueError("poll: only the polled receive modes take a poll function")
         self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
         self.pic = InterruptController()
         self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
@@ -322,6 +324,9 @@ class Firmware:
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
         self.can.on_own = self.inputs.own_frame
         self.can.poll_spin = settings.rx_spin
+        if self.receive != ReceiveMode.THREADED_ISR and poll is None:
+            poll = self.can.poll
+        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
         self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
         self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
         self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
@@ -333,7 +338,6 @@ class Firmware:
         self.snapshot.timing = self.pit.stats
         self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
             if trace else None
-        self.poll_hook = None           # polled mode: called while waiting for the inputs
         self.latched = 0                # latched fault bits (faults.LATCHED)
         self.faults = 0
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
@@ -356,15 +360,13 @@ class Firmware:
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
-        self.can.start(self.threaded and not self.rx_polled)
-        if self.rx_polled and self.poll_hook is None:
-            self.poll_hook = self.can.poll
+        self.can.start(threaded=self.receive == ReceiveMode.THREADED_ISR)
         self._send_heartbeat(codec.NMT_BOOT_UP)
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         if self.settings.boot_wait > 0.0:
             self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
-        self.watchdog.start(thread=self.threaded)
+        self.watchdog.start(thread=self.receive != ReceiveMode.SINGLE_THREAD)
         self.pit.start(0)
 
     def _wait_for_peer(self, limit: float) -> bool:
@@ -376,12 +378,11 @@ class Firmware:
         inp = self.inputs
         timer = SoftTimer(self.clock, limit)
         timer.restart()
-        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
         step = min(self.settings.heartbeat_period, limit)
         while not inp.peer_alive():
             if self.pit.stopped or timer.expired():
                 return False
-            if not self.pit.wait_for(self.pic, inp.peer_alive, step, poll):
+            if not self.input_wait.wait_for(inp.peer_alive, step):
                 self._send_heartbeat(codec.NMT_PRE_OPERATIONAL)
         return True
 
@@ -423,13 +424,13 @@ class Firmware:
     def cycle(self, k: int) -> None:
         """One whole cycle of tick k: SYNC, input window, control task, background."""
         inp = self.inputs
-        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
+        wait = self.input_wait
         st = self.settings
-        if poll is not None and st.mode == LOCKSTEP:
+        if st.mode == LOCKSTEP:
             # what came before SYNC(k) is handled before its window opens: a heartbeat the node
             # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
             # a kernel bus has no echo of our SYNC to order them by)
-            poll(0.0)
+            wait.drain()
         inp.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
@@ -442,11 +443,11 @@ class Firmware:
                 # the plant is lost or said "stopped": keep running at one period of wall time
                 # per tick, so that a plant that comes back is heard within its tick (and
                 # taken up again: inputs.py, peer_stopped)
-                self.pit.wait_window(self.pic, inp.burst_over, st.period, poll)
+                wait.wait_window(inp.burst_over, st.period)
             else:
-                self.pit.wait_event(self.pic, inp.burst_over, inp.plant_timer, poll)
+                wait.wait_event(inp.burst_over, inp.plant_timer)
         else:
-            self.pit.wait_window(self.pic, inp.is_complete, min(st.input_window, 0.5 * st.period), poll)
+            wait.wait_window(inp.is_complete, min(st.input_window, 0.5 * st.period))
         if self.pit.stopped and not inp.complete:
             return      # SIGTERM during the window: end without a control task on partial inputs
         wd = self.watchdog
@@ -891,8 +892,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
     try:
+        polled = settings.mode == LOCKSTEP and not args.rx_thread
         fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
-                      rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)
+                      receive=ReceiveMode.POLLED if polled else ReceiveMode.THREADED_ISR)
     except (ValueError, OSError) as exc:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)

@@ -19,6 +19,7 @@ from governor_fw.control.governor import (EV_SPEED_SOURCE_GRID, FAULT_GATE_FEEDB
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import count_to_ma, ma_to_count
+from governor_fw.hal.input_wait import ReceiveMode
 from tests.test_firmware_ionode import RATED_COUNT, FakeIoNode, pu_to_ma
 
 GATE_CLOSED_COUNT = ma_to_count(4.0)
@@ -34,9 +35,10 @@ class Rig:
         for k, v in settings.items():
             setattr(s, k, v)
         self.law = law if law is not None else GovernorLaw(GovernorConfig())
-        self.fw = Firmware(s, bus, self.law, threaded=threaded)
-        if not threaded:
-            self.fw.poll_hook = self._poll
+        if threaded:
+            self.fw = Firmware(s, bus, self.law, receive=ReceiveMode.THREADED_ISR)
+        else:
+            self.fw = Firmware(s, bus, self.law, receive=ReceiveMode.SINGLE_THREAD, poll=self._poll)
         self.rows: list[dict] = []
         self.fw.boot()
 
@@ -48,7 +50,7 @@ class Rig:
         for _ in range(n):
             k = self.fw.pit.wait_tick()
             self.fw.cycle(k)
-            if not self.fw.threaded:
+            if self.fw.receive == ReceiveMode.SINGLE_THREAD:
                 self.node.poll()
             s = self.fw.snapshot
             i = self.fw.gin

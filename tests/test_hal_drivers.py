@@ -17,8 +17,10 @@ from governor_fw.hal.busspec import BusOpenError, BusSpecError, open_bus, parse_
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_IMPLAUSIBLE, FC_NO_SIGNAL, FC_OK, FrequencyCapture
+from governor_fw.hal.input_wait import InputWait
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
-from governor_fw.kernel import Clock, InterruptController
+from governor_fw.kernel import LOCKSTEP, Clock, InterruptController, IntervalTimer, SoftTimer
+from tests.test_kernel_runtime import FakeWall
 
 
 # -- A/D ---------------------------------------------------------------------------------
@@ -523,3 +525,40 @@ def test_controller_tells_its_own_echo_from_another_sender_with_its_identifier()
     finally:
         peer.shutdown()
         ctrl.shutdown()
+
+
+# -- input waits (hal/input_wait.py) --------------------------------------------------------------
+def _polled_wait():
+    wall = FakeWall()
+    clock = Clock(0.02, wall=wall)
+    pit = IntervalTimer(clock, LOCKSTEP)
+    pit.start()
+    pit.wait_tick()
+    state = {"n": 0}
+
+    def poll(timeout=0.0):
+        state["n"] += 1
+        wall.t += 0.001
+
+    return InputWait(InterruptController(), clock, pit, poll), wall, state
+
+
+def test_wait_window_returns_when_complete_or_window_closes():
+    wait, wall, state = _polled_wait()
+    assert wait.wait_window(lambda: state["n"] >= 3, 1.0) is True
+    assert state["n"] == 3
+    state["n"] = -10**9
+    assert wait.wait_window(lambda: False, 0.005) is False   # window closes on the fake clock
+
+
+def test_wait_event_has_no_window_only_the_silence_timer_ends_it():
+    wait, wall, state = _polled_wait()
+    timer = SoftTimer(wait.clock, 5.0)
+    timer.restart()
+    assert wait.wait_event(lambda: state["n"] >= 400, timer) is True   # 0.4 s of polls: no window
+    state["n"] = -10**9
+    assert wait.wait_event(lambda: False, timer) is False    # ends when the peer was silent 5 s
+    assert timer.expired() and wall.t > 100.0 + 5.0
+    t_stop = wall.t
+    wait.pit.stop()
+    assert wait.wait_for(lambda: False, 1.0) is False and wall.t == t_stop   # a stop request ends it at once

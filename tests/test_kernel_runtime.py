@@ -116,25 +116,6 @@ def test_pit_stop_returns_minus_one():
     assert pit.wait_tick() == -1
 
 
-def test_wait_window_returns_when_complete_or_window_closes():
-    wall = FakeWall()
-    clock = Clock(0.02, wall=wall)
-    pic = InterruptController()
-    pit = IntervalTimer(clock, LOCKSTEP)
-    pit.start()
-    pit.wait_tick()
-    state = {"n": 0}
-
-    def poll(timeout=0.0):
-        state["n"] += 1
-        wall.t += 0.001
-
-    assert pit.wait_window(pic, lambda: state["n"] >= 3, 1.0, poll=poll) is True
-    assert state["n"] == 3
-    state["n"] = -10**9
-    assert pit.wait_window(pic, lambda: False, 0.005, poll=poll) is False   # window closes on the fake clock
-
-
 def test_pic_runs_handler_and_counts():
     pic = InterruptController()
     got = []

@@ -13,6 +13,9 @@ Two clocks drive the same firmware:
   cycles) so that k*T keeps tracking wall time. Wake-up lateness (jitter)
   and control-task execution time are recorded in preallocated rings for the
   p50 / p99 / max statistics; an execution time above T is an overrun.
+
+The PIT knows ticks only: the wait for a tick's inputs is the input side's
+(governor_fw/hal/input_wait.py).
 """
 from __future__ import annotations
 
@@ -94,6 +97,11 @@ class IntervalTimer:
     def stopped(self) -> bool:
         return self._stop.is_set()
 
+    @property
+    def fired_at(self) -> float:
+        """Wall time (s) at which the current tick fired (the realtime input window counts from it)."""
+        return self._fire_wall
+
     def _interval(self) -> float:
         """Wall seconds per tick: T in realtime, T/speedup when paced, 0 otherwise."""
         if self.mode == REALTIME:
@@ -148,55 +156,3 @@ class IntervalTimer:
         st.n += 1
         self._slot = (self._slot + 1) % st.jitter.shape[0]
         return dt
-
-    def wait_window(self, pic, is_complete, window: float, poll=None) -> bool:
-        """Realtime input wait: until ``is_complete()`` or ``window`` wall s after the tick fired.
-
-        Sleeps in the PIC's wait_for_interrupt (woken by the receive ISR). With
-        ``poll`` (a polled CAN controller, no receive thread), calls ``poll(timeout)``
-        instead of sleeping. Returns True if the set completed in time.
-        """
-        return self._wait(pic, is_complete, self._fire_wall + window, poll)
-
-    def wait_for(self, pic, is_done, seconds: float, poll=None) -> bool:
-        """Wait up to ``seconds`` wall s from now for ``is_done()`` (boot: the peer's heartbeat)."""
-        return self._wait(pic, is_done, self.clock.wall() + seconds, poll)
-
-    def wait_event(self, pic, is_done, timer, poll=None, nap: float = 0.25) -> bool:
-        """Lockstep input wait: no per-tick wall-clock window.
-
-        Waits until ``is_done()`` (the receive ISR decides: complete set, or
-        the peer's burst provably over). The only wall-clock bound is
-        ``timer`` (a SoftTimer the ISR restarts on every frame from the peer):
-        when it expires the peer has been silent that long and the wait ends
-        (the caller raises the fault). Sleeps in wait_for_interrupt at most
-        ``nap`` s at a time to re-check the timer; with ``poll`` (a polled CAN
-        controller) calls ``poll(timeout)`` instead, which blocks in the
-        driver's receive for at most that long. Returns True if ``is_done()``.
-        """
-        while not is_done():
-            if self._stop.is_set() or timer.expired():
-                return is_done()
-            left = timer.timeout - timer.elapsed() if timer.running else nap
-            if poll is not None:
-                poll(min(nap, max(left, 0.0)))
-                continue
-            pic.wait_for_interrupt(min(nap, max(left, 0.001)))
-        return True
-
-    def _wait(self, pic, is_complete, due: float, poll) -> bool:
-        while not is_complete():
-            if self._stop.is_set():
-                return False
-            if poll is not None:
-                poll(max(0.0, due - self.clock.wall()))
-                if is_complete():
-                    return True
-                if self.clock.wall() >= due:
-                    return False
-                continue
-            left = due - self.clock.wall()
-            if left <= 0.0:
-                return is_complete()
-            pic.wait_for_interrupt(left)
-        return True
