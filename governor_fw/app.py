@@ -99,13 +99,13 @@ from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, Gove
                                           GovernorInputs, GovernorLaw, GovernorOutputs)
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
-from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
+from governor_fw.hal.analog import AnalogOutput
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.can_controller import CanController, TxMailbox
-from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
-from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
+from governor_fw.hal.conditioning import SignalConditioning
+from governor_fw.hal.dio import DigitalOutputs
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
-from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
+from governor_fw.hal.inputs import PDO_ALL, InputImage
 from governor_fw.params.store import FAULT_REPORTED
 from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
                                 InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
@@ -132,10 +132,6 @@ PARAMS_FAULT_BITS = FAULT_REPORTED
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
 SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
-
-FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
-POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
-FREQ_SETPOINT_RANGE = (0.8, 1.2)
 
 TRACE_COLUMNS = ("k", "t", "speed", "speed_valid", "grid_freq", "grid_freq_valid", "gate", "gate_valid",
                  "blade", "blade_valid", "power", "power_valid", "head", "head_valid",
@@ -257,7 +253,7 @@ class TraceWriter:
         self._pending = (s.k, s.t, i.speed, int(i.speed_valid), i.grid_freq,
                          int(i.grid_freq_valid), i.gate, int(i.gate_valid), i.blade,
                          int(i.blade_valid), i.power, int(i.power_valid), i.head,
-                         int(i.head_valid), i.power_setpoint, i.freq_setpoint, fw.din.bits,
+                         int(i.head_valid), i.power_setpoint, i.freq_setpoint, fw.conditioning.din.bits,
                          i.command, o.gate_cmd, o.blade_cmd, s.gate_cmd_count,
                          s.blade_cmd_count, s.do_bits, o.mode, o.error, s.faults, s.law_faults,
                          s.events, s.fw_events, fw.inputs.front.present)
@@ -309,16 +305,8 @@ class Firmware:
         self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
         self.mailbox = Mailbox(8)
         self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
-        sp = settings.ai_spans
-        self.ai_gate = AnalogInput("gate", *sp["gate"])
-        self.ai_blade = AnalogInput("blade", *sp["blade"])
-        self.ai_power = AnalogInput("power", *sp["power"])
-        self.ai_head = AnalogInput("head", *sp["head"], initial=1.0)
-        self.fc_unit = FrequencyCapture("unit_freq", settings.fcap_clock_hz, settings.rated_hz)
-        self.fc_grid = FrequencyCapture("grid_freq", settings.fcap_clock_hz, settings.rated_hz, initial=1.0)
         self.ao_gate = AnalogOutput("gate", *settings.ao_spans["gate"])
         self.ao_blade = AnalogOutput("blade", *settings.ao_spans["blade"])
-        self.din = DigitalInputs()
         self.dout = DigitalOutputs()
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
@@ -333,6 +321,8 @@ class Firmware:
         self.tx_rpdo2 = TxMailbox(codec.ID_RPDO2, codec.DLC_RPDO2)
         self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
         self.gin = GovernorInputs()
+        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
+                                               settings.rated_hz, settings.blade_used)
         self.gout = GovernorOutputs()
         self.snapshot = FirmwareSnapshot(self.gin, self.gout)
         self.snapshot.timing = self.pit.stats
@@ -343,15 +333,10 @@ class Firmware:
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         self.ticks_run = 0
         self._miss_run = 0              # consecutive incomplete input sets
-        self._unit_lost = False         # unit frequency signal lost while turning (sticky)
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
         self._seen = [0] * 8            # previous counter values (unknown id, rx err, tx err, ...)
         self._reset_prev = False
         self._fault_reset_seen = False   # set in the task, acknowledged to the store in background
-        self._psp_override = None       # MAVLink set point overrides (pu) and the LCU value they replaced
-        self._fsp_override = None
-        self._psp_lcu_raw = 0
-        self._fsp_lcu_raw = 0
         self._wd_event = False
         self._plant_lost_prev = False
         self._plant_silent = False
@@ -474,76 +459,27 @@ class Firmware:
         if self._miss_run < self.settings.input_miss_max:
             fault &= ~F.INPUT_MISSING
 
-        # A/D: stroke, power, head
-        if present & PDO1:
-            fault |= self._ai(self.ai_gate, front.gate, F.GATE_FB_FAIL)
-            st = self.ai_blade.update(front.blade)
-            if self.settings.blade_used:
-                fault |= self._ai_status(st, F.BLADE_FB_FAIL)
-            fault |= self._ai(self.ai_power, front.power, F.POWER_MEAS_FAIL)
-        else:
-            self.ai_gate.valid = self.ai_blade.valid = self.ai_power.valid = False
-        # frequency capture (unit) and head
-        if present & PDO2:
-            fault |= self._ai(self.ai_head, front.head, F.HEAD_MEAS_FAIL)
-            fu = self.fc_unit
-            st = fu.update(front.unit_count)
-            if st == FC_OK:
-                self._unit_lost = False
-            elif st == FC_NO_SIGNAL and not self._unit_lost and fu.value < FREQ_STANDSTILL_PU:
-                fu.value = 0.0            # standstill: no residual voltage, speed 0
-                fu.valid = True
-            else:
-                self._unit_lost = True
-                fault |= F.UNIT_FREQ_FAIL
-        else:
-            self.ai_head.valid = False
-            self.fc_unit.valid = False
-        # grid frequency and DI (DI hold their last state when the frame is missing)
-        if present & PDO3:
-            if self.fc_grid.update(front.grid_count) != FC_OK:
-                fault |= F.GRID_FREQ_FAIL
-            self.din.update(front.di, front.di2)
-        else:
-            self.fc_grid.valid = False
-        # LCU set points
+        cond = self.conditioning
+        fault |= cond.measurements(front, present)
         cmd = self.mailbox.fetch()
         cmd_value = self.mailbox.value
         if cmd == CMD_POWER_SETPOINT:
-            self._psp_override = cmd_value
-            self._psp_lcu_raw = front.power_sp if present & PDO4 else self._psp_lcu_raw
+            cond.override_power_setpoint(cmd_value, front, present)
             cmd = 0
             ev |= EV_COMMAND
         elif cmd == CMD_FREQ_SETPOINT:
-            self._fsp_override = cmd_value
-            self._fsp_lcu_raw = front.freq_sp if present & PDO4 else self._fsp_lcu_raw
+            cond.override_freq_setpoint(cmd_value, front, present)
             cmd = 0
             ev |= EV_COMMAND
-        if present & PDO4:
-            if self._psp_override is not None and front.power_sp != self._psp_lcu_raw:
-                self._psp_override = None      # the LCU moved its set point: it wins again
-            if self._fsp_override is not None and front.freq_sp != self._fsp_lcu_raw:
-                self._fsp_override = None
-            psp = front.power_sp * codec.POWER_SETPOINT_LSB if self._psp_override is None else self._psp_override
-            fsp = front.freq_sp * codec.FREQ_SETPOINT_LSB if self._fsp_override is None else self._fsp_override
-            psp_ok = POWER_SETPOINT_RANGE[0] <= psp <= POWER_SETPOINT_RANGE[1]
-            fsp_ok = FREQ_SETPOINT_RANGE[0] <= fsp <= FREQ_SETPOINT_RANGE[1]
-            if not (psp_ok and fsp_ok):
-                fault |= F.SETPOINT_RANGE
-            gi.power_setpoint = psp if psp_ok else gi.power_setpoint
-            gi.freq_setpoint = fsp if fsp_ok else gi.freq_setpoint
-            gi.power_setpoint_valid = psp_ok
-            gi.freq_setpoint_valid = fsp_ok
-        else:
-            gi.power_setpoint_valid = gi.freq_setpoint_valid = False
+        fault |= cond.setpoints(front, present)
 
         fault |= self._supervise()
 
         # emergency-stop reset (DI rising edge or command)
         if cmd:
             ev |= EV_COMMAND
-        reset = (self.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
-        self._reset_prev = self.din.estop_reset
+        reset = (cond.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
+        self._reset_prev = cond.din.estop_reset
         if reset:
             self._fault_reset_seen = True
         if reset and self.latched:
@@ -568,25 +504,8 @@ class Firmware:
         fault |= self.latched
 
         # law inputs
-        gi.speed = self.fc_unit.value
-        gi.speed_valid = self.fc_unit.valid
-        gi.grid_freq = self.fc_grid.value
-        gi.grid_freq_valid = self.fc_grid.valid
-        gi.gate = self.ai_gate.value
-        gi.gate_valid = self.ai_gate.valid
-        gi.blade = self.ai_blade.value
-        gi.blade_valid = self.ai_blade.valid
-        gi.power = self.ai_power.value
-        gi.power_valid = self.ai_power.valid
-        gi.head = self.ai_head.value
-        gi.head_valid = self.ai_head.valid
-        d = self.din
-        gi.breaker_closed = d.breaker_closed
-        gi.start_request = d.start_request
-        gi.stop_request = d.stop_request
-        gi.estop_request = d.estop_request or bool(self.latched & F.ESD_LATCHED)
-        gi.estop_reset_request = d.estop_reset
-        gi.control_mode_request = d.control_mode_request
+        cond.publish()
+        gi.estop_request = gi.estop_request or bool(self.latched & F.ESD_LATCHED)
         gi.command = cmd
         gi.io_faults = fault & F.LAW_MASK
         out = self.law.step(gi)
@@ -619,19 +538,6 @@ class Firmware:
         s.gate_cmd_count = gate_count
         s.blade_cmd_count = blade_count
         s.do_bits = do_bits
-
-    def _ai(self, ch: AnalogInput, count: int, fail_bit: int) -> int:
-        return self._ai_status(ch.update(count), fail_bit)
-
-    @staticmethod
-    def _ai_status(st: int, fail_bit: int) -> int:
-        if st == AI_OK:
-            return 0
-        if st == AI_WARNING:
-            return F.AI_WARNING
-        if st == AI_OPEN:
-            return F.AI_OPEN_CIRCUIT | fail_bit
-        return F.AI_OVERRANGE | fail_bit
 
     def _supervise(self) -> int:
         """Controller counters, plant and heartbeat timeouts, overruns -> fault bits."""

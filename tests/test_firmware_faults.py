@@ -110,7 +110,7 @@ def test_late_frame_is_discarded_and_flagged(rig):
     rig.tick(7)
     r7, r8 = rig.rows[7], rig.rows[8]
     assert r7["fw_events"] & EV_INPUT_INCOMPLETE and not r7["grid_valid"]
-    assert rig.fw.din.breaker_closed is False
+    assert rig.fw.conditioning.din.breaker_closed is False
     assert r8["faults"] & F.INPUT_LATE and not r8["fw_events"] & EV_INPUT_INCOMPLETE
     assert rig.fw.inputs.n_late == 1
 

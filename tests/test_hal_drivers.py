@@ -15,10 +15,11 @@ from governor_fw.hal.analog import (AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, An
                                     count_to_ma, ma_to_count)
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, open_bus, parse_bus_spec
 from governor_fw.hal.can_controller import CanController, TxMailbox
+from governor_fw.hal.conditioning import SignalConditioning, ai_fault_bits
 from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
 from governor_fw.hal.freq import FC_IMPLAUSIBLE, FC_NO_SIGNAL, FC_OK, FrequencyCapture
 from governor_fw.hal.input_wait import InputWait
-from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage
+from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage, InputRecord
 from governor_fw.kernel import LOCKSTEP, Clock, InterruptController, IntervalTimer, SoftTimer
 from tests.test_kernel_runtime import FakeWall
 
@@ -562,3 +563,64 @@ def test_wait_event_has_no_window_only_the_silence_timer_ends_it():
     t_stop = wall.t
     wait.pit.stop()
     assert wait.wait_for(lambda: False, 1.0) is False and wall.t == t_stop   # a stop request ends it at once
+
+
+# -- signal conditioning (hal/conditioning.py) ------------------------------------------------------
+class _LawInputs:
+    """The fields of GovernorInputs the conditioning fills (hal does not import the law)."""
+
+    def __init__(self) -> None:
+        self.power_setpoint = 0.0
+        self.freq_setpoint = 1.0
+
+
+def _conditioning():
+    spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25), "head": (0.0, 1.5)}
+    return SignalConditioning(_LawInputs(), spans, 10e6, 50.0, blade_used=False)
+
+
+def test_conditioning_status_to_fault_bits():
+    assert ai_fault_bits(AI_OK, F.GATE_FB_FAIL) == 0
+    assert ai_fault_bits(AI_WARNING, F.GATE_FB_FAIL) == F.AI_WARNING
+    assert ai_fault_bits(AI_OPEN, F.HEAD_MEAS_FAIL) == F.AI_OPEN_CIRCUIT | F.HEAD_MEAS_FAIL
+    assert ai_fault_bits(AI_OVERRANGE, F.POWER_MEAS_FAIL) == F.AI_OVERRANGE | F.POWER_MEAS_FAIL
+
+
+def test_conditioning_standstill_rule_and_missing_frames():
+    c = _conditioning()
+    rec = InputRecord()
+    rec.gate = rec.blade = rec.power = rec.head = ma_to_count(12.0)
+    rec.unit_count = 0                     # no residual voltage from standstill: speed 0, valid
+    rec.grid_count = 200_000
+    assert c.measurements(rec, PDO_ALL) == 0
+    c.publish()
+    assert c.law_inputs.speed == 0.0 and c.law_inputs.speed_valid
+    assert c.law_inputs.gate == pytest.approx(0.5, abs=1e-4)   # 12 mA: mid-span, to one count
+    rec.unit_count = 200_000
+    c.measurements(rec, PDO_ALL)
+    rec.unit_count = 0                     # lost while turning: a fault, and sticky
+    assert c.measurements(rec, PDO_ALL) == F.UNIT_FREQ_FAIL
+    c.fc_unit.value = 0.0
+    assert c.measurements(rec, PDO_ALL) == F.UNIT_FREQ_FAIL
+    rec.unit_count = 200_000
+    assert c.measurements(rec, PDO_ALL) == 0 and not c.unit_lost
+    assert c.measurements(rec, PDO_ALL & ~PDO2) == 0    # TPDO2 missing: its signals invalid, held
+    c.publish()
+    assert not c.law_inputs.speed_valid and not c.law_inputs.head_valid and c.law_inputs.gate_valid
+    assert c.law_inputs.speed == 1.0
+
+
+def test_conditioning_setpoint_override_holds_until_the_lcu_moves():
+    c = _conditioning()
+    rec = InputRecord()
+    rec.power_sp = int(round(0.5 / codec.POWER_SETPOINT_LSB))
+    rec.freq_sp = int(round(1.0 / codec.FREQ_SETPOINT_LSB))
+    assert c.setpoints(rec, PDO_ALL) == 0 and c.law_inputs.power_setpoint == pytest.approx(0.5)
+    c.override_power_setpoint(0.7, rec, PDO_ALL)
+    assert c.setpoints(rec, PDO_ALL) == 0 and c.law_inputs.power_setpoint == 0.7
+    rec.power_sp += 1                      # the LCU sends a different value: it wins again
+    assert c.setpoints(rec, PDO_ALL) == 0 and c.law_inputs.power_setpoint == pytest.approx(0.5, abs=1e-3)
+    c.override_freq_setpoint(1.5, rec, PDO_ALL)        # implausible: flagged, last good held
+    assert c.setpoints(rec, PDO_ALL) == F.SETPOINT_RANGE
+    assert not c.law_inputs.freq_setpoint_valid and c.law_inputs.freq_setpoint == pytest.approx(1.0)
+    assert c.setpoints(rec, PDO_ALL & ~PDO4) == 0 and not c.law_inputs.power_setpoint_valid
