@@ -99,35 +99,21 @@ from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, Gove
                                           GovernorInputs, GovernorLaw, GovernorOutputs)
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
-from governor_fw.hal.analog import AnalogOutput
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.can_controller import CanController, TxMailbox
 from governor_fw.hal.conditioning import SignalConditioning
-from governor_fw.hal.dio import DigitalOutputs
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
-from governor_fw.hal.inputs import PDO_ALL, InputImage
-from governor_fw.params.store import FAULT_REPORTED
-from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
-                                InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
-
-# Firmware events (``fw_events`` trace column), per tick.
-EV_INPUT_INCOMPLETE = 1 << 0   # the input set of this tick was incomplete at window close
-EV_ESD_TRIP = 1 << 1           # the firmware latched the emergency shutdown this tick
-EV_ESD_RESET = 1 << 2          # latched faults cleared by an emergency-stop reset
-EV_WATCHDOG = 1 << 3           # the watchdog tripped (this or the previous cycle)
-EV_PLANT_LOST = 1 << 4
-EV_PLANT_BACK = 1 << 5         # frames from the I/O node again after a silence with PLANT_LOST latched
-EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
+from governor_fw.hal.inputs import InputImage
+from governor_fw.hal.output_stage import OutputStage
+from governor_fw.kernel import (LOCKSTEP, MODE_NAMES, REALTIME, Clock, InterruptController, IntervalTimer, Mailbox,
+                                SoftTimer, Watchdog)
+from governor_fw.supervision import EV_COMMAND, EV_PLANT_BACK, Supervision  # noqa: F401 (EV_PLANT_BACK: old import path)
 
 # Mailbox codes beyond the law's CMD_* (governor_fw/telemetry/link.py): a
 # set point from the ground station that overrides the LCU's until the LCU
 # sends a different value.
 CMD_POWER_SETPOINT = 32
 CMD_FREQ_SETPOINT = 33
-
-# EEPROM faults reported as PARAMS_FAULT: the parameter store's own rule (a missing image is a
-# normal first boot and is not reported; corrupt / invalid / unwritable are)
-PARAMS_FAULT_BITS = FAULT_REPORTED
 
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
@@ -305,20 +291,15 @@ class Firmware:
         self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
         self.mailbox = Mailbox(8)
         self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
-        self.ao_gate = AnalogOutput("gate", *settings.ao_spans["gate"])
-        self.ao_blade = AnalogOutput("blade", *settings.ao_spans["blade"])
-        self.dout = DigitalOutputs()
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
+        self.outputs = OutputStage(self.can, settings.ao_spans)
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
         self.can.on_own = self.inputs.own_frame
         self.can.poll_spin = settings.rx_spin
         if self.receive != ReceiveMode.THREADED_ISR and poll is None:
             poll = self.can.poll
         self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
-        self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
         self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
-        self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
-        self.tx_rpdo2 = TxMailbox(codec.ID_RPDO2, codec.DLC_RPDO2)
         self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
         self.gin = GovernorInputs()
         self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
@@ -326,20 +307,15 @@ class Firmware:
         self.gout = GovernorOutputs()
         self.snapshot = FirmwareSnapshot(self.gin, self.gout)
         self.snapshot.timing = self.pit.stats
+        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
+                                       self.outputs, self.conditioning.din, store, self.snapshot,
+                                       settings.input_miss_max)
         self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
             if trace else None
-        self.latched = 0                # latched fault bits (faults.LATCHED)
-        self.faults = 0
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         self.ticks_run = 0
-        self._miss_run = 0              # consecutive incomplete input sets
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
-        self._seen = [0] * 8            # previous counter values (unknown id, rx err, tx err, ...)
-        self._reset_prev = False
-        self._fault_reset_seen = False   # set in the task, acknowledged to the store in background
-        self._wd_event = False
-        self._plant_lost_prev = False
-        self._plant_silent = False
+        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
         self._closed = False
         self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
@@ -447,168 +423,73 @@ class Firmware:
 
     # -- control task ---------------------------------------------------------------------
     def control_task(self, k: int) -> None:
+        """Inputs of tick k -> law -> outputs of tick k (supervised by the watchdog)."""
         front, fault = self.inputs.latch()
         present = front.present
-        gi = self.gin
-        ev = 0
-        if present != PDO_ALL:
-            ev |= EV_INPUT_INCOMPLETE
-            self._miss_run += 1
-        else:
-            self._miss_run = 0
-        if self._miss_run < self.settings.input_miss_max:
-            fault &= ~F.INPUT_MISSING
-
+        sup = self.supervision
         cond = self.conditioning
+        fault = sup.input_set(present, fault)
         fault |= cond.measurements(front, present)
-        cmd = self.mailbox.fetch()
-        cmd_value = self.mailbox.value
-        if cmd == CMD_POWER_SETPOINT:
-            cond.override_power_setpoint(cmd_value, front, present)
-            cmd = 0
-            ev |= EV_COMMAND
-        elif cmd == CMD_FREQ_SETPOINT:
-            cond.override_freq_setpoint(cmd_value, front, present)
-            cmd = 0
-            ev |= EV_COMMAND
+        cmd = self._fetch_command(front, present)
         fault |= cond.setpoints(front, present)
+        fault |= sup.supervise()
+        sup.operator_reset(cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET))
+        sup.plant_events(present)
+        fault |= sup.latched
+        out = self._step_law(cmd, fault)
+        fault = self._write_outputs(k, out, fault)
+        self._publish(k, out, fault)
 
-        fault |= self._supervise()
+    def _fetch_command(self, front, present: int) -> int:
+        """One mailbox code per tick: set points go to the conditioning, the rest to the law."""
+        cmd = self.mailbox.fetch()
+        self._command_event = EV_COMMAND if cmd else 0
+        if cmd == CMD_POWER_SETPOINT:
+            self.conditioning.override_power_setpoint(self.mailbox.value, front, present)
+            return 0
+        if cmd == CMD_FREQ_SETPOINT:
+            self.conditioning.override_freq_setpoint(self.mailbox.value, front, present)
+            return 0
+        return cmd
 
-        # emergency-stop reset (DI rising edge or command)
-        if cmd:
-            ev |= EV_COMMAND
-        reset = (cond.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
-        self._reset_prev = cond.din.estop_reset
-        if reset:
-            self._fault_reset_seen = True
-        if reset and self.latched:
-            self._try_reset()
-            if not self.latched:
-                ev |= EV_ESD_RESET
-        lost = bool(self.latched & F.PLANT_LOST)
-        if lost and not self._plant_lost_prev:
-            ev |= EV_PLANT_LOST
-            self._plant_silent = True
-        elif lost and self.inputs.plant_timer.expired():
-            # silent again while the latch holds (a frame still in flight when the link went
-            # down took it "back" once): the next frames are the plant coming back
-            self._plant_silent = True
-        if self._plant_silent and present:
-            ev |= EV_PLANT_BACK          # frames again (the latch stays until a reset)
-            self._plant_silent = False
-        self._plant_lost_prev = lost
-        if self._wd_event:
-            ev |= EV_WATCHDOG
-            self._wd_event = False
-        fault |= self.latched
-
-        # law inputs
-        cond.publish()
-        gi.estop_request = gi.estop_request or bool(self.latched & F.ESD_LATCHED)
+    def _step_law(self, cmd: int, fault: int) -> GovernorOutputs:
+        gi = self.gin
+        self.conditioning.publish()
+        gi.estop_request = gi.estop_request or bool(self.supervision.latched & F.ESD_LATCHED)
         gi.command = cmd
         gi.io_faults = fault & F.LAW_MASK
         out = self.law.step(gi)
         self.gout = out
         self.snapshot.outputs = out
+        return out
 
-        # D/A and DO; packed in a critical section so the watchdog ISR cannot tear them
-        with self.pic.critical_section():
-            if self.dout.esd_latched:
-                gate_count = self.ao_gate.write(0.0)
-            else:
-                gate_count = self.ao_gate.write(out.gate_cmd)
-            blade_count = self.ao_blade.write(out.blade_cmd)
-            do_bits = self.dout.write(out.emergency_shutdown, out.speed_relay_95, out.speed_relay_5,
-                                      out.governor_fault or bool(fault & F.LAW_MASK), out.ready,
-                                      out.sync_permit)
-            fault |= self.latched
-            codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, blade_count)
-            codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, out.mode, fault)
-        if not self.can.transmit(self.tx_rpdo1) or not self.can.transmit(self.tx_rpdo2):
+    def _write_outputs(self, k: int, out: GovernorOutputs, fault: int) -> int:
+        """D/A, DO and RPDO1/RPDO2 of tick k; returns the fault word as sent (+ CAN_TX_ERROR)."""
+        o = self.outputs
+        with self.pic.critical_section():      # the watchdog ISR cannot tear them
+            o.write(out, out.governor_fault or bool(fault & F.LAW_MASK))
+            fault |= self.supervision.latched
+            o.pack(k, out.mode, fault)
+        if not o.send():
             fault |= F.CAN_TX_ERROR
-        self.faults = fault
-        s = self.snapshot
-        s.k = k
-        s.t = self.clock.now()
-        s.faults = fault
-        s.law_faults = out.faults
-        s.events = out.events
-        s.fw_events = ev
-        s.gate_cmd_count = gate_count
-        s.blade_cmd_count = blade_count
-        s.do_bits = do_bits
-
-    def _supervise(self) -> int:
-        """Controller counters, plant and heartbeat timeouts, overruns -> fault bits."""
-        c = self.can
-        seen = self._seen
-        fault = 0
-        if c.rx_unknown != seen[0]:
-            seen[0] = c.rx_unknown
-            fault |= F.FRAME_UNKNOWN_ID
-        irq_faults = self.pic.stats(IRQ_CAN_RX)[3]
-        if c.rx_errors + c.rx_error_frames + irq_faults != seen[1]:
-            seen[1] = c.rx_errors + c.rx_error_frames + irq_faults
-            fault |= F.CAN_RX_ERROR
-        if c.tx_errors + c.tx_overflow != seen[2]:
-            seen[2] = c.tx_errors + c.tx_overflow
-            fault |= F.CAN_TX_ERROR
-        st = self.pit.stats
-        if st.overruns + st.missed != seen[3]:
-            seen[3] = st.overruns + st.missed
-            fault |= F.OVERRUN
-        if self.inputs.heartbeat_timer.expired():
-            fault |= F.HEARTBEAT_LOST
-        if c.rx_conflict != seen[5]:
-            # a frame with our own identifier that we did not send: a second SYNC / RPDO
-            # producer on the bus; the plant may follow it, so the unit is shut down
-            seen[5] = c.rx_conflict
-            fault |= F.BUS_CONFLICT
-            if not self.latched & F.BUS_CONFLICT:
-                self._trip(F.BUS_CONFLICT)
-        stopped = self.inputs.n_stopped != seen[4]     # a "stopped" heartbeat since the last tick
-        seen[4] = self.inputs.n_stopped
-        if (self.inputs.plant_timer.expired() or self.inputs.peer_stopped or stopped) \
-                and not (self.latched & F.PLANT_LOST):
-            self._trip(F.PLANT_LOST)
-        if self.store is not None and self.store.faults & PARAMS_FAULT_BITS:
-            fault |= F.PARAMS_FAULT
         return fault
 
-    def _trip(self, cause: int) -> None:
-        """Latch the emergency shutdown for ``cause`` (a faults.LATCHED bit)."""
-        with self.pic.critical_section():
-            self.latched |= cause | F.ESD_LATCHED
-            self.dout.trip()
+    def _publish(self, k: int, out: GovernorOutputs, fault: int) -> None:
+        s = self.snapshot
+        s.faults = fault
+        s.k = k
+        s.t = self.clock.now()
+        s.law_faults = out.faults
+        s.events = out.events
+        s.fw_events = self.supervision.events | self._command_event
+        s.gate_cmd_count = self.outputs.gate_count
+        s.blade_cmd_count = self.outputs.blade_count
+        s.do_bits = self.outputs.do_bits
 
-    def _try_reset(self) -> None:
-        """Emergency-stop reset: clear each latched cause that is gone."""
-        with self.pic.critical_section():
-            if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired() \
-                    and not self.inputs.peer_stopped:
-                self.latched &= ~F.PLANT_LOST
-            if self.latched & F.WATCHDOG:
-                self.watchdog.reset()
-                self.latched &= ~F.WATCHDOG
-            if self.latched & F.BUS_CONFLICT and self.can.rx_conflict == self._seen[5]:
-                self.latched &= ~F.BUS_CONFLICT      # no conflicting frame since this tick's check
-            if not self.latched & (F.PLANT_LOST | F.WATCHDOG | F.BUS_CONFLICT):
-                self.latched &= ~F.ESD_LATCHED
-                self.dout.reset_latch()
-
-    def _watchdog_isr(self, trips) -> None:
-        """IRQ_WATCHDOG (watchdog timer thread, or the control task's own kick):
-        force the safe state on the bus now, even if the control task is stuck."""
-        self.latched |= F.WATCHDOG | F.ESD_LATCHED
-        self._wd_event = True
-        do_bits = self.dout.trip()
-        k = self.clock.tick
-        gate_count = self.ao_gate.write(0.0)
-        codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, self.ao_blade.count)
-        codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, self.gout.mode, self.faults | self.latched)
-        self.can.transmit(self.tx_rpdo1)
-        self.can.transmit(self.tx_rpdo2)
+    @property
+    def faults(self) -> int:
+        """The fault word of the last tick (FaultMask of RPDO2, faults.py)."""
+        return self.snapshot.faults
 
     # -- background (super-loop, outside the control task) ------------------------------
     def background(self, k: int) -> None:
@@ -620,11 +501,7 @@ class Firmware:
         if self.trace is not None:
             self.trace.row(self)
         if self.store is not None:
-            if self._fault_reset_seen:
-                # a fault reset (LCU EstopReset edge, MAVLink or mailbox command) also
-                # acknowledges a latched EEPROM fault, with or without a ground link
-                self._fault_reset_seen = False
-                self.store.reset_faults()
+            self.supervision.acknowledge_store_faults()
             self.store.service(now)
         self.link.service(now, self.snapshot)
 

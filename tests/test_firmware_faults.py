@@ -12,14 +12,15 @@ import threading
 import can
 import pytest
 
-from governor_fw import app
-from governor_fw.app import EV_ESD_RESET, EV_INPUT_INCOMPLETE, EV_PLANT_LOST, EV_WATCHDOG, Firmware, FirmwareSettings
+from governor_fw import app, supervision
+from governor_fw.app import Firmware, FirmwareSettings
 from governor_fw.control.governor import (EV_SPEED_SOURCE_GRID, FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_SPEED_SIGNAL,
                                           GovernorConfig, GovernorLaw)
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import count_to_ma, ma_to_count
 from governor_fw.hal.input_wait import ReceiveMode
+from governor_fw.supervision import EV_ESD_RESET, EV_INPUT_INCOMPLETE, EV_PLANT_LOST, EV_WATCHDOG
 from tests.test_firmware_ionode import RATED_COUNT, FakeIoNode, pu_to_ma
 
 GATE_CLOSED_COUNT = ma_to_count(4.0)
@@ -223,7 +224,7 @@ def test_overrunning_control_task_trips_the_watchdog(request):
         assert all(row["faults"] == 0 for row in r.rows)
         r.tick()                                # tick 5 overruns: tripped at its kick
         r.tick(5)                               # and the firmware keeps running
-        assert r.fw.watchdog.tripped and r.fw.latched & F.WATCHDOG
+        assert r.fw.watchdog.tripped and r.fw.supervision.latched & F.WATCHDOG
         after = r.rows[6:]
         assert all(row["faults"] & F.WATCHDOG and row["faults"] & F.ESD_LATCHED for row in after)
         assert r.rows[6]["fw_events"] & EV_WATCHDOG
@@ -271,7 +272,7 @@ def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
         assert hung, "the ESD frame must come while the task is still stuck"
         worker.join(20.0)
         assert not worker.is_alive()
-        assert r.fw.watchdog.tripped and r.fw.latched & F.WATCHDOG
+        assert r.fw.watchdog.tripped and r.fw.supervision.latched & F.WATCHDOG
         # the ESD frame was sent while the task was still stuck in tick 3
         assert 3 in r.node.status and r.node.status[3][0] & codec.DO_EMERGENCY_SHUTDOWN
         assert r.node.outputs[3][0] == GATE_CLOSED_COUNT
@@ -308,7 +309,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         r.node.silent = False               # the plant is back: ESD stays latched until reset
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
-        assert [bool(row["fw_events"] & app.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
+        assert [bool(row["fw_events"] & supervision.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
         before = len(r.rows)
         r.node.silent = True                # silent again before a reset: the latch holds, no new
         for _ in range(200):                # PLANT_LOST event, and the next frames are "back" again
@@ -318,7 +319,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         assert r.fw.inputs.plant_timer.expired() and not any(x["fw_events"] & EV_PLANT_LOST for x in r.rows[n:])
         r.node.silent = False
         r.tick(3)
-        assert [bool(row["fw_events"] & app.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
+        assert [bool(row["fw_events"] & supervision.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
         n += len(r.rows) - before
         r.node.di2 = codec.DI2_ESTOP_RESET
         row = r.tick()
@@ -335,7 +336,7 @@ def test_mailbox_command_reaches_the_law(rig):
     rig.tick(2)
     assert rig.fw.mailbox.post(CMD_START)
     r = rig.tick()
-    assert r["fw_events"] & app.EV_COMMAND and rig.fw.gin.command == CMD_START
+    assert r["fw_events"] & supervision.EV_COMMAND and rig.fw.gin.command == CMD_START
     rig.tick()
     assert rig.fw.gin.command == 0
 

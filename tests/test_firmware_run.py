@@ -14,7 +14,7 @@ import can
 import cantools
 import pytest
 
-from governor_fw import app
+from governor_fw import app, supervision
 from governor_fw.cli import main as cli_main
 from governor_fw.hal import codec
 from governor_fw.hal.analog import ma_to_count
@@ -217,9 +217,9 @@ def test_udp_multicast_in_a_private_namespace(tmp_path, bus_args):
 
 def test_params_fault_bits_match_the_parameter_store():
     from governor_fw.params import store
-    assert app.PARAMS_FAULT_BITS == (store.FAULT_EEPROM_CORRUPT | store.FAULT_EEPROM_INVALID
+    assert supervision.PARAMS_FAULT_BITS == (store.FAULT_EEPROM_CORRUPT | store.FAULT_EEPROM_INVALID
                                      | store.FAULT_EEPROM_WRITE)
-    assert not app.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
+    assert not supervision.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
 
 
 def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
