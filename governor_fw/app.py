@@ -90,7 +90,6 @@ tick into ``GovernorInputs.command``. ``snapshot`` is ``Firmware.snapshot``
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import signal
 import sys
@@ -107,7 +106,9 @@ from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
 from governor_fw.kernel import (LOCKSTEP, MODE_NAMES, REALTIME, Clock, InterruptController, IntervalTimer, Mailbox,
                                 SoftTimer, Watchdog)
+from governor_fw.snapshot import FirmwareSnapshot
 from governor_fw.supervision import EV_COMMAND, EV_PLANT_BACK, Supervision  # noqa: F401 (EV_PLANT_BACK: old import path)
+from governor_fw.trace import TraceWriter
 
 # Mailbox codes beyond the law's CMD_* (governor_fw/telemetry/link.py): a
 # set point from the ground station that overrides the LCU's until the LCU
@@ -118,17 +119,6 @@ CMD_FREQ_SETPOINT = 33
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
 SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
-
-TRACE_COLUMNS = ("k", "t", "speed", "speed_valid", "grid_freq", "grid_freq_valid", "gate", "gate_valid",
-                 "blade", "blade_valid", "power", "power_valid", "head", "head_valid",
-                 "power_setpoint", "freq_setpoint", "di", "command", "gate_cmd", "blade_cmd",
-                 "gate_cmd_count", "blade_cmd_count", "do", "mode", "error", "faults", "law_faults",
-                 "events", "fw_events", "rx_present")
-# appended when the self-tuning governor is enabled at boot (STUNE_ENABLE = 1; without it the
-# trace is exactly TRACE_COLUMNS): its state (selftune.py STUNE_*), the estimated stroke -> power
-# model K, tau, T_z, the confidence sigma^2 trace(P), the rule's gains, the active gains, retunes
-SELFTUNE_TRACE_COLUMNS = ("stune_state", "stune_gain", "stune_tau", "stune_tz", "stune_cov",
-                          "stune_kp_target", "stune_ki_target", "kp", "ti", "stune_retunes")
 
 
 class FirmwareSettings:
@@ -185,27 +175,6 @@ class FirmwareSettings:
         return self
 
 
-class FirmwareSnapshot:
-    """What the telemetry link sees after each tick (same objects every tick)."""
-
-    __slots__ = ("k", "t", "inputs", "outputs", "faults", "law_faults", "events", "fw_events",
-                 "gate_cmd_count", "blade_cmd_count", "do_bits", "timing")
-
-    def __init__(self, inputs: GovernorInputs, outputs: GovernorOutputs) -> None:
-        self.k = -1
-        self.t = 0.0
-        self.inputs = inputs
-        self.outputs = outputs
-        self.faults = 0
-        self.law_faults = 0
-        self.events = 0
-        self.fw_events = 0
-        self.gate_cmd_count = 0
-        self.blade_cmd_count = 0
-        self.do_bits = 0
-        self.timing = None
-
-
 class NullLink:
     """No telemetry (``--mavlink none``)."""
 
@@ -214,60 +183,6 @@ class NullLink:
 
     def close(self) -> None:
         pass
-
-
-class TraceWriter:
-    """firmware_trace.csv: one row per tick, columns TRACE_COLUMNS."""
-
-    def __init__(self, path: str, selftune=None) -> None:
-        self._f = open(path, "w", newline="", encoding="ascii")
-        self._w = csv.writer(self._f)
-        self._stune = selftune   # the law's SelfTuner when its columns are traced, else None
-        self._w.writerow(TRACE_COLUMNS + (SELFTUNE_TRACE_COLUMNS if selftune is not None else ()))
-        self._pending = None     # the values of the last row, not yet formatted
-        self._pending_st = None
-
-    def row(self, fw: "Firmware") -> None:
-        """Take the row of this tick (the values only: formatting and writing wait for
-        ``write_pending()``, which the super-loop calls once SYNC(k+1) is out, i.e.
-        while the plant computes, not between our outputs and the next SYNC)."""
-        i = fw.gin
-        o = fw.gout
-        s = fw.snapshot
-        if self._pending is not None:
-            self.write_pending()
-        self._pending = (s.k, s.t, i.speed, int(i.speed_valid), i.grid_freq,
-                         int(i.grid_freq_valid), i.gate, int(i.gate_valid), i.blade,
-                         int(i.blade_valid), i.power, int(i.power_valid), i.head,
-                         int(i.head_valid), i.power_setpoint, i.freq_setpoint, fw.conditioning.din.bits,
-                         i.command, o.gate_cmd, o.blade_cmd, s.gate_cmd_count,
-                         s.blade_cmd_count, s.do_bits, o.mode, o.error, s.faults, s.law_faults,
-                         s.events, s.fw_events, fw.inputs.front.present)
-        st = self._stune
-        if st is not None:
-            self._pending_st = (st.state, st.gain, st.column_time, st.zero_time, st.covariance,
-                                st.kp_target, st.ki_target, o.kp, o.ti, st.retunes)
-
-    def write_pending(self) -> None:
-        p = self._pending
-        if p is None:
-            return
-        self._pending = None
-        row = (p[0], repr(p[1]), repr(p[2]), p[3], repr(p[4]), p[5], repr(p[6]), p[7],
-               repr(p[8]), p[9], repr(p[10]), p[11], repr(p[12]), p[13], repr(p[14]),
-               repr(p[15]), p[16], p[17], repr(p[18]), repr(p[19]), *p[20:24],
-               repr(p[24]), *p[25:])
-        q = self._pending_st
-        if q is not None:
-            row += (q[0], repr(q[1]), repr(q[2]), repr(q[3]), repr(q[4]), repr(q[5]), repr(q[6]),
-                    repr(q[7]), repr(q[8]), q[9])
-        self._w.writerow(row)
-
-    def close(self) -> None:
-        self.write_pending()
-        if not self._f.closed:
-            self._f.flush()
-            self._f.close()
 
 
 class Firmware:
@@ -485,6 +400,8 @@ class Firmware:
         s.gate_cmd_count = self.outputs.gate_count
         s.blade_cmd_count = self.outputs.blade_count
         s.do_bits = self.outputs.do_bits
+        s.di_bits = self.conditioning.din.bits
+        s.rx_present = self.inputs.front.present
 
     @property
     def faults(self) -> int:
@@ -499,7 +416,7 @@ class Firmware:
             self.can.flush()
         now = self.clock.now()
         if self.trace is not None:
-            self.trace.row(self)
+            self.trace.row(self.snapshot)
         if self.store is not None:
             self.supervision.acknowledge_store_faults()
             self.store.service(now)

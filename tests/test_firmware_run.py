@@ -15,6 +15,7 @@ import cantools
 import pytest
 
 from governor_fw import app, supervision
+from governor_fw import trace as trace_columns
 from governor_fw.cli import main as cli_main
 from governor_fw.hal import codec
 from governor_fw.hal.analog import ma_to_count
@@ -60,7 +61,7 @@ def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
     assert rc == 0
     rows = _rows(trace)
     assert [r["k"] for r in rows] == [str(k) for k in range(60)]
-    assert list(rows[0]) == list(app.TRACE_COLUMNS)
+    assert list(rows[0]) == list(trace_columns.TRACE_COLUMNS)
     assert float(rows[59]["t"]) == pytest.approx(59 * 0.02)
     assert all(r["faults"] == "0" for r in rows)
     assert node.syncs == list(range(60))
