@@ -106,6 +106,7 @@ from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
 from governor_fw.kernel import (LOCKSTEP, MODE_NAMES, REALTIME, Clock, InterruptController, IntervalTimer, Mailbox,
                                 SoftTimer, Watchdog)
+from governor_fw.settings import LOCKSTEP_PLANT_TIMEOUT, FirmwareSettings, build_settings
 from governor_fw.snapshot import FirmwareSnapshot
 from governor_fw.supervision import EV_COMMAND, EV_PLANT_BACK, Supervision  # noqa: F401 (EV_PLANT_BACK: old import path)
 from governor_fw.trace import TraceWriter
@@ -116,63 +117,8 @@ from governor_fw.trace import TraceWriter
 CMD_POWER_SETPOINT = 32
 CMD_FREQ_SETPOINT = 33
 
-LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
 SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
-
-
-class FirmwareSettings:
-    """Everything the firmware needs besides the law configuration.
-
-    Units: s unless named otherwise; spans in pu at 4 mA / 20 mA."""
-
-    __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
-                 "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
-                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used", "rx_spin", "boot_wait")
-
-    def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
-                 ticks: int | None = None) -> None:
-        self.period = period
-        self.mode = mode
-        self.speedup = speedup
-        self.ticks = ticks                 # None: run until stopped
-        self.input_window = 0.010          # realtime input window (IN_WINDOW_MS), clamped to T/2
-        # no frame at all from the I/O node for this long -> PLANT_LOST (realtime: PEER_HB_MS;
-        # lockstep: a long silence, the only wall-clock limit on the wait for the plant)
-        self.plant_timeout = LOCKSTEP_PLANT_TIMEOUT if mode == LOCKSTEP else 1.5
-        self.heartbeat_timeout = self.plant_timeout   # I/O node heartbeat consumer time (after a first one)
-        self.heartbeat_period = 0.1        # our heartbeat, simulated s
-        self.watchdog_timeout = 0.5        # control task budget, wall s
-        self.input_miss_max = 3            # IN_MISS_MAX
-        self.tx_depth = 16
-        self.ai_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25), "head": (0.0, 1.5)}
-        self.ao_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}
-        self.fcap_clock_hz = 10e6
-        self.rated_hz = 50.0
-        self.blade_used = False            # Kaplan: runner-blade feedback supervised
-        # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin, --rx-spin)
-        self.rx_spin = 0
-        # boot: wall s to wait for the I/O node's heartbeat before SYNC(0) (0 = start at once);
-        # pre-operational heartbeats go out meanwhile, like a CANopen master's boot-up
-        self.boot_wait = 0.0
-
-    def check(self) -> "FirmwareSettings":
-        for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
-        for name in ("plant_timeout", "heartbeat_timeout", "speedup", "boot_wait"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
-        if self.ticks is not None and self.ticks < 0:
-            raise ValueError(f"ticks: must be >= 0, got {self.ticks!r}")
-        if not (isinstance(self.rx_spin, int) and 0 <= self.rx_spin <= 1_000_000):
-            raise ValueError(f"rx_spin: must be a whole number of polls in 0..1000000, got {self.rx_spin!r}")
-        if self.mode not in (LOCKSTEP, REALTIME):
-            raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
-        return self
 
 
 class NullLink:
@@ -494,57 +440,6 @@ def _load_store(args):
     """Parameter store (EEPROM + defaults file); ValueError names the file."""
     from governor_fw.params import ParamStore
     return ParamStore.boot(args.eeprom, args.params)
-
-
-def _pget(store, name: str, default):
-    if store is None:
-        return default
-    try:
-        return store.get(name)
-    except (KeyError, ValueError):
-        return default
-
-
-def _check_span(prefix: str, lo, hi, args) -> None:
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi != lo):
-        src = args.eeprom or args.params or "table defaults"
-        raise ValueError(f"{prefix}_4MA / {prefix}_20MA ({src}): the 4 mA and 20 mA values must be finite "
-                         f"and differ, got {lo!r} and {hi!r}")
-
-
-def build_settings(args, store) -> FirmwareSettings:
-    s = FirmwareSettings(period=args.period, mode=MODE_NAMES[args.mode], speedup=args.speedup)
-    if args.ticks is not None:
-        s.ticks = args.ticks
-    elif args.duration is not None:
-        s.ticks = int(round(args.duration / args.period))
-    s.input_window = float(_pget(store, "IN_WINDOW_MS", 10.0)) / 1000.0
-    s.input_miss_max = int(_pget(store, "IN_MISS_MAX", 3))
-    if s.mode == LOCKSTEP:
-        s.plant_timeout = args.plant_timeout if args.plant_timeout is not None else LOCKSTEP_PLANT_TIMEOUT
-    else:
-        s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
-    s.heartbeat_timeout = s.plant_timeout
-    if args.rx_spin is not None:
-        if not 0 <= args.rx_spin <= 1_000_000:
-            raise ValueError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
-        s.rx_spin = args.rx_spin
-    if args.watchdog is not None:
-        s.watchdog_timeout = args.watchdog
-    s.boot_wait = args.boot_wait
-    for chan in ("gate", "blade", "power", "head"):
-        lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
-        hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])
-        s.ai_spans[chan] = (float(lo), float(hi))
-        _check_span(f"AI_{chan.upper()}", lo, hi, args)
-    for chan in ("gate", "blade"):
-        lo = _pget(store, f"AO_{chan.upper()}_4MA", s.ao_spans[chan][0])
-        hi = _pget(store, f"AO_{chan.upper()}_20MA", s.ao_spans[chan][1])
-        s.ao_spans[chan] = (float(lo), float(hi))
-        _check_span(f"AO_{chan.upper()}", lo, hi, args)
-    s.fcap_clock_hz = float(_pget(store, "FCAP_CLK_HZ", 10e6))
-    s.rated_hz = float(_pget(store, "FREQ_RATED", 50.0))
-    return s.check()
 
 
 def build_config(store, period: float) -> GovernorConfig:

@@ -331,3 +331,28 @@ def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys):
     assert cli_main(["run", "--bus", "virtual:cli-nonode", "--mavlink", "none", "--params", str(PARM),
                      "--ticks", "3", "--boot-wait", "0.3", "--plant-timeout", "0.2"]) == 0
     assert "no I/O node heartbeat within --boot-wait 0.3 s; starting anyway" in capsys.readouterr().err
+
+
+def _settings_read(s):
+    return (s.input_window, s.input_miss_max, s.plant_timeout, s.heartbeat_timeout, dict(s.ai_spans),
+            dict(s.ao_spans), s.fcap_clock_hz, s.rated_hz)
+
+
+def test_firmware_settings_default_to_the_table_and_read_every_hal_and_kernel_parameter():
+    """The settings come from the parameter table through params/mapping.py settings(): the defaults
+    are the table's, and each hal / kernel parameter changed in the store moves what it feeds."""
+    from governor_fw.kernel import REALTIME
+    from governor_fw.params import PARAMS, ParamStore
+    from governor_fw.settings import FirmwareSettings
+    lockstep = FirmwareSettings()
+    assert _settings_read(lockstep) == (0.01, 3, 5.0, 5.0, {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25),
+                                                            "head": (0.0, 1.5)},
+                                        {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}, 10e6, 50.0)
+    base = _settings_read(FirmwareSettings(mode=REALTIME))
+    assert base[2:4] == (1.5, 1.5)          # realtime: PEER_HB_MS
+    names = [d for d in PARAMS if d.target in ("hal", "kernel")]
+    for d in names:
+        store = ParamStore.boot(None, None)
+        v = d.default + 1 if d.ptype != "float32" else d.default + 0.1 * (d.max - d.default)
+        assert store.set(d.name, v)[0], d.name
+        assert _settings_read(FirmwareSettings(mode=REALTIME).apply_params(store)) != base, d.name

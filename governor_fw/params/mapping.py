@@ -23,6 +23,7 @@ __all__ = ["governor_config", "settings", "BOOL_FIELDS", "LIVE_FIELDS", "live_ki
 _CFG_FIELDS = {f.name: f for f in fields(GovernorConfig)}
 BOOL_FIELDS = frozenset(name for name, f in _CFG_FIELDS.items() if isinstance(f.default, bool))
 _GOV = tuple((i, d) for i, d in enumerate(PARAMS) if d.target == "governor")
+_DEFAULTS = tuple(d.default for d in PARAMS)
 
 
 def _grid(n0: int, n1: int) -> list[list[float]]:
@@ -67,8 +68,9 @@ def governor_config(values, period: float = 0.02) -> GovernorConfig:
 
 
 def settings(values, target: str) -> dict[str, float | int]:
-    """{field: value} of the parameters of one target ("hal", "kernel", "link", "params")."""
-    values = getattr(values, "values", values)
+    """{field: value} of the parameters of one target ("hal", "kernel", "link", "params");
+    ``values`` a ParamStore, values indexed like PARAMS, or None (the table's defaults)."""
+    values = _DEFAULTS if values is None else getattr(values, "values", values)
     return {d.field: values[i] for i, d in enumerate(PARAMS) if d.target == target}
 
 
