@@ -245,19 +245,37 @@ class Firmware:
 
     def cycle(self, k: int) -> None:
         """One whole cycle of tick k: SYNC, input window, control task, background."""
-        inp = self.inputs
-        wait = self.input_wait
-        st = self.settings
-        if st.mode == LOCKSTEP:
+        self._start_tick(k)
+        self._wait_for_inputs()
+        if self.pit.stopped and not self.inputs.complete:
+            return      # SIGTERM during the window: end without a control task on partial inputs
+        wd = self.watchdog
+        wd.begin()
+        self.control_task(k)
+        wd.kick()
+        wd.begin()
+        self.background(k)
+        wd.kick()
+        self.pit.cycle_done()
+        self.ticks_run += 1
+
+    def _start_tick(self, k: int) -> None:
+        """Open the input window of tick k and send SYNC(k) (this node is the SYNC producer)."""
+        if self.settings.mode == LOCKSTEP:
             # what came before SYNC(k) is handled before its window opens: a heartbeat the node
             # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
             # a kernel bus has no echo of our SYNC to order them by)
-            wait.drain()
-        inp.open_window(k)
+            self.input_wait.drain()
+        self.inputs.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
         self.can.transmit(self.tx_sync)
         if self.trace is not None:
             self.trace.write_pending()   # the row of k-1, while the plant works on SYNC(k)
+
+    def _wait_for_inputs(self) -> None:
+        inp = self.inputs
+        wait = self.input_wait
+        st = self.settings
         if st.mode == LOCKSTEP:
             # the complete set of tick k, or the ISR's proof that it will not complete;
             # only a long silence of the plant (plant timer) ends the wait otherwise
@@ -270,17 +288,6 @@ class Firmware:
                 wait.wait_event(inp.burst_over, inp.plant_timer)
         else:
             wait.wait_window(inp.is_complete, min(st.input_window, 0.5 * st.period))
-        if self.pit.stopped and not inp.complete:
-            return      # SIGTERM during the window: end without a control task on partial inputs
-        wd = self.watchdog
-        wd.begin()
-        self.control_task(k)
-        wd.kick()
-        wd.begin()
-        self.background(k)
-        wd.kick()
-        self.pit.cycle_done()
-        self.ticks_run += 1
 
     # -- control task ---------------------------------------------------------------------
     def control_task(self, k: int) -> None:

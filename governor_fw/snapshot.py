@@ -1,5 +1,5 @@
 """FirmwareSnapshot: what the firmware publishes after each tick, the one record the telemetry
-link and the firmware trace read (docs/DESIGN.md, "MAVLink hook")."""
+link and the firmware trace read (docs/DESIGN.md, "Firmware application")."""
 from __future__ import annotations
 
 

@@ -3,7 +3,7 @@
 ``GovernorInputs.io_faults``.
 
 Each bit names the condition and the safe action the firmware takes (see
-governor_fw/app.py, ``ControlTask``). Bits marked *latched* stay set until an
+governor_fw/supervision.py and hal/conditioning.py). Bits marked *latched* stay set until an
 emergency-stop reset (DI ``EstopReset`` or MAVLink command) after the cause
 is gone; the others reflect the current tick.
 """
