@@ -7,63 +7,75 @@ Python's shortest round-trip repr, flags as 0/1, whole numbers as they are.
 from __future__ import annotations
 
 import csv
+from operator import attrgetter
 
 FLOAT = 0   # repr(): the shortest text that reads back to the same double
 FLAG = 1    # 0 / 1
 INT = 2     # a whole number, as is
 
-_WRITE = (repr, int, lambda v: v)
+_WRITE = (repr, int, None)   # per kind (None: as is, csv writes str() of a whole number)
 
-# (column, kind, value(snapshot, selftuner)); the snapshot is governor_fw/snapshot.py's
+# (column, kind, where its value is: a field of the FirmwareSnapshot (governor_fw/snapshot.py)
+# or of the law's SelfTuner)
 TRACE_TABLE = (
-    ("k", INT, lambda s, st: s.k),
-    ("t", FLOAT, lambda s, st: s.t),
-    ("speed", FLOAT, lambda s, st: s.inputs.speed),
-    ("speed_valid", FLAG, lambda s, st: s.inputs.speed_valid),
-    ("grid_freq", FLOAT, lambda s, st: s.inputs.grid_freq),
-    ("grid_freq_valid", FLAG, lambda s, st: s.inputs.grid_freq_valid),
-    ("gate", FLOAT, lambda s, st: s.inputs.gate),
-    ("gate_valid", FLAG, lambda s, st: s.inputs.gate_valid),
-    ("blade", FLOAT, lambda s, st: s.inputs.blade),
-    ("blade_valid", FLAG, lambda s, st: s.inputs.blade_valid),
-    ("power", FLOAT, lambda s, st: s.inputs.power),
-    ("power_valid", FLAG, lambda s, st: s.inputs.power_valid),
-    ("head", FLOAT, lambda s, st: s.inputs.head),
-    ("head_valid", FLAG, lambda s, st: s.inputs.head_valid),
-    ("power_setpoint", FLOAT, lambda s, st: s.inputs.power_setpoint),
-    ("freq_setpoint", FLOAT, lambda s, st: s.inputs.freq_setpoint),
-    ("di", INT, lambda s, st: s.di_bits),
-    ("command", INT, lambda s, st: s.inputs.command),
-    ("gate_cmd", FLOAT, lambda s, st: s.outputs.gate_cmd),
-    ("blade_cmd", FLOAT, lambda s, st: s.outputs.blade_cmd),
-    ("gate_cmd_count", INT, lambda s, st: s.gate_cmd_count),
-    ("blade_cmd_count", INT, lambda s, st: s.blade_cmd_count),
-    ("do", INT, lambda s, st: s.do_bits),
-    ("mode", INT, lambda s, st: s.outputs.mode),
-    ("error", FLOAT, lambda s, st: s.outputs.error),
-    ("faults", INT, lambda s, st: s.faults),
-    ("law_faults", INT, lambda s, st: s.law_faults),
-    ("events", INT, lambda s, st: s.events),
-    ("fw_events", INT, lambda s, st: s.fw_events),
-    ("rx_present", INT, lambda s, st: s.rx_present),
+    ("k", INT, "snapshot.k"),
+    ("t", FLOAT, "snapshot.t"),
+    ("speed", FLOAT, "snapshot.inputs.speed"),
+    ("speed_valid", FLAG, "snapshot.inputs.speed_valid"),
+    ("grid_freq", FLOAT, "snapshot.inputs.grid_freq"),
+    ("grid_freq_valid", FLAG, "snapshot.inputs.grid_freq_valid"),
+    ("gate", FLOAT, "snapshot.inputs.gate"),
+    ("gate_valid", FLAG, "snapshot.inputs.gate_valid"),
+    ("blade", FLOAT, "snapshot.inputs.blade"),
+    ("blade_valid", FLAG, "snapshot.inputs.blade_valid"),
+    ("power", FLOAT, "snapshot.inputs.power"),
+    ("power_valid", FLAG, "snapshot.inputs.power_valid"),
+    ("head", FLOAT, "snapshot.inputs.head"),
+    ("head_valid", FLAG, "snapshot.inputs.head_valid"),
+    ("power_setpoint", FLOAT, "snapshot.inputs.power_setpoint"),
+    ("freq_setpoint", FLOAT, "snapshot.inputs.freq_setpoint"),
+    ("di", INT, "snapshot.di_bits"),
+    ("command", INT, "snapshot.inputs.command"),
+    ("gate_cmd", FLOAT, "snapshot.outputs.gate_cmd"),
+    ("blade_cmd", FLOAT, "snapshot.outputs.blade_cmd"),
+    ("gate_cmd_count", INT, "snapshot.gate_cmd_count"),
+    ("blade_cmd_count", INT, "snapshot.blade_cmd_count"),
+    ("do", INT, "snapshot.do_bits"),
+    ("mode", INT, "snapshot.outputs.mode"),
+    ("error", FLOAT, "snapshot.outputs.error"),
+    ("faults", INT, "snapshot.faults"),
+    ("law_faults", INT, "snapshot.law_faults"),
+    ("events", INT, "snapshot.events"),
+    ("fw_events", INT, "snapshot.fw_events"),
+    ("rx_present", INT, "snapshot.rx_present"),
 )
 # appended when the self-tuning governor is enabled at boot (STUNE_ENABLE = 1; without it the
 # trace is exactly TRACE_TABLE): its state (selftune.py STUNE_*), the estimated stroke -> power
 # model K, tau, T_z, the confidence sigma^2 trace(P), the rule's gains, the active gains, retunes
 SELFTUNE_TABLE = (
-    ("stune_state", INT, lambda s, st: st.state),
-    ("stune_gain", FLOAT, lambda s, st: st.gain),
-    ("stune_tau", FLOAT, lambda s, st: st.column_time),
-    ("stune_tz", FLOAT, lambda s, st: st.zero_time),
-    ("stune_cov", FLOAT, lambda s, st: st.covariance),
-    ("stune_kp_target", FLOAT, lambda s, st: st.kp_target),
-    ("stune_ki_target", FLOAT, lambda s, st: st.ki_target),
-    ("kp", FLOAT, lambda s, st: s.outputs.kp),
-    ("ti", FLOAT, lambda s, st: s.outputs.ti),
-    ("stune_retunes", INT, lambda s, st: st.retunes),
+    ("stune_state", INT, "selftuner.state"),
+    ("stune_gain", FLOAT, "selftuner.gain"),
+    ("stune_tau", FLOAT, "selftuner.column_time"),
+    ("stune_tz", FLOAT, "selftuner.zero_time"),
+    ("stune_cov", FLOAT, "selftuner.covariance"),
+    ("stune_kp_target", FLOAT, "selftuner.kp_target"),
+    ("stune_ki_target", FLOAT, "selftuner.ki_target"),
+    ("kp", FLOAT, "snapshot.outputs.kp"),
+    ("ti", FLOAT, "snapshot.outputs.ti"),
+    ("stune_retunes", INT, "selftuner.retunes"),
 )
 TRACE_COLUMNS = tuple(c[0] for c in TRACE_TABLE)
 SELFTUNE_TRACE_COLUMNS = tuple(c[0] for c in SELFTUNE_TABLE)
+
+
+class _RowSources:
+    """Where the column paths start: ``snapshot.*``, ``selftuner.*``."""
+
+    __slots__ = ("snapshot", "selftuner")
+
+    def __init__(self, selftuner) -> None:
+        self.snapshot = None
+        self.selftuner = selftuner
 
 
 class TraceWriter:
@@ -73,11 +85,13 @@ class TraceWriter:
     def __init__(self, path: str, selftune=None) -> None:
         self._f = open(path, "w", newline="", encoding="ascii")
         self._w = csv.writer(self._f)
-        self._stune = selftune
-        self._table = TRACE_TABLE + (SELFTUNE_TABLE if selftune is not None else ())
-        self._values = [None] * len(self._table)   # the last row's values, not yet written
+        table = TRACE_TABLE + (SELFTUNE_TABLE if selftune is not None else ())
+        self._sources = _RowSources(selftune)
+        self._get = attrgetter(*(c[2] for c in table))     # all values of a row, in column order
+        self._formats = tuple((i, _WRITE[c[1]]) for i, c in enumerate(table) if c[1] != INT)
+        self._values = ()        # the last row's values, not yet written
         self._pending = False
-        self._w.writerow([c[0] for c in self._table])
+        self._w.writerow([c[0] for c in table])
 
     def row(self, snapshot) -> None:
         """Take the row of this tick (the values only: formatting and writing wait for
@@ -85,17 +99,18 @@ class TraceWriter:
         while the plant computes, not between our outputs and the next SYNC)."""
         if self._pending:
             self.write_pending()
-        st = self._stune
-        values = self._values
-        for i, column in enumerate(self._table):
-            values[i] = column[2](snapshot, st)
+        self._sources.snapshot = snapshot
+        self._values = self._get(self._sources)
         self._pending = True
 
     def write_pending(self) -> None:
         if not self._pending:
             return
         self._pending = False
-        self._w.writerow([_WRITE[column[1]](v) for column, v in zip(self._table, self._values)])
+        row = list(self._values)
+        for i, write in self._formats:
+            row[i] = write(row[i])
+        self._w.writerow(row)
 
     def close(self) -> None:
         self.write_pending()
