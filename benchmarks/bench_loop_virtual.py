@@ -34,6 +34,7 @@ import can
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from governor_fw.hal.input_wait import ReceiveMode  # noqa: E402
 from governor_fw.app import Firmware, FirmwareSettings, build_config  # noqa: E402
 from governor_fw.control.governor import GovernorLaw  # noqa: E402
 from governor_fw.hal import codec  # noqa: E402
@@ -58,21 +59,23 @@ class NullBus(can.BusABC):
         return None, False
 
 
-def _firmware(bus, threaded: bool, rx_polled: bool = False) -> Firmware:
+def _firmware(bus, receive: ReceiveMode, poll=None) -> Firmware:
     store = ParamStore.boot(None, str(ROOT / "configs" / "params" / "default.parm"))
     law = GovernorLaw(build_config(store, 0.02))
     s = FirmwareSettings(ticks=TICKS)
     s.watchdog_timeout = 5.0   # throughput, not supervision: a VM stall must not end the run in ESD
-    return Firmware(s, bus, law, threaded=threaded, store=store, rx_polled=rx_polled)
+    return Firmware(s, bus, law, store=store, receive=receive, poll=poll)
 
 
 def run_virtual(threaded: bool, rep: int, rx_polled: bool = False) -> tuple[float, float]:
     ch = f"bench-{threaded}-{rx_polled}-{rep}"
     node = FakeIoNode(ch, threaded=threaded, heartbeat_every=5)
     node.follow_gate = True
-    fw = _firmware(can.Bus(interface="virtual", channel=ch, ignore_config=True), threaded, rx_polled)
-    if not threaded:
-        fw.poll_hook = lambda timeout=0.0: (node.poll(), fw.can.poll())
+    bus = can.Bus(interface="virtual", channel=ch, ignore_config=True)
+    if threaded:
+        fw = _firmware(bus, ReceiveMode.POLLED if rx_polled else ReceiveMode.THREADED_ISR)
+    else:
+        fw = _firmware(bus, ReceiveMode.SINGLE_THREAD, poll=lambda timeout=0.0: (node.poll(), fw.can.poll()))
     fw.boot()
     t0 = time.perf_counter()
     fw.run()
@@ -85,22 +88,27 @@ def run_virtual(threaded: bool, rep: int, rx_polled: bool = False) -> tuple[floa
 
 
 def run_no_bus(rep: int) -> tuple[float, float]:
-    fw = _firmware(NullBus(), threaded=False)
     msgs = {cid: can.Message(arbitration_id=cid, is_extended_id=False, data=bytearray(n))
             for cid, n in ((codec.ID_TPDO1, 8), (codec.ID_TPDO2, 8), (codec.ID_TPDO3, 8), (codec.ID_TPDO4, 6))}
     gate = 10923
-    request = fw.pic.request
+
+    answered = [-1]
 
     def inject(timeout=0.0):
-        k = fw.clock.tick
+        # the I/O node's answer to SYNC(k): into the open window of k, once (frames that come
+        # before the window opens are stale, as on the bus)
+        inp = fw.inputs
+        if not inp.open or inp.k == answered[0]:
+            return
+        k = answered[0] = inp.k
         codec.pack_tpdo1(msgs[codec.ID_TPDO1].data, k, gate, 10923, 10923)
         codec.pack_tpdo2(msgs[codec.ID_TPDO2].data, k, 200000, 29127)
         codec.pack_tpdo3(msgs[codec.ID_TPDO3].data, k, 200000, 0, 0)
         codec.pack_tpdo4(msgs[codec.ID_TPDO4].data, k, 0, 32768)
         for m in msgs.values():
-            request(IRQ_CAN_RX, m)
+            fw.pic.request(IRQ_CAN_RX, m)
 
-    fw.poll_hook = inject
+    fw = _firmware(NullBus(), ReceiveMode.SINGLE_THREAD, poll=inject)
     fw.boot()
     t0 = time.perf_counter()
     fw.run()

@@ -14,7 +14,7 @@ os.environ["MAVLINK20"] = "1"
 
 from governor_fw.control.governor import GovernorInputs, GovernorOutputs  # noqa: E402
 from governor_fw.params import ParamStore  # noqa: E402
-from governor_fw.telemetry.link import LinkSnapshot, MavlinkLink  # noqa: E402
+from governor_fw.telemetry.link import FirmwareSnapshot, MavlinkLink  # noqa: E402
 
 
 def main() -> None:
@@ -25,7 +25,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as d:
         store = ParamStore(os.path.join(d, "ee.bin"))
         link = MavlinkLink(store, f"udpout:127.0.0.1:{port}", tlog_path=os.path.join(d, "t.tlog"))
-        snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+        snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
         idle, busy = [], []
         for k in range(5000):
             sent = link.counters["tx_packets"]

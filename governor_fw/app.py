@@ -90,210 +90,44 @@ tick into ``GovernorInputs.command``. ``snapshot`` is ``Firmware.snapshot``
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import signal
 import sys
 
+from governor_fw.control.codes import CMD_FREQ_SETPOINT, CMD_POWER_SETPOINT  # ground-station set points (mailbox)
 from governor_fw.control.governor import (CMD_ESTOP_RESET, CMD_FAULT_RESET, GovernorConfig,
                                           GovernorInputs, GovernorLaw, GovernorOutputs)
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
-from governor_fw.hal.analog import AI_OK, AI_OPEN, AI_OVERRANGE, AI_WARNING, AnalogInput, AnalogOutput
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.can_controller import CanController, TxMailbox
-from governor_fw.hal.dio import DigitalInputs, DigitalOutputs
-from governor_fw.hal.freq import FC_NO_SIGNAL, FC_OK, FrequencyCapture
-from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, InputImage
+from governor_fw.hal.conditioning import SignalConditioning
+from governor_fw.hal.input_wait import InputWait, ReceiveMode
+from governor_fw.hal.inputs import InputImage
+from governor_fw.hal.output_stage import OutputStage
+from governor_fw.kernel import (LOCKSTEP, MODE_NAMES, REALTIME, Clock, InterruptController, IntervalTimer, Mailbox,
+                                SoftTimer, Watchdog)
 from governor_fw.params import mapping
-from governor_fw.params.store import FAULT_REPORTED, SEV_ERROR
-from governor_fw.kernel import (IRQ_CAN_RX, IRQ_WATCHDOG, LOCKSTEP, MODE_NAMES, REALTIME, Clock,
-                                InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
+from governor_fw.params.store import SEV_ERROR
+from governor_fw.settings import LOCKSTEP_PLANT_TIMEOUT, FirmwareSettings, build_settings
+from governor_fw.snapshot import FirmwareSnapshot
+from governor_fw.supervision import EV_COMMAND, EV_PLANT_BACK, Supervision  # noqa: F401 (EV_PLANT_BACK: old import path)
+from governor_fw.telemetry.interface import NullLink
+from governor_fw.trace import TraceWriter
 
-# Firmware events (``fw_events`` trace column), per tick.
-EV_INPUT_INCOMPLETE = 1 << 0   # the input set of this tick was incomplete at window close
-EV_ESD_TRIP = 1 << 1           # the firmware latched the emergency shutdown this tick
-EV_ESD_RESET = 1 << 2          # latched faults cleared by an emergency-stop reset
-EV_WATCHDOG = 1 << 3           # the watchdog tripped (this or the previous cycle)
-EV_PLANT_LOST = 1 << 4
-EV_PLANT_BACK = 1 << 5         # frames from the I/O node again after a silence with PLANT_LOST latched
-EV_COMMAND = 1 << 6            # a mailbox command was passed to the law
 
-# Mailbox codes beyond the law's CMD_* (governor_fw/telemetry/link.py): a
-# set point from the ground station that overrides the LCU's until the LCU
-# sends a different value.
-CMD_POWER_SETPOINT = 32
-CMD_FREQ_SETPOINT = 33
-
-# EEPROM faults reported as PARAMS_FAULT: the parameter store's own rule (a missing image is a
-# normal first boot and is not reported; corrupt / invalid / unwritable are)
-PARAMS_FAULT_BITS = FAULT_REPORTED
-
-LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
 SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (module doc)
-
-FREQ_STANDSTILL_PU = 0.1       # below this a lost frequency signal is taken as standstill
-POWER_SETPOINT_RANGE = (-0.5, 1.5)   # plausible LCU set points, pu
-FREQ_SETPOINT_RANGE = (0.8, 1.2)
-
-TRACE_COLUMNS = ("k", "t", "speed", "speed_valid", "grid_freq", "grid_freq_valid", "gate", "gate_valid",
-                 "blade", "blade_valid", "power", "power_valid", "head", "head_valid",
-                 "power_setpoint", "freq_setpoint", "di", "command", "gate_cmd", "blade_cmd",
-                 "gate_cmd_count", "blade_cmd_count", "do", "mode", "error", "faults", "law_faults",
-                 "events", "fw_events", "rx_present")
-# appended when the self-tuning governor is enabled at boot (STUNE_ENABLE = 1; without it the
-# trace is exactly TRACE_COLUMNS): its state (selftune.py STUNE_*), the estimated stroke -> power
-# model K, tau, T_z, the confidence sigma^2 trace(P), the rule's gains, the active gains, retunes
-SELFTUNE_TRACE_COLUMNS = ("stune_state", "stune_gain", "stune_tau", "stune_tz", "stune_cov",
-                          "stune_kp_target", "stune_ki_target", "kp", "ti", "stune_retunes")
-
-
-class FirmwareSettings:
-    """Everything the firmware needs besides the law configuration.
-
-    Units: s unless named otherwise; spans in pu at 4 mA / 20 mA."""
-
-    __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
-                 "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
-                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used", "rx_spin", "boot_wait")
-
-    def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
-                 ticks: int | None = None) -> None:
-        self.period = period
-        self.mode = mode
-        self.speedup = speedup
-        self.ticks = ticks                 # None: run until stopped
-        self.input_window = 0.010          # realtime input window (IN_WINDOW_MS), clamped to T/2
-        # no frame at all from the I/O node for this long -> PLANT_LOST (realtime: PEER_HB_MS;
-        # lockstep: a long silence, the only wall-clock limit on the wait for the plant)
-        self.plant_timeout = LOCKSTEP_PLANT_TIMEOUT if mode == LOCKSTEP else 1.5
-        self.heartbeat_timeout = self.plant_timeout   # I/O node heartbeat consumer time (after a first one)
-        self.heartbeat_period = 0.1        # our heartbeat, simulated s
-        self.watchdog_timeout = 0.5        # control task budget, wall s
-        self.input_miss_max = 3            # IN_MISS_MAX
-        self.tx_depth = 16
-        self.ai_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25), "head": (0.0, 1.5)}
-        self.ao_spans = {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}
-        self.fcap_clock_hz = 10e6
-        self.rated_hz = 50.0
-        self.blade_used = False            # Kaplan: runner-blade feedback supervised
-        # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin, --rx-spin)
-        self.rx_spin = 0
-        # boot: wall s to wait for the I/O node's heartbeat before SYNC(0) (0 = start at once);
-        # pre-operational heartbeats go out meanwhile, like a CANopen master's boot-up
-        self.boot_wait = 0.0
-
-    def check(self) -> "FirmwareSettings":
-        for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
-                raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")
-        for name in ("plant_timeout", "heartbeat_timeout", "speedup", "boot_wait"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
-        if self.ticks is not None and self.ticks < 0:
-            raise ValueError(f"ticks: must be >= 0, got {self.ticks!r}")
-        if not (isinstance(self.rx_spin, int) and 0 <= self.rx_spin <= 1_000_000):
-            raise ValueError(f"rx_spin: must be a whole number of polls in 0..1000000, got {self.rx_spin!r}")
-        if self.mode not in (LOCKSTEP, REALTIME):
-            raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
-        return self
-
-
-class FirmwareSnapshot:
-    """What the telemetry link sees after each tick (same objects every tick)."""
-
-    __slots__ = ("k", "t", "inputs", "outputs", "faults", "law_faults", "events", "fw_events",
-                 "gate_cmd_count", "blade_cmd_count", "do_bits", "timing")
-
-    def __init__(self, inputs: GovernorInputs, outputs: GovernorOutputs) -> None:
-        self.k = -1
-        self.t = 0.0
-        self.inputs = inputs
-        self.outputs = outputs
-        self.faults = 0
-        self.law_faults = 0
-        self.events = 0
-        self.fw_events = 0
-        self.gate_cmd_count = 0
-        self.blade_cmd_count = 0
-        self.do_bits = 0
-        self.timing = None
-
-
-class NullLink:
-    """No telemetry (``--mavlink none``)."""
-
-    def service(self, now: float, snapshot: FirmwareSnapshot) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-class TraceWriter:
-    """firmware_trace.csv: one row per tick, columns TRACE_COLUMNS."""
-
-    def __init__(self, path: str, selftune=None) -> None:
-        self._f = open(path, "w", newline="", encoding="ascii")
-        self._w = csv.writer(self._f)
-        self._stune = selftune   # the law's SelfTuner when its columns are traced, else None
-        self._w.writerow(TRACE_COLUMNS + (SELFTUNE_TRACE_COLUMNS if selftune is not None else ()))
-        self._pending = None     # the values of the last row, not yet formatted
-        self._pending_st = None
-
-    def row(self, fw: "Firmware") -> None:
-        """Take the row of this tick (the values only: formatting and writing wait for
-        ``write_pending()``, which the super-loop calls once SYNC(k+1) is out, i.e.
-        while the plant computes, not between our outputs and the next SYNC)."""
-        i = fw.gin
-        o = fw.gout
-        s = fw.snapshot
-        if self._pending is not None:
-            self.write_pending()
-        self._pending = (s.k, s.t, i.speed, int(i.speed_valid), i.grid_freq,
-                         int(i.grid_freq_valid), i.gate, int(i.gate_valid), i.blade,
-                         int(i.blade_valid), i.power, int(i.power_valid), i.head,
-                         int(i.head_valid), i.power_setpoint, i.freq_setpoint, fw.din.bits,
-                         i.command, o.gate_cmd, o.blade_cmd, s.gate_cmd_count,
-                         s.blade_cmd_count, s.do_bits, o.mode, o.error, s.faults, s.law_faults,
-                         s.events, s.fw_events, fw.inputs.front.present)
-        st = self._stune
-        if st is not None:
-            self._pending_st = (st.state, st.gain, st.column_time, st.zero_time, st.covariance,
-                                st.kp_target, st.ki_target, o.kp, o.ti, st.retunes)
-
-    def write_pending(self) -> None:
-        p = self._pending
-        if p is None:
-            return
-        self._pending = None
-        row = (p[0], repr(p[1]), repr(p[2]), p[3], repr(p[4]), p[5], repr(p[6]), p[7],
-               repr(p[8]), p[9], repr(p[10]), p[11], repr(p[12]), p[13], repr(p[14]),
-               repr(p[15]), p[16], p[17], repr(p[18]), repr(p[19]), *p[20:24],
-               repr(p[24]), *p[25:])
-        q = self._pending_st
-        if q is not None:
-            row += (q[0], repr(q[1]), repr(q[2]), repr(q[3]), repr(q[4]), repr(q[5]), repr(q[6]),
-                    repr(q[7]), repr(q[8]), q[9])
-        self._w.writerow(row)
-
-    def close(self) -> None:
-        self.write_pending()
-        if not self._f.closed:
-            self._f.flush()
-            self._f.close()
 
 
 class Firmware:
     """The firmware image. ``boot()``, then ``run()`` or ``cycle()`` per tick, ``shutdown()``."""
 
     def __init__(self, settings: FirmwareSettings, bus, law: GovernorLaw, *, trace: str | None = None,
-                 log_path: str | None = None, link=None, threaded: bool = True, store=None, rx_polled: bool = False,
-                 wall=None) -> None:
+                 log_path: str | None = None, link=None, store=None,
+                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None) -> None:
+        """``receive``: who runs the CAN receive ISR (hal/input_wait.py); ``poll(timeout)``: the
+        receive poll of the polled modes (default: the CAN controller's)."""
         self.settings = settings.check()
         self.law = law
         self.store = store
@@ -301,74 +135,52 @@ class Firmware:
             store.validator = mapping.validator(law.config.period)
         self._params_generation = store.generation if store is not None else 0
         self.link = link if link is not None else NullLink()
-        self.threaded = threaded
-        # rx_polled: the super-loop runs the receive ISR itself while it waits (lockstep, see
-        # CanController.poll), no Notifier thread; the watchdog keeps its own thread (threaded)
-        self.rx_polled = rx_polled and threaded
+        self.receive = ReceiveMode(receive)
+        if poll is not None and self.receive == ReceiveMode.THREADED_ISR:
+            raise ValueError("poll: only the polled receive modes take a poll function")
         self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
         self.pic = InterruptController()
         self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
         self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
         self.mailbox = Mailbox(8)
         self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
-        sp = settings.ai_spans
-        self.ai_gate = AnalogInput("gate", *sp["gate"])
-        self.ai_blade = AnalogInput("blade", *sp["blade"])
-        self.ai_power = AnalogInput("power", *sp["power"])
-        self.ai_head = AnalogInput("head", *sp["head"], initial=1.0)
-        self.fc_unit = FrequencyCapture("unit_freq", settings.fcap_clock_hz, settings.rated_hz)
-        self.fc_grid = FrequencyCapture("grid_freq", settings.fcap_clock_hz, settings.rated_hz, initial=1.0)
-        self.ao_gate = AnalogOutput("gate", *settings.ao_spans["gate"])
-        self.ao_blade = AnalogOutput("blade", *settings.ao_spans["blade"])
-        self.din = DigitalInputs()
-        self.dout = DigitalOutputs()
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
+        self.outputs = OutputStage(self.can, settings.ao_spans)
         self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
         self.can.on_own = self.inputs.own_frame
         self.can.poll_spin = settings.rx_spin
-        self.pic.register(IRQ_WATCHDOG, self._watchdog_isr, priority=0)
+        if self.receive != ReceiveMode.THREADED_ISR and poll is None:
+            poll = self.can.poll
+        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
         self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
-        self.tx_rpdo1 = TxMailbox(codec.ID_RPDO1, codec.DLC_RPDO1)
-        self.tx_rpdo2 = TxMailbox(codec.ID_RPDO2, codec.DLC_RPDO2)
         self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
         self.gin = GovernorInputs()
+        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
+                                               settings.rated_hz, settings.blade_used)
         self.gout = GovernorOutputs()
         self.snapshot = FirmwareSnapshot(self.gin, self.gout)
         self.snapshot.timing = self.pit.stats
+        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
+                                       self.outputs, self.conditioning.din, store, self.snapshot,
+                                       settings.input_miss_max)
         self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
             if trace else None
-        self.poll_hook = None           # polled mode: called while waiting for the inputs
-        self.latched = 0                # latched fault bits (faults.LATCHED)
-        self.faults = 0
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         self.ticks_run = 0
-        self._miss_run = 0              # consecutive incomplete input sets
-        self._unit_lost = False         # unit frequency signal lost while turning (sticky)
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
-        self._seen = [0] * 8            # previous counter values (unknown id, rx err, tx err, ...)
-        self._reset_prev = False
-        self._fault_reset_seen = False   # set in the task, acknowledged to the store in background
-        self._psp_override = None       # MAVLink set point overrides (pu) and the LCU value they replaced
-        self._fsp_override = None
-        self._psp_lcu_raw = 0
-        self._fsp_lcu_raw = 0
-        self._wd_event = False
-        self._plant_lost_prev = False
-        self._plant_silent = False
+        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
         self._closed = False
         self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
-        self.can.start(self.threaded and not self.rx_polled)
-        if self.rx_polled and self.poll_hook is None:
-            self.poll_hook = self.can.poll
+        self.can.start(threaded=self.receive == ReceiveMode.THREADED_ISR)
         self._send_heartbeat(codec.NMT_BOOT_UP)
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         if self.settings.boot_wait > 0.0:
             self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
-        self.watchdog.start(thread=self.threaded)
+        self.watchdog.start(thread=self.receive != ReceiveMode.SINGLE_THREAD)
         self.pit.start(0)
 
     def _wait_for_peer(self, limit: float) -> bool:
@@ -380,12 +192,11 @@ class Firmware:
         inp = self.inputs
         timer = SoftTimer(self.clock, limit)
         timer.restart()
-        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
         step = min(self.settings.heartbeat_period, limit)
         while not inp.peer_alive():
             if self.pit.stopped or timer.expired():
                 return False
-            if not self.pit.wait_for(self.pic, inp.peer_alive, step, poll):
+            if not self.input_wait.wait_for(inp.peer_alive, step):
                 self._send_heartbeat(codec.NMT_PRE_OPERATIONAL)
         return True
 
@@ -426,32 +237,9 @@ class Firmware:
 
     def cycle(self, k: int) -> None:
         """One whole cycle of tick k: SYNC, input window, control task, background."""
-        inp = self.inputs
-        poll = self.poll_hook if (self.rx_polled or not self.threaded) else None
-        st = self.settings
-        if poll is not None and st.mode == LOCKSTEP:
-            # what came before SYNC(k) is handled before its window opens: a heartbeat the node
-            # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
-            # a kernel bus has no echo of our SYNC to order them by)
-            poll(0.0)
-        inp.open_window(k)
-        codec.pack_sync(self.tx_sync.data, k)
-        self.can.transmit(self.tx_sync)
-        if self.trace is not None:
-            self.trace.write_pending()   # the row of k-1, while the plant works on SYNC(k)
-        if st.mode == LOCKSTEP:
-            # the complete set of tick k, or the ISR's proof that it will not complete;
-            # only a long silence of the plant (plant timer) ends the wait otherwise
-            if inp.plant_timer.expired() or inp.peer_stopped:
-                # the plant is lost or said "stopped": keep running at one period of wall time
-                # per tick, so that a plant that comes back is heard within its tick (and
-                # taken up again: inputs.py, peer_stopped)
-                self.pit.wait_window(self.pic, inp.burst_over, st.period, poll)
-            else:
-                self.pit.wait_event(self.pic, inp.burst_over, inp.plant_timer, poll)
-        else:
-            self.pit.wait_window(self.pic, inp.is_complete, min(st.input_window, 0.5 * st.period), poll)
-        if self.pit.stopped and not inp.complete:
+        self._start_tick(k)
+        self._wait_for_inputs()
+        if self.pit.stopped and not self.inputs.complete:
             return      # SIGTERM during the window: end without a control task on partial inputs
         wd = self.watchdog
         wd.begin()
@@ -463,249 +251,107 @@ class Firmware:
         self.pit.cycle_done()
         self.ticks_run += 1
 
+    def _start_tick(self, k: int) -> None:
+        """Open the input window of tick k and send SYNC(k) (this node is the SYNC producer)."""
+        if self.settings.mode == LOCKSTEP:
+            # what came before SYNC(k) is handled before its window opens: a heartbeat the node
+            # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
+            # a kernel bus has no echo of our SYNC to order them by)
+            self.input_wait.drain()
+        self.inputs.open_window(k)
+        codec.pack_sync(self.tx_sync.data, k)
+        self.can.transmit(self.tx_sync)
+        if self.trace is not None:
+            self.trace.write_pending()   # the row of k-1, while the plant works on SYNC(k)
+
+    def _wait_for_inputs(self) -> None:
+        inp = self.inputs
+        wait = self.input_wait
+        st = self.settings
+        if st.mode == LOCKSTEP:
+            # the complete set of tick k, or the ISR's proof that it will not complete;
+            # only a long silence of the plant (plant timer) ends the wait otherwise
+            if inp.plant_timer.expired() or inp.peer_stopped:
+                # the plant is lost or said "stopped": keep running at one period of wall time
+                # per tick, so that a plant that comes back is heard within its tick (and
+                # taken up again: inputs.py, peer_stopped)
+                wait.wait_window(inp.burst_over, st.period)
+            else:
+                wait.wait_event(inp.burst_over, inp.plant_timer)
+        else:
+            wait.wait_window(inp.is_complete, min(st.input_window, 0.5 * st.period))
+
     # -- control task ---------------------------------------------------------------------
     def control_task(self, k: int) -> None:
+        """Inputs of tick k -> law -> outputs of tick k (supervised by the watchdog)."""
         front, fault = self.inputs.latch()
         present = front.present
-        gi = self.gin
-        ev = 0
-        if present != 0xF:
-            ev |= EV_INPUT_INCOMPLETE
-            self._miss_run += 1
-        else:
-            self._miss_run = 0
-        if self._miss_run < self.settings.input_miss_max:
-            fault &= ~F.INPUT_MISSING
+        sup = self.supervision
+        cond = self.conditioning
+        fault = sup.input_set(present, fault)
+        fault |= cond.measurements(front, present)
+        cmd = self._fetch_command(front, present)
+        fault |= cond.setpoints(front, present)
+        fault |= sup.supervise()
+        sup.operator_reset(cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET))
+        sup.plant_events(present)
+        fault |= sup.latched
+        out = self._step_law(cmd, fault)
+        fault = self._write_outputs(k, out, fault)
+        self._publish(k, out, fault)
 
-        # A/D: stroke, power, head
-        if present & PDO1:
-            fault |= self._ai(self.ai_gate, front.gate, F.GATE_FB_FAIL)
-            st = self.ai_blade.update(front.blade)
-            if self.settings.blade_used:
-                fault |= self._ai_status(st, F.BLADE_FB_FAIL)
-            fault |= self._ai(self.ai_power, front.power, F.POWER_MEAS_FAIL)
-        else:
-            self.ai_gate.valid = self.ai_blade.valid = self.ai_power.valid = False
-        # frequency capture (unit) and head
-        if present & PDO2:
-            fault |= self._ai(self.ai_head, front.head, F.HEAD_MEAS_FAIL)
-            fu = self.fc_unit
-            st = fu.update(front.unit_count)
-            if st == FC_OK:
-                self._unit_lost = False
-            elif st == FC_NO_SIGNAL and not self._unit_lost and fu.value < FREQ_STANDSTILL_PU:
-                fu.value = 0.0            # standstill: no residual voltage, speed 0
-                fu.valid = True
-            else:
-                self._unit_lost = True
-                fault |= F.UNIT_FREQ_FAIL
-        else:
-            self.ai_head.valid = False
-            self.fc_unit.valid = False
-        # grid frequency and DI (DI hold their last state when the frame is missing)
-        if present & PDO3:
-            if self.fc_grid.update(front.grid_count) != FC_OK:
-                fault |= F.GRID_FREQ_FAIL
-            self.din.update(front.di, front.di2)
-        else:
-            self.fc_grid.valid = False
-        # LCU set points
+    def _fetch_command(self, front, present: int) -> int:
+        """One mailbox code per tick: set points go to the conditioning, the rest to the law."""
         cmd = self.mailbox.fetch()
-        cmd_value = self.mailbox.value
+        self._command_event = EV_COMMAND if cmd else 0
         if cmd == CMD_POWER_SETPOINT:
-            self._psp_override = cmd_value
-            self._psp_lcu_raw = front.power_sp if present & PDO4 else self._psp_lcu_raw
-            cmd = 0
-            ev |= EV_COMMAND
-        elif cmd == CMD_FREQ_SETPOINT:
-            self._fsp_override = cmd_value
-            self._fsp_lcu_raw = front.freq_sp if present & PDO4 else self._fsp_lcu_raw
-            cmd = 0
-            ev |= EV_COMMAND
-        if present & PDO4:
-            if self._psp_override is not None and front.power_sp != self._psp_lcu_raw:
-                self._psp_override = None      # the LCU moved its set point: it wins again
-            if self._fsp_override is not None and front.freq_sp != self._fsp_lcu_raw:
-                self._fsp_override = None
-            psp = front.power_sp * codec.POWER_SETPOINT_LSB if self._psp_override is None else self._psp_override
-            fsp = front.freq_sp * codec.FREQ_SETPOINT_LSB if self._fsp_override is None else self._fsp_override
-            psp_ok = POWER_SETPOINT_RANGE[0] <= psp <= POWER_SETPOINT_RANGE[1]
-            fsp_ok = FREQ_SETPOINT_RANGE[0] <= fsp <= FREQ_SETPOINT_RANGE[1]
-            if not (psp_ok and fsp_ok):
-                fault |= F.SETPOINT_RANGE
-            gi.power_setpoint = psp if psp_ok else gi.power_setpoint
-            gi.freq_setpoint = fsp if fsp_ok else gi.freq_setpoint
-            gi.power_setpoint_valid = psp_ok
-            gi.freq_setpoint_valid = fsp_ok
-        else:
-            gi.power_setpoint_valid = gi.freq_setpoint_valid = False
+            self.conditioning.override_power_setpoint(self.mailbox.value, front, present)
+            return 0
+        if cmd == CMD_FREQ_SETPOINT:
+            self.conditioning.override_freq_setpoint(self.mailbox.value, front, present)
+            return 0
+        return cmd
 
-        fault |= self._supervise()
-
-        # emergency-stop reset (DI rising edge or command)
-        if cmd:
-            ev |= EV_COMMAND
-        reset = (self.din.estop_reset and not self._reset_prev) or cmd in (CMD_ESTOP_RESET, CMD_FAULT_RESET)
-        self._reset_prev = self.din.estop_reset
-        if reset:
-            self._fault_reset_seen = True
-        if reset and self.latched:
-            self._try_reset()
-            if not self.latched:
-                ev |= EV_ESD_RESET
-        lost = bool(self.latched & F.PLANT_LOST)
-        if lost and not self._plant_lost_prev:
-            ev |= EV_PLANT_LOST
-            self._plant_silent = True
-        elif lost and self.inputs.plant_timer.expired():
-            # silent again while the latch holds (a frame still in flight when the link went
-            # down took it "back" once): the next frames are the plant coming back
-            self._plant_silent = True
-        if self._plant_silent and present:
-            ev |= EV_PLANT_BACK          # frames again (the latch stays until a reset)
-            self._plant_silent = False
-        self._plant_lost_prev = lost
-        if self._wd_event:
-            ev |= EV_WATCHDOG
-            self._wd_event = False
-        fault |= self.latched
-
-        # law inputs
-        gi.speed = self.fc_unit.value
-        gi.speed_valid = self.fc_unit.valid
-        gi.grid_freq = self.fc_grid.value
-        gi.grid_freq_valid = self.fc_grid.valid
-        gi.gate = self.ai_gate.value
-        gi.gate_valid = self.ai_gate.valid
-        gi.blade = self.ai_blade.value
-        gi.blade_valid = self.ai_blade.valid
-        gi.power = self.ai_power.value
-        gi.power_valid = self.ai_power.valid
-        gi.head = self.ai_head.value
-        gi.head_valid = self.ai_head.valid
-        d = self.din
-        gi.breaker_closed = d.breaker_closed
-        gi.start_request = d.start_request
-        gi.stop_request = d.stop_request
-        gi.estop_request = d.estop_request or bool(self.latched & F.ESD_LATCHED)
-        gi.estop_reset_request = d.estop_reset
-        gi.control_mode_request = d.control_mode_request
+    def _step_law(self, cmd: int, fault: int) -> GovernorOutputs:
+        gi = self.gin
+        self.conditioning.publish()
+        gi.estop_request = gi.estop_request or bool(self.supervision.latched & F.ESD_LATCHED)
         gi.command = cmd
         gi.io_faults = fault & F.LAW_MASK
         out = self.law.step(gi)
         self.gout = out
         self.snapshot.outputs = out
+        return out
 
-        # D/A and DO; packed in a critical section so the watchdog ISR cannot tear them
-        with self.pic.critical_section():
-            if self.dout.esd_latched:
-                gate_count = self.ao_gate.write(0.0)
-            else:
-                gate_count = self.ao_gate.write(out.gate_cmd)
-            blade_count = self.ao_blade.write(out.blade_cmd)
-            do_bits = self.dout.write(out.emergency_shutdown, out.speed_relay_95, out.speed_relay_5,
-                                      out.governor_fault or bool(fault & F.LAW_MASK), out.ready,
-                                      out.sync_permit)
-            fault |= self.latched
-            codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, blade_count)
-            codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, out.mode, fault)
-        if not self.can.transmit(self.tx_rpdo1) or not self.can.transmit(self.tx_rpdo2):
+    def _write_outputs(self, k: int, out: GovernorOutputs, fault: int) -> int:
+        """D/A, DO and RPDO1/RPDO2 of tick k; returns the fault word as sent (+ CAN_TX_ERROR)."""
+        o = self.outputs
+        with self.pic.critical_section():      # the watchdog ISR cannot tear them
+            o.write(out, out.governor_fault or bool(fault & F.LAW_MASK))
+            fault |= self.supervision.latched
+            o.pack(k, out.mode, fault)
+        if not o.send():
             fault |= F.CAN_TX_ERROR
-        self.faults = fault
-        s = self.snapshot
-        s.k = k
-        s.t = self.clock.now()
-        s.faults = fault
-        s.law_faults = out.faults
-        s.events = out.events
-        s.fw_events = ev
-        s.gate_cmd_count = gate_count
-        s.blade_cmd_count = blade_count
-        s.do_bits = do_bits
-
-    def _ai(self, ch: AnalogInput, count: int, fail_bit: int) -> int:
-        return self._ai_status(ch.update(count), fail_bit)
-
-    @staticmethod
-    def _ai_status(st: int, fail_bit: int) -> int:
-        if st == AI_OK:
-            return 0
-        if st == AI_WARNING:
-            return F.AI_WARNING
-        if st == AI_OPEN:
-            return F.AI_OPEN_CIRCUIT | fail_bit
-        return F.AI_OVERRANGE | fail_bit
-
-    def _supervise(self) -> int:
-        """Controller counters, plant and heartbeat timeouts, overruns -> fault bits."""
-        c = self.can
-        seen = self._seen
-        fault = 0
-        if c.rx_unknown != seen[0]:
-            seen[0] = c.rx_unknown
-            fault |= F.FRAME_UNKNOWN_ID
-        irq_faults = self.pic.stats(IRQ_CAN_RX)[3]
-        if c.rx_errors + c.rx_error_frames + irq_faults != seen[1]:
-            seen[1] = c.rx_errors + c.rx_error_frames + irq_faults
-            fault |= F.CAN_RX_ERROR
-        if c.tx_errors + c.tx_overflow != seen[2]:
-            seen[2] = c.tx_errors + c.tx_overflow
-            fault |= F.CAN_TX_ERROR
-        st = self.pit.stats
-        if st.overruns + st.missed != seen[3]:
-            seen[3] = st.overruns + st.missed
-            fault |= F.OVERRUN
-        if self.inputs.heartbeat_timer.expired():
-            fault |= F.HEARTBEAT_LOST
-        if c.rx_conflict != seen[5]:
-            # a frame with our own identifier that we did not send: a second SYNC / RPDO
-            # producer on the bus; the plant may follow it, so the unit is shut down
-            seen[5] = c.rx_conflict
-            fault |= F.BUS_CONFLICT
-            if not self.latched & F.BUS_CONFLICT:
-                self._trip(F.BUS_CONFLICT)
-        stopped = self.inputs.n_stopped != seen[4]     # a "stopped" heartbeat since the last tick
-        seen[4] = self.inputs.n_stopped
-        if (self.inputs.plant_timer.expired() or self.inputs.peer_stopped or stopped) \
-                and not (self.latched & F.PLANT_LOST):
-            self._trip(F.PLANT_LOST)
-        if self.store is not None and self.store.faults & PARAMS_FAULT_BITS:
-            fault |= F.PARAMS_FAULT
         return fault
 
-    def _trip(self, cause: int) -> None:
-        """Latch the emergency shutdown for ``cause`` (a faults.LATCHED bit)."""
-        with self.pic.critical_section():
-            self.latched |= cause | F.ESD_LATCHED
-            self.dout.trip()
+    def _publish(self, k: int, out: GovernorOutputs, fault: int) -> None:
+        s = self.snapshot
+        s.faults = fault
+        s.k = k
+        s.t = self.clock.now()
+        s.law_faults = out.faults
+        s.events = out.events
+        s.fw_events = self.supervision.events | self._command_event
+        s.gate_cmd_count = self.outputs.gate_count
+        s.blade_cmd_count = self.outputs.blade_count
+        s.do_bits = self.outputs.do_bits
+        s.di_bits = self.conditioning.din.bits
+        s.rx_present = self.inputs.front.present
 
-    def _try_reset(self) -> None:
-        """Emergency-stop reset: clear each latched cause that is gone."""
-        with self.pic.critical_section():
-            if self.latched & F.PLANT_LOST and not self.inputs.plant_timer.expired() \
-                    and not self.inputs.peer_stopped:
-                self.latched &= ~F.PLANT_LOST
-            if self.latched & F.WATCHDOG:
-                self.watchdog.reset()
-                self.latched &= ~F.WATCHDOG
-            if self.latched & F.BUS_CONFLICT and self.can.rx_conflict == self._seen[5]:
-                self.latched &= ~F.BUS_CONFLICT      # no conflicting frame since this tick's check
-            if not self.latched & (F.PLANT_LOST | F.WATCHDOG | F.BUS_CONFLICT):
-                self.latched &= ~F.ESD_LATCHED
-                self.dout.reset_latch()
-
-    def _watchdog_isr(self, trips) -> None:
-        """IRQ_WATCHDOG (watchdog timer thread, or the control task's own kick):
-        force the safe state on the bus now, even if the control task is stuck."""
-        self.latched |= F.WATCHDOG | F.ESD_LATCHED
-        self._wd_event = True
-        do_bits = self.dout.trip()
-        k = self.clock.tick
-        gate_count = self.ao_gate.write(0.0)
-        codec.pack_rpdo1(self.tx_rpdo1.data, k, gate_count, self.ao_blade.count)
-        codec.pack_rpdo2(self.tx_rpdo2.data, k, do_bits, self.gout.mode, self.faults | self.latched)
-        self.can.transmit(self.tx_rpdo1)
-        self.can.transmit(self.tx_rpdo2)
+    @property
+    def faults(self) -> int:
+        """The fault word of the last tick (FaultMask of RPDO2, faults.py)."""
+        return self.snapshot.faults
 
     # -- background (super-loop, outside the control task) ------------------------------
     def background(self, k: int) -> None:
@@ -715,13 +361,9 @@ class Firmware:
             self.can.flush()
         now = self.clock.now()
         if self.trace is not None:
-            self.trace.row(self)
+            self.trace.row(self.snapshot)
         if self.store is not None:
-            if self._fault_reset_seen:
-                # a fault reset (LCU EstopReset edge, MAVLink or mailbox command) also
-                # acknowledges a latched EEPROM fault, with or without a ground link
-                self._fault_reset_seen = False
-                self.store.reset_faults()
+            self.supervision.acknowledge_store_faults()
             self.store.service(now)
         self.link.service(now, self.snapshot)
         if self.store is not None and self.store.generation != self._params_generation:
@@ -806,57 +448,6 @@ def _load_store(args):
     return ParamStore.boot(args.eeprom, args.params)
 
 
-def _pget(store, name: str, default):
-    if store is None:
-        return default
-    try:
-        return store.get(name)
-    except (KeyError, ValueError):
-        return default
-
-
-def _check_span(prefix: str, lo, hi, args) -> None:
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi != lo):
-        src = args.eeprom or args.params or "table defaults"
-        raise ValueError(f"{prefix}_4MA / {prefix}_20MA ({src}): the 4 mA and 20 mA values must be finite "
-                         f"and differ, got {lo!r} and {hi!r}")
-
-
-def build_settings(args, store) -> FirmwareSettings:
-    s = FirmwareSettings(period=args.period, mode=MODE_NAMES[args.mode], speedup=args.speedup)
-    if args.ticks is not None:
-        s.ticks = args.ticks
-    elif args.duration is not None:
-        s.ticks = int(round(args.duration / args.period))
-    s.input_window = float(_pget(store, "IN_WINDOW_MS", 10.0)) / 1000.0
-    s.input_miss_max = int(_pget(store, "IN_MISS_MAX", 3))
-    if s.mode == LOCKSTEP:
-        s.plant_timeout = args.plant_timeout if args.plant_timeout is not None else LOCKSTEP_PLANT_TIMEOUT
-    else:
-        s.plant_timeout = float(_pget(store, "PEER_HB_MS", 1500.0)) / 1000.0
-    s.heartbeat_timeout = s.plant_timeout
-    if args.rx_spin is not None:
-        if not 0 <= args.rx_spin <= 1_000_000:
-            raise ValueError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
-        s.rx_spin = args.rx_spin
-    if args.watchdog is not None:
-        s.watchdog_timeout = args.watchdog
-    s.boot_wait = args.boot_wait
-    for chan in ("gate", "blade", "power", "head"):
-        lo = _pget(store, f"AI_{chan.upper()}_4MA", s.ai_spans[chan][0])
-        hi = _pget(store, f"AI_{chan.upper()}_20MA", s.ai_spans[chan][1])
-        s.ai_spans[chan] = (float(lo), float(hi))
-        _check_span(f"AI_{chan.upper()}", lo, hi, args)
-    for chan in ("gate", "blade"):
-        lo = _pget(store, f"AO_{chan.upper()}_4MA", s.ao_spans[chan][0])
-        hi = _pget(store, f"AO_{chan.upper()}_20MA", s.ao_spans[chan][1])
-        s.ao_spans[chan] = (float(lo), float(hi))
-        _check_span(f"AO_{chan.upper()}", lo, hi, args)
-    s.fcap_clock_hz = float(_pget(store, "FCAP_CLK_HZ", 10e6))
-    s.rated_hz = float(_pget(store, "FREQ_RATED", 50.0))
-    return s.check()
-
-
 def build_config(store, period: float) -> GovernorConfig:
     """GovernorConfig from the parameter table, by the parameter store's boot rule
     (governor_fw.params.boot_config): EEPROM values the law refuses at this period boot on
@@ -902,8 +493,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
     try:
+        polled = settings.mode == LOCKSTEP and not args.rx_thread
         fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
-                      rx_polled=settings.mode == LOCKSTEP and not args.rx_thread)
+                      receive=ReceiveMode.POLLED if polled else ReceiveMode.THREADED_ISR)
     except (ValueError, OSError) as exc:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)
@@ -942,8 +534,9 @@ def main(argv: list[str] | None = None) -> int:
         msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
                 f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")
     print(msg, file=sys.stderr)
-    if hasattr(fw.link, "summary"):
-        print(f"governor-fw run: {fw.link.summary()}", file=sys.stderr)
+    summary = fw.link.summary()
+    if summary:
+        print(f"governor-fw run: {summary}", file=sys.stderr)
     return rc
 
 

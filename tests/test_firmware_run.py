@@ -14,7 +14,8 @@ import can
 import cantools
 import pytest
 
-from governor_fw import app
+from governor_fw import app, supervision
+from governor_fw import trace as trace_columns
 from governor_fw.cli import main as cli_main
 from governor_fw.hal import codec
 from governor_fw.hal.analog import ma_to_count
@@ -60,7 +61,7 @@ def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
     assert rc == 0
     rows = _rows(trace)
     assert [r["k"] for r in rows] == [str(k) for k in range(60)]
-    assert list(rows[0]) == list(app.TRACE_COLUMNS)
+    assert list(rows[0]) == list(trace_columns.TRACE_COLUMNS)
     assert float(rows[59]["t"]) == pytest.approx(59 * 0.02)
     assert all(r["faults"] == "0" for r in rows)
     assert node.syncs == list(range(60))
@@ -217,9 +218,9 @@ def test_udp_multicast_in_a_private_namespace(tmp_path, bus_args):
 
 def test_params_fault_bits_match_the_parameter_store():
     from governor_fw.params import store
-    assert app.PARAMS_FAULT_BITS == (store.FAULT_EEPROM_CORRUPT | store.FAULT_EEPROM_INVALID
+    assert supervision.PARAMS_FAULT_BITS == (store.FAULT_EEPROM_CORRUPT | store.FAULT_EEPROM_INVALID
                                      | store.FAULT_EEPROM_WRITE)
-    assert not app.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
+    assert not supervision.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
 
 
 def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
@@ -330,3 +331,28 @@ def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys):
     assert cli_main(["run", "--bus", "virtual:cli-nonode", "--mavlink", "none", "--params", str(PARM),
                      "--ticks", "3", "--boot-wait", "0.3", "--plant-timeout", "0.2"]) == 0
     assert "no I/O node heartbeat within --boot-wait 0.3 s; starting anyway" in capsys.readouterr().err
+
+
+def _settings_read(s):
+    return (s.input_window, s.input_miss_max, s.plant_timeout, s.heartbeat_timeout, dict(s.ai_spans),
+            dict(s.ao_spans), s.fcap_clock_hz, s.rated_hz)
+
+
+def test_firmware_settings_default_to_the_table_and_read_every_hal_and_kernel_parameter():
+    """The settings come from the parameter table through params/mapping.py settings(): the defaults
+    are the table's, and each hal / kernel parameter changed in the store moves what it feeds."""
+    from governor_fw.kernel import REALTIME
+    from governor_fw.params import PARAMS, ParamStore
+    from governor_fw.settings import FirmwareSettings
+    lockstep = FirmwareSettings()
+    assert _settings_read(lockstep) == (0.01, 3, 5.0, 5.0, {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25),
+                                                            "head": (0.0, 1.5)},
+                                        {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}, 10e6, 50.0)
+    base = _settings_read(FirmwareSettings(mode=REALTIME))
+    assert base[2:4] == (1.5, 1.5)          # realtime: PEER_HB_MS
+    names = [d for d in PARAMS if d.target in ("hal", "kernel")]
+    for d in names:
+        store = ParamStore.boot(None, None)
+        v = d.default + 1 if d.ptype != "float32" else d.default + 0.1 * (d.max - d.default)
+        assert store.set(d.name, v)[0], d.name
+        assert _settings_read(FirmwareSettings(mode=REALTIME).apply_params(store)) != base, d.name

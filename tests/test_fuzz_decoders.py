@@ -274,7 +274,7 @@ def link_rig(tmp_path_factory):
     from governor_fw.kernel import Mailbox
     from governor_fw.params import ParamStore
     from governor_fw.params.boot import boot_config
-    from governor_fw.telemetry.link import LinkSnapshot, MavlinkLink
+    from governor_fw.telemetry.link import FirmwareSnapshot, MavlinkLink
     d = SCRATCH or tmp_path_factory.mktemp("fuzz-link")
     ee = Path(d) / f"fuzz-ee-{os.getpid()}.bin"
     store = ParamStore.boot(str(ee), str(ROOT / "configs/params/default.parm"))
@@ -285,7 +285,7 @@ def link_rig(tmp_path_factory):
     port = s.getsockname()[1]
     s.close()
     link = MavlinkLink(store, f"udpin:127.0.0.1:{port}", post_command=mailbox.post, law=law)
-    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))
     gcs.setblocking(False)

@@ -26,7 +26,7 @@ from governor_fw.control import modes  # noqa: E402
 from governor_fw.kernel.mailbox import Mailbox  # noqa: E402
 from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
 from governor_fw.params.mapping import apply_live, governor_config, validator  # noqa: E402
-from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, LinkSnapshot, MavlinkLink, load_key,  # noqa: E402
+from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, FirmwareSnapshot, MavlinkLink, load_key,  # noqa: E402
                                         parse_url)
 from tests.test_mavlink_gcs import run_gcs  # noqa: E402
 
@@ -61,7 +61,7 @@ class Loop:
         self.tlog = str(tmp_path / "t.tlog")
         self.link = MavlinkLink(self.store, f"udpout:127.0.0.1:{self.port}", post_command=self.mailbox.post,
                                 law=self.law, tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None)
-        self.snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+        self.snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
         self.now = 0.0
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -112,8 +112,8 @@ def test_url_and_key_validation(tmp_path):
 
 def test_the_real_link_and_the_null_link_implement_the_declared_link_protocol():
     """telemetry/interface.py holds the contract: what the firmware calls on its link, and the
-    snapshot record the link reads (the firmware's own snapshot carries every field of it)."""
-    from governor_fw.app import FirmwareSnapshot
+    snapshot record the link reads (the firmware's one snapshot, governor_fw/snapshot.py)."""
+    from governor_fw import app
     from governor_fw.telemetry.interface import Link, NullLink
     link = MavlinkLink(ParamStore(), f"udpout:127.0.0.1:{free_port()}")
     try:
@@ -122,11 +122,11 @@ def test_the_real_link_and_the_null_link_implement_the_declared_link_protocol():
         link.close()
     null = NullLink()
     assert isinstance(null, Link)
-    null.service(0.0, LinkSnapshot(GovernorInputs(), GovernorOutputs()))
+    null.service(0.0, FirmwareSnapshot(GovernorInputs(), GovernorOutputs()))
     null.close()
     assert null.summary() == ""
     assert not isinstance(object(), Link)
-    assert set(LinkSnapshot.__slots__) <= set(FirmwareSnapshot.__slots__)
+    assert app.NullLink is NullLink and app.FirmwareSnapshot is FirmwareSnapshot   # one of each, not two
 
 
 def test_param_protocol_list_read_set(tmp_path):
@@ -321,7 +321,7 @@ def test_slow_link_drops_and_counts_never_queues(tmp_path):
     store.set("TLM_RATE_HZ", 50.0)
     port = free_port()
     link = MavlinkLink(store, f"udpout:127.0.0.1:{port}")
-    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     for i in range(200):       # nobody listens: sends fail or go nowhere, never block
         link.statustext(6, f"event {i}")
         link.service(i * 0.02, snap)
@@ -399,7 +399,7 @@ def test_heartbeat_status_follows_mode_and_faults(tmp_path):
     ]
     store = ParamStore()
     link = MavlinkLink(store, f"udpout:127.0.0.1:{free_port()}")
-    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     got = []
     for mode, lf, gf, fw, _want in cases:       # the encoded HEARTBEAT of each state
         o = snap.outputs
@@ -468,7 +468,7 @@ def test_receiver_that_never_reads_does_not_block_or_queue(tmp_path):
     store = ParamStore()
     store.set("TLM_RATE_HZ", 50.0)
     link = MavlinkLink(store, f"udpout:127.0.0.1:{rx.getsockname()[1]}", tlog_path=str(tmp_path / "t.tlog"))
-    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
     req = gcs.param_request_list_encode(1, 1).pack(gcs)
     try:
@@ -496,7 +496,7 @@ def test_socket_refusing_to_send_is_dropped_and_counted(tmp_path):
     tx = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     tx.setblocking(False)
     link.transport.sock, link.transport.peer = tx, path
-    snap = LinkSnapshot(GovernorInputs(), GovernorOutputs())
+    snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     try:
         per_call = _flood(link, snap, 100)
     finally:

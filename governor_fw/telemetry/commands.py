@@ -16,10 +16,9 @@ from governor_fw.params.store import SAVE_FAILED  # noqa: E402
 
 __all__ = ["CommandHandler", "COMMANDS", "UNIT_COMMANDS", "CMD_POWER_SETPOINT", "CMD_FREQ_SETPOINT"]
 
-# mailbox codes beyond the law's CMD_* (value = set point, pu): the app applies
-# them to GovernorInputs.power_setpoint / freq_setpoint (LCU set point override)
-CMD_POWER_SETPOINT = 32
-CMD_FREQ_SETPOINT = 33
+# mailbox codes beyond the law's CMD_* (value = set point, pu; control/codes.py): the app
+# applies them to GovernorInputs.power_setpoint / freq_setpoint (LCU set point override)
+from governor_fw.control.codes import CMD_FREQ_SETPOINT, CMD_POWER_SETPOINT  # noqa: E402
 
 # MAV_CMD_USER_1 param1 -> the law's command
 UNIT_COMMANDS = {1: gov.CMD_START, 2: gov.CMD_STOP, 3: gov.CMD_ESTOP, 4: gov.CMD_ESTOP_RESET,

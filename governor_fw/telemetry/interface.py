@@ -1,5 +1,5 @@
 """The contract between the firmware image and its ground link, in one place (as python-can's
-BusABC): the ``Link`` protocol, the snapshot record it reads, and ``NullLink`` (``--mavlink none``).
+BusABC): the ``Link`` protocol, the snapshot record it reads (governor_fw/snapshot.py, the same one the trace reads), and ``NullLink`` (``--mavlink none``).
 ``MavlinkLink`` (telemetry/link.py) is the real implementation (docs/MAVLINK.md, "For the
 firmware image")."""
 
@@ -7,25 +7,9 @@ from __future__ import annotations
 
 from typing import Protocol, runtime_checkable
 
-from governor_fw.control.governor import GovernorInputs, GovernorOutputs
+from governor_fw.snapshot import FirmwareSnapshot
 
-__all__ = ["Link", "LinkSnapshot", "NullLink"]
-
-
-class LinkSnapshot:
-    """What the link reads each pass (the attributes of app.FirmwareSnapshot it uses):
-    ``k`` tick, ``t`` firmware time (s), ``inputs``/``outputs`` the law's records,
-    ``faults`` the firmware/HAL fault word, ``events`` the law's events of the tick."""
-
-    __slots__ = ("k", "t", "inputs", "outputs", "faults", "events")
-
-    def __init__(self, inputs: GovernorInputs, outputs: GovernorOutputs) -> None:
-        self.k = -1
-        self.t = 0.0
-        self.inputs = inputs
-        self.outputs = outputs
-        self.faults = 0
-        self.events = 0
+__all__ = ["Link", "FirmwareSnapshot", "NullLink"]
 
 
 @runtime_checkable
@@ -37,7 +21,7 @@ class Link(Protocol):
     the validator at boot, the live parameters in its background work when the store's
     ``generation`` moves)."""
 
-    def service(self, now: float, snapshot: LinkSnapshot | None) -> None:
+    def service(self, now: float, snapshot: FirmwareSnapshot | None) -> None:
         """Once per tick after the outputs are sent: receive, handle, send what is due at
         firmware time ``now`` (s). Bounded work, never blocks, never raises."""
 
@@ -53,7 +37,7 @@ class NullLink:
 
     __slots__ = ()
 
-    def service(self, now: float, snapshot: LinkSnapshot | None) -> None:
+    def service(self, now: float, snapshot: FirmwareSnapshot | None) -> None:
         pass
 
     def close(self) -> None:

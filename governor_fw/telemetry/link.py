@@ -32,7 +32,7 @@ from governor_fw.params.table import COUNT  # noqa: E402
 from governor_fw.telemetry.commands import (COMMANDS, CMD_FREQ_SETPOINT, CMD_POWER_SETPOINT,  # noqa: E402,F401
                                             UNIT_COMMANDS, CommandHandler)
 from governor_fw.telemetry.counters import dropped, new_counters  # noqa: E402
-from governor_fw.telemetry.interface import LinkSnapshot  # noqa: E402
+from governor_fw.snapshot import FirmwareSnapshot  # noqa: E402
 from governor_fw.telemetry.outbox import QUEUE as _QUEUE, REFUSAL_QUEUE as _REFUSAL_QUEUE, Outbox  # noqa: E402,F401
 from governor_fw.telemetry.param_protocol import ParamProtocol  # noqa: E402
 from governor_fw.telemetry.status import EVENT_TEXT, FAULT_NAMES, StatusWatch  # noqa: E402,F401
@@ -40,7 +40,7 @@ from governor_fw.telemetry.stream import DFA_FIELDS, Stream  # noqa: E402,F401
 from governor_fw.telemetry.udp import MAX_TX_PACKETS as _MAX_TX_PACKETS, RX_BUDGET_S, UdpTransport, \
     load_key, parse_url  # noqa: E402,F401
 
-__all__ = ["MavlinkLink", "LinkSnapshot", "open_link", "parse_url", "load_key", "DEFAULT_URL",
+__all__ = ["MavlinkLink", "FirmwareSnapshot", "open_link", "parse_url", "load_key", "DEFAULT_URL",
            "CMD_POWER_SETPOINT", "CMD_FREQ_SETPOINT", "COMMANDS", "FAULT_NAMES", "DFA_FIELDS", "RX_BUDGET_S"]
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"
@@ -125,7 +125,7 @@ class MavlinkLink:
                 f"coalesced {self.store.saves_coalesced} writes {self.store.saves}")
 
     # -- the super-loop hook --------------------------------------------------------------------
-    def service(self, now: float, snapshot: LinkSnapshot | None) -> None:
+    def service(self, now: float, snapshot: FirmwareSnapshot | None) -> None:
         """Receive, handle, and send what is due at firmware time ``now`` (s). Never blocks."""
         t = self.transport
         t.begin_pass(int(round(now * 1e6)))
