@@ -9,7 +9,7 @@ import importlib
 import sys
 
 SUBCOMMANDS = {
-    "run": ("governor_fw.app", "boot the firmware image and run the control loop"),
+    "run": ("governor_fw.run_cli", "boot the firmware image and run the control loop"),
     "params": ("governor_fw.params.cli", "inspect, export and wipe the parameter table and its EEPROM file"),
 }
 

@@ -14,7 +14,7 @@ import can
 import cantools
 import pytest
 
-from governor_fw import app, supervision
+from governor_fw import app, run_cli, supervision
 from governor_fw import trace as trace_columns
 from governor_fw.cli import main as cli_main
 from governor_fw.hal import codec
@@ -273,8 +273,25 @@ def test_degenerate_converter_span_names_the_parameters(tmp_path, capsys):
 
 def test_mavlink_endpoint_defaults_to_the_ground_station_port():
     """Issue contract: without --mavlink the firmware talks udpout:127.0.0.1:14550."""
-    args = app.build_parser().parse_args(["--bus", "virtual:x"])
+    args = run_cli.build_parser().parse_args(["--bus", "virtual:x"])
     assert args.mavlink == "udpout:127.0.0.1:14550"
+
+
+def test_run_help_is_a_short_usage_that_points_to_the_design(capsys):
+    """`governor-fw run --help`: the synopsis and every option; the long explanation of the loop
+    is in docs/DESIGN.md, which it names (and which has it)."""
+    with pytest.raises(SystemExit) as done:
+        cli_main(["run", "--help"])
+    assert done.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: governor-fw run") and "--plant-timeout" in out and "--rx-spin" in out
+    assert 'docs/DESIGN.md, "Firmware application"' in out
+    head = out.split("options:")[0]
+    assert len(head.splitlines()) < 25, head
+    design = (Path(__file__).resolve().parent.parent / "docs" / "DESIGN.md").read_text(encoding="utf-8")
+    section = design.split("## Firmware application")[1].split("\n## ")[0]
+    for topic in ("PLANT_LOST", "BUS_CONFLICT", "WATCHDOG", "--rx-spin", "IN_MISS_MAX", "link.service"):
+        assert topic in section, topic
 
 
 def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp_path):
