@@ -35,7 +35,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from governor_fw.hal.input_wait import ReceiveMode  # noqa: E402
-from governor_fw.app import Firmware, FirmwareSettings, build_config  # noqa: E402
+from governor_fw.app import Firmware, FirmwareSettings  # noqa: E402
+from governor_fw.run_cli import build_config  # noqa: E402
 from governor_fw.control.governor import GovernorLaw  # noqa: E402
 from governor_fw.hal import codec  # noqa: E402
 from governor_fw.kernel import IRQ_CAN_RX  # noqa: E402
@@ -67,6 +68,19 @@ def _firmware(bus, receive: ReceiveMode, poll=None) -> Firmware:
     return Firmware(s, bus, law, store=store, receive=receive, poll=poll)
 
 
+def _timed_run(fw: Firmware) -> tuple[float, float]:
+    """Boot and run ``fw`` to TICKS without a fault: (ticks/s, control task p50 in s)."""
+    fw.boot()
+    t0 = time.perf_counter()
+    fw.run()
+    dt = time.perf_counter() - t0
+    try:
+        assert fw.ticks_run == TICKS and fw.faults == 0, hex(fw.faults)
+        return TICKS / dt, fw.pit.stats.summary()["exec_p50"]
+    finally:
+        fw.shutdown()
+
+
 def run_virtual(threaded: bool, rep: int, rx_polled: bool = False) -> tuple[float, float]:
     ch = f"bench-{threaded}-{rx_polled}-{rep}"
     node = FakeIoNode(ch, threaded=threaded, heartbeat_every=5)
@@ -76,22 +90,16 @@ def run_virtual(threaded: bool, rep: int, rx_polled: bool = False) -> tuple[floa
         fw = _firmware(bus, ReceiveMode.POLLED if rx_polled else ReceiveMode.THREADED_ISR)
     else:
         fw = _firmware(bus, ReceiveMode.SINGLE_THREAD, poll=lambda timeout=0.0: (node.poll(), fw.can.poll()))
-    fw.boot()
-    t0 = time.perf_counter()
-    fw.run()
-    dt = time.perf_counter() - t0
-    assert fw.ticks_run == TICKS and fw.faults == 0, hex(fw.faults)
-    exec_p50 = fw.pit.stats.summary()["exec_p50"]
-    fw.shutdown()
-    node.close()
-    return TICKS / dt, exec_p50
+    try:
+        return _timed_run(fw)
+    finally:
+        node.close()
 
 
 def run_no_bus(rep: int) -> tuple[float, float]:
     msgs = {cid: can.Message(arbitration_id=cid, is_extended_id=False, data=bytearray(n))
             for cid, n in ((codec.ID_TPDO1, 8), (codec.ID_TPDO2, 8), (codec.ID_TPDO3, 8), (codec.ID_TPDO4, 6))}
     gate = 10923
-
     answered = [-1]
 
     def inject(timeout=0.0):
@@ -109,14 +117,7 @@ def run_no_bus(rep: int) -> tuple[float, float]:
             fw.pic.request(IRQ_CAN_RX, m)
 
     fw = _firmware(NullBus(), ReceiveMode.SINGLE_THREAD, poll=inject)
-    fw.boot()
-    t0 = time.perf_counter()
-    fw.run()
-    dt = time.perf_counter() - t0
-    assert fw.ticks_run == TICKS and fw.faults == 0, hex(fw.faults)
-    exec_p50 = fw.pit.stats.summary()["exec_p50"]
-    fw.shutdown()
-    return TICKS / dt, exec_p50
+    return _timed_run(fw)
 
 
 def run_bus_floor(rep: int) -> tuple[float, float]:

@@ -26,6 +26,15 @@ from governor_fw.params.store import ParamStore
 from governor_fw.params.table import PARAMS, find
 
 
+
+def _emit(text: str, output: str | None) -> None:
+    """``text`` into the file ``output`` (-o), else on stdout."""
+    if output:
+        with open(output, "w", encoding="utf-8") as f:
+            f.write(text)
+    else:
+        sys.stdout.write(text)
+
 def _store(args) -> ParamStore:
     return ParamStore.boot(args.eeprom, args.defaults)
 
@@ -84,11 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                     print(f"{args.output} is out of date: run governor-fw params docs -o {args.output}",
                           file=sys.stderr)
                 return 0 if same else 1
-            if args.output:
-                with open(args.output, "w", encoding="utf-8") as f:
-                    f.write(text)
-            else:
-                sys.stdout.write(text)
+            _emit(text, args.output)
             return 0
         if args.cmd == "check":
             values = load_parm(args.file)
@@ -128,11 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.cmd == "export":
             text = format_parm(store.values, "governor parameters (governor-fw params export)")
-            if args.output:
-                with open(args.output, "w", encoding="utf-8") as f:
-                    f.write(text)
-            else:
-                sys.stdout.write(text)
+            _emit(text, args.output)
             return 0
         if args.cmd == "set":
             d = find(args.name)
