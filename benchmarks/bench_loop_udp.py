@@ -26,8 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from tests.test_loop_harness import run_loop  # noqa: E402
-from tests.test_node_harness import write_scenario  # noqa: E402
+from tests.support.loop_harness import run_loop  # noqa: E402
+from tests.support.node_harness import write_scenario  # noqa: E402
 
 PLANT = ROOT / "configs" / "plants" / "francis_medium_head.toml"
 GOAL = 5000.0

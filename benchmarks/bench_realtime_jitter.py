@@ -22,8 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from tests.test_loop_harness import run_loop  # noqa: E402
-from tests.test_node_harness import write_scenario  # noqa: E402
+from tests.support.loop_harness import run_loop  # noqa: E402
+from tests.support.node_harness import write_scenario  # noqa: E402
 
 PLANT = ROOT / "configs" / "plants" / "francis_medium_head.toml"
 LINE = re.compile(r"jitter p50 (?P<p50>\d+) us p99 (?P<p99>\d+) us max (?P<max>\d+) us, "

@@ -48,7 +48,7 @@ def inside(ticks: int, out: Path) -> int:
         # start. Under emulation on a busy host the start-up of either process alone took 40-110 s.
         import functools
 
-        import tests.test_loop_harness as harness
+        import tests.support.loop_harness as harness
         harness.wait_for_heartbeat = functools.partial(harness.wait_for_heartbeat, timeout=VM_READY_TIMEOUT)
         node_extra = ("--exit-after", f"{VM_READY_TIMEOUT:g}")
     results = {}

@@ -12,8 +12,8 @@ import time
 import can
 import pytest
 
-from tests.test_loop_harness import by_tick, csv_rows, read_rows, run_loop, tagged_frames
-from tests.test_node_harness import DB, ROOT, RPDO1, SYNC, TPDO_IDS, write_scenario
+from tests.support.loop_harness import by_tick, csv_rows, read_rows, run_loop, tagged_frames
+from tests.support.node_harness import DB, ROOT, RPDO1, SYNC, TPDO_IDS, write_scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")]
 

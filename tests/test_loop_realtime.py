@@ -8,8 +8,8 @@ import re
 
 import pytest
 
-from tests.test_loop_harness import read_rows, run_loop
-from tests.test_node_harness import ROOT, write_scenario
+from tests.support.loop_harness import read_rows, run_loop
+from tests.support.node_harness import ROOT, write_scenario
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")]
 

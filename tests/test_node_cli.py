@@ -18,8 +18,8 @@ import cantools
 import pytest
 
 from hil import netns
-from tests.test_node_harness import (DB, HIL_PLANT, IO_HB, RPDO1, ROOT, SYNC, TPDO_IDS, Master, read_trace,
-                                     start_node, stats, stop, stroke_ma, wait_ready, write_scenario)
+from tests.support.node_harness import (DB, HIL_PLANT, IO_HB, RPDO1, ROOT, SYNC, TPDO_IDS, Master, read_trace,
+                                        start_node, stats, stop, stroke_ma, wait_ready, write_scenario)
 
 pytestmark = pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")
 

@@ -1,4 +1,4 @@
-"""Test harness for the plant node: the test process plays the SYNC master.
+"""Harness for the plant node: the test process plays the SYNC master (tests/test_node_cli.py).
 
 `Master` opens a udp_multicast bus inside a private namespace and talks to a
 `hil-plant node` started through its real command line in the same
@@ -20,7 +20,7 @@ import cantools
 
 from hil import netns
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DBC = ROOT / "configs" / "governor.dbc"
 VENV_BIN = Path(sys.executable).parent
 HIL_PLANT = str(VENV_BIN / "hil-plant") if (VENV_BIN / "hil-plant").exists() else "hil-plant"
