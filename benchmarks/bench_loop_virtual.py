@@ -40,7 +40,7 @@ from governor_fw.control.governor import GovernorLaw  # noqa: E402
 from governor_fw.hal import codec  # noqa: E402
 from governor_fw.kernel import IRQ_CAN_RX  # noqa: E402
 from governor_fw.params import ParamStore  # noqa: E402
-from tests.test_firmware_ionode import FakeIoNode  # noqa: E402
+from tests.support.fake_io_node import FakeIoNode  # noqa: E402
 
 TICKS = 4000
 REPEATS = 5

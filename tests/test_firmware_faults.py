@@ -21,7 +21,7 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.analog import count_to_ma, ma_to_count
 from governor_fw.hal.input_wait import ReceiveMode
 from governor_fw.supervision import EV_ESD_RESET, EV_INPUT_INCOMPLETE, EV_PLANT_LOST, EV_WATCHDOG
-from tests.test_firmware_ionode import RATED_COUNT, FakeIoNode, pu_to_ma
+from tests.support.fake_io_node import RATED_COUNT, FakeIoNode, pu_to_ma
 
 GATE_CLOSED_COUNT = ma_to_count(4.0)
 

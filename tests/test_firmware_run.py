@@ -19,7 +19,7 @@ from governor_fw import trace as trace_columns
 from governor_fw.cli import main as cli_main
 from governor_fw.hal import codec
 from governor_fw.hal.analog import ma_to_count
-from tests.test_firmware_ionode import DBC, FakeIoNode, pu_to_ma
+from tests.support.fake_io_node import DBC, FakeIoNode, pu_to_ma
 
 PARM = Path(__file__).resolve().parents[1] / "configs" / "params" / "default.parm"
 

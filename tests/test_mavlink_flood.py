@@ -24,7 +24,7 @@ from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.analog import ma_to_count
 from governor_fw.params import eeprom
-from tests.test_firmware_ionode import FakeIoNode, pu_to_ma
+from tests.support.fake_io_node import FakeIoNode, pu_to_ma
 from tests.test_mavlink_link import free_port  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
