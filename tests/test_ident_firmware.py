@@ -16,7 +16,7 @@ from governor_fw.control.governor import (CMD_IDENT_START, CMD_IDENT_STOP, EV_CO
                                           GovernorLaw)
 from governor_fw.control.ident_test import IDENT_CLOSED_LOOP, IDENT_OFF, IDENT_OPEN_LOOP
 from governor_fw.control.prbs import PrbsState, prbs_init, prbs_reset, prbs_step
-from tests.test_law_modes import Rig
+from tests.support.law_rig import Rig
 
 
 def _fw_bits(n, seed, count, clock=1, amp=1.0):

@@ -14,7 +14,7 @@ from governor_fw.control.governor import (
     CMD_ADAPTIVE_OFF, CMD_ADAPTIVE_ON, EV_COMMAND_REJECTED, EV_GAINS_CHANGED, GovernorConfig,
 )
 
-from tests.test_law_modes import Rig
+from tests.support.law_rig import Rig
 
 HEADS = [0.8, 1.0, 1.2]
 POWERS = [0.0, 0.5, 1.0]

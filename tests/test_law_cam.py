@@ -10,7 +10,7 @@ import pytest
 from governor_fw.control import modes as M
 from governor_fw.control.cam import KaplanCam
 
-from tests.test_law_modes import Rig
+from tests.support.law_rig import Rig
 
 GATES = [0.0, 0.5, 1.0]
 HEADS = [0.8, 1.2]

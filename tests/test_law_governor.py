@@ -21,7 +21,7 @@ from governor_fw.control.governor import (
     ConfigFieldError, GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
 )
 
-from tests.test_law_modes import Rig
+from tests.support.law_rig import Rig
 from tests.test_law_unit import TinyUnit
 
 ALGS = [ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL, ALGORITHM_PSEUDO_INCREMENTAL,

@@ -9,7 +9,7 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.governor import EV_STUNE_RETUNED, GovernorLaw
 from governor_fw.control.selftune import STUNE_IDLE, STUNE_OFF
 from governor_fw.control.tuning import power_pi_gains
-from tests.test_law_modes import Rig
+from tests.support.law_rig import Rig
 from tests.test_selftune_rls import LinearUnit
 
 
