@@ -1,7 +1,7 @@
 """GovernorLaw as a whole: configuration records and validation, the same
 output record every tick, invalid/NaN inputs, algorithm switching, droop and
 dead bands in grid operation, and closed-loop runs of all four structures on
-the tiny unit of tests/test_law_unit.py."""
+the tiny unit of tests/support/unit_models.py."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from governor_fw.control.governor import (
 )
 
 from tests.support.law_rig import Rig
-from tests.test_law_unit import TinyUnit
+from tests.support.unit_models import TinyUnit
 
 ALGS = [ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL, ALGORITHM_PSEUDO_INCREMENTAL,
         ALGORITHM_ANALOG]

@@ -38,7 +38,7 @@ def test_self_tuning_scenario_passes_and_retunes_from_a_confident_estimate(tmp_p
     at_step = next(r for r in rows if float(r["t"]) >= 144.0)
     assert int(at_step["stune_retunes"]) > int(before["stune_retunes"])
     # the linearization of configs/plants/francis_medium_head.toml at 0.595 pu head, 0.3 pu power:
-    # K = e_y = 0.565, tau = e_qh T_w = 0.514 s, T_z = 0.860 s (tests/test_selftune_rls.py)
+    # K = e_y = 0.565, tau = e_qh T_w = 0.514 s, T_z = 0.860 s (UNIT in tests/support/unit_models.py)
     assert float(at_step["stune_gain"]) == pytest.approx(0.565, rel=0.1)
     assert float(at_step["stune_tau"]) == pytest.approx(0.514, rel=0.2)
     assert float(at_step["stune_tz"]) == pytest.approx(0.860, rel=0.2)

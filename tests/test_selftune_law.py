@@ -10,7 +10,7 @@ from governor_fw.control.governor import EV_STUNE_RETUNED, GovernorLaw
 from governor_fw.control.selftune import STUNE_IDLE, STUNE_OFF
 from governor_fw.control.tuning import power_pi_gains
 from tests.support.law_rig import Rig
-from tests.test_selftune_rls import LinearUnit
+from tests.support.unit_models import LinearUnit
 
 
 def _table(kp=10.0, ki=20.0):

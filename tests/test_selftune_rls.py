@@ -11,6 +11,7 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.rls import RLS_N_MAX, RlsState, rls_init, rls_reset, rls_step, rls_trace
 from governor_fw.control.selftune import STUNE_CONFIDENT, STUNE_ESTIMATING, SelfTuner
 from governor_fw.control.tuning import power_loop_gain, power_model_of_linearization, power_pi_gains
+from tests.support.unit_models import LinearUnit
 
 
 def _arx(theta, n, rng, noise=0.01, u=None):
@@ -109,41 +110,6 @@ def test_rls_step_allocates_nothing():
 
 
 # --- the on-line identification of the unit ----------------------------------------------------
-
-# the Francis unit of configs/plants/francis_medium_head.toml linearized at 0.6 pu head, 0.3 pu power
-UNIT = dict(e_y=0.565, e_h=0.806, e_qy=math.sqrt(0.6), e_qh=0.411, T_w=1.25, T_y=0.55)
-
-
-class LinearUnit:
-    """Servomotor 1/(1 + T_y s), rigid column q = e_qh h + e_qy y, h = -T_w dq/dt, turbine
-    P = P0 + e_y dy + e_h h (deviations from y0, P0; head 0.6 + h); seeded transducer noise."""
-
-    def __init__(self, y0=0.634, p0=0.3, noise=0.001, seed=1, **unit):
-        self.u = dict(UNIT) | unit
-        self.y0, self.p0 = y0, p0
-        self.y, self.q = y0, self.u["e_qy"] * y0
-        self.rng = np.random.default_rng(seed)
-        self.noise = noise
-
-    def head(self):
-        u = self.u
-        return (self.q - u["e_qy"] * self.y) / u["e_qh"]
-
-    def step(self, cmd, dt=0.02, sub=8):
-        u = self.u
-        h = dt / sub
-        for _ in range(sub):
-            self.y += h * (cmd - self.y) / u["T_y"]
-            self.q += h * (-self.head() / u["T_w"])
-        n = self.noise
-        hd = self.head()
-        return (self.y + n * 0.5 * self.rng.standard_normal(), 0.6 + hd + n * self.rng.standard_normal(),
-                self.p0 + u["e_y"] * (self.y - self.y0) + u["e_h"] * hd + n * 2 * self.rng.standard_normal())
-
-    def truth(self):
-        u = self.u
-        return power_model_of_linearization(u["e_y"], u["e_h"], u["e_qy"], u["e_qh"], u["T_w"])
-
 
 def _tuner(**kw):
     st = SelfTuner()

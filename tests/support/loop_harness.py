@@ -14,8 +14,7 @@ from pathlib import Path
 import can
 
 from hil import netns
-from tests.support.node_harness import (DB, GOVERNOR_FW, HIL_PLANT, IO_HB, ROOT, RPDO1, RPDO2, SYNC, TPDO_IDS,
-                                        read_trace)
+from tests.support.node_harness import GOVERNOR_FW, HIL_PLANT, IO_HB, ROOT, RPDO1, RPDO2, SYNC, TPDO_IDS, read_trace
 
 PARAMS = ROOT / "configs" / "params" / "default.parm"
 TAGGED_IDS = {SYNC.frame_id, RPDO1.frame_id, RPDO2.frame_id, *TPDO_IDS}
