@@ -4,12 +4,13 @@ receives HEARTBEAT and telemetry through the relay while the run goes on, and re
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from tests.support.ports import free_port
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
@@ -76,16 +77,10 @@ print(json.dumps(out), flush=True)
 '''
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     path = tmp_path / "live.toml"
     path.write_text(SCENARIO, encoding="utf-8")
-    port, bench_port = _free_port(), _free_port()
+    port, bench_port = free_port(), free_port()
     client = subprocess.Popen([sys.executable, "-c", CLIENT, str(port), "GATE_RATE_MAX"], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
     try:

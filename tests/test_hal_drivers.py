@@ -21,7 +21,7 @@ from governor_fw.hal.freq import FC_IMPLAUSIBLE, FC_NO_SIGNAL, FC_OK, FrequencyC
 from governor_fw.hal.input_wait import InputWait
 from governor_fw.hal.inputs import PDO1, PDO2, PDO3, PDO4, PDO_ALL, InputImage, InputRecord
 from governor_fw.kernel import LOCKSTEP, Clock, InterruptController, IntervalTimer, SoftTimer
-from tests.test_kernel_runtime import FakeWall
+from tests.support.fake_wall_clock import FakeWall
 
 
 # -- A/D ---------------------------------------------------------------------------------

@@ -10,35 +10,7 @@ import pytest
 
 from governor_fw.kernel import (IRQ_CAN_ERROR, IRQ_CAN_RX, IRQ_PIT, IRQ_WATCHDOG, LOCKSTEP, REALTIME, Clock,
                                 InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog)
-
-
-class FakeWall:
-    """A wall clock that only moves when told; sleeping (Event.wait) is replaced."""
-
-    def __init__(self, t: float = 100.0) -> None:
-        self.t = t
-
-    def __call__(self) -> float:
-        return self.t
-
-
-class FakeStop:
-    """Stand-in for the PIT's stop Event: wait() advances the fake wall clock."""
-
-    def __init__(self, wall: FakeWall) -> None:
-        self.wall = wall
-        self.waits: list[float] = []
-
-    def wait(self, dt: float) -> bool:
-        self.waits.append(dt)
-        self.wall.t += dt
-        return False
-
-    def is_set(self) -> bool:
-        return False
-
-    def set(self) -> None:
-        pass
+from tests.support.fake_wall_clock import FakeStop, FakeWall
 
 
 def test_clock_is_k_times_t():

@@ -21,8 +21,8 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from governor_fw.params import COUNT  # noqa: E402
-from tests.test_mavlink_gcs import run_gcs  # noqa: E402
-from tests.test_mavlink_link import free_port  # noqa: E402
+from tests.support.mavlink_gcs import run_gcs  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BIN = os.path.dirname(sys.executable)

@@ -1,6 +1,6 @@
 """MAVLink floods against ``governor-fw run`` (its CLI entry, realtime, the fake I/O node on the
 virtual bus), from a separate hostile ground-station process on the loopback
-(tests/mavlink_flood_gcs.py) that packs ~200 packets into every datagram (issue 17, point 2).
+(tests/support/mavlink_flood_gcs.py) that packs ~200 packets into every datagram (issue 17, point 2).
 
 The link's work per super-loop pass is bounded in packets and in wall time, whatever a datagram
 carries; EEPROM writes are coalesced (at most one per interval, identical images not written);
@@ -25,11 +25,11 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.analog import ma_to_count
 from governor_fw.params import eeprom
 from tests.support.fake_io_node import FakeIoNode, pu_to_ma
-from tests.test_mavlink_link import free_port  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 PARM = HERE.parent / "configs" / "params" / "default.parm"
-FLOODER = HERE / "mavlink_flood_gcs.py"
+FLOODER = HERE / "support" / "mavlink_flood_gcs.py"
 
 
 def _rows(path):

@@ -28,17 +28,10 @@ from governor_fw.params import COUNT, PARAMS, ParamStore  # noqa: E402
 from governor_fw.params.mapping import apply_live, governor_config, validator  # noqa: E402
 from governor_fw.telemetry.link import (CMD_POWER_SETPOINT, FirmwareSnapshot, MavlinkLink, load_key,  # noqa: E402
                                         parse_url)
-from tests.test_mavlink_gcs import run_gcs  # noqa: E402
+from tests.support.mavlink_gcs import run_gcs  # noqa: E402
+from tests.support.ports import free_port  # noqa: E402
 
 USER_1, USER_2, USER_3, USER_4 = 31010, 31011, 31012, 31013
-
-
-def free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 class Loop:

@@ -1,7 +1,7 @@
 """A hostile-but-loopback ground station for the MAVLink flood tests, run as a SEPARATE process.
 
-    python tests/mavlink_flood_gcs.py PORT KIND [--delay S] [--seconds S] [--bursts N]
-                                      [--datagrams N] [--listen S]
+    python tests/support/mavlink_flood_gcs.py PORT KIND [--delay S] [--seconds S] [--bursts N]
+                                              [--datagrams N] [--listen S]
 
 Sends to the firmware's ``udpin:127.0.0.1:PORT`` datagrams that each pack as many MAVLink 2
 packets as fit (~195 of a short message), from one socket, and reads everything the firmware

@@ -1,11 +1,10 @@
 """A scripted pymavlink ground station, run as a SEPARATE process by the MAVLink tests.
 
-    python tests/test_mavlink_gcs.py PORT STEPS_JSON [--key HEX] [--sysid N]
+    python tests/support/mavlink_gcs.py PORT STEPS_JSON [--key HEX] [--sysid N]
 
 Listens on udpin:127.0.0.1:PORT (where the firmware's udpout sends), runs the
 steps in order and prints one JSON document with the result of every step.
-(No test functions here; the file is named so that it belongs to the
-test_mavlink family.)
+`run_gcs` runs it from a test and returns that document.
 """
 
 from __future__ import annotations
@@ -22,7 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 def run_gcs(port: int, steps: list, key: bytes | None = None, sysid: int = 255, timeout: float = 90.0) -> list:
     """Run the ground station in its own process; return its per-step results."""
-    argv = [sys.executable, os.path.join(HERE, "test_mavlink_gcs.py"), str(port), json.dumps(steps),
+    argv = [sys.executable, os.path.join(HERE, "mavlink_gcs.py"), str(port), json.dumps(steps),
             "--sysid", str(sysid)]
     if key is not None:
         argv += ["--key", key.hex()]
