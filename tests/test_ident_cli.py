@@ -17,7 +17,7 @@ import pytest
 
 from hil.ident.unit_model import PHYSICAL
 from hil.plant import load_plant
-from tests import ident_data as D
+from tests.support import ident_data as D
 
 # each a bench run of minutes of simulated time: make test-e2e (CI), not make test
 pytestmark = [pytest.mark.e2e, pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,

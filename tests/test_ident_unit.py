@@ -15,7 +15,7 @@ import pytest
 from hil.ident.report import write_plant_file
 from hil.ident.unit_model import PHYSICAL, identify_unit
 from hil.plant import load_plant
-from tests import ident_data as D
+from tests.support import ident_data as D
 
 TRUTH = {"T_y": 0.1, "T_w": 2.0, "e_qh": 0.5, "e_y": 1.0, "e_h": 1.5, "T_a": 8.0, "e_n": 1.0, "e_x": -1.0}
 

@@ -27,9 +27,9 @@ import can
 import pytest
 
 from hil import netns
-from tests.scenario_cut import cut_scenario
 from tests.support.loop_harness import by_tick, csv_rows, read_rows, run_loop, tagged_frames
 from tests.support.node_harness import DB, GOVERNOR_FW, HIL_PLANT, ROOT, write_scenario
+from tests.support.scenario_cut import cut_scenario
 
 IFACE = os.environ.get("TEST_SOCKETCAN", "")
 IN_VM = os.environ.get("HIL_IN_VM") == "1"

@@ -13,7 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.scenario_cut import cut_scenario
+from tests.support.scenario_cut import cut_scenario
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

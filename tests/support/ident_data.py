@@ -14,7 +14,7 @@ from hil.ident import prbs
 from hil.ident.record import EV_IDENT_DONE, EV_IDENT_STARTED, Segment
 from hil.plant import plant_from_dict
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 TEXTBOOK = REPO / "configs" / "plants" / "textbook_linear.toml"
 T = 0.02
 
