@@ -13,14 +13,17 @@ from __future__ import annotations
 import statistics
 import sys
 import timeit
-import tracemalloc
+from pathlib import Path
 
-from governor_fw.control.adaptive import AdaptiveGainTable
-from governor_fw.control.cam import KaplanCam
-from governor_fw.control.governor import (
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from governor_fw.control.adaptive import AdaptiveGainTable  # noqa: E402
+from governor_fw.control.cam import KaplanCam  # noqa: E402
+from governor_fw.control.governor import (  # noqa: E402
     ALGORITHM_NAMES, GovernorConfig, GovernorInputs, GovernorLaw,
 )
-from governor_fw.control.modes import CONTROL_POWER, MODE_GRID_POWER, MODE_NO_LOAD
+from governor_fw.control.modes import CONTROL_POWER, MODE_GRID_POWER, MODE_NO_LOAD  # noqa: E402
+from tests.support.alloc import traced  # noqa: E402
 
 GOAL_US = 50.0
 
@@ -77,24 +80,13 @@ def allocations(alg: int | None) -> tuple[int, int]:
     loop's own baseline."""
     law, inp = make_law(alg or 0, True, True)
     step = law.step if alg is not None else _noop
-    for _ in range(500):
-        step(inp)
-    tracemalloc.start()
-    try:
-        for _ in range(100):
+
+    def ticks(n):
+        for _ in range(n):
             step(inp)
-        s0 = tracemalloc.take_snapshot()
-        tracemalloc.reset_peak()
-        base, _ = tracemalloc.get_traced_memory()
-        for _ in range(5000):
-            step(inp)
-        _, peak = tracemalloc.get_traced_memory()
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
-    retained = sum(st.size_diff for st in s1.compare_to(s0, "filename")
-                   if "governor_fw" in str(st.traceback))
-    return retained, peak - base
+
+    ticks(500)
+    return traced(lambda: ticks(100), lambda: ticks(5000))
 
 
 def main() -> int:

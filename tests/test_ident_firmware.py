@@ -4,7 +4,6 @@ abort, limits, status and events; and the bench side's copy of its definitions (
 from __future__ import annotations
 
 import math
-import tracemalloc
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from governor_fw.control.governor import (CMD_IDENT_START, CMD_IDENT_STOP, EV_CO
                                           GovernorLaw)
 from governor_fw.control.ident_test import IDENT_CLOSED_LOOP, IDENT_OFF, IDENT_OPEN_LOOP
 from governor_fw.control.prbs import PrbsState, prbs_init, prbs_reset, prbs_step
+from tests.support.alloc import assert_no_alloc
 from tests.support.law_rig import Rig
 
 
@@ -182,17 +182,12 @@ def test_disabled_test_leaves_the_law_unchanged_and_running_test_allocates_nothi
     for _ in range(900):      # counters past 256 (Python's small-int cache; uint32 in C)
         law.step(inp)
     assert law.out.ident_test == IDENT_OPEN_LOOP
-    tracemalloc.start()
-    try:
-        for _ in range(100):
+
+    def ticks(n):
+        for _ in range(n):
             law.step(inp)
-        s0 = tracemalloc.take_snapshot()
-        for _ in range(500):
-            law.step(inp)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
-    assert sum(st.size_diff for st in s1.compare_to(s0, "filename") if "governor_fw" in str(st.traceback)) <= 0
+
+    assert_no_alloc(lambda: ticks(100), lambda: ticks(500))
 
 
 def test_settings_validated_with_the_config_and_taken_live():

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tracemalloc
 
 import pytest
 
@@ -21,6 +20,7 @@ from governor_fw.control.governor import (
     ConfigFieldError, GovernorConfig, GovernorInputs, GovernorLaw, GovernorOutputs,
 )
 
+from tests.support.alloc import assert_no_alloc
 from tests.support.law_rig import Rig
 from tests.support.unit_models import TinyUnit
 
@@ -304,19 +304,12 @@ def test_steady_tick_allocates_nothing():
     law, inp = r.law, r.inp
     for _ in range(200):
         law.step(inp)
-    tracemalloc.start()
-    try:
-        for _ in range(100):
+
+    def ticks(n):
+        for _ in range(n):
             law.step(inp)
-        s0 = tracemalloc.take_snapshot()
-        for _ in range(2000):
-            law.step(inp)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
-    grown = sum(st.size_diff for st in s1.compare_to(s0, "filename")
-                if "governor_fw" in str(st.traceback))
-    assert grown <= 0, grown
+
+    assert_no_alloc(lambda: ticks(100), lambda: ticks(2000))
 
 
 def test_frequency_tracking_and_sync_permit_window():
@@ -469,21 +462,11 @@ def test_repeated_reconfigurations_do_not_grow_memory():
     law, inp = r.law, r.inp
     cfgs = [GovernorConfig(power_temporary_droop=0.1 + 0.001 * (i % 7), sync_window=0.001 * (1 + i % 3))
             for i in range(400)]
-    for c in cfgs[:50]:
-        law.reconfigure(c)
-        law.step(inp)
-    tracemalloc.start()
-    try:
-        for c in cfgs[50:100]:
+
+    def reconfigure_and_tick(part):
+        for c in part:
             law.reconfigure(c)
             law.step(inp)
-        s0 = tracemalloc.take_snapshot()
-        for c in cfgs[100:]:
-            law.reconfigure(c)
-            law.step(inp)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
-    grown = sum(st.size_diff for st in s1.compare_to(s0, "filename")
-                if "governor_fw" in str(st.traceback))
-    assert grown <= 0, grown
+
+    reconfigure_and_tick(cfgs[:50])
+    assert_no_alloc(lambda: reconfigure_and_tick(cfgs[50:100]), lambda: reconfigure_and_tick(cfgs[100:]))

@@ -1,6 +1,5 @@
 """The self-tuning governor inside the control law: power control with the adaptive table on,
 closed loop on a linear unit; off (the default) or outside power control it changes nothing."""
-import tracemalloc
 
 import pytest
 
@@ -9,6 +8,7 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.governor import EV_STUNE_RETUNED, GovernorLaw
 from governor_fw.control.selftune import STUNE_IDLE, STUNE_OFF
 from governor_fw.control.tuning import power_pi_gains
+from tests.support.alloc import assert_no_alloc
 from tests.support.law_rig import Rig
 from tests.support.unit_models import LinearUnit
 
@@ -122,17 +122,11 @@ def test_law_tick_with_self_tuning_allocates_nothing():
         law.step(inp)
     st = law.selftuner                      # counters past Python's small-int cache (uint32 in C)
     assert st.retunes > 256 and st.prbs.bits > 256
-    tracemalloc.start()
-    try:
-        for y, h, p in samples[500:1000]:
+
+    def ticks(part):
+        for y, h, p in part:
             inp.gate, inp.head, inp.power = y, h, p
             law.step(inp)
-        s0 = tracemalloc.take_snapshot()
-        for y, h, p in samples[1000:]:
-            inp.gate, inp.head, inp.power = y, h, p
-            law.step(inp)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
+
+    assert_no_alloc(lambda: ticks(samples[500:1000]), lambda: ticks(samples[1000:]))
     assert law.selftuner.turbine.updates > 100
-    assert sum(d.size_diff for d in s1.compare_to(s0, "filename") if "governor_fw" in str(d.traceback)) <= 0

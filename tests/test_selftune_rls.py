@@ -2,7 +2,6 @@
 on-line identification and its safeguards (control/selftune.py), the table cell retune
 (control/adaptive.py) and the tuning rule (control/tuning.py)."""
 import math
-import tracemalloc
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.rls import RLS_N_MAX, RlsState, rls_init, rls_reset, rls_step, rls_trace
 from governor_fw.control.selftune import STUNE_CONFIDENT, STUNE_ESTIMATING, SelfTuner
 from governor_fw.control.tuning import power_loop_gain, power_model_of_linearization, power_pi_gains
+from tests.support.alloc import assert_no_alloc
 from tests.support.unit_models import LinearUnit
 
 
@@ -98,15 +98,7 @@ def test_rls_step_allocates_nothing():
     rls_reset(st, (0.5, 0.0, 0.5, 0.0))
     u, y = u.tolist(), y.tolist()
     _run(st, u, y, 1, 600)       # counters past the small-int cache
-    tracemalloc.start()
-    try:
-        _run(st, u, y, 600, 800)
-        s0 = tracemalloc.take_snapshot()
-        _run(st, u, y, 800, 3000)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
-    assert sum(d.size_diff for d in s1.compare_to(s0, "filename") if "governor_fw" in str(d.traceback)) <= 0
+    assert_no_alloc(lambda: _run(st, u, y, 600, 800), lambda: _run(st, u, y, 800, 3000))
 
 
 # --- the on-line identification of the unit ----------------------------------------------------
@@ -204,20 +196,14 @@ def test_selftuner_tick_allocates_nothing():
     unit = LinearUnit()
     st = _tuner(prbs_amplitude=0.02)
     samples = [unit.step(unit.y0 + (0.02 if (k // 25) % 3 else -0.02)) for k in range(6000)]
-    for y, h, p in samples[:1500]:
-        st.tick(y, h, p, 0.04)
-    tracemalloc.start()
-    try:
-        for y, h, p in samples[1500:2000]:
+
+    def ticks(part):
+        for y, h, p in part:
             st.tick(y, h, p, 0.04)
-        s0 = tracemalloc.take_snapshot()
-        for y, h, p in samples[2000:]:
-            st.tick(y, h, p, 0.04)
-        s1 = tracemalloc.take_snapshot()
-    finally:
-        tracemalloc.stop()
+
+    ticks(samples[:1500])
+    assert_no_alloc(lambda: ticks(samples[1500:2000]), lambda: ticks(samples[2000:]))
     assert st.retunes > 0
-    assert sum(d.size_diff for d in s1.compare_to(s0, "filename") if "governor_fw" in str(d.traceback)) <= 0
 
 
 def test_selftuner_refuses_bad_settings():
