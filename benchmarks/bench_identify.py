@@ -21,23 +21,20 @@ import subprocess
 import sys
 import tempfile
 import time
-import tomllib
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from hil.ident.unit_model import PHYSICAL  # noqa: E402
+from tests.support.ident_data import noisy_doc, plant_toml  # noqa: E402
 
 BOUNDS = {"textbook": 0.05, "francis": 0.10, "kaplan": None}
 
 
 def noisy_textbook(path: Path) -> Path:
-    import tomlkit
-    doc = tomllib.loads((REPO / "configs" / "plants" / "textbook_linear.toml").read_text())
-    for ch in ("gate", "power", "head", "unit_freq", "grid_freq"):
-        doc["io"][ch]["noise_std"] = 0.001
-    path.write_text(tomlkit.dumps(doc))
+    """The textbook unit with 0.001 pu noise on every transducer (as the identification tests)."""
+    path.write_text(plant_toml(noisy_doc(0.001)))
     return path
 
 
