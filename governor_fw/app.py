@@ -17,7 +17,7 @@ from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
 from governor_fw.settings import FirmwareSettings
 from governor_fw.snapshot import FirmwareSnapshot
-from governor_fw.supervision import EV_COMMAND, EV_PLANT_BACK, Supervision  # noqa: F401 (EV_PLANT_BACK: old import path)
+from governor_fw.supervision import EV_COMMAND, Supervision
 from governor_fw.telemetry.interface import NullLink
 from governor_fw.trace import TraceWriter
 

@@ -274,6 +274,7 @@ def link_rig(tmp_path_factory):
     from governor_fw.kernel import Mailbox
     from governor_fw.params import ParamStore
     from governor_fw.params.boot import boot_config
+    from governor_fw.params.mapping import validator
     from governor_fw.telemetry.link import FirmwareSnapshot, MavlinkLink
     d = SCRATCH or tmp_path_factory.mktemp("fuzz-link")
     ee = Path(d) / f"fuzz-ee-{os.getpid()}.bin"
@@ -284,7 +285,8 @@ def link_rig(tmp_path_factory):
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    link = MavlinkLink(store, f"udpin:127.0.0.1:{port}", post_command=mailbox.post, law=law)
+    store.validator = validator(law.config.period)      # as the firmware does at init
+    link = MavlinkLink(store, f"udpin:127.0.0.1:{port}", post_command=mailbox.post)
     snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))

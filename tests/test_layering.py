@@ -121,3 +121,26 @@ def test_a_broken_rule_is_reported(tmp_path):
         "kernel imports governor_fw.hal.inputs (not a room kernel may use)",
         "kernel imports hil.node (the firmware never imports the plant)",
     ]
+
+
+def test_test_helpers_live_in_tests_support_never_in_a_test_file(tmp_path):
+    """Helpers shared by test files and benchmarks are in tests/support/ (docs/CONTRIBUTING.md):
+    nothing imports a ``tests.test_*`` module."""
+    def test_module_imports(path: Path) -> list[str]:
+        out = []
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                out += [f"{node.lineno}: {a.name}" for a in node.names if a.name.startswith("tests.test_")]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                mod = node.module or ""
+                if mod.startswith("tests.test_"):
+                    out.append(f"{node.lineno}: {mod}")
+                elif mod == "tests":
+                    out += [f"{node.lineno}: tests.{a.name}" for a in node.names if a.name.startswith("test_")]
+        return out
+    bad = [f"{p.relative_to(ROOT)}:{hit}" for top in ("tests", "benchmarks", "scripts")
+           for p in sorted((ROOT / top).rglob("*.py")) for hit in test_module_imports(p)]
+    assert bad == []
+    probe = tmp_path / "probe.py"
+    probe.write_text("from tests.test_law_unit import X\nfrom tests import test_kernel_runtime\n")
+    assert test_module_imports(probe) == ["1: tests.test_law_unit", "2: tests.test_kernel_runtime"]

@@ -29,7 +29,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.skipif(os.geteuid() != 0, reason="ip
 
 FRANCIS = ROOT / "configs" / "plants" / "francis_medium_head.toml"
 PLANT_LOST = 1 << 15      # governor_fw/hal/faults.py (read from the trace, not imported)
-EV_ESD_RESET = 1 << 2     # governor_fw/app.py fw_events
+EV_ESD_RESET = 1 << 2     # governor_fw/supervision.py fw_events (read from the trace, not imported)
 ID_HB_IO = 0x702
 NMT_STOPPED = 0x04
 

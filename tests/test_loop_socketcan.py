@@ -229,7 +229,7 @@ def test_interface_down_mid_run_is_a_fault_with_a_safe_action_then_recovers(tmp_
     """`ip link set vcan0 down` for 3 s mid-run: sends fail (ENETDOWN, counted), the
     firmware declares the plant lost and latches the emergency shutdown, no traceback; when
     the interface is up again the loop runs on and the plant comes back."""
-    from governor_fw.app import EV_PLANT_BACK
+    from governor_fw.supervision import EV_PLANT_BACK
     from governor_fw.hal import faults as F
     scen = write_scenario(tmp_path / "s.toml", FRANCIS, 30.0, [{"t": 0.5, "action": "start"}])
 

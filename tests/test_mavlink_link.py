@@ -53,7 +53,7 @@ class Loop:
             keyfile.write_bytes(key)
         self.tlog = str(tmp_path / "t.tlog")
         self.link = MavlinkLink(self.store, f"udpout:127.0.0.1:{self.port}", post_command=self.mailbox.post,
-                                law=self.law, tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None)
+                                tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None)
         self.snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
         self.now = 0.0
         self._stop = threading.Event()

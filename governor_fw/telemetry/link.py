@@ -49,28 +49,26 @@ DEFAULT_URL = "udpout:127.0.0.1:14550"
 _HANDLED = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET", "COMMAND_LONG")
 
 
-def open_link(url: str, *, store: ParamStore, mailbox=None, law=None, tlog_path: str | None = None,
+def open_link(url: str, *, store: ParamStore, mailbox=None, tlog_path: str | None = None,
               key_path: str | None = None, tlog_epoch: float = 0.0, budget=None) -> "MavlinkLink":
     """What ``governor-fw run --mavlink URL`` calls.
 
     ``mailbox``: the kernel Mailbox the control task fetches commands from;
-    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time;
-    ``law``: accepted and unused (see MavlinkLink).
+    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time.
     """
-    return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post, law=law,
+    return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post,
                        tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget)
 
 
 class MavlinkLink:
     """The real ``interface.Link``. ``post_command``: the mailbox post (code, value) -> bool.
-
-    ``law`` is accepted and unused: the firmware installs the store's validator at boot and
-    applies live parameters itself (Firmware.background); kept while callers still pass it."""
+    It neither validates against the law nor reconfigures it: the firmware installs the store's
+    validator at boot and applies live parameters itself (Firmware.background)."""
 
     __slots__ = ("store", "counters", "transport", "outbox", "status", "stream", "params", "commands",
                  "_gcs", "_last_generation")
 
-    def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None, law=None,
+    def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None,
                  tlog_path: str | None = None, key_path: str | None = None,
                  wall_epoch: float | None = None, tlog_epoch: float = 0.0, budget=None) -> None:
         self.store = store
