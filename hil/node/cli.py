@@ -35,10 +35,10 @@ from pathlib import Path
 import can
 import cantools
 
-from hil import netns
+from hil import bus_names, netns
 from hil.node.cycle import PlantNode
 from hil.node.frames import DEFAULT_DBC, FW_HEARTBEAT_NAME, NMT_BOOT, NMT_STOPPED, REQUIRED_SIGNALS, RPDO_NAMES, \
-    SYNC_NAME, default_database
+    SYNC_NAME
 from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
 from hil.node.supervise import EXIT_OK, supervise
 from hil.node.unit_control import SYNC_DWELL, SYNC_WINDOW
@@ -192,7 +192,7 @@ def _check_plant_events(scenario, plant) -> None:
 def _load_dbc(path: Path | None):
     """The CAN database at ``path`` (None: configs/governor.dbc), checked for what the node uses."""
     if path is None:
-        path, db = DEFAULT_DBC, default_database()
+        path, db = DEFAULT_DBC, bus_names.database()   # loaded once per process
     else:
         try:
             db = cantools.database.load_file(str(path))

@@ -40,11 +40,6 @@ ANALOG_SIGNALS = {"gate": (0, "GateStroke"), "blade": (0, "BladeStroke"),
 CAPTURE_SIGNALS = {"unit_freq": (1, "UnitFreqCount"), "grid_freq": (2, "GridFreqCount")}
 
 
-def default_database():
-    """configs/governor.dbc, loaded once (the node does not change it)."""
-    return bus_names.database()
-
-
 # CANopen NMT states (the two heartbeats share the table); the DBC spells boot_up, pre_operational.
 NMT_STATES = bus_names.value_table(IO_HEARTBEAT_NAME, "NmtState")
 NMT_BOOT = NMT_STATES["boot_up"]

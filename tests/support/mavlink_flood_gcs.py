@@ -86,31 +86,30 @@ def main() -> int:
     # say hello first, so the firmware knows where to send before the flood starts
     sock.sendto(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(mav), dest)
     time.sleep(a.delay)
-    sent_dgrams = sent_packets = 0
+    sent = [0, 0]      # datagrams, packets
+
+    def send_one() -> None:
+        """One flood datagram; a refused send (full socket buffer) is not counted."""
+        buf, n = packed(a.kind, mav, sent[1])
+        try:
+            sock.sendto(buf, dest)
+        except OSError:
+            return
+        sent[0] += 1
+        sent[1] += n
+
     flood_from = time.monotonic() - t0
     if a.bursts:
         for _ in range(a.bursts):
             for _d in range(a.datagrams):
-                buf, n = packed(a.kind, mav, sent_packets)
-                try:
-                    sock.sendto(buf, dest)
-                    sent_dgrams += 1
-                    sent_packets += n
-                except OSError:
-                    pass
+                send_one()
             time.sleep(0.02)
     else:
         end = time.monotonic() + a.seconds
         while time.monotonic() < end:
-            buf, n = packed(a.kind, mav, sent_packets)
-            try:
-                sock.sendto(buf, dest)
-                sent_dgrams += 1
-                sent_packets += n
-            except OSError:
-                pass
+            send_one()
             # keep the firmware's peer address on us: a heartbeat now and then
-            if sent_dgrams % 16 == 0:
+            if sent[0] % 16 == 0:
                 sock.sendto(mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
                                                  0, 0, 0).pack(mav), dest)
             time.sleep(0.001)
@@ -118,7 +117,7 @@ def main() -> int:
     time.sleep(a.listen)
     stop.set()
     th.join(1)
-    print(json.dumps({"datagrams": sent_dgrams, "packets": sent_packets, "flood": [flood_from, flood_to],
+    print(json.dumps({"datagrams": sent[0], "packets": sent[1], "flood": [flood_from, flood_to],
                       "seen": seen, "texts": texts, "speed_at": speed_at}))
     return 0
 
