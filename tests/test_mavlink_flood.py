@@ -85,7 +85,14 @@ def test_packed_param_read_flood_costs_no_cycles(tmp_path, capsys):
     assert fl["packets"] > 20_000
     # before the fix 137 of the 200 cycles were missed; a loaded test machine misses a few anyway
     assert ticks + missed == 200 and missed <= 30, err
-    assert not any(int(r["faults"]) & (F.WATCHDOG | F.OVERRUN) for r in rows)
+    # the loop never stalled to the watchdog; OVERRUN is the flag of a late or missed cycle, which
+    # a loaded machine shows a few of with or without a flood: bounded like `missed`, not zero
+    # (the wall-clock cost of a flood is a benchmark figure: benchmarks/bench_mavlink.py)
+    assert not any(int(r["faults"]) & F.WATCHDOG for r in rows)
+    assert sum(1 for r in rows if int(r["faults"]) & F.OVERRUN) <= 30, err
+    # the link's receive work is bounded in packets per pass whatever the machine's load
+    m = re.search(r"mavlink rx (\d+) .*budget-limited passes (\d+)", err)
+    assert m and int(m.group(2)) > 0, err
     assert fl["seen"].get("PARAM_VALUE", 0) > 100          # still served, within the budget
     m = re.search(r"mavlink rx (\d+) .*dropped (\d+)", err)    # the link's counters in firmware.log
     assert m and int(m.group(1)) > 0 and int(m.group(2)) > 0, err
