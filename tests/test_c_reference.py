@@ -12,18 +12,14 @@ from __future__ import annotations
 import ctypes as C
 import math
 import random
-import shutil
-import subprocess
-from pathlib import Path
 
 import pytest
 
 from governor_fw.control import pid_fixed as pf
 from governor_fw.control.pid import pid_coefficients
 from tests.golden import generate as g
+from tests.support.c_build import build_shared
 
-SRC = Path(__file__).resolve().parents[1] / "governor_fw" / "c" / "governor_pid.c"
-CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC"]
 
 
 class Coef(C.Structure):
@@ -86,13 +82,7 @@ SIZE_INDEX = [("positional", "double"), ("incremental", "double"), ("pseudo", "d
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    cc = shutil.which("cc")
-    assert cc, "no C compiler 'cc' on PATH (make sysdeps installs gcc)"
-    out = tmp_path_factory.mktemp("gpid") / "libgovernor_pid.so"
-    res = subprocess.run([cc, *CFLAGS, str(SRC), "-o", str(out), "-lm"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, f"C reference does not build:\n{res.stderr}"
-    so = C.CDLL(str(out))
+    so = build_shared(tmp_path_factory.mktemp("gpid"), ["governor_pid.c"], "governor_pid")
     for (form, arith), (pre, rec, sig) in KINDS.items():
         P = C.POINTER(rec)
         n_limits = 4 if form == "pseudo" else 3
