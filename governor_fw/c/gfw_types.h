@@ -1,0 +1,26 @@
+/* gfw_types.h -- the types and status codes every file of the C firmware shares.
+ *
+ * C99, fixed-width integers, no malloc: the caller owns every record. Each module keeps its
+ * configuration (what a porter may put in flash, read-only in the tick) in a record of its own,
+ * separate from its state (RAM, written by init/reset/step).
+ *
+ * Status: 0 is success; a refused configuration returns a negative GFW_E_* code and names the
+ * refused field in the module's own field enumeration (the same field the Python validation
+ * names), and writes nothing of the record it refused (no half-written state).
+ */
+#ifndef GFW_TYPES_H
+#define GFW_TYPES_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+typedef int32_t gfw_status_t;
+
+#define GFW_OK            ((gfw_status_t)0)
+#define GFW_E_NULL        ((gfw_status_t)-1)   /* a NULL record or configuration pointer */
+#define GFW_E_RANGE       ((gfw_status_t)-2)   /* a value outside its documented range */
+#define GFW_E_NOT_FINITE  ((gfw_status_t)-3)   /* NaN or infinity where a finite value is needed */
+#define GFW_E_CONFLICT    ((gfw_status_t)-4)   /* values that are each valid but not together */
+#define GFW_E_STATE       ((gfw_status_t)-5)   /* called before init, or in the wrong order */
+
+#endif /* GFW_TYPES_H */
