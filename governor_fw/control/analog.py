@@ -58,7 +58,7 @@ def analog_to_pid(temporary_droop: float, dashpot_time: float,
     """(b_t, T_d [s], T_n [s]) -> (Kp, T_I [s], T_D [s]).
 
     ValueError when b_t <= 0, T_d <= 0 or T_n < 0 (no analog governor has
-    them).  T_n = 0 gives T_D = 0 (PI governor).
+    them), or when b_t T_d underflows to 0.  T_n = 0 gives T_D = 0 (PI governor).
     """
     bt = _finite("temporary_droop", temporary_droop)
     td = _finite("dashpot_time", dashpot_time)
@@ -69,6 +69,8 @@ def analog_to_pid(temporary_droop: float, dashpot_time: float,
         raise ValueError(f"dashpot_time T_d must be > 0 s, got {td!r}")
     if tn < 0.0:
         raise ValueError(f"derivative_time T_n must be >= 0 s, got {tn!r}")
+    if bt * td == 0.0:
+        raise ValueError(f"temporary_droop b_t * dashpot_time T_d = {bt!r} * {td!r} underflows to 0")
     kp = (td + tn) / (bt * td)
     ti = td + tn
     t_d = tn * td / (td + tn)

@@ -19,6 +19,7 @@ from governor_fw.control.cam import KaplanCam
 from governor_fw.control.codes import (ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_NAMES,
                                        ALGORITHM_POSITIONAL, ALGORITHM_PSEUDO_INCREMENTAL,
                                        CONTROL_FREQUENCY, CONTROL_OPENING, CONTROL_POWER)
+from governor_fw.control.pid import pid_coefficients
 
 __all__ = ["GovernorConfig", "ConfigFieldError", "RECONFIGURABLE_FIELDS", "BOOT_FIELDS",
            "SELFTUNE_FIELDS"]
@@ -178,6 +179,22 @@ class GovernorConfig:
                 b = "(" if open_lo else "["
                 raise ConfigFieldError(name, f"{v!r} outside {b}{lo}, {hi}]")
 
+        def gain_set(prefix: str) -> None:
+            bt = getattr(self, prefix + "temporary_droop")
+            td = getattr(self, prefix + "dashpot_time")
+            tn = getattr(self, prefix + "acceleration_time")
+            if bt * td == 0.0:          # b_t T_d underflows: analog_to_pid would divide by 0
+                raise ConfigFieldError(prefix + "temporary_droop",
+                                       f"b_t T_d = {bt!r} * {td!r} underflows to 0")
+            kp, ti, t_d = analog_to_pid(bt, td, tn)
+            ki, kd = pid_coefficients(kp, ti, t_d, self.period)[1:]
+            if not math.isfinite(kp) or not math.isfinite(ki):
+                raise ConfigFieldError(prefix + "temporary_droop",
+                                       f"Kp = {kp!r} (KI = {ki!r}) overflows")
+            if not (math.isfinite(ti) and math.isfinite(t_d) and math.isfinite(kd)):
+                raise ConfigFieldError(prefix + "acceleration_time",
+                                       f"T_I = {ti!r}, T_D = {t_d!r}, KD = {kd!r}: overflows")
+
         num("period", 0.0, 1.0, open_lo=True)
         if self.algorithm not in (ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL,
                                   ALGORITHM_PSEUDO_INCREMENTAL, ALGORITHM_ANALOG) \
@@ -212,6 +229,10 @@ class GovernorConfig:
         num("overspeed_trip", 1.0, 2.0, open_lo=True)
         num("freq_setpoint_default", 0.8, 1.2)
         num("load_rejection_settle_time", 0.0)
+        # Each gain set must give the kernels finite gains and coefficients at this period:
+        # else it would be refused only when first applied, inside the tick.
+        for prefix in ("", "power_", "no_load_"):
+            gain_set(prefix)
         # The stroke droop uses the previous gate command, so the derivative of
         # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
         # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure

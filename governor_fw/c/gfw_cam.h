@@ -1,0 +1,92 @@
+/* gfw_cam.h -- the Kaplan electrical cam (mirrors governor_fw/control/cam.py) and the bilinear
+ * table it looks up (mirrors BilinearTable of governor_fw/control/adaptive.py).
+ *
+ * blade = f(gate, head): the on-cam relation of runner-blade stroke to guide-vane stroke, a 2-D
+ * table (gate x head) interpolated bilinearly and clamped at the table edges. Units: gate pu of
+ * full gate stroke, head pu of rated head, blade pu of full blade stroke (0..1).
+ *
+ * Configuration (gfw_cam_config_t, may live in flash) is separate from state (gfw_cam_t, RAM).
+ * C99, no malloc, no globals, no I/O.
+ */
+#ifndef GFW_CAM_H
+#define GFW_CAM_H
+
+#include "gfw_types.h"
+
+/* Largest number of points on one axis of a table (cam, adaptive gain table). */
+#define GFW_TABLE_AXIS_MAX 8U
+
+/* ---- bilinear table (BilinearTable, adaptive.py) ------------------------------------------ */
+
+/* Where the last lookup landed: cell (i, j), fractions fu, fv in [0, 1], clamped when the point
+ * lay outside the grid (BilinearTable._i, _j, _fu, _fv, clamped). */
+typedef struct {
+    uint32_t i;
+    uint32_t j;
+    double fu;
+    double fv;
+    bool clamped;
+} gfw_bilinear_t;
+
+/* Checks one axis as adaptive.py's _axis does: 2 <= n <= GFW_TABLE_AXIS_MAX points, all finite,
+ * strictly increasing, every step finite. Returns GFW_OK, GFW_E_NULL, GFW_E_RANGE (n, order),
+ * or GFW_E_NOT_FINITE (a value or a step). Configuration time only. */
+gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n);
+
+/* Checks an n0 x n1 grid (rows of GFW_TABLE_AXIS_MAX) as adaptive.py's _grid does: every value
+ * finite, and >= lo when has_lo. n0, n1 already checked by gfw_bilinear_axis_check.
+ * Returns GFW_OK, GFW_E_NULL, GFW_E_NOT_FINITE or GFW_E_RANGE. Configuration time only. */
+gfw_status_t gfw_bilinear_grid_check(const double (*grid)[GFW_TABLE_AXIS_MAX], uint32_t n0,
+                                     uint32_t n1, bool has_lo, double lo);
+
+/* BilinearTable.locate: finds the cell and fractions of (u, v) on checked axes ua (nu points)
+ * and va (nv points), clamping at the edges; finite u, v (the caller checks). Any time. */
+void gfw_bilinear_locate(gfw_bilinear_t *b, const double *ua, uint32_t nu, const double *va,
+                         uint32_t nv, double u, double v);
+
+/* BilinearTable.interp: the grid's value at the point last located by gfw_bilinear_locate. */
+double gfw_bilinear_interp(const gfw_bilinear_t *b, const double (*grid)[GFW_TABLE_AXIS_MAX]);
+
+/* ---- Kaplan cam (KaplanCam, cam.py) ------------------------------------------------------- */
+
+/* blade[i][j] is the blade stroke at (gates[i], heads[j]); axes strictly increasing. */
+typedef struct {
+    uint32_t n_gates;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
+    uint32_t n_heads;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
+    double gates[GFW_TABLE_AXIS_MAX];                     /* pu gate stroke */
+    double heads[GFW_TABLE_AXIS_MAX];                     /* pu of rated head */
+    double blade[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX]; /* pu blade stroke, each in [0, 1] */
+} gfw_cam_config_t;
+
+/* The part of a cam configuration refused (cam.py's ValueError names "cam.blade.gates",
+ * "cam.blade.heads", "cam.blade"). */
+typedef enum {
+    GFW_CAM_PART_NONE = 0,
+    GFW_CAM_PART_GATES = 1,
+    GFW_CAM_PART_HEADS = 2,
+    GFW_CAM_PART_BLADE = 3
+} gfw_cam_part_t;
+
+typedef struct {
+    gfw_bilinear_t table;   /* the last lookup */
+    double head;            /* last good head, pu (KaplanCam._head) */
+    double last;            /* last blade command, pu */
+    bool fault;             /* the last call had a non-finite gate or head */
+    bool clamped;           /* the last good point lay outside the table */
+} gfw_cam_t;
+
+/* Checks a cam configuration in KaplanCam's order (gates axis, heads axis, blade grid finite
+ * and >= 0, blade <= 1). GFW_OK, or a GFW_E_* code with *part (may be NULL) naming the part.
+ * Configuration time only. */
+gfw_status_t gfw_cam_config_check(const gfw_cam_config_t *cfg, gfw_cam_part_t *part);
+
+/* Checks cfg and starts the cam: head 1.0, no fault, last = f(gates[0], 1.0). On a refused
+ * cfg nothing of *cam is written. Before the first gfw_cam_blade. */
+gfw_status_t gfw_cam_init(gfw_cam_t *cam, const gfw_cam_config_t *cfg, gfw_cam_part_t *part);
+
+/* KaplanCam.blade: the cam blade stroke (pu, within the table's values) for gate (pu) and head
+ * (pu). A non-finite gate returns the last value (fault set, nothing else changes); a
+ * non-finite head uses the last good head (fault set). Once per law step, after init. */
+double gfw_cam_blade(gfw_cam_t *cam, const gfw_cam_config_t *cfg, double gate, double head);
+
+#endif /* GFW_CAM_H */

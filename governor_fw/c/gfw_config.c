@@ -1,0 +1,530 @@
+/* gfw_config.c -- the control law's configuration record and its validation (mirrors
+ * governor_fw/control/config.py, GovernorConfig.validate, check for check in its order), the
+ * adaptive gain table's validation (mirrors AdaptiveGainTable's constructor in
+ * governor_fw/control/adaptive.py: gfw_adaptive is not in this tree, so the check lives here)
+ * and analog_to_pid (mirrors governor_fw/control/analog.py). */
+#include "gfw_config.h"
+
+#include <math.h>
+#include <stddef.h>
+
+#define INF ((double)INFINITY)
+
+/* The first refusal of a validation: later checks do nothing once one has refused. */
+typedef struct {
+    gfw_status_t status;
+    gfw_config_field_t field;
+} verdict_t;
+
+static bool pending(const verdict_t *vd)
+{
+    return vd->status == GFW_OK;
+}
+
+static void refuse(verdict_t *vd, gfw_config_field_t f, gfw_status_t st)
+{
+    if (pending(vd)) {
+        vd->status = st;
+        vd->field = f;
+    }
+}
+
+/* validate()'s num(): finite, and lo <= v (lo < v when open_lo) and v <= hi. */
+static void num(verdict_t *vd, gfw_config_field_t f, double v, double lo, double hi, bool open_lo)
+{
+    if (pending(vd)) {
+        if (isfinite(v) == 0) {
+            refuse(vd, f, GFW_E_NOT_FINITE);
+        } else if ((open_lo ? (v <= lo) : (v < lo)) || (v > hi)) {
+            refuse(vd, f, GFW_E_RANGE);
+        } else {
+            /* accepted */
+        }
+    }
+}
+
+/* validate()'s integer ranges: lo <= v <= hi. */
+static void integer(verdict_t *vd, gfw_config_field_t f, int32_t v, int32_t lo, int32_t hi)
+{
+    if (pending(vd) && ((v < lo) || (v > hi))) {
+        refuse(vd, f, GFW_E_RANGE);
+    }
+}
+
+gfw_status_t gfw_config_analog_to_pid(double temporary_droop, double dashpot_time,
+                                      double derivative_time, double *kp, double *ti, double *td)
+{
+    gfw_status_t st = GFW_OK;
+    double bt = temporary_droop;
+    double t_d = dashpot_time;
+    double tn = derivative_time;
+    if ((kp == NULL) || (ti == NULL) || (td == NULL)) {
+        st = GFW_E_NULL;
+    } else if ((isfinite(bt) == 0) || (isfinite(t_d) == 0) || (isfinite(tn) == 0)) {
+        st = GFW_E_NOT_FINITE;
+    } else if ((bt <= 0.0) || (t_d <= 0.0) || (tn < 0.0) || ((bt * t_d) == 0.0)) {
+        st = GFW_E_RANGE;
+    } else {
+        *kp = (t_d + tn) / (bt * t_d);
+        *ti = t_d + tn;
+        *td = (tn * t_d) / (t_d + tn);
+    }
+    return st;
+}
+
+/* validate()'s gain_set(): the set (b_t, T_d, T_n) must give the kernels finite gains and
+ * finite coefficients KI = Kp T / (2 T_I), KD = Kp T_D / T (pid.py's pid_coefficients). */
+static void gain_set(verdict_t *vd, double period, double bt, double td, double tn,
+                     gfw_config_field_t f_bt, gfw_config_field_t f_tn)
+{
+    if (pending(vd)) {
+        if ((bt * td) == 0.0) {
+            refuse(vd, f_bt, GFW_E_RANGE);
+        } else {
+            double kp = 0.0;
+            double ti = 0.0;
+            double t_d = 0.0;
+            double ki;
+            double kd;
+            (void)gfw_config_analog_to_pid(bt, td, tn, &kp, &ti, &t_d);
+            ki = (ti == INF) ? 0.0 : ((kp * period) / (2.0 * ti));
+            kd = (kp * t_d) / period;
+            if ((isfinite(kp) == 0) || (isfinite(ki) == 0)) {
+                refuse(vd, f_bt, GFW_E_RANGE);
+            } else if ((isfinite(ti) == 0) || (isfinite(t_d) == 0) || (isfinite(kd) == 0)) {
+                refuse(vd, f_tn, GFW_E_RANGE);
+            } else {
+                /* accepted */
+            }
+        }
+    }
+}
+
+gfw_status_t gfw_config_gain_table_check(const gfw_config_gain_table_t *t, gfw_table_part_t *part)
+{
+    gfw_status_t st;
+    gfw_table_part_t bad = GFW_TABLE_PART_NONE;
+    uint32_t i;
+    uint32_t j;
+    if (t == NULL) {
+        st = GFW_E_NULL;
+    } else {
+        st = gfw_bilinear_axis_check(t->heads, t->n_heads);
+        bad = GFW_TABLE_PART_HEADS;
+        if (st == GFW_OK) {
+            st = gfw_bilinear_axis_check(t->powers, t->n_powers);
+            bad = GFW_TABLE_PART_POWERS;
+        }
+        if (st == GFW_OK) {
+            st = gfw_bilinear_grid_check(t->kp, t->n_heads, t->n_powers, false, 0.0);
+            bad = GFW_TABLE_PART_KP;
+        }
+        for (i = 0U; (i < t->n_heads) && (st == GFW_OK); i++) {
+            for (j = 0U; (j < t->n_powers) && (st == GFW_OK); j++) {
+                if (t->kp[i][j] <= 0.0) {
+                    st = GFW_E_RANGE;
+                }
+            }
+        }
+        if (st == GFW_OK) {
+            st = gfw_bilinear_grid_check(t->ki, t->n_heads, t->n_powers, true, 0.0);
+            bad = GFW_TABLE_PART_KI;
+        }
+        if (st == GFW_OK) {
+            st = gfw_bilinear_grid_check(t->kd, t->n_heads, t->n_powers, true, 0.0);
+            bad = GFW_TABLE_PART_KD;
+        }
+        if (st == GFW_OK) {
+            bad = GFW_TABLE_PART_NONE;
+        }
+    }
+    if (part != NULL) {
+        *part = bad;
+    }
+    return st;
+}
+
+gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *field)
+{
+    verdict_t vd;
+    vd.status = GFW_OK;
+    vd.field = GFW_CFG_NONE;
+    if (c == NULL) {
+        vd.status = GFW_E_NULL;
+    } else {
+        num(&vd, GFW_CFG_PERIOD, c->period, 0.0, 1.0, true);
+        if ((c->algorithm < 0) || (c->algorithm > 3)) {
+            refuse(&vd, GFW_CFG_ALGORITHM, GFW_E_RANGE);
+        }
+        num(&vd, GFW_CFG_TEMPORARY_DROOP, c->temporary_droop, 0.0, INF, true);
+        num(&vd, GFW_CFG_NO_LOAD_TEMPORARY_DROOP, c->no_load_temporary_droop, 0.0, INF, true);
+        num(&vd, GFW_CFG_DASHPOT_TIME, c->dashpot_time, 0.0, INF, true);
+        num(&vd, GFW_CFG_NO_LOAD_DASHPOT_TIME, c->no_load_dashpot_time, 0.0, INF, true);
+        num(&vd, GFW_CFG_POWER_TEMPORARY_DROOP, c->power_temporary_droop, 0.0, INF, true);
+        num(&vd, GFW_CFG_POWER_DASHPOT_TIME, c->power_dashpot_time, 0.0, INF, true);
+        num(&vd, GFW_CFG_SERVO_TIME, c->servo_time, 0.0, INF, true);
+        num(&vd, GFW_CFG_GATE_RATE_MAX, c->gate_rate_max, 0.0, INF, true);
+        num(&vd, GFW_CFG_OPENING_LIMIT_RATE, c->opening_limit_rate, 0.0, INF, true);
+        num(&vd, GFW_CFG_FOLLOW_BAND, c->follow_band, 0.0, INF, true);
+        num(&vd, GFW_CFG_START_OPENING_RATE, c->start_opening_rate, 0.0, INF, true);
+        num(&vd, GFW_CFG_START_TIMEOUT, c->start_timeout, 0.0, INF, true);
+        num(&vd, GFW_CFG_NORMAL_STOP_RATE, c->normal_stop_rate, 0.0, INF, true);
+        num(&vd, GFW_CFG_FREQ_SETPOINT_RATE, c->freq_setpoint_rate, 0.0, INF, true);
+        num(&vd, GFW_CFG_POWER_SETPOINT_RATE, c->power_setpoint_rate, 0.0, INF, true);
+        num(&vd, GFW_CFG_LOAD_REJECTION_BAND, c->load_rejection_band, 0.0, INF, true);
+        num(&vd, GFW_CFG_SIGNAL_LOSS_TIME, c->signal_loss_time, 0.0, INF, true);
+        num(&vd, GFW_CFG_ACCELERATION_TIME, c->acceleration_time, 0.0, INF, false);
+        num(&vd, GFW_CFG_NO_LOAD_ACCELERATION_TIME, c->no_load_acceleration_time, 0.0, INF, false);
+        num(&vd, GFW_CFG_POWER_ACCELERATION_TIME, c->power_acceleration_time, 0.0, INF, false);
+        num(&vd, GFW_CFG_PERMANENT_DROOP, c->permanent_droop, 0.0, 0.5, false);
+        num(&vd, GFW_CFG_POWER_DROOP, c->power_droop, 0.0, 0.5, false);
+        num(&vd, GFW_CFG_FREQUENCY_DEAD_BAND, c->frequency_dead_band, 0.0, 0.1, false);
+        num(&vd, GFW_CFG_ARTIFICIAL_DEAD_BAND, c->artificial_dead_band, 0.0, 0.1, false);
+        num(&vd, GFW_CFG_TRACKING_RANGE, c->tracking_range, 0.0, 0.1, false);
+        num(&vd, GFW_CFG_SYNC_WINDOW, c->sync_window, 0.0, 0.1, false);
+        num(&vd, GFW_CFG_GATE_MIN, c->gate_min, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_GATE_MAX, c->gate_max, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_OPENING_LIMIT, c->opening_limit, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_NO_LOAD_OPENING_LIMIT, c->no_load_opening_limit, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_START_OPENING, c->start_opening, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_NO_LOAD_GATE, c->no_load_gate, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_FULL_LOAD_GATE, c->full_load_gate, 0.0, 1.0, false);
+        num(&vd, GFW_CFG_LOAD_REJECTION_GATE, c->load_rejection_gate, 0.0, 1.0, false);
+        if (pending(&vd) && (c->gate_min >= c->gate_max)) {
+            refuse(&vd, GFW_CFG_GATE_MAX, GFW_E_CONFLICT);
+        }
+        if (pending(&vd) && (c->no_load_gate >= c->full_load_gate)) {
+            refuse(&vd, GFW_CFG_FULL_LOAD_GATE, GFW_E_CONFLICT);
+        }
+        num(&vd, GFW_CFG_START_RELEASE_SPEED, c->start_release_speed, 0.0, 1.5, false);
+        num(&vd, GFW_CFG_STOPPED_SPEED, c->stopped_speed, 0.0, 1.5, false);
+        num(&vd, GFW_CFG_SPEED_RELAY_HIGH, c->speed_relay_high, 0.0, 1.5, false);
+        num(&vd, GFW_CFG_SPEED_RELAY_LOW, c->speed_relay_low, 0.0, 1.5, false);
+        num(&vd, GFW_CFG_LOAD_REJECTION_POWER, c->load_rejection_power, 0.0, 1.5, false);
+        num(&vd, GFW_CFG_OVERSPEED_TRIP, c->overspeed_trip, 1.0, 2.0, true);
+        num(&vd, GFW_CFG_FREQ_SETPOINT_DEFAULT, c->freq_setpoint_default, 0.8, 1.2, false);
+        num(&vd, GFW_CFG_LOAD_REJECTION_SETTLE_TIME, c->load_rejection_settle_time, 0.0, INF, false);
+        /* each gain set: finite gains and kernel coefficients at this period */
+        gain_set(&vd, c->period, c->temporary_droop, c->dashpot_time, c->acceleration_time,
+                 GFW_CFG_TEMPORARY_DROOP, GFW_CFG_ACCELERATION_TIME);
+        gain_set(&vd, c->period, c->power_temporary_droop, c->power_dashpot_time,
+                 c->power_acceleration_time, GFW_CFG_POWER_TEMPORARY_DROOP,
+                 GFW_CFG_POWER_ACCELERATION_TIME);
+        gain_set(&vd, c->period, c->no_load_temporary_droop, c->no_load_dashpot_time,
+                 c->no_load_acceleration_time, GFW_CFG_NO_LOAD_TEMPORARY_DROOP,
+                 GFW_CFG_NO_LOAD_ACCELERATION_TIME);
+        /* the derivative on the stroke droop: b_p Kp T_D / T < 1/2 (config.py says why) */
+        if (pending(&vd)) {
+            double kp = 0.0;
+            double ti = 0.0;
+            double t_d = 0.0;
+            double a;
+            (void)gfw_config_analog_to_pid(c->temporary_droop, c->dashpot_time,
+                                           c->acceleration_time, &kp, &ti, &t_d);
+            a = ((c->permanent_droop * kp) * t_d) / c->period;
+            if (a >= 0.5) {
+                refuse(&vd, GFW_CFG_ACCELERATION_TIME, GFW_E_CONFLICT);
+            }
+        }
+        if (pending(&vd) && (c->start_release_speed <= c->stopped_speed)) {
+            refuse(&vd, GFW_CFG_START_RELEASE_SPEED, GFW_E_CONFLICT);
+        }
+        if ((c->control_mode < 1) || (c->control_mode > 3)) {
+            refuse(&vd, GFW_CFG_CONTROL_MODE, GFW_E_RANGE);
+        }
+        /* frequency_tracking, adaptive_enabled: bool by type */
+        if ((c->adaptive_table != NULL)
+                && (gfw_config_gain_table_check(c->adaptive_table, NULL) != GFW_OK)) {
+            refuse(&vd, GFW_CFG_ADAPTIVE_TABLE, GFW_E_RANGE);
+        }
+        if (c->adaptive_enabled && (c->adaptive_table == NULL)) {
+            refuse(&vd, GFW_CFG_ADAPTIVE_ENABLED, GFW_E_CONFLICT);
+        }
+        if ((c->cam != NULL) && (gfw_cam_config_check(c->cam, NULL) != GFW_OK)) {
+            refuse(&vd, GFW_CFG_CAM, GFW_E_RANGE);
+        }
+        integer(&vd, GFW_CFG_IDENT_REGISTER_LENGTH, c->ident_register_length, 3, 16);
+        integer(&vd, GFW_CFG_IDENT_CLOCK_TICKS, c->ident_clock_ticks, 1, 10000);
+        integer(&vd, GFW_CFG_IDENT_SEED, c->ident_seed, 1, 65535);
+        integer(&vd, GFW_CFG_IDENT_LOOP, c->ident_loop, 0, 1);
+        integer(&vd, GFW_CFG_IDENT_PERIODS, c->ident_periods, 0, 10000);
+        if (pending(&vd)
+                && (c->ident_seed >= (int32_t)(1L << (uint32_t)c->ident_register_length))) {
+            refuse(&vd, GFW_CFG_IDENT_SEED, GFW_E_CONFLICT);
+        }
+        num(&vd, GFW_CFG_IDENT_AMPLITUDE, c->ident_amplitude, 0.0, 0.2, true);
+        num(&vd, GFW_CFG_IDENT_SPEED_BAND, c->ident_speed_band, 0.0, 0.5, true);
+        /* selftune_enabled: bool by type */
+        integer(&vd, GFW_CFG_SELFTUNE_DECIMATION, c->selftune_decimation, 1, 100);
+        integer(&vd, GFW_CFG_SELFTUNE_MIN_UPDATES, c->selftune_min_updates, 1, 100000);
+        integer(&vd, GFW_CFG_SELFTUNE_PRBS_CLOCK, c->selftune_prbs_clock, 1, 10000);
+        num(&vd, GFW_CFG_SELFTUNE_FORGETTING, c->selftune_forgetting, 0.9, 1.0, false);
+        num(&vd, GFW_CFG_SELFTUNE_EXCITATION_MIN, c->selftune_excitation_min, 0.0, 1.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_COVARIANCE_MAX, c->selftune_covariance_max, 0.0, 100.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_ZETA, c->selftune_zeta, 0.0, 1.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_SERVO_TIME, c->selftune_servo_time, 0.0, 10.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_KP_MIN, c->selftune_kp_min, 0.0, 100.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_KP_MAX, c->selftune_kp_max, 0.0, 100.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_KI_MIN, c->selftune_ki_min, 0.0, 100.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_KI_MAX, c->selftune_ki_max, 0.0, 100.0, true);
+        if (pending(&vd) && (c->selftune_kp_max < c->selftune_kp_min)) {
+            refuse(&vd, GFW_CFG_SELFTUNE_KP_MAX, GFW_E_CONFLICT);
+        }
+        if (pending(&vd) && (c->selftune_ki_max < c->selftune_ki_min)) {
+            refuse(&vd, GFW_CFG_SELFTUNE_KI_MAX, GFW_E_CONFLICT);
+        }
+        num(&vd, GFW_CFG_SELFTUNE_STEP_MAX, c->selftune_step_max, 0.0, 1.0, true);
+        num(&vd, GFW_CFG_SELFTUNE_PRBS_AMPLITUDE, c->selftune_prbs_amplitude, 0.0, 0.1, false);
+    }
+    if (field != NULL) {
+        *field = vd.field;
+    }
+    return vd.status;
+}
+
+const char *gfw_config_field_name(gfw_config_field_t f)
+{
+    static const char *const names[GFW_CFG_FIELD_COUNT] = {
+        "period",
+        "algorithm",
+        "temporary_droop",
+        "dashpot_time",
+        "acceleration_time",
+        "power_temporary_droop",
+        "power_dashpot_time",
+        "power_acceleration_time",
+        "no_load_temporary_droop",
+        "no_load_dashpot_time",
+        "no_load_acceleration_time",
+        "servo_time",
+        "permanent_droop",
+        "power_droop",
+        "frequency_dead_band",
+        "artificial_dead_band",
+        "gate_min",
+        "gate_max",
+        "gate_rate_max",
+        "opening_limit",
+        "no_load_opening_limit",
+        "opening_limit_rate",
+        "follow_band",
+        "start_opening",
+        "start_opening_rate",
+        "start_release_speed",
+        "start_timeout",
+        "normal_stop_rate",
+        "stopped_speed",
+        "speed_relay_high",
+        "speed_relay_low",
+        "overspeed_trip",
+        "no_load_gate",
+        "full_load_gate",
+        "freq_setpoint_default",
+        "freq_setpoint_rate",
+        "power_setpoint_rate",
+        "frequency_tracking",
+        "tracking_range",
+        "sync_window",
+        "control_mode",
+        "load_rejection_power",
+        "load_rejection_gate",
+        "load_rejection_band",
+        "load_rejection_settle_time",
+        "signal_loss_time",
+        "adaptive_enabled",
+        "adaptive_table",
+        "cam",
+        "ident_register_length",
+        "ident_clock_ticks",
+        "ident_amplitude",
+        "ident_seed",
+        "ident_loop",
+        "ident_periods",
+        "ident_speed_band",
+        "selftune_enabled",
+        "selftune_forgetting",
+        "selftune_decimation",
+        "selftune_excitation_min",
+        "selftune_covariance_max",
+        "selftune_min_updates",
+        "selftune_zeta",
+        "selftune_servo_time",
+        "selftune_kp_min",
+        "selftune_kp_max",
+        "selftune_ki_min",
+        "selftune_ki_max",
+        "selftune_step_max",
+        "selftune_prbs_amplitude",
+        "selftune_prbs_clock"
+    };
+    const char *out = "";
+    if (((int32_t)f >= 0) && ((int32_t)f < (int32_t)GFW_CFG_FIELD_COUNT)) {
+        out = names[f];
+    }
+    return out;
+}
+
+bool gfw_config_field_reconfigurable(gfw_config_field_t f)
+{
+    static const bool reconfigurable[GFW_CFG_FIELD_COUNT] = {
+        false   /* period */,
+        false   /* algorithm */,
+        true   /* temporary_droop */,
+        true   /* dashpot_time */,
+        true   /* acceleration_time */,
+        true   /* power_temporary_droop */,
+        true   /* power_dashpot_time */,
+        true   /* power_acceleration_time */,
+        true   /* no_load_temporary_droop */,
+        true   /* no_load_dashpot_time */,
+        true   /* no_load_acceleration_time */,
+        true   /* servo_time */,
+        true   /* permanent_droop */,
+        true   /* power_droop */,
+        true   /* frequency_dead_band */,
+        true   /* artificial_dead_band */,
+        false   /* gate_min */,
+        false   /* gate_max */,
+        false   /* gate_rate_max */,
+        true   /* opening_limit */,
+        true   /* no_load_opening_limit */,
+        false   /* opening_limit_rate */,
+        true   /* follow_band */,
+        true   /* start_opening */,
+        false   /* start_opening_rate */,
+        true   /* start_release_speed */,
+        false   /* start_timeout */,
+        false   /* normal_stop_rate */,
+        true   /* stopped_speed */,
+        true   /* speed_relay_high */,
+        true   /* speed_relay_low */,
+        true   /* overspeed_trip */,
+        false   /* no_load_gate */,
+        false   /* full_load_gate */,
+        true   /* freq_setpoint_default */,
+        false   /* freq_setpoint_rate */,
+        false   /* power_setpoint_rate */,
+        true   /* frequency_tracking */,
+        true   /* tracking_range */,
+        true   /* sync_window */,
+        false   /* control_mode */,
+        true   /* load_rejection_power */,
+        true   /* load_rejection_gate */,
+        true   /* load_rejection_band */,
+        false   /* load_rejection_settle_time */,
+        true   /* signal_loss_time */,
+        false   /* adaptive_enabled */,
+        true   /* adaptive_table */,
+        false   /* cam */,
+        true   /* ident_register_length */,
+        true   /* ident_clock_ticks */,
+        true   /* ident_amplitude */,
+        true   /* ident_seed */,
+        true   /* ident_loop */,
+        true   /* ident_periods */,
+        true   /* ident_speed_band */,
+        true   /* selftune_enabled */,
+        true   /* selftune_forgetting */,
+        true   /* selftune_decimation */,
+        true   /* selftune_excitation_min */,
+        true   /* selftune_covariance_max */,
+        true   /* selftune_min_updates */,
+        true   /* selftune_zeta */,
+        true   /* selftune_servo_time */,
+        true   /* selftune_kp_min */,
+        true   /* selftune_kp_max */,
+        true   /* selftune_ki_min */,
+        true   /* selftune_ki_max */,
+        true   /* selftune_step_max */,
+        true   /* selftune_prbs_amplitude */,
+        true   /* selftune_prbs_clock */
+    };
+    bool out = false;
+    if (((int32_t)f >= 0) && ((int32_t)f < (int32_t)GFW_CFG_FIELD_COUNT)) {
+        out = reconfigurable[f];
+    }
+    return out;
+}
+
+bool gfw_config_field_selftune(gfw_config_field_t f)
+{
+    return ((int32_t)f >= (int32_t)GFW_CFG_SELFTUNE_ENABLED)
+        && ((int32_t)f <= (int32_t)GFW_CFG_SELFTUNE_PRBS_CLOCK);
+}
+
+void gfw_config_defaults(gfw_config_t *c)
+{
+    if (c != NULL) {
+        c->period = 0.02;
+        c->algorithm = 0;
+        c->temporary_droop = 0.5;
+        c->dashpot_time = 5.0;
+        c->acceleration_time = 0.0;
+        c->power_temporary_droop = 0.1;
+        c->power_dashpot_time = 2.0;
+        c->power_acceleration_time = 0.0;
+        c->no_load_temporary_droop = 0.8;
+        c->no_load_dashpot_time = 6.0;
+        c->no_load_acceleration_time = 1.0;
+        c->servo_time = 0.1;
+        c->permanent_droop = 0.04;
+        c->power_droop = 0.04;
+        c->frequency_dead_band = 0.0;
+        c->artificial_dead_band = 0.0;
+        c->gate_min = 0.0;
+        c->gate_max = 1.0;
+        c->gate_rate_max = 0.2;
+        c->opening_limit = 1.0;
+        c->no_load_opening_limit = 0.35;
+        c->opening_limit_rate = 0.1;
+        c->follow_band = 0.05;
+        c->start_opening = 0.25;
+        c->start_opening_rate = 0.05;
+        c->start_release_speed = 0.9;
+        c->start_timeout = 120.0;
+        c->normal_stop_rate = 0.05;
+        c->stopped_speed = 0.05;
+        c->speed_relay_high = 0.95;
+        c->speed_relay_low = 0.05;
+        c->overspeed_trip = 1.45;
+        c->no_load_gate = 0.12;
+        c->full_load_gate = 0.95;
+        c->freq_setpoint_default = 1.0;
+        c->freq_setpoint_rate = 0.01;
+        c->power_setpoint_rate = 0.02;
+        c->frequency_tracking = true;
+        c->tracking_range = 0.05;
+        c->sync_window = 0.002;
+        c->control_mode = 1;
+        c->load_rejection_power = 0.05;
+        c->load_rejection_gate = 0.2;
+        c->load_rejection_band = 0.01;
+        c->load_rejection_settle_time = 2.0;
+        c->signal_loss_time = 0.1;
+        c->adaptive_enabled = false;
+        c->adaptive_table = NULL;
+        c->cam = NULL;
+        c->ident_register_length = 7;
+        c->ident_clock_ticks = 5;
+        c->ident_amplitude = 0.02;
+        c->ident_seed = 1;
+        c->ident_loop = 0;
+        c->ident_periods = 3;
+        c->ident_speed_band = 0.05;
+        c->selftune_enabled = false;
+        c->selftune_forgetting = 0.98;
+        c->selftune_decimation = 5;
+        c->selftune_excitation_min = 1e-06;
+        c->selftune_covariance_max = 0.01;
+        c->selftune_min_updates = 20;
+        c->selftune_zeta = 0.8;
+        c->selftune_servo_time = 0.55;
+        c->selftune_kp_min = 0.2;
+        c->selftune_kp_max = 20.0;
+        c->selftune_ki_min = 0.2;
+        c->selftune_ki_max = 40.0;
+        c->selftune_step_max = 0.05;
+        c->selftune_prbs_amplitude = 0.0;
+        c->selftune_prbs_clock = 25;
+    }
+}

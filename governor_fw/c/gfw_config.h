@@ -1,0 +1,225 @@
+/* gfw_config.h -- the control law's configuration record and its validation (mirrors
+ * governor_fw/control/config.py: GovernorConfig, validate(), RECONFIGURABLE_FIELDS / BOOT_FIELDS /
+ * SELFTUNE_FIELDS), and the analog-to-PID gain derivation it uses (analog_to_pid of
+ * governor_fw/control/analog.py).
+ *
+ * gfw_config_t is configuration only (a porter may put it in flash): the law reads it, never
+ * writes it. The fields are GovernorConfig's, in its order, with its units (s, pu, pu/s) and its
+ * defaults (gfw_config_defaults). gfw_config_validate checks them in the order validate() does,
+ * so a record with several bad fields names the same first field as the Python.
+ * C99, no malloc, no globals, no I/O.
+ */
+#ifndef GFW_CONFIG_H
+#define GFW_CONFIG_H
+
+#include "gfw_cam.h"
+#include "gfw_types.h"
+
+/* The adaptive gain table as the configuration holds it (AdaptiveGainTable's constructor
+ * arguments, adaptive.py): kp, ki [1/s], kd [s] over heads x powers, rows = heads. */
+typedef struct {
+    uint32_t n_heads;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
+    uint32_t n_powers;                                    /* 2 .. GFW_TABLE_AXIS_MAX */
+    double heads[GFW_TABLE_AXIS_MAX];                     /* pu of rated head, increasing */
+    double powers[GFW_TABLE_AXIS_MAX];                    /* pu of rated power, increasing */
+    double kp[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* > 0 */
+    double ki[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* >= 0, 1/s (0: no integral) */
+    double kd[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* >= 0, s */
+} gfw_config_gain_table_t;
+
+/* The part of a gain table refused (adaptive.py's ValueError names "adaptive.kp.heads",
+ * "adaptive.kp.powers", "adaptive.kp", "adaptive.ki", "adaptive.kd"). */
+typedef enum {
+    GFW_TABLE_PART_NONE = 0,
+    GFW_TABLE_PART_HEADS = 1,
+    GFW_TABLE_PART_POWERS = 2,
+    GFW_TABLE_PART_KP = 3,
+    GFW_TABLE_PART_KI = 4,
+    GFW_TABLE_PART_KD = 5
+} gfw_table_part_t;
+
+/* GovernorConfig, field for field (NULL table / cam: None; cam NULL is a Francis unit). */
+typedef struct {
+    double period;                          /* T, s */
+    int32_t algorithm;                      /* ALGORITHM_* (codes.py) */
+    double temporary_droop;                 /* b_t */
+    double dashpot_time;                    /* T_d, s */
+    double acceleration_time;               /* T_n (derivative / acceleration time), s; PI in grid */
+    double power_temporary_droop;           
+    double power_dashpot_time;              
+    double power_acceleration_time;         
+    double no_load_temporary_droop;         
+    double no_load_dashpot_time;            
+    double no_load_acceleration_time;       
+    double servo_time;                      /* T_AL = b_lambda T_y, analog structure, s */
+    double permanent_droop;                 /* b_p, on stroke */
+    double power_droop;                     /* e_p, on power */
+    double frequency_dead_band;             /* measurement dead band, pu */
+    double artificial_dead_band;            /* 人工失灵区 on the frequency error, pu (grid modes) */
+    double gate_min;                        
+    double gate_max;                        
+    double gate_rate_max;                   /* command slew, pu/s */
+    double opening_limit;                   /* grid operation, pu */
+    double no_load_opening_limit;           /* no-load / load rejection, pu */
+    double opening_limit_rate;              /* pu/s */
+    double follow_band;                     /* servomotor follow band, pu */
+    double start_opening;                   /* start opening limit, pu */
+    double start_opening_rate;              /* gate opening rate while starting, pu/s */
+    double start_release_speed;             
+    double start_timeout;                   /* s */
+    double normal_stop_rate;                /* controlled closing, pu/s */
+    double stopped_speed;                   
+    double speed_relay_high;                /* speed_relay_95 threshold */
+    double speed_relay_low;                 /* speed_relay_5 threshold */
+    double overspeed_trip;                  /* electrical overspeed -> emergency stop */
+    double no_load_gate;                    
+    double full_load_gate;                  
+    double freq_setpoint_default;           /* X0 until the LCU sends one */
+    double freq_setpoint_rate;              /* X0 ramp (tracking / LCU changes), pu/s */
+    double power_setpoint_rate;             /* Pc ramp, pu/s */
+    bool frequency_tracking;                /* no-load X0 follows the grid frequency */
+    double tracking_range;                  /* grid frequency accepted for tracking, |fg - 1| */
+    double sync_window;                     /* |speed - grid| for the sync permit, pu */
+    int32_t control_mode;                   /* grid control mode at breaker closing */
+    double load_rejection_power;            
+    double load_rejection_gate;             
+    double load_rejection_band;             
+    double load_rejection_settle_time;      
+    double signal_loss_time;                /* hold last good value this long, s */
+    bool adaptive_enabled;                  
+    const gfw_config_gain_table_t *adaptive_table;
+    const gfw_cam_config_t *cam;            /* None: Francis, blade_cmd = 0 */
+    int32_t ident_register_length;          /* n: period 2^n - 1 bits */
+    int32_t ident_clock_ticks;              /* ticks per bit */
+    double ident_amplitude;                 /* a, pu of the gate / set point */
+    int32_t ident_seed;                     /* initial register, 1 .. 2^n - 1 */
+    int32_t ident_loop;                     /* 0 gate (open loop), 1 set point (closed loop) */
+    int32_t ident_periods;                  /* whole periods, then the test ends (0: until stopped) */
+    double ident_speed_band;                /* open loop: abort when |speed - X0| > band, pu */
+    bool selftune_enabled;                  
+    double selftune_forgetting;             /* RLS forgetting factor lambda (per sample) */
+    int32_t selftune_decimation;            /* control periods per RLS sample (block average) */
+    double selftune_excitation_min;         /* EW mean square of the stroke increments below which nothing is learnt, pu^2 */
+    double selftune_covariance_max;         /* confident when sigma^2 trace(P) <= this */
+    int32_t selftune_min_updates;           /* ... and at least this many RLS steps since the reset */
+    double selftune_zeta;                   /* damping ratio the retuned power loop is given */
+    double selftune_servo_time;             /* T_y (+ pilot valve and sampling lags) in the rule, s */
+    double selftune_kp_min;                 /* bounds of the retuned gains (Kp; Ki 1/s) */
+    double selftune_kp_max;                 
+    double selftune_ki_min;                 
+    double selftune_ki_max;                 
+    double selftune_step_max;               /* largest relative move of the table per retune */
+    double selftune_prbs_amplitude;         /* optional PRBS on Pc while self-tuning, pu (0: none) */
+    int32_t selftune_prbs_clock;            /* ... ticks per bit */
+} gfw_config_t;
+
+/* One value per GovernorConfig field, in its order (gfw_config_field_name gives the name). */
+typedef enum {
+    GFW_CFG_PERIOD = 0,
+    GFW_CFG_ALGORITHM = 1,
+    GFW_CFG_TEMPORARY_DROOP = 2,
+    GFW_CFG_DASHPOT_TIME = 3,
+    GFW_CFG_ACCELERATION_TIME = 4,
+    GFW_CFG_POWER_TEMPORARY_DROOP = 5,
+    GFW_CFG_POWER_DASHPOT_TIME = 6,
+    GFW_CFG_POWER_ACCELERATION_TIME = 7,
+    GFW_CFG_NO_LOAD_TEMPORARY_DROOP = 8,
+    GFW_CFG_NO_LOAD_DASHPOT_TIME = 9,
+    GFW_CFG_NO_LOAD_ACCELERATION_TIME = 10,
+    GFW_CFG_SERVO_TIME = 11,
+    GFW_CFG_PERMANENT_DROOP = 12,
+    GFW_CFG_POWER_DROOP = 13,
+    GFW_CFG_FREQUENCY_DEAD_BAND = 14,
+    GFW_CFG_ARTIFICIAL_DEAD_BAND = 15,
+    GFW_CFG_GATE_MIN = 16,
+    GFW_CFG_GATE_MAX = 17,
+    GFW_CFG_GATE_RATE_MAX = 18,
+    GFW_CFG_OPENING_LIMIT = 19,
+    GFW_CFG_NO_LOAD_OPENING_LIMIT = 20,
+    GFW_CFG_OPENING_LIMIT_RATE = 21,
+    GFW_CFG_FOLLOW_BAND = 22,
+    GFW_CFG_START_OPENING = 23,
+    GFW_CFG_START_OPENING_RATE = 24,
+    GFW_CFG_START_RELEASE_SPEED = 25,
+    GFW_CFG_START_TIMEOUT = 26,
+    GFW_CFG_NORMAL_STOP_RATE = 27,
+    GFW_CFG_STOPPED_SPEED = 28,
+    GFW_CFG_SPEED_RELAY_HIGH = 29,
+    GFW_CFG_SPEED_RELAY_LOW = 30,
+    GFW_CFG_OVERSPEED_TRIP = 31,
+    GFW_CFG_NO_LOAD_GATE = 32,
+    GFW_CFG_FULL_LOAD_GATE = 33,
+    GFW_CFG_FREQ_SETPOINT_DEFAULT = 34,
+    GFW_CFG_FREQ_SETPOINT_RATE = 35,
+    GFW_CFG_POWER_SETPOINT_RATE = 36,
+    GFW_CFG_FREQUENCY_TRACKING = 37,
+    GFW_CFG_TRACKING_RANGE = 38,
+    GFW_CFG_SYNC_WINDOW = 39,
+    GFW_CFG_CONTROL_MODE = 40,
+    GFW_CFG_LOAD_REJECTION_POWER = 41,
+    GFW_CFG_LOAD_REJECTION_GATE = 42,
+    GFW_CFG_LOAD_REJECTION_BAND = 43,
+    GFW_CFG_LOAD_REJECTION_SETTLE_TIME = 44,
+    GFW_CFG_SIGNAL_LOSS_TIME = 45,
+    GFW_CFG_ADAPTIVE_ENABLED = 46,
+    GFW_CFG_ADAPTIVE_TABLE = 47,
+    GFW_CFG_CAM = 48,
+    GFW_CFG_IDENT_REGISTER_LENGTH = 49,
+    GFW_CFG_IDENT_CLOCK_TICKS = 50,
+    GFW_CFG_IDENT_AMPLITUDE = 51,
+    GFW_CFG_IDENT_SEED = 52,
+    GFW_CFG_IDENT_LOOP = 53,
+    GFW_CFG_IDENT_PERIODS = 54,
+    GFW_CFG_IDENT_SPEED_BAND = 55,
+    GFW_CFG_SELFTUNE_ENABLED = 56,
+    GFW_CFG_SELFTUNE_FORGETTING = 57,
+    GFW_CFG_SELFTUNE_DECIMATION = 58,
+    GFW_CFG_SELFTUNE_EXCITATION_MIN = 59,
+    GFW_CFG_SELFTUNE_COVARIANCE_MAX = 60,
+    GFW_CFG_SELFTUNE_MIN_UPDATES = 61,
+    GFW_CFG_SELFTUNE_ZETA = 62,
+    GFW_CFG_SELFTUNE_SERVO_TIME = 63,
+    GFW_CFG_SELFTUNE_KP_MIN = 64,
+    GFW_CFG_SELFTUNE_KP_MAX = 65,
+    GFW_CFG_SELFTUNE_KI_MIN = 66,
+    GFW_CFG_SELFTUNE_KI_MAX = 67,
+    GFW_CFG_SELFTUNE_STEP_MAX = 68,
+    GFW_CFG_SELFTUNE_PRBS_AMPLITUDE = 69,
+    GFW_CFG_SELFTUNE_PRBS_CLOCK = 70,
+    GFW_CFG_FIELD_COUNT = 71,
+    GFW_CFG_NONE = 72           /* no field (accepted, or a NULL record) */
+} gfw_config_field_t;
+
+/* The GovernorConfig field name of f ("period", ...), "" for GFW_CFG_NONE or out of range. */
+const char *gfw_config_field_name(gfw_config_field_t f);
+
+/* true for the RECONFIGURABLE_FIELDS (a running law takes them over at its next step), false
+ * for the BOOT_FIELDS (kept until the next init) and for GFW_CFG_NONE. */
+bool gfw_config_field_reconfigurable(gfw_config_field_t f);
+
+/* true for the SELFTUNE_FIELDS (the self-tuning governor's settings). */
+bool gfw_config_field_selftune(gfw_config_field_t f);
+
+/* Fills *c with GovernorConfig's defaults (no table, no cam). */
+void gfw_config_defaults(gfw_config_t *c);
+
+/* GovernorConfig.validate: GFW_OK, or a negative GFW_E_* code with *field (may be NULL) naming
+ * the first refused field, checked in validate()'s order (GFW_E_NOT_FINITE: NaN or inf;
+ * GFW_E_RANGE: outside the field's range; GFW_E_CONFLICT: a rule between fields). The table and
+ * the cam are checked where validate() checks them (gfw_config_gain_table_check,
+ * gfw_cam_config_check) and named "adaptive_table" / "cam". Configuration time, before the law's
+ * init and before a reconfigure is staged; never in the tick. */
+gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *field);
+
+/* AdaptiveGainTable's validation (adaptive.py, the constructor): heads axis, powers axis, kp
+ * finite and > 0, ki and kd finite and >= 0. GFW_OK or a GFW_E_* code with *part (may be NULL)
+ * naming the part. Configuration time only. */
+gfw_status_t gfw_config_gain_table_check(const gfw_config_gain_table_t *t, gfw_table_part_t *part);
+
+/* analog_to_pid: (b_t, T_d [s], T_n [s]) -> (Kp, T_I [s], T_D [s]), Kp = (T_d+T_n)/(b_t T_d),
+ * T_I = T_d + T_n, T_D = T_n T_d/(T_d+T_n). GFW_E_NOT_FINITE for a non-finite input, GFW_E_RANGE
+ * for b_t <= 0, T_d <= 0, T_n < 0 or b_t T_d underflowing to 0; then nothing is written. */
+gfw_status_t gfw_config_analog_to_pid(double temporary_droop, double dashpot_time,
+                                      double derivative_time, double *kp, double *ti, double *td);
+
+#endif /* GFW_CONFIG_H */
