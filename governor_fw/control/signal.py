@@ -167,7 +167,9 @@ class RateLimiter:
 
     ``rate_up``/``rate_down`` are the magnitudes of the allowed rise/fall rates
     (math.inf: no limit).  ``step(target)`` advances one period and returns
-    the ramped value; a NaN target holds the value.
+    the ramped value; a non-finite target (NaN, +-inf) holds the value, and so does
+    ``reset`` with a non-finite value: the ramp never leaves the finite numbers (with an
+    infinite rate an infinite target would otherwise become the value).
     """
 
     __slots__ = ("_up", "_down", "value", "period")
@@ -182,19 +184,24 @@ class RateLimiter:
         for name, r in (("rate_up", rate_up), ("rate_down", rate_down)):
             if r != r or r <= 0.0:
                 raise ValueError(f"{name} must be > 0 (math.inf = no limit), got {r!r}")
+        initial = float(initial)
+        if not math.isfinite(initial):
+            raise ValueError(f"initial must be finite, got {initial!r}")
         self.period = period
         self._up = rate_up * period
         self._down = rate_down * period
-        self.value = float(initial)
+        self.value = initial
 
     def reset(self, value: float) -> None:
-        self.value = float(value)
+        value = float(value)
+        if value - value == 0.0:        # finite
+            self.value = value
 
     def step(self, target: float) -> float:
         v = self.value
-        d = target - v
-        if d != d:
+        if target - target != 0.0:      # NaN or +-inf
             return v
+        d = target - v
         if d > self._up:
             v += self._up
         elif d < -self._down:
@@ -210,10 +217,11 @@ class OpeningLimit:
 
     The limit itself moves toward its target at ``rate`` pu/s (the limit
     motor of a mechanical governor); ``apply(y)`` clips y to the current
-    limit and sets ``active`` when it clips.
+    limit and sets ``active`` when it clips.  A NaN y is returned as it is with
+    ``fault`` set (the stroke limiter after it holds its last output).
     """
 
-    __slots__ = ("_ramp", "active")
+    __slots__ = ("_ramp", "active", "fault")
 
     def __init__(self, limit: float, rate: float, period: float) -> None:
         limit = float(limit)
@@ -221,6 +229,7 @@ class OpeningLimit:
             raise ValueError(f"opening_limit must be in [0, 1], got {limit!r}")
         self._ramp = RateLimiter(rate, rate, period, limit)
         self.active = False
+        self.fault = False
 
     @property
     def value(self) -> float:
@@ -239,6 +248,7 @@ class OpeningLimit:
 
     def apply(self, y: float) -> float:
         lim = self._ramp.value
+        self.fault = y != y
         if y > lim:
             self.active = True
             return lim
