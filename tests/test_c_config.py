@@ -263,3 +263,16 @@ def test_too_long_an_axis_is_refused_in_c_where_the_record_ends(lib):
     t.n_heads = 9
     part = C.c_int(-1)
     assert lib.gfw_config_gain_table_check(C.byref(t), C.byref(part)) < 0 and part.value == 1
+
+
+def test_every_pair_of_bad_fields_names_the_same_first_field(lib):
+    # the order of the checks, pair by pair: NaN in a float field, -5 in an integer one, an
+    # invalid table or cam (a bool cannot be bad in C)
+    bad = {f.name: (math.nan if f.type == "float" else -5 if f.type == "int" else "bad")
+           for f in FIELDS if f.type != "bool"}
+    names = list(bad)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            kw = {a: bad[a], b: bad[b]}
+            py = python_verdict(kw)
+            assert py in (a, b) and c_verdict(lib, kw) == py, kw

@@ -32,8 +32,12 @@ def _axis(name: str, values) -> tuple[float, ...]:
         raise ValueError(f"{name}: axis must be 1-D with at least 2 points, got shape {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name}: axis values must be finite")
-    if not np.all(np.diff(a) > 0.0):
+    with np.errstate(over="ignore"):
+        steps = np.diff(a)
+    if not np.all(steps > 0.0):
         raise ValueError(f"{name}: axis must be strictly increasing")
+    if not np.all(np.isfinite(steps)):      # a step beyond the doubles: the fractions would be NaN
+        raise ValueError(f"{name}: axis steps must be finite")
     return tuple(float(v) for v in a)
 
 
