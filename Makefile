@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan fuzz
+.PHONY: hil test test-e2e bench golden cgen clean sysdeps test-vcan bench-vcan fuzz
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -62,6 +62,11 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done
+
+# The C frame codec governor_fw/c/gen/governor_can.{h,c}, generated from configs/governor.dbc by
+# cantools generate_c_source (checked in; tests/test_c_codec.py fails when it is out of date).
+cgen: $(STAMP)
+	$(PY) scripts/cgen.py
 
 golden: $(STAMP)
 	$(PY) -m tests.golden.generate
