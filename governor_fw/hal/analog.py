@@ -45,9 +45,15 @@ def count_to_ma(count: int) -> float:
 
 
 def _check_span(name: str, lo: float, hi: float) -> None:
-    if not (math.isfinite(lo) and math.isfinite(hi) and hi != lo):
-        raise ValueError(f"{name}: span must be finite with the 4 mA and 20 mA values different, "
-                         f"got {lo!r}..{hi!r}")
+    """Refuses a span the drivers cannot scale: not finite, empty, or so wide (hi - lo beyond the
+    double range) or so narrow (|hi - lo| below ~2.4e-304: counts per pu beyond it) that a
+    scale factor would be inf or 0 and a sample NaN."""
+    ok = math.isfinite(lo) and math.isfinite(hi) and hi != lo
+    if ok:
+        ok = math.isfinite(hi - lo) and math.isfinite(16.0 * COUNTS_PER_MA / (hi - lo))
+    if not ok:
+        raise ValueError(f"{name}: span must be finite with the 4 mA and 20 mA values different "
+                         f"(and hi - lo a finite number of counts per pu), got {lo!r}..{hi!r}")
 
 
 class AnalogInput:

@@ -25,6 +25,10 @@ class FrequencyCapture:
         for key, v in (("clock_hz", clock_hz), ("rated_hz", rated_hz), ("max_pu", max_pu)):
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}.{key}: must be a finite number > 0, got {v!r}")
+        if not math.isfinite(float(clock_hz) / float(rated_hz) / float(max_pu)):
+            # the fewest plausible counts per period: beyond the double range it cannot be compared
+            raise ValueError(f"{name}.clock_hz: clock_hz / rated_hz / max_pu must be finite, "
+                             f"got {clock_hz!r} / {rated_hz!r} / {max_pu!r}")
         self.name = name
         self.clock_hz = float(clock_hz)
         self.rated_hz = float(rated_hz)

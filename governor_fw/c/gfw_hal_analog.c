@@ -1,0 +1,180 @@
+/* gfw_hal_analog.c -- mirrors governor_fw/hal/analog.py (A/D, D/A: counts <-> pu, NAMUR NE 43).
+ * Same operations in the same order as the Python (see the header). */
+#include "gfw_hal_analog.h"
+
+#include <math.h>
+#include <stddef.h>
+
+#define COUNTS_PER_MA ((double)GFW_ADC_FULL_SCALE / GFW_MA_FULL_SCALE)   /* 65535 / 24.0 */
+#define MA_PER_COUNT  (GFW_MA_FULL_SCALE / (double)GFW_ADC_FULL_SCALE)   /* 24.0 / 65535 */
+
+const char *gfw_analog_field_name(gfw_analog_field_t field)
+{
+    const char *name;
+    if (field == GFW_ANALOG_FIELD_SPAN) {
+        name = "span";
+    } else {
+        name = "";
+    }
+    return name;
+}
+
+int32_t gfw_ma_to_count(double ma)
+{
+    const double c = floor((ma * COUNTS_PER_MA) + 0.5);
+    int32_t out;
+    if (c < 0.0) {
+        out = 0;
+    } else if (c > (double)GFW_ADC_FULL_SCALE) {
+        out = GFW_ADC_FULL_SCALE;
+    } else if (c == c) {
+        out = (int32_t)c;
+    } else {
+        out = 0;    /* NaN */
+    }
+    return out;
+}
+
+double gfw_count_to_ma(int32_t count)
+{
+    return (double)count * MA_PER_COUNT;
+}
+
+/* analog.py _check_span: the status of the span lo..hi (GFW_OK when the drivers can scale it). */
+static gfw_status_t check_span(double lo, double hi)
+{
+    gfw_status_t st = GFW_OK;
+    if ((isfinite(lo) == 0) || (isfinite(hi) == 0)) {
+        st = GFW_E_NOT_FINITE;
+    } else if (hi == lo) {
+        st = GFW_E_CONFLICT;
+    } else if ((isfinite(hi - lo) == 0) || (isfinite((16.0 * COUNTS_PER_MA) / (hi - lo)) == 0)) {
+        st = GFW_E_RANGE;
+    } else {
+        st = GFW_OK;
+    }
+    return st;
+}
+
+gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_analog_field_t *field)
+{
+    gfw_status_t st;
+    gfw_analog_field_t bad = GFW_ANALOG_FIELD_NONE;
+    if ((ai == NULL) || (cfg == NULL)) {
+        st = GFW_E_NULL;
+    } else {
+        st = check_span(cfg->lo_pu, cfg->hi_pu);
+        if (st != GFW_OK) {
+            bad = GFW_ANALOG_FIELD_SPAN;
+        } else {
+            ai->lo_pu = cfg->lo_pu;
+            ai->hi_pu = cfg->hi_pu;
+            ai->value = cfg->initial;
+            ai->valid = false;
+            ai->status = GFW_AI_OPEN;
+            ai->count = 0;
+            ai->open_max = gfw_ma_to_count(3.6);
+            ai->warn_lo = gfw_ma_to_count(3.8);
+            ai->c4 = 4.0 * COUNTS_PER_MA;
+            ai->c20 = 20.0 * COUNTS_PER_MA;
+            ai->warn_hi = gfw_ma_to_count(20.5);
+            ai->short_min = gfw_ma_to_count(21.0);
+            ai->pu_per_count = (ai->hi_pu - ai->lo_pu) / (ai->c20 - ai->c4);
+        }
+    }
+    if (field != NULL) {
+        *field = bad;
+    }
+    return st;
+}
+
+gfw_ai_status_t gfw_ai_update(gfw_ai_t *ai, int32_t count)
+{
+    gfw_ai_status_t st;
+    ai->count = count;
+    if (count <= ai->open_max) {
+        st = GFW_AI_OPEN;
+        ai->valid = false;
+    } else if (count >= ai->short_min) {
+        st = GFW_AI_OVERRANGE;
+        ai->valid = false;
+    } else {
+        double c = (double)count;
+        if ((count < ai->warn_lo) || (count > ai->warn_hi)) {
+            st = GFW_AI_WARNING;
+        } else {
+            st = GFW_AI_OK;
+        }
+        if (c < ai->c4) {
+            c = ai->c4;
+        } else if (c > ai->c20) {
+            c = ai->c20;
+        } else {
+            /* inside the span: as measured */
+        }
+        ai->value = ai->lo_pu + ((c - ai->c4) * ai->pu_per_count);
+        ai->valid = true;
+    }
+    ai->status = st;
+    return st;
+}
+
+gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_analog_field_t *field)
+{
+    gfw_status_t st;
+    gfw_analog_field_t bad = GFW_ANALOG_FIELD_NONE;
+    if ((ao == NULL) || (cfg == NULL)) {
+        st = GFW_E_NULL;
+    } else {
+        st = check_span(cfg->lo_pu, cfg->hi_pu);
+        if (st != GFW_OK) {
+            bad = GFW_ANALOG_FIELD_SPAN;
+        } else {
+            ao->lo_pu = cfg->lo_pu;
+            ao->hi_pu = cfg->hi_pu;
+            ao->c4 = 4.0 * COUNTS_PER_MA;
+            ao->counts_per_pu = (16.0 * COUNTS_PER_MA) / (ao->hi_pu - ao->lo_pu);
+            /* Python min(lo, hi) / max(lo, hi): the first argument unless the second is beyond it */
+            ao->min_pu = (ao->hi_pu < ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
+            ao->max_pu = (ao->hi_pu > ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
+            ao->count = (int32_t)(ao->c4 + 0.5);    /* 4 mA */
+        }
+    }
+    if (field != NULL) {
+        *field = bad;
+    }
+    return st;
+}
+
+int32_t gfw_ao_write(gfw_ao_t *ao, double value_pu)
+{
+    double v = value_pu;
+    if ((v != v) || (v == (double)INFINITY) || (v == -(double)INFINITY)) {
+        /* a non-finite command holds the last count */
+    } else {
+        double c;
+        if (v < ao->min_pu) {
+            v = ao->min_pu;
+        } else if (v > ao->max_pu) {
+            v = ao->max_pu;
+        } else {
+            /* inside the span */
+        }
+        c = (ao->c4 + ((v - ao->lo_pu) * ao->counts_per_pu)) + 0.5;
+        /* int() truncates toward zero; the clamped command keeps c within about -1..65536 */
+        if (c <= -1.0) {
+            ao->count = 0;
+        } else if (c >= (double)(GFW_ADC_FULL_SCALE + 1)) {
+            ao->count = GFW_ADC_FULL_SCALE;
+        } else {
+            const int32_t ci = (int32_t)c;
+            ao->count = (ci < 0) ? 0 : ((ci > GFW_ADC_FULL_SCALE) ? GFW_ADC_FULL_SCALE : ci);
+        }
+    }
+    return ao->count;
+}
+
+double gfw_ao_to_pu(const gfw_ao_t *ao, int32_t count)
+{
+    return ao->lo_pu + (((double)count - ao->c4) / ao->counts_per_pu);
+}
