@@ -112,14 +112,18 @@ class Watchdog:
             self.trips += 1
         self.pic.request(IRQ_WATCHDOG, self.trips)
 
+    def timer_tick(self) -> None:
+        """One wake-up of the watchdog's timer (its thread calls it every timeout / 4 wall s; on
+        an MCU, the watchdog timer's own interrupt): counts the supervised time, trips on excess."""
+        now = self.clock.wall()
+        with self._lock:
+            if self._in_task:
+                self._counted += min(now - self._last_wake, self._poll)   # a halted process: not counted
+            self._last_wake = now
+            over = self._in_task and self._counted > self.timeout
+        if self._armed and over and not self.tripped:
+            self._trip()
+
     def _run(self) -> None:
-        period = self._poll
-        while not self._stop.wait(period):
-            now = self.clock.wall()
-            with self._lock:
-                if self._in_task:
-                    self._counted += min(now - self._last_wake, period)   # a halted process: not counted
-                self._last_wake = now
-                over = self._in_task and self._counted > self.timeout
-            if self._armed and over and not self.tripped:
-                self._trip()
+        while not self._stop.wait(self._poll):
+            self.timer_tick()
