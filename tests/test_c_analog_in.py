@@ -9,7 +9,7 @@ import ctypes
 import math
 import random
 import struct
-from ctypes import POINTER, c_bool, c_char_p, c_double, c_int, c_int32, c_uint32
+from ctypes import POINTER, c_char_p, c_double, c_int, c_int32, c_uint32
 
 import pytest
 from hypothesis import assume, given, settings, strategies as st
@@ -17,38 +17,10 @@ from hypothesis import assume, given, settings, strategies as st
 from governor_fw.hal import analog as A
 from governor_fw.hal import freq as FQ
 from tests.support.c_build import build_shared
+from tests.support.c_io_records import Ai, AiCfg, Ao, AoCfg, Fc, FcCfg
 
 STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 SOURCES = ["gfw_hal_analog.c", "gfw_hal_freq.c"]
-
-
-class AiCfg(ctypes.Structure):
-    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("initial", c_double)]
-
-
-class Ai(ctypes.Structure):
-    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("open_max", c_int32), ("warn_lo", c_int32),
-                ("warn_hi", c_int32), ("short_min", c_int32), ("c4", c_double), ("c20", c_double),
-                ("pu_per_count", c_double), ("value", c_double), ("valid", c_bool), ("status", c_int),
-                ("count", c_int32)]
-
-
-class AoCfg(ctypes.Structure):
-    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double)]
-
-
-class Ao(ctypes.Structure):
-    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("c4", c_double), ("counts_per_pu", c_double),
-                ("min_pu", c_double), ("max_pu", c_double), ("count", c_int32)]
-
-
-class FcCfg(ctypes.Structure):
-    _fields_ = [("clock_hz", c_double), ("rated_hz", c_double), ("max_pu", c_double), ("initial", c_double)]
-
-
-class Fc(ctypes.Structure):
-    _fields_ = [("num", c_double), ("min_count", c_double), ("value", c_double), ("valid", c_bool),
-                ("status", c_int), ("count", c_uint32)]
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import random
-from ctypes import POINTER, c_bool, c_int16, c_int32, c_int64, c_uint8, c_uint16, c_uint32
+from ctypes import POINTER, c_bool, c_int32, c_int64, c_uint8, c_uint16, c_uint32
 
 import pytest
 
@@ -18,18 +18,13 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.inputs import InputImage
 from governor_fw.kernel import Clock
 from tests.support.c_build import C_DIR, build_shared
+from tests.support.c_io_records import InputRecord as Record
 
 GEN = C_DIR / "gen"
 SOURCES = ["gfw_inputs.c", str(GEN / "governor_can.c")]
 STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 
 EV_WAKE, EV_PLANT_ALIVE, EV_HEARTBEAT, EV_NOT_MINE = 1, 2, 4, 8
-
-
-class Record(ctypes.Structure):
-    _fields_ = [("tick", c_int64), ("present", c_uint8), ("di", c_uint8), ("di2", c_uint8),
-                ("gate", c_uint16), ("blade", c_uint16), ("power", c_uint16), ("head", c_uint16),
-                ("unit_count", c_uint32), ("grid_count", c_uint32), ("power_sp", c_int16), ("freq_sp", c_uint16)]
 
 
 # counters / flags of the image, in the C record's order (the Python names, "_" dropped)

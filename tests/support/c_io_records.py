@@ -1,0 +1,43 @@
+"""ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_hal_analog.h, gfw_hal_freq.h,
+gfw_inputs.h), field for field in the headers' order: the C A/D, D/A and capture channels and the
+input record, shared by tests/test_c_analog_in.py, test_c_inputs.py and test_c_conditioning.py."""
+from __future__ import annotations
+
+import ctypes
+from ctypes import c_bool, c_double, c_int, c_int16, c_int32, c_int64, c_uint8, c_uint16, c_uint32
+
+
+class AiCfg(ctypes.Structure):
+    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("initial", c_double)]
+
+
+class Ai(ctypes.Structure):
+    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("open_max", c_int32), ("warn_lo", c_int32),
+                ("warn_hi", c_int32), ("short_min", c_int32), ("c4", c_double), ("c20", c_double),
+                ("pu_per_count", c_double), ("value", c_double), ("valid", c_bool), ("status", c_int),
+                ("count", c_int32)]
+
+
+class AoCfg(ctypes.Structure):
+    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double)]
+
+
+class Ao(ctypes.Structure):
+    _fields_ = [("lo_pu", c_double), ("hi_pu", c_double), ("c4", c_double), ("counts_per_pu", c_double),
+                ("min_pu", c_double), ("max_pu", c_double), ("count", c_int32)]
+
+
+class FcCfg(ctypes.Structure):
+    _fields_ = [("clock_hz", c_double), ("rated_hz", c_double), ("max_pu", c_double), ("initial", c_double)]
+
+
+class Fc(ctypes.Structure):
+    _fields_ = [("num", c_double), ("min_count", c_double), ("value", c_double), ("valid", c_bool),
+                ("status", c_int), ("count", c_uint32)]
+
+
+class InputRecord(ctypes.Structure):
+    """gfw_input_record_t: one buffer of the input image."""
+    _fields_ = [("tick", c_int64), ("present", c_uint8), ("di", c_uint8), ("di2", c_uint8),
+                ("gate", c_uint16), ("blade", c_uint16), ("power", c_uint16), ("head", c_uint16),
+                ("unit_count", c_uint32), ("grid_count", c_uint32), ("power_sp", c_int16), ("freq_sp", c_uint16)]
