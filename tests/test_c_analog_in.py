@@ -16,10 +16,9 @@ from hypothesis import assume, given, settings, strategies as st
 
 from governor_fw.hal import analog as A
 from governor_fw.hal import freq as FQ
-from tests.support.c_build import build_shared
+from tests.support.c_build import STRICT_WARNINGS, build_shared
 from tests.support.c_io_records import Ai, AiCfg, Ao, AoCfg, Fc, FcCfg
 
-STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 SOURCES = ["gfw_hal_analog.c", "gfw_hal_freq.c"]
 
 
@@ -57,7 +56,7 @@ def bits(x: float) -> bytes:
 
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
-    build_shared(tmp_path, SOURCES, "gfw_analog_in_strict", extra=STRICT)
+    build_shared(tmp_path, SOURCES, "gfw_analog_in_strict", extra=STRICT_WARNINGS)
 
 
 # -- spans and parameters -------------------------------------------------------------------------

@@ -14,11 +14,10 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from governor_fw.hal import codec
-from tests.support.c_build import C_DIR, build_shared
+from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 
 ROOT = Path(__file__).resolve().parent.parent
 GEN = C_DIR / "gen"
-STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 
 
 # -- ctypes mirrors of the generated records (governor_can.h) --------------------------------
@@ -85,8 +84,7 @@ DO_ALL = 0x3F    # the six DO bits the DBC defines (bits 6, 7 of byte 2 are not 
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    so = build_shared(tmp_path_factory.mktemp("c_codec"), [str(GEN / "governor_can.c")], "governor_can",
-                      extra=(f"-I{GEN}",))
+    so = build_shared(tmp_path_factory.mktemp("c_codec"), [str(GEN / "governor_can.c")], "governor_can")
     for name, rec, _ in FRAMES.values():
         pack = getattr(so, f"{name}_pack")
         pack.argtypes = [POINTER(c_uint8), POINTER(rec), c_size_t]
@@ -134,7 +132,7 @@ def test_generated_codec_is_up_to_date_with_the_dbc(tmp_path):
 
 
 def test_generated_codec_builds_clean_under_the_strict_warnings(tmp_path):
-    build_shared(tmp_path, [str(GEN / "governor_can.c")], "governor_can_strict", extra=(f"-I{GEN}", *STRICT))
+    build_shared(tmp_path, [str(GEN / "governor_can.c")], "governor_can_strict", extra=STRICT_WARNINGS)
 
 
 def test_generated_identifiers_and_lengths_are_the_codec_ones():

@@ -19,12 +19,10 @@ from governor_fw.hal import analog as A
 from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.dio import DigitalOutputs
 from governor_fw.hal.inputs import PDO4, InputRecord as PyRecord
-from tests.support.c_build import C_DIR, build_shared
+from tests.support.c_build import STRICT_WARNINGS, build_shared
 from tests.support.c_io_records import Ai, Fc, InputRecord
 
-GEN = C_DIR / "gen"
 SOURCES = ["gfw_conditioning.c", "gfw_dio.c", "gfw_hal_analog.c", "gfw_hal_freq.c"]
-STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 CHANNELS = ("gate", "blade", "power", "head")
 
 
@@ -63,7 +61,7 @@ class Do(ctypes.Structure):
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    so = build_shared(tmp_path_factory.mktemp("c_cond"), SOURCES, "gfw_conditioning", extra=(f"-I{GEN}",))
+    so = build_shared(tmp_path_factory.mktemp("c_cond"), SOURCES, "gfw_conditioning")
     so.gfw_cond_init.argtypes = [POINTER(Cond), POINTER(CondCfg), POINTER(c_int)]
     so.gfw_cond_init.restype = c_int32
     so.gfw_cond_field_name.argtypes = [c_int]
@@ -98,7 +96,7 @@ def same(a, b) -> bool:
 
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
-    build_shared(tmp_path, SOURCES, "gfw_conditioning_strict", extra=(f"-I{GEN}", *STRICT))
+    build_shared(tmp_path, SOURCES, "gfw_conditioning_strict", extra=STRICT_WARNINGS)
 
 
 class Pair:

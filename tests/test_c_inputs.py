@@ -17,12 +17,11 @@ from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.inputs import InputImage
 from governor_fw.kernel import Clock
-from tests.support.c_build import C_DIR, build_shared
+from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 from tests.support.c_io_records import InputRecord as Record
 
 GEN = C_DIR / "gen"
 SOURCES = ["gfw_inputs.c", str(GEN / "governor_can.c")]
-STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 
 EV_WAKE, EV_PLANT_ALIVE, EV_HEARTBEAT, EV_NOT_MINE = 1, 2, 4, 8
 
@@ -72,7 +71,7 @@ class RecordingTimer:
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    so = build_shared(tmp_path_factory.mktemp("c_inputs"), SOURCES, "gfw_inputs", extra=(f"-I{GEN}",))
+    so = build_shared(tmp_path_factory.mktemp("c_inputs"), SOURCES, "gfw_inputs")
     so.gfw_inputs_init.argtypes = [POINTER(Image)]
     so.gfw_inputs_init.restype = c_int32
     so.gfw_inputs_rx.argtypes = [POINTER(Image), c_uint32, POINTER(c_uint8), c_uint8]
@@ -316,4 +315,4 @@ def test_other_identifiers_are_not_the_images(lib):
 
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
-    build_shared(tmp_path, SOURCES, "gfw_inputs_strict", extra=(f"-I{GEN}", *STRICT))
+    build_shared(tmp_path, SOURCES, "gfw_inputs_strict", extra=STRICT_WARNINGS)

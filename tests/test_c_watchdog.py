@@ -15,10 +15,9 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from governor_fw.kernel import IRQ_WATCHDOG, Clock, InterruptController, Watchdog
-from tests.support.c_build import build_shared
+from tests.support.c_build import STRICT_WARNINGS, build_shared
 from tests.support.fake_wall_clock import FakeWall
 
-STRICT = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 
 
 class WdtCfg(ctypes.Structure):
@@ -56,7 +55,7 @@ def bits(x: float) -> bytes:
 
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
-    build_shared(tmp_path, ["gfw_watchdog.c"], "gfw_watchdog_strict", extra=STRICT)
+    build_shared(tmp_path, ["gfw_watchdog.c"], "gfw_watchdog_strict", extra=STRICT_WARNINGS)
 
 
 class Pair:

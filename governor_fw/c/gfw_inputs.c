@@ -6,7 +6,7 @@
 #include <stddef.h>
 
 #include "gfw_faults.h"
-#include "governor_can.h"
+#include "gen/governor_can.h"
 
 #define NMT_STOPPED 0x04U
 

@@ -25,9 +25,10 @@
  * the plant timer at open_window when it is not running, and clears its wake flag there (the
  * Python open_window does both).
  *
- * Frames are decoded by the codec generated from configs/governor.dbc (gen/governor_can.h). Of
- * TPDO3 byte 7 only bit 0 (EstopReset) is a DBC signal: di2 holds that bit (the Python keeps the
- * raw byte and uses only that bit).
+ * Frames are decoded by the codec generated from configs/governor.dbc (included as
+ * "gen/governor_can.h": governor_fw/c/ is the one include path). Of TPDO3 byte 7 only bit 0
+ * (EstopReset) is a DBC signal: di2 holds that bit (the Python keeps the raw byte and uses only
+ * that bit).
  */
 #ifndef GFW_INPUTS_H
 #define GFW_INPUTS_H

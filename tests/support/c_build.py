@@ -10,6 +10,8 @@ from pathlib import Path
 
 C_DIR = Path(__file__).resolve().parents[2] / "governor_fw" / "c"
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
+# the stricter warnings every file of governor_fw/c/ also builds clean under (extra= of build_shared)
+STRICT_WARNINGS = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 
 
 def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> ctypes.CDLL:
