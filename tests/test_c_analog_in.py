@@ -17,6 +17,7 @@ from hypothesis import assume, given, settings, strategies as st
 from governor_fw.hal import analog as A
 from governor_fw.hal import freq as FQ
 from tests.support.c_build import STRICT_WARNINGS, build_shared
+from tests.support.c_init import check_init_like_python, python_error
 from tests.support.c_io_records import Ai, AiCfg, Ao, AoCfg, Fc, FcCfg
 
 SOURCES = ["gfw_hal_analog.c", "gfw_hal_freq.c"]
@@ -88,31 +89,11 @@ def assert_ai_same(py: A.AnalogInput, c: Ai) -> None:
 def test_spans_the_python_refuses_c_init_refuses_naming_the_span(lib, lo, hi):
     """The same rule (analog.py _check_span) for A/D and D/A: refused spans give an error status,
     the field 'span' (the Python message: '<channel>: span ...') and a record left as it was."""
-    try:
-        A.AnalogInput("gate", lo, hi)
-        py_error = None
-    except ValueError as exc:
-        py_error = str(exc)
-    try:
-        A.AnalogOutput("gate_cmd", lo, hi)
-        py_ao_error = None
-    except ValueError as exc:
-        py_ao_error = str(exc)
-    assert (py_error is None) == (py_ao_error is None)
-    for init, rec in ((lib.gfw_ai_init, (Ai, AiCfg(lo, hi, 0.5))), (lib.gfw_ao_init, (Ao, AoCfg(lo, hi)))):
-        kind, cfg = rec
-        r = kind()
-        ctypes.memset(ctypes.byref(r), 0xA5, ctypes.sizeof(r))
-        before = bytes(r)
-        field = c_int(-1)
-        rc = init(ctypes.byref(r), ctypes.byref(cfg), ctypes.byref(field))
-        if py_error is None:
-            assert rc == 0 and field.value == 0
-        else:
-            assert rc < 0, f"C accepts the span {lo!r}..{hi!r} the Python refuses ({py_error})"
-            name = lib.gfw_analog_field_name(field.value).decode()
-            assert name == "span" and py_error.startswith("gate: span")
-            assert bytes(r) == before, "a refused init wrote the record"
+    py_error = python_error(A.AnalogInput, "gate", lo, hi)
+    assert python_error(A.AnalogOutput, "gate", lo, hi) == py_error
+    for init, kind, cfg in ((lib.gfw_ai_init, Ai, AiCfg(lo, hi, 0.5)), (lib.gfw_ao_init, Ao, AoCfg(lo, hi))):
+        check_init_like_python(init, lib.gfw_analog_field_name, kind, cfg, py_error,
+                               lambda name: f"gate: {name}" if name == "span" else "(no such field)")
 
 
 def test_spans_refused_by_the_hole_they_would_open(lib):
@@ -234,23 +215,9 @@ positive = st.one_of(st.floats(min_value=1e-6, max_value=1e9), wild)
 @settings(max_examples=400, deadline=None)
 @given(clock=positive, rated=positive, max_pu=positive)
 def test_capture_parameters_refused_as_the_python_naming_the_same_field(lib, clock, rated, max_pu):
-    try:
-        FQ.FrequencyCapture("unit_freq", clock, rated, max_pu)
-        py_error = None
-    except ValueError as exc:
-        py_error = str(exc)
-    fc = Fc()
-    ctypes.memset(ctypes.byref(fc), 0x5A, ctypes.sizeof(fc))
-    before = bytes(fc)
-    field = c_int(-1)
-    rc = lib.gfw_fc_init(ctypes.byref(fc), ctypes.byref(FcCfg(clock, rated, max_pu, 0.0)), ctypes.byref(field))
-    if py_error is None:
-        assert rc == 0 and field.value == 0
-    else:
-        assert rc < 0, f"C accepts {clock!r}, {rated!r}, {max_pu!r}: the Python says {py_error}"
-        name = lib.gfw_fc_field_name(field.value).decode()
-        assert py_error.startswith(f"unit_freq.{name}:"), (name, py_error)
-        assert bytes(fc) == before, "a refused init wrote the record"
+    check_init_like_python(lib.gfw_fc_init, lib.gfw_fc_field_name, Fc, FcCfg(clock, rated, max_pu, 0.0),
+                           python_error(FQ.FrequencyCapture, "unit_freq", clock, rated, max_pu),
+                           lambda name: f"unit_freq.{name}:")
 
 
 def test_capture_ratio_beyond_the_double_range_is_refused():

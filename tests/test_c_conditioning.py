@@ -20,6 +20,7 @@ from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.dio import DigitalOutputs
 from governor_fw.hal.inputs import PDO4, InputRecord as PyRecord
 from tests.support.c_build import STRICT_WARNINGS, build_shared
+from tests.support.c_init import check_init_like_python, python_error
 from tests.support.c_io_records import Ai, Fc, InputRecord
 
 SOURCES = ["gfw_conditioning.c", "gfw_dio.c", "gfw_hal_analog.c", "gfw_hal_freq.c"]
@@ -228,19 +229,12 @@ def test_refused_configurations_name_the_same_field(lib):
     cases.append(({**SHIPPED, "power": (1.0, 1.0), "head": (math.nan, 0.0)}, math.nan, 50.0))   # first one named
     rng.shuffle(cases)
     for spans, clock, rated in cases:
-        with pytest.raises(ValueError) as exc:
-            SignalConditioning(GovernorInputs(), spans, clock, rated, True)
+        py_error = python_error(SignalConditioning, GovernorInputs(), spans, clock, rated, True)
+        assert py_error is not None
         cfg = CondCfg(**{f"{ch}_{e}": spans[ch][i] for ch in CHANNELS for i, e in enumerate(("lo", "hi"))},
                       fcap_clock_hz=clock, rated_hz=rated, blade_used=True)
-        c = Cond()
-        ctypes.memset(ctypes.byref(c), 0x77, ctypes.sizeof(c))
-        before = bytes(c)
-        field = c_int(-1)
-        assert lib.gfw_cond_init(ctypes.byref(c), ctypes.byref(cfg), ctypes.byref(field)) < 0
-        name = lib.gfw_cond_field_name(field.value).decode()
-        prefix = name.replace(".span", ": span") if name.endswith(".span") else name + ":"
-        assert str(exc.value).startswith(prefix), (name, str(exc.value))
-        assert bytes(c) == before, "a refused init wrote the record"
+        check_init_like_python(lib.gfw_cond_init, lib.gfw_cond_field_name, Cond, cfg, py_error,
+                               lambda name: name.replace(".span", ": span") if name.endswith(".span") else name + ":")
 
 
 def test_setpoint_override_holds_until_the_lcu_moves(lib):

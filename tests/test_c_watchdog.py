@@ -16,6 +16,7 @@ from hypothesis import given, settings, strategies as st
 
 from governor_fw.kernel import IRQ_WATCHDOG, Clock, InterruptController, Watchdog
 from tests.support.c_build import STRICT_WARNINGS, build_shared
+from tests.support.c_init import check_init_like_python, python_error
 from tests.support.fake_wall_clock import FakeWall
 
 
@@ -171,22 +172,9 @@ def test_random_sequences_with_the_timer(lib, seed):
 @given(timeout=st.one_of(st.floats(), st.sampled_from([0.0, -0.0, -1.0, math.inf, -math.inf, math.nan,
                                                        5e-324, 1e308])))
 def test_bad_timeouts_refused_naming_the_same_field(lib, timeout):
-    try:
-        Watchdog(Clock(0.02), InterruptController(), timeout)
-        py_error = None
-    except ValueError as exc:
-        py_error = str(exc)
-    w = Wdt()
-    ctypes.memset(ctypes.byref(w), 0x3C, ctypes.sizeof(w))
-    before = bytes(w)
-    field = c_int(-1)
-    rc = lib.gfw_wdt_init(ctypes.byref(w), ctypes.byref(WdtCfg(timeout)), ctypes.byref(field))
-    if py_error is None:
-        assert rc == 0 and field.value == 0
-    else:
-        assert rc < 0 and bytes(w) == before
-        name = lib.gfw_wdt_field_name(field.value).decode()
-        assert py_error.startswith(f"watchdog {name}:"), (name, py_error)
+    check_init_like_python(lib.gfw_wdt_init, lib.gfw_wdt_field_name, Wdt, WdtCfg(timeout),
+                           python_error(Watchdog, Clock(0.02), InterruptController(), timeout),
+                           lambda name: f"watchdog {name}:")
 
 
 def test_hung_task_trips_once_from_the_timer_and_latches(lib):

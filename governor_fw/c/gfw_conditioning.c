@@ -70,58 +70,39 @@ static void law_inputs_init(gfw_cond_law_inputs_t *gi)
     gi->control_mode_request = 0U;   /* CONTROL_NONE */
 }
 
+#define N_AI 4U   /* gate, blade, power, head: the order the Python builds (and refuses) them */
+
 gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_field_t *field)
 {
+    static const gfw_cond_field_t span_field[N_AI] = {
+        GFW_COND_FIELD_GATE_SPAN, GFW_COND_FIELD_BLADE_SPAN, GFW_COND_FIELD_POWER_SPAN, GFW_COND_FIELD_HEAD_SPAN
+    };
     gfw_status_t st = GFW_OK;
     gfw_cond_field_t bad = GFW_COND_FIELD_NONE;
     /* built in locals first: a refused init writes nothing of *c */
-    gfw_ai_t gate;
-    gfw_ai_t blade;
-    gfw_ai_t power;
-    gfw_ai_t head;
+    gfw_ai_t ai[N_AI];
     gfw_fc_t unit;
     gfw_fc_t grid;
-    gfw_analog_field_t af = GFW_ANALOG_FIELD_NONE;
-    gfw_fc_field_t ff = GFW_FC_FIELD_NONE;
     if ((c == NULL) || (cfg == NULL)) {
         st = GFW_E_NULL;
     } else {
-        gfw_ai_cfg_t ai;
-        gfw_fc_cfg_t fc;
-        ai.lo_pu = cfg->gate_lo;
-        ai.hi_pu = cfg->gate_hi;
-        ai.initial = cfg->gate_lo;
-        st = gfw_ai_init(&gate, &ai, &af);
-        if (st != GFW_OK) {
-            bad = GFW_COND_FIELD_GATE_SPAN;
-        } else {
-            ai.lo_pu = cfg->blade_lo;
-            ai.hi_pu = cfg->blade_hi;
-            ai.initial = cfg->blade_lo;
-            st = gfw_ai_init(&blade, &ai, &af);
+        const double lo[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, cfg->head_lo };
+        const double hi[N_AI] = { cfg->gate_hi, cfg->blade_hi, cfg->power_hi, cfg->head_hi };
+        const double initial[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, 1.0 };   /* head: 1.0 pu */
+        uint32_t i;
+        for (i = 0U; (i < N_AI) && (st == GFW_OK); i++) {
+            gfw_ai_cfg_t a;
+            a.lo_pu = lo[i];
+            a.hi_pu = hi[i];
+            a.initial = initial[i];
+            st = gfw_ai_init(&ai[i], &a, NULL);
             if (st != GFW_OK) {
-                bad = GFW_COND_FIELD_BLADE_SPAN;
+                bad = span_field[i];
             }
         }
         if (st == GFW_OK) {
-            ai.lo_pu = cfg->power_lo;
-            ai.hi_pu = cfg->power_hi;
-            ai.initial = cfg->power_lo;
-            st = gfw_ai_init(&power, &ai, &af);
-            if (st != GFW_OK) {
-                bad = GFW_COND_FIELD_POWER_SPAN;
-            }
-        }
-        if (st == GFW_OK) {
-            ai.lo_pu = cfg->head_lo;
-            ai.hi_pu = cfg->head_hi;
-            ai.initial = 1.0;
-            st = gfw_ai_init(&head, &ai, &af);
-            if (st != GFW_OK) {
-                bad = GFW_COND_FIELD_HEAD_SPAN;
-            }
-        }
-        if (st == GFW_OK) {
+            gfw_fc_cfg_t fc;
+            gfw_fc_field_t ff = GFW_FC_FIELD_NONE;
             fc.clock_hz = cfg->fcap_clock_hz;
             fc.rated_hz = cfg->rated_hz;
             fc.max_pu = MAX_PU;
@@ -137,14 +118,14 @@ gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_fi
                 }
             } else {
                 fc.initial = 1.0;
-                st = gfw_fc_init(&grid, &fc, &ff);   /* the same parameters: accepted */
+                st = gfw_fc_init(&grid, &fc, NULL);   /* the same parameters: accepted */
             }
         }
         if (st == GFW_OK) {
-            c->ai_gate = gate;
-            c->ai_blade = blade;
-            c->ai_power = power;
-            c->ai_head = head;
+            c->ai_gate = ai[0];
+            c->ai_blade = ai[1];
+            c->ai_power = ai[2];
+            c->ai_head = ai[3];
             c->fc_unit = unit;
             c->fc_grid = grid;
             gfw_di_init(&c->din);

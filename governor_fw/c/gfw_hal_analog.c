@@ -40,11 +40,17 @@ double gfw_count_to_ma(int32_t count)
     return (double)count * MA_PER_COUNT;
 }
 
-/* analog.py _check_span: the status of the span lo..hi (GFW_OK when the drivers can scale it). */
-static gfw_status_t check_span(double lo, double hi)
+/* The status of an init (analog.py _check_span for the span lo..hi): GFW_E_NULL unless
+ * `pointers_ok`, else GFW_OK when the drivers can scale the span; *field (may be NULL) names the
+ * span when it is refused. */
+static gfw_status_t init_status(bool pointers_ok, double lo, double hi, gfw_analog_field_t *field)
 {
-    gfw_status_t st = GFW_OK;
-    if ((isfinite(lo) == 0) || (isfinite(hi) == 0)) {
+    gfw_status_t st;
+    gfw_analog_field_t bad = GFW_ANALOG_FIELD_SPAN;
+    if (!pointers_ok) {
+        st = GFW_E_NULL;
+        bad = GFW_ANALOG_FIELD_NONE;
+    } else if ((isfinite(lo) == 0) || (isfinite(hi) == 0)) {
         st = GFW_E_NOT_FINITE;
     } else if (hi == lo) {
         st = GFW_E_CONFLICT;
@@ -52,38 +58,32 @@ static gfw_status_t check_span(double lo, double hi)
         st = GFW_E_RANGE;
     } else {
         st = GFW_OK;
+        bad = GFW_ANALOG_FIELD_NONE;
+    }
+    if (field != NULL) {
+        *field = bad;
     }
     return st;
 }
 
 gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_analog_field_t *field)
 {
-    gfw_status_t st;
-    gfw_analog_field_t bad = GFW_ANALOG_FIELD_NONE;
-    if ((ai == NULL) || (cfg == NULL)) {
-        st = GFW_E_NULL;
-    } else {
-        st = check_span(cfg->lo_pu, cfg->hi_pu);
-        if (st != GFW_OK) {
-            bad = GFW_ANALOG_FIELD_SPAN;
-        } else {
-            ai->lo_pu = cfg->lo_pu;
-            ai->hi_pu = cfg->hi_pu;
-            ai->value = cfg->initial;
-            ai->valid = false;
-            ai->status = GFW_AI_OPEN;
-            ai->count = 0;
-            ai->open_max = gfw_ma_to_count(3.6);
-            ai->warn_lo = gfw_ma_to_count(3.8);
-            ai->c4 = 4.0 * COUNTS_PER_MA;
-            ai->c20 = 20.0 * COUNTS_PER_MA;
-            ai->warn_hi = gfw_ma_to_count(20.5);
-            ai->short_min = gfw_ma_to_count(21.0);
-            ai->pu_per_count = (ai->hi_pu - ai->lo_pu) / (ai->c20 - ai->c4);
-        }
-    }
-    if (field != NULL) {
-        *field = bad;
+    const bool ok = (ai != NULL) && (cfg != NULL);
+    const gfw_status_t st = init_status(ok, ok ? cfg->lo_pu : 0.0, ok ? cfg->hi_pu : 0.0, field);
+    if (st == GFW_OK) {
+        ai->lo_pu = cfg->lo_pu;
+        ai->hi_pu = cfg->hi_pu;
+        ai->value = cfg->initial;
+        ai->valid = false;
+        ai->status = GFW_AI_OPEN;
+        ai->count = 0;
+        ai->open_max = gfw_ma_to_count(3.6);
+        ai->warn_lo = gfw_ma_to_count(3.8);
+        ai->c4 = 4.0 * COUNTS_PER_MA;
+        ai->c20 = 20.0 * COUNTS_PER_MA;
+        ai->warn_hi = gfw_ma_to_count(20.5);
+        ai->short_min = gfw_ma_to_count(21.0);
+        ai->pu_per_count = (ai->hi_pu - ai->lo_pu) / (ai->c20 - ai->c4);
     }
     return st;
 }
@@ -121,27 +121,17 @@ gfw_ai_status_t gfw_ai_update(gfw_ai_t *ai, int32_t count)
 
 gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_analog_field_t *field)
 {
-    gfw_status_t st;
-    gfw_analog_field_t bad = GFW_ANALOG_FIELD_NONE;
-    if ((ao == NULL) || (cfg == NULL)) {
-        st = GFW_E_NULL;
-    } else {
-        st = check_span(cfg->lo_pu, cfg->hi_pu);
-        if (st != GFW_OK) {
-            bad = GFW_ANALOG_FIELD_SPAN;
-        } else {
-            ao->lo_pu = cfg->lo_pu;
-            ao->hi_pu = cfg->hi_pu;
-            ao->c4 = 4.0 * COUNTS_PER_MA;
-            ao->counts_per_pu = (16.0 * COUNTS_PER_MA) / (ao->hi_pu - ao->lo_pu);
-            /* Python min(lo, hi) / max(lo, hi): the first argument unless the second is beyond it */
-            ao->min_pu = (ao->hi_pu < ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
-            ao->max_pu = (ao->hi_pu > ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
-            ao->count = (int32_t)(ao->c4 + 0.5);    /* 4 mA */
-        }
-    }
-    if (field != NULL) {
-        *field = bad;
+    const bool ok = (ao != NULL) && (cfg != NULL);
+    const gfw_status_t st = init_status(ok, ok ? cfg->lo_pu : 0.0, ok ? cfg->hi_pu : 0.0, field);
+    if (st == GFW_OK) {
+        ao->lo_pu = cfg->lo_pu;
+        ao->hi_pu = cfg->hi_pu;
+        ao->c4 = 4.0 * COUNTS_PER_MA;
+        ao->counts_per_pu = (16.0 * COUNTS_PER_MA) / (ao->hi_pu - ao->lo_pu);
+        /* Python min(lo, hi) / max(lo, hi): the first argument unless the second is beyond it */
+        ao->min_pu = (ao->hi_pu < ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
+        ao->max_pu = (ao->hi_pu > ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
+        ao->count = (int32_t)(ao->c4 + 0.5);    /* 4 mA */
     }
     return st;
 }

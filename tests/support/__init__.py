@@ -1,6 +1,7 @@
 """Helpers the tests and benchmarks share; test files hold only tests (docs/CONTRIBUTING.md, Tests).
 
 alloc             assert_no_alloc: governor_fw code keeps no byte over a run (tracemalloc)
+c_init            check_init_like_python: a C init refuses what the Python refuses, naming the same field
 c_io_records      ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_hal_*.h, gfw_inputs.h)
 fake_io_node      FakeIoNode: in-process I/O node on a python-can bus, with fault injection
 fake_wall_clock   FakeWall, FakeStop: a wall clock that moves only when the test says so
