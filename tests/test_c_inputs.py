@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import random
+import re
 from ctypes import POINTER, c_bool, c_int32, c_int64, c_uint8, c_uint16, c_uint32
 
 import pytest
@@ -316,3 +317,18 @@ def test_other_identifiers_are_not_the_images(lib):
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
     build_shared(tmp_path, SOURCES, "gfw_inputs_strict", extra=STRICT_WARNINGS)
+
+
+def test_fault_bits_are_the_python_ones():
+    """gfw_faults.h: one GFW_F_<NAME> per bit of hal/faults.py, the same value; the composite
+    masks (LATCHED, LAW_MASK) of the same bits."""
+    text = (C_DIR / "gfw_faults.h").read_text(encoding="utf-8")
+    single = {m[1]: 1 << int(m[2]) for m in re.finditer(r"#define GFW_F_(\w+)\s+\(\(uint32_t\)1U << (\d+)\)", text)}
+    assert single == {name.upper(): bit for bit, name in F.NAMES.items()}
+    for mask in ("LATCHED", "LAW_MASK"):
+        body = re.search(rf"#define GFW_F_{mask}\s+\(([^)]*(?:\\\n[^)]*)*)\)", text)[1]
+        names = re.findall(r"GFW_F_(\w+)", body)
+        value = 0
+        for n in names:
+            value |= single[n]
+        assert value == getattr(F, mask), mask
