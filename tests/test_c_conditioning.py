@@ -18,12 +18,15 @@ from governor_fw.control.governor import GovernorInputs
 from governor_fw.hal import analog as A
 from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.dio import DigitalOutputs
-from governor_fw.hal.inputs import PDO4, InputRecord as PyRecord
-from tests.support.c_build import STRICT_WARNINGS, build_shared
+from governor_fw.hal import codec
+from governor_fw.hal.inputs import PDO4, InputImage as PyImage, InputRecord as PyRecord
+from governor_fw.kernel import Clock, InterruptController
+from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 from tests.support.c_init import check_init_like_python, python_error
-from tests.support.c_io_records import Ai, Fc, InputRecord
+from tests.support.c_io_records import Ai, Fc, InputImage as Image, InputRecord
 
-SOURCES = ["gfw_conditioning.c", "gfw_dio.c", "gfw_hal_analog.c", "gfw_hal_freq.c"]
+SOURCES = ["gfw_conditioning.c", "gfw_dio.c", "gfw_hal_analog.c", "gfw_hal_freq.c", "gfw_inputs.c",
+           str(C_DIR / "gen" / "governor_can.c")]
 CHANNELS = ("gate", "blade", "power", "head")
 
 
@@ -85,6 +88,16 @@ def lib(tmp_path_factory):
     so.gfw_do_trip.restype = c_uint8
     so.gfw_do_reset_latch.argtypes = [POINTER(Do)]
     so.gfw_do_reset_latch.restype = None
+    so.gfw_inputs_init.argtypes = [POINTER(Image)]
+    so.gfw_inputs_init.restype = c_int32
+    so.gfw_inputs_rx.argtypes = [POINTER(Image), c_uint32, POINTER(c_uint8), c_uint8]
+    so.gfw_inputs_rx.restype = c_uint32
+    so.gfw_inputs_open_window.argtypes = [POINTER(Image), ctypes.c_int64]
+    so.gfw_inputs_open_window.restype = None
+    so.gfw_inputs_latch.argtypes = [POINTER(Image)]
+    so.gfw_inputs_latch.restype = c_uint32
+    so.gfw_inputs_front.argtypes = [POINTER(Image)]
+    so.gfw_inputs_front.restype = POINTER(InputRecord)
     return so
 
 
@@ -269,3 +282,42 @@ def test_digital_outputs_and_the_latch(lib):
             args = [rng.random() < 0.5 for _ in range(6)]
             assert lib.gfw_do_write(ctypes.byref(c), *args) == py.write(*args)
         assert (c.bits, c.esd_latched) == (py.bits, py.esd_latched)
+
+
+def test_frames_through_the_input_image_into_the_conditioning(lib):
+    """The path of the control task: frames -> input image -> latch -> measurements, set points,
+    publish, in C (gfw_inputs -> gfw_conditioning, the generated codec decoding) and in Python
+    (InputImage -> SignalConditioning), TPDO3 byte 7 with random reserved bits, frames missing."""
+    rng = random.Random(21)
+    pair = Pair(lib, SHIPPED, 10e6, 50.0, True)
+    py_img = PyImage(InterruptController(), Clock(0.02), plant_timeout=0.0, heartbeat_timeout=0.0)
+    handlers = py_img.handlers()
+    c_img = Image()
+    assert lib.gfw_inputs_init(ctypes.byref(c_img)) == 0
+    cond = ctypes.byref(pair.c)
+    for k in range(65500, 65800):
+        py_img.open_window(k)
+        lib.gfw_inputs_open_window(ctypes.byref(c_img), k)
+        r = random_front(rng, EDGES)
+        frames = [(codec.ID_TPDO1, codec.pack_tpdo1, (r.gate, r.blade, r.power), codec.DLC_TPDO1),
+                  (codec.ID_TPDO2, codec.pack_tpdo2, (r.unit_count, r.head), codec.DLC_TPDO2),
+                  (codec.ID_TPDO3, codec.pack_tpdo3, (r.grid_count, r.di, r.di2), codec.DLC_TPDO3),
+                  (codec.ID_TPDO4, codec.pack_tpdo4, (r.power_sp, r.freq_sp), codec.DLC_TPDO4)]
+        for can_id, pack, args, dlc in frames:
+            if rng.random() < 0.1:
+                continue                               # lost
+            buf = bytearray(dlc)
+            pack(buf, k, *args)
+            handlers[can_id][1](buf)
+            lib.gfw_inputs_rx(ctypes.byref(c_img), can_id, (c_uint8 * dlc).from_buffer_copy(buf), dlc)
+        py_front, py_fault = py_img.latch()
+        c_fault = lib.gfw_inputs_latch(ctypes.byref(c_img))
+        c_front = lib.gfw_inputs_front(ctypes.byref(c_img))
+        assert c_fault == py_fault
+        present = py_front.present
+        assert c_front.contents.present == present
+        assert lib.gfw_cond_measurements(cond, c_front, present) == pair.py.measurements(py_front, present)
+        assert lib.gfw_cond_setpoints(cond, c_front, present) == pair.py.setpoints(py_front, present)
+        lib.gfw_cond_publish(cond)
+        pair.py.publish()
+        pair.check(f"tick {k}")

@@ -19,25 +19,12 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.inputs import InputImage
 from governor_fw.kernel import Clock
 from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
-from tests.support.c_io_records import InputRecord as Record
+from tests.support.c_io_records import IMAGE_STATE as STATE, InputImage as Image, InputRecord as Record
 
 GEN = C_DIR / "gen"
 SOURCES = ["gfw_inputs.c", str(GEN / "governor_can.c")]
 
 EV_WAKE, EV_PLANT_ALIVE, EV_HEARTBEAT, EV_NOT_MINE = 1, 2, 4, 8
-
-
-# counters / flags of the image, in the C record's order (the Python names, "_" dropped)
-STATE = ("k", "tag", "open", "complete", "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
-         "n_heartbeat", "hb_state", "seen_late", "seen_dup", "seen_stale", "seen_length", "seen_frames",
-         "frames_this_window", "n_tpdo", "seen_tpdo", "over", "in_burst", "win_heartbeats", "n_no_answer",
-         "echo_known", "sync_echoed", "peer_stopped", "n_peer_back", "n_stopped")
-TYPES = {"k": c_int64, "tag": c_int32, "hb_state": c_int32, "open": c_bool, "complete": c_bool, "over": c_bool,
-         "in_burst": c_bool, "echo_known": c_bool, "sync_echoed": c_bool, "peer_stopped": c_bool}
-
-
-class Image(ctypes.Structure):
-    _fields_ = [("buf", Record * 2), ("front_ix", c_uint8)] + [(n, TYPES.get(n, c_uint32)) for n in STATE]
 
 
 RECORD_FIELDS = [f for f, _ in Record._fields_]

@@ -1,6 +1,7 @@
 """ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_hal_analog.h, gfw_hal_freq.h,
-gfw_inputs.h), field for field in the headers' order: the C A/D, D/A and capture channels and the
-input record, shared by tests/test_c_analog_in.py, test_c_inputs.py and test_c_conditioning.py."""
+gfw_inputs.h), field for field in the headers' order: the C A/D, D/A and capture channels, the
+input record and the input image, shared by tests/test_c_analog_in.py, test_c_inputs.py and
+test_c_conditioning.py."""
 from __future__ import annotations
 
 import ctypes
@@ -41,3 +42,20 @@ class InputRecord(ctypes.Structure):
     _fields_ = [("tick", c_int64), ("present", c_uint8), ("di", c_uint8), ("di2", c_uint8),
                 ("gate", c_uint16), ("blade", c_uint16), ("power", c_uint16), ("head", c_uint16),
                 ("unit_count", c_uint32), ("grid_count", c_uint32), ("power_sp", c_int16), ("freq_sp", c_uint16)]
+
+
+# the counters and flags of gfw_inputs_t after its buffers, in the C record's order (the Python
+# InputImage's names; seen_* are its private _seen_*)
+IMAGE_STATE = ("k", "tag", "open", "complete", "n_frames", "n_late", "n_duplicate", "n_stale", "n_length",
+               "n_heartbeat", "hb_state", "seen_late", "seen_dup", "seen_stale", "seen_length", "seen_frames",
+               "frames_this_window", "n_tpdo", "seen_tpdo", "over", "in_burst", "win_heartbeats", "n_no_answer",
+               "echo_known", "sync_echoed", "peer_stopped", "n_peer_back", "n_stopped")
+_IMAGE_TYPES = {"k": c_int64, "tag": c_int32, "hb_state": c_int32, "open": c_bool, "complete": c_bool,
+                "over": c_bool, "in_burst": c_bool, "echo_known": c_bool, "sync_echoed": c_bool,
+                "peer_stopped": c_bool}
+
+
+class InputImage(ctypes.Structure):
+    """gfw_inputs_t: the double buffer, the front index, then IMAGE_STATE."""
+    _fields_ = [("buf", InputRecord * 2), ("front_ix", c_uint8)] + \
+        [(n, _IMAGE_TYPES.get(n, c_uint32)) for n in IMAGE_STATE]
