@@ -86,7 +86,10 @@ def test_the_c_cam_is_the_python_cam(lib, table, points):
         if gate is not None:
             y = lib.gfw_cam_blade(C.byref(c), C.byref(cfg), gate, head)
             assert bits(y) == bits(py.blade(gate, head))
-            assert lo <= y <= hi                                         # never NaN or inf
+            # never NaN or inf; inside the table's range up to the rounding of the bilinear
+            # weights (a few ulp: the interpolation is not monotone in floating point)
+            slack = 4 * max(math.ulp(lo), math.ulp(hi))
+            assert math.isfinite(y) and lo - slack <= y <= hi + slack, (lo, y, hi)
         assert (bits(c.last), bits(c.head), c.fault, c.clamped) == \
             (bits(py.last), bits(py._head), py.fault, py.clamped)
 
