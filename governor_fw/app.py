@@ -12,7 +12,8 @@ from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
-from governor_fw.kernel import LOCKSTEP, Clock, InterruptController, IntervalTimer, Mailbox, SoftTimer, Watchdog
+from governor_fw.kernel import HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, IntervalTimer, Mailbox, \
+    SoftTimer, TickHold, Watchdog
 from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
 from governor_fw.settings import FirmwareSettings
@@ -45,6 +46,7 @@ class Firmware:
         self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
         self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
         self.mailbox = Mailbox(8)
+        self.hold = TickHold(settings.lockstep_hold)   # the link moves it (MAV_CMD_DO_PAUSE_CONTINUE)
         self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
         self.outputs = OutputStage(self.can, settings.ao_spans)
@@ -132,6 +134,10 @@ class Firmware:
             k = self.pit.wait_tick()
             if k < 0 or (limit is not None and k >= limit):
                 break
+            if self.hold.due(k):
+                self.hold_before(k)
+                if self.pit.stopped:
+                    break
             self.cycle(k)
             if self.pit.stopped:
                 break
@@ -152,6 +158,19 @@ class Firmware:
         wd.kick()
         self.pit.cycle_done()
         self.ticks_run += 1
+
+    def hold_before(self, k: int) -> None:
+        """Lockstep hold before tick k (kernel/hold.py): simulated time stands still and only the
+        ground link runs, until the ground station moves the hold on (or the run is stopped);
+        what it changed meanwhile reaches the control task of tick k."""
+        hold = self.hold
+        hold.held_at = k
+        hold.holds += 1
+        while hold.at == k and not self.pit.stopped:
+            self._service_link(self.clock.now())
+            if hold.at == k:
+                self.pit.idle(HOLD_POLL_S)
+        hold.held_at = NO_HOLD
 
     def _start_tick(self, k: int) -> None:
         """Open the input window of tick k and send SYNC(k) (this node is the SYNC producer)."""
@@ -267,6 +286,10 @@ class Firmware:
         if self.store is not None:
             self.supervision.acknowledge_store_faults()
             self.store.service(now)
+        self._service_link(now)
+
+    def _service_link(self, now: float) -> None:
+        """The ground link's pass, then the live parameters it changed (background, lockstep hold)."""
         self.link.service(now, self.snapshot)
         if self.store is not None and self.store.generation != self._params_generation:
             # a parameter changed (the link's PARAM_SET, a wipe): live ones reach the law at the next tick

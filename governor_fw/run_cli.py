@@ -26,7 +26,7 @@ USAGE = """Boot the governor firmware image on a CAN bus and run its control loo
     governor-fw run --bus SPEC [--params FILE.parm] [--eeprom FILE]
                     [--mode lockstep|realtime] [--speedup N] [--period 0.02]
                     [--ticks N | --duration S] [--trace firmware_trace.csv]
-                    [--log bus.blf] [--mavlink URL|none]
+                    [--log bus.blf] [--mavlink URL|none] [--lockstep-hold]
 
 Lockstep (default): one tick per complete input set of the I/O node, bit-for-bit
 repeatable; realtime: one tick per period T of wall time. The super-loop, its faults
@@ -90,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
                          f"sleeping in it (default 0; {SPIN_SUGGESTED} for a loop with two free cores to itself, "
                          f"slower when loops outnumber cores/2). Only wall time and CPU use change, never the "
                          f"frames or the trace")
+    ap.add_argument("--lockstep-hold", action="store_true",
+                    help="lockstep: hold before tick 0, and before every tick a ground station names with "
+                         "MAV_CMD_DO_PAUSE_CONTINUE, servicing only MAVLink until it releases the hold: what it "
+                         "sends meanwhile reaches exactly that tick (docs/MAVLINK.md, \"Lockstep hold\")")
     ap.add_argument("--watchdog", type=_positive, default=None,
                     help="control task / super-loop watchdog timeout, wall s (default 0.5)")
     return ap
@@ -124,7 +128,7 @@ def open_link(args, store, firmware: Firmware):
     budget = SoftTimer(firmware.clock, tlink.RX_BUDGET_S)
     return tlink.open_link(args.mavlink, store=store, mailbox=firmware.mailbox,
                            tlog_path=args.tlog, key_path=args.mavlink_key, tlog_epoch=args.time_epoch,
-                           budget=budget)
+                           budget=budget, hold=firmware.hold)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,7 +31,7 @@ class FirmwareSettings:
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
                  "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used", "rx_spin", "boot_wait")
+                 "blade_used", "rx_spin", "boot_wait", "lockstep_hold")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
                  ticks: int | None = None) -> None:
@@ -52,6 +52,8 @@ class FirmwareSettings:
         # boot: wall s to wait for the I/O node's heartbeat before SYNC(0) (0 = start at once);
         # pre-operational heartbeats go out meanwhile, like a CANopen master's boot-up
         self.boot_wait = 0.0
+        # lockstep: hold before tick 0 and wherever the ground station asks (kernel/hold.py)
+        self.lockstep_hold = False
         self.input_window = 0.0            # realtime input window (IN_WINDOW_MS), clamped to T/2
         self.input_miss_max = 0            # IN_MISS_MAX
         self.ai_spans = {}
@@ -93,6 +95,8 @@ class FirmwareSettings:
             raise ValueError(f"rx_spin: must be a whole number of polls in 0..1000000, got {self.rx_spin!r}")
         if self.mode not in (LOCKSTEP, REALTIME):
             raise ValueError(f"mode: must be lockstep or realtime, got {self.mode!r}")
+        if self.lockstep_hold and self.mode != LOCKSTEP:
+            raise ValueError("lockstep hold: only in lockstep (realtime ticks follow the wall clock)")
         return self
 
 
@@ -112,5 +116,8 @@ def build_settings(args, store) -> FirmwareSettings:
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
     s.boot_wait = args.boot_wait
+    s.lockstep_hold = bool(args.lockstep_hold)
+    if s.lockstep_hold and args.mavlink == "none":
+        raise ValueError("--lockstep-hold: needs a ground station to release the hold (--mavlink URL, not none)")
     s.apply_params(store, args.eeprom or args.params or "table defaults")
     return s.check()

@@ -97,6 +97,11 @@ class IntervalTimer:
     def stopped(self) -> bool:
         return self._stop.is_set()
 
+    def idle(self, seconds: float) -> bool:
+        """Wait ``seconds`` of wall time between ticks (a lockstep hold, kernel/hold.py); False
+        when stop() cut it short."""
+        return not self._stop.wait(seconds)
+
     @property
     def fired_at(self) -> float:
         """Wall time (s) at which the current tick fired (the realtime input window counts from it)."""

@@ -13,6 +13,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402  (after MAVLI
 from governor_fw.control import governor as gov  # noqa: E402
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.params.store import SAVE_FAILED  # noqa: E402
+from governor_fw.telemetry.audit import command_text  # noqa: E402
 
 __all__ = ["CommandHandler", "COMMANDS", "UNIT_COMMANDS", "CMD_POWER_SETPOINT", "CMD_FREQ_SETPOINT"]
 
@@ -33,6 +34,8 @@ COMMANDS = {
     mavlink.MAV_CMD_DO_FLIGHTTERMINATION: "emergency stop: param1 1 (any mode)",
     mavlink.MAV_CMD_PREFLIGHT_STORAGE: "parameters: param1 1 save EEPROM now, 2 wipe to defaults (unit stopped only)",
     mavlink.MAV_CMD_REQUEST_MESSAGE: "param1 message id 0 (HEARTBEAT) or 2 (SYSTEM_TIME): sent at the next service call",
+    mavlink.MAV_CMD_DO_PAUSE_CONTINUE: "lockstep hold (--lockstep-hold): param1 0 hold before the next tick, 1 continue "
+                                       "to the tick param2 and hold there (NaN or < 0: run free)",
 }
 
 _GRID_MODES = (modes.MODE_GRID_OPENING, modes.MODE_GRID_POWER, modes.MODE_GRID_FREQUENCY)
@@ -44,6 +47,10 @@ _FREQ_SP_RANGE = (0.8, 1.2)     # pu, X0
 _ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 _DENIED = mavlink.MAV_RESULT_DENIED
 _TEMP = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
+_IN_PROGRESS = mavlink.MAV_RESULT_IN_PROGRESS
+_NOT_AUDITED = (mavlink.MAV_CMD_REQUEST_MESSAGE,)   # a read: nothing changes in the unit
+_HOLD_TICK_MAX = 1 << 24    # param2 is a float32: whole numbers exact below 2^24
+_NO_HOLD = -1               # kernel/hold.py NO_HOLD (the link takes the record, not the kernel)
 
 
 def _mode_name(mode: int) -> str:
@@ -53,16 +60,22 @@ def _mode_name(mode: int) -> str:
 class CommandHandler:
     """Each handler: (param1, param2, mode) -> (MAV_RESULT, [(mailbox code, value)...] or None, reason)."""
 
-    __slots__ = ("store", "transport", "outbox", "stream", "counters", "post_command", "_table")
+    __slots__ = ("store", "transport", "outbox", "stream", "counters", "post_command", "hold", "_table",
+                 "_hold_ack_due", "_hold_sys", "_hold_comp")
 
-    def __init__(self, store, transport, outbox, stream, *, post_command=None) -> None:
-        """``post_command``: the kernel Mailbox's post (code, value) -> bool, or None (refused, "mailbox full")."""
+    def __init__(self, store, transport, outbox, stream, *, post_command=None, hold=None) -> None:
+        """``post_command``: the kernel Mailbox's post (code, value) -> bool, or None (refused, "mailbox full");
+        ``hold``: the kernel TickHold (lockstep hold), or None."""
         self.store = store
         self.transport = transport
         self.outbox = outbox
         self.stream = stream
         self.counters = transport.counters
         self.post_command = post_command
+        self.hold = hold
+        self._hold_ack_due = False   # a "continue to tick K" waits for its final COMMAND_ACK
+        self._hold_sys = 0
+        self._hold_comp = 0
         self._table = {
             mavlink.MAV_CMD_USER_1: self._unit_command,
             mavlink.MAV_CMD_DO_FLIGHTTERMINATION: self._flight_termination,
@@ -74,9 +87,13 @@ class CommandHandler:
             mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
         }
 
-    def command(self, msg, mode: int) -> None:
-        """Decide, post what was accepted, count, and queue the COMMAND_ACK (and a refusal text)."""
+    def command(self, msg, mode: int, tick: int = 0) -> None:
+        """Decide, post what was accepted, count, and queue the COMMAND_ACK (and a refusal text, or
+        the audit text naming ``tick``, the next control task's)."""
         cmd = msg.command
+        if cmd == mavlink.MAV_CMD_DO_PAUSE_CONTINUE and self.hold is not None and self.hold.enabled:
+            self._pause_continue(msg, tick)
+            return
         handler = self._table.get(cmd)
         if handler is None:
             result, posts, reason = mavlink.MAV_RESULT_UNSUPPORTED, None, ""
@@ -91,12 +108,67 @@ class CommandHandler:
                 result, reason = _TEMP, "command mailbox full"
         if result == _ACCEPTED:
             self.counters["commands_accepted"] += 1
+            if cmd not in _NOT_AUDITED:
+                self.outbox.statustext(mavlink.MAV_SEVERITY_NOTICE, command_text(
+                    tick, msg.get_srcSystem(), msg.get_srcComponent(), cmd, msg.param1,
+                    msg.param2 if cmd == mavlink.MAV_CMD_USER_3 else None))
         else:
-            self.counters["commands_refused"] += 1
-            if reason:
-                self.outbox.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"cmd {cmd} refused: {reason}")
-        self.outbox.reply(self.transport.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
-                                                                msg.get_srcComponent()))
+            self._refused(cmd, reason)
+        self._ack(cmd, result, 0, msg.get_srcSystem(), msg.get_srcComponent())
+
+    def _refused(self, cmd: int, reason: str) -> None:
+        self.counters["commands_refused"] += 1
+        if reason:
+            self.outbox.refusal_text(mavlink.MAV_SEVERITY_WARNING, f"cmd {cmd} refused: {reason}")
+
+    def _ack(self, cmd: int, result: int, result_param2: int, sysid: int, compid: int) -> None:
+        self.outbox.reply(self.transport.mav.command_ack_encode(cmd, result, 0, result_param2, sysid, compid))
+
+    # -- the lockstep hold (kernel/hold.py) ---------------------------------------------------------
+    def _pause_continue(self, msg, tick: int) -> None:
+        """MAV_CMD_DO_PAUSE_CONTINUE: param1 0 = hold before the next tick (``tick``), 1 = continue and
+        hold before tick param2 (NaN or < 0: run free). A hold still ahead is acknowledged
+        IN_PROGRESS (result_param2 = its tick), then ACCEPTED with the same tick once the super-loop
+        holds there (``hold_reached``); a hold already in force, or none, ACCEPTED at once."""
+        cmd = msg.command
+        src, comp = msg.get_srcSystem(), msg.get_srcComponent()
+        p1, p2 = msg.param1, msg.param2
+        if p1 == 0.0:
+            target = tick
+        elif p1 == 1.0:
+            if p2 != p2 or p2 < 0.0:
+                target = _NO_HOLD
+            elif not (float(p2).is_integer() and p2 < _HOLD_TICK_MAX):
+                self._refused(cmd, f"hold tick {p2!r}: a whole number below 2^24")
+                self._ack(cmd, _DENIED, 0, src, comp)
+                return
+            else:
+                target = int(p2)
+        else:
+            self._refused(cmd, "param1 must be 0 (pause) or 1 (continue)")
+            self._ack(cmd, _DENIED, 0, src, comp)
+            return
+        hold = self.hold
+        if target != _NO_HOLD and target < tick:
+            self._refused(cmd, f"hold tick {target} passed (next {tick})")
+            self._ack(cmd, _DENIED, tick, src, comp)
+            return
+        hold.move(target)
+        self.counters["commands_accepted"] += 1
+        if target == _NO_HOLD or hold.reached():
+            self._hold_ack_due = False
+            self._ack(cmd, _ACCEPTED, target, src, comp)
+        else:
+            self._hold_ack_due = True
+            self._hold_sys, self._hold_comp = src, comp
+            self._ack(cmd, _IN_PROGRESS, target, src, comp)
+
+    def hold_reached(self) -> None:
+        """Each pass: the final COMMAND_ACK of a "continue to tick K" once the super-loop holds before K."""
+        hold = self.hold
+        if self._hold_ack_due and hold is not None and hold.reached():
+            self._hold_ack_due = False
+            self._ack(mavlink.MAV_CMD_DO_PAUSE_CONTINUE, _ACCEPTED, hold.at, self._hold_sys, self._hold_comp)
 
     # -- the handlers ---------------------------------------------------------------------------------
     @staticmethod

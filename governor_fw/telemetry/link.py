@@ -50,27 +50,31 @@ _HANDLED = ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET", "COMMAND_LO
 
 
 def open_link(url: str, *, store: ParamStore, mailbox=None, tlog_path: str | None = None,
-              key_path: str | None = None, tlog_epoch: float = 0.0, budget=None) -> "MavlinkLink":
+              key_path: str | None = None, tlog_epoch: float = 0.0, budget=None, hold=None) -> "MavlinkLink":
     """What ``governor-fw run --mavlink URL`` calls.
 
     ``mailbox``: the kernel Mailbox the control task fetches commands from;
-    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time.
+    ``budget``: the kernel SoftTimer bounding the receive work of a pass in wall time;
+    ``hold``: the kernel TickHold that MAV_CMD_DO_PAUSE_CONTINUE moves (lockstep hold).
     """
     return MavlinkLink(store, url, post_command=None if mailbox is None else mailbox.post,
-                       tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget)
+                       tlog_path=tlog_path, key_path=key_path, tlog_epoch=tlog_epoch, budget=budget, hold=hold)
 
 
 class MavlinkLink:
     """The real ``interface.Link``. ``post_command``: the mailbox post (code, value) -> bool.
     It neither validates against the law nor reconfigures it: the firmware installs the store's
-    validator at boot and applies live parameters itself (Firmware.background)."""
+    validator at boot and applies live parameters itself (Firmware.background).
+
+    Audit: every accepted PARAM_SET and command is told in a STATUSTEXT with the tick of the
+    first control task that sees it and the sender (``audit.py``)."""
 
     __slots__ = ("store", "counters", "transport", "outbox", "status", "stream", "params", "commands",
                  "_gcs", "_last_generation")
 
     def __init__(self, store: ParamStore, url: str = DEFAULT_URL, *, post_command=None,
                  tlog_path: str | None = None, key_path: str | None = None,
-                 wall_epoch: float | None = None, tlog_epoch: float = 0.0, budget=None) -> None:
+                 wall_epoch: float | None = None, tlog_epoch: float = 0.0, budget=None, hold=None) -> None:
         self.store = store
         self.counters = new_counters()
         self.transport = UdpTransport(url, sysid=int(store.get("MAV_SYSID")), counters=self.counters,
@@ -80,7 +84,8 @@ class MavlinkLink:
         self.status = StatusWatch(self.outbox)
         self.stream = Stream(self.transport)
         self.params = ParamProtocol(store, self.transport, self.outbox, post_command=post_command)
-        self.commands = CommandHandler(store, self.transport, self.outbox, self.stream, post_command=post_command)
+        self.commands = CommandHandler(store, self.transport, self.outbox, self.stream, post_command=post_command,
+                                       hold=hold)
         self._gcs = 0
         self._last_generation = store.generation
         self._apply_link_params()
@@ -129,8 +134,11 @@ class MavlinkLink:
         t.begin_pass(int(round(now * 1e6)))
         self.status.boot(COUNT)
         mode = snapshot.outputs.mode if snapshot is not None else modes.MODE_STOPPED
+        # what is accepted now reaches the control task of the next tick (k of the snapshot + 1)
+        tick = snapshot.k + 1 if snapshot is not None else 0
         while (msg := t.next_message()) is not None:
-            self._handle(msg, mode)
+            self._handle(msg, mode, tick)
+        self.commands.hold_reached()
         self.status.forward_store_messages(self.store)
         if snapshot is not None:
             self.status.watch(snapshot)
@@ -149,14 +157,14 @@ class MavlinkLink:
         self.transport.close()
 
     # -- receive ----------------------------------------------------------------------------------
-    def _handle(self, msg, mode: int) -> None:
+    def _handle(self, msg, mode: int, tick: int) -> None:
         kind = msg.get_type()
         if kind not in _HANDLED or self._foreign(msg):
             return
         if kind == "COMMAND_LONG":
-            self.commands.command(msg, mode)
+            self.commands.command(msg, mode, tick)
         elif kind == "PARAM_SET":
-            self.params.set(msg)
+            self.params.set(msg, tick)
         elif kind == "PARAM_REQUEST_READ":
             self.params.read(msg)
         else:

@@ -13,6 +13,7 @@ from governor_fw.control import governor as gov  # noqa: E402
 from governor_fw.params import mapping  # noqa: E402
 from governor_fw.params.store import ParamStore  # noqa: E402
 from governor_fw.params.table import COUNT, FLOAT, INDEX, PARAMS  # noqa: E402
+from governor_fw.telemetry.audit import param_text  # noqa: E402
 
 __all__ = ["ParamProtocol", "PARAM_BURST"]
 
@@ -70,8 +71,9 @@ class ParamProtocol:
         else:
             self.outbox.reply(self.value(i))
 
-    def set(self, msg) -> None:
-        """PARAM_SET: answered with the new value, or the old one echoed and a text saying why."""
+    def set(self, msg, tick: int = 0) -> None:
+        """PARAM_SET: answered with the new value, or the old one echoed and a text saying why;
+        an accepted one is told in the audit text of ``tick`` (the next control task's)."""
         name = _name(msg.param_id)
         i = INDEX.get(name)
         if i is None:
@@ -88,6 +90,9 @@ class ParamProtocol:
             ok, reason = self.store.set(i, float(msg.param_value))
         if ok:
             self.counters["param_set_accepted"] += 1
+            self.outbox.statustext(mavlink.MAV_SEVERITY_NOTICE, param_text(tick, msg.get_srcSystem(),
+                                                                           msg.get_srcComponent(), name,
+                                                                           self.store.values[i]))
             self._takes_effect(d, self.store.values[i])
         else:
             self.counters["param_set_refused"] += 1

@@ -54,7 +54,7 @@ class StatusWatch:
     """The last mode and fault words reported, and when the next drop notice may go out."""
 
     __slots__ = ("outbox", "_boot_reported", "_last_mode", "_last_faults", "_last_fw_faults",
-                 "_next_drop_text", "_drops_told")
+                 "_next_drop_text", "_drops_told", "_events_k")
 
     def __init__(self, outbox) -> None:
         self.outbox = outbox
@@ -64,6 +64,7 @@ class StatusWatch:
         self._last_fw_faults = 0
         self._next_drop_text = 0.0
         self._drops_told = 0
+        self._events_k = -1      # tick whose law events were told (a lockstep hold passes again on it)
 
     def boot(self, param_count: int) -> None:
         """The first pass: say the governor is up."""
@@ -86,7 +87,8 @@ class StatusWatch:
             if 0 <= o.mode < len(modes.MODE_NAMES):
                 say(mavlink.MAV_SEVERITY_INFO, f"mode {modes.MODE_NAMES[o.mode].upper()}")
             self._last_mode = o.mode
-        ev = o.events
+        ev = o.events if s.k != self._events_k else 0
+        self._events_k = s.k
         if ev:
             for bit, sev, text in EVENT_TEXT:
                 if ev & bit:

@@ -29,11 +29,13 @@ def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: flo
 
 
 def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
-                     mavlink: str, epoch: float) -> list[str]:
-    """argv of the firmware; ``speedup``: lockstep pace (x real time, 0 = as fast as possible)."""
+                     mavlink: str, epoch: float, hold: bool = False) -> list[str]:
+    """argv of the firmware; ``speedup``: lockstep pace (x real time, 0 = as fast as possible);
+    ``hold``: --lockstep-hold (the bench's link plays firmware-side events at their ticks)."""
     # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
     return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
             "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
             "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
             "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
-        (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else [])
+        (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else []) + \
+        (["--lockstep-hold"] if hold else [])

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hil.bench import audit
 from hil.bench import criteria as C
 from hil.bench import files
 from hil.bench import plots
@@ -98,7 +99,9 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
     if scenario is not None and scenario.description:
         lines += [scenario.description, ""]
     verdict = result["verdict"].upper()
-    lines += [f"**Verdict: {verdict}**" + (f" — {result['reason']}" if result.get("reason") else ""), ""]
+    modified = audit.verdict_words(run_info)   # a change from outside the scenario (audit trail)
+    lines += [f"**Verdict: {verdict}**" + (f" — {result['reason']}" if result.get("reason") else "")
+              + (f" — **{modified}**" if modified else ""), ""]
     if scenario is not None:
         lines += [f"Plant `{scenario.plant.name}`, {scenario.duration:g} s simulated, T = {scenario.period * 1000:g} ms"
                   + (f", parameters `{scenario.params.name}`" if scenario.params else "")
@@ -123,6 +126,7 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
         lines.append("")
     for p in pngs:
         lines += [f"![{p.stem}]({p.name})", ""]
+    lines += audit.report_section(run_info)
     if run_info:
         lines += ["## Run", ""]
         for key in ("mode", "bus", "speedup", "wall_time_s", "started"):

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from hil import netns
-from hil.bench import files
+from hil.bench import audit, files
 from hil.bench import report as R
 from hil.bench.errors import Interrupted, RunError
 from hil.bench.inputs import check_inputs, save_scenario_copy
@@ -145,6 +145,9 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         return 2
     for line in R.summary_lines(result):
         print(line)
+    modified = audit.verdict_words(info)
+    if modified:
+        print(modified)
     print(f"report: {out / 'report.md'}")
     return R.EXIT[result["verdict"]]
 

@@ -59,6 +59,9 @@ class RunRecord:
     wall_time_s: float | None = None
     notes: list[str] | None = None
     firmware_events: list[dict[str, Any]] | None = None
+    # every parameter change and command the firmware accepted, whoever sent it (hil/bench/audit.py)
+    audit: list[dict[str, Any]] | None = None
+    audit_not_kept: int | None = None
     link_errors: list[str] | None = None
     error: str | None = None
 

@@ -29,7 +29,8 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
     not start (a controller on a real bus): only the plant node is started; the bench waits for
     the controller's heartbeat (0x701), and firmware-side events go to the controller's MAVLink
     endpoint, the first ``gcs`` URL (none: they are reported as not applied)."""
-    from hil.bench.link import GroundLink
+    from hil.bench import audit
+    from hil.bench.link import COMMANDS, GroundLink
     from hil.mavlink_relay import MavlinkRelay
     external = firmware == "external"
     epoch = record.time_epoch
@@ -49,8 +50,11 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
                               "MAVLink endpoint was not given (--gcs URL)"])
     else:
         wiring = wire_firmware(bench_port, gcs or [], ns is not None)
-        link = GroundLink(wiring.bench_link_url, fw_events)
-        fw_argv = commands.firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch)
+        # lockstep: the firmware holds where the bench's link plays an event, so each lands on its tick
+        hold = mode == "lockstep" and bool(fw_events)
+        link = GroundLink(wiring.bench_link_url, fw_events, hold=hold)
+        fw_argv = commands.firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch,
+                                            hold=hold)
         record.mavlink = wiring.as_record()
     plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout)
     record.processes = [ProcessRecord("plant", argv=plant_argv),
@@ -127,6 +131,9 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
         if link is not None:
             link.stop()
             record.add_notes(link.annotate_events())
+            record.audit = audit.trail(link.audit_texts, scenario.period, link.log, COMMANDS)
+            if link.audit_not_kept:
+                record.audit_not_kept = link.audit_not_kept
             record.firmware_events = link.log
             if not link.heard:
                 record.add_notes(["no MAVLink message was heard from the firmware"])
