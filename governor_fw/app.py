@@ -12,7 +12,7 @@ from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
-from governor_fw.kernel import HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, IntervalTimer, Mailbox, \
+from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, IntervalTimer, Mailbox, \
     SoftTimer, TickHold, Watchdog
 from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
@@ -166,10 +166,14 @@ class Firmware:
         hold = self.hold
         hold.held_at = k
         hold.holds += 1
+        passes = 0
         while hold.at == k and not self.pit.stopped:
             self._service_link(self.clock.now())
             if hold.at == k:
                 self.pit.idle(HOLD_POLL_S)
+                passes += 1
+                if passes % HOLD_HEARTBEAT_PASSES == 0:
+                    self.link.request_heartbeat()
         hold.held_at = NO_HOLD
 
     def _start_tick(self, k: int) -> None:

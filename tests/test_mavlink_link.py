@@ -39,8 +39,9 @@ class Loop:
     law it does what the firmware does: the law's validator on the store at boot, the live
     parameters into the law when the store's generation moves (app.Firmware.background)."""
 
-    def __init__(self, tmp_path, *, key=None, law=False, parm=None):
+    def __init__(self, tmp_path, *, key=None, law=False, parm=None, hold=None):
         self.port = free_port()
+        self.hold = hold       # a kernel TickHold: the loop holds before its tick as Firmware.hold_before
         self.store = ParamStore.boot(str(tmp_path / "ee.bin"), parm)
         self.mailbox = Mailbox(8)
         self.law = GovernorLaw(governor_config(self.store)) if law else None
@@ -53,14 +54,25 @@ class Loop:
             keyfile.write_bytes(key)
         self.tlog = str(tmp_path / "t.tlog")
         self.link = MavlinkLink(self.store, f"udpout:127.0.0.1:{self.port}", post_command=self.mailbox.post,
-                                tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None)
+                                tlog_path=self.tlog, key_path=str(keyfile) if keyfile else None, hold=hold)
         self.snap = FirmwareSnapshot(GovernorInputs(), GovernorOutputs())
         self.now = 0.0
         self._stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
+        passes = 0
         while not self._stop.is_set():
+            if self.hold is not None and self.hold.due(self.snap.k + 1):
+                self.hold.held_at = self.snap.k + 1       # held: time stands still, only the link runs
+                self.link.service(self.now, self.snap)
+                time.sleep(0.002)
+                passes += 1
+                if passes % 100 == 0:                     # Firmware.hold_before's heartbeat while held
+                    self.link.request_heartbeat()
+                continue
+            if self.hold is not None:
+                self.hold.held_at = -1
             self.now += 0.02
             self.snap.k += 1
             self.link.service(self.now, self.snap)
@@ -553,3 +565,54 @@ def test_flight_termination_is_an_estop_only_with_param1_exactly_1(tmp_path):
     assert [r["result"] for r in res[:3]] == [mavlink.MAV_RESULT_DENIED, mavlink.MAV_RESULT_DENIED,
                                               mavlink.MAV_RESULT_ACCEPTED]
     assert first == (CMD_ESTOP, 0.0) and second == (0, 0.0)
+
+
+AUDIT = r"^k(\d+) 255/190 "
+
+
+def test_every_accepted_change_and_command_is_told_with_its_tick_and_sender(tmp_path):
+    """The audit texts (telemetry/audit.py): accepted PARAM_SET and commands, never refused ones."""
+    import re
+    with Loop(tmp_path, law=True) as loop:
+        res = run_gcs(loop.port, [
+            {"op": "set", "name": "NL_BT", "value": 0.6},
+            {"op": "set", "name": "NL_BT", "value": 99.0},              # out of range: refused
+            {"op": "cmd", "command": USER_4, "params": [1]},            # incremental: accepted
+            {"op": "cmd", "command": USER_2, "params": [2]},            # breaker open: refused
+            {"op": "cmd", "command": USER_3, "params": [float("nan"), 1.02]},
+            {"op": "wait_text", "contains": "cmd 31012"},
+        ])
+    said = texts(res)
+    sets = [t for t in said if re.match(AUDIT + "set ", t)]
+    cmds = [t for t in said if re.match(AUDIT + "cmd ", t)]
+    assert [t.split(" ", 2)[2] for t in sets] == ["set NL_BT=0.6"], said
+    assert [t.split(" ", 2)[2] for t in cmds] == ["cmd 31013 1", "cmd 31012 nan 1.02"], said
+    ticks = [int(re.match(AUDIT, t).group(1)) for t in sets + cmds]
+    assert ticks == sorted(ticks) and ticks[0] >= 1      # the next tick of the pass that took each
+
+
+def test_lockstep_hold_moves_on_command_and_acknowledges_the_tick_it_holds_at(tmp_path):
+    """MAV_CMD_DO_PAUSE_CONTINUE against the hold record (kernel/hold.py): held before tick 0 at boot;
+    continue to K answers IN_PROGRESS, then ACCEPTED with result_param2 = K once held there."""
+    from governor_fw.kernel import TickHold
+    pause = mavlink.MAV_CMD_DO_PAUSE_CONTINUE
+    hold = TickHold(True)
+    with Loop(tmp_path, hold=hold) as loop:
+        res = run_gcs(loop.port, [
+            {"op": "cmd", "command": pause, "params": [0]},            # pause: already held before 0
+            {"op": "cmd", "command": pause, "params": [1, 25]},        # on to tick 25
+            {"op": "collect", "types": ["COMMAND_ACK"], "seconds": 3.0},
+            {"op": "cmd", "command": pause, "params": [1, 3]},         # tick 3 passed
+            {"op": "cmd", "command": pause, "params": [1, 25.5]},      # not a tick
+            {"op": "cmd", "command": pause, "params": [1, -1]},        # run free
+        ])
+    assert res[0]["result"] == mavlink.MAV_RESULT_ACCEPTED
+    assert res[1]["result"] == mavlink.MAV_RESULT_IN_PROGRESS
+    final = [(a["result"], a["result_param2"]) for a in res[2]["seen"]["COMMAND_ACK"]]
+    assert final == [(mavlink.MAV_RESULT_ACCEPTED, 25)]
+    assert res[3]["result"] == res[4]["result"] == mavlink.MAV_RESULT_DENIED
+    assert res[5]["result"] == mavlink.MAV_RESULT_ACCEPTED and hold.at == -1
+    # without --lockstep-hold the command is not one of the firmware's
+    with Loop(tmp_path) as loop:
+        res = run_gcs(loop.port, [{"op": "cmd", "command": pause, "params": [1, 100]}])
+    assert res[0]["result"] == mavlink.MAV_RESULT_UNSUPPORTED

@@ -5,8 +5,8 @@ from .pic import (IRQ_CAN_ERROR, IRQ_CAN_RX, IRQ_PIT, IRQ_WATCHDOG, InterruptCon
 from .pit import LOCKSTEP, MODE_NAMES, REALTIME, IntervalTimer, TimingStats
 from .watchdog import Watchdog
 from .mailbox import Mailbox
-from .hold import HOLD_POLL_S, NO_HOLD, TickHold
+from .hold import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, NO_HOLD, TickHold
 
 __all__ = ["Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox", "TickHold",
-           "LOCKSTEP", "REALTIME", "MODE_NAMES", "HOLD_POLL_S", "NO_HOLD",
+           "LOCKSTEP", "REALTIME", "MODE_NAMES", "HOLD_HEARTBEAT_PASSES", "HOLD_POLL_S", "NO_HOLD",
            "IRQ_WATCHDOG", "IRQ_CAN_ERROR", "IRQ_CAN_RX", "IRQ_PIT"]

@@ -17,6 +17,9 @@ from __future__ import annotations
 
 NO_HOLD = -1          # ``at`` when no hold is set
 HOLD_POLL_S = 0.001   # wall s between two passes of the link while held
+# passes between two heartbeats while held (~1 s of wall time): simulated time stands still, so the
+# link's own 1 Hz would say nothing, and a ground station that joins during a hold must find it
+HOLD_HEARTBEAT_PASSES = 1000
 
 
 class TickHold:

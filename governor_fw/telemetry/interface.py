@@ -25,6 +25,9 @@ class Link(Protocol):
         """Once per tick after the outputs are sent: receive, handle, send what is due at
         firmware time ``now`` (s). Bounded work, never blocks, never raises."""
 
+    def request_heartbeat(self) -> None:
+        """Send the heartbeat at the next pass, whatever the firmware time (a lockstep hold)."""
+
     def close(self) -> None:
         """Shutdown: flush and close whatever the link holds."""
 
@@ -38,6 +41,9 @@ class NullLink:
     __slots__ = ()
 
     def service(self, now: float, snapshot: FirmwareSnapshot | None) -> None:
+        pass
+
+    def request_heartbeat(self) -> None:
         pass
 
     def close(self) -> None:

@@ -153,6 +153,10 @@ class MavlinkLink:
         self.params.send_burst()
         t.flush()
 
+    def request_heartbeat(self) -> None:
+        """The heartbeat (and SYSTEM_TIME) at the next pass (the firmware's lockstep hold)."""
+        self.stream.request_heartbeat()
+
     def close(self) -> None:
         self.transport.close()
 
