@@ -113,4 +113,9 @@ def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     assert run["mavlink"]["bench_link"] == f"udpin:127.0.0.1:{bench_port}"     # --bench-port
     assert run["firmware_events"][0]["accepted"] and run["firmware_events"][0]["name"] == "NL_BT"
     assert not any("next boot" in n for n in run.get("notes", []))     # NL_BT applies live
+    # the audit trail in realtime: the scenario's change, a tick or more after its t; the live
+    # station only read a parameter, so the run was not modified from outside
+    assert [(a["source"], a["name"]) for a in run["audit"]] == [("scenario", "NL_BT")]
+    assert run["audit"][0]["tick"] >= 100
+    assert "modified run" not in (tmp_path / "run" / "report.md").read_text()
     assert run["mavlink"]["relay_counters"]["to_firmware"] >= 1

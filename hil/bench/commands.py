@@ -13,14 +13,24 @@ def python_module(module: str) -> list[str]:
     return [sys.executable, "-m", module]
 
 
+# wall s the node waits for the next SYNC while the firmware holds for the bench's link (a lockstep
+# hold lasts milliseconds, but a loaded machine can stall the three processes it involves for
+# seconds; the node's default 5 s would take the firmware for gone and free-run the plant); the
+# bench supervises the firmware process itself
+HOLD_SYNC_WAIT = 120.0
+
+
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
-                  external: bool = False, boot_wait: float = 60.0) -> list[str]:
-    """argv of the plant node; ``epoch``: the recordings' time origin (Unix s), ``boot_wait`` in wall s."""
+                  external: bool = False, boot_wait: float = 60.0, hold: bool = False) -> list[str]:
+    """argv of the plant node; ``epoch``: the recordings' time origin (Unix s), ``boot_wait`` in wall s;
+    ``hold``: the firmware holds in lockstep (--lockstep-hold): the node waits HOLD_SYNC_WAIT for SYNC."""
     # boot_wait: the node waits for the firmware's first frame as long as the bench waits for the
     # node (--ready-timeout) and at least its own default: the firmware starts after the node
     argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
             "--scenario", str(scenario.path.resolve()), "--trace", str(out / "plant_trace.csv"),
             "--initial", scenario.initial, "--time-epoch", repr(epoch), "--boot-wait", f"{max(boot_wait, 60.0):g}"]
+    if hold:
+        argv += ["--lockstep-wait", f"{HOLD_SYNC_WAIT:g}", "--exit-after", f"{2 * HOLD_SYNC_WAIT:g}"]
     if external:
         # a controller the bench did not start: scenario time starts at the first SYNC heard,
         # the node records the bus and leaves when the scenario's last row is written

@@ -208,8 +208,11 @@ class GroundLink:
                 if not self._continue_to(tick):
                     return
                 held_at = tick
+            held_since, logged = time.monotonic(), len(self.log)
             while pending and pending[0].tick == tick and not self._stop.is_set():
                 self._send(pending.pop(0), held_at)
+            for entry in self.log[logged:]:    # how long the firmware (and the plant) waited for the bench
+                entry["hold_wall_s"] = round(time.monotonic() - held_since, 4)
         if not self._stop.is_set():
             self._continue_to(-1)
 

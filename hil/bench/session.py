@@ -56,7 +56,8 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
         fw_argv = commands.firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch,
                                             hold=hold)
         record.mavlink = wiring.as_record()
-    plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout)
+    plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout,
+                                        hold=link is not None and link.hold)
     record.processes = [ProcessRecord("plant", argv=plant_argv),
                         ProcessRecord("firmware", argv=fw_argv) if fw_argv else
                         ProcessRecord("firmware", external=True, ended="not started by the bench")]
