@@ -12,8 +12,8 @@ from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
-from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, IntervalTimer, Mailbox, \
-    SoftTimer, TickHold, Watchdog
+from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, \
+    IntervalTimer, Mailbox, SoftTimer, TickHold, Watchdog
 from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
 from governor_fw.settings import FirmwareSettings

@@ -5,9 +5,11 @@ import csv
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -59,12 +61,12 @@ max = 5.0
 source = "test"
 '''
 
-# paced at real time (6 s of wall time), so that the outside station speaks while the run goes on
+# paced at real time (10 s of wall time), so that the outside station speaks while the run goes on
 MODIFIED = f'''[scenario]
 name = "modified"
 plant = "{PLANT}"
 params = "{PARAMS}"
-duration = 6.0
+duration = 10.0
 period = 0.02
 initial = "no_load"
 speedup = 1.0
@@ -97,6 +99,19 @@ def bench_run(tmp_path: Path, text: str, name: str, *extra: str) -> tuple[subpro
     done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out), *extra],
                           capture_output=True, text=True, cwd=REPO, timeout=240)
     return done, out
+
+
+def wait_until_bound(port: int, timeout: float = 60.0) -> None:
+    """Until a process holds UDP 127.0.0.1:PORT (the ground station listens before the run starts)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                return
+        time.sleep(0.05)
+    raise AssertionError(f"the ground station did not bind udp port {port} within {timeout} s")
 
 
 def firmware_rows(out: Path) -> list[dict[str, str]]:
@@ -139,19 +154,22 @@ def test_a_ground_station_on_the_relay_changes_a_parameter_and_the_report_says_s
 
     def station():   # the engineer's ground station, its own process (MAVProxy's --master=udpin:...)
         try:
-            seen["steps"] = run_gcs(port, [{"op": "set", "name": "NL_BT", "value": 0.6, "timeout": 10.0}],
-                                    timeout=200)
+            seen["steps"] = run_gcs(port, [   # once the run is 2 s in (its telemetry's tick), NL_BT 0.6
+                {"op": "wait_value", "name": "tick", "above": 100, "timeout": 60.0},
+                {"op": "set", "name": "NL_BT", "value": 0.6, "timeout": 10.0}], timeout=300, heartbeat_timeout=150.0)
         except Exception as exc:  # reported by the assertions below
             seen["error"] = repr(exc)
 
     gcs = threading.Thread(target=station)
     gcs.start()
     try:
+        wait_until_bound(port)
         done, out = bench_run(tmp_path, MODIFIED, "run", "--gcs", f"udpout:127.0.0.1:{port}")
     finally:
-        gcs.join(220)
+        gcs.join(320)
     assert "error" not in seen, seen
-    answer = seen["steps"][0]["value"]
+    assert seen["steps"][0].get("value") is not None, seen   # it heard the run's telemetry
+    answer = seen["steps"][1]["value"]
     assert answer is not None and answer[0] == "NL_BT" and answer[1] == pytest.approx(0.6)
     # the verdict is the criteria's (exit 0 on a pass), with the words
     assert done.returncode == 0, done.stdout + done.stderr
@@ -162,6 +180,7 @@ def test_a_ground_station_on_the_relay_changes_a_parameter_and_the_report_says_s
     change = outside[0]
     assert (change["source"], change["what"], change["name"], change["value"]) == \
         ("ground station 255/190", "param", "NL_BT", 0.6)
+    assert 100 < change["tick"] < 500                                # while the run went on
     # the tick the audit names is the one whose control task took the value over
     reconfigured = [int(r["k"]) for r in firmware_rows(out) if int(r["events"]) & EV_RECONFIGURED]
     assert change["tick"] in reconfigured and 50 in reconfigured     # and NL_TDASH's, the scenario's

@@ -1,6 +1,6 @@
 """A scripted pymavlink ground station, run as a SEPARATE process by the MAVLink tests.
 
-    python tests/support/mavlink_gcs.py PORT STEPS_JSON [--key HEX] [--sysid N]
+    python tests/support/mavlink_gcs.py PORT STEPS_JSON [--key HEX] [--sysid N] [--heartbeat-timeout S]
 
 Listens on udpin:127.0.0.1:PORT (where the firmware's udpout sends), runs the
 steps in order and prints one JSON document with the result of every step.
@@ -19,10 +19,12 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def run_gcs(port: int, steps: list, key: bytes | None = None, sysid: int = 255, timeout: float = 90.0) -> list:
-    """Run the ground station in its own process; return its per-step results."""
+def run_gcs(port: int, steps: list, key: bytes | None = None, sysid: int = 255, timeout: float = 90.0,
+            heartbeat_timeout: float = 30.0) -> list:
+    """Run the ground station in its own process; return its per-step results. ``heartbeat_timeout``:
+    wall s it waits for the firmware's first heartbeat (a bench run on a loaded machine takes long to start)."""
     argv = [sys.executable, os.path.join(HERE, "mavlink_gcs.py"), str(port), json.dumps(steps),
-            "--sysid", str(sysid)]
+            "--sysid", str(sysid), "--heartbeat-timeout", f"{heartbeat_timeout:g}"]
     if key is not None:
         argv += ["--key", key.hex()]
     p = subprocess.run(argv, capture_output=True, text=True, timeout=timeout,
@@ -38,6 +40,7 @@ def _main(argv: list[str]) -> int:
     port, steps = int(argv[0]), json.loads(argv[1])
     key = bytes.fromhex(argv[argv.index("--key") + 1]) if "--key" in argv else None
     sysid = int(argv[argv.index("--sysid") + 1]) if "--sysid" in argv else 255
+    hb_wait = float(argv[argv.index("--heartbeat-timeout") + 1]) if "--heartbeat-timeout" in argv else 30.0
     m = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=sysid, source_component=190)
     mav = m.mav
     texts: list[str] = []
@@ -55,7 +58,7 @@ def _main(argv: list[str]) -> int:
                 return msg
         return None
 
-    hb = recv(("HEARTBEAT",), 30)
+    hb = recv(("HEARTBEAT",), hb_wait)
     if hb is None:
         print(json.dumps([{"error": "no heartbeat"}]))
         return 0
