@@ -70,6 +70,20 @@ def is_grid_mode(mode: int) -> bool:
     return MODE_GRID_OPENING <= mode <= MODE_GRID_FREQUENCY
 
 
+# The tick counters are 32-bit (the C port, gfw_modes.c): a timeout is at most this many
+# periods (one more tick must still count), and the ticks-in-mode count saturates.
+TICKS_MAX = 0xFFFFFFFE
+_COUNT_MAX = 0xFFFFFFFF
+
+
+def _ticks(name: str, t: float, period: float) -> int:
+    """ceil(t / T) periods; ValueError beyond TICKS_MAX (t / T may overflow to inf)."""
+    x = t / period
+    if not x <= TICKS_MAX:
+        raise ValueError(f"{name} must be at most {TICKS_MAX} periods of {period!r} s, got {t!r}")
+    return int(math.ceil(x))
+
+
 class ModeMachine:
     """Mode state record.
 
@@ -111,6 +125,8 @@ class ModeMachine:
                         ("load_rejection_settle_time", load_rejection_settle_time)):
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        start_ticks = _ticks("start_timeout", start_timeout, period)
+        settle_ticks = _ticks("load_rejection_settle_time", load_rejection_settle_time, period)
         if control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY):
             raise ValueError(f"control_mode must be 1 (opening), 2 (power) or 3 (frequency), got {control_mode!r}")
         self.start_release_speed = float(start_release_speed)
@@ -118,9 +134,9 @@ class ModeMachine:
         self.load_rejection_power = float(load_rejection_power)
         self.load_rejection_gate = float(load_rejection_gate)
         self.load_rejection_band = float(load_rejection_band)
-        self._start_ticks = int(math.ceil(start_timeout / period))
-        self._settle_ticks = int(math.ceil(load_rejection_settle_time / period))
         self.control_mode = control_mode
+        self._start_ticks = start_ticks
+        self._settle_ticks = settle_ticks
         self.reset()
 
     def reset(self) -> None:
@@ -168,7 +184,8 @@ class ModeMachine:
         self.events = ev
         self.changed = False
         m = self.mode
-        self._ticks_in_mode += 1
+        if self._ticks_in_mode < _COUNT_MAX:
+            self._ticks_in_mode += 1
 
         cm = self.control_mode
         if control_mode_request in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
