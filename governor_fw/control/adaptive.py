@@ -129,7 +129,8 @@ class AdaptiveGainTable:
     ``update(head, power)`` interpolates at the operating point and stores
     the result in ``kp``/``ti``/``td`` (the PID kernel's parameters, T_I =
     Kp/Ki, T_D = Kd/Kp); it returns False and keeps the last values when an
-    input is not finite.  ``clamped`` tells the point was outside the grid.
+    input is not finite or the interpolated gains are not a kernel's (Kp
+    outside (0, inf), T_I = 0, T_D = inf: rounding in an extreme table).  ``clamped`` tells the point was outside the grid.
     """
 
     __slots__ = ("_grid", "_kp", "_ki", "_kd", "kp", "ti", "td", "clamped")
@@ -183,9 +184,17 @@ class AdaptiveGainTable:
         kp = g.interp(self._kp)
         ki = g.interp(self._ki)
         kd = g.interp(self._kd)
+        # kernel gains only: rounding in an extreme (valid) table can give Kp = 0, T_I = 0 or
+        # T_D = inf, and a retuned NaN corner a NaN; those keep the last gains
+        if not 0.0 < kp < math.inf:
+            return False
+        ti = kp / ki if ki > 0.0 else math.inf
+        td = kd / kp
+        if not (ti > 0.0 and td < math.inf):
+            return False
         self.kp = kp
-        self.ti = kp / ki if ki > 0.0 else math.inf
-        self.td = kd / kp
+        self.ti = ti
+        self.td = td
         self.clamped = g.clamped
         return True
 
