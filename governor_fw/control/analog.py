@@ -69,9 +69,18 @@ def analog_to_pid(temporary_droop: float, dashpot_time: float,
         raise ValueError(f"dashpot_time T_d must be > 0 s, got {td!r}")
     if tn < 0.0:
         raise ValueError(f"derivative_time T_n must be >= 0 s, got {tn!r}")
-    kp = (td + tn) / (bt * td)
+    den = bt * td
+    kp = (td + tn) / den if den > 0.0 else math.inf   # b_t T_d may underflow to 0
     ti = td + tn
     t_d = tn * td / (td + tn)
+    # extreme values overflow (T_I = T_d + T_n overflowing makes Kp overflow too): no kernel
+    # takes infinite gains
+    if not kp < math.inf:
+        raise ValueError(f"temporary_droop b_t = {bt!r} with dashpot_time T_d = {td!r} s: "
+                         f"Kp = (T_d + T_n)/(b_t T_d) overflows")
+    if not t_d < math.inf:
+        raise ValueError(f"derivative_time T_n = {tn!r} s with dashpot_time T_d = {td!r} s: "
+                         f"T_D = T_n T_d/(T_d + T_n) overflows")
     return kp, ti, t_d
 
 
@@ -102,8 +111,32 @@ def pid_to_analog(kp: float, ti: float, td: float = 0.0) -> tuple[float, float, 
     deriv = ti - dashpot if td > 0.0 else 0.0
     if deriv < 0.0:
         deriv = 0.0
-    bt = ti / (kp * dashpot)
+    if not dashpot < math.inf:
+        raise ValueError(f"ti = {ti!r} s: T_I^2 overflows, no analog (b_t, T_d, T_n) realises it")
+    den = kp * dashpot
+    bt = ti / den if 0.0 < den < math.inf else 0.0
+    if not 0.0 < bt < math.inf:
+        raise ValueError(f"kp = {kp!r} with ti = {ti!r} s: b_t = T_I/(Kp T_d) is out of range")
     return bt, dashpot, deriv
+
+
+def _overflow(period: float, bp: float, bt: float, tdash: float, tal: float) -> str:
+    """The parameter whose value makes a coefficient of the difference equation overflow
+    ("" for none; finite, in-range values given): extreme values are refused at set-up, not
+    found as NaN in the tick."""
+    g = 0.5 * period / tdash
+    c = 1.0 / tal
+    if not g < math.inf:
+        return "dashpot_time"
+    if not c < math.inf:
+        return "servo_time"
+    h = 0.5 * period
+    a11 = 1.0 + h * (bp + bt) * c
+    a21 = -g * bt * c
+    det = a11 * (1.0 + g) + h * a21     # > 0 in exact arithmetic; cancellation when huge
+    if not (math.isfinite(a11) and math.isfinite(a21) and math.isfinite(det) and det > 0.0):
+        return "temporary_droop"
+    return ""
 
 
 class AnalogPID:
@@ -120,7 +153,8 @@ class AnalogPID:
     analog governor's load changer).  ``track(y)`` takes over from the actual
     stroke y, dashpot at rest; ``set_gains`` / ``set_analog`` change the
     parameters with the stroke and the dashpot displacement continuous.
-    ``fault`` is set after a non-finite input (output held, state kept).
+    ``fault`` is set after a non-finite input, or a finite one so large that the
+    difference equation overflows (output held, state kept).
     """
 
     __slots__ = (
@@ -181,6 +215,10 @@ class AnalogPID:
             raise ValueError(f"derivative_time T_n must be >= 0 s, got {tn!r}")
         if tal <= 0.0:
             raise ValueError(f"servo_time T_AL = b_lambda T_y must be > 0 s, got {tal!r}")
+        bad = _overflow(self.period, bp, bt, tdash, tal)
+        if bad:
+            raise ValueError(f"{bad}: b_p {bp!r}, b_t {bt!r}, T_d {tdash!r} s, T_AL {tal!r} s with "
+                             f"T {self.period!r} s overflow the difference equation")
         self.permanent_droop = bp
         self.temporary_droop = bt
         self.dashpot_time = tdash
@@ -231,7 +269,15 @@ class AnalogPID:
         deriv = ti - dashpot if td > 0.0 else 0.0
         if deriv < 0.0:
             deriv = 0.0
-        self.set_analog(ti / (kp * dashpot), dashpot, deriv)
+        # an extreme gain table: T_I^2 or 1/Kp overflow (as pid_to_analog refuses them)
+        den = kp * dashpot
+        if not (dashpot < math.inf and 0.0 < den < math.inf):
+            return False
+        bt = ti / den
+        if not 0.0 < bt < math.inf or _overflow(self.period, self.permanent_droop, bt, dashpot,
+                                                 self.servo_time):
+            return False
+        self.set_analog(bt, dashpot, deriv)
         return True
 
     # -- kernel -----------------------------------------------------------
@@ -329,9 +375,15 @@ class AnalogPID:
         if lim:
             w = self.servo_time * y - tn * e
             q = (r2q + g * bt * y) / (1.0 + g)
+        f = self._rate_term(e, y, q)
+        if not (math.isfinite(y) and math.isfinite(w) and math.isfinite(q) and math.isfinite(f)):
+            # a finite but extreme input (|e| ~ 1e308, a huge set point) overflowed: hold the
+            # stroke as for a non-finite input, never hand out NaN or inf
+            self.fault = True
+            return self._y
         self._w = w
         self._q = q
         self._y = y
         self._e = e
-        self._f = self._rate_term(e, y, q)
+        self._f = f
         return y
