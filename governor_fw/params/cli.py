@@ -13,6 +13,7 @@ that period.
     governor-fw params check  FILE.parm                     (validate a defaults file)
     governor-fw params wipe   --eeprom FILE                 (forget every saved value)
     governor-fw params docs   [-o docs/PARAMETERS.md] [--check]
+    governor-fw params pdef   [-o configs/params/apm.pdef.xml] [--check]   (ground-station metadata)
 """
 
 from __future__ import annotations
@@ -20,11 +21,14 @@ from __future__ import annotations
 import argparse
 import sys
 
-from governor_fw.params.docgen import render
+from governor_fw.params import docgen, pdef
 from governor_fw.params.parmfile import ParmError, format_parm, format_value, load_parm
 from governor_fw.params.store import ParamStore
 from governor_fw.params.table import PARAMS, find
 
+
+# files generated from the table: sub-command -> renderer
+GENERATED = {"docs": docgen.render, "pdef": pdef.render}
 
 
 def _emit(text: str, output: str | None) -> None:
@@ -75,22 +79,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("file")
     p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
     common(sub.add_parser("wipe", help="forget every saved value"), True)
-    p = sub.add_parser("docs", help="generate the parameter reference")
-    p.add_argument("-o", "--output")
-    p.add_argument("--check", action="store_true", help="exit 1 if OUTPUT differs from the table")
+    for name, what in (("docs", "the parameter reference (docs/PARAMETERS.md)"),
+                       ("pdef", "the ground stations' parameter metadata, ArduPilot apm.pdef.xml format "
+                                "(configs/params/apm.pdef.xml)")):
+        p = sub.add_parser(name, help=f"generate {what}")
+        p.add_argument("-o", "--output", help="file to write (default: stdout)")
+        p.add_argument("--check", action="store_true", help="write nothing; exit 1 if OUTPUT differs from the table")
     args = ap.parse_args(argv)
 
     try:
-        if args.cmd == "docs":
-            text = render()
+        if args.cmd in GENERATED:
+            text = GENERATED[args.cmd]()
             if args.check:
                 try:
                     with open(args.output, encoding="utf-8") as f:
                         same = f.read() == text
-                except OSError:
+                except (OSError, TypeError):
                     same = False
                 if not same:
-                    print(f"{args.output} is out of date: run governor-fw params docs -o {args.output}",
+                    print(f"{args.output} is out of date: run governor-fw params {args.cmd} -o {args.output}",
                           file=sys.stderr)
                 return 0 if same else 1
             _emit(text, args.output)

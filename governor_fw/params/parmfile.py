@@ -1,18 +1,22 @@
 """Defaults files in the ArduPilot ``.parm`` format.
 
 One parameter per line, ``NAME VALUE`` (whitespace or a comma between),
-``#`` starts a comment (whole line or after the value).  An enum value may be
-given by its name (``GOV_ALGO INCREMENTAL``).  Every error is a
-:class:`ParmError` (a ValueError) naming the file and the line.
+``#`` starts a comment (whole line or after the value).  Every value the
+firmware writes is a number, an enum's name in the comment
+(``GOV_ALGO 1  # INCREMENTAL``), so the files load in MAVProxy and pymavlink's
+``mavparm``; for files written before that, an enum value is still accepted by
+its name (``GOV_ALGO INCREMENTAL``).  Every error is a :class:`ParmError` (a
+ValueError) naming the file and the line.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 
-from governor_fw.params.table import ENUM, PARAMS, f32, find
+from governor_fw.params.table import ENUM, INDEX, PARAMS, f32, find
 
-__all__ = ["ParmError", "parse_parm", "load_parm", "format_parm"]
+__all__ = ["ParmError", "parse_parm", "load_parm", "format_parm", "format_line", "format_value", "did_you_mean"]
 
 
 class ParmError(ValueError):
@@ -34,7 +38,7 @@ def parse_parm(text: str, path: str = "<string>") -> dict[str, float | int]:
         name, text_value = fields
         d = find(name)
         if d is None:
-            raise ParmError(f"{where}: unknown parameter {name!r}")
+            raise ParmError(f"{where}: unknown parameter {name!r}{did_you_mean(name)}")
         if name in first_line:
             raise ParmError(f"{where}: {name} already set on line {first_line[name]}")
         value: float | None = None
@@ -55,6 +59,12 @@ def parse_parm(text: str, path: str = "<string>") -> dict[str, float | int]:
         out[name] = checked
         first_line[name] = lineno
     return out
+
+
+def did_you_mean(name: str) -> str:
+    """'; did you mean 'X'?' for the table's closest names to a misspelled ``name`` ('' if none)."""
+    close = difflib.get_close_matches(name.upper(), INDEX, n=3, cutoff=0.75)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
 
 
 def load_parm(path: str) -> dict[str, float | int]:
@@ -78,9 +88,17 @@ def format_value(d, value) -> str:
     return str(int(value))
 
 
+def format_line(d, value) -> str:
+    """``NAME VALUE`` of one parameter, an enum's name as a comment (``GOV_ALGO 1  # INCREMENTAL``)."""
+    text = f"{d.name:<16} {format_value(d, value)}"
+    if d.ptype == ENUM and d.options is not None and int(value) in d.options:
+        text = f"{text:<31}  # {d.options[int(value)]}"
+    return text
+
+
 def format_parm(values, header: str = "") -> str:
-    """values indexed like PARAMS -> .parm text (one line per parameter)."""
+    """values indexed like PARAMS -> .parm text (one line per parameter, numbers only)."""
     lines = [f"# {h}" for h in header.splitlines()] if header else []
     for d, v in zip(PARAMS, values):
-        lines.append(f"{d.name:<16} {format_value(d, v)}")
+        lines.append(format_line(d, v))
     return "\n".join(lines) + "\n"

@@ -297,7 +297,7 @@ def write_parm(table: dict[str, Any], path: Path) -> None:
              f"# written by hil-bench tune for {table['plant']}",
              f"# criterion: {table['criterion']} (zeta_min = {table['zeta_min']}), T = {table['period']} s,",
              f"# droop = {table['droop']}, form {table['form']}; Ki = Kp/T_I [1/s], Kd = Kp*T_D [s]",
-             "ADT_ENABLE 1"]
+             "ADT_ENABLE 1                     # ON"]
     for i, h in enumerate(table["heads"]):
         lines.append(f"ADT_HEAD_{i + 1} {h:.6g}")
     for j, p in enumerate(table["powers"]):
