@@ -1,5 +1,6 @@
 """Names of the bus's enumerated values, read from the DBC's value tables (configs/governor.dbc
-`VAL_`, cantools `signal.choices`): the NMT state of a heartbeat, the LCU's control-mode request.
+`VAL_`, cantools `signal.choices`): the NMT state of a heartbeat, the LCU's control-mode request,
+the governor's mode and fault bits of RPDO2.
 DESIGN.md "CAN bus" (the DBC is the single source of truth for frames).
 
 The DBC spells a name as an identifier (`pre_operational`); the names here are spoken the CANopen
@@ -40,3 +41,15 @@ def control_modes() -> dict[int, str]:
     """{code: name} of the LCU's control-mode request (ControlModeRequest of IO_TPDO3_GridFreqDI):
     none, opening, power, frequency."""
     return value_names("IO_TPDO3_GridFreqDI", "ControlModeRequest")
+
+
+def governor_modes() -> dict[int, str]:
+    """{code: name as the DBC spells it} of the firmware's mode (GovernorMode of FW_RPDO2_DigitalOut):
+    stopped, starting, no_load, grid_opening, ..."""
+    return {code: name for name, code in value_table("FW_RPDO2_DigitalOut", "GovernorMode").items()}
+
+
+def fault_bits() -> dict[int, str]:
+    """{bit value: name} of the firmware's fault word (FaultMask of FW_RPDO2_DigitalOut), each single
+    bit (the table's 0 "none" left out): input_missing, ..., plant_lost, ..."""
+    return {code: name for name, code in value_table("FW_RPDO2_DigitalOut", "FaultMask").items() if code}

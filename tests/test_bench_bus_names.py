@@ -18,3 +18,11 @@ def test_control_modes_of_the_dbc_are_the_scenario_names():
 
 def test_a_signal_without_a_value_table_has_no_names():
     assert bus_names.value_names("SYNC", "SyncTick") == {}
+
+
+def test_governor_modes_and_fault_bits_come_from_the_dbc():
+    modes = bus_names.governor_modes()
+    assert modes[0] == "stopped" and modes[2] == "no_load" and modes[8] == "emergency_stop" and len(modes) == 9
+    bits = bus_names.fault_bits()
+    assert 0 not in bits and bits[1 << 15] == "plant_lost"
+    assert all(b & (b - 1) == 0 for b in bits)   # single bits only

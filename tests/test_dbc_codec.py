@@ -242,3 +242,37 @@ def test_setpoint_raw_conversions_saturate():
     assert codec.power_setpoint_to_raw(5.0) == 32767 and codec.power_setpoint_to_raw(-5.0) == -32768
     assert codec.freq_setpoint_to_raw(-1.0) == 0 and codec.freq_setpoint_to_raw(3.0) == 65535
     assert codec.freq_setpoint_to_raw(1.0) == 32768
+
+
+# -- value tables: the names `cantools decode` prints -----------------------------------------
+
+def test_governor_mode_and_fault_mask_value_tables_are_the_firmwares_names():
+    from governor_fw.control.codes import MODE_NAMES
+    from governor_fw.hal import faults
+    rpdo2 = DB.get_message_by_frame_id(codec.ID_RPDO2)
+    modes = {int(v): str(n) for v, n in rpdo2.get_signal_by_name("GovernorMode").choices.items()}
+    assert modes == dict(enumerate(MODE_NAMES))
+    bits = {int(v): str(n) for v, n in rpdo2.get_signal_by_name("FaultMask").choices.items()}
+    assert bits == {0: "none", **faults.NAMES}
+
+
+def test_cantools_decode_prints_mode_and_fault_names():
+    """`cantools decode` on a candump line of an RPDO2 packed by the firmware's codec."""
+    import subprocess
+    import sys
+    from governor_fw.control.codes import MODE_EMERGENCY_STOP, MODE_GRID_POWER
+    from governor_fw.hal import faults
+    lines = []
+    for mode, mask in ((MODE_GRID_POWER, 0), (MODE_EMERGENCY_STOP, faults.PLANT_LOST),
+                       (MODE_EMERGENCY_STOP, faults.PLANT_LOST | faults.ESD_LATCHED)):
+        buf = bytearray(codec.DLC_RPDO2)
+        codec.pack_rpdo2(buf, 7, codec.DO_READY, mode, mask)
+        lines.append(f"  vcan0  {codec.ID_RPDO2:03X}   [8]  " + " ".join(f"{b:02X}" for b in buf))
+    done = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line", str(DBC)],
+                          input="\n".join(lines) + "\n", capture_output=True, text=True, timeout=60)
+    out = done.stdout.splitlines()
+    assert done.returncode == 0 and len(out) == 3, done.stderr
+    assert "GovernorMode: grid_power" in out[0] and "FaultMask: none" in out[0]
+    assert "GovernorMode: emergency_stop" in out[1] and "FaultMask: plant_lost" in out[1]
+    # several bits at once: no single name, the number (faults.describe() spells it)
+    assert f"FaultMask: {faults.PLANT_LOST | faults.ESD_LATCHED}" in out[2]
