@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -59,10 +60,20 @@ def test_suite_exit_nonzero_when_one_fails(tmp_path):
     (folder / "ok.toml").write_text(text, encoding="utf-8")
     # the same run with an impossible limit
     (folder / "strict.toml").write_text(text.replace("max = 0.5\nsource", "max = 0.001\nsource"), encoding="utf-8")
-    done = suite(folder, "--out", tmp_path / "out", "--jobs", "2")
+    done = suite(folder, "--out", tmp_path / "out", "--jobs", "2", "--junit", tmp_path / "junit.xml")
     assert done.returncode == 1, done.stdout + done.stderr
     assert "| strict | FAIL |" in done.stdout and "| ok | PASS |" in done.stdout
     assert "strict: fail" in done.stdout
+    # the JUnit XML a CI system reads: one testcase per scenario, the failing one a failure with its criterion
+    root = ET.parse(tmp_path / "junit.xml").getroot()
+    assert root.tag == "testsuites" and (root.get("tests"), root.get("failures"), root.get("errors")) == ("2", "1", "0")
+    cases = {c.get("name"): c for c in root.iter("testcase")}
+    assert set(cases) == {"ok", "strict"}
+    assert not list(cases["ok"]) or [e.tag for e in cases["ok"]] == ["system-out"]
+    failure = cases["strict"].find("failure")
+    assert failure is not None and cases["strict"].find("error") is None
+    assert "failed:" in failure.get("message") and "limit 0.001" in failure.text
+    assert str(tmp_path / "out" / "strict" / "report.md") in cases["strict"].find("system-out").text
 
 
 def test_suite_validates_every_file_first(tmp_path):
@@ -70,9 +81,12 @@ def test_suite_validates_every_file_first(tmp_path):
     folder = tmp_path / "scen"
     folder.mkdir()
     (folder / "a.toml").write_text('[scenario]\nname = "a"\nduration = 1.0\n', encoding="utf-8")
-    done = suite(folder, "--out", tmp_path / "out")
+    done = suite(folder, "--out", tmp_path / "out", "--junit", tmp_path / "junit.xml")
     assert done.returncode == 2
     assert f"{folder / 'a.toml'}:1:" in done.stderr
+    case = ET.parse(tmp_path / "junit.xml").getroot().find("testsuite/testcase")
+    assert case.get("name") == "a" and case.find("failure") is None
+    assert f"{folder / 'a.toml'}:1:" in case.find("error").get("message")
     assert "| a | ERROR |" in done.stdout and "1 scenarios: 0 pass, 0 fail, 1 error" in done.stdout
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["counts"] == {"pass": 0, "fail": 0, "error": 1}

@@ -6,8 +6,9 @@ socketcan:vcan0 is refused with --jobs > 1) into OUT/<stem>/, without a live
 ground station (--gcs none).
 A tqdm progress bar counts finished runs; at the end a summary table (also
 OUT/summary.md and OUT/summary.json) gives each verdict, the worst margin and
-the wall time. Exit status: 0 when all pass, 1 when any fails, 2 when any
-errors (or a scenario file is invalid: every file is validated before any
+the wall time; `--junit FILE` writes the same verdicts as JUnit XML for a CI system
+(hil/bench/junit.py: one testcase per scenario, a failure or an error with its reasons).
+Exit status: 0 when all pass, 1 when any fails, 2 when any errors (or a scenario file is invalid: every file is validated before any
 run starts).
 """
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import Any
 from tqdm import tqdm
 
 from hil import netns
-from hil.bench import files
+from hil.bench import files, junit
 from hil.bench import report as R
 from hil.scenario import ScenarioError
 
@@ -85,9 +86,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bus", default=None, help="bus spec passed to each run (default: each run's own choice)")
     ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     ap.add_argument("--speedup", type=float, default=None)
+    ap.add_argument("--junit", type=Path, default=None, metavar="FILE",
+                    help="also write the verdicts as JUnit XML to FILE (one testcase per scenario)")
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error("--jobs must be >= 1")
+    if args.junit is not None and (args.junit.is_dir() or not args.junit.resolve().parent.is_dir()):
+        ap.error(f"--junit {args.junit}: not a file in an existing folder")
     paths = collect(args.scenarios)
     if not paths:
         print(f"hil-bench suite: no scenario files in {', '.join(map(str, args.scenarios))}", file=sys.stderr)
@@ -146,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {r['scenario']}: {r['verdict']}: {r['reason']}{where}")
     files.atomic_write_text(args.out / "summary.md", "# Bench suite\n\n" + "\n".join(lines) + f"\n\n{total}\n")
     R.write_json(args.out / "summary.json", {"wall_time_s": wall, "jobs": args.jobs, "counts": counts, "runs": rows})
+    if args.junit is not None:
+        junit.write(args.junit, rows, wall)
     if counts["error"]:
         return 2
     return 1 if counts["fail"] else 0
