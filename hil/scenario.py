@@ -9,6 +9,7 @@ before any process starts.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import tomllib
@@ -82,6 +83,7 @@ class Scenario:
     criteria: tuple[dict[str, Any], ...]
     params: Path | None = None
     param_overrides: dict[str, float] = field(default_factory=dict)
+    param_lines: dict[str, int] = field(default_factory=dict)   # [param] NAME -> its line (1-based)
     description: str = ""
     seed: int = 0
     speedup: float = 0.0  # 0: as fast as possible (lockstep)
@@ -104,6 +106,23 @@ def _table_lines(text: str, header: str) -> list[int]:
     """1-based line numbers of each `[[header]]` array-of-tables entry."""
     pattern = re.compile(r"^\s*\[\[\s*" + re.escape(header) + r"\s*\]\]")
     return [i + 1 for i, line in enumerate(text.splitlines()) if pattern.match(line)]
+
+
+def did_you_mean(word: str, known) -> str:
+    """' (did you mean 'x'?)' for the names in ``known`` closest to a misspelled ``word`` ('' if none)."""
+    close = difflib.get_close_matches(str(word), list(known), n=2, cutoff=0.7)
+    return f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""
+
+
+def table_line(text: str, header: str) -> int:
+    """1-based line of the table header ``[header]`` (0 when absent)."""
+    pattern = re.compile(r"^\s*\[\s*" + re.escape(header) + r"\s*\]\s*(#.*)?$")
+    return next((i + 1 for i, line in enumerate(text.splitlines()) if pattern.match(line)), 0)
+
+
+def key_line(text: str, start: int, key: str) -> int:
+    """Line of `key =` at or after `start` (1-based), within the same table; else `start`."""
+    return _key_line(text, start, key)
 
 
 def _key_line(text: str, start: int, key: str) -> int:
@@ -155,19 +174,24 @@ def load_scenario(path: str | Path) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
 
-    unknown = set(doc) - {"scenario", "event", "criterion", "param"}
-    if unknown:
-        raise ScenarioError(f"{path}: unknown table(s) {sorted(unknown)}; expected [scenario], [[event]], [[criterion]], [param]")
+    tables = ("scenario", "event", "criterion", "param")
+    for name in doc:
+        if name not in tables:
+            line = table_line(text, name) or next(iter(_table_lines(text, name)), 0) or _key_line(text, 0, name) or 1
+            raise ScenarioError(f"{path}:{line}: unknown table {name!r}{did_you_mean(name, tables)}; expected "
+                                "[scenario], [[event]], [[criterion]], [param]")
     head = doc.get("scenario")
     if not isinstance(head, dict):
         raise ScenarioError(f"{path}: missing [scenario] table")
-    head_line = next((i + 1 for i, s in enumerate(text.splitlines()) if s.strip() == "[scenario]"), 1)
+    head_line = table_line(text, "scenario") or 1
+    # unknown keys first: `durration = 160` is a misspelled key, not a missing `duration`
+    for key in head:
+        if key not in HEADER_REQUIRED + HEADER_OPTIONAL:
+            raise ScenarioError(f"{path}:{_key_line(text, head_line, key)}: [scenario] has an unknown field '{key}'"
+                                f"{did_you_mean(key, HEADER_REQUIRED + HEADER_OPTIONAL)}")
     for key in HEADER_REQUIRED:
         if key not in head:
             raise ScenarioError(f"{path}:{head_line}: [scenario] is missing the field '{key}'")
-    for key in head:
-        if key not in HEADER_REQUIRED + HEADER_OPTIONAL:
-            raise ScenarioError(f"{path}:{_key_line(text, head_line, key)}: [scenario] has an unknown field '{key}'")
 
     def where(key: str) -> str:
         return f"{path}:{_key_line(text, head_line, key)}: [scenario].{key}"
@@ -205,11 +229,15 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(f"{where('initial')}: must be one of {', '.join(INITIAL_POINTS)}, got {initial!r}")
 
     overrides: dict[str, float] = {}
+    param_lines: dict[str, int] = {}
     if not isinstance(doc.get("param", {}), dict):
         raise ScenarioError(f"{path}: 'param' must be a table ([param] with NAME = number lines)")
+    param_line = table_line(text, "param")
     for name, value in (doc.get("param") or {}).items():
-        line = next((i + 1 for i, s in enumerate(text.splitlines()) if re.match(r"^\s*" + re.escape(name) + r"\s*=", s)), 1)
+        # names and values against the parameter table: hil/bench/inputs.py (the firmware's own check)
+        line = _key_line(text, param_line, name) if param_line else 1
         overrides[name] = _finite(value, f"{path}:{line}: [param].{name}")
+        param_lines[name] = line
 
     raw_events = doc.get("event", [])
     if not isinstance(raw_events, list) or not all(isinstance(e, dict) for e in raw_events):
@@ -224,7 +252,8 @@ def load_scenario(path: str | Path) -> Scenario:
             raise ScenarioError(f"{at}: missing the field 'action'")
         action = raw["action"]
         if not isinstance(action, str) or action not in ACTIONS:
-            raise ScenarioError(f"{at}: unknown action {action!r}; known: {', '.join(sorted(ACTIONS))}")
+            raise ScenarioError(f"{at}: unknown action {action!r}{did_you_mean(action, ACTIONS)}; "
+                                f"known: {', '.join(sorted(ACTIONS))}")
         if "t" not in raw:
             raise ScenarioError(f"{at} ({action}): missing the field 't'")
         t = _finite(raw["t"], f"{at} ({action}).t")
@@ -234,12 +263,13 @@ def load_scenario(path: str | Path) -> Scenario:
             raise ScenarioError(f"{path}:{_key_line(text, line, 't')}: event #{index + 1} ({action}): t = {t} s is before the previous event (t = {last_t} s); events must be in time order")
         last_t = t
         required, optional = ACTIONS[action]
+        for key in raw:
+            if key not in ("t", "action") + required + optional:
+                raise ScenarioError(f"{path}:{_key_line(text, line, key)}: event #{index + 1} ({action}): unknown field "
+                                    f"'{key}'{did_you_mean(key, ('t',) + required + optional)}")
         for key in required:
             if key not in raw:
                 raise ScenarioError(f"{at} ({action}): missing the field '{key}'")
-        for key in raw:
-            if key not in ("t", "action") + required + optional:
-                raise ScenarioError(f"{path}:{_key_line(text, line, key)}: event #{index + 1} ({action}): unknown field '{key}'")
         extra = {k: raw[k] for k in raw if k not in ("t", "action", "value")}
         value = raw.get("value")
         if action == "control_mode":
@@ -285,6 +315,7 @@ def load_scenario(path: str | Path) -> Scenario:
         criteria=tuple(raw_criteria),
         params=params,
         param_overrides=overrides,
+        param_lines=param_lines,
         description=str(head.get("description", "")),
         seed=seed,
         speedup=speedup,

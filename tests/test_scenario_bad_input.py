@@ -141,3 +141,46 @@ def test_parameters_the_firmware_refuses_are_refused_before_anything_starts(tmp_
     assert done.returncode == 2, done.stderr
     assert "the firmware refuses these parameters" in done.stderr and says in done.stderr, done.stderr
     assert not out.exists()
+
+
+# -- everything checked before any process starts, at the scenario's line (issue 14) ---------------
+
+EVENT = '\n[[event]]\nt = 1.0\naction = "param"\nname = "{name}"\nvalue = {value}\n'
+PRECHECK = {
+    # a misspelled key is named as unknown (with the nearest name), not reported as a missing field
+    "misspelled_header_key": (HEAD.replace("duration = 10.0", "durration = 10.0") + OK_CRIT, 4,
+                              "[scenario] has an unknown field 'durration' (did you mean 'duration'?)"),
+    "misspelled_event_key": (HEAD + '\n[[event]]\nt = 1.0\naction = "load"\nvalu = 0.5\n' + OK_CRIT, 9,
+                             "unknown field 'valu' (did you mean 'value'?)"),
+    "misspelled_table": (HEAD + '\n[params]\nGC_BT = 0.5\n' + OK_CRIT, 6, "unknown table 'params' (did you mean 'param'?)"),
+    "param_unknown_name": (HEAD + '\n[param]\nGC_BT = 0.5\nGATE_RATE_MX = 1.0\n' + OK_CRIT, 8,
+                           "[param]: the firmware refuses these parameters: unknown parameter 'GATE_RATE_MX'; "
+                           "did you mean 'GATE_RATE_MAX'?"),
+    "param_out_of_range": (HEAD + '\n[param]\nGC_BT = 99.0\n' + OK_CRIT, 7, "GC_BT: 99 outside 0.01..5"),
+    "param_enum_value": (HEAD + '\n[param]\nGOV_ALGO = 7\n' + OK_CRIT, 7,
+                         "GOV_ALGO: 7 is not one of 0 (POSITIONAL), 1 (INCREMENTAL), 2 (PSEUDO_INCR), 3 (ANALOG_EQUIV)"),
+    "param_law_rule": (HEAD + '\n[param]\nGC_TN = 20.0\n' + OK_CRIT, 7, "refused by the control law"),
+    "param_event_unknown_name": (HEAD + EVENT.format(name="NL_BTT", value=0.6) + OK_CRIT, 6,
+                                 "param event NL_BTT = 0.6: the firmware would refuse it: unknown parameter 'NL_BTT'; "
+                                 "did you mean 'NL_BT'?"),
+    "param_event_law_rule": (HEAD + EVENT.format(name="GC_BT", value=0.5) + EVENT.format(name="GC_TN", value=20)
+                             + OK_CRIT, 12, "param event GC_TN = 20.0: the firmware would refuse it"),
+    "criterion_signal": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nsignal = "sped"\nmax = 1\n', 9,
+                         "criterion 'c': signal = 'sped' is not a column of the run's trace.csv (did you mean 'speed'"),
+    "criterion_stroke": (HEAD + '\n[[event]]\nt = 1.0\naction = "grid_freq"\nvalue = 1.0\n' * 3
+                         + '\n[[criterion]]\nname = "c"\nmetric = "nonlinearity"\nstroke = "gait"\nmax = 1\n', 24,
+                         "stroke = 'gait' is not a column"),
+    "criterion_selftune_column": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nsignal = "stune_cov"\n'
+                                  'max = 1\n', 9, "only with STUNE_ENABLE = 1 at boot"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PRECHECK))
+def test_mistakes_are_caught_before_any_process_starts_at_the_scenarios_line(tmp_path, case):
+    text, line, message = PRECHECK[case]
+    done, path, out = run_bench(tmp_path, text)
+    assert done.returncode == 2, done.stderr
+    assert f"{path}:{line}: " in done.stderr, done.stderr
+    assert message in done.stderr, done.stderr
+    assert not out.exists(), "nothing may be started or written for an invalid scenario"
+    assert "firmware.log" not in done.stderr and "params.parm" not in done.stderr

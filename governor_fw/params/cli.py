@@ -10,7 +10,7 @@ period S (default 0.02 s, as ``governor-fw run --period``): saved values the
 control law refuses at that period are shown on their defaults, with the
 boot messages on stderr (params/boot.py).  ``set`` checks the law's rules at
 that period.
-    governor-fw params check  FILE.parm                     (validate a defaults file)
+    governor-fw params check  FILE.parm...                  (validate defaults files, each on its own)
     governor-fw params wipe   --eeprom FILE                 (forget every saved value)
     governor-fw params docs   [-o docs/PARAMETERS.md] [--check]
     governor-fw params pdef   [-o configs/params/apm.pdef.xml] [--check]   (ground-station metadata)
@@ -50,6 +50,22 @@ def _report_faults(store: ParamStore, extra: list[str]) -> None:
         print(f"note: {text}", file=sys.stderr)
 
 
+def _check_file(path: str, period: float) -> int:
+    """The parameters of one .parm file as `governor-fw run --params FILE` boots them: the file's
+    lines and ranges, the table's cross rules (GATE_MIN < GATE_MAX...) and the control law's rules
+    at the period, so that a file that passes here is never refused at boot. Returns how many
+    parameters it sets; ParmError / ValueError naming the file (and the line) otherwise."""
+    values = load_parm(path)
+    from governor_fw.params.boot import boot_config
+    try:
+        store = ParamStore(None, values)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    store.parm_path = path
+    boot_config(store, period)
+    return len(values)
+
+
 def _period(text: str) -> float:
     v = float(text)
     if not (0.0 < v <= 1.0):
@@ -74,9 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("name")
     p.add_argument("value")
     common(sub.add_parser("export", help="current values as a .parm file")).add_argument("-o", "--output")
-    p = sub.add_parser("check", help="validate a .parm file (lines, ranges, the table's cross rules and "
-                                     "the control law's rules, as the firmware boots it)")
-    p.add_argument("file")
+    p = sub.add_parser("check", help="validate .parm files, each on its own (lines, ranges, the table's cross "
+                                     "rules and the control law's rules, as the firmware boots it)")
+    p.add_argument("file", nargs="+", help="defaults file(s) to check; one 'error:' line for each refused file")
     p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
     common(sub.add_parser("wipe", help="forget every saved value"), True)
     for name, what in (("docs", "the parameter reference (docs/PARAMETERS.md)"),
@@ -103,19 +119,16 @@ def main(argv: list[str] | None = None) -> int:
             _emit(text, args.output)
             return 0
         if args.cmd == "check":
-            values = load_parm(args.file)
-            # what `governor-fw run --params FILE` does with it next: the table's cross rules
-            # (GATE_MIN < GATE_MAX...) and the control law's rules at the period, so that a file
-            # that passes here is never refused at boot
-            from governor_fw.params.boot import boot_config
-            try:
-                store = ParamStore(None, values)
-            except ValueError as exc:
-                raise ValueError(f"{args.file}: {exc}") from None
-            store.parm_path = args.file
-            boot_config(store, args.period)
-            print(f"{args.file}: {len(values)} parameters OK")
-            return 0
+            refused = 0
+            for path in args.file:
+                try:
+                    n = _check_file(path, args.period)
+                except (ParmError, ValueError) as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    refused += 1
+                else:
+                    print(f"{path}: {n} parameters OK")
+            return 2 if refused else 0
         store = _store(args)
         boot_msgs = []
         if args.cmd in ("list", "show", "export"):

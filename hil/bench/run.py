@@ -30,6 +30,7 @@ from hil.bench.ready import READY_TIMEOUT
 from hil.bench.recording import merge_traces
 from hil.bench.run_record import RunRecord, versions
 from hil.bench.session import execute
+from hil.bench.trace_columns import check_signals
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
 
@@ -73,7 +74,8 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     udp_multicast without root can start itself again inside an unprivileged user namespace."""
     out = out.resolve()  # the processes run with the run directory as their working directory
     try:
-        scenario, _ = R.load_checked(scenario_path)
+        scenario, criteria = R.load_checked(scenario_path)
+        check_signals(scenario, criteria, R.param_values(scenario))
     except ScenarioError as exc:
         print(f"hil-bench run: {exc}", file=sys.stderr)
         return 2

@@ -28,6 +28,7 @@ from tqdm import tqdm
 from hil import netns
 from hil.bench import files, junit
 from hil.bench import report as R
+from hil.bench.trace_columns import check_signals
 from hil.scenario import ScenarioError
 
 
@@ -102,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     good = []
     for f in paths:
         try:
-            R.load_checked(f)
+            scenario, criteria = R.load_checked(f)
+            check_signals(scenario, criteria, R.param_values(scenario))
         except (ScenarioError, ValueError, OSError) as exc:
             print(f"hil-bench suite: {exc}", file=sys.stderr)
             rows.append({"scenario": f.stem, "file": str(f), "dir": "", "exit_code": 2, "verdict": "error",

@@ -5,7 +5,8 @@ Both processes write CSV with a header row and a tick column `k`. The merged
 one side never recorded is a gap, reported, never filled in), the time
 t = k*T, and the columns the bench needs under fixed names (REQUIRED), in
 per-unit; every other column of either trace follows, a firmware column
-whose name clashes with a plant column prefixed `fw_`.
+whose name clashes with a plant column prefixed `fw_` (the firmware's supervision
+word `fw_events` is `supervision_events`: FIRMWARE_RENAMES).
 """
 from __future__ import annotations
 
@@ -19,6 +20,11 @@ import numpy as np
 from hil.bench import files
 
 REQUIRED = ("t", "k", "speed", "gate", "gate_cmd", "power", "head", "load", "mode")
+
+# Firmware columns renamed in the merge: the firmware's own `fw_events` (supervision.py) would
+# become `fw_fw_events` once its law's `events` has taken the name `fw_events` (a plant column
+# `events` exists), so it keeps the name of what it is.
+FIRMWARE_RENAMES = {"fw_events": "supervision_events"}
 
 # Source column names -> bench names, tried in order (first present wins).
 # Plant side: the unit's true state; firmware side: what it commanded and decided.
@@ -139,7 +145,7 @@ def merge(plant: dict[str, np.ndarray], firmware: dict[str, np.ndarray], period:
     for name, col in f.items():
         if name in used:
             continue
-        key = name
+        key = FIRMWARE_RENAMES.get(name, name)
         while key in merged:
             key = f"fw_{key}"
         merged[key] = col
