@@ -49,6 +49,8 @@ def _nonneg(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="governor-fw run", description=USAGE,
+                                 epilog="exit status: 0 the run ended (its ticks ran, or SIGTERM / SIGINT); 2 bad "
+                                        "input (option, bus, parameter or EEPROM file), nothing run",
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bus", default=None,
                     help="socketcan:IFACE | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL] "
@@ -57,7 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--params", "--defaults", dest="params", metavar="FILE.parm",
                     help="parameter defaults file (applies to values never saved in the EEPROM)")
     ap.add_argument("--eeprom", metavar="FILE", help="EEPROM image file (emulated non-volatile storage)")
-    ap.add_argument("--mode", choices=sorted(MODE_NAMES), default="lockstep")
+    ap.add_argument("--mode", choices=sorted(MODE_NAMES), default="lockstep",
+                    help="lockstep: one tick per plant answer, as fast as allowed (repeatable); realtime: the PIT "
+                         "ticks on wall time (default lockstep)")
     ap.add_argument("--speedup", type=_nonneg, default=0.0,
                     help="lockstep pacing relative to real time (0 = as fast as the plant answers; "
                          "ignored in realtime, where T is wall time)")

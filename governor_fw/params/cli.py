@@ -27,6 +27,11 @@ from governor_fw.params.store import ParamStore
 from governor_fw.params.table import PARAMS, find
 
 
+EXIT_CODES = """exit status:
+  0  done (check: every file accepted)
+  1  docs / pdef --check: the file is out of date; set / wipe: the EEPROM file cannot be written
+  2  bad input: unknown name, bad value, a refused file (the message names the file and line)"""
+
 # files generated from the table: sub-command -> renderer
 GENERATED = {"docs": docgen.render, "pdef": pdef.render}
 
@@ -74,7 +79,7 @@ def _period(text: str) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="governor-fw params", description=__doc__,
+    ap = argparse.ArgumentParser(prog="governor-fw params", description=__doc__, epilog=EXIT_CODES,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
 
@@ -85,11 +90,13 @@ def main(argv: list[str] | None = None) -> int:
         return p
 
     common(sub.add_parser("list", help="all parameters with value, default and origin"))
-    common(sub.add_parser("show", help="selected parameters")).add_argument("names", nargs="+")
+    common(sub.add_parser("show", help="selected parameters")).add_argument(
+        "names", nargs="+", metavar="NAME", help="parameter name (docs/PARAMETERS.md)")
     p = common(sub.add_parser("set", help="set a value in the EEPROM file"), True)
-    p.add_argument("name")
-    p.add_argument("value")
-    common(sub.add_parser("export", help="current values as a .parm file")).add_argument("-o", "--output")
+    p.add_argument("name", help="parameter name (docs/PARAMETERS.md)")
+    p.add_argument("value", help="the new value: a number, or an enum's name (GOV_ALGO incremental)")
+    common(sub.add_parser("export", help="current values as a .parm file")).add_argument(
+        "-o", "--output", help=".parm file to write (default: stdout)")
     p = sub.add_parser("check", help="validate .parm files, each on its own (lines, ranges, the table's cross "
                                      "rules and the control law's rules, as the firmware boots it)")
     p.add_argument("file", nargs="+", help="defaults file(s) to check; one 'error:' line for each refused file")

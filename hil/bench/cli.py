@@ -15,8 +15,17 @@ SUBCOMMANDS = {
 }
 
 
+DESCRIPTION = "The HIL bench: the plant and the firmware processes on a CAN bus, scenarios, judging, reports."
+EPILOG = """exit status (run, report, suite, sweep):
+  0  pass: every criterion met (every run of a suite / point of a sweep passes)
+  1  fail: a criterion not met (some run or point fails)
+  2  error: bad input (named with file:line, nothing started), a run that could not be
+     judged, or a bad command line
+tune, identify: 0 done, 2 bad input."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    return dispatch("hil-bench", SUBCOMMANDS, argv)
+    return dispatch("hil-bench", SUBCOMMANDS, argv, DESCRIPTION, EPILOG)
 
 
 if __name__ == "__main__":

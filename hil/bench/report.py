@@ -195,7 +195,9 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hil-bench report", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="hil-bench report", description=__doc__.splitlines()[0],
+                                 epilog="exit status: 0 pass, 1 fail, 2 error (not a run directory, or a run that "
+                                        "could not be judged)")
     ap.add_argument("dir", type=Path, help="run directory written by hil-bench run")
     args = ap.parse_args(argv)
     if not (args.dir / "scenario.toml").is_file():

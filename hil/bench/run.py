@@ -152,7 +152,8 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report")
+    ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report",
+                                 epilog="exit status: 0 pass, 1 fail, 2 error (bad input: one line naming the file and line, nothing started; a run that could not be judged)")
     ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="run directory to create")
     ap.add_argument("--bus", default=None,
@@ -167,7 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
                     help="wall s the run may take before it is stopped with verdict error (default: from the "
                          "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")
-    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                    help="lockstep: the firmware ticks when the plant has answered (repeatable; default); realtime: "
+                         "both processes on wall time")
     ap.add_argument("--speedup", type=float, default=None, help="pace lockstep at N x real time (0 = as fast as possible; default: the scenario's)")
     ap.add_argument("--force", action="store_true", help="replace an existing run directory")
     ap.add_argument("--gcs", action="append", metavar="URL",

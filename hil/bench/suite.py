@@ -80,13 +80,17 @@ def table(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hil-bench suite", description="run a folder of scenarios in parallel and summarize")
+    ap = argparse.ArgumentParser(prog="hil-bench suite", description="run a folder of scenarios in parallel and summarize",
+                                 epilog="exit status: 0 every scenario passes, 1 some fail, 2 some error (or a scenario "
+                                        "file is invalid, or bad options)")
     ap.add_argument("scenarios", nargs="+", type=Path, help="scenario files or folders of them")
     ap.add_argument("--out", type=Path, required=True, help="folder for the run directories")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="parallel runs (default: CPU count)")
     ap.add_argument("--bus", default=None, help="bus spec passed to each run (default: each run's own choice)")
-    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    ap.add_argument("--speedup", type=float, default=None)
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                    help="passed to each run (hil-bench run --mode; default lockstep)")
+    ap.add_argument("--speedup", type=float, default=None,
+                    help="passed to each run: lockstep pace N x real time (default: each scenario's own)")
     ap.add_argument("--junit", type=Path, default=None, metavar="FILE",
                     help="also write the verdicts as JUnit XML to FILE (one testcase per scenario)")
     args = ap.parse_args(argv)

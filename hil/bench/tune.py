@@ -312,7 +312,8 @@ def write_parm(table: dict[str, Any], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hil-bench tune", description="offline optimization of the adaptive gain table")
+    ap = argparse.ArgumentParser(prog="hil-bench tune", description="offline optimization of the adaptive gain table",
+                                 epilog="exit status: 0 the table was written, 2 bad input (plant file or options)")
     ap.add_argument("--plant", type=Path, required=True, help="plant file (configs/plants/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="the .parm file to write (a .json report goes beside it)")
     ap.add_argument("--period", type=float, default=0.02, help="control period T, s (default 0.02)")
@@ -324,7 +325,8 @@ def main(argv: list[str] | None = None) -> int:
                          "firmware's grid-connected gain table serves (default)")
     ap.add_argument("--droop", type=float, default=0.04, help="permanent droop in the loop: b_p (speed) or e_p (power); GOV_BP / GOV_EP")
     ap.add_argument("--zeta-min", type=float, default=0.5, help="minimum closed-loop damping ratio")
-    ap.add_argument("--form", choices=("pi", "pid"), default="pid")
+    ap.add_argument("--form", choices=("pi", "pid"), default="pid",
+                    help="controller form tuned: pi (T_D = 0) or pid (default)")
     args = ap.parse_args(argv)
     for name in ("heads", "powers"):
         v = getattr(args, name)

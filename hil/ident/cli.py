@@ -308,7 +308,9 @@ def run_record(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog=PROG, description="identify the hydro unit from its own PRBS test data")
+    ap = argparse.ArgumentParser(prog=PROG, description="identify the hydro unit from its own PRBS test data",
+                                 epilog="exit status: 0 identified (identified.toml written), 2 bad input or a test "
+                                        "that cannot be identified (what to change on stderr, no identified.toml)")
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--plant", help="plant file: run the identification test on it through the bench, then identify")
     src.add_argument("--run", help="a recorded run directory (hil-bench run) holding identification tests")

@@ -53,14 +53,18 @@ class NodeConfigError(ValueError):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hil-plant node", description="The plant process: emulate the I/O boards on the CAN bus.")
+    p = argparse.ArgumentParser(prog="hil-plant node", description="The plant process: emulate the I/O boards on the CAN bus.",
+                                epilog="exit status: 0 the run ended (also on SIGTERM / SIGINT); 2 bad configuration or "
+                                       "usage; 3 the firmware is gone; 4 the plant left its model's domain")
     p.add_argument("--plant", required=True, help="plant file (configs/plants/*.toml)")
     p.add_argument("--bus", default=None,
                    help="socketcan:vcan0 | udp_multicast[:GROUP[:PORT]] | virtual[:CHANNEL] (default: "
                         "socketcan:vcan0 where it exists, else udp_multicast, which needs a private namespace)")
     p.add_argument("--scenario", help="scenario file: plant-side events, period, seed")
     p.add_argument("--dbc", default=None, help="CAN database (default configs/governor.dbc)")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                   help="must match the firmware's; it changes only how silence is judged: lockstep (default) waits "
+                        "for SYNC, realtime keeps the plant on the wall clock")
     p.add_argument("--period", type=float, default=None, help="control period T, s (default: scenario's, else 0.02)")
     p.add_argument("--trace", help="per-tick plant trace CSV")
     p.add_argument("--log", help="bus log (python-can writer by extension: .blf, .asc, .log, .csv)")

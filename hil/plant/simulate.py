@@ -101,7 +101,9 @@ def read_inputs(path: str):
 
 
 def _parser():
-    p = argparse.ArgumentParser(prog="hil-plant simulate", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="hil-plant simulate", description=__doc__.split("\n")[0],
+                                epilog="exit status: 0 done; 2 bad plant file, input CSV or option (nothing written); "
+                                       "3 the state left the model's domain (the rows so far are written)")
     p.add_argument("--plant", required=True, help="plant file (configs/plants/*.toml)")
     p.add_argument("--input", required=True, help="input CSV (t, gate_cmd[, load, breaker, grid_freq, blade_cmd])")
     p.add_argument("--out", required=True, help="output CSV")

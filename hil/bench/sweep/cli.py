@@ -43,7 +43,9 @@ def _terminate(signum, frame) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-bench sweep", description="run a scenario over a grid and/or random "
-                                 "draws of its inputs on dask.distributed, one bench run per point")
+                                 "draws of its inputs on dask.distributed, one bench run per point",
+                                 epilog="exit status: 0 every point passes, 1 some fail, 2 some error or have no "
+                                        "result (or bad input: file:line, nothing started)")
     ap.add_argument("sweep", type=Path, help="sweep file (configs/sweeps/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="sweep folder: results.csv, summary.md, runs/ "
                     "(the same folder again resumes the sweep)")
