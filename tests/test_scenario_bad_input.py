@@ -157,8 +157,8 @@ PRECHECK = {
                            "[param]: the firmware refuses these parameters: unknown parameter 'GATE_RATE_MX'; "
                            "did you mean 'GATE_RATE_MAX'?"),
     "param_out_of_range": (HEAD + '\n[param]\nGC_BT = 99.0\n' + OK_CRIT, 7, "GC_BT: 99 outside 0.01..5"),
-    "param_enum_value": (HEAD + '\n[param]\nGOV_ALGO = 7\n' + OK_CRIT, 7,
-                         "GOV_ALGO: 7 is not one of 0 (POSITIONAL), 1 (INCREMENTAL), 2 (PSEUDO_INCR), 3 (ANALOG_EQUIV)"),
+    "param_enum_value": (HEAD + '\n[param]\nGOV_ALGO = 7\n' + OK_CRIT, 7, "GOV_ALGO: 7 outside 0..3"),
+    "param_enum_gap": (HEAD + '\n[param]\nCTRL_MODE = 0\n' + OK_CRIT, 7, "CTRL_MODE: 0 outside 1..3"),
     "param_law_rule": (HEAD + '\n[param]\nGC_TN = 20.0\n' + OK_CRIT, 7, "refused by the control law"),
     "param_event_unknown_name": (HEAD + EVENT.format(name="NL_BTT", value=0.6) + OK_CRIT, 6,
                                  "param event NL_BTT = 0.6: the firmware would refuse it: unknown parameter 'NL_BTT'; "

@@ -113,11 +113,11 @@ class ParamDef:
             if value != math.floor(value):
                 return None, f"{self.name}: {value:g} is not an integer"
             v = int(value)
+        if v < self.min or v > self.max:
+            return None, f"{self.name}: {value:g} outside {self.min:g}..{self.max:g}"
         if self.options is not None and v not in self.options:
             named = ", ".join(f"{k} ({label})" for k, label in sorted(self.options.items()))
             return None, f"{self.name}: {v} is not one of {named}"
-        if v < self.min or v > self.max:
-            return None, f"{self.name}: {value:g} outside {self.min:g}..{self.max:g}"
         return v, ""
 
 
