@@ -10,9 +10,10 @@ period S (default 0.02 s, as ``governor-fw run --period``): saved values the
 control law refuses at that period are shown on their defaults, with the
 boot messages on stderr (params/boot.py).  ``set`` checks the law's rules at
 that period.
-    governor-fw params check  FILE.parm                     (validate a defaults file)
+    governor-fw params check  FILE.parm...                  (validate defaults files, each on its own)
     governor-fw params wipe   --eeprom FILE                 (forget every saved value)
     governor-fw params docs   [-o docs/PARAMETERS.md] [--check]
+    governor-fw params pdef   [-o configs/params/apm.pdef.xml] [--check]   (ground-station metadata)
 """
 
 from __future__ import annotations
@@ -20,11 +21,19 @@ from __future__ import annotations
 import argparse
 import sys
 
-from governor_fw.params.docgen import render
+from governor_fw.params import docgen, pdef
 from governor_fw.params.parmfile import ParmError, format_parm, format_value, load_parm
 from governor_fw.params.store import ParamStore
 from governor_fw.params.table import PARAMS, find
 
+
+EXIT_CODES = """exit status:
+  0  done (check: every file accepted)
+  1  docs / pdef --check: the file is out of date; set / wipe: the EEPROM file cannot be written
+  2  bad input: unknown name, bad value, a refused file (the message names the file and line)"""
+
+# files generated from the table: sub-command -> renderer
+GENERATED = {"docs": docgen.render, "pdef": pdef.render}
 
 
 def _emit(text: str, output: str | None) -> None:
@@ -46,6 +55,22 @@ def _report_faults(store: ParamStore, extra: list[str]) -> None:
         print(f"note: {text}", file=sys.stderr)
 
 
+def _check_file(path: str, period: float) -> int:
+    """The parameters of one .parm file as `governor-fw run --params FILE` boots them: the file's
+    lines and ranges, the table's cross rules (GATE_MIN < GATE_MAX...) and the control law's rules
+    at the period, so that a file that passes here is never refused at boot. Returns how many
+    parameters it sets; ParmError / ValueError naming the file (and the line) otherwise."""
+    values = load_parm(path)
+    from governor_fw.params.boot import boot_config
+    try:
+        store = ParamStore(None, values)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    store.parm_path = path
+    boot_config(store, period)
+    return len(values)
+
+
 def _period(text: str) -> float:
     v = float(text)
     if not (0.0 < v <= 1.0):
@@ -54,7 +79,7 @@ def _period(text: str) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="governor-fw params", description=__doc__,
+    ap = argparse.ArgumentParser(prog="governor-fw params", description=__doc__, epilog=EXIT_CODES,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
 
@@ -65,50 +90,52 @@ def main(argv: list[str] | None = None) -> int:
         return p
 
     common(sub.add_parser("list", help="all parameters with value, default and origin"))
-    common(sub.add_parser("show", help="selected parameters")).add_argument("names", nargs="+")
+    common(sub.add_parser("show", help="selected parameters")).add_argument(
+        "names", nargs="+", metavar="NAME", help="parameter name (docs/PARAMETERS.md)")
     p = common(sub.add_parser("set", help="set a value in the EEPROM file"), True)
-    p.add_argument("name")
-    p.add_argument("value")
-    common(sub.add_parser("export", help="current values as a .parm file")).add_argument("-o", "--output")
-    p = sub.add_parser("check", help="validate a .parm file (lines, ranges, the table's cross rules and "
-                                     "the control law's rules, as the firmware boots it)")
-    p.add_argument("file")
+    p.add_argument("name", help="parameter name (docs/PARAMETERS.md)")
+    p.add_argument("value", help="the new value: a number, or an enum's name (GOV_ALGO incremental)")
+    common(sub.add_parser("export", help="current values as a .parm file")).add_argument(
+        "-o", "--output", help=".parm file to write (default: stdout)")
+    p = sub.add_parser("check", help="validate .parm files, each on its own (lines, ranges, the table's cross "
+                                     "rules and the control law's rules, as the firmware boots it)")
+    p.add_argument("file", nargs="+", help="defaults file(s) to check; one 'error:' line for each refused file")
     p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
     common(sub.add_parser("wipe", help="forget every saved value"), True)
-    p = sub.add_parser("docs", help="generate the parameter reference")
-    p.add_argument("-o", "--output")
-    p.add_argument("--check", action="store_true", help="exit 1 if OUTPUT differs from the table")
+    for name, what in (("docs", "the parameter reference (docs/PARAMETERS.md)"),
+                       ("pdef", "the ground stations' parameter metadata, ArduPilot apm.pdef.xml format "
+                                "(configs/params/apm.pdef.xml)")):
+        p = sub.add_parser(name, help=f"generate {what}")
+        p.add_argument("-o", "--output", help="file to write (default: stdout)")
+        p.add_argument("--check", action="store_true", help="write nothing; exit 1 if OUTPUT differs from the table")
     args = ap.parse_args(argv)
 
     try:
-        if args.cmd == "docs":
-            text = render()
+        if args.cmd in GENERATED:
+            text = GENERATED[args.cmd]()
             if args.check:
                 try:
                     with open(args.output, encoding="utf-8") as f:
                         same = f.read() == text
-                except OSError:
+                except (OSError, TypeError):
                     same = False
                 if not same:
-                    print(f"{args.output} is out of date: run governor-fw params docs -o {args.output}",
+                    print(f"{args.output} is out of date: run governor-fw params {args.cmd} -o {args.output}",
                           file=sys.stderr)
                 return 0 if same else 1
             _emit(text, args.output)
             return 0
         if args.cmd == "check":
-            values = load_parm(args.file)
-            # what `governor-fw run --params FILE` does with it next: the table's cross rules
-            # (GATE_MIN < GATE_MAX...) and the control law's rules at the period, so that a file
-            # that passes here is never refused at boot
-            from governor_fw.params.boot import boot_config
-            try:
-                store = ParamStore(None, values)
-            except ValueError as exc:
-                raise ValueError(f"{args.file}: {exc}") from None
-            store.parm_path = args.file
-            boot_config(store, args.period)
-            print(f"{args.file}: {len(values)} parameters OK")
-            return 0
+            refused = 0
+            for path in args.file:
+                try:
+                    n = _check_file(path, args.period)
+                except (ParmError, ValueError) as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    refused += 1
+                else:
+                    print(f"{path}: {n} parameters OK")
+            return 2 if refused else 0
         store = _store(args)
         boot_msgs = []
         if args.cmd in ("list", "show", "export"):

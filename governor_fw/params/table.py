@@ -116,7 +116,8 @@ class ParamDef:
         if v < self.min or v > self.max:
             return None, f"{self.name}: {value:g} outside {self.min:g}..{self.max:g}"
         if self.options is not None and v not in self.options:
-            return None, f"{self.name}: {v} is not one of {sorted(self.options)}"
+            named = ", ".join(f"{k} ({label})" for k, label in sorted(self.options.items()))
+            return None, f"{self.name}: {v} is not one of {named}"
         return v, ""
 
 

@@ -30,6 +30,7 @@ from hil.bench.ready import READY_TIMEOUT
 from hil.bench.recording import merge_traces
 from hil.bench.run_record import RunRecord, versions
 from hil.bench.session import execute
+from hil.bench.trace_columns import check_signals
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
 
@@ -73,7 +74,8 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     udp_multicast without root can start itself again inside an unprivileged user namespace."""
     out = out.resolve()  # the processes run with the run directory as their working directory
     try:
-        scenario, _ = R.load_checked(scenario_path)
+        scenario, criteria = R.load_checked(scenario_path)
+        check_signals(scenario, criteria, R.param_values(scenario))
     except ScenarioError as exc:
         print(f"hil-bench run: {exc}", file=sys.stderr)
         return 2
@@ -153,7 +155,8 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report")
+    ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report",
+                                 epilog="exit status: 0 pass, 1 fail, 2 error (bad input: one line naming the file and line, nothing started; a run that could not be judged)")
     ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="run directory to create")
     ap.add_argument("--bus", default=None,
@@ -168,7 +171,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
                     help="wall s the run may take before it is stopped with verdict error (default: from the "
                          "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")
-    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                    help="lockstep: the firmware ticks when the plant has answered (repeatable; default); realtime: "
+                         "both processes on wall time")
     ap.add_argument("--speedup", type=float, default=None, help="pace lockstep at N x real time (0 = as fast as possible; default: the scenario's)")
     ap.add_argument("--force", action="store_true", help="replace an existing run directory")
     ap.add_argument("--gcs", action="append", metavar="URL",
