@@ -10,24 +10,34 @@ A criterion is one `[[criterion]]` table of the scenario file::
     to = 120.0                      # s, end of the window (default: end of run)
     max = 0.30                      # pass if value <= max   (and/or `min`: value >= min)
     unit = "pu"                     # "%" scales a per-unit value by 100
-    source = "GB/T 9652.1 ... "     # where the limit comes from ("CHECK: ..." if unverified)
+    source = "standard: GB/T 9652.1 ..."  # where the limit comes from: "standard: <number> ..." or
+                                    # "design value: ..." (never both; "CHECK: ..." if unverified)
 
 Metric options are listed in METRICS. `windows = [[t0, t1], ...]` with
 `combine = "max" | "min" | "spread" | "ratio"` evaluates the metric on each
 window and combines the values (worst case, relative spread
 (max - min) / max, or values[1] / values[0]).
 
-Errors are `ScenarioError` naming the file and the criterion's line.
+`max = "head_rise_band"` (a name of hil/bench/limits.py LOOKUPS instead of a
+number) looks the limit up from the plant file.
+
+Errors are `ScenarioError` naming the file and the criterion's line. Judging
+never raises: a criterion that cannot be computed (a zero or NaN reference,
+an empty window, a missing column, NaN samples, a plateau that never
+settles) is an error row with its reason, and the verdict is "error".
 """
 from __future__ import annotations
 
 import math
+import re
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from hil.bench import limits as L
 from hil.bench import metrics as M
 from hil.scenario import Scenario, ScenarioError
 
@@ -36,12 +46,13 @@ from hil.scenario import Scenario, ScenarioError
 COMMON = ("name", "metric", "signal", "from", "to", "max", "min", "unit", "source", "windows", "combine")
 METRICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "max_deviation": ("pu", "speed", ("reference", "direction", "relative", "final_span")),
+    # reference = "static_head": the plant's static head at `from` (plant file, static_head events)
     "final_value": ("pu", "speed", ("final_span",)),
     "overshoot": ("pu", "speed", ("initial", "final", "final_span")),
     "overshoots": ("count", "speed", ("initial", "final", "final_span", "band")),
-    "peaks_above": ("count", "speed", ("final", "final_span", "level", "level_rel", "hysteresis")),
-    "settling_time": ("s", "speed", ("final", "final_span", "band", "band_rel", "initial")),
-    "settling_ratio": ("pu", "speed", ("final", "final_span", "band")),
+    "peaks_above": ("count", "speed", ("final", "final_signal", "final_span", "level", "level_rel", "hysteresis")),
+    "settling_time": ("s", "speed", ("final", "final_signal", "final_span", "band", "band_rel", "initial")),
+    "settling_ratio": ("pu", "speed", ("final", "final_signal", "band")),
     "rise_time": ("s", "speed", ("initial", "final", "final_span")),
     "dead_time": ("s", "gate", ("threshold",)),
     "time_of_max": ("s", "speed", ()),
@@ -49,10 +60,18 @@ METRICS: dict[str, tuple[str, str, tuple[str, ...]]] = {
     "swing": ("pu", "speed", ()),
     "itae": ("pus2", "speed", ("reference",)),
     "flag_delay": ("s", "governor_fault", ("bit",)),
-    "permanent_droop": ("pu", "speed", ("stroke", "event", "hold")),
-    "dead_band": ("pu", "speed", ("stroke", "event", "hold")),
-    "nonlinearity": ("pu", "speed", ("stroke", "event", "hold")),
+    "permanent_droop": ("pu", "speed", ("stroke", "event", "hold", "settle_window", "settle_drift", "settle_timeout")),
+    "dead_band": ("pu", "speed", ("stroke", "event", "hold", "settle_window", "settle_drift", "settle_timeout")),
+    "nonlinearity": ("pu", "speed", ("stroke", "event", "hold", "settle_window", "settle_drift", "settle_timeout")),
 }
+# settling_ratio's final value when the criterion gives none: the steady-state speed of the
+# standard (稳态转速), the speed set point the governor holds once the transient is over
+# (settling_ratio_final below)
+STEADY_SPEED_SIGNAL = "fw_freq_setpoint"
+SETTLE = ("settle_window", "settle_drift", "settle_timeout")
+LIMIT_KINDS = ("standard", "design value")
+# a "standard:" source cites one by number
+STANDARD_NUMBER = re.compile(r"\b(GB/T|GB|DL/T|NB/T|IEC|IEEE|ISO|EN)\s?\d")
 COMBINE = ("max", "min", "spread", "ratio")
 STATIC_METRICS = ("permanent_droop", "dead_band", "nonlinearity")
 
@@ -72,6 +91,8 @@ class Criterion:
     windows: tuple[tuple[float, float], ...]
     combine: str
     line: int
+    limit_kind: str = ""          # "standard" | "design value" | "" (unlabelled source)
+    limit_from: str = ""          # a looked-up limit: what it was looked up from
 
     @property
     def kind(self) -> str:
@@ -119,7 +140,11 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
         t1 = _num(raw, "to", at, scenario.duration)
         if not 0.0 <= t0 < t1 <= scenario.duration + 1e-9:
             raise ScenarioError(f"{at}: window from = {t0} s .. to = {t1} s must lie within 0..{scenario.duration} s with from < to")
-        hi = _num(raw, "max", at)
+        limit_from = ""
+        if isinstance(raw.get("max"), str):
+            hi, limit_from = _looked_up(raw["max"], scenario, at)
+        else:
+            hi = _num(raw, "max", at)
         lo = _num(raw, "min", at)
         if hi is None and lo is None:
             raise ScenarioError(f"{at}: needs a limit: 'max' and/or 'min'")
@@ -134,6 +159,7 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
         source = raw.get("source", "")
         if not isinstance(source, str):
             raise ScenarioError(f"{at}: 'source' must be a string")
+        limit_kind = _limit_kind(source, at)
         windows: list[tuple[float, float]] = []
         if "windows" in raw:
             w = raw["windows"]
@@ -159,8 +185,12 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
             v = raw[key]
             if key in ("reference", "initial", "final"):
                 if isinstance(v, str):
-                    if v not in ("initial", "final"):
-                        raise ScenarioError(f"{at}: '{key}' must be a number, 'initial' or 'final', got {v!r}")
+                    named = ("initial", "final", "static_head") if key == "reference" else ("initial", "final")
+                    if v not in named:
+                        raise ScenarioError(f"{at}: '{key}' must be a number or one of {', '.join(map(repr, named))}, "
+                                            f"got {v!r}")
+                    if v == "static_head":
+                        v = _static_head(scenario, t0, at)
                 else:
                     v = _num(raw, key, at)
             elif key == "direction":
@@ -169,7 +199,7 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
             elif key == "relative":
                 if not isinstance(v, bool):
                     raise ScenarioError(f"{at}: 'relative' must be true or false")
-            elif key in ("droop_signal", "stroke", "event"):
+            elif key in ("droop_signal", "stroke", "event", "final_signal"):
                 if not isinstance(v, str) or not v:
                     raise ScenarioError(f"{at}: '{key}' must be a non-empty string")
             elif key == "droop":
@@ -185,8 +215,10 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
                     raise ScenarioError(f"{at}: 'bit' must be a non-negative integer (bit number)")
             else:
                 v = _num(raw, key, at)
-                if key in ("band", "band_rel", "threshold", "hold", "final_span", "hysteresis") and v < 0:
+                if key in ("band", "band_rel", "threshold", "hold", "final_span", "hysteresis", "settle_drift") and v < 0:
                     raise ScenarioError(f"{at}: '{key}' must be >= 0")
+                if key in ("settle_window", "settle_timeout") and v <= 0:
+                    raise ScenarioError(f"{at}: '{key}' must be > 0 s")
             opts[key] = v
         if metric == "droop_error" and "droop" not in opts:
             raise ScenarioError(f"{at}: droop_error needs 'droop' (a number or a parameter name)")
@@ -198,14 +230,72 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
             raise ScenarioError(f"{at}: dead_time needs 'threshold' (pu of stroke)")
         if metric == "peaks_above" and "level" not in opts and "level_rel" not in opts:
             raise ScenarioError(f"{at}: peaks_above needs 'level' (pu) or 'level_rel' (fraction over the final value)")
+        if "final" in opts and "final_signal" in opts:
+            raise ScenarioError(f"{at}: give 'final' or 'final_signal', not both")
+        if any(k in opts for k in SETTLE) and not all(k in opts for k in SETTLE[:2]):
+            raise ScenarioError(f"{at}: the settle procedure needs 'settle_window' (s) and 'settle_drift' "
+                                "(pu of the stroke, peak to peak over the window)")
         if metric in STATIC_METRICS:
             ev = opts.get("event", "grid_freq")
             n = sum(1 for e in scenario.events if e.action == ev and t0 <= e.t <= t1)
             if n < 3:
                 raise ScenarioError(f"{at}: a static characteristic needs >= 3 '{ev}' events within {t0}..{t1} s, found {n}")
         out.append(Criterion(name=name, metric=metric, signal=signal, t0=t0, t1=t1, max=hi, min=lo, unit=unit,
-                             source=source, options=opts, windows=tuple(windows), combine=combine, line=line))
+                             source=source, options=opts, windows=tuple(windows), combine=combine, line=line,
+                             limit_kind=limit_kind, limit_from=limit_from))
     return out
+
+
+def _limit_kind(source: str, at: str) -> str:
+    """The label a source starts with: "standard" (then it cites one by number) or "design value"."""
+    head = source.lstrip().lower()
+    kinds = [k for k in LIMIT_KINDS if head.startswith(k + ":")]
+    if not kinds:
+        return ""
+    kind = kinds[0]
+    other = [k for k in LIMIT_KINDS if k != kind and (k + ":") in head]
+    if other or (kind == "standard" and "design value" in head):
+        raise ScenarioError(f"{at}: the source says both {kind!r} and {(other or ['design value'])[0]!r}: a limit is "
+                            "either a standard's figure or a design value")
+    if kind == "standard" and not STANDARD_NUMBER.search(source):
+        raise ScenarioError(f"{at}: a 'standard:' source must cite the standard by number (GB/T 9652.1, IEC 60308, ...)")
+    if kind == "standard" and re.search(r"IEC\s?61362", source):
+        raise ScenarioError(f"{at}: IEC 61362 is a guide to the specification of governing systems and sets no "
+                            "limits: a figure it lists is a 'design value:' the purchaser specifies")
+    return kind
+
+
+def _plant_section(scenario: Scenario, section: str, at: str) -> dict[str, Any]:
+    from hil.plant.config import PlantConfigError, load_config
+    try:
+        sec = load_config(scenario.plant).get(section)
+    except (PlantConfigError, OSError) as exc:
+        raise ScenarioError(f"{at}: the plant file {scenario.plant}: {exc}") from exc
+    return sec or {}
+
+
+def _looked_up(name: str, scenario: Scenario, at: str) -> tuple[float, str]:
+    """A limit named instead of given: (value, what it was looked up from)."""
+    if name not in L.LOOKUPS:
+        raise ScenarioError(f"{at}: max = {name!r}: a limit is a number or one of {', '.join(sorted(L.LOOKUPS))}")
+    section, key, lookup, what = L.LOOKUPS[name]
+    value = _plant_section(scenario, section, at).get(key)
+    if value is None:
+        raise ScenarioError(f"{at}: max = {name!r} needs [{section}] {key} in the plant file {scenario.plant}")
+    return float(lookup(value)), f"{what}, {key} = {value:g}"
+
+
+def _static_head(scenario: Scenario, at_t: float, at: str) -> float:
+    """The static head (pu of rated) the plant has at t: the plant file's, or the last static_head event's."""
+    head = float(_plant_section(scenario, "penstock", at).get("static_head", 1.0))
+    for e in scenario.events:
+        if e.action == "static_head" and e.t <= at_t:
+            ramp = float(e.fields.get("ramp", 0.0) or 0.0)
+            if ramp > 0 and e.t + abs(float(e.value) - head) / ramp > at_t:
+                raise ScenarioError(f"{at}: reference = 'static_head': the static_head ramp of line {e.line} is "
+                                    f"still moving at t = {at_t:g} s")
+            head = float(e.value)
+    return head
 
 
 class TraceError(ValueError):
@@ -228,14 +318,52 @@ def _ref(spec: Any, t, y, t0: float, t1: float, span: float) -> float:
 
 def static_levels(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Plateau means (speed, stroke) of a stepped static-characteristic test."""
+    x, y, _ = static_plateaus(crit, scenario, trace)
+    return x, y
+
+
+def static_plateaus(crit: Criterion, scenario: Scenario,
+                    trace: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(speed, stroke, sampled-from times) of each plateau of a stepped static-characteristic test.
+
+    With `settle_window`/`settle_drift` each plateau is sampled only once the stroke has settled
+    (metrics.settled_plateau_means; a plateau that does not settle within `settle_timeout` s of
+    its step, or before the next step, is a ValueError); without them, over the plateau's last
+    `hold` s (the sampled-from times are then None).
+    """
     t = trace["t"]
-    ev = crit.options.get("event", "grid_freq")
+    o = crit.options
+    ev = o.get("event", "grid_freq")
     times = [e.tick * scenario.period for e in scenario.events if e.action == ev and crit.t0 <= e.t <= crit.t1]
     edges = np.array(times + [crit.t1])
-    hold = crit.options.get("hold", 5.0)
-    x = M.plateau_means(t, _col(trace, crit.signal, crit), edges, hold)
-    y = M.plateau_means(t, _col(trace, crit.options.get("stroke", "gate"), crit), edges, hold)
-    return x, y
+    hold = o.get("hold", 5.0)
+    speed = _col(trace, crit.signal, crit)
+    stroke = _col(trace, o.get("stroke", "gate"), crit)
+    if "settle_drift" in o:
+        return M.settled_plateau_means(t, speed, stroke, edges, hold, o["settle_window"], o["settle_drift"],
+                                       o.get("settle_timeout", math.inf))
+    return M.plateau_means(t, speed, edges, hold), M.plateau_means(t, stroke, edges, hold), None
+
+
+def settling_ratio_final(crit: Criterion, trace: dict[str, np.ndarray], t1: float) -> float:
+    """The final value t_E is measured to: the steady-state speed (稳态转速) of GB/T 9652.1.
+
+    GB/T 9652.1 and IEC 60308 measure the settling time t_E of a load rejection to the unit's
+    steady-state speed after the rejection: the speed the governor holds at no load once the
+    transient is over. With integral action and no droop acting at no load (the firmware's
+    no-load and load-rejection modes run with b_p = 0) that is the speed set point X0, taken
+    here from the trace column `final_signal` (default fw_freq_setpoint, the set point the
+    firmware regulates to) at the window's end; `final = <number>` gives it directly. A mean
+    over the record's last seconds is not that value while the speed is still recovering.
+    """
+    o = crit.options
+    if isinstance(o.get("final"), float):
+        return o["final"]
+    name = o.get("final_signal", STEADY_SPEED_SIGNAL)
+    if name not in trace:
+        raise TraceError(f"criterion {crit.name!r}: the steady-state speed is read from the column {name!r}, which the "
+                         f"trace does not have; give 'final' (pu) or 'final_signal' (a column)")
+    return M.value_at(trace["t"], trace[name], t1)
 
 
 def _evaluate_window(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray], t0: float, t1: float) -> float:
@@ -244,7 +372,7 @@ def _evaluate_window(crit: Criterion, scenario: Scenario, trace: dict[str, np.nd
     span = o.get("final_span", 5.0)
     m = crit.metric
     if m in STATIC_METRICS:
-        x, y = static_levels(crit, scenario, trace)
+        x, y, _ = static_plateaus(crit, scenario, trace)
         sc = M.static_characteristic(x, y)
         return {"permanent_droop": sc["b_p"], "dead_band": sc["i_x"], "nonlinearity": sc["epsilon"]}[m]
     y = _col(trace, crit.signal, crit)
@@ -270,12 +398,18 @@ def _evaluate_window(crit: Criterion, scenario: Scenario, trace: dict[str, np.nd
         return M.dead_time(tw, yw, t0, o["threshold"])
     if m == "flag_delay":
         tw, fw = M.window(t, y, -math.inf, t1)
+        M.flag_delay(tw, fw, t0)   # NaN samples: a ValueError before the bit is cut out of them
         if "bit" in o:
             fw = (fw.astype(np.int64) >> int(o["bit"])) & 1
         return M.flag_delay(tw, fw, t0)
     tw, yw = M.window(t, y, -math.inf, t1)
     initial = _ref(o.get("initial", "initial"), t, y, t0, t1, span)
-    final = _ref(o.get("final", "final"), t, y, t0, t1, span)
+    if m == "settling_ratio":
+        final = settling_ratio_final(crit, trace, t1)
+    elif "final_signal" in o:
+        final = M.value_at(t, _col(trace, o["final_signal"], crit), t1)
+    else:
+        final = _ref(o.get("final", "final"), t, y, t0, t1, span)
     if m == "overshoot":
         return M.overshoot(tw, yw, t0, initial, final)
     if m == "overshoots":
@@ -302,11 +436,22 @@ def _evaluate_window(crit: Criterion, scenario: Scenario, trace: dict[str, np.nd
     raise AssertionError(m)
 
 
+def _computed(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray], t0: float, t1: float) -> float:
+    """_evaluate_window, with a NaN value (a window without samples) a TraceError."""
+    v = float(_evaluate_window(crit, scenario, trace, t0, t1))
+    if math.isnan(v):
+        raise TraceError(f"criterion {crit.name!r}: no samples of {crit.signal!r} in the window {t0:g} .. {t1:g} s")
+    return v
+
+
 def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) -> dict[str, Any]:
-    """Judge one criterion on a trace: {name, value, limit, unit, passed, ...}."""
+    """Judge one criterion on a trace: {name, value, limit, unit, passed, ...}.
+
+    Raises (TraceError, ValueError, ArithmeticError) when it cannot be computed; judge() turns
+    that into an error row."""
     per_window: list[float] = []
     if crit.windows:
-        per_window = [_evaluate_window(crit, scenario, trace, a, b) for a, b in crit.windows]
+        per_window = [_computed(crit, scenario, trace, a, b) for a, b in crit.windows]
         if crit.combine == "max":
             value = max(per_window)
         elif crit.combine == "min":
@@ -317,7 +462,7 @@ def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) 
         else:
             value = per_window[1] / per_window[0] if per_window[0] else math.inf
     else:
-        value = _evaluate_window(crit, scenario, trace, crit.t0, crit.t1)
+        value = _computed(crit, scenario, trace, crit.t0, crit.t1)
     scale = crit.scale if crit.kind == "pu" else 1.0
     value = float(value) * scale
     finite = math.isfinite(value)
@@ -361,13 +506,32 @@ def evaluate(crit: Criterion, scenario: Scenario, trace: dict[str, np.ndarray]) 
         "margin_rel": rel,
         "source": crit.source,
     }
+    if crit.limit_kind:
+        out["limit_kind"] = crit.limit_kind
+    if crit.limit_from:
+        out["limit_from"] = crit.limit_from
     if not finite:
-        out["note"] = "never reached (infinite)" if value == math.inf or math.isinf(value) else "no samples in the window"
+        out["note"] = "never reached (infinite)"
     if binary:
         out["note"] = "on/off state: no margin"
     if per_window:
         out["values"] = [v * scale if math.isfinite(v) else None for v in per_window]
+    if crit.metric in STATIC_METRICS and "settle_drift" in crit.options:
+        out["sampled_from"] = [round(float(v), 6) for v in static_plateaus(crit, scenario, trace)[2]]
     return out
+
+
+def error_row(crit: Criterion, reason: str) -> dict[str, Any]:
+    """The row of a criterion that could not be computed: no value, not passed, the reason."""
+    row = {"name": crit.name, "metric": crit.metric, "signal": crit.signal, "value": None,
+           "limit": [crit.min, crit.max] if crit.max is not None and crit.min is not None else
+           (crit.max if crit.max is not None else crit.min),
+           "bound": "range" if crit.max is not None and crit.min is not None else ("max" if crit.max is not None else "min"),
+           "unit": crit.unit, "passed": False, "margin": None, "margin_rel": None, "error": reason,
+           "source": crit.source}
+    if crit.limit_kind:
+        row["limit_kind"] = crit.limit_kind
+    return row
 
 
 def judge(criteria: list[Criterion], scenario: Scenario, trace: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -376,11 +540,15 @@ def judge(criteria: list[Criterion], scenario: Scenario, trace: dict[str, np.nda
     errors = []
     for c in criteria:
         try:
-            results.append(evaluate(c, scenario, trace))
-        except (TraceError, ValueError, ArithmeticError) as exc:   # an error row, never a crash
-            errors.append(str(exc) if not isinstance(exc, ArithmeticError) else f"criterion {c.name!r}: {exc}")
-            results.append({"name": c.name, "metric": c.metric, "value": None, "limit": c.max if c.max is not None else c.min,
-                            "unit": c.unit, "passed": False, "error": str(exc), "source": c.source})
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")   # a degenerate trace is judged below, not warned about
+                results.append(evaluate(c, scenario, trace))
+        except Exception as exc:   # noqa: BLE001 -- whatever it is, an error row, never a crash
+            text = str(exc) if isinstance(exc, (TraceError, ValueError)) else f"{type(exc).__name__}: {exc}"
+            if c.name not in text:
+                text = f"criterion {c.name!r}: {text}"
+            errors.append(text)
+            results.append(error_row(c, text))
     if errors:
         verdict, reason = "error", "; ".join(errors)
     elif not results:

@@ -22,8 +22,11 @@ IEC 60308 and IEC 61362 (seed 002, ch. 10 "调速器的调整与试验"):
 Every function takes time `t` in s and a signal `y` (per-unit unless said
 otherwise) as 1-D arrays of equal length, sorted in time, and returns a float
 (or an int for counts). `math.inf` means "never happened" (e.g. never
-settled); `math.nan` means the window held no samples. No function mutates
-its inputs.
+settled); `math.nan` means the window held no samples. A NaN sample in the
+evaluated window, or a NaN reference, is a ValueError naming the metric: a
+measurement that is not a number is never turned into a figure (a comparison
+with NaN is always false, so it would read as "never exceeded"). No function
+mutates its inputs.
 """
 from __future__ import annotations
 
@@ -48,6 +51,8 @@ __all__ = [
     "itae",
     "flag_delay",
     "plateau_means",
+    "settle_time",
+    "settled_plateau_means",
     "static_characteristic",
     "permanent_droop",
     "dead_band",
@@ -69,20 +74,39 @@ def window(t, y, t0: float = -math.inf, t1: float = math.inf) -> tuple[np.ndarra
     return t[keep], y[keep]
 
 
+def _numbers(what: str, yw: np.ndarray, *refs: float) -> np.ndarray:
+    """`yw` unchanged; ValueError when a sample in it (or a reference value) is NaN."""
+    bad = int(np.count_nonzero(np.isnan(yw)))
+    if bad:
+        raise ValueError(f"{what}: {bad} of {yw.size} samples in the window are NaN (not a number)")
+    if any(math.isnan(r) for r in refs):
+        raise ValueError(f"{what}: the reference value is NaN (its own window held no number)")
+    return yw
+
+
+def _checked(what: str, t, y, t0: float = -math.inf, t1: float = math.inf,
+             *refs: float) -> tuple[np.ndarray, np.ndarray]:
+    """window() with the NaN check of _numbers."""
+    tw, yw = window(t, y, t0, t1)
+    return tw, _numbers(what, yw, *refs)
+
+
 def value_at(t, y, at: float) -> float:
     """Last sample at or before `at` (the value just before a disturbance applied at `at`)."""
     t, y = _arrays(t, y)
-    idx = np.searchsorted(t, at, side="right") - 1
-    if idx < 0:
-        return float(y[0]) if y.size else math.nan
-    return float(y[idx])
+    if not y.size:
+        return math.nan
+    v = float(y[max(0, int(np.searchsorted(t, at, side="right")) - 1)])
+    if math.isnan(v):
+        raise ValueError(f"value_at: the sample at t = {at:g} s is NaN (not a number)")
+    return v
 
 
 def final_value(t, y, t1: float = math.inf, span: float = 5.0) -> float:
     """Mean over the last `span` s up to t1 (the steady value the response settles to)."""
     t, y = _arrays(t, y)
     end = min(t1, float(t[-1])) if t.size else t1
-    _, yw = window(t, y, end - span, end)
+    _, yw = _checked("final_value", t, y, end - span, end)
     return float(np.mean(yw)) if yw.size else math.nan
 
 
@@ -94,7 +118,7 @@ def overshoot(t, y, t0: float, initial: float, final: float) -> float:
     step = final - initial
     if step == 0.0:
         raise ValueError("overshoot: the step size (final - initial) is zero")
-    _, yw = window(t, y, t0)
+    _, yw = _checked("overshoot", t, y, t0, math.inf, initial, final)
     if yw.size == 0:
         return math.nan
     beyond = (yw - final) / step  # > 0 means past the final value in the step direction
@@ -131,7 +155,7 @@ def count_overshoots(t, y, t0: float, initial: float, final: float, band: float)
     """
     if band < 0:
         raise ValueError("count_overshoots: band must be >= 0")
-    _, yw = window(t, y, t0)
+    _, yw = _checked("count_overshoots", t, y, t0, math.inf, initial, final)
     dev = yw - final
     start_side = 1.0 if initial > final else -1.0
     crossed = np.flatnonzero(dev * start_side <= 0.0)
@@ -146,7 +170,7 @@ def count_peaks_above(t, y, t0: float, level: float, hysteresis: float = 0.0) ->
     An excursion ends when y falls below level - hysteresis (noise riding on
     the level is one peak, not many).
     """
-    _, yw = window(t, y, t0)
+    _, yw = _checked("count_peaks_above", t, y, t0, math.inf, level)
     count = 0
     above = False
     for v in yw:
@@ -165,7 +189,7 @@ def settling_time(t, y, t0: float, final: float, band: float, t1: float = math.i
     """
     if band < 0:
         raise ValueError("settling_time: band must be >= 0")
-    tw, yw = window(t, y, t0, t1)
+    tw, yw = _checked("settling_time", t, y, t0, t1, final)
     if tw.size == 0:
         return math.nan
     outside = np.flatnonzero(np.abs(yw - final) > band)
@@ -182,7 +206,7 @@ def rise_time(t, y, t0: float, initial: float, final: float, low: float = 0.1, h
     step = final - initial
     if step == 0.0:
         raise ValueError("rise_time: the step size (final - initial) is zero")
-    tw, yw = window(t, y, t0)
+    tw, yw = _checked("rise_time", t, y, t0, math.inf, initial, final)
     frac = (yw - initial) / step
     i_low = np.flatnonzero(frac >= low)
     i_high = np.flatnonzero(frac >= high)
@@ -199,7 +223,7 @@ def dead_time(t, y, t0: float, threshold: float, reference: float | None = None)
     if threshold <= 0:
         raise ValueError("dead_time: threshold must be > 0")
     ref = value_at(t, y, t0) if reference is None else reference
-    tw, yw = window(t, y, t0)
+    tw, yw = _checked("dead_time", t, y, t0, math.inf, ref)
     moved = np.flatnonzero(np.abs(yw - ref) > threshold)
     if moved.size == 0:
         return math.inf
@@ -212,7 +236,7 @@ def max_deviation(t, y, reference: float, t0: float = -math.inf, t1: float = mat
 
     direction: "both" -> max |y - ref|; "up" -> max(y - ref); "down" -> max(ref - y).
     """
-    _, yw = window(t, y, t0, t1)
+    _, yw = _checked("max_deviation", t, y, t0, t1, reference)
     if yw.size == 0:
         return math.nan
     dev = yw - reference
@@ -227,7 +251,7 @@ def max_deviation(t, y, reference: float, t0: float = -math.inf, t1: float = mat
 
 def time_of_max(t, y, t0: float = -math.inf, t1: float = math.inf) -> float:
     """Time from t0 to the (first) maximum of y in [t0, t1], in s."""
-    tw, yw = window(t, y, t0, t1)
+    tw, yw = _checked("time_of_max", t, y, t0, t1)
     if tw.size == 0:
         return math.nan
     return float(tw[int(np.argmax(yw))] - (t0 if math.isfinite(t0) else tw[0]))
@@ -247,7 +271,7 @@ def steady_state_droop_error(x_before: float, x_after: float, s_before: float, s
 
 def swing(t, y, t0: float = -math.inf, t1: float = math.inf) -> float:
     """Peak-to-peak value of y in [t0, t1] (摆动值; ±a swing is 2a peak-to-peak)."""
-    _, yw = window(t, y, t0, t1)
+    _, yw = _checked("swing", t, y, t0, t1)
     if yw.size == 0:
         return math.nan
     return float(np.max(yw) - np.min(yw))
@@ -255,7 +279,7 @@ def swing(t, y, t0: float = -math.inf, t1: float = math.inf) -> float:
 
 def itae(t, y, t0: float, reference: float, t1: float = math.inf) -> float:
     """Integral of time-weighted absolute error, ∫ (t - t0) |y - ref| dt over [t0, t1] (pu·s²)."""
-    tw, yw = window(t, y, t0, t1)
+    tw, yw = _checked("itae", t, y, t0, t1, reference)
     if tw.size < 2:
         return math.nan
     f = (tw - t0) * np.abs(yw - reference)
@@ -264,7 +288,7 @@ def itae(t, y, t0: float, reference: float, t1: float = math.inf) -> float:
 
 def flag_delay(t, flag, t0: float) -> float:
     """Time from t0 until `flag` first becomes nonzero (a fault or status bit), in s; inf if never."""
-    tw, fw = window(t, flag, t0)
+    tw, fw = _checked("flag_delay", t, flag, t0)
     on = np.flatnonzero(fw != 0)
     if on.size == 0:
         return math.inf
@@ -282,9 +306,62 @@ def plateau_means(t, y, edges, hold: float) -> np.ndarray:
     out = np.empty(max(0, edges.size - 1))
     for i in range(out.size):
         lo = max(edges[i], edges[i + 1] - hold)
-        _, yw = window(t, y, lo, edges[i + 1] - 1e-9)
+        _, yw = _checked(f"plateau_means (plateau {i + 1} of {out.size})", t, y, lo, edges[i + 1] - 1e-9)
         out[i] = float(np.mean(yw)) if yw.size else math.nan
     return out
+
+
+def settle_time(t, y, t0: float, t1: float, span: float, drift: float) -> float:
+    """First time s in [t0 + span, t1] at which y has settled: peak to peak over [s - span, s] <= drift.
+
+    The settle criterion of a stepped steady-state test: the signal is steady when it moves by
+    no more than `drift` within `span` s (on a noisy measurement `drift` must exceed the noise's
+    own peak to peak). inf when y does not settle within the window; NaN samples are a ValueError.
+    """
+    if span <= 0 or drift < 0:
+        raise ValueError(f"settle_time: span must be > 0 s and drift >= 0, got {span!r}, {drift!r}")
+    tw, yw = _checked("settle_time", t, y, t0, t1)
+    if tw.size < 2:
+        return math.inf
+    dt = float(np.median(np.diff(tw)))
+    n = int(round(span / dt)) + 1 if dt > 0 else tw.size + 1   # samples covering span s
+    if n > tw.size:
+        return math.inf
+    windows = np.lib.stride_tricks.sliding_window_view(yw, n)
+    calm = np.flatnonzero(windows.max(axis=1) - windows.min(axis=1) <= drift)
+    if calm.size == 0:
+        return math.inf
+    return float(tw[calm[0] + n - 1])
+
+
+def settled_plateau_means(t, x, y, edges, hold: float, span: float, drift: float,
+                          timeout: float = math.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plateau means of a stepped test sampled once each plateau has settled.
+
+    Plateau i lies between edges[i] and edges[i+1] (the times the stepped input changes, plus
+    the end time). It is sampled over [s_i, s_i + hold], s_i = settle_time of the response `y`
+    (the servomotor stroke) with `span`/`drift`, looked for from edges[i]; a plateau whose
+    response does not settle within `timeout` s of its step, or too late to be held for `hold`
+    s before the next step, is a ValueError naming it (the test then waited in vain: lengthen
+    the plateau, or the unit does not come to rest). Returns (x means, y means, s_i).
+    """
+    t, x = _arrays(t, x)
+    _, y = _arrays(t, y)
+    edges = np.asarray(edges, dtype=float)
+    n = max(0, edges.size - 1)
+    xm, ym, settled = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        start, end = float(edges[i]), float(edges[i + 1])
+        latest = min(end - hold, start + timeout)
+        s_i = settle_time(t, y, start, latest, span, drift) if latest > start else math.inf
+        if not math.isfinite(s_i):
+            raise ValueError(f"settled_plateau_means: plateau {i + 1} of {n} (step at t = {start:g} s) did not settle "
+                             f"(stroke peak to peak <= {drift:g} over {span:g} s) by t = {latest:g} s, "
+                             f"{hold:g} s before its end or {timeout:g} s after its step")
+        _, xw = _checked(f"settled_plateau_means (plateau {i + 1})", t, x, s_i, s_i + hold)
+        _, yw = _checked(f"settled_plateau_means (plateau {i + 1})", t, y, s_i, s_i + hold)
+        xm[i], ym[i], settled[i] = float(np.mean(xw)), float(np.mean(yw)), s_i
+    return xm, ym, settled
 
 
 def static_characteristic(x_levels, y_levels) -> dict[str, float]:
@@ -305,6 +382,12 @@ def static_characteristic(x_levels, y_levels) -> dict[str, float]:
         raise ValueError("static_characteristic: need >= 3 plateaus of (speed, stroke)")
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         raise ValueError("static_characteristic: a plateau has no samples")
+    if np.ptp(x) <= 1e-12 * max(1.0, float(np.max(np.abs(x)))):
+        raise ValueError(f"static_characteristic: the speed is the same on every plateau ({x[0]:g}): "
+                         "the stepped input did not reach the unit")
+    if np.ptp(y) <= 1e-12:
+        raise ValueError(f"static_characteristic: the stroke is the same on every plateau ({y[0]:g}): "
+                         "the governor did not respond (tripped, or not regulating)")
     slope, intercept = np.polyfit(y, x, 1)  # x = slope*y + c, b_p = -slope
     b_p = float(-slope)
     # Branches: split at the turning point of x.

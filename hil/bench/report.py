@@ -2,7 +2,9 @@
 
 Reads DIR/scenario.toml (the copy the run saved, with its plant and
 parameter files beside it) and DIR/trace.csv; writes metrics.json, the
-PNG plots and report.md. Exit status 0 pass, 1 fail, 2 error.
+PNG plots and report.md, whatever the trace holds: a criterion that cannot be
+computed is an error row with its reason, a run that cannot be judged at all is
+verdict error with the reason. Exit status 0 pass, 1 fail, 2 error.
 """
 from __future__ import annotations
 
@@ -10,8 +12,11 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from hil.bench import criteria as C
 from hil.bench import files
@@ -115,11 +120,17 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
                 value += " (" + ", ".join(_fmt(v) for v in r["values"]) + ")"
             if r.get("note"):
                 value += f" ({r['note']})"
+            if r.get("error"):
+                value += f" ({r['error']})".replace("|", "/")
             margin = _fmt(r.get("margin"))
             if r.get("margin_rel") is not None:
                 margin += f" ({r['margin_rel'] * 100:.0f} %)"
             lines.append(f"| {r['name']} | {value} | {bound}{_fmt(r.get('limit'))} | {r.get('unit', '')} | {margin} "
                          f"| {res} | {r.get('source', '').replace('|', '/')} |")
+        lines.append("")
+    for note in result.get("notes", []):
+        lines += [f"- note: {note}"]
+    if result.get("notes"):
         lines.append("")
     for p in pngs:
         lines += [f"![{p.stem}]({p.name})", ""]
@@ -163,11 +174,15 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
             result["reason"] = (f"the trace ends at t = {recorded:g} s, before the scenario's {scenario.duration:g} s"
                                 + ("; " + result["reason"] if result.get("reason") else ""))
         try:
-            pngs = plots.all_plots(trace, scenario, crits, out)
-        except (ValueError, KeyError) as exc:
-            result.setdefault("notes", []).append(f"plotting failed: {exc}")
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")   # NaN or constant traces plot as they are
+                pngs = plots.all_plots(trace, scenario, crits, out)
+        except Exception as exc:   # noqa: BLE001 -- a plot that fails is a note, the report is still written
+            result.setdefault("notes", []).append(f"plotting failed: {type(exc).__name__}: {exc}")
     except (ScenarioError, TraceFileError, ValueError, OSError) as exc:
         result = error_metrics(scenario.name if scenario else out.name, str(exc))
+    except Exception as exc:   # noqa: BLE001 -- the judge never crashes: verdict error with the reason
+        result = error_metrics(scenario.name if scenario else out.name, f"the judge failed: {type(exc).__name__}: {exc}")
     if run_info is None:
         try:
             run_info = files.read_run_json(out / "run.json")
@@ -188,7 +203,7 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
     lines = [f"verdict: {result['verdict'].upper()}" + (f" ({result['reason']})" if result.get("reason") else "")]
     for r in result.get("criteria", []):
         bound = {"max": "<=", "min": ">="}.get(r.get("bound", ""), "in")
-        flag = "ok  " if r.get("passed") else "FAIL"
+        flag = "ok  " if r.get("passed") else ("ERR " if r.get("error") else "FAIL")
         lines.append(f"  {flag} {r['name']:32s} {_fmt(r.get('value')):>10s} {r.get('unit', ''):5s} "
                      f"(limit {bound} {_fmt(r.get('limit'))}, margin {_fmt(r.get('margin'))})")
     return lines
