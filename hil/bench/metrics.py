@@ -356,8 +356,8 @@ def settled_plateau_means(t, x, y, edges, hold: float, span: float, drift: float
         s_i = settle_time(t, y, start, latest, span, drift) if latest > start else math.inf
         if not math.isfinite(s_i):
             raise ValueError(f"settled_plateau_means: plateau {i + 1} of {n} (step at t = {start:g} s) did not settle "
-                             f"(stroke peak to peak <= {drift:g} over {span:g} s) by t = {latest:g} s, "
-                             f"{hold:g} s before its end or {timeout:g} s after its step")
+                             f"(stroke peak to peak <= {drift:g} over {span:g} s) by t = {latest:g} s (the timeout: {timeout:g} s "
+                             f"after its step, or its end less the {hold:g} s hold)")
         _, xw = _checked(f"settled_plateau_means (plateau {i + 1})", t, x, s_i, s_i + hold)
         _, yw = _checked(f"settled_plateau_means (plateau {i + 1})", t, y, s_i, s_i + hold)
         xm[i], ym[i], settled[i] = float(np.mean(xw)), float(np.mean(yw)), s_i

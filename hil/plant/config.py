@@ -105,6 +105,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "head_loss": (F, O, 0.0, lambda v: 0 <= v < 0.5, "in [0, 0.5) pu at q = 1"),
         # h_0: the operating (reservoir - tailwater) head; the turbine's A_t and q_NL stay at rated head
         "static_head": (F, O, 1.0, lambda v: 0 < v <= 2.0, "in (0, 2] pu of rated head (nonlinear model only)"),
+        # H_r in m: what the judge looks limits up by (hil/bench/limits.py); the models are per-unit
+        "rated_head_m": (F, O, None, _pos, "> 0 m, the rated head H_r"),
     },
     "unit": {
         "T_a": (F, R, None, _pos, "> 0 s"),
