@@ -3,6 +3,7 @@ metrics.json, report.md and the plot written, exit status 2 (`hil-bench report` 
 hand-made run directory whose unit tripped)."""
 import csv
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -176,3 +177,50 @@ def test_report_exit_codes_pass_fail(tmp_path):
     (out / "scenario.toml").write_text(STEP.replace("LIMIT", "0.5"), encoding="utf-8")
     done = bench("report", out)
     assert done.returncode == 1 and "FAIL settling_time" in done.stdout
+
+
+UNJUDGEABLE = f'''[scenario]
+name = "unjudgeable"
+plant = "{REPO / 'configs/plants/francis_medium_head.toml'}"
+params = "{REPO / 'configs/params/default.parm'}"
+duration = 3.0
+initial = "no_load"
+
+[[event]]
+t = 0.0
+action = "start"
+
+[[criterion]]
+name = "speed_held"
+metric = "swing"
+max = 0.01
+source = "design value: a test of the exit status"
+
+[[criterion]]
+name = "power_rise"
+metric = "max_deviation"
+signal = "power"
+reference = "initial"
+relative = true
+max = 0.1
+source = "design value: relative to the power at no load, 0: cannot be computed"
+'''
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
+                    reason="needs root and iproute2 for the private network namespace")
+def test_run_and_suite_exit_2_when_a_criterion_cannot_be_computed(tmp_path):
+    """The real path: `hil-bench run` and `hil-bench suite` on a run whose only other criterion
+    passes: an error row makes the verdict error (exit 2), not fail (1)."""
+    folder = tmp_path / "scen"
+    folder.mkdir()
+    (folder / "unjudgeable.toml").write_text(UNJUDGEABLE, encoding="utf-8")
+    done = bench("run", folder / "unjudgeable.toml", "--out", tmp_path / "run")
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "ok   speed_held" in done.stdout and "ERR  power_rise" in done.stdout
+    rows = {r["name"]: r for r in json.loads((tmp_path / "run" / "metrics.json").read_text())["criteria"]}
+    assert rows["speed_held"]["passed"] and "relative to a reference of 0.0 power" in rows["power_rise"]["error"]
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "suite", str(folder), "--out", str(tmp_path / "out"),
+                           "--jobs", "1"], capture_output=True, text=True, cwd=REPO, timeout=240)
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert "| unjudgeable | ERROR |" in done.stdout and "1 scenarios: 0 pass, 0 fail, 1 error" in done.stdout
