@@ -190,6 +190,8 @@ def parse_criteria(scenario: Scenario, param_values: dict[str, float] | None = N
                         raise ScenarioError(f"{at}: '{key}' must be a number or one of {', '.join(map(repr, named))}, "
                                             f"got {v!r}")
                     if v == "static_head":
+                        if signal != "head":
+                            raise ScenarioError(f"{at}: reference = 'static_head' is for signal = 'head', not {signal!r}")
                         v = _static_head(scenario, t0, at)
                 else:
                     v = _num(raw, key, at)
@@ -357,8 +359,8 @@ def settling_ratio_final(crit: Criterion, trace: dict[str, np.ndarray], t1: floa
     over the record's last seconds is not that value while the speed is still recovering.
     """
     o = crit.options
-    if isinstance(o.get("final"), float):
-        return o["final"]
+    if "final" in o:   # a number; or "final" (the old mean over the last final_span s), "initial"
+        return _ref(o["final"], trace["t"], _col(trace, crit.signal, crit), crit.t0, t1, o.get("final_span", 5.0))
     name = o.get("final_signal", STEADY_SPEED_SIGNAL)
     if name not in trace:
         raise TraceError(f"criterion {crit.name!r}: the steady-state speed is read from the column {name!r}, which the "
