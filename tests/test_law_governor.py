@@ -390,7 +390,7 @@ def test_reconfigure_is_bumpless_in_a_closed_loop(alg):
     """A new gain set during a power ramp (the error is not zero): gate_cmd at the reconfigured
     tick equals the unchanged law's to far less than the jump a non-bumpless change would cause
     (delta Kp * e), the new Kp acts from that tick, and limits/thresholds are taken over."""
-    new = dict(power_temporary_droop=0.05, opening_limit=0.9, sync_window=0.004, overspeed_trip=1.4)
+    new = dict(power_temporary_droop=0.0625, opening_limit=0.9, sync_window=0.004, overspeed_trip=1.4)
     t_c = 100.0
     ref, ref_at, _ = _power_ramp_run(alg, None, {})
     g, at, law = _power_ramp_run(alg, t_c, new)
@@ -400,7 +400,7 @@ def test_reconfigure_is_bumpless_in_a_closed_loop(alg):
     y, kp, e, ev, lim = at[0.0]
     assert not ev_prev & EV_RECONFIGURED and ev & EV_RECONFIGURED
     assert kp == pytest.approx(2.0 * kp_prev)                 # b_t halved: Kp doubled (PW set)
-    assert law.config.power_temporary_droop == 0.05 and law.config.opening_limit == 0.9
+    assert law.config.power_temporary_droop == 0.0625 and law.config.opening_limit == 0.9
     assert law.config.sync_window == 0.004 and law.config.overspeed_trip == 1.4
     naive_bump = abs((kp - kp_prev) * e)                      # what a non-bumpless change adds
     assert naive_bump > 2e-4, "the test point must have an error for the bump to show"
@@ -442,12 +442,12 @@ def test_reconfigure_keeps_boot_fields_and_the_adaptive_rule():
     with pytest.raises(ValueError, match="adaptive"):
         law.reconfigure(GovernorConfig(adaptive_table=None))   # valid alone, not while the table is in use
     assert not law.reconfigure_pending
-    law.reconfigure(GovernorConfig(adaptive_enabled=True, adaptive_table=tab, gate_rate_max=1.0, gate_max=0.9,
+    law.reconfigure(GovernorConfig(adaptive_enabled=True, adaptive_table=tab, gate_rate_max=0.5, gate_max=0.9,
                                    algorithm=ALGORITHM_ANALOG, signal_loss_time=0.2, start_release_speed=0.8,
                                    frequency_dead_band=0.001))
     law.step(GovernorInputs())
     cfg = law.config
-    assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (0.2, 1.0, ALGORITHM_POSITIONAL)   # boot fields
+    assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (1.0, 1.0, ALGORITHM_POSITIONAL)   # boot fields
     assert law.out.algorithm == ALGORITHM_POSITIONAL          # the algorithm changes by command only
     assert cfg.signal_loss_time == 0.2 and law._speed.hold_ticks == 10       # live, pushed into the blocks
     assert law.modes.start_release_speed == 0.8 and law._fdb.width == 0.001

@@ -96,9 +96,9 @@ def test_tune_command_restart_and_tlog(tmp_path):
             {"op": "wait_value", "name": "speed", "above": 0.5, "timeout": 60},
             {"op": "collect", "seconds": 1.5, "types": ["HEARTBEAT", "SYSTEM_TIME", "DEBUG_FLOAT_ARRAY"]},
             {"op": "wait_text", "contains": "mode NO_LOAD", "timeout": 60},
-            {"op": "wait_value", "name": "kp", "above": 1.4, "timeout": 10},
-            {"op": "set", "name": "NL_BT", "value": 0.4, "type": 9},   # live: no-load Kp doubles
-            {"op": "wait_value", "name": "kp", "above": 2.8, "timeout": 10},
+            {"op": "wait_value", "name": "kp", "above": 2.1, "timeout": 10},
+            {"op": "set", "name": "NL_BT", "value": 0.25, "type": 9},  # live: no-load Kp doubles
+            {"op": "wait_value", "name": "kp", "above": 4.3, "timeout": 10},
             {"op": "cmd", "command": USER_1, "params": [2]},          # normal stop
             {"op": "wait_text", "contains": "mode NORMAL_STOP", "timeout": 20},
         ])
@@ -118,7 +118,7 @@ def test_tune_command_restart_and_tlog(tmp_path):
     assert res[9]["seen"]["SYSTEM_TIME"][-1]["time_boot_ms"] > 0
     assert res[10]["text"], texts(res)
     kp0, kp1 = res[11]["value"], res[13]["value"]
-    assert kp0 == pytest.approx(7.0 / 4.8, rel=1e-5) and kp1 == pytest.approx(2 * kp0, rel=1e-5)
+    assert kp0 == pytest.approx(5.5 / 2.5, rel=1e-5) and kp1 == pytest.approx(2 * kp0, rel=1e-5)
     assert res[14]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[15]["text"], texts(res)
     assert any("finite" in t for t in texts(res)) and any("outside" in t for t in texts(res))
     # a fresh EEPROM file is a first boot, not a fault

@@ -327,7 +327,9 @@ def test_slow_link_drops_and_counts_never_queues(tmp_path):
 
 def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
     """A gain change on a running law: the gate command stays continuous, the new gain acts."""
-    with Loop(tmp_path, law=True) as lp:
+    slew = tmp_path / "slew.parm"
+    slew.write_text("GATE_RATE_MAX 0.2\n")        # the crude rig has no servomotor: a 5 s stroke keeps it quiet
+    with Loop(tmp_path, law=True, parm=str(slew)) as lp:
         law = lp.law
         inp = GovernorInputs(speed=0.0, gate=0.0, breaker_closed=False)
         cmd = []
@@ -343,15 +345,15 @@ def test_live_parameter_takes_effect_bumplessly_at_next_tick(tmp_path):
         kp_before = out.kp
         y_before = out.gate_cmd
         stop = threading.Event()
-        res = run_gcs(lp.port, [{"op": "set", "name": "NL_BT", "value": 0.4, "type": 9}])
-        assert res[0]["value"][1] == pytest.approx(0.4)
+        res = run_gcs(lp.port, [{"op": "set", "name": "NL_BT", "value": 0.25, "type": 9}])
+        assert res[0]["value"][1] == pytest.approx(0.25)
         deadline = time.monotonic() + 5
         while not law.reconfigure_pending and time.monotonic() < deadline:
             time.sleep(0.01)          # the background pass stages it through law.reconfigure
-        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
+        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.5
         out = law.step(inp)           # ... and the next tick takes it over
         stop.set()
-    assert out.events & EV_RECONFIGURED and law.config.no_load_temporary_droop == 0.4
+    assert out.events & EV_RECONFIGURED and law.config.no_load_temporary_droop == 0.25
     assert out.kp == pytest.approx(2.0 * kp_before)        # Kp = (T_d + T_n)/(b_t T_d)
     assert abs(out.gate_cmd - y_before) < 0.01             # bumpless: no jump at the change
 

@@ -66,14 +66,15 @@ def _at_no_load(store):
 
 def test_apply_live_threshold_and_gain_without_a_bump():
     store = ParamStore()
+    assert store.set("GATE_RATE_MAX", 0.2)[0]      # the crude rig has no servomotor: a 5 s stroke keeps it quiet
     law, inp, out = _at_no_load(store)
     y0, kp0 = out.gate_cmd, out.kp
-    assert store.set("NL_BT", 0.4)[0] and store.set("SYNC_WINDOW", 0.004)[0] and store.set("GATE_RATE_MAX", 0.5)[0]
+    assert store.set("NL_BT", 0.25)[0] and store.set("SYNC_WINDOW", 0.004)[0] and store.set("GATE_RATE_MAX", 0.5)[0]
     apply_live(law, store)
-    assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8   # staged, not yet running
+    assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.5   # staged, not yet running
     out = law.step(inp)
     assert not law.reconfigure_pending
-    assert law.config.sync_window == 0.004 and law.config.no_load_temporary_droop == 0.4
+    assert law.config.sync_window == 0.004 and law.config.no_load_temporary_droop == 0.25
     assert law.config.gate_rate_max == 0.2                                        # boot field: next boot
     assert abs(out.kp - 2 * kp0) < 1e-9 and abs(out.gate_cmd - y0) < 0.01
 
@@ -117,7 +118,7 @@ def test_the_firmware_guards_the_store_with_the_law_rules_and_applies_live_chang
         assert not law.reconfigure_pending                 # nothing changed: nothing staged
         assert store.set("NL_BT", 0.4)[0]
         fw.background(1)
-        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.8
+        assert law.reconfigure_pending and law.config.no_load_temporary_droop == 0.5
         law.step(GovernorInputs())
         assert law.config.no_load_temporary_droop == 0.4 and not law.reconfigure_pending
     finally:

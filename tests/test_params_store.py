@@ -349,7 +349,7 @@ def test_boot_config_falls_back_to_all_saved_values_when_the_field_is_not_saved(
     ee = _eeprom_with(tmp_path, GOV_BP=0.07, NL_BT=0.9)   # ... not with this saved b_p (0.7 >= 0.5)
     s = ParamStore.boot(ee, str(parm))
     cfg, faults, msgs = boot_config(s, 0.01)
-    assert cfg.acceleration_time == 0.05 and cfg.permanent_droop == 0.04 and cfg.no_load_temporary_droop == 0.8
+    assert cfg.acceleration_time == 0.05 and cfg.permanent_droop == 0.04 and cfg.no_load_temporary_droop == 0.5   # the table default
     assert faults == FAULT_EEPROM_INVALID and {m.split(" = ")[0].split(": ")[1] for m in msgs} == {"GOV_BP", "NL_BT"}
 
 

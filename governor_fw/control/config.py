@@ -73,8 +73,9 @@ BOOT_FIELDS = (
 
 @dataclass(slots=True)
 class GovernorConfig:
-    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: a
-    medium-head Francis unit (T_w ~ 1.5 s, T_a ~ 8 s), T = 20 ms.
+    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: the parameter
+    table's (governor_fw/params/table.py, where each tuned value says its source),
+    tuned on the reference medium-head Francis unit (T_w 1.25 s, T_a 7 s), T = 20 ms.
 
     Gains are set the way a commissioning engineer sets an analog PID
     governor (b_t, T_d, T_n); all four structures derive from them
@@ -89,13 +90,13 @@ class GovernorConfig:
     acceleration_time: float = 0.0             # T_n (derivative / acceleration time), s; PI in grid
     # power-control gain set (grid, power control: e = [X0 - X] + e_p [Pc - P];
     # the small e_p needs a stiffer set than opening control)
-    power_temporary_droop: float = 0.1
-    power_dashpot_time: float = 2.0
+    power_temporary_droop: float = 0.125
+    power_dashpot_time: float = 1.0
     power_acceleration_time: float = 0.0
     # no-load / load-rejection gain set
-    no_load_temporary_droop: float = 0.8
-    no_load_dashpot_time: float = 6.0
-    no_load_acceleration_time: float = 1.0
+    no_load_temporary_droop: float = 0.5
+    no_load_dashpot_time: float = 5.0
+    no_load_acceleration_time: float = 0.5
     servo_time: float = 0.1                    # T_AL = b_lambda T_y, analog structure, s
     permanent_droop: float = 0.04              # b_p, on stroke
     power_droop: float = 0.04                  # e_p, on power
@@ -104,7 +105,7 @@ class GovernorConfig:
     # output and limits
     gate_min: float = 0.0
     gate_max: float = 1.0
-    gate_rate_max: float = 0.2                 # command slew, pu/s
+    gate_rate_max: float = 1.0                 # command slew, pu/s
     opening_limit: float = 1.0                 # grid operation, pu
     no_load_opening_limit: float = 0.35        # no-load / load rejection, pu
     opening_limit_rate: float = 0.1            # pu/s

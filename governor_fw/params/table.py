@@ -288,19 +288,24 @@ def _build() -> tuple[ParamDef, ...]:
            "another)", "control_mode", group=ga),
         # gains as a commissioning engineer sets them; every form derives Kp, T_I, T_D:
         # Kp = (T_d+T_n)/(b_t T_d), T_I = T_d+T_n, T_D = T_n T_d/(T_d+T_n)
-        _f("NL_BT", 0.8, 0.01, 5.0, "pu", "No-load / load-rejection temporary droop b_t",
+        # no-load set b_t 0.5, T_d 5 s, T_n 0.5 s: tuned on the reference Francis unit and proved by the
+        # shipped scenarios (no-load stability, isolated steps, load rejections 25..100 %; Kundur's rule
+        # for T_w 1.25 s, T_a 7 s gives b_t 0.40, T_d 6.1 s; T_n 1.0 put t_E/t_M at 8.005 > 8)
+        _f("NL_BT", 0.5, 0.01, 5.0, "pu", "No-load / load-rejection temporary droop b_t",
            "no_load_temporary_droop", group=gn),
-        _f("NL_TDASH", 6.0, 0.1, 100.0, "s", "No-load / load-rejection dashpot time T_d",
+        _f("NL_TDASH", 5.0, 0.1, 100.0, "s", "No-load / load-rejection dashpot time T_d",
            "no_load_dashpot_time", group=gn),
-        _f("NL_TN", 1.0, 0.0, 20.0, "s", "No-load / load-rejection acceleration (derivative) time T_n",
+        _f("NL_TN", 0.5, 0.0, 20.0, "s", "No-load / load-rejection acceleration (derivative) time T_n",
            "no_load_acceleration_time", group=gn),
         _f("GC_BT", 0.5, 0.01, 5.0, "pu", "Grid-connected temporary droop b_t", "temporary_droop", group=gg),
         _f("GC_TDASH", 5.0, 0.1, 100.0, "s", "Grid-connected dashpot time T_d", "dashpot_time", group=gg),
         _f("GC_TN", 0.0, 0.0, 20.0, "s", "Grid-connected acceleration (derivative) time T_n (0: PI)",
            "acceleration_time", group=gg),
-        _f("PW_BT", 0.1, 0.01, 5.0, "pu", "Power-control gain set (grid, power control) temporary droop b_t",
+        # power set b_t 0.125, T_d 1 s (Kp 8, T_I 1 s): hil-bench tune --criterion power on the reference
+        # Francis unit gives Kp 7..8, T_I 0.8..0.9 s at full load; proved by the grid scenarios
+        _f("PW_BT", 0.125, 0.01, 5.0, "pu", "Power-control gain set (grid, power control) temporary droop b_t",
            "power_temporary_droop", group=gg),
-        _f("PW_TDASH", 2.0, 0.1, 100.0, "s", "Power-control gain set dashpot time T_d", "power_dashpot_time",
+        _f("PW_TDASH", 1.0, 0.1, 100.0, "s", "Power-control gain set dashpot time T_d", "power_dashpot_time",
            group=gg),
         _f("PW_TN", 0.0, 0.0, 20.0, "s", "Power-control gain set acceleration time T_n",
            "power_acceleration_time", group=gg),
@@ -316,7 +321,9 @@ def _build() -> tuple[ParamDef, ...]:
         # limits
         _f("GATE_MIN", 0.0, 0.0, 1.0, "pu", "Gate command lower limit", "gate_min", group=gl),
         _f("GATE_MAX", 1.0, 0.0, 1.0, "pu", "Gate command upper limit", "gate_max", group=gl),
-        _f("GATE_RATE_MAX", 0.2, 0.001, 10.0, "pu/s", "Gate command slew limit, opening and closing "
+        # 1 pu/s: the electronic slew stays above the servomotor's hydraulic rate (5 s closing time =
+        # 0.2 pu/s on the reference unit), so the servomotor, not the firmware, sets the closing law
+        _f("GATE_RATE_MAX", 1.0, 0.001, 10.0, "pu/s", "Gate command slew limit, opening and closing "
            "(full-stroke time = 1/rate)", "gate_rate_max", group=gl),
         _f("OPEN_LIMIT", 1.0, 0.0, 1.0, "pu", "Opening limit in grid operation", "opening_limit", group=gl),
         _f("NL_OPEN_LIMIT", 0.35, 0.0, 1.0, "pu", "Opening limit at no load and in load rejection",
