@@ -21,7 +21,7 @@ from governor_fw.control.governor import (
 )
 
 from tests.support.alloc import assert_no_alloc
-from tests.support.law_rig import Rig
+from tests.support.law_rig import T, Rig
 from tests.support.unit_models import TinyUnit
 
 ALGS = [ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL, ALGORITHM_PSEUDO_INCREMENTAL,
@@ -200,6 +200,36 @@ def test_opening_limit_clips_without_windup():
     r.step(power_setpoint=0.0, power=1.2, speed=1.01, grid_freq=1.01)
     r.step(5)
     assert r.out.gate_cmd < 0.4 - 1e-3
+
+
+def test_no_load_opening_limit_applies_in_no_load_operation_only():
+    """NL_OPEN_LIMIT bounds the gate at no load and in load rejection; an isolated unit (breaker
+    open, carrying load: power >= LR_POWER) takes the grid limit, so it picks up load beyond the
+    no-load opening, and gives it back when the load goes."""
+    r = Rig()
+    cfg = r.cfg
+    ramp = int((cfg.opening_limit - cfg.no_load_opening_limit) / cfg.opening_limit_rate / T) + 10
+    r.no_load()
+    r.step(ramp, speed=0.9, power=0.0)                   # unloaded, speed low: wants to open
+    assert r.out.mode == M.MODE_NO_LOAD
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    assert r.out.gate_cmd == pytest.approx(cfg.no_load_opening_limit)
+    r.step(speed=0.95, power=cfg.load_rejection_power - 1e-3)   # below the threshold: still no load
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    r.step(ramp, speed=0.9, power=0.6)                   # isolated, 60 % local load: more water
+    assert r.out.mode == M.MODE_NO_LOAD
+    assert r.out.opening_limit == pytest.approx(cfg.opening_limit)
+    assert r.out.gate_cmd > cfg.no_load_opening_limit + 0.2
+    r.step(ramp, speed=1.0, power=0.6, power_valid=False)  # transducer lost: the last good power holds
+    assert r.out.opening_limit == pytest.approx(cfg.opening_limit)
+    r.step(ramp, speed=1.05, power=0.0, power_valid=True)  # the local load is gone: back to no load
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    # load rejection: the no-load limit, whatever the power reading says
+    lr = Rig()
+    lr.load_rejection()
+    lr.step(ramp, speed=1.02, power=0.6)
+    assert lr.out.mode == M.MODE_LOAD_REJECTION
+    assert lr.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
 
 
 # -- grid operation: droop and dead bands ---------------------------------------

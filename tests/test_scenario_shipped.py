@@ -20,6 +20,9 @@ REQUIRED = {
     "no_load_stability": [("swing", "speed")],
     "no_load_freq_step": [("overshoot", "speed"), ("overshoots", "speed"), ("settling_time", "speed")],
     "isolated_load_steps": [("max_deviation", "speed"), ("settling_time", "speed"), ("droop_error", "speed")],
+    # issue 14, item 7: an isolated unit picks up load beyond the no-load opening limit
+    "isolated_load_80": [("final_value", "power"), ("final_value", "gate"), ("max_deviation", "speed"),
+                         ("settling_time", "speed"), ("droop_error", "speed")],
     "grid_power_step": [("overshoot", "power"), ("settling_time", "power")],
     "static_characteristic": [("permanent_droop", "speed"), ("dead_band", "speed")],
     "algorithm_comparison": [],

@@ -720,13 +720,17 @@ class GovernorLaw:
             x0_target = self._x0_in.value
         tk.x0 = self._x0_ramp.step(x0_target)
         tk.pc = self._pc_ramp.step(self._pc_in.value) if grid_mode else self._pc_ramp.value
-        # opening limit: moves toward the mode's target, acts in the running modes
+        # opening limit: moves toward the mode's target, acts in the running modes. The no-load
+        # limit belongs to no-load operation only: with the breaker open a unit carrying load
+        # (power, or its last good value, at or above the load-rejection threshold) is an
+        # isolated unit and takes the grid limit, so it can pick up load beyond the no-load opening
         running = mode == MODE_STARTING or mode == MODE_NO_LOAD or grid_mode \
             or mode == MODE_LOAD_REJECTION
+        isolated = mode == MODE_NO_LOAD and self._power.value >= cfg.load_rejection_power
         ol = self._opening_limit
         if mode == MODE_STARTING:
             tk.limit = ol.step(cfg.start_opening)
-        elif grid_mode:
+        elif grid_mode or isolated:
             tk.limit = ol.step(cfg.opening_limit)
         elif running:
             tk.limit = ol.step(cfg.no_load_opening_limit)

@@ -325,8 +325,9 @@ def _build() -> tuple[ParamDef, ...]:
         # 0.2 pu/s on the reference unit), so the servomotor, not the firmware, sets the closing law
         _f("GATE_RATE_MAX", 1.0, 0.001, 10.0, "pu/s", "Gate command slew limit, opening and closing "
            "(full-stroke time = 1/rate)", "gate_rate_max", group=gl),
-        _f("OPEN_LIMIT", 1.0, 0.0, 1.0, "pu", "Opening limit in grid operation", "opening_limit", group=gl),
-        _f("NL_OPEN_LIMIT", 0.35, 0.0, 1.0, "pu", "Opening limit at no load and in load rejection",
+        _f("OPEN_LIMIT", 1.0, 0.0, 1.0, "pu", "Opening limit in grid and isolated operation", "opening_limit", group=gl),
+        _f("NL_OPEN_LIMIT", 0.35, 0.0, 1.0, "pu", "Opening limit at no load (breaker open, power below LR_POWER) and in "
+           "load rejection; an isolated unit (breaker open, power at or above LR_POWER) takes OPEN_LIMIT",
            "no_load_opening_limit", group=gl),
         _f("OPEN_LIM_RATE", 0.1, 0.001, 10.0, "pu/s", "Rate at which the opening limit follows a new value",
            "opening_limit_rate", group=gl),
@@ -365,7 +366,8 @@ def _build() -> tuple[ParamDef, ...]:
         _f("SYNC_WINDOW", 0.002, 0.0, 0.1, "pu", "Synchronization window: sync permit when "
            "|n - f_grid| <= window", "sync_window", group=gs),
         # load rejection
-        _f("LR_POWER", 0.05, 0.0, 1.5, "pu", "Load rejection detected when the breaker opens above this power",
+        _f("LR_POWER", 0.05, 0.0, 1.5, "pu", "The unit carries load above this power: load rejection when the breaker "
+           "opens above it; with the breaker open, isolated operation (OPEN_LIMIT applies, not NL_OPEN_LIMIT)",
            "load_rejection_power", group=glr),
         _f("LR_GATE", 0.2, 0.0, 1.0, "pu", "... or above this gate opening", "load_rejection_gate", group=glr),
         _f("LR_BAND", 0.01, 0.0001, 0.5, "pu", "Speed band around X0 that ends the load rejection",
