@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from governor_fw.control import modes as M
@@ -66,6 +67,54 @@ def test_config_rejects_derivative_on_stroke_droop_loop():
     with pytest.raises(ValueError, match="acceleration_time"):
         GovernorConfig(acceleration_time=0.5).validate()
     GovernorConfig(acceleration_time=0.5, permanent_droop=0.0).validate()
+
+
+# field settings (b_t 0.4, T_d 6 s, T_n 1 s: Kp 2.92, T_D 0.857 s) with b_p 0.04: b_p Kp T_D / T = 5.0
+FIELD_PID = dict(temporary_droop=0.4, dashpot_time=6.0, acceleration_time=1.0, permanent_droop=0.04)
+
+
+def test_field_pid_settings_need_the_derivative_on_measurement():
+    with pytest.raises(ConfigFieldError, match="acceleration_time") as exc:
+        GovernorConfig(**FIELD_PID).validate()
+    assert "PID_D_INPUT" in str(exc.value)
+    GovernorConfig(**FIELD_PID, derivative_on_measurement=True).validate()
+    for bad in (0.5, 101.0, math.nan):
+        with pytest.raises(ConfigFieldError, match="derivative_filter"):
+            GovernorConfig(derivative_filter=bad).validate()
+
+
+@pytest.mark.parametrize("alg", ALGS[:3])
+def test_field_pid_settings_with_the_derivative_on_measurement_regulate_stably(alg):
+    """Grid opening control with the field settings: a grid-frequency step of -0.2 % settles on
+    the droop line (Y = Yc + 0.002 / b_p), the gate without ringing (the filtered derivative sees
+    the speed, not the droop feedback that rings at b_p Kp T_D / T >= 1/2)."""
+    law = GovernorLaw(GovernorConfig(**FIELD_PID, derivative_on_measurement=True, algorithm=alg))
+    u = TinyUnit(T_w=1.25, T_a=7.0)
+    inp = GovernorInputs(power_setpoint=0.5)
+    T = law.T
+    g, modes_seen = [], set()
+    for k in range(int(800.0 / T)):          # opening control settles with ~T_I / (Kp b_p) = 60 s
+        t = k * T
+        inp.start_request = 1.0 <= t < 1.2
+        if abs(t - 60.0) < T / 2:
+            u.sync_armed = True
+        if abs(t - 450.0) < T / 2:
+            u.grid = 0.998
+        u.fill(inp)
+        out = law.step(inp)
+        modes_seen.add(out.mode)
+        g.append(out.gate_cmd)
+        u.step(T, out.gate_cmd, out.blade_cmd)
+    assert out.mode == M.MODE_GRID_OPENING and M.MODE_NO_LOAD in modes_seen
+    k0 = int(450.0 / T)
+    ylc = law._ylc
+    assert g[k0 - 1] == pytest.approx(ylc, abs=2e-3)                    # on the droop line before
+    assert g[-1] == pytest.approx(ylc + 0.002 / 0.04, abs=2e-3)         # ... and after the step
+    late = np.array(g[int(750.0 / T):])
+    assert late.max() - late.min() < 1e-3                               # settled, no limit cycle
+    steps = np.diff(g[k0 + 25:])     # after the filtered kick of the speed step itself (T_f = 0.11 s)
+    assert np.abs(steps).max() < 5e-3                                   # no ringing tick to tick
+    assert np.count_nonzero(np.diff(np.sign(steps[np.abs(steps) > 1e-6]))) < 20   # nor alternation
 
 
 def test_same_output_record_every_tick():

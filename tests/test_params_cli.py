@@ -82,3 +82,16 @@ def test_check_refuses_what_the_firmware_would_refuse_at_boot(tmp_path):
     from governor_fw.cli import main as fw_main
     assert fw_main(["run", "--bus", "virtual:params-check", "--mavlink", "none", "--params", str(bad),
                     "--ticks", "1", "--boot-wait", "0"]) == 2     # the firmware agrees: refused
+
+
+def test_check_takes_field_pid_settings_with_the_derivative_on_measurement(tmp_path):
+    """b_p Kp T_D / T >= 1/2 (field settings b_t 0.4, T_d 6 s, T_n 1 s at b_p 0.04): refused with the
+    derivative on the error, accepted with PID_D_INPUT = 1 (MEASUREMENT)."""
+    field = "GOV_BP 0.04\nGC_BT 0.4\nGC_TDASH 6.0\nGC_TN 1.0\n"
+    on_error = tmp_path / "on_error.parm"
+    on_error.write_text(field, encoding="utf-8")
+    p = _cli("check", str(on_error), check=False)
+    assert p.returncode == 2 and "b_p Kp T_D / T" in p.stderr and str(on_error) in p.stderr
+    on_measurement = tmp_path / "on_measurement.parm"
+    on_measurement.write_text(field + "PID_D_INPUT 1\nPID_D_FILT_N 10\n", encoding="utf-8")
+    assert _cli("check", str(on_measurement)).returncode == 0

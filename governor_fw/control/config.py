@@ -68,6 +68,7 @@ BOOT_FIELDS = (
     "gate_rate_max", "opening_limit_rate", "start_opening_rate", "start_timeout",
     "normal_stop_rate", "no_load_gate", "full_load_gate", "freq_setpoint_rate",
     "power_setpoint_rate", "load_rejection_settle_time", "cam",
+    "derivative_on_measurement", "derivative_filter",
 )
 
 
@@ -98,6 +99,10 @@ class GovernorConfig:
     no_load_dashpot_time: float = 5.0
     no_load_acceleration_time: float = 0.5
     servo_time: float = 0.1                    # T_AL = b_lambda T_y, analog structure, s
+    # derivative of the digital forms: on e(k) (False, the seed's equations) or on the speed
+    # measurement -X through a filter T_f = T_D / N (True; no derivative on the stroke droop)
+    derivative_on_measurement: bool = False
+    derivative_filter: float = 8.0             # N
     permanent_droop: float = 0.04              # b_p, on stroke
     power_droop: float = 0.04                  # e_p, on power
     frequency_dead_band: float = 0.0           # measurement dead band, pu
@@ -216,23 +221,26 @@ class GovernorConfig:
         # The stroke droop uses the previous gate command, so the derivative of
         # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
         # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure
-        # carries b_p on its servomotor and has no such loop.)
+        # carries b_p on its servomotor and has no such loop, and neither has a derivative
+        # on the speed measurement, which never sees the droop term.)
         kp, _ti, t_d = analog_to_pid(self.temporary_droop, self.dashpot_time,
                                      self.acceleration_time)
         a = self.permanent_droop * kp * t_d / self.period
-        if a >= 0.5:
+        if a >= 0.5 and not self.derivative_on_measurement:
             raise ConfigFieldError(
                 "acceleration_time",
                 f"b_p Kp T_D / T = {a:.3g} >= 0.5 with "
                 f"permanent_droop {self.permanent_droop!r}: the derivative on the stroke droop "
-                f"would oscillate; lower T_n (grid set) or b_p")
+                f"would oscillate; lower T_n (grid set) or b_p, or take the derivative on the "
+                f"measurement (PID_D_INPUT MEASUREMENT)")
         if self.start_release_speed <= self.stopped_speed:
             raise ConfigFieldError("start_release_speed", "must be > stopped_speed")
         if self.control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
                 or isinstance(self.control_mode, bool):
             raise ConfigFieldError("control_mode", f"must be 1 (opening), 2 (power) "
                                                    f"or 3 (frequency), got {self.control_mode!r}")
-        for n in ("frequency_tracking", "adaptive_enabled"):
+        num("derivative_filter", 1.0, 100.0)
+        for n in ("frequency_tracking", "adaptive_enabled", "derivative_on_measurement"):
             if not isinstance(getattr(self, n), bool):
                 raise ConfigFieldError(n, f"must be a bool, got {getattr(self, n)!r}")
         if self.adaptive_table is not None and not isinstance(self.adaptive_table, AdaptiveGainTable):

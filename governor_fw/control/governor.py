@@ -196,7 +196,7 @@ class _Tick:
 
     __slots__ = ("events", "faults", "breaker", "speed", "speed_known", "freq_term", "start",
                  "stop", "estop", "reset", "control_request", "y_prev", "grid_mode", "running",
-                 "regulated", "x0", "pc", "limit", "error", "hold", "gate_cmd", "blade_cmd")
+                 "regulated", "x0", "pc", "limit", "error", "d_input", "hold", "gate_cmd", "blade_cmd")
 
     def __init__(self) -> None:
         self.events = 0                # event word of this tick (EV_*)
@@ -218,6 +218,7 @@ class _Tick:
         self.pc = 0.0                  # active Pc, pu
         self.limit = 0.0               # active opening limit, pu
         self.error = 0.0               # e(k), pu
+        self.d_input = 0.0             # m(k) = -X, the derivative on measurement's input, pu
         self.hold = False              # gate held (gate feedback lost)
         self.gate_cmd = 0.0            # Y before the output limits, pu
         self.blade_cmd = 0.0           # runner-blade command, pu
@@ -253,9 +254,12 @@ class GovernorLaw:
         self._power_gains = analog_to_pid(cfg.power_temporary_droop, cfg.power_dashpot_time,
                                           cfg.power_acceleration_time)
         kp, ti, td = self._nl_gains
-        self._pos = PositionalPID(kp, ti, td, T, **lim)
-        self._inc = IncrementalPID(kp, ti, td, T, **lim)
-        self._pseudo = PseudoIncrementalPID(kp, ti, td, T, follow_band=cfg.follow_band, **lim)
+        # derivative on the speed measurement (filtered, T_f = T_D/N) or, by default, on e(k)
+        dfilt = cfg.derivative_filter if cfg.derivative_on_measurement else None
+        self._pos = PositionalPID(kp, ti, td, T, derivative_filter=dfilt, **lim)
+        self._inc = IncrementalPID(kp, ti, td, T, derivative_filter=dfilt, **lim)
+        self._pseudo = PseudoIncrementalPID(kp, ti, td, T, follow_band=cfg.follow_band,
+                                            derivative_filter=dfilt, **lim)
         self._analog = AnalogPID(0.0, cfg.no_load_temporary_droop, cfg.no_load_dashpot_time,
                                  cfg.no_load_acceleration_time, cfg.servo_time, T, **lim)
         self._kernels = (self._pos, self._inc, self._pseudo, self._analog)
@@ -776,6 +780,7 @@ class GovernorLaw:
         mode = self.modes.mode
         grid_mode = tk.grid_mode
         e = 0.0
+        m = 0.0
         hold = False
         regulated = mode == MODE_NO_LOAD or mode == MODE_LOAD_REJECTION or grid_mode
         if regulated:
@@ -783,6 +788,7 @@ class GovernorLaw:
             pc = tk.pc
             xm = self._fdb.apply(x0, tk.speed)
             ef = x0 - xm if tk.freq_term else 0.0
+            m = -xm if tk.freq_term else 0.0
             bp = 0.0
             droop = 0.0
             if mode == MODE_GRID_POWER:
@@ -808,6 +814,7 @@ class GovernorLaw:
             if self._gate.lost and (mode == MODE_NO_LOAD or grid_mode):
                 hold = True
         tk.error = e
+        tk.d_input = m
         tk.hold = hold
         tk.regulated = regulated
 
@@ -860,17 +867,18 @@ class GovernorLaw:
         else:
             alg = self._alg
             e = tk.error
+            m = tk.d_input
             if alg == ALGORITHM_POSITIONAL:
-                y = self._pos.step(e)
+                y = self._pos.step(e, m)
                 kern_fault = self._pos.fault
             elif alg == ALGORITHM_INCREMENTAL:
-                self._inc.step(e)
+                self._inc.step(e, m)
                 y = self._inc.accumulator
                 kern_fault = self._inc.fault
             elif alg == ALGORITHM_PSEUDO_INCREMENTAL:
                 ga = self._gate
                 ym = ga.value if ga.ok else y_prev
-                y = ym + self._pseudo.step(e, ym)
+                y = ym + self._pseudo.step(e, ym, m)
                 kern_fault = self._pseudo.fault
             else:
                 an = self._analog

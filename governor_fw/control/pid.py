@@ -76,6 +76,21 @@ no limit):
   e(k-1) from before the fault would kick the P and D terms).  A non-finite
   ``y`` given to ``track()`` also sets ``fault`` and changes nothing else.
 
+* derivative on measurement (``derivative_filter=N``, keyword-only; default
+  ``None`` = derivative on the error, the equations above): the D term acts
+  on a separate input m(k), the measurement with the sign of the error
+  (``-X`` for speed), passed to ``step(e, m=...)`` (pseudo: ``step(e, y, m)``),
+  through a first-order filter T_f = T_D / N (backward Euler)::
+
+      D(k) = a D(k-1) + (1 - a) KD [m(k) - m(k-1)],   a = T_f / (T_f + T)
+
+  so neither a set-point step nor the stroke-droop feedback b_p [Yc - Y]
+  (which feeds the last command back into e) reaches the derivative.
+  Positional/pseudo use D(k) in place of KD de(k), incremental D(k) - D(k-1)
+  in place of KD [de(k) - de(k-1)]; track()/a fault resume with m(k-1) = m(k)
+  and D = 0, set_gains() rescales D(k-1) to the new KD (bumpless).  Not in the
+  C reference or the fixed-point kernels yet.
+
 Configuration errors raise ``ValueError`` naming the parameter.  ``step()``
 allocates nothing beyond CPython's float temporaries (recycled from the
 float free list; benchmarks/bench_pid.py measures it with tracemalloc).
@@ -143,6 +158,17 @@ def _check_limits(owner: str, out_min, out_max, rate_max) -> tuple[float, float,
     return out_min, out_max, rate_max
 
 
+def _check_filter(owner: str, n) -> float:
+    """derivative_filter N (> 0, finite), or 0.0 for None (derivative on the error)."""
+    if n is None:
+        return 0.0
+    n = _num(owner, "derivative_filter", n)
+    if not (math.isfinite(n) and n > 0.0):
+        raise ValueError(f"{owner}: derivative_filter N must be finite and > 0 (got {n!r}); "
+                         "None = derivative on the error")
+    return n
+
+
 def pid_coefficients(kp: float, ti: float, td: float, period: float) -> tuple[float, float, float]:
     """(Kp, KI, KD) of the seed: KI = Kp T/(2 T_I) (0 when T_I = inf), KD = Kp T_D/T.
 
@@ -184,18 +210,33 @@ class _PIDCore:
         "e_prev", "de_prev",         # e(k-1), de(k-1) (pu)
         "fault",                     # True after a non-finite input
         "fresh",                     # no history: next step continues from the held command
+        "d_filter",                  # N of the derivative on measurement (0.0: on the error)
+        "d_pole", "d_gain",          # a = T_f/(T_f + T), (1 - a) KD
+        "m_prev", "d_state",         # m(k-1) (pu), D(k-1) (pu)
     )
 
-    def _configure(self, kp, ti, td, period, out_min, out_max, rate_max) -> None:
+    def _configure(self, kp, ti, td, period, out_min, out_max, rate_max, d_filter=None) -> None:
         owner = type(self).__name__
         self.period = _check_period(owner, period)
         kp, ti, td = _check_gains(owner, kp, ti, td)
         self.out_min, self.out_max, self.rate_max = _check_limits(owner, out_min, out_max, rate_max)
+        self.d_filter = _check_filter(owner, d_filter)
         self.dmax = self.rate_max * self.period
         self.kp, self.ki, self.kd = _checked_coefficients(owner, kp, ti, td, self.period)
         self.ti = ti
         self.td = td
+        self._derivative_filter(self.kd)
         self._forget()
+
+    def _derivative_filter(self, kd: float) -> None:
+        """a and (1 - a) KD of the filtered derivative on measurement for T_D (s) and KD."""
+        if self.d_filter == 0.0:
+            self.d_pole = 0.0
+            self.d_gain = 0.0
+            return
+        tf = self.td / self.d_filter
+        self.d_pole = tf / (tf + self.period)
+        self.d_gain = (1.0 - self.d_pole) * kd
 
     def _new_gains(self, kp, ti, td) -> tuple[float, float, float]:
         owner = type(self).__name__
@@ -205,10 +246,29 @@ class _PIDCore:
         self.td = td
         return coefs
 
+    def _rescale_derivative(self, kd: float) -> float:
+        """D(k-1) under the new KD (derivative on measurement; bumpless set_gains); sets a, (1 - a) KD."""
+        d = self.d_state * (kd / self.kd) if self.kd != 0.0 else 0.0
+        self.d_state = d
+        self._derivative_filter(kd)
+        return d
+
+    def _filtered_derivative(self, m: float, restart: bool) -> float:
+        """D(k) (pu) of the derivative on measurement for m(k); updates m(k-1), D(k-1)."""
+        if restart:
+            d = 0.0
+        else:
+            d = self.d_pole * self.d_state + self.d_gain * (m - self.m_prev)
+        self.m_prev = m
+        self.d_state = d
+        return d
+
     def _forget(self) -> None:
         """Seed's initial history: e(-1) = e(-2) = 0, no fault."""
         self.e_prev = 0.0
         self.de_prev = 0.0
+        self.m_prev = 0.0
+        self.d_state = 0.0
         self.fault = False
         self.fresh = False
 
@@ -236,20 +296,26 @@ class _Y0Law(_PIDCore):
         """Change Kp, T_I (s), T_D (s) bumplessly (see module doc)."""
         kp, ki, kd = self._new_gains(kp, ti, td)
         e1 = self.e_prev
-        de1 = self.de_prev
-        self.integral = self.integral + (self.kp * e1 + self.kd * de1) - (kp * e1 + kd * de1)
+        if self.d_filter != 0.0:           # derivative on measurement: D(k-1) rescaled
+            d1 = self.d_state
+            self.integral = self.integral + (self.kp * e1 + d1) - (kp * e1 + self._rescale_derivative(kd))
+        else:
+            de1 = self.de_prev
+            self.integral = self.integral + (self.kp * e1 + self.kd * de1) - (kp * e1 + kd * de1)
         self.kp = kp
         self.ki = ki
         self.kd = kd
 
-    def _law(self, e: float, yp: float, stop: int) -> float:
+    def _law(self, e: float, yp: float, stop: int, m: float) -> float:
         """Y0(k) in pu for a finite e(k) (pu), given Y0(k-1) = yp; updates the history.
 
         ``stop``: 0 integrate freely; +1 the integral may not rise, -1 it may
-        not fall (pseudo-incremental follow band).
+        not fall (pseudo-incremental follow band).  ``m``: the derivative's
+        measurement (pu; used only with a derivative filter).
         """
         kp = self.kp
-        if self.fault or self.fresh:        # bumpless resume from the held command
+        restart = self.fault or self.fresh
+        if restart:                         # bumpless resume from the held command
             e1 = e
             integ = yp - kp * e
             self.fault = False
@@ -259,7 +325,10 @@ class _Y0Law(_PIDCore):
             integ = self.integral
         de = e - e1
         p = kp * e
-        d = self.kd * de
+        if self.d_filter != 0.0:
+            d = self._filtered_derivative(m, restart)
+        else:
+            d = self.kd * de
         ic = integ + self.ki * (e + e1)
         if stop:                            # follow band: no integration one way
             if stop > 0:
@@ -311,8 +380,8 @@ class PositionalPID(_Y0Law):
 
     def __init__(self, kp: float, ti: float, td: float, period: float, *,
                  out_min: float = -_INF, out_max: float = _INF,
-                 rate_max: float = _INF) -> None:
-        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
+                 rate_max: float = _INF, derivative_filter: float | None = None) -> None:
+        self._configure(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter)
         self.reset()
 
     def reset(self) -> None:
@@ -329,12 +398,13 @@ class PositionalPID(_Y0Law):
         self.output = self._clamp_out(y)
         self.fresh = True
 
-    def step(self, e: float) -> float:
-        """One control period: error e(k) in pu -> Y0(k) in pu."""
-        if not _isfinite(e):
+    def step(self, e: float, m: float = 0.0) -> float:
+        """One control period: error e(k) in pu (and the derivative's measurement m(k), pu,
+        with a derivative filter) -> Y0(k) in pu."""
+        if not _isfinite(e) or not _isfinite(m):
             self.fault = True
             return self.output
-        u = self._law(e, self.output, 0)
+        u = self._law(e, self.output, 0, m)
         self.output = u
         return u
 
@@ -356,8 +426,8 @@ class IncrementalPID(_PIDCore):
 
     def __init__(self, kp: float, ti: float, td: float, period: float, *,
                  out_min: float = -_INF, out_max: float = _INF,
-                 rate_max: float = _INF) -> None:
-        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
+                 rate_max: float = _INF, derivative_filter: float | None = None) -> None:
+        self._configure(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter)
         self.reset()
 
     def reset(self) -> None:
@@ -367,7 +437,10 @@ class IncrementalPID(_PIDCore):
 
     def set_gains(self, kp: float, ti: float, td: float) -> None:
         """Change Kp, T_I (s), T_D (s); the increment form is bumpless by itself."""
-        self.kp, self.ki, self.kd = self._new_gains(kp, ti, td)
+        kp, ki, kd = self._new_gains(kp, ti, td)
+        if self.d_filter != 0.0:
+            self._rescale_derivative(kd)
+        self.kp, self.ki, self.kd = kp, ki, kd
 
     def track(self, y: float) -> None:
         """Load the accumulator with the actual stroke y (pu), forget the e history."""
@@ -377,12 +450,14 @@ class IncrementalPID(_PIDCore):
         self.accumulator = self._clamp_out(y)
         self.fresh = True
 
-    def step(self, e: float) -> float:
-        """One control period: error e(k) in pu -> trimmed increment dY0(k) in pu."""
-        if not _isfinite(e):
+    def step(self, e: float, m: float = 0.0) -> float:
+        """One control period: error e(k) in pu (and the derivative's measurement m(k), pu,
+        with a derivative filter) -> trimmed increment dY0(k) in pu."""
+        if not _isfinite(e) or not _isfinite(m):
             self.fault = True
             return 0.0
-        if self.fault or self.fresh:
+        restart = self.fault or self.fresh
+        if restart:
             e1 = e
             de1 = 0.0
             self.fault = False
@@ -391,7 +466,12 @@ class IncrementalPID(_PIDCore):
             e1 = self.e_prev
             de1 = self.de_prev
         de = e - e1
-        dy = self.kp * de + self.ki * (e + e1) + self.kd * (de - de1)
+        if self.d_filter != 0.0:
+            d1 = 0.0 if restart else self.d_state
+            dd = self._filtered_derivative(m, restart) - d1
+        else:
+            dd = self.kd * (de - de1)
+        dy = self.kp * de + self.ki * (e + e1) + dd
         # the accumulator is the only integrator: trim the increment so it
         # lands on the slew/absolute limit, nothing can wind up
         acc = self.accumulator
@@ -432,8 +512,9 @@ class PseudoIncrementalPID(_Y0Law):
 
     def __init__(self, kp: float, ti: float, td: float, period: float, *,
                  out_min: float = -_INF, out_max: float = _INF,
-                 rate_max: float = _INF, follow_band: float = _INF) -> None:
-        self._configure(kp, ti, td, period, out_min, out_max, rate_max)
+                 rate_max: float = _INF, follow_band: float = _INF,
+                 derivative_filter: float | None = None) -> None:
+        self._configure(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter)
         band = _num(type(self).__name__, "follow_band", follow_band)
         if not band > 0.0:
             raise ValueError(
@@ -456,13 +537,14 @@ class PseudoIncrementalPID(_Y0Law):
         self.command = self._clamp_out(y)
         self.fresh = True
 
-    def step(self, e: float, y: float) -> float:
-        """One control period: error e(k), measured stroke y(k) (pu) -> dY0'(k) (pu)."""
+    def step(self, e: float, y: float, m: float = 0.0) -> float:
+        """One control period: error e(k), measured stroke y(k) (pu) (and the derivative's
+        measurement m(k), pu, with a derivative filter) -> dY0'(k) (pu)."""
         yp = self.command
         if not _isfinite(y):
             self.fault = True
             return 0.0
-        if not _isfinite(e):
+        if not _isfinite(e) or not _isfinite(m):
             self.fault = True
             return yp - y
         # the stroke cannot follow: no integration in the direction of the lag
@@ -474,6 +556,6 @@ class PseudoIncrementalPID(_Y0Law):
             stop = -1
         else:
             stop = 0
-        u = self._law(e, yp, stop)
+        u = self._law(e, yp, stop, m)
         self.command = u
         return u - y

@@ -400,7 +400,24 @@ def _build() -> tuple[ParamDef, ...]:
     p += _cam()
     p += _ident()
     p += _selftune()
+    p += _derivative()
     return tuple(p)
+
+
+def _derivative() -> list[ParamDef]:
+    # appended last so that every earlier param_index stays where it was
+    g = "PID derivative"
+    return [
+        _e("PID_D_INPUT", 0, {0: "ERROR", 1: "MEASUREMENT"}, "Derivative of the digital forms "
+           "(positional, incremental, pseudo-incremental): on the error e(k) (the seed's equations), or "
+           "on the speed measurement -X through a filter T_f = T_D / PID_D_FILT_N, which never sees the "
+           "stroke droop b_p [Yc - Y] nor a set-point step, so gain sets with b_p Kp T_D / T >= 1/2 "
+           "(refused with ERROR) are accepted. The analog-equivalent form has its own structure",
+           "derivative_on_measurement", group=g),
+        _f("PID_D_FILT_N", 8.0, 1.0, 100.0, "", "Derivative filter N of PID_D_INPUT MEASUREMENT: "
+           "T_f = T_D / N (high-frequency gain of the derivative limited to N Kp; 8..20 usual, "
+           "Astrom & Hagglund, Advanced PID Control, 3.3)", "derivative_filter", group=g),
+    ]
 
 
 PARAMS: tuple[ParamDef, ...] = _build()
