@@ -158,11 +158,11 @@ def test_tune_command_restart_and_tlog(tmp_path):
         res = run_gcs(b.gcs_port, [{"op": "read", "name": "GC_BT"}, {"op": "read", "name": "OPEN_LIMIT"},
                                    {"op": "wait_text", "contains": "EEPROM corrupt", "timeout": 5},
                                    {"op": "sleep", "seconds": 3.0},     # > PARAM_SAVE_S: image rewritten
-                                   {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]},
+                                   {"op": "collect", "seconds": 2.5, "types": ["NAMED_VALUE_FLOAT", "HEARTBEAT"]},
                                    {"op": "cmd", "command": USER_1, "params": [5]},          # fault reset
                                    {"op": "wait_text", "contains": "EEPROM fault reset", "timeout": 5},
                                    {"op": "wait_text", "contains": "fault cleared params_fault", "timeout": 5},
-                                   {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]}])
+                                   {"op": "collect", "seconds": 2.5, "types": ["NAMED_VALUE_FLOAT", "HEARTBEAT"]}])
     finally:
         b.stop()
     assert res[0]["value"][1] == pytest.approx(0.5) and res[1]["value"][1] == 1.0
@@ -173,6 +173,11 @@ def test_tune_command_restart_and_tlog(tmp_path):
     assert fw_before and all(int(v) & params_fault for v in fw_before)     # raised after the rewrite too
     assert res[5]["result"] == mavlink.MAV_RESULT_ACCEPTED and res[6]["text"] and res[7]["text"], texts(res)
     assert fw_after and not any(int(v) & params_fault for v in fw_after)
+    # HEARTBEAT says it too: CRITICAL while the store's fault is latched, STANDBY (stopped) once reset
+    hb_before = [m["system_status"] for m in res[4]["seen"]["HEARTBEAT"]]
+    hb_after = [m["system_status"] for m in res[8]["seen"]["HEARTBEAT"]]
+    assert hb_before and all(s == mavlink.MAV_STATE_CRITICAL for s in hb_before), hb_before
+    assert hb_after and hb_after[-1] == mavlink.MAV_STATE_STANDBY, hb_after
     assert (tmp_path / "ee.bin.bad").read_bytes() == bytes(data)
 
 

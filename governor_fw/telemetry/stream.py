@@ -15,7 +15,7 @@ from governor_fw.control import modes  # noqa: E402
 from governor_fw.hal import faults as hal_faults  # noqa: E402
 from governor_fw.telemetry.counters import dropped  # noqa: E402
 
-__all__ = ["Stream", "DFA_FIELDS", "DFA_ARRAY_ID"]
+__all__ = ["Stream", "DFA_FIELDS", "DFA_ARRAY_ID", "CRITICAL_FW_FAULTS"]
 
 # DEBUG_FLOAT_ARRAY "gov" (array_id 1) layout; NAMED_VALUE_FLOAT uses the same names
 DFA_FIELDS = ("speed", "grid_freq", "gate", "gate_cmd", "blade", "blade_cmd", "power", "head",
@@ -25,6 +25,10 @@ DFA_ARRAY_ID = 1
 _DFA_LEN = 58              # DEBUG_FLOAT_ARRAY.data
 _FLOAT32_MAX = 3.0e38      # what an infinite value is sent as
 HEARTBEAT_PERIOD_S = 1.0   # firmware time
+# firmware faults that make the system CRITICAL: the latched ones, and the parameter store's
+# (PARAMS_FAULT: a corrupt or refused EEPROM image, the unit runs on values nobody set; latched
+# in the store until a fault reset or the operator's save, docs/MAVLINK.md "EEPROM faults")
+CRITICAL_FW_FAULTS = hal_faults.LATCHED | hal_faults.PARAMS_FAULT
 
 # TLM_FORMAT
 FORMAT_NAMED = 0           # NAMED_VALUE_FLOAT only
@@ -67,7 +71,7 @@ class Stream:
             fw = snapshot.faults
             if mode == modes.MODE_EMERGENCY_STOP or fw & hal_faults.ESD_LATCHED or snapshot.outputs.emergency_shutdown:
                 status = mavlink.MAV_STATE_EMERGENCY
-            elif faults & gov.GOVERNOR_FAULT_MASK or snapshot.outputs.governor_fault or fw & hal_faults.LATCHED:
+            elif faults & gov.GOVERNOR_FAULT_MASK or snapshot.outputs.governor_fault or fw & CRITICAL_FW_FAULTS:
                 status = mavlink.MAV_STATE_CRITICAL
             elif mode == modes.MODE_STOPPED:
                 status = mavlink.MAV_STATE_STANDBY
