@@ -1,6 +1,7 @@
 """`hil-bench report` on a hand-made run directory: the comparison scenario's multi-window criteria give the known
-per-window figures (max, spread), and the report carries the time-series and the comparison plot. No process
-besides the report command is started."""
+per-window figures (max, spread), and the report carries the time-series and the comparison plot; the time series
+draws each criterion's window and limit on its signal and a mode / fault strip, without offset notation. No
+process besides the report command is started."""
 import json
 import shutil
 import subprocess
@@ -23,8 +24,8 @@ def _dip(t, t0, depth):
     return np.where(t >= t0, depth * (x / 1.0) * np.exp(1.0 - x / 1.0), 0.0)
 
 
-def _copy_scenario(dst: Path) -> None:
-    text = (SCEN / "algorithm_comparison.toml").read_text(encoding="utf-8")
+def _copy_scenario(dst: Path, stem: str = "algorithm_comparison") -> None:
+    text = (SCEN / f"{stem}.toml").read_text(encoding="utf-8")
     shutil.copyfile(REPO / "configs/plants/francis_medium_head.toml", dst / "plant.toml")
     shutil.copyfile(REPO / "configs/params/default.parm", dst / "params_defaults.parm")
     text = text.replace('"../plants/francis_medium_head.toml"', '"plant.toml"')
@@ -64,3 +65,65 @@ def test_report_on_a_hand_made_comparison_run(run_dir):
         assert (run_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
         assert f"]({png})" in report
     assert "| max_deviation_each |" in report and "| max_deviation_spread |" in report
+
+
+def _sensor_fault_run(dst: Path) -> dict:
+    """sensor_fault_freq.toml (unit-frequency signal off at 25 s, breaker open at 45 s) in ``dst`` with a
+    hand-made trace: speed within 1e-4 of 1 pu (an axis in offset notation would write it as 0 + 1),
+    the firmware's fault word set from 25 s, the law's speed-signal fault, a trip at 45 s."""
+    _copy_scenario(dst, "sensor_fault_freq")
+    t = np.round(np.arange(0, int(70.0 / 0.02) + 1) * 0.02, 10)
+    n = t.size
+    after = t >= 45.0
+    trace = {"t": t, "k": np.arange(n), "speed": 1.0 + 1e-4 * np.sin(t), "gate": np.where(after, 0.0, 0.6),
+             "gate_cmd": np.where(after, 0.0, 0.6), "power": np.where(after, 0.0, 0.5), "head": np.ones(n),
+             "load": np.zeros(n), "mode": np.select([t < 1.0, after], [2, 8], 4),
+             "faults": np.where(t >= 25.0, 1 << 14, 0), "law_faults": np.where(t >= 25.1, 1, 0),
+             "do_emergency_shutdown": np.where(t >= 45.1, 1, 0)}
+    write_csv(dst / "trace.csv", trace)
+    return trace
+
+
+def test_timeseries_draws_windows_limits_and_the_mode_and_fault_strip(tmp_path):
+    from hil.bench import plots
+    from hil.bench.report import load_checked
+    from hil.bench.tracefile import read_csv
+    d = tmp_path / "run"
+    d.mkdir()
+    _sensor_fault_run(d)
+    scenario, crits = load_checked(d / "scenario.toml")
+    fig = plots.timeseries_figure(read_csv(d / "trace.csv"), scenario, crits)
+    try:
+        fig.canvas.draw()
+        gids = [a.get_gid() for ax in fig.axes for a in ax.get_children() if a.get_gid()]
+        for c in crits:
+            assert f"window:{c.name}" in gids, c.name
+            assert f"limit:{c.name}" in gids, c.name
+        # the signals without a panel of their own get one: the law's fault word, the ESD output
+        labels = [ax.get_ylabel() for ax in fig.axes]
+        assert "law_faults" in labels and "do_emergency_shutdown" in labels
+        # limits where the signal is: power_held_on_grid at 0.5 +- 2 % (of 1 pu, not relative) on the power panel
+        power_ax = fig.axes[[i for i, lab in enumerate(labels) if lab.startswith("active power")][0]]
+        levels = sorted(float(np.ravel(seg)[1]) for a in power_ax.collections if a.get_gid() == "limit:power_held_on_grid"
+                        for seg in a.get_segments())
+        assert levels == pytest.approx([0.48, 0.52])
+        strip = fig.axes[-1]
+        kinds = {a.get_gid() for a in strip.collections}
+        assert {"mode_strip", "fault_strip", "injected_fault"} <= kinds
+        injected = [a for a in strip.collections if a.get_gid() == "injected_fault"]
+        box = injected[0].get_paths()[0].get_extents()
+        assert (box.x0, box.x1) == pytest.approx((25.0, 70.0))                 # unit_freq off from 25 s to the end
+        assert any("injected: unit_freq off" in txt.get_text() for txt in strip.texts)
+        modes = [a for a in strip.collections if a.get_gid() == "mode_strip"]
+        assert len(modes) == 3                                                 # no load, grid power, e-stop
+        for ax in fig.axes:                                                    # no offset notation anywhere
+            assert ax.yaxis.get_offset_text().get_text() == "" and ax.xaxis.get_offset_text().get_text() == ""
+            fmt = ax.yaxis.get_major_formatter()
+            assert not getattr(fmt, "get_useOffset", lambda: False)()
+    finally:
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+    # and through the command: the plot is written
+    subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(d)], capture_output=True, text=True,
+                   cwd=REPO, timeout=60)
+    assert (d / "timeseries.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
