@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from governor_fw.control import modes as M
@@ -21,7 +22,7 @@ from governor_fw.control.governor import (
 )
 
 from tests.support.alloc import assert_no_alloc
-from tests.support.law_rig import Rig
+from tests.support.law_rig import T, Rig
 from tests.support.unit_models import TinyUnit
 
 ALGS = [ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL, ALGORITHM_PSEUDO_INCREMENTAL,
@@ -66,6 +67,54 @@ def test_config_rejects_derivative_on_stroke_droop_loop():
     with pytest.raises(ValueError, match="acceleration_time"):
         GovernorConfig(acceleration_time=0.5).validate()
     GovernorConfig(acceleration_time=0.5, permanent_droop=0.0).validate()
+
+
+# field settings (b_t 0.4, T_d 6 s, T_n 1 s: Kp 2.92, T_D 0.857 s) with b_p 0.04: b_p Kp T_D / T = 5.0
+FIELD_PID = dict(temporary_droop=0.4, dashpot_time=6.0, acceleration_time=1.0, permanent_droop=0.04)
+
+
+def test_field_pid_settings_need_the_derivative_on_measurement():
+    with pytest.raises(ConfigFieldError, match="acceleration_time") as exc:
+        GovernorConfig(**FIELD_PID).validate()
+    assert "PID_D_INPUT" in str(exc.value)
+    GovernorConfig(**FIELD_PID, derivative_on_measurement=True).validate()
+    for bad in (0.5, 101.0, math.nan):
+        with pytest.raises(ConfigFieldError, match="derivative_filter"):
+            GovernorConfig(derivative_filter=bad).validate()
+
+
+@pytest.mark.parametrize("alg", ALGS[:3])
+def test_field_pid_settings_with_the_derivative_on_measurement_regulate_stably(alg):
+    """Grid opening control with the field settings: a grid-frequency step of -0.2 % settles on
+    the droop line (Y = Yc + 0.002 / b_p), the gate without ringing (the filtered derivative sees
+    the speed, not the droop feedback that rings at b_p Kp T_D / T >= 1/2)."""
+    law = GovernorLaw(GovernorConfig(**FIELD_PID, derivative_on_measurement=True, algorithm=alg))
+    u = TinyUnit(T_w=1.25, T_a=7.0)
+    inp = GovernorInputs(power_setpoint=0.5)
+    T = law.T
+    g, modes_seen = [], set()
+    for k in range(int(800.0 / T)):          # opening control settles with ~T_I / (Kp b_p) = 60 s
+        t = k * T
+        inp.start_request = 1.0 <= t < 1.2
+        if abs(t - 60.0) < T / 2:
+            u.sync_armed = True
+        if abs(t - 450.0) < T / 2:
+            u.grid = 0.998
+        u.fill(inp)
+        out = law.step(inp)
+        modes_seen.add(out.mode)
+        g.append(out.gate_cmd)
+        u.step(T, out.gate_cmd, out.blade_cmd)
+    assert out.mode == M.MODE_GRID_OPENING and M.MODE_NO_LOAD in modes_seen
+    k0 = int(450.0 / T)
+    ylc = law._ylc
+    assert g[k0 - 1] == pytest.approx(ylc, abs=2e-3)                    # on the droop line before
+    assert g[-1] == pytest.approx(ylc + 0.002 / 0.04, abs=2e-3)         # ... and after the step
+    late = np.array(g[int(750.0 / T):])
+    assert late.max() - late.min() < 1e-3                               # settled, no limit cycle
+    steps = np.diff(g[k0 + 25:])     # after the filtered kick of the speed step itself (T_f = 0.11 s)
+    assert np.abs(steps).max() < 5e-3                                   # no ringing tick to tick
+    assert np.count_nonzero(np.diff(np.sign(steps[np.abs(steps) > 1e-6]))) < 20   # nor alternation
 
 
 def test_same_output_record_every_tick():
@@ -200,6 +249,36 @@ def test_opening_limit_clips_without_windup():
     r.step(power_setpoint=0.0, power=1.2, speed=1.01, grid_freq=1.01)
     r.step(5)
     assert r.out.gate_cmd < 0.4 - 1e-3
+
+
+def test_no_load_opening_limit_applies_in_no_load_operation_only():
+    """NL_OPEN_LIMIT bounds the gate at no load and in load rejection; an isolated unit (breaker
+    open, carrying load: power >= LR_POWER) takes the grid limit, so it picks up load beyond the
+    no-load opening, and gives it back when the load goes."""
+    r = Rig()
+    cfg = r.cfg
+    ramp = int((cfg.opening_limit - cfg.no_load_opening_limit) / cfg.opening_limit_rate / T) + 10
+    r.no_load()
+    r.step(ramp, speed=0.9, power=0.0)                   # unloaded, speed low: wants to open
+    assert r.out.mode == M.MODE_NO_LOAD
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    assert r.out.gate_cmd == pytest.approx(cfg.no_load_opening_limit)
+    r.step(speed=0.95, power=cfg.load_rejection_power - 1e-3)   # below the threshold: still no load
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    r.step(ramp, speed=0.9, power=0.6)                   # isolated, 60 % local load: more water
+    assert r.out.mode == M.MODE_NO_LOAD
+    assert r.out.opening_limit == pytest.approx(cfg.opening_limit)
+    assert r.out.gate_cmd > cfg.no_load_opening_limit + 0.2
+    r.step(ramp, speed=1.0, power=0.6, power_valid=False)  # transducer lost: the last good power holds
+    assert r.out.opening_limit == pytest.approx(cfg.opening_limit)
+    r.step(ramp, speed=1.05, power=0.0, power_valid=True)  # the local load is gone: back to no load
+    assert r.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
+    # load rejection: the no-load limit, whatever the power reading says
+    lr = Rig()
+    lr.load_rejection()
+    lr.step(ramp, speed=1.02, power=0.6)
+    assert lr.out.mode == M.MODE_LOAD_REJECTION
+    assert lr.out.opening_limit == pytest.approx(cfg.no_load_opening_limit)
 
 
 # -- grid operation: droop and dead bands ---------------------------------------
@@ -390,7 +469,7 @@ def test_reconfigure_is_bumpless_in_a_closed_loop(alg):
     """A new gain set during a power ramp (the error is not zero): gate_cmd at the reconfigured
     tick equals the unchanged law's to far less than the jump a non-bumpless change would cause
     (delta Kp * e), the new Kp acts from that tick, and limits/thresholds are taken over."""
-    new = dict(power_temporary_droop=0.05, opening_limit=0.9, sync_window=0.004, overspeed_trip=1.4)
+    new = dict(power_temporary_droop=0.0625, opening_limit=0.9, sync_window=0.004, overspeed_trip=1.4)
     t_c = 100.0
     ref, ref_at, _ = _power_ramp_run(alg, None, {})
     g, at, law = _power_ramp_run(alg, t_c, new)
@@ -400,7 +479,7 @@ def test_reconfigure_is_bumpless_in_a_closed_loop(alg):
     y, kp, e, ev, lim = at[0.0]
     assert not ev_prev & EV_RECONFIGURED and ev & EV_RECONFIGURED
     assert kp == pytest.approx(2.0 * kp_prev)                 # b_t halved: Kp doubled (PW set)
-    assert law.config.power_temporary_droop == 0.05 and law.config.opening_limit == 0.9
+    assert law.config.power_temporary_droop == 0.0625 and law.config.opening_limit == 0.9
     assert law.config.sync_window == 0.004 and law.config.overspeed_trip == 1.4
     naive_bump = abs((kp - kp_prev) * e)                      # what a non-bumpless change adds
     assert naive_bump > 2e-4, "the test point must have an error for the bump to show"
@@ -442,12 +521,12 @@ def test_reconfigure_keeps_boot_fields_and_the_adaptive_rule():
     with pytest.raises(ValueError, match="adaptive"):
         law.reconfigure(GovernorConfig(adaptive_table=None))   # valid alone, not while the table is in use
     assert not law.reconfigure_pending
-    law.reconfigure(GovernorConfig(adaptive_enabled=True, adaptive_table=tab, gate_rate_max=1.0, gate_max=0.9,
+    law.reconfigure(GovernorConfig(adaptive_enabled=True, adaptive_table=tab, gate_rate_max=0.5, gate_max=0.9,
                                    algorithm=ALGORITHM_ANALOG, signal_loss_time=0.2, start_release_speed=0.8,
                                    frequency_dead_band=0.001))
     law.step(GovernorInputs())
     cfg = law.config
-    assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (0.2, 1.0, ALGORITHM_POSITIONAL)   # boot fields
+    assert (cfg.gate_rate_max, cfg.gate_max, cfg.algorithm) == (1.0, 1.0, ALGORITHM_POSITIONAL)   # boot fields
     assert law.out.algorithm == ALGORITHM_POSITIONAL          # the algorithm changes by command only
     assert cfg.signal_loss_time == 0.2 and law._speed.hold_ticks == 10       # live, pushed into the blocks
     assert law.modes.start_release_speed == 0.8 and law._fdb.width == 0.001

@@ -69,13 +69,15 @@ BOOT_FIELDS = (
     "gate_rate_max", "opening_limit_rate", "start_opening_rate", "start_timeout",
     "normal_stop_rate", "no_load_gate", "full_load_gate", "freq_setpoint_rate",
     "power_setpoint_rate", "load_rejection_settle_time", "cam",
+    "derivative_on_measurement", "derivative_filter",
 )
 
 
 @dataclass(slots=True)
 class GovernorConfig:
-    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: a
-    medium-head Francis unit (T_w ~ 1.5 s, T_a ~ 8 s), T = 20 ms.
+    """Control-law configuration.  Units: s, pu, pu/s.  Defaults: the parameter
+    table's (governor_fw/params/table.py, where each tuned value says its source),
+    tuned on the reference medium-head Francis unit (T_w 1.25 s, T_a 7 s), T = 20 ms.
 
     Gains are set the way a commissioning engineer sets an analog PID
     governor (b_t, T_d, T_n); all four structures derive from them
@@ -90,14 +92,18 @@ class GovernorConfig:
     acceleration_time: float = 0.0             # T_n (derivative / acceleration time), s; PI in grid
     # power-control gain set (grid, power control: e = [X0 - X] + e_p [Pc - P];
     # the small e_p needs a stiffer set than opening control)
-    power_temporary_droop: float = 0.1
-    power_dashpot_time: float = 2.0
+    power_temporary_droop: float = 0.125
+    power_dashpot_time: float = 1.0
     power_acceleration_time: float = 0.0
     # no-load / load-rejection gain set
-    no_load_temporary_droop: float = 0.8
-    no_load_dashpot_time: float = 6.0
-    no_load_acceleration_time: float = 1.0
+    no_load_temporary_droop: float = 0.5
+    no_load_dashpot_time: float = 5.0
+    no_load_acceleration_time: float = 0.5
     servo_time: float = 0.1                    # T_AL = b_lambda T_y, analog structure, s
+    # derivative of the digital forms: on e(k) (False, the seed's equations) or on the speed
+    # measurement -X through a filter T_f = T_D / N (True; no derivative on the stroke droop)
+    derivative_on_measurement: bool = False
+    derivative_filter: float = 8.0             # N
     permanent_droop: float = 0.04              # b_p, on stroke
     power_droop: float = 0.04                  # e_p, on power
     frequency_dead_band: float = 0.0           # measurement dead band, pu
@@ -105,7 +111,7 @@ class GovernorConfig:
     # output and limits
     gate_min: float = 0.0
     gate_max: float = 1.0
-    gate_rate_max: float = 0.2                 # command slew, pu/s
+    gate_rate_max: float = 1.0                 # command slew, pu/s
     opening_limit: float = 1.0                 # grid operation, pu
     no_load_opening_limit: float = 0.35        # no-load / load rejection, pu
     opening_limit_rate: float = 0.1            # pu/s
@@ -236,23 +242,26 @@ class GovernorConfig:
         # The stroke droop uses the previous gate command, so the derivative of
         # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
         # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure
-        # carries b_p on its servomotor and has no such loop.)
+        # carries b_p on its servomotor and has no such loop, and neither has a derivative
+        # on the speed measurement, which never sees the droop term.)
         kp, _ti, t_d = analog_to_pid(self.temporary_droop, self.dashpot_time,
                                      self.acceleration_time)
         a = self.permanent_droop * kp * t_d / self.period
-        if a >= 0.5:
+        if a >= 0.5 and not self.derivative_on_measurement:
             raise ConfigFieldError(
                 "acceleration_time",
                 f"b_p Kp T_D / T = {a:.3g} >= 0.5 with "
                 f"permanent_droop {self.permanent_droop!r}: the derivative on the stroke droop "
-                f"would oscillate; lower T_n (grid set) or b_p")
+                f"would oscillate; lower T_n (grid set) or b_p, or take the derivative on the "
+                f"measurement (PID_D_INPUT MEASUREMENT)")
         if self.start_release_speed <= self.stopped_speed:
             raise ConfigFieldError("start_release_speed", "must be > stopped_speed")
         if self.control_mode not in (CONTROL_OPENING, CONTROL_POWER, CONTROL_FREQUENCY) \
                 or isinstance(self.control_mode, bool):
             raise ConfigFieldError("control_mode", f"must be 1 (opening), 2 (power) "
                                                    f"or 3 (frequency), got {self.control_mode!r}")
-        for n in ("frequency_tracking", "adaptive_enabled"):
+        num("derivative_filter", 1.0, 100.0)
+        for n in ("frequency_tracking", "adaptive_enabled", "derivative_on_measurement"):
             if not isinstance(getattr(self, n), bool):
                 raise ConfigFieldError(n, f"must be a bool, got {getattr(self, n)!r}")
         if self.adaptive_table is not None and not isinstance(self.adaptive_table, AdaptiveGainTable):
