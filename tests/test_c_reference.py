@@ -1,10 +1,12 @@
 """C99 reference of the PID kernels (governor_fw/c) against the golden vectors.
 
-The C file is compiled with the system compiler exactly as a port would be
-built for the check (``cc -std=c99 -O2 -ffp-contract=off -Wall -Werror``)
-into a temporary directory, loaded with ctypes and replayed on every stored
-vector: outputs and observable state must match bit for bit, in double and
-in fixed point.
+The three kernel files (double, float32, Q2.29 integer-only) are compiled
+with the system compiler exactly as a port would be built for the check
+(``cc -std=c99 -O2 -ffp-contract=off -Wall -Werror``) into a temporary
+directory, loaded with ctypes and replayed on every stored vector: outputs
+and observable state must match bit for bit in every number format.  The
+fixed-point kernels take their configuration precomputed
+(:mod:`tests.golden.qconfig`), as a target build does.
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ import pytest
 from governor_fw.control import pid_fixed as pf
 from governor_fw.control.pid import pid_coefficients
 from tests.golden import generate as g
+from tests.golden import qconfig
 
-SRC = Path(__file__).resolve().parents[1] / "governor_fw" / "c" / "governor_pid.c"
+CDIR = Path(__file__).resolve().parents[1] / "governor_fw" / "c"
+SRCS = [CDIR / "governor_pid.c", CDIR / "governor_pid_f32.c", CDIR / "governor_pid_q.c"]
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC"]
 
 
@@ -30,46 +34,49 @@ class Coef(C.Structure):
     _fields_ = [("m", C.c_int32), ("s", C.c_int32)]
 
 
+class GainsQ(C.Structure):
+    _fields_ = [("kp", Coef), ("ki", Coef), ("kd", Coef)]
+
+
+class ConfigQ(C.Structure):
+    _fields_ = [("gains", GainsQ)] + [(n, C.c_int32) for n in ("out_min", "out_max", "dmax",
+                                                               "follow_band")]
+
+
 _D = C.c_double
+_F = C.c_float
 _I32 = C.c_int32
-_INT = C.c_int
+_B = C.c_bool
 
 
-class Core(C.Structure):
-    _fields_ = [(n, _D) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
-                                  "e_prev", "de_prev")] + \
-               [("fault", _INT), ("fresh", _INT)]
+def _core(real):
+    class Core(C.Structure):
+        _fields_ = [(n, real) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
+                                        "e_prev", "de_prev")] + [("fault", _B), ("fresh", _B)]
+    return Core
 
 
-class Pos(C.Structure):
-    _fields_ = [("core", Core), ("integral", _D), ("output", _D)]
+def _records(core, sig):
+    class Pos(C.Structure):
+        _fields_ = [("core", core), ("integral", sig), ("output", sig)]
 
+    class Inc(C.Structure):
+        _fields_ = [("core", core), ("accumulator", sig)]
 
-class Inc(C.Structure):
-    _fields_ = [("core", Core), ("accumulator", _D)]
-
-
-class Pse(C.Structure):
-    _fields_ = [("y0", Pos), ("follow_band", _D)]
+    class Pse(C.Structure):
+        _fields_ = [("y0", Pos), ("follow_band", sig)]
+    return Pos, Inc, Pse
 
 
 class CoreQ(C.Structure):
-    _fields_ = [("kp", Coef), ("ki", Coef), ("kd", Coef), ("period", _D)] + \
+    _fields_ = [("gains", GainsQ)] + \
                [(n, _I32) for n in ("out_min", "out_max", "dmax", "e_prev", "de_prev")] + \
-               [("fault", _INT), ("fresh", _INT)]
+               [("fault", _B), ("fresh", _B)]
 
 
-class PosQ(C.Structure):
-    _fields_ = [("core", CoreQ), ("integral", _I32), ("output", _I32)]
-
-
-class IncQ(C.Structure):
-    _fields_ = [("core", CoreQ), ("accumulator", _I32)]
-
-
-class PseQ(C.Structure):
-    _fields_ = [("y0", PosQ), ("follow_band", _I32)]
-
+Pos, Inc, Pse = _records(_core(_D), _D)
+PosF, IncF, PseF = _records(_core(_F), _F)
+PosQ, IncQ, PseQ = _records(CoreQ, _I32)
 
 # form, arith -> (C prefix, record type, signal ctype)
 KINDS = {
@@ -79,29 +86,37 @@ KINDS = {
     ("positional", "fixed"): ("gpid_pos_q", PosQ, _I32),
     ("incremental", "fixed"): ("gpid_inc_q", IncQ, _I32),
     ("pseudo", "fixed"): ("gpid_pse_q", PseQ, _I32),
+    ("positional", "float32"): ("gpid_pos_f", PosF, _F),
+    ("incremental", "float32"): ("gpid_inc_f", IncF, _F),
+    ("pseudo", "float32"): ("gpid_pse_f", PseF, _F),
 }
-SIZE_INDEX = [("positional", "double"), ("incremental", "double"), ("pseudo", "double"),
-              ("positional", "fixed"), ("incremental", "fixed"), ("pseudo", "fixed")]
+# gpid_sizeof* index -> record
+SIZE_INDEX = {0: Pos, 1: Inc, 2: Pse, 3: PosQ, 4: IncQ, 5: PseQ, 6: Coef, 7: PosF, 8: IncF, 9: PseF,
+              10: ConfigQ}
 
 
-@pytest.fixture(scope="module")
-def lib(tmp_path_factory):
+def build_lib(out_dir: Path, extra_flags=()) -> C.CDLL:
+    """The three kernel files as one shared library, with their ctypes signatures."""
     cc = shutil.which("cc")
     assert cc, "no C compiler 'cc' on PATH (make sysdeps installs gcc)"
-    out = tmp_path_factory.mktemp("gpid") / "libgovernor_pid.so"
-    res = subprocess.run([cc, *CFLAGS, str(SRC), "-o", str(out), "-lm"],
+    out = out_dir / "libgovernor_pid.so"
+    res = subprocess.run([cc, *CFLAGS, *extra_flags, *map(str, SRCS), "-o", str(out), "-lm"],
                          capture_output=True, text=True)
     assert res.returncode == 0, f"C reference does not build:\n{res.stderr}"
     so = C.CDLL(str(out))
     for (form, arith), (pre, rec, sig) in KINDS.items():
         P = C.POINTER(rec)
         n_limits = 4 if form == "pseudo" else 3
-        getattr(so, pre + "_init").argtypes = [P] + [_D] * (4 + n_limits)
-        getattr(so, pre + "_init").restype = _INT
+        if arith == "fixed":
+            getattr(so, pre + "_init").argtypes = [P, C.POINTER(ConfigQ)]
+            getattr(so, pre + "_set_gains").argtypes = [P, C.POINTER(GainsQ)]
+        else:
+            getattr(so, pre + "_init").argtypes = [P] + [sig] * (4 + n_limits)
+            getattr(so, pre + "_set_gains").argtypes = [P, sig, sig, sig]
+        getattr(so, pre + "_init").restype = _I32
+        getattr(so, pre + "_set_gains").restype = _I32
         getattr(so, pre + "_reset").argtypes = [P]
         getattr(so, pre + "_reset").restype = None
-        getattr(so, pre + "_set_gains").argtypes = [P, _D, _D, _D]
-        getattr(so, pre + "_set_gains").restype = _INT
         getattr(so, pre + "_track").argtypes = [P, sig]
         getattr(so, pre + "_track").restype = None
         getattr(so, pre + "_step").argtypes = [P] + [sig] * (2 if form == "pseudo" else 1)
@@ -110,19 +125,45 @@ def lib(tmp_path_factory):
     so.gpid_sat32.restype = _I32
     so.gpid_mulq.argtypes = [Coef, _I32]
     so.gpid_mulq.restype = _I32
-    so.gpid_to_q.argtypes = [_D]
-    so.gpid_to_q.restype = _I32
-    so.gpid_coef_q.argtypes = [_D, C.POINTER(Coef)]
-    so.gpid_coef_q.restype = _INT
-    so.gpid_sizeof.argtypes = [_INT]
-    so.gpid_sizeof.restype = _INT
+    so.gpid_mul32.argtypes = [_I32, _I32]
+    so.gpid_mul32.restype = C.c_int64
+    for name in ("gpid_sizeof", "gpid_sizeof_f", "gpid_sizeof_q"):
+        getattr(so, name).argtypes = [_I32]
+        getattr(so, name).restype = _I32
     return so
 
 
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    return build_lib(tmp_path_factory.mktemp("gpid"))
+
+
+@pytest.fixture(scope="module")
+def lib_halves(tmp_path_factory):
+    """The fixed-point product from 16-bit halves (the ARMv6-M code path), on the host."""
+    return build_lib(tmp_path_factory.mktemp("gpid_halves"), ["-DGPID_MUL32_HALVES=1"])
+
+
+def config_of(form: str, p: dict) -> ConfigQ:
+    kw = {k: p[k] for k in ("out_min", "out_max", "rate_max")}
+    if form == "pseudo":
+        kw["follow_band"] = p["follow_band"]
+    return config_struct(qconfig.config_q(form, p["kp"], p["ti"], p["td"], p["period"], **kw))
+
+
+def config_struct(cfg: dict) -> ConfigQ:
+    return ConfigQ(gains_struct(cfg["gains"]), cfg["out_min"], cfg["out_max"], cfg["dmax"],
+                   cfg["follow_band"])
+
+
+def gains_struct(gains) -> GainsQ:
+    return GainsQ(*(Coef(m, s) for m, s in gains))
+
+
 def test_record_layout_matches_ctypes_mirror(lib):
-    for i, key in enumerate(SIZE_INDEX):
-        assert lib.gpid_sizeof(i) == C.sizeof(KINDS[key][1]), key
-    assert lib.gpid_sizeof(6) == C.sizeof(Coef)
+    for i, rec in SIZE_INDEX.items():
+        answers = [lib.gpid_sizeof(i), lib.gpid_sizeof_f(i), lib.gpid_sizeof_q(i)]
+        assert [a for a in answers if a != -1] == [C.sizeof(rec)], (i, rec)
 
 
 def _c_state(form: str, arith: str, s) -> list:
@@ -134,12 +175,17 @@ def _c_state(form: str, arith: str, s) -> list:
     return [g.enc(arith, s.output), g.enc(arith, s.integral), f]
 
 
+def _init_args(form: str, arith: str, p: dict) -> list:
+    if arith == "fixed":
+        return [C.byref(config_of(form, p))]
+    return [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
+
+
 def run_c(lib, form: str, arith: str, case: dict) -> list:
     pre, rec, _sig = KINDS[(form, arith)]
     p = g.decode_params(case["params"])
     s = rec()
-    args = [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
-    rc = getattr(lib, pre + "_init")(C.byref(s), *args)
+    rc = getattr(lib, pre + "_init")(C.byref(s), *_init_args(form, arith, p))
     assert rc == 0, f"{case['name']}: {pre}_init returned {rc}"
     out = []
     for name, a, _res, _state in case["ops"]:
@@ -148,6 +194,8 @@ def run_c(lib, form: str, arith: str, case: dict) -> list:
         if name == "step":
             r = getattr(lib, pre + "_step")(C.byref(s), *vals)
         elif name == "set_gains":
+            if arith == "fixed":
+                vals = [C.byref(gains_struct(qconfig.gains_q(*vals, p["period"])))]
             rc = getattr(lib, pre + "_set_gains")(C.byref(s), *vals)
             assert rc == 0
         elif name == "track":
@@ -171,32 +219,37 @@ def test_c_matches_golden_bit_for_bit(lib, form, arith):
     assert n_ops > 1000
 
 
-def test_c_fixed_helpers_match_python(lib):
+@pytest.mark.parametrize("form", g.FORMS)
+def test_c_fixed_product_from_halves_matches_golden(lib_halves, form):
+    """The ARMv6-M product (16-bit halves, no __aeabi_lmul) gives the same bits."""
+    doc = g.load(form, "fixed")
+    for case in doc["cases"]:
+        got = run_c(lib_halves, form, "fixed", case)
+        assert got == case["ops"], f"{form}/fixed case {case['name']!r}"
+
+
+def test_c_fixed_helpers_match_python(lib, lib_halves):
     rng = random.Random(7)
     edges = [0, 1, -1, pf.Q_MAX, -pf.Q_MAX, pf.Q_MAX + 1, -pf.Q_MAX - 1, 2**40, -2**40,
              2**62, -2**62]
     for x in edges + [rng.randint(-2**63, 2**63 - 1) for _ in range(500)]:
         assert lib.gpid_sat32(x) == pf.sat32(x), x
+    ints = [0, 1, -1, 0xFFFF, -0xFFFF, 0x10000, -0x10000, pf.Q_MAX, -pf.Q_MAX, pf.Q_INVALID,
+            1 << 30, -(1 << 30)]
+    pairs = [(a, b) for a in ints for b in ints]
+    pairs += [(rng.randint(-2**31, 2**31 - 1), rng.randint(-2**31, 2**31 - 1)) for _ in range(2000)]
+    for a, b in pairs:
+        assert lib.gpid_mul32(a, b) == a * b, (a, b)
+        assert lib_halves.gpid_mul32(a, b) == a * b, (a, b)
     coefs = [0.0, 1.0, -1.0, 2.0, 0.002, 1e-5, -3e-7, 1000.0, 5000.0, 1e-12, 3e-20,
              2.0**29 * 1.5, 0.1, 1.0 / 3.0]
     coefs += [rng.uniform(-50, 50) for _ in range(200)] + [10 ** rng.uniform(-12, 4) for _ in range(200)]
     for c in coefs:
-        cq = Coef()
-        assert lib.gpid_coef_q(c, C.byref(cq)) == 0, c
-        m, sh = pf.coef_q(c)
-        assert (cq.m, cq.s) == (m, sh), c
+        m, sh = pf.coef_q(c)            # offline, in Python: the target never sees the float
+        cq = Coef(m, sh)
         for x in [0, 1, -1, pf.Q_MAX, -pf.Q_MAX] + [rng.randint(-pf.Q_MAX, pf.Q_MAX) for _ in range(20)]:
             assert lib.gpid_mulq(cq, x) == pf.mulq(m, sh, x), (c, x)
-    for c in (2.0**30, -2.0**31, math.inf, math.nan):
-        cq = Coef()
-        assert lib.gpid_coef_q(c, C.byref(cq)) != 0, c
-        with pytest.raises(ValueError):
-            pf.coef_q(c)
-    xs = [0.0, -0.0, 1.0, -1.0, 3.999999999, -3.999999999, 4.0, -4.0, 1e300, -1e300, 0.5 * pf.LSB,
-          -0.5 * pf.LSB, 1.5 * pf.LSB, math.inf, -math.inf, math.nan]
-    xs += [rng.uniform(-5, 5) for _ in range(500)]
-    for x in xs:
-        assert lib.gpid_to_q(x) == pf.to_q(x), x
+            assert lib_halves.gpid_mulq(cq, x) == pf.mulq(m, sh, x), (c, x)
 
 
 def test_c_arithmetic_shift_rounds_half_up(lib):
@@ -216,34 +269,107 @@ BAD_CONFIGS = [
 ]
 
 
-@pytest.mark.parametrize("arith", g.ARITHS)
+FLOAT_ARITHS = ("double", "float32")
+BASE = dict(kp=2.0, ti=5.0, td=0.5, period=0.02, out_min=-math.inf, out_max=math.inf,
+            rate_max=math.inf, follow_band=math.inf)
+
+
+def _float_args(form: str, p: dict) -> list:
+    return [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
+
+
+def _poisoned(rec):
+    """A record full of 0xA5 bytes: any write by a refused call shows."""
+    s = rec()
+    C.memmove(C.byref(s), b"\xa5" * C.sizeof(rec), C.sizeof(rec))
+    return s
+
+
+@pytest.mark.parametrize("arith", FLOAT_ARITHS)
 @pytest.mark.parametrize("form", g.FORMS)
 def test_c_rejects_what_python_rejects(lib, form, arith):
+    """Double and float32 init refuse what the Python kernels refuse, and write nothing then."""
     pre, rec, _ = KINDS[(form, arith)]
-    base = dict(kp=2.0, ti=5.0, td=0.5, period=0.02, out_min=-math.inf, out_max=math.inf,
-                rate_max=math.inf, follow_band=math.inf)
     bad = list(BAD_CONFIGS)
     if form == "pseudo":
-        bad += [dict(follow_band=0.0), dict(follow_band=-1.0), dict(follow_band=math.nan)]
-    if arith == "fixed":
-        bad += [dict(out_max=4.0), dict(out_min=-5.0), dict(rate_max=1e-9), dict(kp=2.0**31)]
+        bad += [dict(follow_band=0.0), dict(follow_band=-1.0), dict(follow_band=math.nan),
+                dict(kp=1e307, td=100.0, follow_band=0.05)]     # KD overflows after a good band
+    if arith == "float32":
+        bad += [dict(kp=1e38, td=100.0), dict(ti=1e-50)]        # KD overflows / ti rounds to 0
     for over in bad:
-        p = {**base, **over}
-        s = rec()
-        args = [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
-        assert getattr(lib, pre + "_init")(C.byref(s), *args) < 0, over
+        p = {**BASE, **over}
+        s = _poisoned(rec)
+        before = bytes(s)
+        assert getattr(lib, pre + "_init")(C.byref(s), *_float_args(form, p)) < 0, over
+        assert bytes(s) == before, f"{pre}_init half-wrote the record on {over}"
         with pytest.raises(ValueError):
             g.make_kernel(form, arith, p)
     # set_gains refuses bad gains and leaves the record untouched
-    p = base
     s = rec()
-    args = [p[k] for k in g.PARAM_KEYS] + ([p["follow_band"]] if form == "pseudo" else [])
-    assert getattr(lib, pre + "_init")(C.byref(s), *args) == 0
+    assert getattr(lib, pre + "_init")(C.byref(s), *_float_args(form, BASE)) == 0
     before = bytes(s)
     for kp, ti, td in [(math.nan, 1.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, -1.0), (1e307, 1.0, 100.0),
                        (1e308, 1e-300, 0.0)]:
         assert getattr(lib, pre + "_set_gains")(C.byref(s), kp, ti, td) < 0
     assert bytes(s) == before
+
+
+@pytest.mark.parametrize("form", g.FORMS)
+def test_fixed_config_refused_offline_and_malformed_integers_refused_in_c(lib, form):
+    """The generator refuses what the fixed kernels refuse (ValueError); init refuses a
+    malformed integer configuration and writes nothing."""
+    pre, rec, _ = KINDS[(form, "fixed")]
+    bad = list(BAD_CONFIGS) + [dict(out_max=4.0), dict(out_min=-5.0), dict(rate_max=1e-9),
+                               dict(kp=2.0**31)]
+    if form == "pseudo":
+        bad += [dict(follow_band=0.0), dict(follow_band=math.nan), dict(follow_band=1e-12)]
+    for over in bad:
+        p = {**BASE, **over}
+        with pytest.raises(ValueError):
+            config_of(form, p)
+    good = qconfig.config_q(form, 2.0, 5.0, 0.5, 0.02, out_min=0.0, out_max=1.0, rate_max=0.5,
+                            follow_band=0.05)
+    (pm, ps), ki, kd = good["gains"]
+    malformed = [
+        (dict(gains=((pm, 63), ki, kd)), -1), (dict(gains=((pm, -1), ki, kd)), -1),
+        (dict(gains=(((1 << 30) + 1, ps), ki, kd)), -1), (dict(gains=((pf.Q_INVALID, ps), ki, kd)), -1),
+        (dict(gains=((pm, ps), (ki[0], 70), kd)), -2), (dict(gains=((pm, ps), ki, (-(1 << 31), 3))), -3),
+        (dict(out_min=good["out_max"] + 1), -5), (dict(out_min=pf.Q_INVALID), -5),
+        (dict(out_max=pf.Q_INVALID), -5), (dict(dmax=0), -6), (dict(dmax=-5), -6),
+    ]
+    if form == "pseudo":
+        malformed += [(dict(follow_band=0), -7), (dict(follow_band=-1), -7)]
+    for over, code in malformed:
+        s = _poisoned(rec)
+        before = bytes(s)
+        assert getattr(lib, pre + "_init")(C.byref(s), C.byref(config_struct({**good, **over}))) == code, over
+        assert bytes(s) == before, f"{pre}_init half-wrote the record on {over}"
+    s = rec()
+    assert getattr(lib, pre + "_init")(C.byref(s), C.byref(config_struct(good))) == 0
+    before = bytes(s)
+    for gains in [((pm, 63), ki, kd), ((pm, ps), (ki[0], -2), kd), ((pm, ps), ki, ((1 << 30) + 7, 0))]:
+        assert getattr(lib, pre + "_set_gains")(C.byref(s), C.byref(gains_struct(gains))) < 0
+    assert bytes(s) == before
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_c_api_edge_takes_null(lib, kind):
+    """A NULL record (or configuration) is refused, never dereferenced."""
+    form, arith = kind
+    pre, rec, sig = KINDS[kind]
+    n_step = 2 if form == "pseudo" else 1
+    if arith == "fixed":
+        cfg = config_of(form, BASE)
+        assert getattr(lib, pre + "_init")(None, C.byref(cfg)) == -9
+        assert getattr(lib, pre + "_init")(C.byref(rec()), None) == -9
+        assert getattr(lib, pre + "_set_gains")(None, C.byref(cfg.gains)) == -9
+        assert getattr(lib, pre + "_set_gains")(C.byref(rec()), None) == -9
+    else:
+        assert getattr(lib, pre + "_init")(None, *_float_args(form, BASE)) == -9
+        assert getattr(lib, pre + "_set_gains")(None, 1.0, 1.0, 0.0) == -9
+    assert getattr(lib, pre + "_step")(None, *([1] * n_step)) == 0
+    getattr(lib, pre + "_track")(None, 0)
+    getattr(lib, pre + "_reset")(None)
 
 
 def test_c_coefficients_equal_python(lib):

@@ -41,11 +41,11 @@ def test_vectors_cover_the_firmware_paths(form, arith):
     kinds = {op[0] for op in ops}
     assert kinds == {"step", "set_gains", "track", "reset"}
     assert any(op[3][-1] == 1 for op in ops), "no fault in the vectors"
-    bad = "nan" if arith == "double" else Q_INVALID
+    bad = Q_INVALID if arith == "fixed" else "nan"
     assert any(op[0] == "step" and bad in op[1] for op in ops)
     assert any(op[0] == "track" and bad in op[1] for op in ops)
     sat = next(c for c in doc["cases"] if c["name"] == "saturation_both_limits")
     first_state = [op[3][0] for op in sat["ops"]]
-    hi = g.enc(arith, 1.0 if arith == "double" else 1 << 29)
-    lo = g.enc(arith, 0.0 if arith == "double" else 0)
+    hi = g.enc(arith, 1 << 29 if arith == "fixed" else 1.0)
+    lo = g.enc(arith, 0 if arith == "fixed" else 0.0)
     assert hi in first_state and lo in first_state, "saturation case never reached both limits"

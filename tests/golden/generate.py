@@ -3,7 +3,9 @@
     python -m tests.golden.generate [--out DIR]      (``make golden``)
 
 Writes ``pid_<form>_<arith>.json`` (form: positional, incremental, pseudo;
-arith: double, fixed) into DIR (default: this directory).  The format is in
+arith: double, fixed, float32) into DIR (default: this directory), and the
+same vectors as C arrays for the target runner (``c/pid_<form>_<arith>.h``,
+:mod:`tests.golden.c_vectors`).  The format is in
 README.md.  Everything here is deterministic (fixed seeds, ``random.Random``
 draws only ``random()``), so regenerating gives byte-identical files; a test
 checks that.
@@ -21,6 +23,12 @@ import random
 from pathlib import Path
 
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
+from governor_fw.control.pid_float32 import (
+    IncrementalPIDFloat32,
+    PositionalPIDFloat32,
+    PseudoIncrementalPIDFloat32,
+    f32,
+)
 from governor_fw.control.pid_fixed import (
     IncrementalPIDFixed,
     PositionalPIDFixed,
@@ -31,7 +39,7 @@ from governor_fw.control.pid_fixed import (
 FORMAT = "governor-pid-golden/1"
 HERE = Path(__file__).resolve().parent
 FORMS = ("positional", "incremental", "pseudo")
-ARITHS = ("double", "fixed")
+ARITHS = ("double", "fixed", "float32")
 INF = math.inf
 NAN = math.nan
 
@@ -42,6 +50,9 @@ CLASSES = {
     ("positional", "fixed"): PositionalPIDFixed,
     ("incremental", "fixed"): IncrementalPIDFixed,
     ("pseudo", "fixed"): PseudoIncrementalPIDFixed,
+    ("positional", "float32"): PositionalPIDFloat32,
+    ("incremental", "float32"): IncrementalPIDFloat32,
+    ("pseudo", "float32"): PseudoIncrementalPIDFloat32,
 }
 
 PARAM_KEYS = ("kp", "ti", "td", "period", "out_min", "out_max", "rate_max")
@@ -59,12 +70,14 @@ def unhex(s: str) -> float:
 
 
 def enc(arith: str, x):
-    """Signal value as stored: hex string (double) or int (fixed, Q2.29)."""
-    return fhex(x) if arith == "double" else int(x)
+    """Signal value as stored: hex string (double; float32 widened exactly) or int (fixed, Q2.29)."""
+    return int(x) if arith == "fixed" else fhex(float(x))
 
 
 def dec(arith: str, x):
-    return unhex(x) if arith == "double" else int(x)
+    if arith == "fixed":
+        return int(x)
+    return f32(unhex(x)) if arith == "float32" else unhex(x)
 
 
 # ---------------------------------------------------------------- kernels
@@ -227,9 +240,9 @@ def scenarios(form: str) -> list[dict]:
 # ---------------------------------------------------------------- generation
 
 def _to_arith(arith: str, name: str, args: list) -> list:
-    if name == "set_gains":
-        return [float(a) for a in args]
-    if arith == "double":
+    if arith == "float32":
+        return [float(f32(a)) for a in args]   # the C API takes float: rounded once here
+    if name == "set_gains" or arith == "double":
         return [float(a) for a in args]
     return [to_q(a) for a in args]
 
@@ -240,6 +253,8 @@ def build(form: str, arith: str) -> dict:
         params = dict(sc["params"])
         if form != "pseudo":
             params.pop("follow_band")
+        if arith == "float32":
+            params = {key: float(f32(v)) for key, v in params.items()}
         k = make_kernel(form, arith, params)
         ops = []
         for name, args in sc["ops"]:
@@ -287,13 +302,20 @@ def load(form: str, arith: str, directory: Path = HERE) -> dict:
 
 
 def generate(out: Path = HERE) -> list[Path]:
+    from tests.golden import c_vectors      # it reads this module's files: imported late
+
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for form in FORMS:
         for arith in ARITHS:
             path = out / file_name(form, arith)
-            path.write_text(dumps(build(form, arith)))
+            doc = build(form, arith)
+            path.write_text(dumps(doc))
             written.append(path)
+            cpath = out / c_vectors.header_name(form, arith)
+            cpath.parent.mkdir(parents=True, exist_ok=True)
+            cpath.write_text(c_vectors.header_text(doc))
+            written.append(cpath)
     return written
 
 
