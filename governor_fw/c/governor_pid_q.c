@@ -8,19 +8,15 @@
  * Python generator computes them from the double parameters), so a target
  * build links no floating-point helper at all.
  *
- * Relies on two's complement int32/int64 and an arithmetic right shift of a
- * negative int64 (implementation-defined in C99; gcc and clang document it
- * as arithmetic; checked below).  On ARMv6-M (Cortex-M0/M0+/M1, no 32x32->64
+ * Relies on two's complement int32/int64 (exact-width types); the rounding
+ * shift floors with unsigned shifts only, so no implementation-defined >> of
+ * a negative value is involved.  On ARMv6-M (Cortex-M0/M0+/M1, no 32x32->64
  * multiply instruction) the product is formed from 16-bit halves instead of
  * calling the 64x64 multiply helper __aeabi_lmul; the bits are the same.
  */
 #include "governor_pid.h"
 
 #include <stddef.h>
-
-#if ((-5 >> 1) != -3)
-#error "governor_pid_q.c: needs an arithmetic (flooring) right shift of negative integers"
-#endif
 
 /* Portable 32x32->64 product from 16-bit halves: default on ARMv6-M,
  * -DGPID_MUL32_HALVES=1 forces it anywhere (the host test does). */
@@ -80,12 +76,35 @@ int64_t gpid_mul32(int32_t a, int32_t b)
 #endif
 }
 
+/* floor(v / 2^s) for 0 <= s <= 62 from unsigned shifts only, so nothing depends
+ * on the implementation-defined >> of a negative value (Python's >> floors too). */
+static int64_t floor_shift(int64_t v, uint32_t s)
+{
+    uint64_t u;
+    int64_t r;
+    if (v >= 0) {
+        u = (uint64_t)v;
+        u = u >> s;
+        r = (int64_t)u;
+    } else {
+        u = ~(uint64_t)v;               /* -v - 1 >= 0 */
+        u = u >> s;
+        r = -(int64_t)u - 1;
+    }
+    return r;
+}
+
 int32_t gpid_mulq(gpid_coef_q_t c, int32_t x)
 {
     int64_t prod = gpid_mul32(c.m, x);                  /* |prod| <= 2^61 */
+    uint32_t s;
+    uint32_t s1;
+    uint64_t half;
     if (c.s > 0) {
-        /* round half up; >> of a negative int64 is a flooring shift (MISRA.md D1) */
-        prod = (prod + ((int64_t)1 << (uint32_t)(c.s - 1))) >> (uint32_t)c.s;
+        s = (uint32_t)c.s;
+        s1 = s - 1u;
+        half = (uint64_t)1u << s1;                      /* 2^(s-1) <= 2^61 */
+        prod = floor_shift(prod + (int64_t)half, s);    /* round half up */
     }
     return gpid_sat32(prod);
 }

@@ -1,0 +1,270 @@
+#!/usr/bin/env python3
+"""The PID kernels on emulated Cortex-M cores: build, run the golden vectors, check links and MISRA.
+
+    python scripts/mcu.py test          (make test-mcu)
+    python scripts/mcu.py misra         (only the MISRA C:2012 check)
+
+``test`` cross-compiles every kernel build (double, float32, Q2.29
+integer-only) with the bare-metal golden-vector runner
+(``governor_fw/c/mcu/``) for two cores, runs each image under
+``qemu-system-arm`` with semihosting (output and exit code), and fails on:
+
+* any mismatch (the runner compares raw bit patterns: 64-bit double,
+  32-bit float and Q2.29 words) or a runner that does not finish;
+* a forbidden runtime helper (``arm-none-eabi-nm``): no floating-point
+  helper (``__aeabi_d*``, ``__aeabi_f*``) and no libm in any fixed-point
+  build, no ``__aeabi_lmul`` in the fixed-point M0 build, no double helper
+  (``__aeabi_d*``) in the float32 M4F build;
+* a MISRA C:2012 Required or Mandatory finding of cppcheck's misra addon on
+  ``governor_fw/c/*.c`` (deviations: ``governor_fw/c/MISRA.md``).
+
+The Debian packages (gcc-arm-none-eabi, qemu-system-arm, cppcheck) are
+installed by ``make mcu-sysdeps``; this script only says which tool is
+missing.  Images go to ``build/mcu/``.  The benchmark
+(``benchmarks/bench_mcu.py``) builds and counts with the same functions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CDIR = ROOT / "governor_fw" / "c"
+MCU = CDIR / "mcu"
+VECTORS = ROOT / "tests" / "golden" / "c"
+BUILD = ROOT / "build" / "mcu"
+
+TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-size", "qemu-system-arm")
+
+# core -> compiler flags, QEMU machine, linker script.  QEMU 7.2's mps2 boards
+# (an385 M3, an386 M4, an500 M7, an505 M33) take no other CPU; its Cortex-M0
+# board is the BBC micro:bit (nRF51822: 256 KiB flash, 16 KiB RAM).
+CORES = {
+    "m4f": dict(cflags=["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"],
+                machine="mps2-an386", ld="link_mps2.ld", title="Cortex-M4F (mps2-an386)"),
+    "m0": dict(cflags=["-mcpu=cortex-m0", "-mthumb"],
+               machine="microbit", ld="link_microbit.ld", title="Cortex-M0 (microbit)"),
+}
+# build (number format) -> kernel file, extra warnings
+KERNELS = {
+    "double": ("governor_pid.c", []),
+    "float32": ("governor_pid_f32.c", ["-Wdouble-promotion"]),
+    "fixed": ("governor_pid_q.c", []),
+}
+FORMS = ("positional", "incremental", "pseudo")
+CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-ffunction-sections", "-fdata-sections",
+          "-Wall", "-Wextra", "-Werror"]
+# the start-up code's own memcpy/memset must not be turned into calls to themselves
+STARTUP_FLAGS = ["-fno-tree-loop-distribute-patterns"]
+LDFLAGS = ["-nostdlib", "-Wl,--gc-sections"]
+QEMU_TIMEOUT = 120
+
+LIBM = {"floor", "floorf", "frexp", "frexpf", "ldexp", "ldexpf", "scalbn", "scalbnf", "sqrt",
+        "sqrtf", "fabs", "fabsf", "modf", "pow", "exp", "log", "sin", "cos", "lrint", "round"}
+FLOAT_HELPER = re.compile(r"^__aeabi_[df]|^__(add|sub|mul|div|fix|float|extend|trunc|cmp|eq|ne|lt|le|gt|ge|unord)[sd]f")
+DOUBLE_HELPER = re.compile(r"^__aeabi_d|^__aeabi_[a-z0-9]*2d$|^__[a-z]+df[0-9]?$")
+
+# MISRA C:2012 (with amendments 1, 2) rules that are Advisory; every other rule
+# cppcheck reports is Required or Mandatory and fails the check.
+MISRA_ADVISORY = {
+    "1.2", "2.3", "2.4", "2.5", "2.6", "2.7", "4.2", "5.9", "8.7", "8.9", "8.11", "8.13",
+    "10.5", "11.4", "11.5", "12.1", "12.3", "12.4", "13.3", "13.4", "15.1", "15.4", "15.5",
+    "17.5", "17.8", "18.4", "18.5", "19.2", "20.1", "20.5", "20.10", "21.12",
+}
+
+
+def missing_tools(tools=TOOLS) -> list[str]:
+    return [t for t in tools if shutil.which(t) is None]
+
+
+def _run(cmd: list, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
+
+
+def _checked(cmd: list) -> str:
+    res = _run(cmd)
+    if res.returncode != 0:
+        raise RuntimeError(f"{' '.join(map(str, cmd))}\n{res.stdout}{res.stderr}")
+    return res.stdout
+
+
+def kernel_object(core: str, arith: str, defs=()) -> Path:
+    """The kernel file of one build compiled for one core (what a port links)."""
+    src, warn = KERNELS[arith]
+    tag = "".join("_" + re.sub(r"\W", "", d) for d in defs)
+    out = BUILD / core / f"{Path(src).stem}{tag}.o"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _checked(["arm-none-eabi-gcc", *CORES[core]["cflags"], *CFLAGS, *warn, *defs, f"-I{CDIR}",
+              "-c", CDIR / src, "-o", out])
+    return out
+
+
+def runner_image(core: str, arith: str, form: str, bench_steps: int | None = None,
+                 kernel_defs=(), kernel: Path | None = None) -> tuple[Path, list[Path]]:
+    """ELF of the golden runner for one (core, build, form); returns it and our own objects
+    (the kernel object first).  ``kernel``: link this object instead of the build's own."""
+    c = CORES[core]
+    tag = f"{arith}_{form}" + ("" if bench_steps is None else f"_bench{bench_steps}")
+    tag += "".join("_" + re.sub(r"\W", "", d) for d in kernel_defs)
+    if kernel is not None:
+        tag += "_" + kernel.stem
+    d = BUILD / core / tag
+    d.mkdir(parents=True, exist_ok=True)
+    flags = [*c["cflags"], *CFLAGS, f"-I{CDIR}", f"-I{MCU}", f"-I{VECTORS}"]
+    defs = [f'-DGV_HEADER="pid_{form}_{arith}.h"']
+    if bench_steps is not None:
+        defs.append(f"-DGV_BENCH_STEPS={bench_steps}")
+    kobj = kernel if kernel is not None else kernel_object(core, arith, kernel_defs)
+    objs = [kobj, d / "golden_runner.o", d / "startup.o"]
+    _checked(["arm-none-eabi-gcc", *flags, *defs, "-c", MCU / "golden_runner.c", "-o", objs[1]])
+    _checked(["arm-none-eabi-gcc", *flags, *STARTUP_FLAGS, "-c", MCU / "startup.c", "-o", objs[2]])
+    elf = d / "runner.elf"
+    _checked(["arm-none-eabi-gcc", *c["cflags"], *LDFLAGS, f"-L{MCU}", "-T", c["ld"], *objs,
+              "-lgcc", "-o", elf])
+    return elf, objs
+
+
+def qemu_cmd(core: str, elf: Path, extra=()) -> list:
+    return ["qemu-system-arm", "-machine", CORES[core]["machine"], "-display", "none",
+            "-monitor", "none", "-serial", "none", "-chardev", "stdio,id=semi",
+            "-semihosting-config", "enable=on,target=native,chardev=semi", *extra, "-kernel", elf]
+
+
+def run_image(core: str, elf: Path, extra=(), timeout: float = QEMU_TIMEOUT) -> subprocess.CompletedProcess:
+    try:
+        return _run(qemu_cmd(core, elf, extra), timeout=timeout, stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired as exc:
+        return subprocess.CompletedProcess(exc.cmd, 124, exc.stdout or "",
+                                           f"no exit within {timeout} s")
+
+
+def defined_symbols(path: Path, types: str = "TtWw") -> dict[str, int]:
+    """name -> size of every defined symbol of the given nm types (default: code) in a file."""
+    out = {}
+    for line in _checked(["arm-none-eabi-nm", "-S", "--defined-only", path]).splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[2] in types:
+            out[parts[3]] = int(parts[1], 16)
+    return out
+
+
+def undefined_symbols(path: Path) -> set[str]:
+    return {line.split()[-1] for line in _checked(["arm-none-eabi-nm", "-u", path]).splitlines()
+            if line.strip()}
+
+
+def runtime_helpers(elf: Path, objs: list[Path]) -> list[str]:
+    """Functions in the image that none of our objects defines: what libgcc brought in."""
+    ours = set()
+    for o in objs:
+        ours |= set(defined_symbols(o, types="TtWwRrDdBb"))
+    return sorted(set(defined_symbols(elf)) - ours)
+
+
+def link_violations(core: str, arith: str, elf: Path, objs: list[Path]) -> list[str]:
+    """What the build may not link (checked on the image and on the kernel object)."""
+    names = set(defined_symbols(elf)) | undefined_symbols(objs[0])
+    bad = []
+    if arith == "fixed":
+        bad += [f"floating-point helper {n}" for n in sorted(names) if FLOAT_HELPER.search(n)]
+        bad += [f"libm {n}" for n in sorted(names & LIBM)]
+        if core == "m0" and "__aeabi_lmul" in names:
+            bad.append("__aeabi_lmul (the ARMv6-M product should use 16-bit halves)")
+    if arith == "float32" and core == "m4f":
+        bad += [f"double helper {n}" for n in sorted(names) if DOUBLE_HELPER.search(n)]
+    if arith != "double":
+        bad += [f"libm {n}" for n in sorted(names & LIBM) if f"libm {n}" not in bad]
+    return bad
+
+
+def misra_sources() -> list[Path]:
+    return sorted(CDIR.glob("*.c"))
+
+
+def misra_findings(sources=None) -> list[tuple[str, int, str]]:
+    """(file, line, rule) of every cppcheck misra finding on the kernel files."""
+    sources = misra_sources() if sources is None else sources
+    res = _run(["cppcheck", "--addon=misra", "--std=c99", "--inline-suppr", "-q",
+                "--template={file}:{line}:{id}", f"-I{CDIR}", *sources])
+    out = []
+    for line in (res.stdout + res.stderr).splitlines():
+        m = re.match(r"^(.*):(\d+):misra-c2012-([0-9.]+)$", line.strip())
+        if m:
+            out.append((m.group(1), int(m.group(2)), m.group(3)))
+    if res.returncode != 0 and not out:
+        raise RuntimeError(f"cppcheck failed:\n{res.stdout}{res.stderr}")
+    return out
+
+
+def misra_required(findings) -> list[tuple[str, int, str]]:
+    return [f for f in findings if f[2] not in MISRA_ADVISORY]
+
+
+def check_misra() -> list[str]:
+    findings = misra_findings()
+    req = misra_required(findings)
+    print(f"MISRA C:2012 (cppcheck misra addon) on {', '.join(p.name for p in misra_sources())}: "
+          f"{len(findings)} findings, {len(req)} Required/Mandatory")
+    return [f"MISRA {rule} (Required) at {Path(f).relative_to(ROOT) if Path(f).is_absolute() else f}:{line}"
+            for f, line, rule in req]
+
+
+def test(cores=tuple(CORES), ariths=tuple(KERNELS), forms=FORMS, misra: bool = True) -> int:
+    missing = missing_tools() + ([] if not misra or shutil.which("cppcheck") else ["cppcheck"])
+    if missing:
+        print(f"test-mcu: missing {', '.join(missing)} (make mcu-sysdeps installs them)", file=sys.stderr)
+        return 2
+    failures = []
+    for core in cores:
+        for arith in ariths:
+            for form in forms:
+                name = f"{core}/{arith}/{form}"
+                elf, objs = runner_image(core, arith, form)
+                res = run_image(core, elf)
+                last = (res.stdout.strip().splitlines() or ["(no output)"])[-1]
+                ok = res.returncode == 0 and last.startswith("PASS ")
+                print(f"{'ok  ' if ok else 'FAIL'} {name:28s} {last}")
+                if not ok:
+                    failures.append(f"{name}: exit {res.returncode}\n{res.stdout}{res.stderr}")
+                bad = link_violations(core, arith, elf, objs)
+                if form == forms[0]:
+                    needs = sorted(undefined_symbols(objs[0]))
+                    print(f"     {core}/{arith} kernel needs: {' '.join(needs) or 'nothing'};"
+                          f" image links: {' '.join(runtime_helpers(elf, objs)) or 'no runtime helper'}")
+                failures += [f"{name}: links {b}" for b in bad]
+    if misra:
+        failures += check_misra()
+    for f in failures:
+        print(f"FAIL {f}", file=sys.stderr)
+    print(f"test-mcu: {'FAILED' if failures else 'passed'}"
+          f" ({len(cores) * len(ariths) * len(forms)} images)")
+    return 1 if failures else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    t = sub.add_parser("test", help="build, run on QEMU, check links and MISRA")
+    t.add_argument("--core", choices=sorted(CORES), action="append")
+    t.add_argument("--arith", choices=sorted(KERNELS), action="append")
+    t.add_argument("--no-misra", action="store_true")
+    sub.add_parser("misra", help="only the MISRA C:2012 check")
+    ns = ap.parse_args(argv)
+    if ns.cmd == "misra":
+        if shutil.which("cppcheck") is None:
+            print("misra: cppcheck missing (make mcu-sysdeps installs it)", file=sys.stderr)
+            return 2
+        bad = check_misra()
+        for b in bad:
+            print(f"FAIL {b}", file=sys.stderr)
+        return 1 if bad else 0
+    return test(tuple(ns.core or CORES), tuple(ns.arith or KERNELS), misra=not ns.no_misra)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
