@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan fuzz
+.PHONY: hil test test-e2e bench golden clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -59,6 +59,20 @@ fuzz: $(STAMP)
 	@$(PY) -c 'import json; rows = [json.loads(l) for l in open("runs/fuzz_report.jsonl")]; \
 	  [print("%-22s %8d cases  %d crashes" % (r["decoder"], r["cases"], r["crashes"])) for r in rows]; \
 	  print("%-22s %8d cases  %d crashes" % ("total", sum(r["cases"] for r in rows), sum(r["crashes"] for r in rows)))'
+
+# The C kernels on microcontrollers: the Arm cross compiler (newlib for its C headers),
+# QEMU's Arm system emulator and cppcheck (MISRA C:2012 addon), installed when missing.
+mcu-sysdeps:
+	@command -v arm-none-eabi-gcc >/dev/null 2>&1 && test -f /usr/lib/arm-none-eabi/include/math.h && \
+	  command -v qemu-system-arm >/dev/null 2>&1 && command -v cppcheck >/dev/null 2>&1 || \
+	  { apt-get update && apt-get install -y --no-install-recommends gcc-arm-none-eabi \
+	      libnewlib-arm-none-eabi qemu-system-arm cppcheck; }
+
+# Every kernel build (double, float32, Q2.29 integer-only) with the golden vectors, bare metal on
+# emulated Cortex-M4F (mps2-an386) and Cortex-M0 (microbit) under QEMU, bit for bit; what each
+# build links (arm-none-eabi-nm); MISRA C:2012 Required findings (scripts/mcu.py).
+test-mcu: $(STAMP) mcu-sysdeps
+	$(PY) scripts/mcu.py test
 
 bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done

@@ -61,6 +61,7 @@ static int32_t k_init(gv_kernel_t *k, const gv_params_t *p)
 #endif
 }
 
+#if !defined(GV_BENCH_STEPS)
 static int32_t k_set_gains(gv_kernel_t *k, const gv_gains_t *g)
 {
 #if defined(GV_ARITH_FIXED)
@@ -69,6 +70,8 @@ static int32_t k_set_gains(gv_kernel_t *k, const gv_gains_t *g)
     return GV_FN(_set_gains)(k, gv_val(g->kp), gv_val(g->ti), gv_val(g->td));
 #endif
 }
+
+#endif
 
 static gv_real_t k_step(gv_kernel_t *k, const gv_op_t *op)
 {
@@ -79,6 +82,7 @@ static gv_real_t k_step(gv_kernel_t *k, const gv_op_t *op)
 #endif
 }
 
+#if !defined(GV_BENCH_STEPS)
 /* observable state: [output/accumulator/command, integral, fault] */
 static void k_state(const gv_kernel_t *k, gv_sig_t st[2], uint8_t *fault)
 {
@@ -161,12 +165,14 @@ static void report(const gv_case_t *c, uint32_t i, const char *what, gv_sig_t wa
     gv_puts(line);
 }
 
+#endif /* !GV_BENCH_STEPS */
+
 static gv_kernel_t kernel;
 
 #if defined(GV_BENCH_STEPS)
 /* Instruction counting: init from the first case, then GV_BENCH_STEPS steps
  * cycling through that case's step inputs. */
-static volatile gv_real_t sink;
+static volatile gv_sig_t sink;
 
 int main(void)
 {
@@ -180,10 +186,13 @@ int main(void)
     while (n < (uint32_t)(GV_BENCH_STEPS)) {
         const gv_op_t *op = &gv_ops[c->first + i];
         if (op->op == GV_STEP) {
-            sink = k_step(&kernel, op);
+            sink = gv_bits(k_step(&kernel, op));
             n++;
         }
-        i = (i + 1u) % c->n_ops;
+        i++;
+        if (i == c->n_ops) {
+            i = 0u;
+        }
     }
     gv_puts("BENCH done\n");
     gv_exit(0);
