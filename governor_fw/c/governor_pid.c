@@ -512,12 +512,12 @@ double gpid_pse_step(gpid_pse_t *s, double e, double y)
     return out;
 }
 
-static const int32_t record_sizes[3] = {
-    (int32_t)sizeof(gpid_pos_t), (int32_t)sizeof(gpid_inc_t), (int32_t)sizeof(gpid_pse_t),
-};
 
 int32_t gpid_sizeof(int32_t which)
 {
+    static const int32_t record_sizes[3] = {
+        (int32_t)sizeof(gpid_pos_t), (int32_t)sizeof(gpid_inc_t), (int32_t)sizeof(gpid_pse_t),
+    };
     int32_t n = -1;
     if ((which >= 0) && (which < 3)) {
         n = record_sizes[which];

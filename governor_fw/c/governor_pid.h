@@ -56,11 +56,15 @@ extern "C" {
 
 /* Configuration and e history shared by the three forms. */
 typedef struct {
-    double kp, ki, kd;          /* Kp, KI = Kp T/(2 T_I), KD = Kp T_D/T */
+    double kp;                  /* Kp */
+    double ki;                  /* KI = Kp T/(2 T_I) */
+    double kd;                  /* KD = Kp T_D/T */
     double period;              /* T, s */
-    double out_min, out_max;    /* pu */
+    double out_min;             /* pu */
+    double out_max;             /* pu */
     double dmax;                /* rate_max * T, pu per step */
-    double e_prev, de_prev;     /* e(k-1), de(k-1), pu */
+    double e_prev;              /* e(k-1), pu */
+    double de_prev;             /* de(k-1), pu */
     bool fault;                 /* true after a non-finite input */
     bool fresh;                 /* true: no history, next step continues from the held command */
 } gpid_core_t;
@@ -116,11 +120,15 @@ double  gpid_pse_step(gpid_pse_t *s, double e, double y);
  * increments).  Needs FLT_EVAL_METHOD == 0 (checked below).
  */
 typedef struct {
-    float kp, ki, kd;
+    float kp;
+    float ki;
+    float kd;
     float period;
-    float out_min, out_max;
+    float out_min;
+    float out_max;
     float dmax;
-    float e_prev, de_prev;
+    float e_prev;
+    float de_prev;
     bool fault;
     bool fresh;
 } gpid_core_f_t;
@@ -194,22 +202,27 @@ typedef struct {
 
 /* Kp, KI = Kp T/(2 T_I), KD = Kp T_D/T as Q coefficients. */
 typedef struct {
-    gpid_coef_q_t kp, ki, kd;
+    gpid_coef_q_t kp;
+    gpid_coef_q_t ki;
+    gpid_coef_q_t kd;
 } gpid_gains_q_t;
 
 /* Everything init needs (a porter keeps it const, in flash). */
 typedef struct {
     gpid_gains_q_t gains;
-    int32_t out_min, out_max;   /* Q2.29, -GPID_Q_MAX..GPID_Q_MAX, out_min <= out_max */
+    int32_t out_min;            /* Q2.29, -GPID_Q_MAX..GPID_Q_MAX, <= out_max */
+    int32_t out_max;            /* Q2.29 */
     int32_t dmax;               /* Q2.29 per step, >= 1 (GPID_Q_MAX = no limit) */
     int32_t follow_band;        /* Q2.29, >= 1 (GPID_Q_MAX = never freeze); pseudo form only */
 } gpid_config_q_t;
 
 typedef struct {
     gpid_gains_q_t gains;
-    int32_t out_min, out_max;   /* Q2.29 */
+    int32_t out_min;            /* Q2.29 */
+    int32_t out_max;            /* Q2.29 */
     int32_t dmax;               /* Q2.29 per step (GPID_Q_MAX = no limit) */
-    int32_t e_prev, de_prev;    /* Q2.29 */
+    int32_t e_prev;             /* e(k-1), Q2.29 */
+    int32_t de_prev;            /* de(k-1), Q2.29 */
     bool fault;
     bool fresh;
 } gpid_core_q_t;

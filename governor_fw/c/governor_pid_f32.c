@@ -516,12 +516,12 @@ float gpid_pse_f_step(gpid_pse_f_t *s, float e, float y)
     return out;
 }
 
-static const int32_t record_sizes_f[3] = {
-    (int32_t)sizeof(gpid_pos_f_t), (int32_t)sizeof(gpid_inc_f_t), (int32_t)sizeof(gpid_pse_f_t),
-};
 
 int32_t gpid_sizeof_f(int32_t which)
 {
+    static const int32_t record_sizes_f[3] = {
+        (int32_t)sizeof(gpid_pos_f_t), (int32_t)sizeof(gpid_inc_f_t), (int32_t)sizeof(gpid_pse_f_t),
+    };
     int32_t n = -1;
     if ((which >= 7) && (which <= 9)) {
         n = record_sizes_f[which - 7];

@@ -512,14 +512,14 @@ int32_t gpid_pse_q_step(gpid_pse_q_t *s, int32_t e, int32_t y)
     return out;
 }
 
-static const int32_t record_sizes_q[8] = {
-    -1, -1, -1,
-    (int32_t)sizeof(gpid_pos_q_t), (int32_t)sizeof(gpid_inc_q_t), (int32_t)sizeof(gpid_pse_q_t),
-    (int32_t)sizeof(gpid_coef_q_t), (int32_t)sizeof(gpid_config_q_t),
-};
 
 int32_t gpid_sizeof_q(int32_t which)
 {
+    static const int32_t record_sizes_q[8] = {
+        -1, -1, -1,
+        (int32_t)sizeof(gpid_pos_q_t), (int32_t)sizeof(gpid_inc_q_t), (int32_t)sizeof(gpid_pse_q_t),
+        (int32_t)sizeof(gpid_coef_q_t), (int32_t)sizeof(gpid_config_q_t),
+    };
     int32_t n = -1;
     if ((which >= 3) && (which <= 6)) {
         n = record_sizes_q[which];
