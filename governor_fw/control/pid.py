@@ -146,7 +146,7 @@ def _check_limits(owner: str, out_min, out_max, rate_max) -> tuple[float, float,
 def pid_coefficients(kp: float, ti: float, td: float, period: float) -> tuple[float, float, float]:
     """(Kp, KI, KD) of the seed: KI = Kp T/(2 T_I) (0 when T_I = inf), KD = Kp T_D/T.
 
-    Same operation order as ``gpid_coefficients`` in the C reference.
+    Same operation order as ``coefficients_d`` in the C reference (``coefficients_f`` in float32).
     """
     ki = 0.0 if ti == _INF else kp * period / (2.0 * ti)
     kd = kp * td / period

@@ -21,13 +21,15 @@ Number formats (identical in ``governor_fw/c/governor_pid.c``):
   fewer bits; |c| >= 2^30 is refused).  One format for all three would not
   do: KI spans ~1e-5..1 and KD ~0..5000 for Kp up to ~20, T = 10..20 ms.
 * Product (C: ``gpid_mulq``): ``sat32(((int64)m * x + 2^(s-1)) >> s)``; the
-  int64 product is below 2^62 so nothing overflows; ``>>`` of a negative
-  int64 is arithmetic in gcc/clang (implementation-defined in C99) and
-  Python's ``>>`` on ints is the same floor shift, so rounding is half up
-  (towards +inf) in both.  Sums are formed in int64 (Python int) and
+  int64 product is below 2^62 so nothing overflows; Python's ``>>`` on ints
+  is a floor shift and the C floors with unsigned shifts (``floor_shift``),
+  so rounding is half up (towards +inf) in both.  Sums are formed in int64 (Python int) and
   saturated to int32 where C stores them in int32.
-* Float -> Q conversion (configuration only, C: ``gpid_to_q``):
-  ``floor(x * 2^29 + 0.5)`` in double, saturated; non-finite -> Q_INVALID.
+* Float -> Q conversion (configuration only): ``floor(x * 2^29 + 0.5)`` in
+  double, saturated; non-finite -> Q_INVALID.  The C kernels
+  (``governor_pid_q.c``) are integer-only: this module computes their whole
+  configuration offline (``python -m tests.golden.qconfig`` emits it as a
+  ``const gpid_config_q_t``).
 
 Semantics (limits, slew, anti-windup, ``set_gains``, ``track``, ``fault``)
 are those of the double kernels in :mod:`governor_fw.control.pid`; the
@@ -107,7 +109,7 @@ def from_q(q: int) -> float:
 
 
 def coef_q(c: float) -> tuple[int, int]:
-    """Coefficient -> (mantissa m, right shift s), c ~ m 2^-s (C: gpid_coef_q).
+    """Coefficient -> (mantissa m, right shift s), c ~ m 2^-s (C: gpid_coef_q_t, made offline).
 
     Raises ValueError when |c| >= 2^30 or c is not finite.
     """
