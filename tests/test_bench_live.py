@@ -100,9 +100,9 @@ def test_realtime_run_is_watchable_from_the_host_loopback(tmp_path):
     kinds = {k for k, _ in seen["telemetry"]}
     assert len(seen["telemetry"]) == 20 and kinds & {"NAMED_VALUE_FLOAT", "DEBUG_FLOAT_ARRAY"}
     assert "speed" in {n for _, n in seen["telemetry"]} or "DEBUG_FLOAT_ARRAY" in kinds
-    # a live firmware answered with the value of its table (default 0.2 pu/s)
+    # a live firmware answered with the value of its table (default 1.0 pu/s)
     assert seen["param"] is not None and seen["param"]["count"] > 0
-    assert seen["param"]["value"] == pytest.approx(0.2)
+    assert seen["param"]["value"] == pytest.approx(1.0)
     run = json.loads((tmp_path / "run" / "run.json").read_text())
     # both processes in realtime (the node judges silence on the wall clock)
     for proc in run["processes"]:
