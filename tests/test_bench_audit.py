@@ -78,7 +78,7 @@ action = "start"
 t = 1.0
 action = "param"
 name = "NL_TDASH"
-value = 5.0
+value = 6.0
 
 [[criterion]]
 name = "speed_held"
