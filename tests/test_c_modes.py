@@ -99,11 +99,14 @@ def _assert_same(py: M.ModeMachine, s: State, cfg: Cfg, where: str) -> None:
 def test_codes_header_matches_codes_py():
     text = (C_DIR / "gfw_codes.h").read_text()
     defs = re.findall(r"^#define\s+GFW_(\w+)\s+(.+?)\s*(?:/\*.*)?$", text, re.M)
-    defs = [(n, v) for n, v in defs if n != "CODES_H"]
+    defs = [(n, v) for n, v in defs if n != "CODES_H" and not n.endswith("_NAMES_INIT")]
     assert len(defs) >= 24
     for name, expr in defs:
-        assert name in codes.__all__, f"GFW_{name} is not a constant of codes.py"
         value = eval(re.sub(r"(\d+)U\b", r"\1", expr), {})  # noqa: S307 -- our own header
+        if name.endswith("_NAMES_COUNT"):      # the generated header sizes each name table
+            assert value == len(getattr(codes, name[:-len("_COUNT")])), f"GFW_{name}"
+            continue
+        assert name in codes.__all__, f"GFW_{name} is not a constant of codes.py"
         assert value == getattr(codes, name), f"GFW_{name} = {value} but codes.{name} = {getattr(codes, name)}"
 
 
