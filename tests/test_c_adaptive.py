@@ -1,4 +1,4 @@
-"""gfw_adaptive.c (governor_fw/c) against the adaptive gain table of governor_fw/control/adaptive.py.
+"""gfw_adaptive.c on gfw_bilinear.c (governor_fw/c) against the adaptive gain table of governor_fw/control/adaptive.py.
 
 Built as a port would be built for the check (tests/support/c_build.py), driven through ctypes
 with the same tables and operating points as the Python AdaptiveGainTable (hypothesis: random
@@ -19,38 +19,28 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from governor_fw.control.adaptive import AdaptiveGainTable
-from tests.support.c_build import build_shared
+from tests.support.c_build import STRICT_WARNINGS, build_shared
+from tests.support.c_tables import AXIS_MAX as N
+from tests.support.c_tables import BILINEAR_PROBLEMS, Bilinear
+from tests.support.c_tables import AdaptiveConfig as Cfg
 
-N = 8  # GFW_ADAPTIVE_POINTS_MAX
 _D = C.c_double
-_U32 = C.c_uint32
 _GRID = (_D * N) * N
 
 
-class Cell(C.Structure):
-    _fields_ = [("i", _U32), ("j", _U32), ("fu", _D), ("fv", _D), ("clamped", C.c_bool)]
-
-
-class Cfg(C.Structure):
-    _fields_ = [("n_heads", _U32), ("n_powers", _U32), ("heads", _D * N), ("powers", _D * N),
-                ("kp", _GRID), ("ki", _GRID), ("kd", _GRID)]
-
-
 class State(C.Structure):
-    _fields_ = [("kp_cells", _GRID), ("ki_cells", _GRID), ("kd_cells", _GRID), ("cell", Cell),
+    _fields_ = [("kp_cells", _GRID), ("ki_cells", _GRID), ("kd_cells", _GRID), ("cell", Bilinear),
                 ("kp", _D), ("ti", _D), ("td", _D), ("clamped", C.c_bool)]
 
 
-# adaptive.py's message -> the problem gfw_adaptive names
-_PROBLEMS = (("at least 2 points", 1), ("must be finite", 2), ("strictly increasing", 3),
-             ("must be > 0", 4), ("must be >= 0.0", 5))
+# adaptive.py's message -> the problem (gfw_bilinear_problem_t) gfw_adaptive names
+_PROBLEMS = tuple((text, p) for p, text in BILINEAR_PROBLEMS.items() if text is not None)
 
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    so = build_shared(tmp_path_factory.mktemp("gfw_adaptive"), ["gfw_adaptive.c"], "gfw_adaptive",
-                      extra=("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion",
-                             "-pedantic"))
+    so = build_shared(tmp_path_factory.mktemp("gfw_adaptive"), ["gfw_adaptive.c", "gfw_bilinear.c"],
+                      "gfw_adaptive", extra=STRICT_WARNINGS)
     P = C.POINTER
     so.gfw_adaptive_validate.argtypes = [P(Cfg), P(C.c_int), P(C.c_int)]
     so.gfw_adaptive_validate.restype = C.c_int32
@@ -61,8 +51,8 @@ def lib(tmp_path_factory):
     so.gfw_adaptive_retune.argtypes = [P(State), P(Cfg)] + [_D] * 9
     so.gfw_adaptive_field_name.argtypes = [C.c_int]
     so.gfw_adaptive_field_name.restype = C.c_char_p
-    so.gfw_adaptive_problem_text.argtypes = [C.c_int]
-    so.gfw_adaptive_problem_text.restype = C.c_char_p
+    so.gfw_bilinear_problem_text.argtypes = [C.c_int]
+    so.gfw_bilinear_problem_text.restype = C.c_char_p
     return so
 
 
@@ -149,7 +139,7 @@ def test_tables_bit_identical(lib, tab, points, retunes):
     assert prob.value == py_problem
     if py is None:
         assert rc in (-2, -3) and bytes(s) == before, "a refused init wrote the state"
-        assert lib.gfw_adaptive_problem_text(prob.value)
+        assert lib.gfw_bilinear_problem_text(prob.value)
         return
     assert rc == 0
     _assert_same(py, s, "init")
@@ -207,6 +197,23 @@ def test_rounding_to_zero_gain_is_refused_not_raised(lib):
         assert lib.gfw_adaptive_init(s, cfg, None, None) == 0
         assert py.update(0.5, 0.5) is False and lib.gfw_adaptive_update(s, cfg, 0.5, 0.5) is False
         _assert_same(py, s, "extreme table")
+
+
+@pytest.mark.parametrize("heads, powers, field, problem", [
+    ((-1e308, 1e308), (0.0, 1.0), "adaptive.kp.heads", 4),      # the step overflows: NaN fractions
+    ((0.8, 1.2), (-1e308, 1e308, 1.5e308), "adaptive.kp.powers", 4),
+    ((0.8, math.nan), (-1e308, 1e308), "adaptive.kp.heads", 2),  # values before steps
+    ((1e308, -1e308), (0.0, 1.0), "adaptive.kp.heads", 3),      # order before steps
+])
+def test_an_axis_step_beyond_the_doubles_is_refused_as_in_python(lib, heads, powers, field, problem):
+    # gfw_adaptive once checked its axes without the step: it took a table adaptive.py refuses
+    n0, n1 = len(heads), len(powers)
+    kp, ki, kd = [[1.0] * n1] * n0, [[0.1] * n1] * n0, [[0.0] * n1] * n0
+    assert _py_table(heads, powers, kp, ki, kd)[1:] == (field, problem)
+    bad, prob = C.c_int(-1), C.c_int(-1)
+    rc = lib.gfw_adaptive_validate(_cfg(heads, powers, kp, ki, kd), C.byref(bad), C.byref(prob))
+    assert rc < 0 and lib.gfw_adaptive_field_name(bad.value).decode() == field
+    assert prob.value == problem
 
 
 def test_axis_beyond_the_build_capacity_is_refused(lib):

@@ -26,8 +26,8 @@ SOURCES = ["gfw_hal_analog.c", "gfw_hal_freq.c"]
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
     so = build_shared(tmp_path_factory.mktemp("c_analog"), SOURCES, "gfw_analog_in")
-    so.gfw_analog_field_name.argtypes = [c_int]
-    so.gfw_analog_field_name.restype = c_char_p
+    so.gfw_hal_analog_field_name.argtypes = [c_int]
+    so.gfw_hal_analog_field_name.restype = c_char_p
     so.gfw_fc_field_name.argtypes = [c_int]
     so.gfw_fc_field_name.restype = c_char_p
     so.gfw_ma_to_count.argtypes = [c_double]
@@ -92,7 +92,7 @@ def test_spans_the_python_refuses_c_init_refuses_naming_the_span(lib, lo, hi):
     py_error = python_error(A.AnalogInput, "gate", lo, hi)
     assert python_error(A.AnalogOutput, "gate", lo, hi) == py_error
     for init, kind, cfg in ((lib.gfw_ai_init, Ai, AiCfg(lo, hi, 0.5)), (lib.gfw_ao_init, Ao, AoCfg(lo, hi))):
-        check_init_like_python(init, lib.gfw_analog_field_name, kind, cfg, py_error,
+        check_init_like_python(init, lib.gfw_hal_analog_field_name, kind, cfg, py_error,
                                lambda name: f"gate: {name}" if name == "span" else "(no such field)")
 
 

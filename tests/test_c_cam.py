@@ -1,4 +1,4 @@
-"""The C Kaplan cam (governor_fw/c/gfw_cam.{h,c}) against governor_fw/control/cam.py: the same
+"""The C Kaplan cam (governor_fw/c/gfw_cam.{h,c} on gfw_bilinear.{h,c}) against governor_fw/control/cam.py: the same
 tables refused (naming the same part), the same blade commands and state bit for bit for random
 tables and random gates and heads (NaN, +-inf, 1e308 included); the blade never leaves the
 table's values with the fault flag clear."""
@@ -14,12 +14,7 @@ from hypothesis import strategies as st
 
 from governor_fw.control.cam import KaplanCam
 from tests.support.c_build import build_shared
-from tests.support.c_tables import CamConfig, fill_cam
-
-
-class Bilinear(C.Structure):
-    _fields_ = [("i", C.c_uint32), ("j", C.c_uint32), ("fu", C.c_double), ("fv", C.c_double),
-                ("clamped", C.c_bool)]
+from tests.support.c_tables import Bilinear, CamConfig, fill_cam
 
 
 class Cam(C.Structure):
@@ -32,7 +27,8 @@ PART = {0: None, 1: "cam.blade.gates", 2: "cam.blade.heads", 3: "cam.blade"}
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    so = build_shared(tmp_path_factory.mktemp("c_cam"), ["gfw_cam.c"], "gfw_cam")
+    so = build_shared(tmp_path_factory.mktemp("c_cam"), ["gfw_cam.c", "gfw_bilinear.c"],
+                      "gfw_cam")
     so.gfw_cam_init.restype = C.c_int32
     so.gfw_cam_init.argtypes = [C.POINTER(Cam), C.POINTER(CamConfig), C.POINTER(C.c_int)]
     so.gfw_cam_blade.restype = C.c_double

@@ -1,7 +1,10 @@
 """The C configuration record (governor_fw/c/gfw_config.{h,c}) against GovernorConfig
 (governor_fw/control/config.py): the same layout of fields, names, defaults, RECONFIGURABLE /
-BOOT / SELFTUNE sets, the same analog-to-PID derivation bit for bit, and the same verdict of
-validate() on random configurations with several bad fields at once (the same first field)."""
+BOOT / SELFTUNE sets, and the same verdict of
+validate() on random configurations with several bad fields at once (the same first field).
+The adaptive table is checked by gfw_adaptive_validate (tests/test_c_adaptive.py checks it
+against adaptive.py), the cam by gfw_cam_config_check (tests/test_c_cam.py), the gain sets
+derived by gfw_analog_to_pid (tests/test_c_analog.py checks it bit for bit)."""
 from __future__ import annotations
 
 import ctypes as C
@@ -19,7 +22,7 @@ from governor_fw.control.cam import KaplanCam
 from governor_fw.control.config import (BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS,
                                         ConfigFieldError, GovernorConfig)
 from tests.support.c_build import build_shared
-from tests.support.c_tables import CamConfig, GainTableConfig, fill_cam, fill_gain_table
+from tests.support.c_tables import AdaptiveConfig, CamConfig, fill_adaptive, fill_cam
 
 FIELDS = fields(GovernorConfig)
 _CTYPE = {"float": C.c_double, "int": C.c_int32, "bool": C.c_bool}
@@ -38,7 +41,8 @@ def lib(tmp_path_factory):
                     "const size_t gfw_test_offsets[] = {\n"
                     + "".join(f"    offsetof(gfw_config_t, {f.name}),\n" for f in FIELDS)
                     + "    sizeof(gfw_config_t)\n};\n")
-    so = build_shared(d, ["gfw_config.c", "gfw_cam.c", str(shim)], "gfw_config")
+    so = build_shared(d, ["gfw_config.c", "gfw_adaptive.c", "gfw_analog.c", "gfw_cam.c",
+                          "gfw_bilinear.c", str(shim)], "gfw_config")
     so.gfw_config_field_name.restype = C.c_char_p
     so.gfw_config_field_name.argtypes = [C.c_int]
     so.gfw_config_field_reconfigurable.restype = C.c_bool
@@ -48,10 +52,6 @@ def lib(tmp_path_factory):
     so.gfw_config_defaults.argtypes = [C.POINTER(Config)]
     so.gfw_config_validate.restype = C.c_int32
     so.gfw_config_validate.argtypes = [C.POINTER(Config), C.POINTER(C.c_int)]
-    so.gfw_config_gain_table_check.restype = C.c_int32
-    so.gfw_config_gain_table_check.argtypes = [C.POINTER(GainTableConfig), C.POINTER(C.c_int)]
-    so.gfw_config_analog_to_pid.restype = C.c_int32
-    so.gfw_config_analog_to_pid.argtypes = [C.c_double] * 3 + [C.POINTER(C.c_double)] * 3
     return so
 
 
@@ -142,8 +142,8 @@ def c_verdict(lib, kw: dict) -> str | None:
     for name, v in kw.items():
         if name == "adaptive_table":
             if v is not None:
-                t = GainTableConfig()
-                fill_gain_table(t, **(BAD_GAIN_TABLE if v == "bad" else
+                t = AdaptiveConfig()
+                fill_adaptive(t, **(BAD_GAIN_TABLE if v == "bad" else
                                       dict(heads=v.heads, powers=v.powers,
                                            kp=[[v.cell_value("kp", i, j) for j in range(len(v.powers))] for i in range(len(v.heads))],
                                            ki=[[v.cell_value("ki", i, j) for j in range(len(v.powers))] for i in range(len(v.heads))],
@@ -207,62 +207,28 @@ def test_a_gain_set_the_kernels_would_refuse_is_refused_at_validation_not_in_the
         analog_to_pid(1e-300, 1e-300, 0.0)
 
 
-@settings(max_examples=400, deadline=None)
-@given(st.one_of(EDGE, st.floats()), st.one_of(EDGE, st.floats()), st.one_of(EDGE, st.floats()))
-def test_analog_to_pid_is_bit_identical(lib, bt, td, tn):
-    out = [C.c_double(-1.0) for _ in range(3)]
-    status = lib.gfw_config_analog_to_pid(bt, td, tn, *(C.byref(o) for o in out))
-    try:
-        py = analog_to_pid(bt, td, tn)
-    except ValueError:
-        assert status < 0 and [o.value for o in out] == [-1.0] * 3     # nothing written
-        return
-    assert status == 0
-    assert [bits(o.value) for o in out] == [bits(v) for v in py]
-
-
-def _table_part(exc: ValueError) -> str:
-    return str(exc).split(":", 1)[0]
-
-
-_GRID = st.one_of(st.floats(0.0, 5.0), EDGE)
-
-
-@st.composite
-def gain_tables(draw):
-    n0 = draw(st.integers(2, 4))
-    n1 = draw(st.integers(2, 4))
-    axis = lambda n: draw(st.one_of(    # noqa: E731
-        st.lists(st.floats(0.0, 2.0), min_size=n, max_size=n).map(sorted),
-        st.lists(WILD_FLOAT, min_size=n, max_size=n)))
-    grid = lambda: [draw(st.lists(_GRID, min_size=n1, max_size=n1)) for _ in range(n0)]  # noqa: E731
-    return dict(heads=axis(n0), powers=axis(n1), kp=grid(), ki=grid(), kd=grid())
-
-
-@settings(max_examples=400, deadline=None)
-@given(gain_tables())
-def test_the_gain_table_check_mirrors_adaptive_gain_tables_validation(lib, tab):
-    t = GainTableConfig()
-    fill_gain_table(t, **tab)
-    part = C.c_int(-1)
-    status = lib.gfw_config_gain_table_check(C.byref(t), C.byref(part))
-    names = {0: None, 1: "adaptive.kp.heads", 2: "adaptive.kp.powers", 3: "adaptive.kp",
-             4: "adaptive.ki", 5: "adaptive.kd"}
-    try:
-        AdaptiveGainTable(tab["heads"], tab["powers"], tab["kp"], tab["ki"], tab["kd"])
-        py = None
-    except ValueError as e:
-        py = _table_part(e)
-    assert names[part.value] == py
-    assert (status == 0) == (py is None)
-
-
-def test_too_long_an_axis_is_refused_in_c_where_the_record_ends(lib):
-    t = GainTableConfig()
-    fill_gain_table(t, **BAD_GAIN_TABLE)
-    t.n_heads = 9
-    part = C.c_int(-1)
-    assert lib.gfw_config_gain_table_check(C.byref(t), C.byref(part)) < 0 and part.value == 1
+@pytest.mark.parametrize("table", [
+    dict(BAD_GAIN_TABLE, powers=[-1e308, 1e308]),    # an axis step beyond the doubles
+    dict(BAD_GAIN_TABLE, powers=[0.2, 0.6], kp=[[1.0, 0.0]] * 2),    # kp not > 0
+    dict(BAD_GAIN_TABLE, powers=[0.2, 0.6], kd=[[0.0, -1.0]] * 2),   # kd < 0
+])
+def test_the_config_refuses_what_the_adaptive_table_refuses(lib, table):
+    # one check of the table: gfw_config_validate names adaptive_table exactly when
+    # gfw_adaptive_validate refuses it (the Python: AdaptiveGainTable raises before validate())
+    with pytest.raises(ValueError):
+        AdaptiveGainTable(**table)
+    c = Config()
+    lib.gfw_config_defaults(C.byref(c))
+    t = fill_adaptive(AdaptiveConfig(), **table)
+    c.adaptive_table = C.cast(C.pointer(t), C.c_void_p)
+    code = C.c_int(-7)
+    assert lib.gfw_config_validate(C.byref(c), C.byref(code)) < 0
+    assert lib.gfw_config_field_name(code.value) == b"adaptive_table"
+    fill_adaptive(t, **dict(BAD_GAIN_TABLE, powers=[0.2, 0.6]))     # repaired: accepted
+    assert lib.gfw_config_validate(C.byref(c), C.byref(code)) == 0
+    t.n_heads = 9                                     # an axis beyond the record: refused
+    assert lib.gfw_config_validate(C.byref(c), C.byref(code)) < 0
+    assert lib.gfw_config_field_name(code.value) == b"adaptive_table"
 
 
 def test_every_pair_of_bad_fields_names_the_same_first_field(lib):

@@ -1,5 +1,5 @@
-/* gfw_cam.h -- the Kaplan electrical cam (mirrors governor_fw/control/cam.py) and the bilinear
- * table it looks up (mirrors BilinearTable of governor_fw/control/adaptive.py).
+/* gfw_cam.h -- the Kaplan electrical cam (mirrors governor_fw/control/cam.py), a bilinear table
+ * (gfw_bilinear, BilinearTable of governor_fw/control/adaptive.py) over gate x head.
  *
  * blade = f(gate, head): the on-cam relation of runner-blade stroke to guide-vane stroke, a 2-D
  * table (gate x head) interpolated bilinearly and clamped at the table edges. Units: gate pu of
@@ -11,43 +11,8 @@
 #ifndef GFW_CAM_H
 #define GFW_CAM_H
 
+#include "gfw_bilinear.h"
 #include "gfw_types.h"
-
-/* Largest number of points on one axis of a table (cam, adaptive gain table). */
-#define GFW_TABLE_AXIS_MAX 8U
-
-/* ---- bilinear table (BilinearTable, adaptive.py) ------------------------------------------ */
-
-/* Where the last lookup landed: cell (i, j), fractions fu, fv in [0, 1], clamped when the point
- * lay outside the grid (BilinearTable._i, _j, _fu, _fv, clamped). */
-typedef struct {
-    uint32_t i;
-    uint32_t j;
-    double fu;
-    double fv;
-    bool clamped;
-} gfw_bilinear_t;
-
-/* Checks one axis as adaptive.py's _axis does: 2 <= n <= GFW_TABLE_AXIS_MAX points, all finite,
- * strictly increasing, every step finite. Returns GFW_OK, GFW_E_NULL, GFW_E_RANGE (n, order),
- * or GFW_E_NOT_FINITE (a value or a step). Configuration time only. */
-gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n);
-
-/* Checks an n0 x n1 grid (rows of GFW_TABLE_AXIS_MAX) as adaptive.py's _grid does: every value
- * finite, and >= lo when has_lo. n0, n1 already checked by gfw_bilinear_axis_check.
- * Returns GFW_OK, GFW_E_NULL, GFW_E_NOT_FINITE or GFW_E_RANGE. Configuration time only. */
-gfw_status_t gfw_bilinear_grid_check(const double (*grid)[GFW_TABLE_AXIS_MAX], uint32_t n0,
-                                     uint32_t n1, bool has_lo, double lo);
-
-/* BilinearTable.locate: finds the cell and fractions of (u, v) on checked axes ua (nu points)
- * and va (nv points), clamping at the edges; finite u, v (the caller checks). Any time. */
-void gfw_bilinear_locate(gfw_bilinear_t *b, const double *ua, uint32_t nu, const double *va,
-                         uint32_t nv, double u, double v);
-
-/* BilinearTable.interp: the grid's value at the point last located by gfw_bilinear_locate. */
-double gfw_bilinear_interp(const gfw_bilinear_t *b, const double (*grid)[GFW_TABLE_AXIS_MAX]);
-
-/* ---- Kaplan cam (KaplanCam, cam.py) ------------------------------------------------------- */
 
 /* blade[i][j] is the blade stroke at (gates[i], heads[j]); axes strictly increasing. */
 typedef struct {

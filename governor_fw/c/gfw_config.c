@@ -1,8 +1,7 @@
 /* gfw_config.c -- the control law's configuration record and its validation (mirrors
- * governor_fw/control/config.py, GovernorConfig.validate, check for check in its order), the
- * adaptive gain table's validation (mirrors AdaptiveGainTable's constructor in
- * governor_fw/control/adaptive.py: gfw_adaptive is not in this tree, so the check lives here)
- * and analog_to_pid (mirrors governor_fw/control/analog.py). */
+ * governor_fw/control/config.py, GovernorConfig.validate, check for check in its order; the
+ * adaptive table is checked by gfw_adaptive_validate, the cam by gfw_cam_config_check, the
+ * gain sets derived by gfw_analog_to_pid, as config.py calls analog.py). */
 #include "gfw_config.h"
 
 #include <math.h>
@@ -51,29 +50,9 @@ static void integer(verdict_t *vd, gfw_config_field_t f, int32_t v, int32_t lo, 
     }
 }
 
-gfw_status_t gfw_config_analog_to_pid(double temporary_droop, double dashpot_time,
-                                      double derivative_time, double *kp, double *ti, double *td)
-{
-    gfw_status_t st = GFW_OK;
-    double bt = temporary_droop;
-    double t_d = dashpot_time;
-    double tn = derivative_time;
-    if ((kp == NULL) || (ti == NULL) || (td == NULL)) {
-        st = GFW_E_NULL;
-    } else if ((isfinite(bt) == 0) || (isfinite(t_d) == 0) || (isfinite(tn) == 0)) {
-        st = GFW_E_NOT_FINITE;
-    } else if ((bt <= 0.0) || (t_d <= 0.0) || (tn < 0.0) || ((bt * t_d) == 0.0)) {
-        st = GFW_E_RANGE;
-    } else {
-        *kp = (t_d + tn) / (bt * t_d);
-        *ti = t_d + tn;
-        *td = (tn * t_d) / (t_d + tn);
-    }
-    return st;
-}
-
-/* validate()'s gain_set(): the set (b_t, T_d, T_n) must give the kernels finite gains and
- * finite coefficients KI = Kp T / (2 T_I), KD = Kp T_D / T (pid.py's pid_coefficients). */
+/* validate()'s gain_set(): the set (b_t, T_d, T_n) must give the kernels finite gains
+ * (gfw_analog_to_pid refuses Kp or T_D overflowing, naming b_t or T_n) and finite coefficients
+ * KI = Kp T / (2 T_I), KD = Kp T_D / T (pid.py's pid_coefficients). */
 static void gain_set(verdict_t *vd, double period, double bt, double td, double tn,
                      gfw_config_field_t f_bt, gfw_config_field_t f_tn)
 {
@@ -84,64 +63,22 @@ static void gain_set(verdict_t *vd, double period, double bt, double td, double 
             double kp = 0.0;
             double ti = 0.0;
             double t_d = 0.0;
-            double ki;
-            double kd;
-            (void)gfw_config_analog_to_pid(bt, td, tn, &kp, &ti, &t_d);
-            ki = (ti == INF) ? 0.0 : ((kp * period) / (2.0 * ti));
-            kd = (kp * t_d) / period;
-            if ((isfinite(kp) == 0) || (isfinite(ki) == 0)) {
-                refuse(vd, f_bt, GFW_E_RANGE);
-            } else if ((isfinite(ti) == 0) || (isfinite(t_d) == 0) || (isfinite(kd) == 0)) {
-                refuse(vd, f_tn, GFW_E_RANGE);
+            gfw_analog_field_t bad = GFW_ANALOG_F_NONE;
+            if (gfw_analog_to_pid(bt, td, tn, &kp, &ti, &t_d, &bad) != GFW_OK) {
+                refuse(vd, (bad == GFW_ANALOG_F_DERIVATIVE_TIME) ? f_tn : f_bt, GFW_E_RANGE);
             } else {
-                /* accepted */
-            }
-        }
-    }
-}
-
-gfw_status_t gfw_config_gain_table_check(const gfw_config_gain_table_t *t, gfw_table_part_t *part)
-{
-    gfw_status_t st;
-    gfw_table_part_t bad = GFW_TABLE_PART_NONE;
-    uint32_t i;
-    uint32_t j;
-    if (t == NULL) {
-        st = GFW_E_NULL;
-    } else {
-        st = gfw_bilinear_axis_check(t->heads, t->n_heads);
-        bad = GFW_TABLE_PART_HEADS;
-        if (st == GFW_OK) {
-            st = gfw_bilinear_axis_check(t->powers, t->n_powers);
-            bad = GFW_TABLE_PART_POWERS;
-        }
-        if (st == GFW_OK) {
-            st = gfw_bilinear_grid_check(t->kp, t->n_heads, t->n_powers, false, 0.0);
-            bad = GFW_TABLE_PART_KP;
-        }
-        for (i = 0U; (i < t->n_heads) && (st == GFW_OK); i++) {
-            for (j = 0U; (j < t->n_powers) && (st == GFW_OK); j++) {
-                if (t->kp[i][j] <= 0.0) {
-                    st = GFW_E_RANGE;
+                double ki = (ti == INF) ? 0.0 : ((kp * period) / (2.0 * ti));
+                double kd = (kp * t_d) / period;
+                if ((isfinite(kp) == 0) || (isfinite(ki) == 0)) {
+                    refuse(vd, f_bt, GFW_E_RANGE);
+                } else if ((isfinite(ti) == 0) || (isfinite(t_d) == 0) || (isfinite(kd) == 0)) {
+                    refuse(vd, f_tn, GFW_E_RANGE);
+                } else {
+                    /* accepted */
                 }
             }
         }
-        if (st == GFW_OK) {
-            st = gfw_bilinear_grid_check(t->ki, t->n_heads, t->n_powers, true, 0.0);
-            bad = GFW_TABLE_PART_KI;
-        }
-        if (st == GFW_OK) {
-            st = gfw_bilinear_grid_check(t->kd, t->n_heads, t->n_powers, true, 0.0);
-            bad = GFW_TABLE_PART_KD;
-        }
-        if (st == GFW_OK) {
-            bad = GFW_TABLE_PART_NONE;
-        }
     }
-    if (part != NULL) {
-        *part = bad;
-    }
-    return st;
 }
 
 gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *field)
@@ -219,8 +156,8 @@ gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *fiel
             double ti = 0.0;
             double t_d = 0.0;
             double a;
-            (void)gfw_config_analog_to_pid(c->temporary_droop, c->dashpot_time,
-                                           c->acceleration_time, &kp, &ti, &t_d);
+            (void)gfw_analog_to_pid(c->temporary_droop, c->dashpot_time, c->acceleration_time,
+                                    &kp, &ti, &t_d, NULL);
             a = ((c->permanent_droop * kp) * t_d) / c->period;
             if (a >= 0.5) {
                 refuse(&vd, GFW_CFG_ACCELERATION_TIME, GFW_E_CONFLICT);
@@ -234,7 +171,7 @@ gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *fiel
         }
         /* frequency_tracking, adaptive_enabled: bool by type */
         if ((c->adaptive_table != NULL)
-                && (gfw_config_gain_table_check(c->adaptive_table, NULL) != GFW_OK)) {
+                && (gfw_adaptive_validate(c->adaptive_table, NULL, NULL) != GFW_OK)) {
             refuse(&vd, GFW_CFG_ADAPTIVE_TABLE, GFW_E_RANGE);
         }
         if (c->adaptive_enabled && (c->adaptive_table == NULL)) {

@@ -1,7 +1,7 @@
 /* gfw_config.h -- the control law's configuration record and its validation (mirrors
  * governor_fw/control/config.py: GovernorConfig, validate(), RECONFIGURABLE_FIELDS / BOOT_FIELDS /
- * SELFTUNE_FIELDS), and the analog-to-PID gain derivation it uses (analog_to_pid of
- * governor_fw/control/analog.py).
+ * SELFTUNE_FIELDS). The gain sets are derived by gfw_analog_to_pid (gfw_analog.h, analog_to_pid
+ * of governor_fw/control/analog.py), the adaptive table checked by gfw_adaptive_validate.
  *
  * gfw_config_t is configuration only (a porter may put it in flash): the law reads it, never
  * writes it. The fields are GovernorConfig's, in its order, with its units (s, pu, pu/s) and its
@@ -12,31 +12,10 @@
 #ifndef GFW_CONFIG_H
 #define GFW_CONFIG_H
 
+#include "gfw_adaptive.h"
+#include "gfw_analog.h"
 #include "gfw_cam.h"
 #include "gfw_types.h"
-
-/* The adaptive gain table as the configuration holds it (AdaptiveGainTable's constructor
- * arguments, adaptive.py): kp, ki [1/s], kd [s] over heads x powers, rows = heads. */
-typedef struct {
-    uint32_t n_heads;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
-    uint32_t n_powers;                                    /* 2 .. GFW_TABLE_AXIS_MAX */
-    double heads[GFW_TABLE_AXIS_MAX];                     /* pu of rated head, increasing */
-    double powers[GFW_TABLE_AXIS_MAX];                    /* pu of rated power, increasing */
-    double kp[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* > 0 */
-    double ki[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* >= 0, 1/s (0: no integral) */
-    double kd[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];    /* >= 0, s */
-} gfw_config_gain_table_t;
-
-/* The part of a gain table refused (adaptive.py's ValueError names "adaptive.kp.heads",
- * "adaptive.kp.powers", "adaptive.kp", "adaptive.ki", "adaptive.kd"). */
-typedef enum {
-    GFW_TABLE_PART_NONE = 0,
-    GFW_TABLE_PART_HEADS = 1,
-    GFW_TABLE_PART_POWERS = 2,
-    GFW_TABLE_PART_KP = 3,
-    GFW_TABLE_PART_KI = 4,
-    GFW_TABLE_PART_KD = 5
-} gfw_table_part_t;
 
 /* GovernorConfig, field for field (NULL table / cam: None; cam NULL is a Francis unit). */
 typedef struct {
@@ -87,7 +66,7 @@ typedef struct {
     double load_rejection_settle_time;      
     double signal_loss_time;                /* hold last good value this long, s */
     bool adaptive_enabled;                  
-    const gfw_config_gain_table_t *adaptive_table;
+    const gfw_adaptive_cfg_t *adaptive_table;  /* None: no table (AdaptiveGainTable) */
     const gfw_cam_config_t *cam;            /* None: Francis, blade_cmd = 0 */
     int32_t ident_register_length;          /* n: period 2^n - 1 bits */
     int32_t ident_clock_ticks;              /* ticks per bit */
@@ -206,20 +185,9 @@ void gfw_config_defaults(gfw_config_t *c);
 /* GovernorConfig.validate: GFW_OK, or a negative GFW_E_* code with *field (may be NULL) naming
  * the first refused field, checked in validate()'s order (GFW_E_NOT_FINITE: NaN or inf;
  * GFW_E_RANGE: outside the field's range; GFW_E_CONFLICT: a rule between fields). The table and
- * the cam are checked where validate() checks them (gfw_config_gain_table_check,
- * gfw_cam_config_check) and named "adaptive_table" / "cam". Configuration time, before the law's
+ * the cam are checked where validate() checks them (gfw_adaptive_validate, gfw_cam_config_check)
+ * and named "adaptive_table" / "cam". Configuration time, before the law's
  * init and before a reconfigure is staged; never in the tick. */
 gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *field);
-
-/* AdaptiveGainTable's validation (adaptive.py, the constructor): heads axis, powers axis, kp
- * finite and > 0, ki and kd finite and >= 0. GFW_OK or a GFW_E_* code with *part (may be NULL)
- * naming the part. Configuration time only. */
-gfw_status_t gfw_config_gain_table_check(const gfw_config_gain_table_t *t, gfw_table_part_t *part);
-
-/* analog_to_pid: (b_t, T_d [s], T_n [s]) -> (Kp, T_I [s], T_D [s]), Kp = (T_d+T_n)/(b_t T_d),
- * T_I = T_d + T_n, T_D = T_n T_d/(T_d+T_n). GFW_E_NOT_FINITE for a non-finite input, GFW_E_RANGE
- * for b_t <= 0, T_d <= 0, T_n < 0 or b_t T_d underflowing to 0; then nothing is written. */
-gfw_status_t gfw_config_analog_to_pid(double temporary_droop, double dashpot_time,
-                                      double derivative_time, double *kp, double *ti, double *td);
 
 #endif /* GFW_CONFIG_H */

@@ -8,10 +8,10 @@
 #define COUNTS_PER_MA ((double)GFW_ADC_FULL_SCALE / GFW_MA_FULL_SCALE)   /* 65535 / 24.0 */
 #define MA_PER_COUNT  (GFW_MA_FULL_SCALE / (double)GFW_ADC_FULL_SCALE)   /* 24.0 / 65535 */
 
-const char *gfw_analog_field_name(gfw_analog_field_t field)
+const char *gfw_hal_analog_field_name(gfw_hal_analog_field_t field)
 {
     const char *name;
-    if (field == GFW_ANALOG_FIELD_SPAN) {
+    if (field == GFW_HAL_ANALOG_FIELD_SPAN) {
         name = "span";
     } else {
         name = "";
@@ -43,13 +43,14 @@ double gfw_count_to_ma(int32_t count)
 /* The status of an init (analog.py _check_span for the span lo..hi): GFW_E_NULL unless
  * `pointers_ok`, else GFW_OK when the drivers can scale the span; *field (may be NULL) names the
  * span when it is refused. */
-static gfw_status_t init_status(bool pointers_ok, double lo, double hi, gfw_analog_field_t *field)
+static gfw_status_t init_status(bool pointers_ok, double lo, double hi,
+                                gfw_hal_analog_field_t *field)
 {
     gfw_status_t st;
-    gfw_analog_field_t bad = GFW_ANALOG_FIELD_SPAN;
+    gfw_hal_analog_field_t bad = GFW_HAL_ANALOG_FIELD_SPAN;
     if (!pointers_ok) {
         st = GFW_E_NULL;
-        bad = GFW_ANALOG_FIELD_NONE;
+        bad = GFW_HAL_ANALOG_FIELD_NONE;
     } else if ((isfinite(lo) == 0) || (isfinite(hi) == 0)) {
         st = GFW_E_NOT_FINITE;
     } else if (hi == lo) {
@@ -58,7 +59,7 @@ static gfw_status_t init_status(bool pointers_ok, double lo, double hi, gfw_anal
         st = GFW_E_RANGE;
     } else {
         st = GFW_OK;
-        bad = GFW_ANALOG_FIELD_NONE;
+        bad = GFW_HAL_ANALOG_FIELD_NONE;
     }
     if (field != NULL) {
         *field = bad;
@@ -66,7 +67,7 @@ static gfw_status_t init_status(bool pointers_ok, double lo, double hi, gfw_anal
     return st;
 }
 
-gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_analog_field_t *field)
+gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_hal_analog_field_t *field)
 {
     const bool ok = (ai != NULL) && (cfg != NULL);
     const gfw_status_t st = init_status(ok, ok ? cfg->lo_pu : 0.0, ok ? cfg->hi_pu : 0.0, field);
@@ -119,7 +120,7 @@ gfw_ai_status_t gfw_ai_update(gfw_ai_t *ai, int32_t count)
     return st;
 }
 
-gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_analog_field_t *field)
+gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_hal_analog_field_t *field)
 {
     const bool ok = (ao != NULL) && (cfg != NULL);
     const gfw_status_t st = init_status(ok, ok ? cfg->lo_pu : 0.0, ok ? cfg->hi_pu : 0.0, field);

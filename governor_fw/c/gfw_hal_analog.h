@@ -41,12 +41,12 @@ typedef enum {
 
 /* The field a refused init names (the Python's ValueError says "<channel>: span ..."). */
 typedef enum {
-    GFW_ANALOG_FIELD_NONE = 0,
-    GFW_ANALOG_FIELD_SPAN = 1
-} gfw_analog_field_t;
+    GFW_HAL_ANALOG_FIELD_NONE = 0,
+    GFW_HAL_ANALOG_FIELD_SPAN = 1
+} gfw_hal_analog_field_t;
 
 /* Name of a field ("span"; "" for NONE or an unknown value). */
-const char *gfw_analog_field_name(gfw_analog_field_t field);
+const char *gfw_hal_analog_field_name(gfw_hal_analog_field_t field);
 
 /* mA -> the nearest converter count, halves rounded up, saturated 0..65535 (analog.py
  * ma_to_count). A NaN gives 0 (the Python raises). Any time. */
@@ -81,11 +81,11 @@ typedef struct {
 } gfw_ai_t;
 
 /* Configure a channel: status GFW_OK; or GFW_E_NULL; or GFW_E_NOT_FINITE / GFW_E_CONFLICT /
- * GFW_E_RANGE with *field = GFW_ANALOG_FIELD_SPAN (a non-finite end, equal ends, or a span whose
- * scale would be inf or 0: analog.py _check_span), and *ai untouched. `field` may be NULL.
+ * GFW_E_RANGE with *field = GFW_HAL_ANALOG_FIELD_SPAN (a non-finite end, equal ends, or a span
+ * whose scale would be inf or 0: analog.py _check_span), and *ai untouched. `field` may be NULL.
  * Boot time, before the first update. The state after init: value = cfg->initial, invalid,
  * status OPEN, count 0. */
-gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_analog_field_t *field);
+gfw_status_t gfw_ai_init(gfw_ai_t *ai, const gfw_ai_cfg_t *cfg, gfw_hal_analog_field_t *field);
 
 /* One A/D sample (count 0..65535) -> its status; updates value (pu, clamped to the span; held
  * when the status is OPEN or OVERRANGE), valid, status, count. Input side of the tick, before
@@ -111,7 +111,7 @@ typedef struct {
 } gfw_ao_t;
 
 /* Configure a D/A channel; status and *field as gfw_ai_init (the same span rule). Boot time. */
-gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_analog_field_t *field);
+gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_hal_analog_field_t *field);
 
 /* Command (pu) -> count 0..65535, clamped to the span; a NaN or infinite command holds the last
  * count. Output side of the tick, after the law's step. */

@@ -186,7 +186,11 @@ class GovernorConfig:
             if bt * td == 0.0:          # b_t T_d underflows: analog_to_pid would divide by 0
                 raise ConfigFieldError(prefix + "temporary_droop",
                                        f"b_t T_d = {bt!r} * {td!r} underflows to 0")
-            kp, ti, t_d = analog_to_pid(bt, td, tn)
+            try:
+                kp, ti, t_d = analog_to_pid(bt, td, tn)
+            except ValueError as exc:   # Kp or T_D overflows; the message starts with the parameter
+                name = "acceleration_time" if str(exc).startswith("derivative_time") else "temporary_droop"
+                raise ConfigFieldError(prefix + name, str(exc)) from None
             ki, kd = pid_coefficients(kp, ti, t_d, self.period)[1:]
             if not math.isfinite(kp) or not math.isfinite(ki):
                 raise ConfigFieldError(prefix + "temporary_droop",

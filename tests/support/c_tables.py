@@ -1,13 +1,25 @@
-"""ctypes mirrors of the C table records (governor_fw/c/gfw_cam.h gfw_cam_config_t,
-gfw_config.h gfw_config_gain_table_t) and fillers from Python lists, for the tests of the C cam
-and the C configuration."""
+"""ctypes mirrors of the C table records (governor_fw/c/gfw_bilinear.h gfw_bilinear_t,
+gfw_cam.h gfw_cam_config_t, gfw_adaptive.h gfw_adaptive_cfg_t: the record gfw_config_t's
+adaptive_table points to) and fillers from Python lists, for the tests of the C cam, the C
+adaptive gain table and the C configuration."""
 from __future__ import annotations
 
 import ctypes as C
 
-AXIS_MAX = 8            # GFW_TABLE_AXIS_MAX
+AXIS_MAX = 8            # GFW_TABLE_AXIS_MAX (gfw_bilinear.h)
 _Axis = C.c_double * AXIS_MAX
 _Grid = (C.c_double * AXIS_MAX) * AXIS_MAX
+
+# gfw_bilinear_problem_t -> the words of adaptive.py's message (_axis, _grid, the constructors)
+BILINEAR_PROBLEMS = {0: None, 1: "at least 2 points", 2: "values must be finite",
+                     3: "strictly increasing", 4: "steps must be finite", 5: "must be >= ",
+                     6: "must be > "}
+
+
+class Bilinear(C.Structure):
+    """gfw_bilinear_t: the last lookup (BilinearTable._i, _j, _fu, _fv, clamped)."""
+    _fields_ = [("i", C.c_uint32), ("j", C.c_uint32), ("fu", C.c_double), ("fv", C.c_double),
+                ("clamped", C.c_bool)]
 
 
 class CamConfig(C.Structure):
@@ -15,7 +27,8 @@ class CamConfig(C.Structure):
                 ("heads", _Axis), ("blade", _Grid)]
 
 
-class GainTableConfig(C.Structure):
+class AdaptiveConfig(C.Structure):
+    """gfw_adaptive_cfg_t: AdaptiveGainTable's constructor arguments, [head][power]."""
     _fields_ = [("n_heads", C.c_uint32), ("n_powers", C.c_uint32), ("heads", _Axis),
                 ("powers", _Axis), ("kp", _Grid), ("ki", _Grid), ("kd", _Grid)]
 
@@ -41,7 +54,7 @@ def fill_cam(c: CamConfig, gates, heads, blade) -> CamConfig:
     return c
 
 
-def fill_gain_table(t: GainTableConfig, heads, powers, kp, ki, kd) -> GainTableConfig:
+def fill_adaptive(t: AdaptiveConfig, heads, powers, kp, ki, kd) -> AdaptiveConfig:
     """heads (n0), powers (n1), kp / ki / kd (n0 x n1) into t; at most AXIS_MAX points per axis."""
     t.n_heads = len(heads)
     t.n_powers = len(powers)

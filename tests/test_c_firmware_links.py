@@ -1,0 +1,27 @@
+"""Every C file of the firmware (governor_fw/c/*.c and the generated gen/*.c) compiles and links
+into ONE shared library, with every header included into one translation unit: two rooms that
+define the same function, or headers that define the same type or macro, cannot both be linked
+into one firmware, and this test fails naming the symbol (the linker's "multiple definition")."""
+from __future__ import annotations
+
+import ctypes as C
+
+from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
+
+SOURCES = sorted(C_DIR.glob("*.c")) + sorted((C_DIR / "gen").glob("*.c"))
+HEADERS = sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h"))
+
+
+def test_every_c_file_links_into_one_firmware(tmp_path):
+    assert {p.name for p in SOURCES} >= {"gfw_bilinear.c", "gfw_cam.c", "gfw_adaptive.c",
+                                         "gfw_config.c", "governor_can.c"}
+    headers = tmp_path / "all_headers.c"
+    headers.write_text("".join(f'#include "{h.relative_to(C_DIR).as_posix()}"\n' for h in HEADERS)
+                       + "int gfw_test_all_headers(void) { return 0; }\n")
+    lib = build_shared(tmp_path, [str(p) for p in SOURCES] + [str(headers)], "gfw_firmware",
+                       extra=STRICT_WARNINGS)
+    # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
+    for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
+                 "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
+                 "gfw_config_validate", "gfw_test_all_headers"):
+        assert isinstance(getattr(lib, name), C._CFuncPtr), name
