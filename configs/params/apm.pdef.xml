@@ -94,11 +94,11 @@
         <field name="Units">pu/s</field>
         <field name="RebootRequired">True</field>
       </param>
-      <param humanName="Opening limit in grid operation" name="HydroGovernor:OPEN_LIMIT" documentation="Opening limit in grid operation" user="Advanced">
+      <param humanName="Opening limit in grid and isolated operation" name="HydroGovernor:OPEN_LIMIT" documentation="Opening limit in grid and isolated operation" user="Advanced">
         <field name="Range">0 1</field>
         <field name="Units">pu</field>
       </param>
-      <param humanName="Opening limit at no load and in load rejection" name="HydroGovernor:NL_OPEN_LIMIT" documentation="Opening limit at no load and in load rejection" user="Advanced">
+      <param humanName="Opening limit at no load" name="HydroGovernor:NL_OPEN_LIMIT" documentation="Opening limit at no load (breaker open, power below LR_POWER) and in load rejection; an isolated unit (breaker open, power at or above LR_POWER) takes OPEN_LIMIT" user="Advanced">
         <field name="Range">0 1</field>
         <field name="Units">pu</field>
       </param>
@@ -189,7 +189,7 @@
         <field name="Range">0 0.1</field>
         <field name="Units">pu</field>
       </param>
-      <param humanName="Load rejection detected when the breaker opens above this power" name="HydroGovernor:LR_POWER" documentation="Load rejection detected when the breaker opens above this power" user="Advanced">
+      <param humanName="The unit carries load above this power" name="HydroGovernor:LR_POWER" documentation="The unit carries load above this power: load rejection when the breaker opens above it; with the breaker open, isolated operation (OPEN_LIMIT applies, not NL_OPEN_LIMIT)" user="Advanced">
         <field name="Range">0 1.5</field>
         <field name="Units">pu</field>
       </param>
@@ -655,6 +655,18 @@
       <param humanName="Self-tuning PRBS clock" name="HydroGovernor:STUNE_PRBS_CLK" documentation="Self-tuning PRBS clock: control periods each bit is held Source: ASSUMED engineering default (docs/IDENTIFICATION.md, &quot;Self-tuning governor&quot;)." user="Advanced">
         <field name="Range">1 10000</field>
         <field name="Units">ticks</field>
+      </param>
+      <param humanName="Derivative of the digital forms" name="HydroGovernor:PID_D_INPUT" documentation="Derivative of the digital forms (positional, incremental, pseudo-incremental): on the error e(k) (the seed's equations), or on the speed measurement -X through a filter T_f = T_D / PID_D_FILT_N, which never sees the stroke droop b_p [Yc - Y] nor a set-point step, so gain sets with b_p Kp T_D / T &gt;= 1/2 (refused with ERROR) are accepted. The analog-equivalent form has its own structure" user="Advanced">
+        <field name="Range">0 1</field>
+        <field name="RebootRequired">True</field>
+        <values>
+          <value code="0">ERROR</value>
+          <value code="1">MEASUREMENT</value>
+        </values>
+      </param>
+      <param humanName="Derivative filter N of PID_D_INPUT MEASUREMENT" name="HydroGovernor:PID_D_FILT_N" documentation="Derivative filter N of PID_D_INPUT MEASUREMENT: T_f = T_D / N (high-frequency gain of the derivative limited to N Kp; 8..20 usual, Astrom &amp; Hagglund, Advanced PID Control, 3.3)" user="Advanced">
+        <field name="Range">1 100</field>
+        <field name="RebootRequired">True</field>
       </param>
     </parameters>
   </vehicles>

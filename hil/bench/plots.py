@@ -66,11 +66,16 @@ def _limit_artists(ax, crit: Criterion, t: np.ndarray, y: np.ndarray, a: float, 
     span = o.get("final_span", 5.0)
 
     def level(spec) -> float:
-        if spec == "final":
-            return M.final_value(t, y, b, span)
-        if spec is None or spec == "initial":
-            return M.value_at(t, y, a)
-        return float(spec)
+        """The reference level, NaN (nothing drawn) where the trace gives none: the judge names
+        that criterion's error, the plot still shows the signal."""
+        try:
+            if spec == "final":
+                return M.final_value(t, y, b, span)
+            if spec is None or spec == "initial":
+                return M.value_at(t, y, a)
+            return float(spec)
+        except (ValueError, TypeError):
+            return np.nan
 
     def hline(v: float, x0: float = a, x1: float = b) -> None:
         if np.isfinite(v):
