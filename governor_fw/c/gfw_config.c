@@ -159,7 +159,7 @@ gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *fiel
             (void)gfw_analog_to_pid(c->temporary_droop, c->dashpot_time, c->acceleration_time,
                                     &kp, &ti, &t_d, NULL);
             a = ((c->permanent_droop * kp) * t_d) / c->period;
-            if (a >= 0.5) {
+            if ((a >= 0.5) && (!c->derivative_on_measurement)) {
                 refuse(&vd, GFW_CFG_ACCELERATION_TIME, GFW_E_CONFLICT);
             }
         }
@@ -169,7 +169,8 @@ gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *fiel
         if ((c->control_mode < 1) || (c->control_mode > 3)) {
             refuse(&vd, GFW_CFG_CONTROL_MODE, GFW_E_RANGE);
         }
-        /* frequency_tracking, adaptive_enabled: bool by type */
+        num(&vd, GFW_CFG_DERIVATIVE_FILTER, c->derivative_filter, 1.0, 100.0, false);
+        /* frequency_tracking, adaptive_enabled, derivative_on_measurement: bool by type */
         if ((c->adaptive_table != NULL)
                 && (gfw_adaptive_validate(c->adaptive_table, NULL, NULL) != GFW_OK)) {
             refuse(&vd, GFW_CFG_ADAPTIVE_TABLE, GFW_E_RANGE);
@@ -234,6 +235,8 @@ const char *gfw_config_field_name(gfw_config_field_t f)
         "no_load_dashpot_time",
         "no_load_acceleration_time",
         "servo_time",
+        "derivative_on_measurement",
+        "derivative_filter",
         "permanent_droop",
         "power_droop",
         "frequency_dead_band",
@@ -316,6 +319,8 @@ bool gfw_config_field_reconfigurable(gfw_config_field_t f)
         true   /* no_load_dashpot_time */,
         true   /* no_load_acceleration_time */,
         true   /* servo_time */,
+        false   /* derivative_on_measurement */,
+        false   /* derivative_filter */,
         true   /* permanent_droop */,
         true   /* power_droop */,
         true   /* frequency_dead_band */,
@@ -397,20 +402,22 @@ void gfw_config_defaults(gfw_config_t *c)
         c->temporary_droop = 0.5;
         c->dashpot_time = 5.0;
         c->acceleration_time = 0.0;
-        c->power_temporary_droop = 0.1;
-        c->power_dashpot_time = 2.0;
+        c->power_temporary_droop = 0.125;
+        c->power_dashpot_time = 1.0;
         c->power_acceleration_time = 0.0;
-        c->no_load_temporary_droop = 0.8;
-        c->no_load_dashpot_time = 6.0;
-        c->no_load_acceleration_time = 1.0;
+        c->no_load_temporary_droop = 0.5;
+        c->no_load_dashpot_time = 5.0;
+        c->no_load_acceleration_time = 0.5;
         c->servo_time = 0.1;
+        c->derivative_on_measurement = false;
+        c->derivative_filter = 8.0;
         c->permanent_droop = 0.04;
         c->power_droop = 0.04;
         c->frequency_dead_band = 0.0;
         c->artificial_dead_band = 0.0;
         c->gate_min = 0.0;
         c->gate_max = 1.0;
-        c->gate_rate_max = 0.2;
+        c->gate_rate_max = 1.0;
         c->opening_limit = 1.0;
         c->no_load_opening_limit = 0.35;
         c->opening_limit_rate = 0.1;
