@@ -112,8 +112,11 @@ bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, doubl
         double td = 0.0;
         gfw_bilinear_locate(&s->cell, cfg->heads, cfg->n_heads, cfg->powers, cfg->n_powers,
                             head, power);
+        /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         kp = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->kp_cells);
+        /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         ki = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->ki_cells);
+        /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         kd = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->kd_cells);
         /* kernel gains only: Kp in (0, inf), T_I > 0, T_D finite (rounding in an extreme table,
          * or a NaN corner, gives others) */
@@ -194,8 +197,10 @@ void gfw_adaptive_retune(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, doubl
         w.w10 = fu * (1.0 - fv);
         w.w11 = fu * fv;
         w.inv = 1.0 / ((((w.w00 * w.w00) + (w.w01 * w.w01)) + (w.w10 * w.w10)) + (w.w11 * w.w11));
+        /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         kp_now = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->kp_cells);
         retune_cell(s->kp_cells, s->cell.i, s->cell.j, &w, kp_now, kp, step_max, kp_lo, kp_hi);
+        /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         ki_now = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->ki_cells);
         retune_cell(s->ki_cells, s->cell.i, s->cell.j, &w, ki_now, ki, step_max, ki_lo, ki_hi);
     }

@@ -186,9 +186,11 @@ gfw_status_t gfw_config_validate(const gfw_config_t *c, gfw_config_field_t *fiel
         integer(&vd, GFW_CFG_IDENT_SEED, c->ident_seed, 1, 65535);
         integer(&vd, GFW_CFG_IDENT_LOOP, c->ident_loop, 0, 1);
         integer(&vd, GFW_CFG_IDENT_PERIODS, c->ident_periods, 0, 10000);
-        if (pending(&vd)
-                && (c->ident_seed >= (int32_t)(1L << (uint32_t)c->ident_register_length))) {
-            refuse(&vd, GFW_CFG_IDENT_SEED, GFW_E_CONFLICT);
+        if (pending(&vd)) {
+            const uint32_t span = (uint32_t)1U << (uint32_t)c->ident_register_length;  /* 3..16 bits */
+            if (c->ident_seed >= (int32_t)span) {
+                refuse(&vd, GFW_CFG_IDENT_SEED, GFW_E_CONFLICT);
+            }
         }
         num(&vd, GFW_CFG_IDENT_AMPLITUDE, c->ident_amplitude, 0.0, 0.2, true);
         num(&vd, GFW_CFG_IDENT_SPEED_BAND, c->ident_speed_band, 0.0, 0.5, true);

@@ -5,6 +5,16 @@
 #include <math.h>
 #include <stddef.h>
 
+/* GFW_ADC_FULL_SCALE + 1, the first count above the converter's range, as a double */
+static const double ADC_COUNTS = (double)GFW_ADC_FULL_SCALE + 1.0;
+
+/* (int32_t)(x + 0.5) of the Python's int(x + 0.5), for 0 <= x < 2^31 */
+static int32_t round_half_up(double x)
+{
+    double r = x + 0.5;
+    return (int32_t)r;
+}
+
 #define COUNTS_PER_MA ((double)GFW_ADC_FULL_SCALE / GFW_MA_FULL_SCALE)   /* 65535 / 24.0 */
 #define MA_PER_COUNT  (GFW_MA_FULL_SCALE / (double)GFW_ADC_FULL_SCALE)   /* 24.0 / 65535 */
 
@@ -132,7 +142,7 @@ gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_hal_analog_f
         /* Python min(lo, hi) / max(lo, hi): the first argument unless the second is beyond it */
         ao->min_pu = (ao->hi_pu < ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
         ao->max_pu = (ao->hi_pu > ao->lo_pu) ? ao->hi_pu : ao->lo_pu;
-        ao->count = (int32_t)(ao->c4 + 0.5);    /* 4 mA */
+        ao->count = round_half_up(ao->c4);    /* 4 mA */
     }
     return st;
 }
@@ -155,7 +165,7 @@ int32_t gfw_ao_write(gfw_ao_t *ao, double value_pu)
         /* int() truncates toward zero; the clamped command keeps c within about -1..65536 */
         if (c <= -1.0) {
             ao->count = 0;
-        } else if (c >= (double)(GFW_ADC_FULL_SCALE + 1)) {
+        } else if (c >= ADC_COUNTS) {
             ao->count = GFW_ADC_FULL_SCALE;
         } else {
             const int32_t ci = (int32_t)c;

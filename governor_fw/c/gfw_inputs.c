@@ -89,10 +89,12 @@ gfw_status_t gfw_inputs_init(gfw_inputs_t *img)
 void gfw_inputs_open_window(gfw_inputs_t *img, int64_t k)
 {
     gfw_input_record_t *b = back_of(img);
+    uint64_t tag;
     b->present = 0U;
     b->tick = k;
     img->k = k;
-    img->tag = (int32_t)((uint64_t)k & (uint64_t)GFW_TICK_MASK);
+    tag = (uint64_t)k & (uint64_t)GFW_TICK_MASK;
+    img->tag = (int32_t)tag;
     img->complete = false;
     img->open = true;
     img->seen_frames = img->n_frames;
