@@ -548,4 +548,7 @@ def test_repeated_reconfigurations_do_not_grow_memory():
             law.step(inp)
 
     reconfigure_and_tick(cfgs[:50])
-    assert_no_alloc(lambda: reconfigure_and_tick(cfgs[50:100]), lambda: reconfigure_and_tick(cfgs[100:]))
+    # the law's own files: a firmware thread another test of this worker left running must not
+    # count (seen once in CI: 74 bytes under xdist, never alone)
+    assert_no_alloc(lambda: reconfigure_and_tick(cfgs[50:100]), lambda: reconfigure_and_tick(cfgs[100:]),
+                    scope="governor_fw/control")

@@ -6,10 +6,12 @@ import tracemalloc
 from typing import Callable
 
 
-def traced(settle: Callable[[], None], run: Callable[[], None]) -> tuple[int, int]:
-    """(bytes governor_fw code kept, transient peak bytes) over `run()`, both under tracemalloc
+def traced(settle: Callable[[], None], run: Callable[[], None], scope: str = "governor_fw") -> tuple[int, int]:
+    """(bytes code under ``scope`` kept, transient peak bytes) over `run()`, both under tracemalloc
     after `settle()` (ticks that let the first traced allocations, caches and free lists
-    settle); the peak is above the traced level at the start of `run()`."""
+    settle); the peak is above the traced level at the start of `run()`. ``scope``: the path
+    part of the files that count (a law test passes ``governor_fw/control``: a thread another
+    test left running elsewhere in the firmware must not count against the law)."""
     tracemalloc.start()
     try:
         settle()
@@ -21,11 +23,11 @@ def traced(settle: Callable[[], None], run: Callable[[], None]) -> tuple[int, in
         s1 = tracemalloc.take_snapshot()
     finally:
         tracemalloc.stop()
-    kept = sum(d.size_diff for d in s1.compare_to(s0, "filename") if "governor_fw" in str(d.traceback))
+    kept = sum(d.size_diff for d in s1.compare_to(s0, "filename") if scope in str(d.traceback))
     return kept, peak - base
 
 
-def assert_no_alloc(settle: Callable[[], None], run: Callable[[], None]) -> None:
-    """Fail when governor_fw code kept any byte over `run()` (measured as in `traced`)."""
-    kept, _ = traced(settle, run)
-    assert kept <= 0, f"governor_fw code kept {kept} bytes over the run"
+def assert_no_alloc(settle: Callable[[], None], run: Callable[[], None], scope: str = "governor_fw") -> None:
+    """Fail when code under ``scope`` kept any byte over `run()` (measured as in `traced`)."""
+    kept, _ = traced(settle, run, scope)
+    assert kept <= 0, f"{scope} code kept {kept} bytes over the run"
