@@ -40,16 +40,26 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["analog_to_pid", "pid_to_analog", "AnalogPID"]
+__all__ = ["analog_to_pid", "pid_to_analog", "AnalogPID", "AnalogParameterError"]
+
+
+class AnalogParameterError(ValueError):
+    """A setting this module refuses: ``parameter`` names it (for analog_to_pid
+    "temporary_droop", "dashpot_time" or "derivative_time"), so a caller maps it to its own
+    field without reading the message."""
+
+    def __init__(self, parameter: str, reason: str) -> None:
+        super().__init__(f"{parameter} {reason}")
+        self.parameter = parameter
 
 
 def _finite(name: str, v: float) -> float:
     try:
         v = float(v)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {v!r}") from None
+        raise AnalogParameterError(name, f"must be a number, got {v!r}") from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v!r}")
+        raise AnalogParameterError(name, f"must be finite, got {v!r}")
     return v
 
 
@@ -64,23 +74,23 @@ def analog_to_pid(temporary_droop: float, dashpot_time: float,
     td = _finite("dashpot_time", dashpot_time)
     tn = _finite("derivative_time", derivative_time)
     if bt <= 0.0:
-        raise ValueError(f"temporary_droop b_t must be > 0, got {bt!r}")
+        raise AnalogParameterError("temporary_droop", f"b_t must be > 0, got {bt!r}")
     if td <= 0.0:
-        raise ValueError(f"dashpot_time T_d must be > 0 s, got {td!r}")
+        raise AnalogParameterError("dashpot_time", f"T_d must be > 0 s, got {td!r}")
     if tn < 0.0:
-        raise ValueError(f"derivative_time T_n must be >= 0 s, got {tn!r}")
+        raise AnalogParameterError("derivative_time", f"T_n must be >= 0 s, got {tn!r}")
     if bt * td == 0.0:
-        raise ValueError(f"temporary_droop b_t * dashpot_time T_d = {bt!r} * {td!r} underflows to 0")
+        raise AnalogParameterError("temporary_droop", f"b_t * dashpot_time T_d = {bt!r} * {td!r} underflows to 0")
     kp = (td + tn) / (bt * td)
     ti = td + tn
     t_d = tn * td / (td + tn)
     # extreme values overflow (T_I = T_d + T_n overflowing makes Kp overflow too): no kernel
     # takes infinite gains
     if not kp < math.inf:
-        raise ValueError(f"temporary_droop b_t = {bt!r} with dashpot_time T_d = {td!r} s: "
+        raise AnalogParameterError("temporary_droop", f"b_t = {bt!r} with dashpot_time T_d = {td!r} s: "
                          f"Kp = (T_d + T_n)/(b_t T_d) overflows")
     if not t_d < math.inf:
-        raise ValueError(f"derivative_time T_n = {tn!r} s with dashpot_time T_d = {td!r} s: "
+        raise AnalogParameterError("derivative_time", f"T_n = {tn!r} s with dashpot_time T_d = {td!r} s: "
                          f"T_D = T_n T_d/(T_d + T_n) overflows")
     return kp, ti, t_d
 

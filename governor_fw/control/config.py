@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 from governor_fw.control.adaptive import AdaptiveGainTable
-from governor_fw.control.analog import analog_to_pid
+from governor_fw.control.analog import AnalogParameterError, analog_to_pid
 from governor_fw.control.cam import KaplanCam
 from governor_fw.control.codes import (ALGORITHM_ANALOG, ALGORITHM_INCREMENTAL, ALGORITHM_NAMES,
                                        ALGORITHM_POSITIONAL, ALGORITHM_PSEUDO_INCREMENTAL,
@@ -189,13 +189,10 @@ class GovernorConfig:
             bt = getattr(self, prefix + "temporary_droop")
             td = getattr(self, prefix + "dashpot_time")
             tn = getattr(self, prefix + "acceleration_time")
-            if bt * td == 0.0:          # b_t T_d underflows: analog_to_pid would divide by 0
-                raise ConfigFieldError(prefix + "temporary_droop",
-                                       f"b_t T_d = {bt!r} * {td!r} underflows to 0")
             try:
                 kp, ti, t_d = analog_to_pid(bt, td, tn)
-            except ValueError as exc:   # Kp or T_D overflows; the message starts with the parameter
-                name = "acceleration_time" if str(exc).startswith("derivative_time") else "temporary_droop"
+            except AnalogParameterError as exc:   # b_t T_d underflows, Kp or T_D overflows
+                name = "acceleration_time" if exc.parameter == "derivative_time" else "temporary_droop"
                 raise ConfigFieldError(prefix + name, str(exc)) from None
             ki, kd = pid_coefficients(kp, ti, t_d, self.period)[1:]
             if not math.isfinite(kp) or not math.isfinite(ki):
