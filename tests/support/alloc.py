@@ -5,22 +5,29 @@ from __future__ import annotations
 import tracemalloc
 from typing import Callable
 
+# deep enough to reach the caller's frame from the innermost firmware call (pytest adds ~40)
+_FRAMES = 128
+
 
 def traced(settle: Callable[[], None], run: Callable[[], None], scope: str = "governor_fw") -> tuple[int, int]:
     """(bytes code under ``scope`` kept, transient peak bytes) over `run()`, both under tracemalloc
     after `settle()` (ticks that let the first traced allocations, caches and free lists
-    settle); the peak is above the traced level at the start of `run()`. ``scope``: the path
-    part of the files that count (a law test passes ``governor_fw/control``: a thread another
-    test left running elsewhere in the firmware must not count against the law)."""
-    tracemalloc.start()
+    settle); the peak is above the traced level at the start of `run()`.
+
+    Only allocations made on `run`'s own call stack count (a frame in the file that defined
+    `run`): a firmware thread another test of the same process left running allocates too,
+    and must not count against this run (seen in CI under xdist: 70-74 bytes, never alone).
+    ``scope``: the path part of the allocating file (innermost frame) that counts."""
+    origin = tracemalloc.Filter(True, run.__code__.co_filename, all_frames=True)
+    tracemalloc.start(_FRAMES)
     try:
         settle()
-        s0 = tracemalloc.take_snapshot()
+        s0 = tracemalloc.take_snapshot().filter_traces([origin])
         tracemalloc.reset_peak()
         base, _ = tracemalloc.get_traced_memory()
         run()
         _, peak = tracemalloc.get_traced_memory()
-        s1 = tracemalloc.take_snapshot()
+        s1 = tracemalloc.take_snapshot().filter_traces([origin])
     finally:
         tracemalloc.stop()
     kept = sum(d.size_diff for d in s1.compare_to(s0, "filename") if scope in str(d.traceback))
