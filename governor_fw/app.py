@@ -66,7 +66,7 @@ class Firmware:
         self.snapshot.timing = self.pit.stats
         self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
                                        self.outputs, self.conditioning.din, store, self.snapshot,
-                                       settings.input_miss_max)
+                                       settings.input_miss_time)
         self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
             if trace else None
         self.nmt_state = codec.NMT_PRE_OPERATIONAL

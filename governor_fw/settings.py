@@ -30,7 +30,7 @@ class FirmwareSettings:
 
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
-                 "input_miss_max", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
+                 "input_miss_time", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
                  "blade_used", "rx_spin", "boot_wait", "lockstep_hold")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
@@ -55,7 +55,7 @@ class FirmwareSettings:
         # lockstep: hold before tick 0 and wherever the ground station asks (kernel/hold.py)
         self.lockstep_hold = False
         self.input_window = 0.0            # realtime input window (IN_WINDOW_MS), clamped to T/2
-        self.input_miss_max = 0            # IN_MISS_MAX
+        self.input_miss_time = 0.0         # IN_MISS_S, simulated s
         self.ai_spans = {}
         self.ao_spans = {}
         self.fcap_clock_hz = 0.0
@@ -68,7 +68,7 @@ class FirmwareSettings:
         hal = param_settings(values, "hal")
         kernel = param_settings(values, "kernel")
         self.input_window = float(kernel["input_window_ms"]) / 1000.0
-        self.input_miss_max = int(kernel["input_miss_max"])
+        self.input_miss_time = float(kernel["input_miss_time"])
         if self.mode != LOCKSTEP:
             self.plant_timeout = float(kernel["peer_heartbeat_ms"]) / 1000.0
             self.heartbeat_timeout = self.plant_timeout
@@ -81,7 +81,7 @@ class FirmwareSettings:
         return self
 
     def check(self) -> "FirmwareSettings":
-        for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period"):
+        for name in ("period", "input_window", "watchdog_timeout", "heartbeat_period", "input_miss_time"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name}: must be a finite number > 0 s, got {v!r}")

@@ -12,6 +12,8 @@ DO, PIT, PIC, watchdog) and the parameter store, which no driver may know.
 """
 from __future__ import annotations
 
+import math
+
 from governor_fw.hal import faults as F
 from governor_fw.hal.can_controller import CanController
 from governor_fw.hal.dio import DigitalInputs
@@ -34,20 +36,27 @@ EV_COMMAND = 1 << 6            # a mailbox command was passed to the law (set by
 PARAMS_FAULT_BITS = FAULT_REPORTED
 
 
+def input_miss_ticks(miss_time: float, period: float) -> int:
+    """IN_MISS_S (s) -> consecutive incomplete input sets before INPUT_MISSING: the fewest
+    ticks covering ``miss_time`` (at least one; 1e-9 absorbs 0.06 / 0.02 = 2.9999999999999996)."""
+    return max(1, math.ceil(miss_time / period - 1e-9))
+
+
 class Supervision:
     """Fault supervision of one firmware image. ``latched`` holds the faults.LATCHED bits,
     ``events`` the supervision events of the current tick."""
 
     __slots__ = ("pic", "clock", "can", "inputs", "pit", "outputs", "din", "store", "snapshot",
-                 "input_miss_max", "latched", "events", "miss_run",
+                 "input_miss_ticks", "latched", "events", "miss_run",
                  "seen_unknown_id", "seen_rx_errors", "seen_tx_errors", "seen_overruns",
                  "seen_stopped", "seen_conflicts", "reset_prev", "fault_reset_seen",
                  "watchdog_event", "plant_lost_prev", "plant_silent", "watchdog")
 
     def __init__(self, pic: InterruptController, clock: Clock, can: CanController, inputs: InputImage,
                  pit: IntervalTimer, watchdog, outputs: OutputStage, din: DigitalInputs, store,
-                 snapshot, input_miss_max: int) -> None:
-        """``snapshot``: the FirmwareSnapshot the watchdog ISR takes the mode and faults from."""
+                 snapshot, input_miss_time: float) -> None:
+        """``snapshot``: the FirmwareSnapshot the watchdog ISR takes the mode and faults from;
+        ``input_miss_time``: IN_MISS_S, simulated s."""
         self.pic = pic
         self.clock = clock
         self.can = can
@@ -58,7 +67,10 @@ class Supervision:
         self.din = din
         self.store = store
         self.snapshot = snapshot
-        self.input_miss_max = input_miss_max   # IN_MISS_MAX
+        # IN_MISS_S as a count of control ticks, rounded up (the law turns SIG_LOSS_S into its hold
+        # count the same way, at boot): the sets of the ticks this firmware ran, so ticks missed by
+        # a late realtime wake-up (OVERRUN) do not make one late set a lost input
+        self.input_miss_ticks = input_miss_ticks(input_miss_time, clock.period)
         self.latched = 0
         self.events = 0
         self.miss_run = 0                # consecutive incomplete input sets
@@ -79,14 +91,14 @@ class Supervision:
     # -- control task, in this order --------------------------------------------------------
     def input_set(self, present: int, fault: int) -> int:
         """First call of a tick: an incomplete set is EV_INPUT_INCOMPLETE at once and
-        INPUT_MISSING only after IN_MISS_MAX in a row; returns ``fault`` so filtered."""
+        INPUT_MISSING only after IN_MISS_S of incomplete sets in a row; returns ``fault`` so filtered."""
         if present != PDO_ALL:
             self.events = EV_INPUT_INCOMPLETE
             self.miss_run += 1
         else:
             self.events = 0
             self.miss_run = 0
-        if self.miss_run < self.input_miss_max:
+        if self.miss_run < self.input_miss_ticks:
             fault &= ~F.INPUT_MISSING
         return fault
 

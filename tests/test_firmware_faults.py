@@ -94,13 +94,37 @@ def test_missing_frame_invalidates_its_signals_then_raises_input_missing(rig):
     assert r5["fw_events"] & EV_INPUT_INCOMPLETE
     assert not r5["speed_valid"] and not r5["head_valid"] and r5["gate_valid"]   # only TPDO2's signals
     assert r5["speed"] == 1.0                       # last good value handed on, flagged invalid
-    assert not r5["faults"] & F.INPUT_MISSING       # one incomplete set is not yet a fault (IN_MISS_MAX 3)
+    assert not r5["faults"] & F.INPUT_MISSING       # one incomplete set is not yet a fault (IN_MISS_S 0.06 s = 3 sets at 20 ms)
     assert rig.rows[6]["speed_valid"] and rig.rows[6]["faults"] == 0
     assert not rig.rows[11]["faults"] & F.INPUT_MISSING
     assert rig.rows[12]["faults"] & F.INPUT_MISSING and rig.rows[12]["law_faults"] & FAULT_IO
     assert rig.rows[12]["do"] & codec.DO_GOVERNOR_FAULT
     assert rig.rows[13]["faults"] == 0
     assert sorted(rig.node.outputs) == list(range(16))    # outputs every tick, also the faulty ones
+
+
+@pytest.mark.parametrize("period, miss_time, sets", [(0.01, 0.06, 6), (0.02, 0.1, 5), (0.02, 0.001, 1)])
+def test_input_fault_comes_after_the_signal_loss_time_not_a_tick_count(request, period, miss_time, sets):
+    """IN_MISS_S is a time: the same 0.06 s is 6 incomplete sets at T = 10 ms (3 at 20 ms, above),
+    a longer time more sets; each set before it is only EV_INPUT_INCOMPLETE (a late input)."""
+    r = Rig(f"fw-{request.node.name}", law=GovernorLaw(GovernorConfig(period=period)), period=period,
+            input_miss_time=miss_time)
+    try:
+        for k in range(2, 2 + sets + 1):
+            r.node.drop[k] = {codec.ID_TPDO1}
+        r.tick(sets + 4)
+        rows = r.rows[2:2 + sets + 1]
+        assert all(row["fw_events"] & EV_INPUT_INCOMPLETE for row in rows)
+        assert [bool(row["faults"] & F.INPUT_MISSING) for row in rows] == [False] * (sets - 1) + [True] * 2
+        assert r.rows[-1]["faults"] == 0
+    finally:
+        r.close()
+
+
+def test_input_miss_ticks_rounds_the_time_up_to_whole_ticks():
+    assert [supervision.input_miss_ticks(t, 0.02) for t in (0.06, 0.05, 0.061, 0.02, 0.001, 10.0)] == \
+        [3, 3, 4, 1, 1, 500]
+    assert supervision.input_miss_ticks(0.06, 0.01) == 6
 
 
 def test_late_frame_is_discarded_and_flagged(rig):
@@ -305,7 +329,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
                 break
             threading.Event().wait(0.01)
         assert r.node.syncs[-1] == r.rows[-1]["k"]
-        assert r.rows[-1]["faults"] & F.INPUT_MISSING      # IN_MISS_MAX incomplete sets in a row
+        assert r.rows[-1]["faults"] & F.INPUT_MISSING      # IN_MISS_S of incomplete sets in a row
         r.node.silent = False               # the plant is back: ESD stays latched until reset
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
@@ -397,7 +421,7 @@ def test_lockstep_lost_last_frame_ends_at_the_next_heartbeat(request):
 
 def test_lockstep_whole_burst_withheld_node_alive_is_missing_not_plant_lost(request):
     """No TPDO at all for some ticks while the node's heartbeat runs: those sets are
-    incomplete (INPUT_MISSING after IN_MISS_MAX), the plant is not lost, the loop goes on."""
+    incomplete (INPUT_MISSING after IN_MISS_S), the plant is not lost, the loop goes on."""
     r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
     r.node.start_heartbeat(0.01)
     try:

@@ -290,7 +290,7 @@ def test_run_help_is_a_short_usage_that_points_to_the_design(capsys):
     assert len(head.splitlines()) < 25, head
     design = (Path(__file__).resolve().parent.parent / "docs" / "DESIGN.md").read_text(encoding="utf-8")
     section = design.split("## Firmware application")[1].split("\n## ")[0]
-    for topic in ("PLANT_LOST", "BUS_CONFLICT", "WATCHDOG", "--rx-spin", "IN_MISS_MAX", "link.service"):
+    for topic in ("PLANT_LOST", "BUS_CONFLICT", "WATCHDOG", "--rx-spin", "IN_MISS_S", "link.service"):
         assert topic in section, topic
 
 
@@ -351,7 +351,7 @@ def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys):
 
 
 def _settings_read(s):
-    return (s.input_window, s.input_miss_max, s.plant_timeout, s.heartbeat_timeout, dict(s.ai_spans),
+    return (s.input_window, s.input_miss_time, s.plant_timeout, s.heartbeat_timeout, dict(s.ai_spans),
             dict(s.ao_spans), s.fcap_clock_hz, s.rated_hz)
 
 
@@ -362,7 +362,7 @@ def test_firmware_settings_default_to_the_table_and_read_every_hal_and_kernel_pa
     from governor_fw.params import PARAMS, ParamStore
     from governor_fw.settings import FirmwareSettings
     lockstep = FirmwareSettings()
-    assert _settings_read(lockstep) == (0.01, 3, 5.0, 5.0, {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25),
+    assert _settings_read(lockstep) == (0.01, 0.06, 5.0, 5.0, {"gate": (0.0, 1.0), "blade": (0.0, 1.0), "power": (0.0, 1.25),
                                                             "head": (0.0, 1.5)},
                                         {"gate": (0.0, 1.0), "blade": (0.0, 1.0)}, 10e6, 50.0)
     base = _settings_read(FirmwareSettings(mode=REALTIME))

@@ -215,9 +215,9 @@
         <field name="Units">ms</field>
         <field name="RebootRequired">True</field>
       </param>
-      <param humanName="Consecutive incomplete input sets before the input fault" name="HydroGovernor:IN_MISS_MAX" documentation="Consecutive incomplete input sets before the input fault (signals of the missing frames passed invalid)" user="Advanced">
-        <field name="Range">1 1000</field>
-        <field name="Units">ticks</field>
+      <param humanName="Input fault" name="HydroGovernor:IN_MISS_S" documentation="Input fault (input_missing) when the input sets stay incomplete this long: one late set is a late input, not a lost sensor (the signals of the missing frames are passed invalid at once and the law holds them for SIG_LOSS_S). Counted in the ticks the firmware ran, rounded up (T = 20 ms: 3 sets). Design value: 3 scans of the 20 ms reference period, below SIG_LOSS_S so that the input fault is raised before a held signal is lost" user="Advanced">
+        <field name="Range">0.001 10</field>
+        <field name="Units">s</field>
         <field name="RebootRequired">True</field>
       </param>
       <param humanName="I/O node heartbeat timeout" name="HydroGovernor:PEER_HB_MS" documentation="I/O node heartbeat timeout" user="Advanced">

@@ -9,7 +9,7 @@ is gone; the others reflect the current tick.
 """
 from __future__ import annotations
 
-INPUT_MISSING = 1 << 0      # input set incomplete IN_MISS_MAX ticks in a row -> signals of missing frames invalid (law holds last good)
+INPUT_MISSING = 1 << 0      # input sets incomplete for IN_MISS_S (s) in a row -> signals of missing frames invalid (law holds last good)
 INPUT_LATE = 1 << 1         # a frame of an earlier tick arrived after its window -> discarded
 INPUT_DUPLICATE = 1 << 2    # a second frame with the same id for tick k -> discarded, first copy kept
 INPUT_STALE = 1 << 3        # tick tag neither k nor k-1 (stale / other run) -> discarded

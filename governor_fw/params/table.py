@@ -35,7 +35,7 @@ NAME_MAX = 16          # MAVLink param_id is char[16]
 INT_LIMIT = 1 << 24    # float32 is exact for |int| <= 2^24
 
 # bumped when a name is renamed or its meaning changes (EEPROM header field)
-TABLE_VERSION = 1
+TABLE_VERSION = 2    # 2: IN_MISS_MAX (ticks) became IN_MISS_S (s)
 
 _F32 = struct.Struct("<f")
 _F32_MAX = 3.4028234663852886e38
@@ -380,8 +380,12 @@ def _build() -> tuple[ParamDef, ...]:
            "the signal is lost", "signal_loss_time", group=gt),
         _f("IN_WINDOW_MS", 10.0, 0.1, 1000.0, "ms", "Input window: wall time the control task waits for "
            "the input frames of tick k after SYNC (realtime mode)", "input_window_ms", target="kernel", group=gt),
-        _i("IN_MISS_MAX", 3, 1, 1000, "ticks", "Consecutive incomplete input sets before the input fault "
-           "(signals of the missing frames passed invalid)", "input_miss_max", target="kernel", group=gt),
+        _f("IN_MISS_S", 0.06, 0.001, 10.0, "s", "Input fault (input_missing) when the input sets stay "
+           "incomplete this long: one late set is a late input, not a lost sensor (the signals of the missing "
+           "frames are passed invalid at once and the law holds them for SIG_LOSS_S). Counted in the ticks "
+           "the firmware ran, rounded up (T = 20 ms: 3 sets). Design value: 3 scans of the 20 ms reference "
+           "period, below SIG_LOSS_S so that the input fault is raised before a held signal is lost",
+           "input_miss_time", target="kernel", group=gt),
         _f("PEER_HB_MS", 1500.0, 50.0, 60000.0, "ms", "I/O node heartbeat timeout", "peer_heartbeat_ms",
            target="kernel", group=gt),
         # telemetry (MAVLink link) and the store
