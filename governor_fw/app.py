@@ -12,8 +12,9 @@ from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
-from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, Clock, InterruptController, \
-    IntervalTimer, Mailbox, SoftTimer, TickHold, Watchdog
+from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, REALTIME, AlarmLog, Clock, \
+    InterruptController, IntervalTimer, Mailbox, SoftTimer, TickHold, Watchdog
+from governor_fw.kernel import realtime
 from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
 from governor_fw.settings import FirmwareSettings
@@ -44,6 +45,11 @@ class Firmware:
         self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
         self.pic = InterruptController()
         self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
+        self.pit.spin_tail = settings.spin_tail
+        self.pit.late_limit = settings.late_limit if settings.late_limit is not None else 0.5 * settings.period
+        self.alarms = AlarmLog(self.clock)     # word 0: the fault word, 1: the law's faults
+        # realtime hardening, step by step (kernel/realtime.py); run_cli fills it before boot
+        self.realtime: dict[str, str] = {}
         self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
         self.mailbox = Mailbox(8)
         self.hold = TickHold(settings.lockstep_hold)   # the link moves it (MAV_CMD_DO_PAUSE_CONTINUE)
@@ -85,6 +91,9 @@ class Firmware:
             self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
         self.watchdog.start(thread=self.receive != ReceiveMode.SINGLE_THREAD)
+        if self.settings.mode == REALTIME and self.settings.freeze_gc:
+            realtime.freeze_gc(self.realtime)   # before tick 0: the collection is not a tick's
+        self.alarms.start()
         self.pit.start(0)
 
     def _wait_for_peer(self, limit: float) -> bool:
@@ -265,6 +274,8 @@ class Firmware:
         s.k = k
         s.t = self.clock.now()
         s.law_faults = out.faults
+        self.alarms.update(k, 0, fault)
+        self.alarms.update(k, 1, out.faults)
         s.events = out.events
         s.fw_events = self.supervision.events | self._command_event
         s.gate_cmd_count = self.outputs.gate_count

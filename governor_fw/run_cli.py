@@ -4,17 +4,19 @@ summary lines on stderr. What the loop does each tick: docs/DESIGN.md "Firmware 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import signal
 import sys
 
 from governor_fw.app import Firmware
+from governor_fw.control import codes
 from governor_fw.control.governor import GovernorConfig, GovernorLaw
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.input_wait import ReceiveMode
-from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME, SoftTimer
+from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME, SoftTimer, realtime
 from governor_fw.settings import LOCKSTEP_PLANT_TIMEOUT, build_settings
 from governor_fw.telemetry.interface import NullLink
 
@@ -100,6 +102,15 @@ def build_parser() -> argparse.ArgumentParser:
                          "sends meanwhile reaches exactly that tick (docs/MAVLINK.md, \"Lockstep hold\")")
     ap.add_argument("--watchdog", type=_positive, default=None,
                     help="control task / super-loop watchdog timeout, wall s (default 0.5)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                    help="realtime: run under SCHED_FIFO at priority N (1..99; 0 = the normal scheduler, "
+                         "default). With it, and always in realtime: mlockall and the garbage collector "
+                         "frozen after boot; a step the system refuses is reported, not fatal")
+    ap.add_argument("--cpu", type=int, default=None, metavar="N",
+                    help="realtime: pin the process to CPU N (firmware and plant on different cores)")
+    ap.add_argument("--late-limit", type=_positive, default=None, metavar="S",
+                    help="realtime: a tick that wakes up later than S wall s counts as a late cycle "
+                         "(default T/2)")
     return ap
 
 
@@ -135,8 +146,56 @@ def open_link(args, store, firmware: Firmware):
                            budget=budget, hold=firmware.hold)
 
 
+LAW_FAULT_NAMES = {v: n[len("FAULT_"):].lower() for n, v in vars(codes).items() if n.startswith("FAULT_")}
+ALARM_WORDS = (("faults", F.describe),
+               ("law_faults", lambda m: "|".join(n for b, n in LAW_FAULT_NAMES.items() if m & b)))
+
+
+def alarm_list(fw: Firmware) -> list[dict]:
+    """Every alarm raised and cleared in the run (kernel/alarms.py), with its simulated and wall time."""
+    out = []
+    for k, wall, word, raised, cleared in fw.alarms.entries():
+        name, describe = ALARM_WORDS[word]
+        entry = {"k": k, "t": round(fw.clock.time_of(k), 6), "wall_s": round(wall, 6), "word": name}
+        if raised:
+            entry["raised"] = describe(raised)
+        if cleared:
+            entry["cleared"] = describe(cleared)
+        out.append(entry)
+    return out
+
+
+def timing_record(fw: Firmware, settings) -> dict:
+    """What the bench copies into run.json "timing.firmware": wake-up lateness, missed and late
+    cycles (realtime), the hardening report, every alarm."""
+    st = fw.pit.stats.summary()
+    rec: dict = {"mode": "realtime" if settings.mode == REALTIME else "lockstep", "ticks": fw.ticks_run}
+    if settings.mode == REALTIME:
+        rec.update({"lateness_p50_us": round(st.get("jitter_p50", 0.0) * 1e6, 1),
+                    "lateness_p99_us": round(st.get("jitter_p99", 0.0) * 1e6, 1),
+                    "lateness_max_us": round(st["jitter_max"] * 1e6, 1),
+                    "late_limit_us": round(fw.pit.late_limit * 1e6, 1),
+                    "missed_cycles": st["missed_cycles"], "late_cycles": st["late_cycles"],
+                    "overruns": st["overruns"], "exec_max_us": round(st["exec_max"] * 1e6, 1),
+                    "realtime": dict(fw.realtime), "gc_objects_at_exit": realtime.gc_objects()})
+    rec["watchdog_trips"] = fw.watchdog.trips
+    rec["alarms"] = alarm_list(fw)
+    if fw.alarms.not_kept:
+        rec["alarms_not_kept"] = fw.alarms.not_kept
+    return rec
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    hardening = None
+    if args.mode == "realtime":
+        # before any thread starts (the receive ISR and the watchdog inherit the policy)
+        hardening = realtime.harden(args.rt_priority, args.cpu)
+        print(f"governor-fw run: realtime: {realtime.summary(hardening)}", file=sys.stderr, flush=True)
+    elif args.rt_priority or args.cpu is not None:
+        print("governor-fw run: --rt-priority / --cpu: realtime only (lockstep keeps no wall-clock period)",
+              file=sys.stderr)
+        return 2
     try:
         store = _load_store(args)
         settings = build_settings(args, store)
@@ -161,6 +220,8 @@ def main(argv: list[str] | None = None) -> int:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
+    if hardening is not None:
+        fw.realtime.update(hardening)
     if args.time_epoch is None:
         args.time_epoch = fw.clock.wall_epoch()
     if settings.mode == LOCKSTEP:
@@ -195,6 +256,14 @@ def main(argv: list[str] | None = None) -> int:
         msg += (f", jitter p50 {st.get('jitter_p50', 0) * 1e6:.0f} us p99 {st.get('jitter_p99', 0) * 1e6:.0f} us"
                 f" max {st['jitter_max'] * 1e6:.0f} us, missed {st['missed_cycles']}, overruns {st['overruns']}")
     print(msg, file=sys.stderr)
+    timing = timing_record(fw, settings)
+    for a in timing["alarms"]:
+        what = "; ".join(f"{key} {a[key]}" for key in ("raised", "cleared") if key in a)
+        print(f"governor-fw run: alarm {a['word']} {what} at t = {a['t']:g} s (wall {a['wall_s']:.3f} s)",
+              file=sys.stderr)
+    if settings.mode == REALTIME:
+        print(f"governor-fw run: realtime: {realtime.summary(fw.realtime)}", file=sys.stderr)
+    print(f"governor-fw run: timing {json.dumps(timing)}", file=sys.stderr)
     summary = fw.link.summary()
     if summary:
         print(f"governor-fw run: {summary}", file=sys.stderr)

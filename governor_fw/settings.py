@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME
+from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME, SPIN_TAIL_S
 from governor_fw.params.mapping import settings as param_settings
 
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
@@ -31,7 +31,7 @@ class FirmwareSettings:
     __slots__ = ("period", "mode", "speedup", "ticks", "input_window",
                  "plant_timeout", "heartbeat_timeout", "heartbeat_period", "watchdog_timeout",
                  "input_miss_time", "tx_depth", "ai_spans", "ao_spans", "fcap_clock_hz", "rated_hz",
-                 "blade_used", "rx_spin", "boot_wait", "lockstep_hold")
+                 "blade_used", "rx_spin", "boot_wait", "lockstep_hold", "spin_tail", "late_limit", "freeze_gc")
 
     def __init__(self, period: float = 0.02, mode: int = LOCKSTEP, speedup: float = 0.0,
                  ticks: int | None = None) -> None:
@@ -54,6 +54,11 @@ class FirmwareSettings:
         self.boot_wait = 0.0
         # lockstep: hold before tick 0 and wherever the ground station asks (kernel/hold.py)
         self.lockstep_hold = False
+        # realtime: busy-wait this long before each deadline (kernel SPIN_TAIL_S from the command
+        # line), a wake-up later than late_limit is a late cycle (None: T / 2), the collector frozen
+        self.spin_tail = 0.0
+        self.late_limit: float | None = None
+        self.freeze_gc = False
         self.input_window = 0.0            # realtime input window (IN_WINDOW_MS), clamped to T/2
         self.input_miss_time = 0.0         # IN_MISS_S, simulated s
         self.ai_spans = {}
@@ -116,6 +121,11 @@ def build_settings(args, store) -> FirmwareSettings:
     if args.watchdog is not None:
         s.watchdog_timeout = args.watchdog
     s.boot_wait = args.boot_wait
+    if s.mode == REALTIME:
+        s.spin_tail = SPIN_TAIL_S
+        s.freeze_gc = True
+    if getattr(args, "late_limit", None) is not None:
+        s.late_limit = args.late_limit
     s.lockstep_hold = bool(args.lockstep_hold)
     if s.lockstep_hold and args.mavlink == "none":
         raise ValueError("--lockstep-hold: needs a ground station to release the hold (--mavlink URL, not none)")

@@ -46,7 +46,7 @@ FAULT_KINDS = ("ok", "off", "stuck", "open_circuit", "garbage", "bias", "noise",
 FAULT_KINDS_WITH_VALUE = ("bias", "noise", "delay")
 
 HEADER_REQUIRED = ("name", "plant", "duration")
-HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup", "initial")
+HEADER_OPTIONAL = ("description", "params", "period", "seed", "speedup", "initial", "realtime_late_limit")
 # `initial`: the plant's initial operating point (`hil-plant node --initial`), passed by the bench.
 MAX_DURATION_S = 86400.0   # one day of simulated time (4.3 million ticks at 20 ms): a longer run is a typo
 INITIAL_POINTS = ("standstill", "no_load", "full_load", "operating_point")
@@ -89,6 +89,14 @@ class Scenario:
     speedup: float = 0.0  # 0: as fast as possible (lockstep)
     criterion_lines: tuple[int, ...] = ()
     initial: str = "standstill"
+    # realtime: wall s of wake-up lateness beyond which the run is invalid (the bench could not
+    # keep time: hil/bench/timing.py); None: a quarter period
+    realtime_late_limit: float | None = None
+
+    @property
+    def late_limit(self) -> float:
+        """The realtime lateness bound, wall s (``realtime_late_limit``, default T/4)."""
+        return self.realtime_late_limit if self.realtime_late_limit is not None else 0.25 * self.period
 
     @property
     def ticks(self) -> int:
@@ -224,6 +232,12 @@ def load_scenario(path: str | Path) -> Scenario:
     if speedup < 0:
         raise ScenarioError(f"{where('speedup')}: must be >= 0 (0 = as fast as possible)")
 
+    late_limit = None
+    if "realtime_late_limit" in head:
+        late_limit = _finite(head["realtime_late_limit"], where("realtime_late_limit"))
+        if not 0 < late_limit <= period:
+            raise ScenarioError(f"{where('realtime_late_limit')}: must be > 0 and at most the period "
+                                f"({period:g} s), got {late_limit:g}")
     initial = head.get("initial", "standstill")
     if initial not in INITIAL_POINTS:
         raise ScenarioError(f"{where('initial')}: must be one of {', '.join(INITIAL_POINTS)}, got {initial!r}")
@@ -321,4 +335,5 @@ def load_scenario(path: str | Path) -> Scenario:
         speedup=speedup,
         criterion_lines=tuple(_table_lines(text, "criterion")),
         initial=initial,
+        realtime_late_limit=late_limit,
     )

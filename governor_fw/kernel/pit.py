@@ -10,7 +10,10 @@ Two clocks drive the same firmware:
   results do not depend on the speed-up.
 * ``REALTIME``: tick k fires at the absolute wall deadline t0 + k*T. A tick
   whose deadline passed by a whole period or more is skipped (``missed``
-  cycles) so that k*T keeps tracking wall time. Wake-up lateness (jitter)
+  cycles) so that k*T keeps tracking wall time. The wait sleeps to ``spin_tail`` s before
+  the deadline and busy-waits the rest (a sleeping thread's wake-up costs tens to hundreds of
+  us; the firmware sets the tail in realtime, kernel/realtime.py). A wake-up later than
+  ``late_limit`` is a late cycle. Wake-up lateness (jitter)
   and control-task execution time are recorded in preallocated rings for the
   p50 / p99 / max statistics; an execution time above T is an overrun.
 
@@ -31,12 +34,13 @@ REALTIME = 1
 MODE_NAMES = {"lockstep": LOCKSTEP, "realtime": REALTIME}
 
 STATS_DEPTH = 1 << 16   # samples kept for the percentiles (ring)
+SPIN_TAIL_S = 200e-6    # s: busy-wait before a realtime deadline (firmware default)
 
 
 class TimingStats:
     """Jitter and execution-time samples (s) in fixed rings, plus counters."""
 
-    __slots__ = ("jitter", "exec_time", "n", "missed", "overruns", "max_jitter", "max_exec")
+    __slots__ = ("jitter", "exec_time", "n", "missed", "overruns", "late", "max_jitter", "max_exec")
 
     def __init__(self, depth: int = STATS_DEPTH) -> None:
         self.jitter = np.zeros(depth)
@@ -44,13 +48,14 @@ class TimingStats:
         self.n = 0
         self.missed = 0
         self.overruns = 0
+        self.late = 0           # wake-ups later than the PIT's late_limit
         self.max_jitter = 0.0
         self.max_exec = 0.0
 
     def summary(self) -> dict:
         """p50 / p99 / max of wake-up jitter and execution time (s), counters."""
         m = min(self.n, self.jitter.shape[0])
-        out = {"ticks": self.n, "missed_cycles": self.missed, "overruns": self.overruns,
+        out = {"ticks": self.n, "missed_cycles": self.missed, "late_cycles": self.late, "overruns": self.overruns,
                "jitter_max": self.max_jitter, "exec_max": self.max_exec}
         if m:
             j = self.jitter[:m]
@@ -66,7 +71,7 @@ class IntervalTimer:
     """The PIT. ``wait_tick()`` blocks until tick k is due and returns k."""
 
     __slots__ = ("clock", "mode", "speedup", "stats", "_t0", "_started", "_next",
-                 "_fire_wall", "_stop", "_slot")
+                 "_fire_wall", "_stop", "_slot", "spin_tail", "late_limit")
 
     def __init__(self, clock: Clock, mode: int = LOCKSTEP, speedup: float = 0.0) -> None:
         if mode not in (LOCKSTEP, REALTIME):
@@ -83,6 +88,8 @@ class IntervalTimer:
         self._fire_wall = 0.0   # wall time at which the current tick fired
         self._stop = threading.Event()
         self._slot = 0
+        self.spin_tail = 0.0          # s of busy-wait before a deadline (0: sleep all the way)
+        self.late_limit = math.inf    # s: a later wake-up counts in stats.late
 
     def start(self, first_tick: int = 0) -> None:
         self._next = first_tick
@@ -130,8 +137,12 @@ class IntervalTimer:
                 self.stats.missed += skip
                 k += skip
             due = self.deadline(k)
+            tail = self.spin_tail
             while now < due:
-                if self._stop.wait(due - now):
+                if due - now > tail:
+                    if self._stop.wait(due - now - tail):
+                        return -1
+                elif self._stop.is_set():
                     return -1
                 now = self.clock.wall()
             late = now - due
@@ -145,6 +156,8 @@ class IntervalTimer:
         st.jitter[self._slot] = late
         if late > st.max_jitter:
             st.max_jitter = late
+        if late > self.late_limit:
+            st.late += 1
         self.clock.tick = k
         self._next = k + 1
         return k

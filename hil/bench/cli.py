@@ -20,7 +20,9 @@ EPILOG = """exit status (run, report, suite, sweep):
   0  pass: every criterion met (every run of a suite / point of a sweep passes)
   1  fail: a criterion not met (some run or point fails)
   2  error: bad input (named with file:line, nothing started), a run that could not be
-     judged, or a bad command line
+     judged, or a bad command line; or invalid: the bench could not keep time (a missed
+     realtime cycle, a wake-up beyond the scenario's realtime_late_limit, a lockstep
+     watchdog trip): the run judges the bench, not the governor
 tune, identify: 0 done, 2 bad input."""
 
 

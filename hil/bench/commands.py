@@ -2,6 +2,7 @@
 firmware (`governor-fw run`). DESIGN.md "CAN bus" (start-up) and "Run directory"."""
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -18,6 +19,18 @@ def python_module(module: str) -> list[str]:
 # seconds; the node's default 5 s would take the firmware for gone and free-run the plant); the
 # bench supervises the firmware process itself
 HOLD_SYNC_WAIT = 120.0
+# realtime: both processes under SCHED_FIFO at cyclictest's customary priority, the firmware and
+# the plant on different cores where there are two (each refused step is reported, not fatal)
+RT_PRIORITY = 80
+FIRMWARE_CPU, PLANT_CPU = 1, 0
+
+
+def realtime_options(scenario: Scenario, cpu: int) -> list[str]:
+    """The realtime hardening options of either process (hil/bench/timing.py judges their figures)."""
+    argv = ["--rt-priority", str(RT_PRIORITY), "--late-limit", f"{scenario.late_limit!r}"]
+    if (os.cpu_count() or 1) >= 2:
+        argv += ["--cpu", str(cpu)]
+    return argv
 
 
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
@@ -31,6 +44,8 @@ def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: flo
             "--initial", scenario.initial, "--time-epoch", repr(epoch), "--boot-wait", f"{max(boot_wait, 60.0):g}"]
     if hold:
         argv += ["--lockstep-wait", f"{HOLD_SYNC_WAIT:g}", "--exit-after", f"{2 * HOLD_SYNC_WAIT:g}"]
+    if mode == "realtime":
+        argv += realtime_options(scenario, PLANT_CPU)
     if external:
         # a controller the bench did not start: scenario time starts at the first SYNC heard,
         # the node records the bus and leaves when the scenario's last row is written
@@ -48,4 +63,5 @@ def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup
             "--trace", str(out / "firmware_trace.csv"), "--log", str(out / "bus.blf"), "--params", str(params),
             "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
         (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else []) + \
-        (["--lockstep-hold"] if hold else [])
+        (["--lockstep-hold"] if hold else []) + \
+        (realtime_options(scenario, FIRMWARE_CPU) if mode == "realtime" else [])

@@ -4,7 +4,8 @@ Reads DIR/scenario.toml (the copy the run saved, with its plant and
 parameter files beside it) and DIR/trace.csv; writes metrics.json, the
 PNG plots and report.md, whatever the trace holds: a criterion that cannot be
 computed is an error row with its reason, a run that cannot be judged at all is
-verdict error with the reason. Exit status 0 pass, 1 fail, 2 error.
+verdict error with the reason, a run whose bench could not keep time is verdict invalid
+(hil/bench/timing.py). Exit status 0 pass, 1 fail, 2 error or invalid.
 """
 from __future__ import annotations
 
@@ -22,10 +23,12 @@ from hil.bench import audit
 from hil.bench import criteria as C
 from hil.bench import files
 from hil.bench import plots
+from hil.bench import timing as T
 from hil.bench.tracefile import TraceFileError, numeric, read_csv
 from hil.scenario import Scenario, ScenarioError, load_scenario
 
-EXIT = {"pass": 0, "fail": 1, "error": 2}
+# 2 for both: neither an error nor an invalid run (the bench could not keep time) judges the governor
+EXIT = {"pass": 0, "fail": 1, "error": 2, "invalid": 2}
 # what `report` reads in a run directory (the copies `run` made, and what the run recorded)
 READ_FILES = ("scenario.toml", "plant.toml", "params_defaults.parm", "trace.csv", "run.json")
 
@@ -138,6 +141,7 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
     for p in pngs:
         lines += [f"![{p.stem}]({p.name})", ""]
     lines += audit.report_section(run_info)
+    lines += T.report_section(run_info)
     if run_info:
         lines += ["## Run", ""]
         for key in ("mode", "bus", "speedup", "wall_time_s", "started"):
@@ -197,6 +201,13 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
         # the run itself failed: that is the reason, whatever the partial trace says
         result["verdict"] = "error"
         result["reason"] = run_info["error"] + ("; " + result["reason"] if result.get("reason") else "")
+    reasons = T.invalid_reasons(run_info, scenario.late_limit) if scenario is not None else []
+    if reasons and result["verdict"] != "error":
+        # the bench could not keep time: whatever the criteria say is not the governor's
+        judged = result["verdict"]
+        result["verdict"] = "invalid"
+        result["reason"] = T.invalid_reason(reasons) + f" (the criteria alone: {judged}" + \
+            (f", {result['reason']}" if result.get("reason") else "") + ")"
     write_json(out / "metrics.json", result)
     write_report(out, scenario, result, pngs, run_info)
     return result
@@ -216,7 +227,7 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-bench report", description=__doc__.splitlines()[0],
                                  epilog="exit status: 0 pass, 1 fail, 2 error (not a run directory, or a run that "
-                                        "could not be judged)")
+                                        "could not be judged) or invalid (the bench could not keep time)")
     ap.add_argument("dir", type=Path, help="run directory written by hil-bench run")
     args = ap.parse_args(argv)
     if not (args.dir / "scenario.toml").is_file():

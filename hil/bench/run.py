@@ -3,7 +3,7 @@ made before any process starts or anything is written (a bad input: one line, ex
 namespace switch for udp_multicast (an unprivileged user namespace, else ip netns), then the run
 itself (hil/bench/session.py), run.json and the verdict (hil/bench/report.py).
 
-Exit status: 0 pass, 1 fail, 2 error (a run that errors still writes DIR with what was recorded
+Exit status: 0 pass, 1 fail, 2 error or invalid (the bench could not keep time; a run that errors still writes DIR with what was recorded
 and metrics.json "verdict": "error" with the reason). DESIGN.md "Run directory" and "CAN bus"
 (bus specs, the private namespace of a udp_multicast run).
 """
@@ -105,7 +105,11 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
             print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
             return 2
     elif where is netns.BusNamespace.TO_MAKE:
-        if argv is not None and os.environ.get(netns.USERNS_ENV) != "root" and netns.userns_available():
+        # realtime as root: ip netns, where SCHED_FIFO and mlockall are allowed (an unprivileged
+        # user namespace refuses both: the run would only report them refused)
+        rt_root = mode == "realtime" and os.geteuid() == 0
+        if argv is not None and os.environ.get(netns.USERNS_ENV) != "root" and not rt_root \
+                and netns.userns_available():
             print("hil-bench run: private network namespace: unprivileged user namespace "
                   "(unshare --user --map-root-user --net)", file=sys.stderr, flush=True)
             sockets = netns.host_udp_sockets(gcs)   # live ground stations stay on the host loopback
@@ -156,7 +160,7 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil-bench run", description="run one scenario: plant and firmware processes, record, judge, report",
-                                 epilog="exit status: 0 pass, 1 fail, 2 error (bad input: one line naming the file and line, nothing started; a run that could not be judged)")
+                                 epilog="exit status: 0 pass, 1 fail, 2 error (bad input: one line naming the file and line, nothing started; a run that could not be judged) or invalid (the bench could not keep time: hil/bench/timing.py)")
     ap.add_argument("scenario", type=Path, help="scenario file (configs/scenarios/*.toml)")
     ap.add_argument("--out", type=Path, required=True, help="run directory to create")
     ap.add_argument("--bus", default=None,

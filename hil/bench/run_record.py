@@ -57,6 +57,9 @@ class RunRecord:
     node_ready: dict[str, Any] | None = None
     controller_ready: dict[str, Any] | None = None
     wall_time_s: float | None = None
+    # each process's own timing (hil/bench/timing.py): realtime wake-up lateness, missed and late
+    # cycles, the hardening report; every alarm the firmware raised and cleared
+    timing: dict[str, Any] | None = None
     notes: list[str] | None = None
     firmware_events: list[dict[str, Any]] | None = None
     # every parameter change and command the firmware accepted, whoever sent it (hil/bench/audit.py)

@@ -16,6 +16,7 @@ from hil.bench.processes import spawn, stop_process, supervise, wall_timeout
 from hil.bench.ready import READY_TIMEOUT, NodeListener
 from hil.bench.recording import firmware_link_counters, last_tick
 from hil.bench.run_record import UNRECORDED, ProcessRecord, RunRecord, ready_record
+from hil.bench.timing import read_timing
 from hil.scenario import Scenario
 
 
@@ -144,6 +145,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             ns.close()
         for fh in logs:
             fh.close()
+        record.timing = read_timing(out)
         try:
             counters = firmware_link_counters((out / "firmware.log").read_text(encoding="utf-8", errors="replace"))
         except OSError:

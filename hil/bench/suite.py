@@ -147,8 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.monotonic() - t0
     rows.sort(key=lambda r: r["scenario"])
     lines = table(rows)
-    counts = {v: sum(r["verdict"] == v for r in rows) for v in ("pass", "fail", "error")}
-    total = f"{len(rows)} scenarios: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} error; wall time {wall:.1f} s with {args.jobs} job(s)"
+    counts = {v: sum(r["verdict"] == v for r in rows) for v in ("pass", "fail", "error", "invalid")}
+    total = f"{len(rows)} scenarios: {counts['pass']} pass, {counts['fail']} fail, {counts['error']} error" + \
+        (f", {counts['invalid']} invalid" if counts["invalid"] else "") + f"; wall time {wall:.1f} s with {args.jobs} job(s)"
     print("\n".join(lines))
     print(total)
     for r in rows:
@@ -159,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     R.write_json(args.out / "summary.json", {"wall_time_s": wall, "jobs": args.jobs, "counts": counts, "runs": rows})
     if args.junit is not None:
         junit.write(args.junit, rows, wall)
-    if counts["error"]:
+    if counts["error"] or counts["invalid"]:
         return 2
     return 1 if counts["fail"] else 0
 

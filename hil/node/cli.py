@@ -36,6 +36,7 @@ import can
 import cantools
 
 from hil import bus_names, netns
+from hil.node import realtime
 from hil.node.cycle import PlantNode
 from hil.node.frames import DEFAULT_DBC, FW_HEARTBEAT_NAME, NMT_BOOT, NMT_STOPPED, REQUIRED_SIGNALS, RPDO_NAMES, \
     SYNC_NAME
@@ -101,6 +102,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-at-end", action="store_true",
                    help="exit as soon as the scenario's last trace row is written, even while SYNC goes on "
                         "(a controller the bench did not start)")
+    p.add_argument("--rt-priority", type=int, default=0, metavar="N",
+                   help="realtime: SCHED_FIFO at priority N (1..99; 0 = the normal scheduler, default); in "
+                        "realtime also mlockall and the garbage collector frozen; a refused step is reported")
+    p.add_argument("--cpu", type=int, default=None, metavar="N", help="realtime: pin the node to CPU N")
+    p.add_argument("--late-limit", type=float, default=None, metavar="S",
+                   help="realtime: a SYNC later than S wall s (against the run's best arrival) is a late "
+                        "cycle (default T/2)")
     p.add_argument("--initial", default=None,
                    help="initial operating point passed to plant.reset: standstill, no_load, full_load, "
                         "operating_point (linear plants); default: the scenario's 'initial', else standstill")
@@ -138,6 +146,9 @@ class NodeSettings:
     tick_origin: str                # zero | first-sync
     exit_at_end: bool
     initial: str                    # plant.reset operating point
+    rt_priority: int = 0            # realtime: SCHED_FIFO priority (0: none)
+    cpu: int | None = None          # realtime: CPU affinity
+    late_limit: float = 0.0         # wall s: a later SYNC is a late cycle (0: T/2)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace, scenario) -> "NodeSettings":
@@ -155,6 +166,10 @@ class NodeSettings:
             v = getattr(args, name)
             if not (math.isfinite(v) and v >= 0):
                 raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
+        if args.mode != "realtime" and (args.rt_priority or args.cpu is not None):
+            raise NodeConfigError("--rt-priority / --cpu: realtime only")
+        if args.late_limit is not None and not (math.isfinite(args.late_limit) and args.late_limit > 0):
+            raise NodeConfigError(f"--late-limit: must be a finite number > 0, got {args.late_limit}")
         if not 0 <= args.rx_spin <= 1_000_000:
             raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
         exit_after = args.exit_after
@@ -179,7 +194,8 @@ class NodeSettings:
             free_run_speedup=args.free_run_speedup, transport_delay=args.transport_delay,
             seed=seed, noise_seed=args.seed, pulse=args.pulse, sync_window=args.sync_window,
             sync_dwell=args.sync_dwell, rx_spin=args.rx_spin, tick_origin=args.tick_origin,
-            exit_at_end=args.exit_at_end,
+            exit_at_end=args.exit_at_end, rt_priority=args.rt_priority, cpu=args.cpu,
+            late_limit=args.late_limit if args.late_limit is not None else 0.5 * period,
             initial=args.initial if args.initial is not None else (getattr(scenario, "initial", None) or "standstill"))
 
 
@@ -270,6 +286,11 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, _on_signal)
     signal.signal(signal.SIGINT, _on_signal)
+    hardening = None
+    if settings.mode == "realtime":   # before the receive thread starts (it inherits the policy)
+        hardening = realtime.harden(settings.rt_priority, settings.cpu)
+        print("hil-plant node: realtime: " + "; ".join(f"{k} {v}" for k, v in hardening.items()),
+              file=sys.stderr, flush=True)
     listener = _Listener(node)
     status = EXIT_OK
     notifier = None
@@ -294,6 +315,8 @@ def main(argv: list[str] | None = None) -> int:
             trace_file.close()
         summary = {"exit": status, "last_tick": node.k, **node.counters.as_dict()}
         summary["cpu_s"] = round(time.process_time(), 3)
+        if node.timing is not None:
+            summary["timing"] = node.timing.record(node.counters.sync_missed, hardening)
         if node.first_sync_wall is not None:
             # wall s from the first to the last SYNC: lockstep throughput for the benchmarks
             summary["sync_wall_span"] = node.last_sync_wall - node.first_sync_wall

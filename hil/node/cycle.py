@@ -46,6 +46,7 @@ from hil.node.boards import IoBoards
 from hil.node.faults import FaultInjector
 from hil.node.frames import (ANALOG_SIGNALS, CAPTURE_SIGNALS, FW_HEARTBEAT_NAME, IO_HEARTBEAT_NAME, NMT_BOOT,
                              NMT_OPERATIONAL, NMT_PREOP, NMT_STOPPED, RPDO_NAMES, SYNC_NAME, TPDO_NAMES)
+from hil.node.realtime import SyncTiming
 from hil.node.site import ACTIONS as SITE_ACTIONS, SiteConditions
 from hil.node.unit_control import ACTIONS as UNIT_ACTIONS, UnitControl
 
@@ -162,6 +163,9 @@ class PlantNode:
         self.last_sync_wall = None
         self.first_sync_wall = None
         self.start_wall = time.monotonic()
+        # realtime: SYNC arrival against the node's grid k*T (hil/node/realtime.py)
+        self.timing = SyncTiming(self.period, settings.late_limit or 0.5 * self.period) \
+            if settings.mode == "realtime" else None
         self.fw_stopped = False
         self.fw_seen = False
         self.fw_booted = False              # firmware boot-up heartbeat since the last SYNC taken
@@ -320,6 +324,8 @@ class PlantNode:
                 if c.sync_refused % 1000 == 1:
                     self.tick_events.append(f"sync_refused:{self.k}->{k}")
                 return
+        if self.timing is not None:
+            self.timing.arrived(k, now)
         booted = self.fw_booted
         self.fw_booted = False               # a boot-up heartbeat opens one new sequence, no more
         self.last_sync_wall = now
