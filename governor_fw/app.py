@@ -14,7 +14,7 @@ from governor_fw.hal.inputs import InputImage
 from governor_fw.hal.output_stage import OutputStage
 from governor_fw.kernel import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, LOCKSTEP, NO_HOLD, REALTIME, AlarmLog, Clock, \
     InterruptController, IntervalTimer, Mailbox, SoftTimer, TickHold, Watchdog
-from governor_fw.kernel import realtime
+from governor_fw.kernel import BackgroundWriter, realtime
 from governor_fw.params import mapping
 from governor_fw.params.store import SEV_ERROR
 from governor_fw.settings import FirmwareSettings
@@ -75,6 +75,10 @@ class Firmware:
                                        settings.input_miss_time)
         self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
             if trace else None
+        # realtime: trace rows and bus-log frames written by a background thread, not in a tick
+        self.writer = BackgroundWriter() if settings.mode == REALTIME and (trace or log_path) else None
+        if self.writer is not None:
+            self.can.log_defer = self.writer.put
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         self.ticks_run = 0
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
@@ -125,6 +129,9 @@ class Firmware:
             try:
                 self.link.close()
             finally:
+                if self.writer is not None:
+                    self.can.log_defer = None    # frames from now on are logged at once
+                    self.writer.close()          # every deferred row and frame, in order
                 if self.trace is not None:
                     self.trace.close()
                 if self.store is not None:
@@ -166,6 +173,8 @@ class Firmware:
         self.background(k)
         wd.kick()
         self.pit.cycle_done()
+        if self.writer is not None:
+            self.writer.kick()
         self.ticks_run += 1
 
     def hold_before(self, k: int) -> None:
@@ -297,7 +306,10 @@ class Firmware:
             self.can.flush()
         now = self.clock.now()
         if self.trace is not None:
-            self.trace.row(self.snapshot)
+            if self.writer is not None:
+                self.writer.put(self.trace.write_values, self.trace.take(self.snapshot))
+            else:
+                self.trace.row(self.snapshot)
         if self.store is not None:
             self.supervision.acknowledge_store_faults()
             self.store.service(now)

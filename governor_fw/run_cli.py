@@ -178,6 +178,11 @@ def timing_record(fw: Firmware, settings) -> dict:
                     "missed_cycles": st["missed_cycles"], "late_cycles": st["late_cycles"],
                     "overruns": st["overruns"], "exec_max_us": round(st["exec_max"] * 1e6, 1),
                     "realtime": dict(fw.realtime), "gc_objects_at_exit": realtime.gc_objects()})
+    if fw.writer is not None:
+        w = fw.writer
+        rec["background_writer"] = {"written": w.written, "errors": w.errors, "max_backlog": w.max_backlog}
+        if w.last_error is not None:
+            rec["background_writer"]["last_error"] = str(w.last_error)
     rec["watchdog_trips"] = fw.watchdog.trips
     rec["alarms"] = alarm_list(fw)
     if fw.alarms.not_kept:

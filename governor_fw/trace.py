@@ -103,14 +103,23 @@ class TraceWriter:
         self._values = self._get(self._sources)
         self._pending = True
 
+    def take(self, snapshot) -> tuple:
+        """The values of this tick's row (realtime: written by the background writer, write_values)."""
+        self._sources.snapshot = snapshot
+        return self._get(self._sources)
+
+    def write_values(self, values: tuple) -> None:
+        """Format and write one row taken by ``take()``."""
+        row = list(values)
+        for i, write in self._formats:
+            row[i] = write(row[i])
+        self._w.writerow(row)
+
     def write_pending(self) -> None:
         if not self._pending:
             return
         self._pending = False
-        row = list(self._values)
-        for i, write in self._formats:
-            row[i] = write(row[i])
-        self._w.writerow(row)
+        self.write_values(self._values)
 
     def close(self) -> None:
         self.write_pending()

@@ -291,3 +291,28 @@ def test_mailbox_bounded_fifo():
     assert mb.fetch() == 5 and mb.value == 1.5
     assert mb.fetch() == 6 and mb.value == 0.0
     assert mb.fetch() == 0 and len(mb) == 0
+
+
+def test_background_writer_keeps_order_survives_an_error_and_drains_at_close():
+    """kernel/writer.py: what the ticks hand over is written in order, off the caller's thread;
+    a failing write is counted and the rest still written; close() leaves nothing behind."""
+    import threading as th
+    from governor_fw.kernel import BackgroundWriter
+    got, threads = [], set()
+
+    def write(x):
+        if x == 3:
+            raise OSError("disk full")
+        got.append(x)
+        threads.add(th.current_thread().name)
+
+    w = BackgroundWriter()
+    for i in range(5):
+        w.put(write, i)
+    w.kick()
+    for i in range(5, 2000):
+        w.put(write, i)
+    w.close()
+    assert got == [i for i in range(2000) if i != 3]
+    assert w.errors == 1 and isinstance(w.last_error, OSError) and w.written == 1999
+    assert "fw.writer" in threads

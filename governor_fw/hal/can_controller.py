@@ -102,7 +102,7 @@ class CanController:
                  "rx_frames", "rx_own", "rx_unknown", "rx_bad_length", "rx_errors", "rx_error_frames",
                  "tx_frames", "tx_errors", "tx_overflow", "last_error",
                  "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
-                 "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own",
+                 "_log_lock", "log_defer", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own",
                  "poll_spin", "echoes", "rx_conflict", "last_conflict_id", "_echo_slot", "_echo_buf",
                  "_echo_len", "_echo_head", "_echo_count", "_echo_lock")
 
@@ -136,6 +136,9 @@ class CanController:
         self._listener = _RxListener(self)
         self._logger = can.Logger(log_path) if log_path else None
         self._log_lock = threading.Lock()
+        # realtime: log_defer(fn, msg) hands each frame to the background writer (kernel/writer.py)
+        # instead of writing it in the tick or the receive ISR
+        self.log_defer = None
         self._err_pause = threading.Event()
         self.threaded = False
         self._closed = False
@@ -347,13 +350,24 @@ class CanController:
             if self._logger is not None:
                 mb.msg.timestamp = self.clock.log_time()
                 mb.msg.is_rx = False
-                self._log(mb.msg)
+                self._log(mb.msg, reused=True)
 
     @property
     def tx_pending(self) -> int:
         return self._count
 
-    def _log(self, msg: can.Message) -> None:
+    def _log(self, msg: can.Message, reused: bool = False) -> None:
+        """Log ``msg`` now, or hand it to ``log_defer`` (a copy when the mailbox ``reused`` it)."""
+        if self.log_defer is not None:
+            if reused:
+                msg = can.Message(timestamp=msg.timestamp, arbitration_id=msg.arbitration_id,
+                                  is_extended_id=msg.is_extended_id, is_rx=False, dlc=msg.dlc,
+                                  data=bytes(msg.data), channel=msg.channel)
+            self.log_defer(self._log_now, msg)
+            return
+        self._log_now(msg)
+
+    def _log_now(self, msg: can.Message) -> None:
         with self._log_lock:
             if self._logger is not None:
                 try:

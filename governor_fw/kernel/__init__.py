@@ -7,8 +7,9 @@ from .watchdog import Watchdog
 from .mailbox import Mailbox
 from .hold import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, NO_HOLD, TickHold
 from .alarms import AlarmLog
+from .writer import BackgroundWriter
 from .pit import SPIN_TAIL_S
 
-__all__ = ["AlarmLog", "SPIN_TAIL_S", "Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox", "TickHold",
+__all__ = ["AlarmLog", "BackgroundWriter", "SPIN_TAIL_S", "Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox", "TickHold",
            "LOCKSTEP", "REALTIME", "MODE_NAMES", "HOLD_HEARTBEAT_PASSES", "HOLD_POLL_S", "NO_HOLD",
            "IRQ_WATCHDOG", "IRQ_CAN_ERROR", "IRQ_CAN_RX", "IRQ_PIT"]
