@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu
+.PHONY: hil test test-e2e bench rt-tests golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -74,8 +74,18 @@ mcu-sysdeps:
 test-mcu: $(STAMP) mcu-sysdeps
 	$(PY) scripts/mcu.py test
 
-bench: $(STAMP)
-	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done
+# cyclictest (Debian rt-tests): the operating system's own wake-up floor, printed by
+# bench_realtime_jitter.py beside the firmware's, measured in the same run under the same hog.
+rt-tests:
+	@command -v cyclictest >/dev/null 2>&1 || { apt-get update && apt-get install -y --no-install-recommends rt-tests; }
+
+# Each benchmark with its default arguments; the realtime one under the CPU hog for
+# BENCH_RT_SECONDS s (600 for the issue's 10-minute goal: make bench BENCH_RT_SECONDS=600).
+BENCH_RT_SECONDS ?= 60
+bench: $(STAMP) rt-tests
+	@for f in benchmarks/bench_*.py; do echo "== $$f"; args=""; \
+	  case $$f in */bench_realtime_jitter.py) args="--seconds $(BENCH_RT_SECONDS) --hog";; esac; \
+	  $(PY) $$f $$args || exit 1; done
 
 # The C frame codec governor_fw/c/gen/governor_can.{h,c}, generated from configs/governor.dbc by
 # cantools generate_c_source (checked in; tests/test_c_codec.py fails when it is out of date).
