@@ -75,9 +75,15 @@ def scenario(tmp_path_factory):
     return path
 
 
-def test_realtime_run_passes_and_reports_each_process_timing(scenario, tmp_path):
-    out = tmp_path / "run"
+@pytest.fixture(scope="module")
+def passed_run(scenario, tmp_path_factory):
+    out = tmp_path_factory.mktemp("rt_pass") / "run"
     done = subprocess.run(_argv(scenario, out), capture_output=True, text=True, cwd=REPO, timeout=180)
+    return done, out
+
+
+def test_realtime_run_passes_and_reports_each_process_timing(passed_run):
+    done, out = passed_run
     assert done.returncode == 0, done.stdout + done.stderr
     info = json.loads((out / "run.json").read_text())
     for name in ("firmware", "plant"):
@@ -124,3 +130,34 @@ def test_firmware_stopped_for_100_ms_is_invalid_not_fail(scenario, tmp_path):
     report = (out / "report.md").read_text()
     assert "**Verdict: INVALID** — the bench could not keep time, not the governor" in report
     assert "verdict: INVALID" in stdout
+
+
+def _rejudge(out: Path, tmp_path: Path, edit) -> tuple[subprocess.CompletedProcess, dict]:
+    """`hil-bench report` on a copy of the run whose run.json ``edit`` changed."""
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    info = json.loads((copy / "run.json").read_text())
+    edit(info)
+    (copy / "run.json").write_text(json.dumps(info))
+    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(copy)], capture_output=True,
+                          text=True, cwd=REPO, timeout=120)
+    return done, json.loads((copy / "metrics.json").read_text())
+
+
+def test_lateness_beyond_the_scenarios_bound_is_invalid(passed_run, tmp_path):
+    """realtime_late_limit = 5 ms: a wake-up 6 ms late (as recorded) makes the run invalid."""
+    def late(info):
+        info["timing"]["plant"]["lateness_max_us"] = 6000.0
+    done, metrics = _rejudge(passed_run[1], tmp_path, late)
+    assert done.returncode == 2 and metrics["verdict"] == "invalid"
+    assert "plant: wake-up 6 ms late, beyond the scenario's 5 ms" in metrics["reason"]
+
+
+def test_lockstep_watchdog_trip_is_invalid_not_fail(passed_run, tmp_path):
+    """A lockstep run whose wall-clock watchdog tripped judges the machine, not the governor."""
+    def tripped(info):
+        info["mode"] = "lockstep"
+        info["timing"]["firmware"]["watchdog_trips"] = 1
+    done, metrics = _rejudge(passed_run[1], tmp_path, tripped)
+    assert done.returncode == 2 and metrics["verdict"] == "invalid"
+    assert "lockstep: the firmware's wall-clock watchdog tripped" in metrics["reason"]

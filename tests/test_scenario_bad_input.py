@@ -54,6 +54,8 @@ CASES = {
                                'value = 5.0\n' + OK_CRIT, 6, "drop value is a probability in 0..1, got 5.0"),
     "fault_noise_negative": (HEAD + '\n[[event]]\nt = 1.0\naction = "fault"\nsignal = "head"\nkind = "noise"\n'
                              'value = -1.0\n' + OK_CRIT, 6, "noise std must be >= 0"),
+    "late_limit_beyond_period": (HEAD + 'realtime_late_limit = 0.05\n' + OK_CRIT, 5,
+                                 "realtime_late_limit: must be > 0 and at most the period (0.02 s), got 0.05"),
     "criterion_without_limit": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\n', 6, "needs a limit"),
     "criterion_bad_window": (HEAD + '\n[[criterion]]\nname = "c"\nmetric = "swing"\nfrom = 8.0\nto = 20.0\nmax = 1\n', 6,
                              "must lie within 0..10.0 s"),

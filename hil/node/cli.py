@@ -8,9 +8,10 @@
                    [--lockstep-wait S] [--exit-after S] [--free-run-speedup X]
                    [--transport-delay TICKS] [--seed N] [--pulse S]
                    [--sync-window PU] [--sync-dwell S] [--dbc configs/governor.dbc]
-                   [--rx-spin N]
+                   [--rx-spin N] [--rt-priority N] [--cpu N] [--late-limit S]
 
-``--mode`` must match the firmware's (it only changes how silence is judged: lockstep waits for
+Realtime hardening and the node's SYNC timing (``--rt-priority``, ``--cpu``, ``--late-limit``):
+hil/node/realtime.py. ``--mode`` must match the firmware's (it only changes how silence is judged: lockstep waits for
 SYNC, realtime keeps the plant on the wall clock). ``--initial`` is the operating point given to
 ``plant.reset`` (the linear plant has no standstill: use ``operating_point`` or ``no_load``).
 Bus specs, scenario files and the run directory: docs/DESIGN.md.
