@@ -37,7 +37,7 @@ def test_suite_of_all_shipped_scenarios_passes(tmp_path):
         assert f"| {name} | PASS |" in done.stdout
         assert json.loads((tmp_path / "out" / name / "metrics.json").read_text())["verdict"] == "pass"
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["counts"] == {"pass": n, "fail": 0, "error": 0}
+    assert summary["counts"] == {"pass": n, "fail": 0, "error": 0, "invalid": 0}
     static = tmp_path / "out" / "static_characteristic"
     assert (static / "static_characteristic.png").is_file()
     assert "![static_characteristic](static_characteristic.png)" in (static / "report.md").read_text()
@@ -89,7 +89,7 @@ def test_suite_validates_every_file_first(tmp_path):
     assert f"{folder / 'a.toml'}:1:" in case.find("error").get("message")
     assert "| a | ERROR |" in done.stdout and "1 scenarios: 0 pass, 0 fail, 1 error" in done.stdout
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
-    assert summary["counts"] == {"pass": 0, "fail": 0, "error": 1}
+    assert summary["counts"] == {"pass": 0, "fail": 0, "error": 1, "invalid": 0}
     assert not (tmp_path / "out" / "a").exists()
 
 
