@@ -25,6 +25,13 @@ __all__ = ["GovernorConfig", "ConfigFieldError", "RECONFIGURABLE_FIELDS", "BOOT_
            "SELFTUNE_FIELDS"]
 
 _INF = math.inf
+# (b_t, T_d, T_n) fields of each gain set, in the order validate checks them. Literal names, not
+# prefix + name: a name built per call is a new string each time, and CPython's type attribute
+# cache keeps the last one looked up in each slot, so validation would keep a few bytes that
+# depend on what ran before (the law's reconfiguration memory test saw 70).
+_GAIN_SET_FIELDS = (("temporary_droop", "dashpot_time", "acceleration_time"),
+                    ("power_temporary_droop", "power_dashpot_time", "power_acceleration_time"),
+                    ("no_load_temporary_droop", "no_load_dashpot_time", "no_load_acceleration_time"))
 
 
 class ConfigFieldError(ValueError):
@@ -185,22 +192,20 @@ class GovernorConfig:
                 b = "(" if open_lo else "["
                 raise ConfigFieldError(name, f"{v!r} outside {b}{lo}, {hi}]")
 
-        def gain_set(prefix: str) -> None:
-            bt = getattr(self, prefix + "temporary_droop")
-            td = getattr(self, prefix + "dashpot_time")
-            tn = getattr(self, prefix + "acceleration_time")
+        def gain_set(droop: str, dashpot: str, acceleration: str) -> None:
+            bt = getattr(self, droop)
+            td = getattr(self, dashpot)
+            tn = getattr(self, acceleration)
             try:
                 kp, ti, t_d = analog_to_pid(bt, td, tn)
             except AnalogParameterError as exc:   # b_t T_d underflows, Kp or T_D overflows
-                name = "acceleration_time" if exc.parameter == "derivative_time" else "temporary_droop"
-                raise ConfigFieldError(prefix + name, str(exc)) from None
+                raise ConfigFieldError(acceleration if exc.parameter == "derivative_time" else droop,
+                                       str(exc)) from None
             ki, kd = pid_coefficients(kp, ti, t_d, self.period)[1:]
             if not math.isfinite(kp) or not math.isfinite(ki):
-                raise ConfigFieldError(prefix + "temporary_droop",
-                                       f"Kp = {kp!r} (KI = {ki!r}) overflows")
+                raise ConfigFieldError(droop, f"Kp = {kp!r} (KI = {ki!r}) overflows")
             if not (math.isfinite(ti) and math.isfinite(t_d) and math.isfinite(kd)):
-                raise ConfigFieldError(prefix + "acceleration_time",
-                                       f"T_I = {ti!r}, T_D = {t_d!r}, KD = {kd!r}: overflows")
+                raise ConfigFieldError(acceleration, f"T_I = {ti!r}, T_D = {t_d!r}, KD = {kd!r}: overflows")
 
         num("period", 0.0, 1.0, open_lo=True)
         if self.algorithm not in (ALGORITHM_POSITIONAL, ALGORITHM_INCREMENTAL,
@@ -238,8 +243,8 @@ class GovernorConfig:
         num("load_rejection_settle_time", 0.0)
         # Each gain set must give the kernels finite gains and coefficients at this period:
         # else it would be refused only when first applied, inside the tick.
-        for prefix in ("", "power_", "no_load_"):
-            gain_set(prefix)
+        for names in _GAIN_SET_FIELDS:
+            gain_set(*names)
         # The stroke droop uses the previous gate command, so the derivative of
         # a digital kernel sees b_p * dY: the loop y(k) ~ -a [y(k-1) - y(k-2)],
         # a = b_p Kp T_D / T, is unstable for a >= 1/2.  (The analog structure

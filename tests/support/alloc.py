@@ -2,6 +2,7 @@
 bytes that governor_fw code keeps over a run, from two tracemalloc snapshots."""
 from __future__ import annotations
 
+import gc
 import tracemalloc
 from typing import Callable
 
@@ -17,8 +18,17 @@ def traced(settle: Callable[[], None], run: Callable[[], None], scope: str = "go
     Only allocations made on `run`'s own call stack count (a frame in the file that defined
     `run`): a firmware thread another test of the same process left running allocates too,
     and must not count against this run (seen in CI under xdist: 70-74 bytes, never alone).
-    ``scope``: the path part of the allocating file (innermost frame) that counts."""
+    ``scope``: the path part of the allocating file (innermost frame) that counts.
+
+    The cyclic garbage collector is run first and kept off until the end: a collection in
+    the middle frees an earlier test's garbage into the float and tuple free lists, which then
+    feed, or stop feeding, the run's allocations, so the count would depend on what ran before
+    (a freed object stays traced at the place that first allocated it while it sits in a free
+    list)."""
     origin = tracemalloc.Filter(True, run.__code__.co_filename, all_frames=True)
+    gc_was_on = gc.isenabled()
+    gc.collect()
+    gc.disable()
     tracemalloc.start(_FRAMES)
     try:
         settle()
@@ -30,6 +40,8 @@ def traced(settle: Callable[[], None], run: Callable[[], None], scope: str = "go
         s1 = tracemalloc.take_snapshot().filter_traces([origin])
     finally:
         tracemalloc.stop()
+        if gc_was_on:
+            gc.enable()
     kept = sum(d.size_diff for d in s1.compare_to(s0, "filename") if scope in str(d.traceback))
     return kept, peak - base
 
