@@ -78,11 +78,15 @@ class FakeIoNode:
         self._hb_thread.start()
 
     def close(self) -> None:
+        """Stop, after taking the frames already on the bus: the firmware's last frames (its
+        'stopped' heartbeat) were sent before it returned, and a peer reads what was sent
+        before it goes away (the Notifier thread may not have got to them on a loaded machine)."""
         self._hb_stop.set()
         if self._hb_thread is not None:
             self._hb_thread.join(2.0)
         if self._notifier is not None:
             self._notifier.stop()
+            self.poll()         # what the receive thread had not yet taken
         self.bus.shutdown()
 
     def poll(self) -> None:
