@@ -290,22 +290,26 @@ def test_telemetry_status_heartbeat_and_tlog(tmp_path):
                                  "types": ["HEARTBEAT", "SYSTEM_TIME", "NAMED_VALUE_FLOAT", "DEBUG_FLOAT_ARRAY",
                                            "STATUSTEXT"]},
                                 {"op": "wait_text", "contains": "FAULT OVERSPEED", "timeout": 5},
+                                {"op": "wait_field", "type": "HEARTBEAT", "field": "system_status",
+                                 "value": mavlink.MAV_STATE_CRITICAL, "timeout": 5},
                                 {"op": "set", "name": "TLM_RATE_HZ", "value": 0.0, "type": 9},
                                 {"op": "sleep", "seconds": 0.3},
                                 {"op": "collect", "seconds": 1.0, "types": ["NAMED_VALUE_FLOAT"]}])
         now = lp.now
     timer.join()
     seen, counts = res[0]["seen"], res[0]["counts"]
-    hb = seen["HEARTBEAT"][-1]
-    assert hb["type"] == mavlink.MAV_TYPE_GENERIC and hb["system_status"] == mavlink.MAV_STATE_CRITICAL
-    assert 1 < counts["HEARTBEAT"] < 30           # 1 Hz of firmware time (10x faster than wall here)
+    # the heartbeat after the trip says CRITICAL: waited for after the FAULT text, not taken from a
+    # wall-clock window (a loaded machine fired the 1.5 s trip timer after the 2 s collect ended)
+    hb = res[2]["message"]
+    assert hb is not None and hb["type"] == mavlink.MAV_TYPE_GENERIC
+    assert 1 <= counts["HEARTBEAT"] < 30          # 1 Hz of firmware time (10x faster than wall here)
     st = seen["SYSTEM_TIME"][-1]
     assert st["time_boot_ms"] % 20 == 0 and st["time_unix_usec"] == st["time_boot_ms"] * 1000
     nvf = {m["name"] for m in seen["NAMED_VALUE_FLOAT"]}
     assert {"speed", "gate", "gate_cmd", "blade", "power", "head", "error", "mode", "faults"} <= nvf
     assert seen["DEBUG_FLOAT_ARRAY"][-1]["array_id"] == 1
     assert any("FAULT OVERSPEED" in t for t in texts(res))
-    assert res[4]["counts"].get("NAMED_VALUE_FLOAT", 0) == 0     # rate 0 = telemetry off, applied live
+    assert res[5]["counts"].get("NAMED_VALUE_FLOAT", 0) == 0     # rate 0 = telemetry off, applied live
 
     # the tlog: both directions, firmware time stamps, readable by pymavlink
     log = mavutil.mavlink_connection(lp.tlog)

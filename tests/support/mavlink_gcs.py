@@ -117,6 +117,10 @@ def _main(argv: list[str]) -> int:
                 if found is None:
                     recv(("STATUSTEXT",), 0.2)
             r["text"] = found
+        elif op == "wait_field":   # the first message of a type with a field equal to a value
+            msg = recv((st["type"],), st.get("timeout", 10.0), lambda x: getattr(x, st["field"]) == st["value"])
+            r["message"] = None if msg is None else {k: v for k, v in msg.to_dict().items()
+                                                     if not isinstance(v, (bytes, bytearray))}
         elif op == "wait_value":   # NAMED_VALUE_FLOAT name above a threshold
             msg = recv(("NAMED_VALUE_FLOAT",), st.get("timeout", 20.0),
                        lambda x: x.name == st["name"] and x.value > st["above"])
