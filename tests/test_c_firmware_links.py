@@ -10,6 +10,11 @@ from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 
 SOURCES = sorted(C_DIR.glob("*.c")) + sorted((C_DIR / "gen").glob("*.c"))
 HEADERS = sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h"))
+# the rooms the law tick's identification test and self-tuning governor use
+TUNE_FUNCTIONS = (
+    "gfw_prbs_field_name", "gfw_prbs_construct", "gfw_prbs_period_bits", "gfw_prbs_check", "gfw_prbs_init",
+    "gfw_prbs_reset", "gfw_prbs_step", "gfw_prbs_copy",
+)
 
 
 def test_every_c_file_links_into_one_firmware(tmp_path):
@@ -23,5 +28,5 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers"):
+                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name

@@ -24,12 +24,12 @@ seed = 2^n - 1).
 C equivalent: ``typedef struct { uint32_t reg, mask, taps; uint16_t n;
 uint32_t clock, tick; uint32_t bits, period; float amp, value; } prbs_t;``
 with ``prbs_init`` / ``prbs_reset`` / ``prbs_step``; all state lives in the
-record, the tick allocates nothing.
+record, the tick allocates nothing.  The C port: governor_fw/c/gfw_prbs.{h,c}.
 """
 
 from __future__ import annotations
 
-__all__ = ["PrbsState", "prbs_init", "prbs_reset", "prbs_step", "prbs_copy", "prbs_period_bits",
+__all__ = ["PrbsState", "prbs_check", "prbs_init", "prbs_reset", "prbs_step", "prbs_copy", "prbs_period_bits",
            "REGISTER_MIN", "REGISTER_MAX"]
 
 REGISTER_MIN = 3
@@ -86,14 +86,10 @@ class PrbsState:
         self.value = 0.0                      # output of the last step, +-a
 
 
-def prbs_init(st: PrbsState, register_length: int, clock_ticks: int, amplitude: float,
-              seed: int) -> None:
-    """Configure ``st`` and reset it.  Call outside the tick (it validates).
-
-    register_length n in 3..16; clock_ticks >= 1 (ticks each bit is held);
-    amplitude a >= 0 (pu of the signal it is added to); seed in 1 .. 2^n - 1.
-    ValueError names the bad argument.
-    """
+def prbs_check(register_length: int, clock_ticks: int, amplitude: float, seed: int) -> None:
+    """The checks of :func:`prbs_init`, in its order, writing nothing (ValueError names the bad
+    argument): register_length n in 3..16; clock_ticks >= 1 (ticks each bit is held);
+    amplitude a finite >= 0 (pu of the signal it is added to); seed in 1 .. 2^n - 1."""
     if isinstance(register_length, bool) or not isinstance(register_length, int) \
             or not REGISTER_MIN <= register_length <= REGISTER_MAX:
         raise ValueError(f"prbs register_length: must be an integer {REGISTER_MIN}..{REGISTER_MAX}, "
@@ -106,6 +102,14 @@ def prbs_init(st: PrbsState, register_length: int, clock_ticks: int, amplitude: 
     if isinstance(seed, bool) or not isinstance(seed, int) or not 1 <= seed <= mask:
         raise ValueError(f"prbs seed: must be an integer 1..{mask} (non-zero {register_length}-bit "
                          f"register), got {seed!r}")
+
+
+def prbs_init(st: PrbsState, register_length: int, clock_ticks: int, amplitude: float,
+              seed: int) -> None:
+    """Configure ``st`` and reset it.  Call outside the tick: it validates first
+    (:func:`prbs_check`, ValueError naming the bad argument; a refusal writes nothing)."""
+    prbs_check(register_length, clock_ticks, amplitude, seed)
+    mask = prbs_period_bits(register_length)
     st.register_length = register_length
     st.mask = mask
     st.tap_mask = _tap_mask(register_length)
