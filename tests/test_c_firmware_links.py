@@ -14,6 +14,8 @@ HEADERS = sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h"))
 TUNE_FUNCTIONS = (
     "gfw_prbs_field_name", "gfw_prbs_construct", "gfw_prbs_period_bits", "gfw_prbs_check", "gfw_prbs_init",
     "gfw_prbs_reset", "gfw_prbs_step", "gfw_prbs_copy",
+    "gfw_rls_field_name", "gfw_rls_construct", "gfw_rls_check", "gfw_rls_init", "gfw_rls_reset", "gfw_rls_trace",
+    "gfw_rls_step",
 )
 
 

@@ -30,12 +30,13 @@ lambda, p0, trace_max, sigma2, eps; uint32_t updates; } rls_t;`` with
 ``rls_init`` / ``rls_reset`` / ``rls_step``; all arrays are in the record, the
 step allocates nothing and has a fixed cost (n^2 multiply-adds), and it never
 raises: a non-finite input or a non-positive denominator leaves the record as
-it was and returns 0.
+it was and returns 0 (only the work vector pphi may have changed).  The C port:
+governor_fw/c/gfw_rls.{h,c}.
 """
 
 from __future__ import annotations
 
-__all__ = ["RlsState", "RLS_N_MAX", "rls_init", "rls_reset", "rls_step", "rls_trace"]
+__all__ = ["RlsState", "RLS_N_MAX", "rls_check", "rls_init", "rls_reset", "rls_step", "rls_trace"]
 
 RLS_N_MAX = 4
 _U32 = 0xFFFFFFFF
@@ -61,13 +62,10 @@ class RlsState:
         self.updates = 0                                     # steps taken since the reset (uint32, wraps)
 
 
-def rls_init(st: RlsState, n: int, forgetting: float, p0: float, trace_max: float,
-             theta0=None) -> None:
-    """Configure ``st`` and reset it.  Outside the tick (validates: ValueError names the argument).
-
-    n: parameters, 1..RLS_N_MAX; forgetting lambda in [0.5, 1]; p0 > 0 (P(0) = p0 I);
-    trace_max >= n p0 (the covariance bound); theta0: initial estimate (default zeros).
-    """
+def rls_check(n: int, forgetting: float, p0: float, trace_max: float) -> None:
+    """The checks of :func:`rls_init`, in its order, writing nothing (ValueError names the
+    argument): n: parameters, 1..RLS_N_MAX; forgetting lambda in [0.5, 1]; p0 > 0 (P(0) = p0 I);
+    trace_max >= n p0 (the covariance bound); all finite."""
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= RLS_N_MAX:
         raise ValueError(f"rls n: must be an integer 1..{RLS_N_MAX}, got {n!r}")
     for name, v in (("forgetting", forgetting), ("p0", p0), ("trace_max", trace_max)):
@@ -79,6 +77,14 @@ def rls_init(st: RlsState, n: int, forgetting: float, p0: float, trace_max: floa
         raise ValueError(f"rls p0: must be > 0, got {p0!r}")
     if trace_max < n * p0:
         raise ValueError(f"rls trace_max: must be >= n p0 = {n * p0!r} (the initial trace), got {trace_max!r}")
+
+
+def rls_init(st: RlsState, n: int, forgetting: float, p0: float, trace_max: float,
+             theta0=None) -> None:
+    """Configure ``st`` and reset it.  Outside the tick: it validates first (:func:`rls_check`,
+    ValueError naming the argument; a refusal writes nothing).  theta0: initial estimate
+    (default zeros)."""
+    rls_check(n, forgetting, p0, trace_max)
     st.n = n
     st.forgetting = float(forgetting)
     st.p0 = float(p0)
