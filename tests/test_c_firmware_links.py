@@ -16,6 +16,8 @@ TUNE_FUNCTIONS = (
     "gfw_prbs_reset", "gfw_prbs_step", "gfw_prbs_copy",
     "gfw_rls_field_name", "gfw_rls_construct", "gfw_rls_check", "gfw_rls_init", "gfw_rls_reset", "gfw_rls_trace",
     "gfw_rls_step",
+    "gfw_tuning_field_name", "gfw_tuning_power_loop_gain", "gfw_tuning_power_pi_gains",
+    "gfw_tuning_power_model_of_linearization",
 )
 
 

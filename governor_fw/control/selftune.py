@@ -302,10 +302,11 @@ class SelfTuner:
         self.head_gain = e_h
         self.column_time = tau
         self.zero_time = tz
-        if not power_droop > 0.0:
+        droop_gain = power_droop * e_y     # e_p K; a subnormal e_p underflows to 0 (no rule then)
+        if not droop_gain > 0.0:
             return False
         k = power_loop_gain(tz, self.servo_time, self.zeta)
-        ki = k / (power_droop * e_y)
+        ki = k / droop_gain
         kp = ki * tau
         self.kp_target = self.kp_min if kp < self.kp_min else (self.kp_max if kp > self.kp_max else kp)
         self.ki_target = self.ki_min if ki < self.ki_min else (self.ki_max if ki > self.ki_max else ki)

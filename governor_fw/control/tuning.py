@@ -26,7 +26,8 @@ k (1 - T_z s) / (s (1 + T_y s)) closes with the damping ratio zeta:
     Kp = k tau / (e_p K),   Ki = Kp / T_I = k / (e_p K)
 
 C equivalent: ``double power_loop_gain(double T_z, double T_y, double zeta)``;
-no allocation, no exception (the caller checks its inputs).
+no allocation, no exception (the caller checks its inputs).  The C port:
+governor_fw/c/gfw_tuning.{h,c}.
 """
 
 from __future__ import annotations
@@ -36,16 +37,19 @@ import math
 __all__ = ["power_loop_gain", "power_pi_gains", "power_model_of_linearization"]
 
 _sqrt = math.sqrt
+_INF = math.inf
 
 
 def power_loop_gain(zero_time: float, servo_time: float, zeta: float) -> float:
     """Loop gain k [1/s] of the power loop for the damping ratio zeta.
 
     zero_time: T_z >= 0 s (water-hammer zero); servo_time: T_y > 0 s (servomotor
-    and the loop's other lags); zeta in (0, 1].  Inputs are the caller's to check.
+    and the loop's other lags); zeta in (0, 1].  Inputs are the caller's to check;
+    4 zeta^2 T_y underflowing to 0 (a subnormal zeta or T_y) gives inf, not an exception.
     """
     if zero_time <= 1e-9:
-        return 1.0 / (4.0 * zeta * zeta * servo_time)
+        d = 4.0 * zeta * zeta * servo_time
+        return 1.0 / d if d > 0.0 else _INF
     r = (_sqrt(zeta * zeta * servo_time + zero_time) - zeta * _sqrt(servo_time)) / zero_time
     return r * r
 
@@ -65,8 +69,11 @@ def power_pi_gains(gain: float, column_time: float, zero_time: float, servo_time
         raise ValueError(f"power_pi_gains zero_time: must be finite and >= 0, got {zero_time!r}")
     if not (math.isfinite(zeta) and 0.0 < zeta <= 1.0):
         raise ValueError(f"power_pi_gains zeta: must be in (0, 1], got {zeta!r}")
+    droop_gain = power_droop * gain
+    if not droop_gain > 0.0:
+        raise ValueError(f"power_pi_gains power_droop: e_p K = {power_droop!r} * {gain!r} underflows to 0")
     k = power_loop_gain(zero_time, servo_time, zeta)
-    ki = k / (power_droop * gain)
+    ki = k / droop_gain
     return ki * column_time, ki
 
 
