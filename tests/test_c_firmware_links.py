@@ -18,6 +18,8 @@ TUNE_FUNCTIONS = (
     "gfw_rls_step",
     "gfw_tuning_field_name", "gfw_tuning_power_loop_gain", "gfw_tuning_power_pi_gains",
     "gfw_tuning_power_model_of_linearization",
+    "gfw_selftune_field_name", "gfw_selftune_construct", "gfw_selftune_configure", "gfw_selftune_configure_prbs",
+    "gfw_selftune_reset", "gfw_selftune_idle", "gfw_selftune_tick",
 )
 
 

@@ -46,7 +46,8 @@ n = PRBS_REGISTER bits, each bit ``prbs_clock`` ticks) is added to the power
 set point while self-tuning runs (``pc_offset``).
 
 C equivalent: ``selftune_t`` holding two ``rls_t`` and a ``prbs_t``; ``selftune_tick``
-takes and returns scalars; nothing is allocated, no exception in the tick.
+takes and returns scalars; nothing is allocated, no exception in the tick.  The C port:
+governor_fw/c/gfw_selftune.{h,c}.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ import math
 
 from governor_fw.control.codes import EV_STUNE_RETUNED  # re-exported
 from governor_fw.control.prbs import PrbsState, prbs_init, prbs_reset, prbs_step
-from governor_fw.control.rls import RlsState, rls_init, rls_reset, rls_step, rls_trace
+from governor_fw.control.rls import RlsState, rls_check, rls_init, rls_reset, rls_step, rls_trace
 from governor_fw.control.tuning import power_loop_gain
 
 __all__ = ["SelfTuner", "STUNE_OFF", "STUNE_IDLE", "STUNE_ESTIMATING", "STUNE_CONFIDENT",
@@ -78,6 +79,14 @@ _P0 = 1.0e4            # RLS P(0) = p0 I (a weak prior: the data decide within a
 _N = 3                 # parameters of each regression
 _EXC_MEMORY = 0.9      # excitation measure: EW mean over about 10 samples
 _HP = 0.02             # high-pass of the column regression: EW mean over about 50 samples
+
+
+def _check_prbs(amplitude: float, clock: int) -> None:
+    """The checks of SelfTuner.configure_prbs (ValueError), writing nothing."""
+    if isinstance(clock, bool) or not isinstance(clock, int) or clock < 1:
+        raise ValueError(f"selftune prbs_clock: must be an integer >= 1, got {clock!r}")
+    if not (isinstance(amplitude, (int, float)) and math.isfinite(amplitude) and 0.0 <= amplitude <= 0.1):
+        raise ValueError(f"selftune prbs_amplitude: must be in [0, 0.1] pu, got {amplitude!r}")
 
 
 class SelfTuner:
@@ -139,7 +148,8 @@ class SelfTuner:
                   excitation_min: float, covariance_max: float, min_updates: int, zeta: float,
                   servo_time: float, kp_min: float, kp_max: float, ki_min: float, ki_max: float,
                   step_max: float, prbs_amplitude: float, prbs_clock: int) -> None:
-        """Settings (outside the tick; ValueError names the bad one).  Resets the estimators."""
+        """Settings (outside the tick; ValueError names the bad one, and a refusal writes
+        nothing: every setting is checked before the first is stored).  Resets the estimators."""
         if not isinstance(enabled, bool):
             raise ValueError(f"selftune enabled: must be a bool, got {enabled!r}")
         for name, v in (("decimation", decimation), ("min_updates", min_updates)):
@@ -156,6 +166,8 @@ class SelfTuner:
             raise ValueError(f"selftune kp_max: must be >= kp_min {kp_min!r}, got {kp_max!r}")
         if not (math.isfinite(ki_max) and ki_max >= ki_min):
             raise ValueError(f"selftune ki_max: must be >= ki_min {ki_min!r}, got {ki_max!r}")
+        rls_check(_N, forgetting, _P0, _N * _P0)
+        _check_prbs(prbs_amplitude, prbs_clock)
         rls_init(self.turbine, _N, forgetting, _P0, _N * _P0, self._theta_turbine)
         rls_init(self.column, _N, forgetting, _P0, _N * _P0, self._theta_column)
         self.configure_prbs(prbs_amplitude, prbs_clock)
@@ -177,10 +189,7 @@ class SelfTuner:
     def configure_prbs(self, amplitude: float, clock: int) -> None:
         """The optional PRBS on Pc (outside the tick; ValueError): amplitude in [0, 0.1] pu,
         clock >= 1 ticks a bit.  The estimates are kept."""
-        if isinstance(clock, bool) or not isinstance(clock, int) or clock < 1:
-            raise ValueError(f"selftune prbs_clock: must be an integer >= 1, got {clock!r}")
-        if not (isinstance(amplitude, (int, float)) and math.isfinite(amplitude) and 0.0 <= amplitude <= 0.1):
-            raise ValueError(f"selftune prbs_amplitude: must be in [0, 0.1] pu, got {amplitude!r}")
+        _check_prbs(amplitude, clock)
         prbs_init(self.prbs, PRBS_REGISTER, clock, float(amplitude), 1)
         self.prbs_amplitude = float(amplitude)
         self.pc_offset = 0.0

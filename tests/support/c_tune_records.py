@@ -120,15 +120,19 @@ def build_tune(tmp_dir, rooms=("prbs", "rls", "tuning", "selftune", "ident")) ->
 
 
 def bits(v) -> bytes:
-    """The bit pattern of a double (NaN == NaN, 0.0 != -0.0), else the value itself."""
+    """The bit pattern of a double (0.0 != -0.0), else the value itself."""
     if isinstance(v, float):
         return struct.pack("<d", v)
     return v
 
 
 def same(py_value, c_value) -> bool:
-    """A Python field equals the C field: doubles bit for bit, ints and bools by value."""
+    """A Python field equals the C field: doubles bit for bit (any NaN equals any NaN: which
+    operand's NaN an x86 operation propagates depends on the operand order a compiler may swap
+    in a commutative operation), ints and bools by value."""
     if isinstance(py_value, float):
+        if py_value != py_value:
+            return c_value != c_value
         return bits(py_value) == bits(float(c_value))
     if isinstance(py_value, bool):
         return py_value == bool(c_value)
