@@ -20,6 +20,8 @@ TUNE_FUNCTIONS = (
     "gfw_tuning_power_model_of_linearization",
     "gfw_selftune_field_name", "gfw_selftune_construct", "gfw_selftune_configure", "gfw_selftune_configure_prbs",
     "gfw_selftune_reset", "gfw_selftune_idle", "gfw_selftune_tick",
+    "gfw_ident_field_name", "gfw_ident_construct", "gfw_ident_configure", "gfw_ident_reset", "gfw_ident_command",
+    "gfw_ident_busy", "gfw_ident_tick", "gfw_ident_gate",
 )
 
 

@@ -32,7 +32,8 @@ started with.
 
 C equivalent: ``ident_test_t`` with an embedded ``prbs_t`` for the running
 test and one for the staged settings; ``ident_request``, ``ident_tick``,
-``ident_gate`` take and return scalars, nothing is allocated in the tick.
+``ident_gate`` take and return scalars, nothing is allocated in the tick.  The C port:
+governor_fw/c/gfw_ident.{h,c}.
 """
 
 from __future__ import annotations
