@@ -22,6 +22,9 @@ TUNE_FUNCTIONS = (
     "gfw_selftune_reset", "gfw_selftune_idle", "gfw_selftune_tick",
     "gfw_ident_field_name", "gfw_ident_construct", "gfw_ident_configure", "gfw_ident_reset", "gfw_ident_command",
     "gfw_ident_busy", "gfw_ident_tick", "gfw_ident_gate",
+    # the derivative on measurement of the double PID kernels
+    "gpid_pos_init_dm", "gpid_pos_step_dm", "gpid_inc_init_dm", "gpid_inc_step_dm", "gpid_pse_init_dm",
+    "gpid_pse_step_dm",
 )
 
 

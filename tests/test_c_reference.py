@@ -46,10 +46,15 @@ _I32 = C.c_int32
 _B = C.c_bool
 
 
-def _core(real):
+# the derivative on measurement's fields of the double core (pid.py's d_filter .. d_state)
+DERIVATIVE_FIELDS = ("d_filter", "d_pole", "d_gain", "m_prev", "d_state")
+
+
+def _core(real, derivative=False):
     class Core(C.Structure):
         _fields_ = [(n, real) for n in ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax",
-                                        "e_prev", "de_prev")] + [("fault", _B), ("fresh", _B)]
+                                        "e_prev", "de_prev")] + [("fault", _B), ("fresh", _B)] + \
+                   [(n, real) for n in (DERIVATIVE_FIELDS if derivative else ())]
     return Core
 
 
@@ -71,7 +76,7 @@ class CoreQ(C.Structure):
                [("fault", _B), ("fresh", _B)]
 
 
-Pos, Inc, Pse = _records(_core(_D), _D)
+Pos, Inc, Pse = _records(_core(_D, derivative=True), _D)
 PosF, IncF, PseF = _records(_core(_F), _F)
 PosQ, IncQ, PseQ = _records(CoreQ, _I32)
 

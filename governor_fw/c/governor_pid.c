@@ -89,9 +89,19 @@ static int32_t coefficients_d(double kp, double ti, double td, double period,
     return rc;
 }
 
-/* Every check of init, in the Python order: period, gains, limits, coefficients. */
+/* derivative_filter N: 0 (derivative on the error, pid.py's None) or finite > 0 */
+static int32_t check_filter(double n)
+{
+    int32_t rc = GPID_OK;
+    if ((n != 0.0) && !(finite_d(n) && (n > 0.0))) {
+        rc = GPID_E_FILTER;
+    }
+    return rc;
+}
+
+/* Every check of init, in the Python order: period, gains, limits, filter, coefficients. */
 static int32_t check_all(double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max,
+                         double out_min, double out_max, double rate_max, double d_filter,
                          double *ki, double *kd)
 {
     int32_t rc = check_period(period);
@@ -100,6 +110,9 @@ static int32_t check_all(double kp, double ti, double td, double period,
     }
     if (rc == GPID_OK) {
         rc = check_limits(out_min, out_max, rate_max);
+    }
+    if (rc == GPID_OK) {
+        rc = check_filter(d_filter);
     }
     if (rc == GPID_OK) {
         rc = coefficients_d(kp, ti, td, period, ki, kd);
@@ -124,13 +137,52 @@ static void core_forget(gpid_core_t *c)
 {
     c->e_prev = 0.0;
     c->de_prev = 0.0;
+    c->m_prev = 0.0;
+    c->d_state = 0.0;
     c->fault = false;
     c->fresh = false;
 }
 
+/* a and (1 - a) KD of the filtered derivative on measurement for T_D = td (s) and KD = kd
+ * (pid.py _derivative_filter) */
+static void set_derivative_filter(gpid_core_t *c, double td, double kd)
+{
+    if (c->d_filter == 0.0) {
+        c->d_pole = 0.0;
+        c->d_gain = 0.0;
+    } else {
+        double tf = td / c->d_filter;
+        c->d_pole = tf / (tf + c->period);
+        c->d_gain = (1.0 - c->d_pole) * kd;
+    }
+}
+
+/* D(k-1) under the new KD (bumpless set_gains), then a and (1 - a) KD for the new T_D
+ * (pid.py _rescale_derivative); returns the rescaled D(k-1). */
+static double rescale_derivative(gpid_core_t *c, double td, double kd)
+{
+    double d = (c->kd != 0.0) ? (c->d_state * (kd / c->kd)) : 0.0;
+    c->d_state = d;
+    set_derivative_filter(c, td, kd);
+    return d;
+}
+
+/* D(k) of the derivative on measurement for m(k); updates m(k-1), D(k-1)
+ * (pid.py _filtered_derivative) */
+static double filtered_derivative(gpid_core_t *c, double m, bool restart)
+{
+    double d = 0.0;
+    if (!restart) {
+        d = (c->d_pole * c->d_state) + (c->d_gain * (m - c->m_prev));
+    }
+    c->m_prev = m;
+    c->d_state = d;
+    return d;
+}
+
 /* Writes the core; the caller has checked everything (check_all). */
-static void core_set(gpid_core_t *c, double kp, double ki, double kd, double period,
-                     double out_min, double out_max, double rate_max)
+static void core_set(gpid_core_t *c, double kp, double ki, double kd, double td, double period,
+                     double out_min, double out_max, double rate_max, double d_filter)
 {
     c->kp = kp;
     c->ki = ki;
@@ -139,6 +191,8 @@ static void core_set(gpid_core_t *c, double kp, double ki, double kd, double per
     c->out_min = out_min;
     c->out_max = out_max;
     c->dmax = rate_max * period;
+    c->d_filter = d_filter;
+    set_derivative_filter(c, td, kd);
     core_forget(c);
 }
 
@@ -173,20 +227,29 @@ static double window_lo(double ref, double dmax, double out_min)
 /* Positional                                                          */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max)
+int32_t gpid_pos_init_dm(gpid_pos_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max,
+                         double derivative_filter)
 {
     double ki = 0.0;
     double kd = 0.0;
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
-        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, &ki, &kd);
+        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
+                       &ki, &kd);
         if (rc == GPID_OK) {
-            core_set(&s->core, kp, ki, kd, period, out_min, out_max, rate_max);
+            core_set(&s->core, kp, ki, kd, td, period, out_min, out_max, rate_max,
+                     derivative_filter);
             gpid_pos_reset(s);
         }
     }
     return rc;
+}
+
+int32_t gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
+                      double out_min, double out_max, double rate_max)
+{
+    return gpid_pos_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, 0.0);
 }
 
 void gpid_pos_reset(gpid_pos_t *s)
@@ -222,8 +285,15 @@ int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
             e1 = s->core.e_prev;
             de1 = s->core.de_prev;
             /* keep the unlimited sum at the last sample: output continuous */
-            s->integral = (s->integral + ((s->core.kp * e1) + (s->core.kd * de1)))
-                          - ((kp * e1) + (kd * de1));
+            if (s->core.d_filter != 0.0) {      /* derivative on measurement: D(k-1) rescaled */
+                double d1 = s->core.d_state;
+                double d1_new = rescale_derivative(&s->core, td, kd);
+                s->integral = (s->integral + ((s->core.kp * e1) + d1))
+                              - ((kp * e1) + d1_new);
+            } else {
+                s->integral = (s->integral + ((s->core.kp * e1) + (s->core.kd * de1)))
+                              - ((kp * e1) + (kd * de1));
+            }
             s->core.kp = kp;
             s->core.ki = ki;
             s->core.kd = kd;
@@ -248,11 +318,12 @@ void gpid_pos_track(gpid_pos_t *s, double y)
  * holds a gpid_pos_t), which adds the follow-band stop:
  * stop = 0 integrate freely, +1 the integral may not rise, -1 not fall.
  */
-static double pos_law(gpid_pos_t *s, double e, int32_t stop)
+static double pos_law(gpid_pos_t *s, double e, int32_t stop, double meas)
 {
     gpid_core_t *c = &s->core;
     double kp = c->kp;
     double yp = s->output;
+    bool restart = c->fault || c->fresh;
     double e1;
     double integ;
     double de;
@@ -265,7 +336,7 @@ static double pos_law(gpid_pos_t *s, double e, int32_t stop)
     double lim;
     double m;
 
-    if (c->fault || c->fresh) {         /* bumpless resume from the held command */
+    if (restart) {                      /* bumpless resume from the held command */
         e1 = e;
         integ = yp - (kp * e);
         c->fault = false;
@@ -276,7 +347,11 @@ static double pos_law(gpid_pos_t *s, double e, int32_t stop)
     }
     de = e - e1;
     p = kp * e;
-    d = c->kd * de;
+    if (c->d_filter != 0.0) {
+        d = filtered_derivative(c, meas, restart);
+    } else {
+        d = c->kd * de;
+    }
     ic = integ + (c->ki * (e + e1));
     if ((stop > 0) && (ic > integ)) {
         ic = integ;
@@ -313,38 +388,52 @@ static double pos_law(gpid_pos_t *s, double e, int32_t stop)
     return u;
 }
 
-double gpid_pos_step(gpid_pos_t *s, double e)
+double gpid_pos_step_dm(gpid_pos_t *s, double e, double m)
 {
     double u = 0.0;
     if (s != NULL) {
-        if (!finite_d(e)) {
+        if (!finite_d(e) || !finite_d(m)) {
             s->core.fault = true;
             u = s->output;              /* hold */
         } else {
-            u = pos_law(s, e, 0);
+            u = pos_law(s, e, 0, m);
         }
     }
     return u;
+}
+
+double gpid_pos_step(gpid_pos_t *s, double e)
+{
+    return gpid_pos_step_dm(s, e, 0.0);
 }
 
 /* ------------------------------------------------------------------ */
 /* Incremental                                                         */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max)
+int32_t gpid_inc_init_dm(gpid_inc_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max,
+                         double derivative_filter)
 {
     double ki = 0.0;
     double kd = 0.0;
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
-        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, &ki, &kd);
+        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
+                       &ki, &kd);
         if (rc == GPID_OK) {
-            core_set(&s->core, kp, ki, kd, period, out_min, out_max, rate_max);
+            core_set(&s->core, kp, ki, kd, td, period, out_min, out_max, rate_max,
+                     derivative_filter);
             gpid_inc_reset(s);
         }
     }
     return rc;
+}
+
+int32_t gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
+                      double out_min, double out_max, double rate_max)
+{
+    return gpid_inc_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, 0.0);
 }
 
 void gpid_inc_reset(gpid_inc_t *s)
@@ -363,6 +452,9 @@ int32_t gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
     if (s != NULL) {
         rc = new_gains(&s->core, kp, ti, td, &ki, &kd);
         if (rc == GPID_OK) {
+            if (s->core.d_filter != 0.0) {
+                (void)rescale_derivative(&s->core, td, kd);
+            }
             s->core.kp = kp;
             s->core.ki = ki;
             s->core.kd = kd;
@@ -381,19 +473,21 @@ void gpid_inc_track(gpid_inc_t *s, double y)
     }
 }
 
-static double inc_law(gpid_inc_t *s, double e)
+static double inc_law(gpid_inc_t *s, double e, double meas)
 {
     gpid_core_t *c = &s->core;
+    bool restart = c->fault || c->fresh;
     double e1;
     double de1;
     double de;
+    double dd;
     double dy;
     double acc;
     double hi;
     double lo;
     double target;
 
-    if (c->fault || c->fresh) {
+    if (restart) {
         e1 = e;
         de1 = 0.0;
         c->fault = false;
@@ -403,7 +497,13 @@ static double inc_law(gpid_inc_t *s, double e)
         de1 = c->de_prev;
     }
     de = e - e1;
-    dy = ((c->kp * de) + (c->ki * (e + e1))) + (c->kd * (de - de1));
+    if (c->d_filter != 0.0) {
+        double d1 = restart ? 0.0 : c->d_state;
+        dd = filtered_derivative(c, meas, restart) - d1;
+    } else {
+        dd = c->kd * (de - de1);
+    }
+    dy = ((c->kp * de) + (c->ki * (e + e1))) + dd;
     acc = s->accumulator;
     hi = window_hi(acc, c->dmax, c->out_max);
     lo = window_lo(acc, c->dmax, c->out_min);
@@ -423,41 +523,55 @@ static double inc_law(gpid_inc_t *s, double e)
     return dy;
 }
 
-double gpid_inc_step(gpid_inc_t *s, double e)
+double gpid_inc_step_dm(gpid_inc_t *s, double e, double m)
 {
     double dy = 0.0;
     if (s != NULL) {
-        if (!finite_d(e)) {
+        if (!finite_d(e) || !finite_d(m)) {
             s->core.fault = true;       /* accumulator holds, increment 0 */
         } else {
-            dy = inc_law(s, e);
+            dy = inc_law(s, e, m);
         }
     }
     return dy;
+}
+
+double gpid_inc_step(gpid_inc_t *s, double e)
+{
+    return gpid_inc_step_dm(s, e, 0.0);
 }
 
 /* ------------------------------------------------------------------ */
 /* Pseudo-incremental: the positional law on the command               */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max, double follow_band)
+int32_t gpid_pse_init_dm(gpid_pse_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max, double follow_band,
+                         double derivative_filter)
 {
     double ki = 0.0;
     double kd = 0.0;
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
-        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, &ki, &kd);
+        rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
+                       &ki, &kd);
         if ((rc == GPID_OK) && !(follow_band > 0.0)) {     /* also NaN */
             rc = GPID_E_BAND;
         }
         if (rc == GPID_OK) {            /* nothing written before every check passed */
-            core_set(&s->y0.core, kp, ki, kd, period, out_min, out_max, rate_max);
+            core_set(&s->y0.core, kp, ki, kd, td, period, out_min, out_max, rate_max,
+                     derivative_filter);
             s->follow_band = follow_band;
             gpid_pos_reset(&s->y0);
         }
     }
     return rc;
+}
+
+int32_t gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
+                      double out_min, double out_max, double rate_max, double follow_band)
+{
+    return gpid_pse_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, follow_band, 0.0);
 }
 
 void gpid_pse_reset(gpid_pse_t *s)
@@ -483,7 +597,7 @@ void gpid_pse_track(gpid_pse_t *s, double y)
     }
 }
 
-double gpid_pse_step(gpid_pse_t *s, double e, double y)
+double gpid_pse_step_dm(gpid_pse_t *s, double e, double y, double m)
 {
     double out = 0.0;
     double yp;
@@ -494,7 +608,7 @@ double gpid_pse_step(gpid_pse_t *s, double e, double y)
         yp = s->y0.output;
         if (!finite_d(y)) {
             s->y0.core.fault = true;    /* valve at null: the stroke holds */
-        } else if (!finite_d(e)) {
+        } else if (!finite_d(e) || !finite_d(m)) {
             s->y0.core.fault = true;
             out = yp - y;               /* servo keeps following the held command */
         } else {
@@ -506,10 +620,15 @@ double gpid_pse_step(gpid_pse_t *s, double e, double y)
             } else {
                 stop = 0;
             }
-            out = pos_law(&s->y0, e, stop) - y;
+            out = pos_law(&s->y0, e, stop, m) - y;
         }
     }
     return out;
+}
+
+double gpid_pse_step(gpid_pse_t *s, double e, double y)
+{
+    return gpid_pse_step_dm(s, e, y, 0.0);
 }
 
 

@@ -49,6 +49,7 @@ extern "C" {
 #define GPID_E_BAND        (-7)   /* follow_band NaN or <= 0 (fixed: below 1 LSB) */
 #define GPID_E_RANGE       (-8)   /* fixed point: value not representable */
 #define GPID_E_NULL        (-9)   /* a NULL pointer */
+#define GPID_E_FILTER     (-10)   /* derivative_filter NaN, infinite or < 0 (0: derivative on the error) */
 
 /* ------------------------------------------------------------------ */
 /* Double precision (governor_pid.c)                                   */
@@ -67,6 +68,12 @@ typedef struct {
     double de_prev;             /* de(k-1), pu */
     bool fault;                 /* true after a non-finite input */
     bool fresh;                 /* true: no history, next step continues from the held command */
+    /* derivative on measurement (pid.py derivative_filter=N; *_init_dm, *_step_dm) */
+    double d_filter;            /* N (0: derivative on the error, the seed's equations) */
+    double d_pole;              /* a = T_f/(T_f + T), T_f = T_D/N */
+    double d_gain;              /* (1 - a) KD */
+    double m_prev;              /* m(k-1), pu */
+    double d_state;             /* D(k-1), pu */
 } gpid_core_t;
 
 typedef struct {
@@ -87,26 +94,51 @@ typedef struct {
     double follow_band;         /* pu */
 } gpid_pse_t;
 
+/*
+ * Derivative on measurement (double kernels only, as in pid.py; float32 and Q2.29 have the
+ * derivative on the error): *_init_dm takes derivative_filter N (finite > 0; 0 = derivative
+ * on the error, exactly the plain *_init), checked after the limits and before the KI/KD
+ * overflow, as pid.py does. The D term then acts on the measurement m(k) given to *_step_dm
+ * (the measurement with the sign of the error, -X for speed), through a first-order filter
+ * T_f = T_D/N (backward Euler):
+ *     D(k) = a D(k-1) + (1 - a) KD [m(k) - m(k-1)],   a = T_f/(T_f + T)
+ * positional/pseudo use D(k) in place of KD de(k), incremental D(k) - D(k-1) in place of
+ * KD [de(k) - de(k-1)]; track() and a fault resume with m(k-1) = m(k) and D = 0; set_gains
+ * rescales D(k-1) to the new KD (bumpless). A non-finite m is a fault like a non-finite e.
+ * The plain *_step is *_step_dm with m = 0 (pid.py's default).
+ */
 int32_t gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
                       double out_min, double out_max, double rate_max);
+int32_t gpid_pos_init_dm(gpid_pos_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max,
+                         double derivative_filter);
 void    gpid_pos_reset(gpid_pos_t *s);
 int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td);
 void    gpid_pos_track(gpid_pos_t *s, double y);
 double  gpid_pos_step(gpid_pos_t *s, double e);
+double  gpid_pos_step_dm(gpid_pos_t *s, double e, double m);
 
 int32_t gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
                       double out_min, double out_max, double rate_max);
+int32_t gpid_inc_init_dm(gpid_inc_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max,
+                         double derivative_filter);
 void    gpid_inc_reset(gpid_inc_t *s);
 int32_t gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td);
 void    gpid_inc_track(gpid_inc_t *s, double y);
 double  gpid_inc_step(gpid_inc_t *s, double e);
+double  gpid_inc_step_dm(gpid_inc_t *s, double e, double m);
 
 int32_t gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
                       double out_min, double out_max, double rate_max, double follow_band);
+int32_t gpid_pse_init_dm(gpid_pse_t *s, double kp, double ti, double td, double period,
+                         double out_min, double out_max, double rate_max, double follow_band,
+                         double derivative_filter);
 void    gpid_pse_reset(gpid_pse_t *s);
 int32_t gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td);
 void    gpid_pse_track(gpid_pse_t *s, double y);
 double  gpid_pse_step(gpid_pse_t *s, double e, double y);
+double  gpid_pse_step_dm(gpid_pse_t *s, double e, double y, double m);
 
 /* ------------------------------------------------------------------ */
 /* Single precision (governor_pid_f32.c)                               */

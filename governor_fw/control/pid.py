@@ -88,8 +88,9 @@ no limit):
   (which feeds the last command back into e) reaches the derivative.
   Positional/pseudo use D(k) in place of KD de(k), incremental D(k) - D(k-1)
   in place of KD [de(k) - de(k-1)]; track()/a fault resume with m(k-1) = m(k)
-  and D = 0, set_gains() rescales D(k-1) to the new KD (bumpless).  Not in the
-  C reference or the fixed-point kernels yet.
+  and D = 0, set_gains() rescales D(k-1) to the new KD (bumpless).  In the double
+  C reference (``gpid_*_init_dm`` / ``gpid_*_step_dm``, bit for bit); not in the
+  float32 or fixed-point kernels (pid_float32.py, pid_fixed.py) yet.
 
 Configuration errors raise ``ValueError`` naming the parameter.  ``step()``
 allocates nothing beyond CPython's float temporaries (recycled from the
