@@ -37,6 +37,19 @@ static bool positive(double x)
     return finite(x) && (x > 0.0);
 }
 
+/* no excitation measure, no model, no targets (the constructor's values, and reset's) */
+static void forget_model(gfw_selftune_t *st)
+{
+    st->excitation = 0.0;
+    st->covariance = 0.0;
+    st->gain = 0.0;
+    st->head_gain = 0.0;
+    st->column_time = 0.0;
+    st->zero_time = 0.0;
+    st->kp_target = 0.0;
+    st->ki_target = 0.0;
+}
+
 void gfw_selftune_construct(gfw_selftune_t *st)
 {
     if (st != NULL) {
@@ -70,14 +83,7 @@ void gfw_selftune_construct(gfw_selftune_t *st)
         st->p_slow = 0.0;
         st->yf1 = 0.0;
         st->hf1 = 0.0;
-        st->excitation = 0.0;
-        st->covariance = 0.0;
-        st->gain = 0.0;
-        st->head_gain = 0.0;
-        st->column_time = 0.0;
-        st->zero_time = 0.0;
-        st->kp_target = 0.0;
-        st->ki_target = 0.0;
+        forget_model(st);
         st->retunes = 0U;
         st->pc_offset = 0.0;
         /* initial estimates (weak): the ideal turbine at rated head, a column of tau = 2 T_s */
@@ -215,14 +221,7 @@ void gfw_selftune_reset(gfw_selftune_t *st)
         gfw_rls_reset(&st->turbine, st->theta_turbine);
         gfw_rls_reset(&st->column, st->theta_column);
         gfw_prbs_reset(&st->prbs);
-        st->excitation = 0.0;
-        st->covariance = 0.0;
-        st->gain = 0.0;
-        st->head_gain = 0.0;
-        st->column_time = 0.0;
-        st->zero_time = 0.0;
-        st->kp_target = 0.0;
-        st->ki_target = 0.0;
+        forget_model(st);
         gfw_selftune_idle(st);
         if (st->enabled) {
             st->state = GFW_STUNE_IDLE;
