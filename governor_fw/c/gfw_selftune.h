@@ -163,7 +163,9 @@ void gfw_selftune_idle(gfw_selftune_t *st);
  * `power` (pu) and the power droop e_p. Leaves pc_offset for this tick's Pc. Returns true when
  * this tick's sample gave a confident, plausible model: kp_target / ki_target [1/s] are then the
  * gains to retune the table to (gfw_adaptive_retune with step_max and the bounds). Any double
- * accepted (a non-finite sample takes no RLS step and gives no retune). NULL: false. */
+ * accepted: a non-finite (or overflowing) sample gives no retune, the estimator whose regression
+ * it reaches refuses the step, and the high-pass means keep the non-finite value until the next
+ * idle or reset (as in selftune.py: the tuner then stays ESTIMATING). NULL: false. */
 bool gfw_selftune_tick(gfw_selftune_t *st, double gate, double head, double power,
                        double power_droop);
 
