@@ -132,6 +132,26 @@ def test_tiny_and_huge_denominators(lib):
         assert_rls(py, c, f"phi {phi} y {y}")
 
 
+_any = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-10.0, 10.0),
+                 st.sampled_from((0.0, -0.0, 1.0, 1e154, 1e-160, 5e-324, 1e308)))
+
+
+@settings(max_examples=150, deadline=None)
+@given(n=st.integers(1, 4), lam=st.sampled_from((0.5, 0.9, 1.0)), p0=st.sampled_from((1.0, 1e4, 1e300)),
+       steps=st.lists(st.tuples(st.lists(_any, min_size=4, max_size=4), _any), min_size=1, max_size=12))
+def test_any_doubles_bit_identical(lib, n, lam, p0, steps):
+    """Arbitrary regressors and measurements (overflow to inf in theta or P included): the same
+    steps taken or refused, the same record after each."""
+    py, c = R.RlsState(), Rls()
+    R.rls_init(py, n, lam, p0, n * p0)
+    _c_init(lib, c, n, lam, p0, n * p0)
+    for k, (phi, y) in enumerate(steps):
+        for i in range(n):
+            py.phi[i] = c.phi[i] = phi[i]
+        assert R.rls_step(py, y) == lib.gfw_rls_step(C.byref(c), y)
+        assert_rls(py, c, f"step {k}")
+
+
 _ns = st.one_of(st.integers(-2, 6), st.sampled_from((2 ** 31 - 1, -2 ** 31)))
 _num = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                  st.sampled_from((0.5, 1.0, 0.4999999999999999, 1.0000000000000002, 0.0, -0.0, 1e308,
