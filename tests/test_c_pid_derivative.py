@@ -19,7 +19,7 @@ import struct
 import pytest
 
 from governor_fw.control.pid import IncrementalPID, PositionalPID, PseudoIncrementalPID
-from tests.test_c_reference import DERIVATIVE_FIELDS, Inc, Pos, Pse, build_lib
+from tests.support.c_pid_records import DERIVATIVE_FIELDS, Inc, Pos, Pse, build_lib
 
 _D = C.c_double
 _CORE = ("kp", "ki", "kd", "period", "out_min", "out_max", "dmax", "e_prev", "de_prev", "fault",
