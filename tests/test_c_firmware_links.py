@@ -10,6 +10,22 @@ from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 
 SOURCES = sorted(C_DIR.glob("*.c")) + sorted((C_DIR / "gen").glob("*.c"))
 HEADERS = sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h"))
+# the rooms the law tick's identification test and self-tuning governor use
+TUNE_FUNCTIONS = (
+    "gfw_prbs_field_name", "gfw_prbs_construct", "gfw_prbs_period_bits", "gfw_prbs_check", "gfw_prbs_init",
+    "gfw_prbs_reset", "gfw_prbs_step", "gfw_prbs_copy",
+    "gfw_rls_field_name", "gfw_rls_construct", "gfw_rls_check", "gfw_rls_init", "gfw_rls_reset", "gfw_rls_trace",
+    "gfw_rls_step",
+    "gfw_tuning_field_name", "gfw_tuning_power_loop_gain", "gfw_tuning_power_pi_gains",
+    "gfw_tuning_power_model_of_linearization",
+    "gfw_selftune_field_name", "gfw_selftune_construct", "gfw_selftune_configure", "gfw_selftune_configure_prbs",
+    "gfw_selftune_reset", "gfw_selftune_idle", "gfw_selftune_tick",
+    "gfw_ident_field_name", "gfw_ident_construct", "gfw_ident_configure", "gfw_ident_reset", "gfw_ident_command",
+    "gfw_ident_busy", "gfw_ident_tick", "gfw_ident_gate",
+    # the derivative on measurement of the double PID kernels
+    "gpid_pos_init_dm", "gpid_pos_step_dm", "gpid_inc_init_dm", "gpid_inc_step_dm", "gpid_pse_init_dm",
+    "gpid_pse_step_dm",
+)
 
 
 def test_every_c_file_links_into_one_firmware(tmp_path):
@@ -23,5 +39,5 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers"):
+                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name
