@@ -22,15 +22,9 @@ from governor_fw.control.cam import KaplanCam
 from governor_fw.control.config import (BOOT_FIELDS, RECONFIGURABLE_FIELDS, SELFTUNE_FIELDS,
                                         ConfigFieldError, GovernorConfig)
 from tests.support.c_build import build_shared
-from tests.support.c_tables import AdaptiveConfig, CamConfig, fill_adaptive, fill_cam
+from tests.support.c_tables import AdaptiveConfig, CamConfig, Config, fill_adaptive, fill_cam
 
 FIELDS = fields(GovernorConfig)
-_CTYPE = {"float": C.c_double, "int": C.c_int32, "bool": C.c_bool}
-
-
-class Config(C.Structure):
-    """gfw_config_t: GovernorConfig's fields in its order (table and cam: pointers)."""
-    _fields_ = [(f.name, _CTYPE.get(f.type, C.c_void_p)) for f in FIELDS]
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,14 @@
 """ctypes mirrors of the C table records (governor_fw/c/gfw_bilinear.h gfw_bilinear_t,
 gfw_cam.h gfw_cam_config_t, gfw_adaptive.h gfw_adaptive_cfg_t: the record gfw_config_t's
 adaptive_table points to) and fillers from Python lists, for the tests of the C cam, the C
-adaptive gain table and the C configuration."""
+adaptive gain table and the C configuration; and the configuration record itself (gfw_config.h
+gfw_config_t) with its filler from a GovernorConfig (the tests of the C configuration and law)."""
 from __future__ import annotations
 
 import ctypes as C
+import dataclasses
+
+from governor_fw.control.config import GovernorConfig
 
 AXIS_MAX = 8            # GFW_TABLE_AXIS_MAX (gfw_bilinear.h)
 _Axis = C.c_double * AXIS_MAX
@@ -64,3 +68,41 @@ def fill_adaptive(t: AdaptiveConfig, heads, powers, kp, ki, kd) -> AdaptiveConfi
     _grid(t.ki, ki)
     _grid(t.kd, kd)
     return t
+
+
+_CONFIG_CTYPE = {"float": C.c_double, "int": C.c_int32, "bool": C.c_bool}
+
+
+class Config(C.Structure):
+    """gfw_config_t (gfw_config.h): GovernorConfig's fields in its order (table and cam:
+    pointers)."""
+    _fields_ = [(f.name, _CONFIG_CTYPE.get(f.type, C.c_void_p)) for f in dataclasses.fields(GovernorConfig)]
+
+
+def adaptive_record(table) -> AdaptiveConfig:
+    """An AdaptiveGainTable's constructor arguments (its working copies as they are now)."""
+    n0, n1 = len(table.heads), len(table.powers)
+    cells = {k: [[table.cell_value(k, i, j) for j in range(n1)] for i in range(n0)]
+             for k in ("kp", "ki", "kd")}
+    return fill_adaptive(AdaptiveConfig(), table.heads, table.powers, **cells)
+
+
+def config_record(cfg: GovernorConfig, keep: list) -> Config:
+    """cfg as a gfw_config_t; the table and cam records it points to are appended to keep (they
+    must live as long as the C record is used)."""
+    c = Config()
+    for f in dataclasses.fields(GovernorConfig):
+        v = getattr(cfg, f.name)
+        if f.name == "adaptive_table":
+            if v is not None:
+                t = adaptive_record(v)
+                keep.append(t)
+                c.adaptive_table = C.cast(C.pointer(t), C.c_void_p)
+        elif f.name == "cam":
+            if v is not None:
+                m = fill_cam(CamConfig(), v.gates, v.heads, v._table.values)
+                keep.append(m)
+                c.cam = C.cast(C.pointer(m), C.c_void_p)
+        else:
+            setattr(c, f.name, v)
+    return c

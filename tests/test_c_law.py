@@ -1,0 +1,345 @@
+"""The C law tick (governor_fw/c/gfw_law.{h,c}) against GovernorLaw (governor_fw/control/governor.py).
+
+The C law is built as a port would be built for the check (tests/support/c_build.py, the strict
+warnings too) and driven through ctypes with the same GovernorInputs as the Python law, tick by
+tick: every output field and the tick record (the phases' hand-over, events included) must be
+equal after every tick, doubles bit for bit. Scenarios: the law rig's modes (start, no load,
+synchronisation, the grid in each control mode, power steps, load rejection, stops, estop), each
+regulation structure and switches between them, the adaptive table, the Kaplan cam, a closed loop
+on a small unit, live reconfigurations (accepted and refused: the same field named, nothing
+written), identification tests and the self-tuning governor, and seeded random inputs with NaN,
++-inf and 1e308, invalid flags, random commands and breaker flips.
+"""
+from __future__ import annotations
+
+import ctypes as C
+import dataclasses
+import math
+import random
+import struct
+
+import pytest
+
+from governor_fw.control import codes
+from governor_fw.control import modes as M
+from governor_fw.control.adaptive import AdaptiveGainTable
+from governor_fw.control.cam import KaplanCam
+from governor_fw.control.config import ConfigFieldError, GovernorConfig
+from governor_fw.control.governor import GovernorInputs, GovernorLaw, GovernorOutputs
+from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
+from tests.support.c_tables import Config, config_record
+from tests.support.law_rig import Rig
+from tests.support.unit_models import LinearUnit, TinyUnit
+
+_D, _B, _I32, _U32 = C.c_double, C.c_bool, C.c_int32, C.c_uint32
+_PY_CTYPE = {"float": _D, "bool": _B, "int": _I32}
+_UNSIGNED = {"io_faults", "faults", "events"}
+
+
+def _struct(name: str, cls) -> type:
+    return type(name, (C.Structure,), {"_fields_": [
+        (f.name, _U32 if f.name in _UNSIGNED else _PY_CTYPE[f.type]) for f in dataclasses.fields(cls)]})
+
+
+Inputs = _struct("Inputs", GovernorInputs)
+Outputs = _struct("Outputs", GovernorOutputs)
+
+# _Tick's slots in order with their C types (gfw_law_tick_t)
+_TICK_TYPES = {"events": _U32, "faults": _U32, "control_request": _I32, "speed": _D, "y_prev": _D,
+               "x0": _D, "pc": _D, "limit": _D, "error": _D, "d_input": _D, "gate_cmd": _D,
+               "blade_cmd": _D}
+_TICK_SLOTS = ("events", "faults", "breaker", "speed", "speed_known", "freq_term", "start", "stop",
+               "estop", "reset", "control_request", "y_prev", "grid_mode", "running", "regulated",
+               "x0", "pc", "limit", "error", "d_input", "hold", "gate_cmd", "blade_cmd")
+
+
+class Tick(C.Structure):
+    _fields_ = [(n, _TICK_TYPES.get(n, _B)) for n in _TICK_SLOTS]
+
+
+SOURCES = ["gfw_law.c", "gfw_config.c", "gfw_adaptive.c", "gfw_analog.c", "gfw_cam.c", "gfw_bilinear.c",
+           "gfw_signal.c", "gfw_modes.c", "governor_pid.c", "gfw_ident.c", "gfw_prbs.c", "gfw_selftune.c",
+           "gfw_rls.c", "gfw_tuning.c"]
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    d = tmp_path_factory.mktemp("gfw_law")
+    shim = d / "layout.c"
+    members = ([("gfw_law_inputs_t", f.name) for f in dataclasses.fields(GovernorInputs)]
+               + [("gfw_law_outputs_t", f.name) for f in dataclasses.fields(GovernorOutputs)]
+               + [("gfw_law_tick_t", n) for n in _TICK_SLOTS])
+    shim.write_text('#include <stddef.h>\n#include "gfw_law.h"\nconst size_t gfw_test_layout[] = {\n'
+                    + "".join(f"    offsetof({t}, {m}),\n" for t, m in members)
+                    + "    sizeof(gfw_law_inputs_t), sizeof(gfw_law_outputs_t), sizeof(gfw_law_tick_t),\n"
+                    + "    sizeof(gfw_law_t), offsetof(gfw_law_t, tick), offsetof(gfw_law_t, reconf_pending)\n};\n")
+    sources = [s for s in SOURCES if (C_DIR / s).exists()]
+    so = build_shared(d, sources + [str(shim)], "gfw_law", extra=STRICT_WARNINGS)
+    lay = (C.c_size_t * (len(members) + 6)).in_dll(so, "gfw_test_layout")
+    want = ([getattr(Inputs, f.name).offset for f in dataclasses.fields(GovernorInputs)]
+            + [getattr(Outputs, f.name).offset for f in dataclasses.fields(GovernorOutputs)]
+            + [getattr(Tick, n).offset for n in _TICK_SLOTS])
+    assert [lay[i] for i in range(len(members))] == want, "the ctypes records differ from the C ones"
+    n = len(members)
+    assert (lay[n], lay[n + 1], lay[n + 2]) == (C.sizeof(Inputs), C.sizeof(Outputs), C.sizeof(Tick))
+    so.law_size, so.tick_offset = lay[n + 3], lay[n + 4]
+    so.gfw_law_init.argtypes = [C.c_void_p, C.POINTER(Config), C.POINTER(C.c_int)]
+    so.gfw_law_init.restype = _I32
+    so.gfw_law_reconfigure.argtypes = [C.c_void_p, C.POINTER(Config), C.POINTER(C.c_int)]
+    so.gfw_law_reconfigure.restype = _I32
+    so.gfw_law_reconfigure_pending.argtypes = [C.c_void_p]
+    so.gfw_law_reconfigure_pending.restype = _B
+    so.gfw_law_reset.argtypes = [C.c_void_p]
+    so.gfw_law_step.argtypes = [C.c_void_p, C.POINTER(Inputs)]
+    so.gfw_law_step.restype = C.POINTER(Outputs)
+    so.gfw_config_field_name.argtypes = [C.c_int]
+    so.gfw_config_field_name.restype = C.c_char_p
+    return so
+
+
+def _bits(v):
+    return struct.pack("<d", v) if isinstance(v, float) else v
+
+
+class Twin:
+    """A GovernorLaw and the C law built from the same configuration, stepped together."""
+
+    def __init__(self, lib, law: GovernorLaw, cfg: GovernorConfig) -> None:
+        self.lib = lib
+        self.py = law
+        self.keep: list = []
+        self.buf = (C.c_uint8 * lib.law_size)()
+        self.tick = Tick.from_buffer(self.buf, lib.tick_offset)
+        self.cin = Inputs()
+        field = C.c_int(-1)
+        rc = lib.gfw_law_init(self.buf, C.byref(config_record(cfg, self.keep)), C.byref(field))
+        assert rc == 0, lib.gfw_config_field_name(field.value)
+        self.ticks = 0
+
+    @property
+    def config(self):
+        return self.py.config
+
+    @property
+    def selftuner(self):
+        return self.py.selftuner
+
+    def step(self, inp: GovernorInputs) -> GovernorOutputs:
+        cin = self.cin
+        for f in dataclasses.fields(GovernorInputs):
+            v = getattr(inp, f.name)
+            setattr(cin, f.name, v & 0xFFFFFFFF if f.name == "io_faults" else v)
+        out = self.py.step(inp)
+        cout = self.lib.gfw_law_step(self.buf, C.byref(cin)).contents
+        k = self.ticks
+        self.ticks += 1
+        for f in dataclasses.fields(GovernorOutputs):
+            assert _bits(getattr(cout, f.name)) == _bits(getattr(out, f.name)), \
+                f"tick {k}: output {f.name}: C {getattr(cout, f.name)!r}, Python {getattr(out, f.name)!r}"
+        tk = self.py._tick
+        for n in _TICK_SLOTS:
+            assert _bits(getattr(self.tick, n)) == _bits(getattr(tk, n)), \
+                f"tick {k}: tick record {n}: C {getattr(self.tick, n)!r}, Python {getattr(tk, n)!r}"
+        for v in (out.gate_cmd, out.blade_cmd, out.error, out.speed, out.freq_setpoint,
+                  out.power_setpoint, out.opening_limit, out.kp):
+            assert math.isfinite(v), f"tick {k}: a non-finite output"
+        return out
+
+    def reconfigure(self, cfg: GovernorConfig) -> str | None:
+        """Both laws; the same verdict (the field named), a refused C call writes nothing."""
+        try:
+            self.py.reconfigure(cfg)
+            py = None
+        except ConfigFieldError as exc:
+            py = exc.field
+        before = bytes(self.buf)
+        field = C.c_int(-1)
+        rc = self.lib.gfw_law_reconfigure(self.buf, C.byref(config_record(cfg, self.keep)), C.byref(field))
+        name = self.lib.gfw_config_field_name(field.value).decode() or None
+        assert name == py and (rc == 0) == (py is None), (name, py)
+        if py is not None:
+            assert bytes(self.buf) == before, "a refused reconfigure wrote the law"
+        assert self.lib.gfw_law_reconfigure_pending(self.buf) == self.py.reconfigure_pending
+        return py
+
+    def reset(self) -> None:
+        self.py.reset()
+        self.lib.gfw_law_reset(self.buf)
+
+
+def twin_rig(lib, **cfg) -> Rig:
+    r = Rig(**cfg)
+    r.law = Twin(lib, r.law, r.cfg)
+    return r
+
+
+ALGS = (codes.ALGORITHM_POSITIONAL, codes.ALGORITHM_INCREMENTAL, codes.ALGORITHM_PSEUDO_INCREMENTAL,
+        codes.ALGORITHM_ANALOG)
+
+
+def _table(kp=2.0, ki=0.5):
+    return AdaptiveGainTable((0.8, 1.0, 1.2), (0.2, 0.6, 1.0), [[kp, kp * 1.25, kp * 1.5]] * 3,
+                             [[ki, ki * 0.8, ki * 0.6]] * 3, [[0.1, 0.0, 0.2]] * 3)
+
+
+def _cam():
+    return KaplanCam((0.0, 0.5, 1.0), (0.8, 1.2), [[0.0, 0.1], [0.4, 0.5], [0.9, 1.0]])
+
+
+# ---- the modes, each structure --------------------------------------------------------------
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_every_mode_and_transition_of_the_rig_is_bit_identical(lib, alg):
+    for mode in (M.MODE_STOPPED, M.MODE_STARTING, M.MODE_NO_LOAD, M.MODE_GRID_OPENING,
+                 M.MODE_GRID_POWER, M.MODE_GRID_FREQUENCY, M.MODE_LOAD_REJECTION,
+                 M.MODE_NORMAL_STOP, M.MODE_EMERGENCY_STOP):
+        r = twin_rig(lib, algorithm=alg, artificial_dead_band=0.001, frequency_dead_band=0.0005)
+        r.goto(mode)
+        r.step(80, speed=1.01, grid_freq=0.999, power=0.4, power_setpoint=0.7, freq_setpoint=1.002)
+        r.step(40, speed=0.98)
+    r = twin_rig(lib, algorithm=alg)
+    r.grid(M.CONTROL_POWER, power=0.5)
+    for pc in (0.8, 0.2, 0.6):                      # power steps
+        r.step(150, power_setpoint=pc, power=pc * 0.9)
+    r.step(command=codes.CMD_CONTROL_OPENING)       # control mode by command
+    r.step(100, power_setpoint=0.3)
+    r.step(command=codes.CMD_CONTROL_FREQUENCY)
+    r.step(100, grid_freq=1.004, speed=1.004)
+    r.step(breaker_closed=False, power=0.0, speed=1.03)   # load rejection
+    r.step(300, speed=1.0)
+    r.pulse("stop_request")
+    r.step(400, speed=0.02)
+    r.step(command=codes.CMD_ESTOP)
+    r.step(20)
+    r.step(command=codes.CMD_ESTOP_RESET)
+    r.step(20, command=codes.CMD_FAULT_RESET)
+
+
+def test_algorithm_switches_and_the_adaptive_table_while_regulating(lib):
+    r = twin_rig(lib, adaptive_table=_table(), cam=_cam())
+    r.grid(M.CONTROL_POWER, power=0.5)
+    cmds = [codes.CMD_ALGORITHM_INCREMENTAL, codes.CMD_ADAPTIVE_ON, codes.CMD_ALGORITHM_ANALOG,
+            codes.CMD_ALGORITHM_PSEUDO_INCREMENTAL, codes.CMD_CONTROL_OPENING, codes.CMD_ALGORITHM_POSITIONAL,
+            codes.CMD_ADAPTIVE_OFF, codes.CMD_ALGORITHM_ANALOG, codes.CMD_ADAPTIVE_ON, codes.CMD_CONTROL_POWER,
+            codes.CMD_ALGORITHM_INCREMENTAL, codes.CMD_ALGORITHM_INCREMENTAL, 99, -3]
+    for i, cmd in enumerate(cmds):
+        r.step(command=cmd, head=0.9 + 0.03 * i, power=0.3 + 0.04 * i)
+        r.step(60, power_setpoint=0.2 + 0.05 * i)
+    assert r.events & codes.EV_ALGORITHM_SWITCH and r.events & codes.EV_GAINS_CHANGED
+    r.step(breaker_closed=False, power=0.0, speed=1.03)
+    r.step(200, speed=1.0, head_valid=False)
+
+
+def test_a_closed_loop_start_synchronisation_and_loading_of_a_small_unit(lib):
+    for alg in ALGS:
+        r = twin_rig(lib, algorithm=alg, cam=_cam())
+        unit = TinyUnit()
+        inp = r.inp
+        for k in range(1500):                       # 30 s
+            unit.fill(inp)
+            inp.start_request = 5 <= k < 10
+            if k == 900:
+                unit.sync_armed = True
+            if k == 1000:
+                inp.power_setpoint = 0.6
+            out = r.law.step(inp)
+            unit.step(0.02, out.gate_cmd, out.blade_cmd)
+        assert out.mode in (M.MODE_GRID_OPENING, M.MODE_NO_LOAD)
+
+
+# ---- bad input ---------------------------------------------------------------------------------
+
+_WILD = (math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, 0.0, -0.0, 2.0, -1.0)
+
+
+def _random_inputs(rng: random.Random, inp: GovernorInputs, wild: float) -> None:
+    for name in ("speed", "grid_freq", "gate", "blade", "power", "head", "power_setpoint", "freq_setpoint"):
+        nominal = {"speed": 1.0, "grid_freq": 1.0, "head": 1.0, "freq_setpoint": 1.0}.get(name, 0.5)
+        if rng.random() < wild:
+            v = rng.choice(_WILD)
+        else:
+            v = nominal + rng.gauss(0.0, 0.01)
+        setattr(inp, name, v)
+        setattr(inp, name + "_valid", rng.random() > wild)
+    if rng.random() < 0.01:
+        inp.breaker_closed = not inp.breaker_closed
+    inp.start_request = rng.random() < 0.02
+    inp.stop_request = rng.random() < 0.005
+    inp.estop_request = rng.random() < 0.002
+    inp.estop_reset_request = rng.random() < 0.01
+    inp.control_mode_request = rng.choice((0,) * 30 + (1, 2, 3, 7))
+    inp.command = rng.choice((0,) * 20 + tuple(range(-1, 18)))
+    inp.io_faults = 1 if rng.random() < 0.01 else 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_inputs_nan_inf_and_1e308_commands_and_breaker_flips(lib, seed):
+    rng = random.Random(seed)
+    kw = dict(algorithm=ALGS[seed % 4], adaptive_table=_table(), cam=_cam() if seed % 2 else None,
+              adaptive_enabled=seed >= 3, ident_loop=seed % 2)
+    r = twin_rig(lib, **kw)
+    r.grid((M.CONTROL_OPENING, M.CONTROL_POWER, M.CONTROL_FREQUENCY)[seed % 3])
+    for n, wild in ((400, 0.02), (300, 0.3), (300, 0.0), (300, 0.1)):
+        for _ in range(n):
+            _random_inputs(rng, r.inp, wild)
+            r.step()
+
+
+# ---- reconfiguration ---------------------------------------------------------------------------
+
+_RECONF = {"temporary_droop": (0.3, 0.8), "dashpot_time": (2.0, 8.0), "acceleration_time": (0.0, 0.3),
+           "power_temporary_droop": (0.1, 0.3), "no_load_dashpot_time": (3.0, 6.0),
+           "servo_time": (0.05, 0.3), "permanent_droop": (0.0, 0.06), "power_droop": (0.02, 0.06),
+           "frequency_dead_band": (0.0, 0.002), "artificial_dead_band": (0.0, 0.002),
+           "opening_limit": (0.6, 1.0), "no_load_opening_limit": (0.2, 0.4), "follow_band": (0.01, 0.1),
+           "start_opening": (0.2, 0.3), "load_rejection_power": (0.02, 0.1), "signal_loss_time": (0.02, 0.3),
+           "overspeed_trip": (1.1, 1.5), "sync_window": (0.001, 0.004), "tracking_range": (0.01, 0.05)}
+
+
+def test_live_reconfigurations_accepted_and_refused(lib):
+    rng = random.Random(11)
+    table = _table()
+    r = twin_rig(lib, adaptive_table=table, algorithm=codes.ALGORITHM_PSEUDO_INCREMENTAL)
+    r.grid(M.CONTROL_OPENING)
+    fields = list(_RECONF)
+    for i in range(40):
+        kw = {n: rng.uniform(*_RECONF[n]) for n in rng.sample(fields, rng.randint(1, 6))}
+        kw["adaptive_table"] = table if i % 5 else _table(kp=1.5 + 0.1 * i)
+        if i % 7 == 3:
+            kw["dashpot_time"] = -1.0                       # refused: names dashpot_time
+        if i % 9 == 4:
+            kw["period"] = 0.01                             # refused: the period is fixed at boot
+        kw.setdefault("period", 0.02)
+        new = GovernorConfig(**kw)
+        r.law.reconfigure(new)
+        if i % 4 == 1:
+            r.law.reconfigure(GovernorConfig(period=0.02, adaptive_table=table, opening_limit=0.9))
+        r.step(command=(codes.CMD_ADAPTIVE_ON, codes.CMD_ADAPTIVE_OFF, codes.CMD_NONE,
+                        codes.CMD_ALGORITHM_ANALOG, codes.CMD_ALGORITHM_INCREMENTAL)[i % 5])
+        r.step(30, power_setpoint=0.3 + 0.01 * i, speed=1.0 + 0.001 * (i % 3), gate_valid=i % 6 != 2)
+    r.step(command=codes.CMD_ADAPTIVE_ON)
+    assert r.law.reconfigure(GovernorConfig(period=0.02)) == "adaptive_table"   # table in use
+    r.step(5)
+
+
+def test_init_refuses_like_the_python_and_writes_nothing(lib):
+    cases = [dict(period=0.0, gate_max=2.0), dict(gate_min=0.6, gate_max=0.5), dict(adaptive_enabled=True),
+             dict(start_timeout=1e300), dict(load_rejection_settle_time=1e308), dict(servo_time=1e-320), {}]
+    for kw in cases:
+        try:
+            GovernorLaw(GovernorConfig(**kw))
+            py = None
+        except ConfigFieldError as exc:
+            py = exc.field
+        except ValueError as exc:       # from a block (AnalogPID, ModeMachine): it names the setting
+            py = str(exc)
+        buf = (C.c_uint8 * lib.law_size)()
+        C.memset(buf, 0xA5, lib.law_size)
+        field = C.c_int(-1)
+        rc = lib.gfw_law_init(buf, C.byref(config_record(GovernorConfig(**kw), [])), C.byref(field))
+        name = lib.gfw_config_field_name(field.value).decode()
+        if py is None:
+            assert rc == 0 and name == "", kw
+        else:
+            assert rc < 0 and bytes(buf) == b"\xa5" * lib.law_size, kw
+            assert py == name or name.endswith(py.split()[0].split(":")[0]), (kw, name, py)
