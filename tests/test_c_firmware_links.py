@@ -19,6 +19,9 @@ TUNE_FUNCTIONS = (
     "gfw_tuning_field_name", "gfw_tuning_power_loop_gain", "gfw_tuning_power_pi_gains",
     "gfw_tuning_power_model_of_linearization",
 )
+# the law tick (gfw_law)
+LAW_FUNCTIONS = ("gfw_law_init", "gfw_law_reset", "gfw_law_reconfigure", "gfw_law_reconfigure_pending",
+                 "gfw_law_step")
 
 
 def test_every_c_file_links_into_one_firmware(tmp_path):
@@ -32,5 +35,5 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS):
+                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS, *LAW_FUNCTIONS):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name

@@ -12,8 +12,11 @@ written), identification tests and the self-tuning governor, and seeded random i
 """
 from __future__ import annotations
 
+import csv
 import ctypes as C
 import dataclasses
+import gzip
+import io
 import math
 import random
 import struct
@@ -26,11 +29,17 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.cam import KaplanCam
 from governor_fw.control.config import ConfigFieldError, GovernorConfig
 from governor_fw.control.governor import GovernorInputs, GovernorLaw, GovernorOutputs
+from governor_fw.hal.codec import DI_BREAKER_CLOSED, DI_ESTOP, DI_MODE_MASK, DI_MODE_SHIFT, DI_START, DI_STOP
+from governor_fw.params.mapping import governor_config
+from governor_fw.params.parmfile import load_parm
+from governor_fw.params.store import ParamStore
 from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
+from tests.golden.default_trace import GOLDEN, ROOT
 from tests.support.c_tables import Config, config_record
 from tests.support.law_rig import Rig
 from tests.support.unit_models import LinearUnit, TinyUnit
 
+PARAMS = ROOT / "configs" / "params" / "default.parm"
 _D, _B, _I32, _U32 = C.c_double, C.c_bool, C.c_int32, C.c_uint32
 _PY_CTYPE = {"float": _D, "bool": _B, "int": _I32}
 _UNSIGNED = {"io_faults", "faults", "events"}
@@ -108,11 +117,12 @@ class Twin:
         self.lib = lib
         self.py = law
         self.keep: list = []
+        self.tables: dict = {}
         self.buf = (C.c_uint8 * lib.law_size)()
         self.tick = Tick.from_buffer(self.buf, lib.tick_offset)
         self.cin = Inputs()
         field = C.c_int(-1)
-        rc = lib.gfw_law_init(self.buf, C.byref(config_record(cfg, self.keep)), C.byref(field))
+        rc = lib.gfw_law_init(self.buf, C.byref(config_record(cfg, self.keep, self.tables)), C.byref(field))
         assert rc == 0, lib.gfw_config_field_name(field.value)
         self.ticks = 0
 
@@ -123,6 +133,10 @@ class Twin:
     @property
     def selftuner(self):
         return self.py.selftuner
+
+    @property
+    def reconfigure_pending(self):
+        return self.py.reconfigure_pending
 
     def step(self, inp: GovernorInputs) -> GovernorOutputs:
         cin = self.cin
@@ -154,7 +168,7 @@ class Twin:
             py = exc.field
         before = bytes(self.buf)
         field = C.c_int(-1)
-        rc = self.lib.gfw_law_reconfigure(self.buf, C.byref(config_record(cfg, self.keep)), C.byref(field))
+        rc = self.lib.gfw_law_reconfigure(self.buf, C.byref(config_record(cfg, self.keep, self.tables)), C.byref(field))
         name = self.lib.gfw_config_field_name(field.value).decode() or None
         assert name == py and (rc == 0) == (py is None), (name, py)
         if py is not None:
@@ -343,3 +357,105 @@ def test_init_refuses_like_the_python_and_writes_nothing(lib):
         else:
             assert rc < 0 and bytes(buf) == b"\xa5" * lib.law_size, kw
             assert py == name or name.endswith(py.split()[0].split(":")[0]), (kw, name, py)
+
+
+def test_the_derivative_on_measurement_is_refused_by_name_until_the_c_kernels_have_it(lib):
+    cfg = GovernorConfig(derivative_on_measurement=True)
+    GovernorLaw(cfg)                                   # the Python runs it
+    buf = (C.c_uint8 * lib.law_size)()
+    field = C.c_int(-1)
+    assert lib.gfw_law_init(buf, C.byref(config_record(cfg, [])), C.byref(field)) < 0
+    assert lib.gfw_config_field_name(field.value) == b"derivative_on_measurement"
+    assert bytes(buf) == bytes(lib.law_size)
+
+
+# ---- the 30 s default scenario ---------------------------------------------------------------
+
+def _default_run_inputs():
+    """The law's input sequence of the 30 s default run, read back from its golden trace
+    (tests/golden/default_run_30s_trace.csv.gz: the firmware's inputs columns, the DI word, the
+    command; the set-point valid flags and io_faults from the law's fault word), with the trace's
+    gate command, mode and fault word of each tick."""
+    rows = csv.DictReader(io.StringIO(gzip.decompress(GOLDEN.read_bytes()).decode()))
+    for r in rows:
+        di = int(r["di"])
+        law_faults = int(r["law_faults"])
+        analog = {n: float(r["fw_" + n]) for n in ("speed", "grid_freq", "gate", "blade", "power", "head",
+                                                  "power_setpoint", "freq_setpoint")}
+        valid = {n + "_valid": r[n + "_valid"] == "1" for n in ("speed", "grid_freq", "gate", "blade", "power",
+                                                                 "head")}
+        setpoints_ok = not law_faults & codes.FAULT_SETPOINT
+        inp = GovernorInputs(**analog, **valid, power_setpoint_valid=setpoints_ok, freq_setpoint_valid=setpoints_ok,
+                             breaker_closed=bool(di & DI_BREAKER_CLOSED), start_request=bool(di & DI_START),
+                             stop_request=bool(di & DI_STOP), estop_request=bool(di & DI_ESTOP),
+                             control_mode_request=(di >> DI_MODE_SHIFT) & DI_MODE_MASK, command=int(r["command"]),
+                             io_faults=int(bool(law_faults & codes.FAULT_IO)))
+        yield inp, float(r["gate_cmd"]), int(r["mode"]), law_faults
+
+
+def test_the_30_s_default_scenario_tick_by_tick(lib):
+    values = load_parm(str(PARAMS))
+    values.update(CTRL_MODE=2, PSP_RAMP=0.05)       # the default scenario's [param]
+    cfg = governor_config(ParamStore(None, values))
+    py = GovernorLaw(cfg)
+    twin = Twin(lib, py, cfg)
+    n = 0
+    for inp, gate_cmd, mode, faults in _default_run_inputs():
+        out = twin.step(inp)
+        assert (out.gate_cmd, out.mode, out.faults) == (gate_cmd, mode, faults), f"tick {n}: not the golden run"
+        n += 1
+    assert n == 1501 and out.mode == M.MODE_NO_LOAD
+
+
+# ---- identification test and self-tuning -------------------------------------------------------
+
+@pytest.mark.parametrize("alg", ALGS)
+def test_identification_tests_open_and_closed_loop_done_stopped_and_aborted(lib, alg):
+    for loop in (0, 1):
+        r = twin_rig(lib, algorithm=alg, ident_loop=loop, ident_register_length=4, ident_clock_ticks=3,
+                     ident_periods=2, ident_amplitude=0.03, ident_speed_band=0.2)
+        r.step(command=codes.CMD_IDENT_START)          # stopped: rejected
+        r.no_load()
+        r.step(command=codes.CMD_IDENT_START)
+        r.step(120)                                     # 2 periods of 15 bits x 3 ticks: done
+        r.step(command=codes.CMD_IDENT_STOP)            # nothing runs: rejected
+        r.step(command=codes.CMD_CONTROL_POWER)
+        r.step(breaker_closed=True, power=0.4, power_setpoint=0.4)
+        r.step(30)
+        r.step(command=codes.CMD_IDENT_START)
+        r.step(20, power=0.42)
+        r.step(command=codes.CMD_IDENT_STOP)            # stopped by command
+        r.step(5)
+        r.step(command=codes.CMD_IDENT_START)
+        r.step(10)
+        r.step(3, gate_valid=False)                     # a signal fault beyond the hold: aborted
+        r.step(10, gate_valid=True)
+        r.step(command=codes.CMD_IDENT_START)
+        r.step(10)
+        r.step(command=codes.CMD_CONTROL_OPENING)       # a mode change: aborted
+        r.step(10)
+        assert r.events & codes.EV_IDENT_DONE and r.events & codes.EV_IDENT_ABORTED
+        assert r.events & codes.EV_IDENT_STARTED
+
+
+def test_the_self_tuning_governor_retunes_the_table_in_a_closed_loop(lib):
+    unit = LinearUnit()
+    table = AdaptiveGainTable((0.8, 1.0, 1.2), (0.2, 0.6, 1.0), [[10.0] * 3] * 3, [[20.0] * 3] * 3, [[0.0] * 3] * 3)
+    r = twin_rig(lib, adaptive_table=table, adaptive_enabled=True, power_droop=0.04, gate_rate_max=10.0,
+                 selftune_enabled=True, selftune_prbs_amplitude=0.02)
+    r.grid(M.CONTROL_POWER, power=0.3)
+    inp = r.inp
+    inp.power_setpoint = 0.3
+    out = r.step(speed=1.0, grid_freq=1.0, gate=unit.y, head=0.6, power=0.3)
+    events = 0
+    for k in range(4000):
+        if k == 2500:                                   # new settings restart the estimator
+            r.law.reconfigure(dataclasses.replace(r.cfg, selftune_zeta=0.7, selftune_prbs_clock=20))
+        if k == 3000:                                   # only the PRBS changes: estimates kept
+            r.law.reconfigure(dataclasses.replace(r.cfg, selftune_prbs_amplitude=0.01))
+        y, h, p = unit.step(out.gate_cmd)
+        inp.gate, inp.head, inp.power = y, h, p
+        out = r.law.step(inp)
+        events |= out.events
+    assert events & codes.EV_STUNE_RETUNED
+    assert table.cell_value("kp", 0, 0) != 10.0

@@ -249,6 +249,34 @@ static void hold_init(gfw_law_hold_t *h, double initial, uint32_t hold_ticks)
     (void)gfw_hold_init(&h->s, &h->cfg);
 }
 
+/* AnalogPID(0.0, no-load b_t, T_d, T_n, servo_time, T, gate limits) of GovernorLaw(). */
+static void analog_params(const gfw_config_t *c, gfw_analog_params_t *ap)
+{
+    ap->permanent_droop = 0.0;
+    ap->temporary_droop = c->no_load_temporary_droop;
+    ap->dashpot_time = c->no_load_dashpot_time;
+    ap->derivative_time = c->no_load_acceleration_time;
+    ap->servo_time = c->servo_time;
+    ap->period = c->period;
+    ap->out_min = c->gate_min;
+    ap->out_max = c->gate_max;
+    ap->rate_max = c->gate_rate_max;
+}
+
+/* ModeMachine(T, ...) of GovernorLaw(). */
+static void modes_params(const gfw_config_t *c, gfw_modes_params_t *mp)
+{
+    mp->period = c->period;
+    mp->start_release_speed = c->start_release_speed;
+    mp->start_timeout = c->start_timeout;
+    mp->stopped_speed = c->stopped_speed;
+    mp->load_rejection_power = c->load_rejection_power;
+    mp->load_rejection_gate = c->load_rejection_gate;
+    mp->load_rejection_band = c->load_rejection_band;
+    mp->load_rejection_settle_time = c->load_rejection_settle_time;
+    mp->control_mode = c->control_mode;
+}
+
 static gfw_status_t build(gfw_law_t *law)
 {
     const gfw_config_t *c = &law->config;
@@ -279,15 +307,7 @@ static gfw_status_t build(gfw_law_t *law)
                            c->gate_rate_max, c->follow_band) == GPID_OK ? GFW_OK : GFW_E_STATE;
     }
     if (st == GFW_OK) {
-        ap.permanent_droop = 0.0;
-        ap.temporary_droop = c->no_load_temporary_droop;
-        ap.dashpot_time = c->no_load_dashpot_time;
-        ap.derivative_time = c->no_load_acceleration_time;
-        ap.servo_time = c->servo_time;
-        ap.period = T;
-        ap.out_min = c->gate_min;
-        ap.out_max = c->gate_max;
-        ap.rate_max = c->gate_rate_max;
+        analog_params(c, &ap);
         st = gfw_analog_init(&law->analog_cfg, &law->analog, &ap, NULL);
     }
     law->alg = c->algorithm;
@@ -342,15 +362,7 @@ static gfw_status_t build(gfw_law_t *law)
         st = gfw_ramp_init(&law->stop_ramp, &rc, NULL);
     }
     if (st == GFW_OK) {
-        mp.period = T;
-        mp.start_release_speed = c->start_release_speed;
-        mp.start_timeout = c->start_timeout;
-        mp.stopped_speed = c->stopped_speed;
-        mp.load_rejection_power = c->load_rejection_power;
-        mp.load_rejection_gate = c->load_rejection_gate;
-        mp.load_rejection_band = c->load_rejection_band;
-        mp.load_rejection_settle_time = c->load_rejection_settle_time;
-        mp.control_mode = c->control_mode;
+        modes_params(c, &mp);
         st = gfw_modes_init(&law->modes_cfg, &law->modes, &mp, NULL);
     }
     law->dy_max = c->gate_rate_max * T;
@@ -396,15 +408,7 @@ static gfw_status_t check_blocks(const gfw_config_t *c, gfw_config_field_t *f)
     gfw_modes_t mm;
     gfw_modes_field_t mbad = GFW_MODES_F_NONE;
     gfw_status_t st;
-    ap.permanent_droop = 0.0;
-    ap.temporary_droop = c->no_load_temporary_droop;
-    ap.dashpot_time = c->no_load_dashpot_time;
-    ap.derivative_time = c->no_load_acceleration_time;
-    ap.servo_time = c->servo_time;
-    ap.period = c->period;
-    ap.out_min = c->gate_min;
-    ap.out_max = c->gate_max;
-    ap.rate_max = c->gate_rate_max;
+    analog_params(c, &ap);
     st = gfw_analog_init(&acfg, &an, &ap, &abad);
     if (st != GFW_OK) {
         if (abad == GFW_ANALOG_F_DASHPOT_TIME) {
@@ -415,15 +419,7 @@ static gfw_status_t check_blocks(const gfw_config_t *c, gfw_config_field_t *f)
             *f = GFW_CFG_NO_LOAD_TEMPORARY_DROOP;
         }
     } else {
-        mp.period = c->period;
-        mp.start_release_speed = c->start_release_speed;
-        mp.start_timeout = c->start_timeout;
-        mp.stopped_speed = c->stopped_speed;
-        mp.load_rejection_power = c->load_rejection_power;
-        mp.load_rejection_gate = c->load_rejection_gate;
-        mp.load_rejection_band = c->load_rejection_band;
-        mp.load_rejection_settle_time = c->load_rejection_settle_time;
-        mp.control_mode = c->control_mode;
+        modes_params(c, &mp);
         st = gfw_modes_init(&mcfg, &mm, &mp, &mbad);
         if (st != GFW_OK) {
             *f = (mbad == GFW_MODES_F_START_TIMEOUT) ? GFW_CFG_START_TIMEOUT

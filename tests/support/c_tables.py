@@ -87,16 +87,21 @@ def adaptive_record(table) -> AdaptiveConfig:
     return fill_adaptive(AdaptiveConfig(), table.heads, table.powers, **cells)
 
 
-def config_record(cfg: GovernorConfig, keep: list) -> Config:
+def config_record(cfg: GovernorConfig, keep: list, tables: dict | None = None) -> Config:
     """cfg as a gfw_config_t; the table and cam records it points to are appended to keep (they
-    must live as long as the C record is used)."""
+    must live as long as the C record is used). tables (id of an AdaptiveGainTable -> its record):
+    one C record per Python table object, so a table given again is the same record in C too."""
     c = Config()
     for f in dataclasses.fields(GovernorConfig):
         v = getattr(cfg, f.name)
         if f.name == "adaptive_table":
             if v is not None:
-                t = adaptive_record(v)
-                keep.append(t)
+                t = tables.get(id(v)) if tables is not None else None
+                if t is None:
+                    t = adaptive_record(v)
+                    keep.append((v, t))
+                    if tables is not None:
+                        tables[id(v)] = t
                 c.adaptive_table = C.cast(C.pointer(t), C.c_void_p)
         elif f.name == "cam":
             if v is not None:
