@@ -18,6 +18,13 @@ TUNE_FUNCTIONS = (
     "gfw_rls_step",
     "gfw_tuning_field_name", "gfw_tuning_power_loop_gain", "gfw_tuning_power_pi_gains",
     "gfw_tuning_power_model_of_linearization",
+    "gfw_selftune_field_name", "gfw_selftune_construct", "gfw_selftune_configure", "gfw_selftune_configure_prbs",
+    "gfw_selftune_reset", "gfw_selftune_idle", "gfw_selftune_tick",
+    "gfw_ident_field_name", "gfw_ident_construct", "gfw_ident_configure", "gfw_ident_reset", "gfw_ident_command",
+    "gfw_ident_busy", "gfw_ident_tick", "gfw_ident_gate",
+    # the derivative on measurement of the double PID kernels
+    "gpid_pos_init_dm", "gpid_pos_step_dm", "gpid_inc_init_dm", "gpid_inc_step_dm", "gpid_pse_init_dm",
+    "gpid_pse_step_dm",
 )
 # the law tick (gfw_law)
 LAW_FUNCTIONS = ("gfw_law_init", "gfw_law_reset", "gfw_law_reconfigure", "gfw_law_reconfigure_pending",
