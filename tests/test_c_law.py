@@ -261,6 +261,39 @@ def test_a_closed_loop_start_synchronisation_and_loading_of_a_small_unit(lib):
         assert out.mode in (M.MODE_GRID_OPENING, M.MODE_NO_LOAD)
 
 
+@pytest.mark.parametrize("alg", ALGS)
+def test_the_edges_of_the_comparisons_and_a_servo_that_does_not_follow(lib, alg):
+    # a table whose T_D alone changes with power; the sync window and the isolated-unit power hit
+    # exactly; gate_min above 0 (the stopped modes reset the opening limit to it)
+    table = AdaptiveGainTable((0.8, 1.2), (0.2, 1.0), [[2.0, 2.0]] * 2, [[0.5, 0.5]] * 2, [[0.0, 0.4]] * 2)
+    r = twin_rig(lib, algorithm=alg, adaptive_table=table, gate_min=0.02, sync_window=0.0625,
+                 follow_band=0.02, load_rejection_power=0.0625)
+    r.no_load()
+    r.step(5, speed=1.0625, grid_freq=1.0)            # |speed - grid| = window: no permit
+    r.step(5, speed=1.0, power=0.0625)                # power = threshold: isolated, grid limit
+    r.step(5, power=0.0)
+    r.step(command=codes.CMD_CONTROL_POWER)
+    r.step(breaker_closed=True, power=0.3, power_setpoint=0.3)
+    r.step(command=codes.CMD_ADAPTIVE_ON)
+    for p in (0.3, 0.5, 0.7, 0.9):
+        r.step(20, power=p, power_setpoint=p)
+    for _ in range(3):                                # the servomotor does not follow: stuck
+        law_gate = r.out.gate_cmd
+        r.inp.gate = law_gate - 0.1
+        r.law.step(r.inp)
+        r.inp.control_mode_request = codes.CONTROL_OPENING
+        r.law.step(r.inp)                             # a mode change takes over from the stroke
+        r.inp.control_mode_request = 0
+        r.inp.gate = law_gate + 0.1
+        for _ in range(30):
+            r.law.step(r.inp)
+        r.step(command=codes.CMD_CONTROL_POWER)
+    r.step(breaker_closed=False, power=0.0, speed=1.04, freq_setpoint=1.01)   # load rejection
+    r.step(200, speed=1.0)
+    r.step(estop_request=True)
+    r.step(10, estop_request=False)
+
+
 # ---- bad input ---------------------------------------------------------------------------------
 
 _WILD = (math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, 0.0, -0.0, 2.0, -1.0)
@@ -328,9 +361,17 @@ def test_live_reconfigurations_accepted_and_refused(lib):
         r.law.reconfigure(new)
         if i % 4 == 1:
             r.law.reconfigure(GovernorConfig(period=0.02, adaptive_table=table, opening_limit=0.9))
-        r.step(command=(codes.CMD_ADAPTIVE_ON, codes.CMD_ADAPTIVE_OFF, codes.CMD_NONE,
-                        codes.CMD_ALGORITHM_ANALOG, codes.CMD_ALGORITHM_INCREMENTAL)[i % 5])
+        r.step(command=(codes.CMD_ADAPTIVE_ON, codes.CMD_ADAPTIVE_OFF, codes.CMD_ALGORITHM_PSEUDO_INCREMENTAL,
+                        codes.CMD_ALGORITHM_ANALOG, codes.CMD_ALGORITHM_INCREMENTAL, codes.CMD_NONE,
+                        codes.CMD_ALGORITHM_PSEUDO_INCREMENTAL)[i % 7])
         r.step(30, power_setpoint=0.3 + 0.01 * i, speed=1.0 + 0.001 * (i % 3), gate_valid=i % 6 != 2)
+        r.step(1 + i % 8, speed_valid=False, grid_freq_valid=i % 3 != 0)   # holds of the new length
+        r.step(2, speed_valid=True, grid_freq_valid=True)
+        r.inp.gate = r.out.gate_cmd - 0.08              # the servomotor lags beyond the follow band
+        for _ in range(5):
+            r.law.step(r.inp)
+        r.step(2, gate_valid=False, blade_valid=False)  # samples missing within the hold
+        r.step(2, gate_valid=True, blade_valid=True)
     r.step(command=codes.CMD_ADAPTIVE_ON)
     assert r.law.reconfigure(GovernorConfig(period=0.02)) == "adaptive_table"   # table in use
     r.step(5)
@@ -359,14 +400,23 @@ def test_init_refuses_like_the_python_and_writes_nothing(lib):
             assert py == name or name.endswith(py.split()[0].split(":")[0]), (kw, name, py)
 
 
-def test_the_derivative_on_measurement_is_refused_by_name_until_the_c_kernels_have_it(lib):
-    cfg = GovernorConfig(derivative_on_measurement=True)
-    GovernorLaw(cfg)                                   # the Python runs it
-    buf = (C.c_uint8 * lib.law_size)()
-    field = C.c_int(-1)
-    assert lib.gfw_law_init(buf, C.byref(config_record(cfg, [])), C.byref(field)) < 0
-    assert lib.gfw_config_field_name(field.value) == b"derivative_on_measurement"
-    assert bytes(buf) == bytes(lib.law_size)
+@pytest.mark.parametrize("alg", ALGS)
+def test_the_derivative_on_the_speed_measurement(lib, alg):
+    # PID_D_INPUT = MEASUREMENT: a T_n the derivative on the stroke droop could not take
+    r = twin_rig(lib, algorithm=alg, derivative_on_measurement=True, derivative_filter=8.0,
+                 acceleration_time=1.0, no_load_acceleration_time=1.0)
+    r.no_load()
+    r.step(50, freq_setpoint=1.01)                   # a set-point step: no derivative kick
+    r.step(50, speed=1.005)
+    r.step(breaker_closed=True, power=0.5, power_setpoint=0.5, speed=1.0)   # grid, opening control
+    r.step(50)
+    assert r.out.mode == M.MODE_GRID_OPENING
+    r.step(60, speed=0.995, grid_freq=0.995)
+    r.step(command=codes.CMD_ALGORITHM_ANALOG if alg != codes.ALGORITHM_ANALOG else codes.CMD_ALGORITHM_POSITIONAL)
+    r.step(60, speed=1.003, grid_freq=1.003, power_setpoint=0.7)
+    r.law.reconfigure(GovernorConfig(derivative_on_measurement=True, acceleration_time=0.5,
+                                     no_load_acceleration_time=1.0))
+    r.step(60, speed_valid=False)
 
 
 # ---- the 30 s default scenario ---------------------------------------------------------------
@@ -419,6 +469,8 @@ def test_identification_tests_open_and_closed_loop_done_stopped_and_aborted(lib,
         r.step(command=codes.CMD_IDENT_START)
         r.step(120)                                     # 2 periods of 15 bits x 3 ticks: done
         r.step(command=codes.CMD_IDENT_STOP)            # nothing runs: rejected
+        r.law.reconfigure(dataclasses.replace(r.cfg, ident_register_length=5, ident_clock_ticks=2,
+                                              ident_amplitude=0.01, ident_periods=1))   # the next test's
         r.step(command=codes.CMD_CONTROL_POWER)
         r.step(breaker_closed=True, power=0.4, power_setpoint=0.4)
         r.step(30)

@@ -281,6 +281,7 @@ static gfw_status_t build(gfw_law_t *law)
 {
     const gfw_config_t *c = &law->config;
     double T = c->period;
+    double dfilt;
     gfw_status_t st;
     gfw_law_gains_t g[3];
     uint32_t hold;
@@ -294,17 +295,20 @@ static gfw_status_t build(gfw_law_t *law)
     law->nl_gains = g[0];
     law->grid_gains = g[1];
     law->power_gains = g[2];
+    /* derivative on the speed measurement (filtered, T_f = T_D/N) or, by default, on e(k) */
+    dfilt = c->derivative_on_measurement ? c->derivative_filter : 0.0;
     if (st == GFW_OK) {
-        st = gpid_pos_init(&law->pos, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
-                           c->gate_rate_max) == GPID_OK ? GFW_OK : GFW_E_STATE;
+        st = (gpid_pos_init_dm(&law->pos, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
+                               c->gate_rate_max, dfilt) == GPID_OK) ? GFW_OK : GFW_E_STATE;
     }
     if (st == GFW_OK) {
-        st = gpid_inc_init(&law->inc, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
-                           c->gate_rate_max) == GPID_OK ? GFW_OK : GFW_E_STATE;
+        st = (gpid_inc_init_dm(&law->inc, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
+                               c->gate_rate_max, dfilt) == GPID_OK) ? GFW_OK : GFW_E_STATE;
     }
     if (st == GFW_OK) {
-        st = gpid_pse_init(&law->pseudo, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
-                           c->gate_rate_max, c->follow_band) == GPID_OK ? GFW_OK : GFW_E_STATE;
+        st = (gpid_pse_init_dm(&law->pseudo, g[0].kp, g[0].ti, g[0].td, T, c->gate_min,
+                               c->gate_max, c->gate_rate_max, c->follow_band, dfilt) == GPID_OK)
+             ? GFW_OK : GFW_E_STATE;
     }
     if (st == GFW_OK) {
         analog_params(c, &ap);
@@ -437,11 +441,6 @@ gfw_status_t gfw_law_init(gfw_law_t *law, const gfw_config_t *cfg, gfw_config_fi
         st = GFW_E_NULL;
     } else {
         st = gfw_config_validate(cfg, &f);
-        if ((st == GFW_OK) && cfg->derivative_on_measurement) {
-            /* the derivative on measurement is not in the C PID kernels yet (governor_pid.h) */
-            st = GFW_E_RANGE;
-            f = GFW_CFG_DERIVATIVE_ON_MEASUREMENT;
-        }
         if (st == GFW_OK) {
             st = check_blocks(cfg, &f);
         }
@@ -1016,17 +1015,18 @@ static void gate_command(gfw_law_t *law)
         take_over(law, y);
     } else {
         double e = tk->error;
+        double m = tk->d_input;
         if (law->alg == GFW_ALGORITHM_POSITIONAL) {
-            y = gpid_pos_step(&law->pos, e);
+            y = gpid_pos_step_dm(&law->pos, e, m);
             kern_fault = law->pos.core.fault;
         } else if (law->alg == GFW_ALGORITHM_INCREMENTAL) {
-            (void)gpid_inc_step(&law->inc, e);
+            (void)gpid_inc_step_dm(&law->inc, e, m);
             y = law->inc.accumulator;
             kern_fault = law->inc.core.fault;
         } else if (law->alg == GFW_ALGORITHM_PSEUDO_INCREMENTAL) {
             const gfw_hold_t *ga = &law->gate.s;
             double ym = ga->ok ? ga->value : y_prev;
-            y = ym + gpid_pse_step(&law->pseudo, e, ym);
+            y = ym + gpid_pse_step_dm(&law->pseudo, e, ym, m);
             kern_fault = law->pseudo.y0.core.fault;
         } else {
             /* the opening limit is an end stop of the analog servomotor */

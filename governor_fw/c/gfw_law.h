@@ -203,9 +203,7 @@ typedef struct {
  * GFW_OK; GFW_E_NULL; the validation's GFW_E_* with *field (may be NULL) naming the field;
  * a refused init writes nothing of *law. Beyond the validation, the checks the Python's
  * blocks raise (AnalogPID: the no-load set's difference equation; ModeMachine: the timeouts in
- * periods), named as their GovernorConfig fields. Not ported yet, refused naming
- * GFW_CFG_DERIVATIVE_ON_MEASUREMENT (GFW_E_RANGE): the derivative on the measurement (the C PID
- * kernels differentiate e(k)). The adaptive table and the cam are kept by pointer (they must
+ * periods), named as their GovernorConfig fields. The adaptive table and the cam are kept by pointer (they must
  * outlive the law; the table's working copies are law->adaptive, and a reconfiguration handing a
  * different table record starts them from that record). */
 gfw_status_t gfw_law_init(gfw_law_t *law, const gfw_config_t *cfg, gfw_config_field_t *field);
