@@ -2,7 +2,7 @@
  * governor (GovernorLaw), over the rooms ported beside it (gfw_config, gfw_signal, gfw_modes,
  * gfw_adaptive, gfw_cam, gfw_analog, governor_pid, gfw_ident, gfw_selftune).
  *
- *     gfw_law_t law;                            (static or owned by the caller: ~10 KiB)
+ *     gfw_law_t law;                            (static or owned by the caller: 5.4 KiB, x86-64)
  *     gfw_law_init(&law, &cfg, &field);         at boot, from a configuration record
  *     out = gfw_law_step(&law, &in);            once per control period T = cfg.period
  *
