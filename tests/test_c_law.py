@@ -242,6 +242,22 @@ def test_algorithm_switches_and_the_adaptive_table_while_regulating(lib):
     assert r.events & codes.EV_ALGORITHM_SWITCH and r.events & codes.EV_GAINS_CHANGED
     r.step(breaker_closed=False, power=0.0, speed=1.03)
     r.step(200, speed=1.0, head_valid=False)
+    r.law.reset()                                    # back to STOPPED, the algorithm kept
+    r.step(5, speed=0.0, head_valid=True)
+    r.no_load()
+
+
+def test_every_function_takes_a_null_record(lib):
+    inp = Inputs()
+    buf = (C.c_uint8 * lib.law_size)()
+    field = C.c_int(-1)
+    assert lib.gfw_law_init(None, C.byref(Config()), C.byref(field)) == -1
+    assert lib.gfw_law_init(buf, None, None) == -1 and bytes(buf) == bytes(lib.law_size)
+    assert lib.gfw_law_reconfigure(None, C.byref(Config()), None) == -1
+    assert not lib.gfw_law_reconfigure_pending(None)
+    lib.gfw_law_reset(None)
+    assert not lib.gfw_law_step(None, C.byref(inp))
+    assert not lib.gfw_law_step(buf, None)
 
 
 def test_a_closed_loop_start_synchronisation_and_loading_of_a_small_unit(lib):
@@ -374,6 +390,11 @@ def test_live_reconfigurations_accepted_and_refused(lib):
         r.step(2, gate_valid=True, blade_valid=True)
     r.step(command=codes.CMD_ADAPTIVE_ON)
     assert r.law.reconfigure(GovernorConfig(period=0.02)) == "adaptive_table"   # table in use
+    r.step(5)
+    assert r.law.reconfigure(GovernorConfig(adaptive_table=table, opening_limit=0.8)) is None
+    assert r.law.reconfigure(GovernorConfig(adaptive_table=table, dashpot_time=0.0)) == "dashpot_time"
+    out = r.step()                                   # the accepted one stayed staged
+    assert out.events & codes.EV_RECONFIGURED and r.law.config.opening_limit == 0.8
     r.step(5)
 
 
