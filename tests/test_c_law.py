@@ -22,6 +22,8 @@ import random
 import struct
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from governor_fw.control import codes
 from governor_fw.control import modes as M
@@ -245,6 +247,40 @@ def test_algorithm_switches_and_the_adaptive_table_while_regulating(lib):
     r.law.reset()                                    # back to STOPPED, the algorithm kept
     r.step(5, speed=0.0, head_valid=True)
     r.no_load()
+
+
+_WILD_FIELDS = [f for f in dataclasses.fields(GovernorConfig) if f.type in ("float", "int")]
+_EDGE = st.sampled_from([0.0, 5e-324, 1e-300, 0.02, 0.5, 1.0, 2.0, 1e9, 1e300, 1e308, -1.0, math.inf, math.nan])
+
+
+@st.composite
+def _wild_configs(draw):
+    kw = {}
+    for f in draw(st.lists(st.sampled_from(_WILD_FIELDS), max_size=draw(st.sampled_from([1, 2, 4])))):
+        kw[f.name] = draw(_EDGE if f.type == "float" else st.integers(-2, 20))
+    return kw
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_wild_configs())
+def test_init_gives_the_pythons_verdict_on_wild_configurations(lib, kw):
+    try:
+        GovernorLaw(GovernorConfig(**kw))
+        py = None
+    except ConfigFieldError as exc:
+        py = exc.field
+    except OverflowError:               # int(round(inf)) of a hold beyond the doubles: C saturates
+        return
+    except ValueError as exc:           # a block's own check, naming its setting
+        py = str(exc).split()[0].split(":")[0]
+    buf = (C.c_uint8 * lib.law_size)()
+    field = C.c_int(-1)
+    rc = lib.gfw_law_init(buf, C.byref(config_record(GovernorConfig(**kw), [])), C.byref(field))
+    name = lib.gfw_config_field_name(field.value).decode() or None
+    assert (rc == 0) == (py is None), (kw, name, py)
+    if py is not None:
+        assert name == py or name.endswith(py), (kw, name, py)
+        assert bytes(buf) == bytes(lib.law_size)
 
 
 def test_every_function_takes_a_null_record(lib):
