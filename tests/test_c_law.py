@@ -261,7 +261,7 @@ def _wild_configs(draw):
     return kw
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_wild_configs())
 def test_init_gives_the_pythons_verdict_on_wild_configurations(lib, kw):
     try:

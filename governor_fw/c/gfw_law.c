@@ -918,11 +918,14 @@ static void error_signal(gfw_law_t *law)
         double x0 = tk->x0;
         double pc = tk->pc;
         double xm = gfw_frequency_dead_band(&law->fdb, x0, tk->speed);
-        double ef = (tk->freq_term ? (x0 - xm) : 0.0);
+        double ef = 0.0;
         double bp = 0.0;
         double droop = 0.0;
         double ylc;
-        m = (tk->freq_term ? -xm : 0.0);
+        if (tk->freq_term) {
+            ef = x0 - xm;
+            m = -xm;
+        }
         if (mode == GFW_MODE_GRID_POWER) {
             ef = gfw_artificial_dead_band(&law->adb, ef);
             droop = c->power_droop * (pc - law->power.s.value);
