@@ -22,8 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.bench_law import bench  # noqa: E402
 from governor_fw.control.governor import ALGORITHM_NAMES  # noqa: E402
-from tests.support.c_build import C_DIR, CFLAGS  # noqa: E402
-from tests.test_c_law import SOURCES  # noqa: E402
+from tests.support.c_build import C_DIR, CFLAGS, LAW_SOURCES  # noqa: E402
 
 N, REPEAT = 20000, 15
 
@@ -88,7 +87,7 @@ def build(work: Path) -> Path:
     drv.write_text(DRIVER % {"repeat": REPEAT, "n": N})
     exe = work / "bench_c_law"
     flags = [f for f in CFLAGS if f not in ("-shared", "-fPIC")]
-    subprocess.run([cc, *flags, f"-I{C_DIR}", *[str(C_DIR / s) for s in SOURCES], str(drv), "-o", str(exe), "-lm"],
+    subprocess.run([cc, *flags, f"-I{C_DIR}", *[str(C_DIR / s) for s in LAW_SOURCES], str(drv), "-o", str(exe), "-lm"],
                    check=True)
     return exe
 

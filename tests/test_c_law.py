@@ -35,7 +35,7 @@ from governor_fw.hal.codec import DI_BREAKER_CLOSED, DI_ESTOP, DI_MODE_MASK, DI_
 from governor_fw.params.mapping import governor_config
 from governor_fw.params.parmfile import load_parm
 from governor_fw.params.store import ParamStore
-from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
+from tests.support.c_build import LAW_SOURCES, STRICT_WARNINGS, build_shared
 from tests.golden.default_trace import GOLDEN, ROOT
 from tests.support.c_tables import Config, config_record
 from tests.support.law_rig import Rig
@@ -68,9 +68,6 @@ class Tick(C.Structure):
     _fields_ = [(n, _TICK_TYPES.get(n, _B)) for n in _TICK_SLOTS]
 
 
-SOURCES = ["gfw_law.c", "gfw_config.c", "gfw_adaptive.c", "gfw_analog.c", "gfw_cam.c", "gfw_bilinear.c",
-           "gfw_signal.c", "gfw_modes.c", "governor_pid.c", "gfw_ident.c", "gfw_prbs.c", "gfw_selftune.c",
-           "gfw_rls.c", "gfw_tuning.c"]
 
 
 @pytest.fixture(scope="module")
@@ -84,8 +81,7 @@ def lib(tmp_path_factory):
                     + "".join(f"    offsetof({t}, {m}),\n" for t, m in members)
                     + "    sizeof(gfw_law_inputs_t), sizeof(gfw_law_outputs_t), sizeof(gfw_law_tick_t),\n"
                     + "    sizeof(gfw_law_t), offsetof(gfw_law_t, tick), offsetof(gfw_law_t, reconf_pending)\n};\n")
-    sources = [s for s in SOURCES if (C_DIR / s).exists()]
-    so = build_shared(d, sources + [str(shim)], "gfw_law", extra=STRICT_WARNINGS)
+    so = build_shared(d, [*LAW_SOURCES, str(shim)], "gfw_law", extra=STRICT_WARNINGS)
     lay = (C.c_size_t * (len(members) + 6)).in_dll(so, "gfw_test_layout")
     want = ([getattr(Inputs, f.name).offset for f in dataclasses.fields(GovernorInputs)]
             + [getattr(Outputs, f.name).offset for f in dataclasses.fields(GovernorOutputs)]
