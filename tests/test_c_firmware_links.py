@@ -23,5 +23,8 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers"):
+                 "gfw_config_validate", "gfw_test_all_headers",
+                 # the output stage (D/A, DO, RPDO1/2)
+                 "gfw_out_init", "gfw_out_field_name", "gfw_out_write", "gfw_out_pack",
+                 "gfw_out_force_safe_state"):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name

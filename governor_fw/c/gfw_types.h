@@ -23,4 +23,14 @@ typedef int32_t gfw_status_t;
 #define GFW_E_CONFLICT    ((gfw_status_t)-4)   /* values that are each valid but not together */
 #define GFW_E_STATE       ((gfw_status_t)-5)   /* called before init, or in the wrong order */
 
+/* One classic CAN frame as the firmware sends it (hal/can_controller.py TxMailbox): standard
+ * 11-bit identifier, length 0..8 bytes, the payload in data[0 .. dlc-1] (the rest unused). The
+ * rooms fill such records; the HAL's gfw_hal_can_send (gfw_hal.h) puts them on the bus. */
+#define GFW_CAN_DATA_MAX 8U
+typedef struct {
+    uint32_t id;                        /* 11-bit identifier */
+    uint8_t dlc;                        /* bytes, 0..GFW_CAN_DATA_MAX */
+    uint8_t data[GFW_CAN_DATA_MAX];
+} gfw_can_frame_t;
+
 #endif /* GFW_TYPES_H */

@@ -1,4 +1,4 @@
-"""ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_hal_analog.h, gfw_hal_freq.h,
+"""ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_types.h CAN frame, gfw_hal_analog.h, gfw_hal_freq.h,
 gfw_inputs.h), field for field in the headers' order: the C A/D, D/A and capture channels, the
 input record and the input image, shared by tests/test_c_analog_in.py, test_c_inputs.py and
 test_c_conditioning.py."""
@@ -59,3 +59,8 @@ class InputImage(ctypes.Structure):
     """gfw_inputs_t: the double buffer, the front index, then IMAGE_STATE."""
     _fields_ = [("buf", InputRecord * 2), ("front_ix", c_uint8)] + \
         [(n, _IMAGE_TYPES.get(n, c_uint32)) for n in IMAGE_STATE]
+
+
+class CanFrame(ctypes.Structure):
+    """gfw_can_frame_t (gfw_types.h): identifier, length, payload."""
+    _fields_ = [("id", c_uint32), ("dlc", c_uint8), ("data", c_uint8 * 8)]
