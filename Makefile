@@ -78,9 +78,12 @@ bench: $(STAMP)
 	@for f in benchmarks/bench_*.py; do echo "== $$f"; $(PY) $$f || exit 1; done
 
 # The C frame codec governor_fw/c/gen/governor_can.{h,c}, generated from configs/governor.dbc by
-# cantools generate_c_source (checked in; tests/test_c_codec.py fails when it is out of date).
+# cantools generate_c_source (checked in; tests/test_c_codec.py fails when it is out of date), and the
+# C parameter table governor_fw/c/gfw_params_table.h from governor_fw/params/table.py
+# (tests/test_c_params_image.py fails when it is out of date).
 cgen: $(STAMP)
 	$(PY) scripts/cgen.py
+	$(PY) scripts/gen_c_params.py
 
 golden: $(STAMP)
 	$(PY) -m tests.golden.generate

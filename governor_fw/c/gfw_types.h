@@ -33,4 +33,13 @@ typedef struct {
     uint8_t data[GFW_CAN_DATA_MAX];
 } gfw_can_frame_t;
 
+/* What the HAL's nonvolatile read (gfw_hal_nv_read, gfw_hal.h) found, as the Python store tells
+ * its cases apart (params/store.py load): an image (its bytes), no image at all (first boot: the
+ * file does not exist), or a medium that could not be read (an OSError). */
+typedef enum {
+    GFW_NV_IMAGE = 0,
+    GFW_NV_MISSING = 1,
+    GFW_NV_UNREADABLE = 2
+} gfw_nv_status_t;
+
 #endif /* GFW_TYPES_H */

@@ -24,7 +24,7 @@ import struct
 __all__ = [
     "FLOAT", "INT", "ENUM", "ParamDef", "PARAMS", "INDEX", "COUNT",
     "TABLE_VERSION", "ADT_HEADS", "ADT_POWERS", "CAM_GATES", "CAM_HEADS",
-    "ALGORITHMS", "CONTROL_MODES", "find", "f32", "canon", "CONSTRAINTS",
+    "ALGORITHMS", "CONTROL_MODES", "find", "f32", "canon", "CONSTRAINTS", "Rule",
 ]
 
 FLOAT = "float32"
@@ -434,31 +434,51 @@ def find(name: str) -> ParamDef | None:
     return None if i is None else PARAMS[i]
 
 
-def _increasing(names):
-    def check(v):
-        xs = [v[n] for n in names]
+class Rule:
+    """A cross-parameter rule over the values of ``names`` (a name -> value map): ``op`` is
+    ``"<"``, ``"<="`` or ``"!="`` between the two values, or ``"increasing"`` (each value below
+    the next). Declarative, so the C port's table is generated from it (scripts/gen_c_params.py)."""
+
+    __slots__ = ("op", "names")
+
+    OPS = ("<", "<=", "!=", "increasing")
+
+    def __init__(self, op: str, names: tuple[str, ...]) -> None:
+        if op not in self.OPS or (op != "increasing" and len(names) != 2):
+            raise ValueError(f"rule {op!r} over {names}")
+        self.op = op
+        self.names = names
+
+    def __call__(self, v) -> bool:
+        xs = [v[n] for n in self.names]
+        if self.op == "<":
+            return xs[0] < xs[1]
+        if self.op == "<=":
+            return xs[0] <= xs[1]
+        if self.op == "!=":
+            return xs[0] != xs[1]
         return all(a < b for a, b in zip(xs, xs[1:]))
-    return check
 
 
-# cross-parameter rules: (names involved, predicate over a name->value map, message)
-CONSTRAINTS: tuple[tuple[tuple[str, ...], object, str], ...] = (
-    (("GATE_MIN", "GATE_MAX"), lambda v: v["GATE_MIN"] < v["GATE_MAX"], "GATE_MIN must be < GATE_MAX"),
-    (("AI_GATE_4MA", "AI_GATE_20MA"), lambda v: v["AI_GATE_4MA"] != v["AI_GATE_20MA"], "AI_GATE span is zero"),
-    (("AI_BLADE_4MA", "AI_BLADE_20MA"), lambda v: v["AI_BLADE_4MA"] != v["AI_BLADE_20MA"], "AI_BLADE span is zero"),
-    (("AI_POWER_4MA", "AI_POWER_20MA"), lambda v: v["AI_POWER_4MA"] != v["AI_POWER_20MA"], "AI_POWER span is zero"),
-    (("AI_HEAD_4MA", "AI_HEAD_20MA"), lambda v: v["AI_HEAD_4MA"] != v["AI_HEAD_20MA"], "AI_HEAD span is zero"),
-    (("AO_GATE_4MA", "AO_GATE_20MA"), lambda v: v["AO_GATE_4MA"] != v["AO_GATE_20MA"], "AO_GATE span is zero"),
-    (("AO_BLADE_4MA", "AO_BLADE_20MA"), lambda v: v["AO_BLADE_4MA"] != v["AO_BLADE_20MA"], "AO_BLADE span is zero"),
-    (("NL_GATE", "FL_GATE"), lambda v: v["NL_GATE"] < v["FL_GATE"], "NL_GATE must be < FL_GATE"),
-    (("STUNE_KP_MIN", "STUNE_KP_MAX"), lambda v: v["STUNE_KP_MIN"] <= v["STUNE_KP_MAX"],
-     "STUNE_KP_MIN must be <= STUNE_KP_MAX"),
-    (("STUNE_KI_MIN", "STUNE_KI_MAX"), lambda v: v["STUNE_KI_MIN"] <= v["STUNE_KI_MAX"],
-     "STUNE_KI_MIN must be <= STUNE_KI_MAX"),
-    (("STOPPED_SPD", "START_REL_SPD"), lambda v: v["STOPPED_SPD"] < v["START_REL_SPD"],
-     "STOPPED_SPD must be < START_REL_SPD"),
+def _rule(a: str, op: str, b: str, message: str) -> tuple[tuple[str, ...], Rule, str]:
+    return (a, b), Rule(op, (a, b)), message
+
+
+# cross-parameter rules: (names involved, predicate over a name->value map (a Rule), message)
+CONSTRAINTS: tuple[tuple[tuple[str, ...], Rule, str], ...] = (
+    _rule("GATE_MIN", "<", "GATE_MAX", "GATE_MIN must be < GATE_MAX"),
+    _rule("AI_GATE_4MA", "!=", "AI_GATE_20MA", "AI_GATE span is zero"),
+    _rule("AI_BLADE_4MA", "!=", "AI_BLADE_20MA", "AI_BLADE span is zero"),
+    _rule("AI_POWER_4MA", "!=", "AI_POWER_20MA", "AI_POWER span is zero"),
+    _rule("AI_HEAD_4MA", "!=", "AI_HEAD_20MA", "AI_HEAD span is zero"),
+    _rule("AO_GATE_4MA", "!=", "AO_GATE_20MA", "AO_GATE span is zero"),
+    _rule("AO_BLADE_4MA", "!=", "AO_BLADE_20MA", "AO_BLADE span is zero"),
+    _rule("NL_GATE", "<", "FL_GATE", "NL_GATE must be < FL_GATE"),
+    _rule("STUNE_KP_MIN", "<=", "STUNE_KP_MAX", "STUNE_KP_MIN must be <= STUNE_KP_MAX"),
+    _rule("STUNE_KI_MIN", "<=", "STUNE_KI_MAX", "STUNE_KI_MIN must be <= STUNE_KI_MAX"),
+    _rule("STOPPED_SPD", "<", "START_REL_SPD", "STOPPED_SPD must be < START_REL_SPD"),
 ) + tuple(
-    (names, _increasing(names), f"{names[0][:-2]}_* breakpoints must be strictly increasing")
+    (names, Rule("increasing", names), f"{names[0][:-2]}_* breakpoints must be strictly increasing")
     for names in (tuple(f"ADT_HEAD_{i + 1}" for i in range(len(ADT_HEADS))),
                   tuple(f"ADT_PWR_{i + 1}" for i in range(len(ADT_POWERS))),
                   tuple(f"CAM_GATE_{i + 1}" for i in range(len(CAM_GATES))),
