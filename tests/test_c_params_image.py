@@ -238,7 +238,7 @@ def test_an_image_the_store_saved_boots_the_same(lib, tmp_path):
     assert sum(boot.c.saved) == sum(store.saved) > 30 and boot.c.faults == 0
 
 
-SMALL = [("GC_BT", eeprom.MAV_REAL32, 0.625), ("GOV_ALGO", eeprom.MAV_INT32, 2), ("IN_MISS_MAX", eeprom.MAV_INT32, 5)]
+SMALL = [("GC_BT", eeprom.MAV_REAL32, 0.625), ("GOV_ALGO", eeprom.MAV_INT32, 2), ("IN_MISS_S", eeprom.MAV_REAL32, 0.08), ("MAV_SYSID", eeprom.MAV_INT32, 5)]
 
 
 def test_every_corruption_of_the_header_boots_on_defaults_with_the_python_fault(lib, tmp_path):
@@ -248,7 +248,7 @@ def test_every_corruption_of_the_header_boots_on_defaults_with_the_python_fault(
         "one byte long": good + b"\0", "magic": b"HGEF" + good[4:],
         "version": good[:4] + struct.pack("<H", 2) + good[6:],
         "record size": good[:14] + struct.pack("<H", 22) + good[16:],
-        "count": good[:12] + struct.pack("<H", 4) + good[14:],
+        "count": good[:12] + struct.pack("<H", len(SMALL) + 1) + good[14:],
         "crc": good[:-4] + struct.pack("<I", (zlib.crc32(good[:-4]) + 1) & 0xFFFFFFFF),
     }
     for what, image in bad.items():
@@ -257,7 +257,7 @@ def test_every_corruption_of_the_header_boots_on_defaults_with_the_python_fault(
         assert boot.c.faults == FAULT_EEPROM_CORRUPT and boot.c.image_error in ERRORS and not any(boot.c.saved), what
     boot = Loaded(lib, tmp_path, good)
     boot.check("good")
-    assert boot.c.faults == 0 and sum(boot.c.saved) == 3
+    assert boot.c.faults == 0 and sum(boot.c.saved) == 4
 
 
 def test_a_missing_and_an_unreadable_medium(lib, tmp_path):

@@ -9,7 +9,7 @@
 #define GFW_PARAMS_TABLE_H
 
 #define GFW_PARAM_COUNT          149U
-#define GFW_PARAM_TABLE_VERSION  1U   /* EEPROM header field (informational) */
+#define GFW_PARAM_TABLE_VERSION  2U   /* EEPROM header field (informational) */
 #define GFW_PARAM_NAME_MAX       16U   /* MAVLink param_id is char[16] */
 
 /* parameter indices: the position in table.PARAMS (the MAVLink param_index) */
@@ -59,7 +59,7 @@
 #define GFW_PARAM_LR_SETTLE_S                43U
 #define GFW_PARAM_SIG_LOSS_S                 44U
 #define GFW_PARAM_IN_WINDOW_MS               45U
-#define GFW_PARAM_IN_MISS_MAX                46U
+#define GFW_PARAM_IN_MISS_S                  46U
 #define GFW_PARAM_PEER_HB_MS                 47U
 #define GFW_PARAM_TLM_RATE_HZ                48U
 #define GFW_PARAM_TLM_FORMAT                 49U
@@ -215,7 +215,7 @@
     { "LR_SETTLE_S", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_GOVERNOR, 0.0f, 600.0f, 0, 0, 0, 2.0, 0x00000000U, "load_rejection_settle_time" }, \
     { "SIG_LOSS_S", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_GOVERNOR, 0.00100000005f, 10.0f, 0, 0, 0, 0.1, 0x00000000U, "signal_loss_time" }, \
     { "IN_WINDOW_MS", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_KERNEL, 0.100000001f, 1000.0f, 0, 0, 0, 10.0, 0x00000000U, "input_window_ms" }, \
-    { "IN_MISS_MAX", GFW_PARAM_INT, GFW_PARAM_TARGET_KERNEL, 0.0f, 0.0f, 1, 1000, 3, 3.0, 0x00000000U, "input_miss_max" }, \
+    { "IN_MISS_S", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_KERNEL, 0.00100000005f, 10.0f, 0, 0, 0, 0.06, 0x00000000U, "input_miss_time" }, \
     { "PEER_HB_MS", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_KERNEL, 50.0f, 60000.0f, 0, 0, 0, 1500.0, 0x00000000U, "peer_heartbeat_ms" }, \
     { "TLM_RATE_HZ", GFW_PARAM_FLOAT, GFW_PARAM_TARGET_LINK, 0.0f, 50.0f, 0, 0, 0, 10.0, 0x00000000U, "rate_hz" }, \
     { "TLM_FORMAT", GFW_PARAM_ENUM, GFW_PARAM_TARGET_LINK, 0.0f, 0.0f, 0, 2, 2, 2.0, 0x00000007U, "format" }, \
