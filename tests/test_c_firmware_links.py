@@ -26,7 +26,9 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
                  "gfw_config_validate", "gfw_test_all_headers",
                  # the output stage (D/A, DO, RPDO1/2)
                  "gfw_out_init", "gfw_out_field_name", "gfw_out_write", "gfw_out_pack",
-                 "gfw_out_force_safe_state",
+                 "gfw_out_force_safe_state", "gfw_out_send",
+                 # the HAL record's check
+                 "gfw_hal_complete",
                  # the nonvolatile parameter image and the boot fallback
                  "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
                  "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",

@@ -17,10 +17,11 @@ import pytest
 from governor_fw.hal import codec
 from governor_fw.hal.output_stage import OutputStage
 from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
+from tests.support.c_hal import Hal, PythonHal
 from tests.support.c_init import check_init_like_python, python_error
 from tests.support.c_io_records import Ao, AoCfg, CanFrame
 
-SOURCES = ["gfw_output_stage.c", "gfw_hal_analog.c", "gfw_dio.c", str(C_DIR / "gen" / "governor_can.c")]
+SOURCES = ["gfw_output_stage.c", "gfw_hal_analog.c", "gfw_dio.c", "gfw_hal.c", str(C_DIR / "gen" / "governor_can.c")]
 
 
 class Do(ctypes.Structure):
@@ -53,9 +54,14 @@ def lib(tmp_path_factory):
     so.gfw_out_field_name.restype = c_char_p
     so.gfw_out_write.argtypes = [POINTER(Out), POINTER(LawOutputs), c_bool]
     so.gfw_out_write.restype = None
-    for f in (so.gfw_out_pack, so.gfw_out_force_safe_state):
-        f.argtypes = [POINTER(Out), c_int64, c_int32, c_uint32]
-        f.restype = None
+    so.gfw_out_pack.argtypes = [POINTER(Out), c_int64, c_int32, c_uint32]
+    so.gfw_out_pack.restype = None
+    so.gfw_out_force_safe_state.argtypes = [POINTER(Out), POINTER(Hal), c_int64, c_int32, c_uint32]
+    so.gfw_out_force_safe_state.restype = None
+    so.gfw_out_send.argtypes = [POINTER(Out), POINTER(Hal)]
+    so.gfw_out_send.restype = c_bool
+    so.gfw_hal_complete.argtypes = [POINTER(Hal)]
+    so.gfw_hal_complete.restype = c_bool
     so.gfw_do_reset_latch.argtypes = [POINTER(Do)]
     so.gfw_do_reset_latch.restype = None
     so.gfw_do_trip.argtypes = [POINTER(Do)]
@@ -68,12 +74,18 @@ def test_builds_clean_under_the_strict_warnings(tmp_path):
 
 
 class RecordingCan:
-    """The CAN controller as OutputStage uses it: transmit(mailbox) -> accepted; keeps the bytes sent."""
+    """The CAN controller as OutputStage uses it: transmit(mailbox) -> accepted unless ``refuse(n)``
+    for the n-th frame offered; keeps the bytes sent."""
 
-    def __init__(self) -> None:
+    def __init__(self, refuse=lambda n: False) -> None:
         self.sent: list[tuple[int, bytes]] = []
+        self.offered = 0
+        self.refuse = refuse
 
     def transmit(self, mb) -> bool:
+        self.offered += 1
+        if self.refuse(self.offered):
+            return False
         self.sent.append((mb.msg.arbitration_id, bytes(mb.data)))
         return True
 
@@ -83,9 +95,14 @@ def payload(frame: CanFrame) -> bytes:
 
 
 class Pair:
-    def __init__(self, lib, spans: dict) -> None:
+    """The Python stage on a recording CAN controller, the C one on a Python HAL (the ctypes core's
+    shape, tests/support/c_hal.py) refusing the same frames."""
+
+    def __init__(self, lib, spans: dict, refuse=lambda n: False) -> None:
         self.lib = lib
-        self.can = RecordingCan()
+        self.can = RecordingCan(refuse)
+        self.hal = PythonHal(refuse)
+        assert lib.gfw_hal_complete(ctypes.byref(self.hal.hal))
         self.py = OutputStage(self.can, spans)
         self.c = Out()
         cfg = OutCfg(gate=AoCfg(*spans["gate"]), blade=AoCfg(*spans["blade"]))
@@ -109,13 +126,17 @@ class Pair:
         self.lib.gfw_out_write(ctypes.byref(self.c), ctypes.byref(rec), governor_fault)
         self.lib.gfw_out_pack(ctypes.byref(self.c), k, mode, mask)
 
+    def send(self) -> None:
+        """OutputStage.send against gfw_out_send: the same answer, the same frames on the bus."""
+        py_ok = self.py.send()
+        c_ok = self.lib.gfw_out_send(ctypes.byref(self.c), ctypes.byref(self.hal.hal))
+        assert (c_ok, self.hal.sent, self.hal.offered) == (py_ok, self.can.sent, self.can.offered)
+
     def force_safe_state(self, k: int, mode: int, mask: int) -> None:
-        """The watchdog ISR's path: the frames the Python transmits are the ones C packed."""
-        self.can.sent.clear()
+        """The watchdog ISR's path: both frames sent at once, the bytes the Python sends."""
         self.py.force_safe_state(k, mode, mask)
-        self.lib.gfw_out_force_safe_state(ctypes.byref(self.c), k, mode, mask)
-        assert self.can.sent == [(codec.ID_RPDO1, payload(self.c.tx_rpdo1)),
-                                 (codec.ID_RPDO2, payload(self.c.tx_rpdo2))], f"safe state of tick {k}"
+        self.lib.gfw_out_force_safe_state(ctypes.byref(self.c), ctypes.byref(self.hal.hal), k, mode, mask)
+        assert (self.hal.sent, self.hal.offered) == (self.can.sent, self.can.offered), f"safe state of tick {k}"
 
 
 def stroke(rng: random.Random) -> float:
@@ -136,7 +157,8 @@ def test_random_ticks_give_the_same_counts_do_word_and_frames(lib, seed):
     rng = random.Random(seed)
     spans = dict(SHIPPED) if seed < 3 else \
         {ch: (rng.uniform(-1.0, 0.5), rng.uniform(0.6, 3.0))[::rng.choice([1, -1])] for ch in ("gate", "blade")}
-    pair = Pair(lib, spans)
+    refused = {n for n in range(1, 3000) if rng.random() < 0.05}   # a full transmit queue now and then
+    pair = Pair(lib, spans, lambda n: n in refused)
     k = rng.choice([0, 65530, 2 ** 32 - 3])
     for _ in range(600):
         mode = rng.choice([rng.randrange(9), rng.randrange(9), 255, 256, 1000, -1])
@@ -156,6 +178,7 @@ def test_random_ticks_give_the_same_counts_do_word_and_frames(lib, seed):
         else:
             out = law_outputs(rng)
             pair.write_pack(out, rng.random() < 0.3, k, mode, mask)
+            pair.send()
             what = f"write {out} mode {mode} mask {mask:#x}"
         pair.check(f"tick {k}: {what}")
         k += 1
@@ -198,4 +221,19 @@ def test_null_records_are_not_dereferenced(lib):
     assert lib.gfw_out_init(None, None, None) < 0
     lib.gfw_out_write(None, ctypes.byref(out), True)
     lib.gfw_out_pack(None, 1, 2, 3)
-    lib.gfw_out_force_safe_state(None, 1, 2, 3)
+    lib.gfw_out_force_safe_state(None, None, 1, 2, 3)
+    assert not lib.gfw_out_send(None, None)
+    assert not lib.gfw_hal_complete(None)
+
+
+def test_a_hal_record_with_a_member_missing_is_refused(lib):
+    hal = PythonHal()
+    assert lib.gfw_hal_complete(ctypes.byref(hal.hal))
+    for name, ftype in Hal._fields_[1:]:
+        rec = Hal.from_buffer_copy(hal.hal)
+        setattr(rec, name, ftype())
+        # the PIT pair may be left out together (the ctypes core runs the loop itself), not one alone
+        assert lib.gfw_hal_complete(ctypes.byref(rec)) == (name in ("tick_wait", "cycle_done")), name
+    rec = Hal.from_buffer_copy(hal.hal)
+    rec.tick_wait = Hal._fields_[4][1](lambda _c: 0)
+    assert not lib.gfw_hal_complete(ctypes.byref(rec))

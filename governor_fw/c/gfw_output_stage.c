@@ -122,12 +122,28 @@ void gfw_out_pack(gfw_out_t *o, int64_t k, int32_t mode, uint32_t fault_mask)
     }
 }
 
-void gfw_out_force_safe_state(gfw_out_t *o, int64_t k, int32_t mode, uint32_t fault_mask)
+bool gfw_out_send(const gfw_out_t *o, const gfw_hal_t *hal)
+{
+    bool ok = false;
+    if ((o != NULL) && (hal != NULL) && (hal->can_send != NULL)) {
+        ok = hal->can_send(hal->ctx, &o->tx_rpdo1);
+        if (ok) {
+            ok = hal->can_send(hal->ctx, &o->tx_rpdo2);
+        }
+    }
+    return ok;
+}
+
+void gfw_out_force_safe_state(gfw_out_t *o, const gfw_hal_t *hal, int64_t k, int32_t mode, uint32_t fault_mask)
 {
     if (o != NULL) {
         const uint8_t do_bits = gfw_do_trip(&o->dout);
         const int32_t gate_count = gfw_ao_write(&o->ao_gate, 0.0);
         pack_rpdo1(&o->tx_rpdo1, k, gate_count, o->ao_blade.count);
         pack_rpdo2(&o->tx_rpdo2, k, do_bits, mode, fault_mask);
+        if ((hal != NULL) && (hal->can_send != NULL)) {
+            (void)hal->can_send(hal->ctx, &o->tx_rpdo1);
+            (void)hal->can_send(hal->ctx, &o->tx_rpdo2);
+        }
     }
 }

@@ -3,11 +3,10 @@
  * tagged k, packed with the codec generated from configs/governor.dbc (gen/governor_can.h).
  *
  * Per tick, output side, after the law's step: gfw_out_write() then gfw_out_pack(), both inside
- * the one critical section of the control task (the watchdog ISR cannot tear them); then the
- * application sends tx_rpdo1 and tx_rpdo2, in that order, with gfw_hal_can_send (the Python
- * OutputStage.send; a refused send is the caller's CAN_TX_ERROR). gfw_out_force_safe_state() is
- * the watchdog ISR's path: emergency shutdown latched, gate D/A to its closed end, both frames
- * packed for the ISR to send at once.
+ * the one critical section of the control task (the watchdog ISR cannot tear them); then
+ * gfw_out_send() queues RPDO1 and RPDO2 on the HAL (gfw_hal.h can_send; a refused frame is the
+ * caller's CAN_TX_ERROR). gfw_out_force_safe_state() is the watchdog ISR's path: emergency
+ * shutdown latched, gate D/A to its closed end, both frames sent at once.
  *
  * Records: the configuration (gfw_out_cfg_t, the two D/A spans: what a porter may keep in flash) is
  * read by init only; gfw_out_t holds the channels, the DO port, the two frames and what this tick
@@ -19,6 +18,7 @@
 #define GFW_OUTPUT_STAGE_H
 
 #include "gfw_dio.h"
+#include "gfw_hal.h"
 #include "gfw_hal_analog.h"
 #include "gfw_types.h"
 
@@ -74,10 +74,16 @@ void gfw_out_write(gfw_out_t *o, const gfw_out_law_outputs_t *out, bool governor
  * frames carry k mod 2^16, mode its low 8 bits). After gfw_out_write, same critical section. */
 void gfw_out_pack(gfw_out_t *o, int64_t k, int32_t mode, uint32_t fault_mask);
 
+/* Queue RPDO1 then RPDO2 on the HAL (OutputStage.send): true when both were taken; when RPDO1 is
+ * refused RPDO2 is not offered (the Python's `and`). After gfw_out_pack, outside the critical
+ * section. false for a NULL record or HAL. */
+bool gfw_out_send(const gfw_out_t *o, const gfw_hal_t *hal);
+
 /* Watchdog ISR: latch the emergency shutdown, gate D/A to 0 pu, pack RPDO1 (that gate count, the
- * blade's last count) and RPDO2 (the tripped DO word, mode, fault_mask) of tick k; the caller
- * sends tx_rpdo1 then tx_rpdo2 at once. gate_count / blade_count / do_bits (this tick's record of
- * the control task) are not changed. ISR context; any time after init. */
-void gfw_out_force_safe_state(gfw_out_t *o, int64_t k, int32_t mode, uint32_t fault_mask);
+ * blade's last count) and RPDO2 (the tripped DO word, mode, fault_mask) of tick k, and send both
+ * on the HAL now, whatever the first send answers (`hal` NULL: packed only, the caller sends).
+ * gate_count / blade_count / do_bits (this tick's record of the control task) are not changed.
+ * ISR context; any time after init. */
+void gfw_out_force_safe_state(gfw_out_t *o, const gfw_hal_t *hal, int64_t k, int32_t mode, uint32_t fault_mask);
 
 #endif /* GFW_OUTPUT_STAGE_H */

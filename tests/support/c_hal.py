@@ -1,0 +1,78 @@
+"""The C firmware's HAL record (governor_fw/c/gfw_hal.h gfw_hal_t) in ctypes, member for member,
+and a HAL implemented in Python with ctypes callbacks: the shape of the ctypes core (the Python
+super-loop and bus under the C application). Used by the tests of the C rooms that call the HAL."""
+from __future__ import annotations
+
+import ctypes
+from ctypes import CFUNCTYPE, POINTER, c_bool, c_double, c_int, c_int64, c_uint8, c_uint32, c_void_p
+
+from tests.support.c_io_records import CanFrame
+
+
+class Counters(ctypes.Structure):
+    _fields_ = [("rx_unknown", c_uint32), ("rx_errors", c_uint32), ("tx_errors", c_uint32),
+                ("rx_conflict", c_uint32), ("overruns", c_uint32)]
+
+
+CAN_SEND = CFUNCTYPE(c_bool, c_void_p, POINTER(CanFrame))
+CAN_FLUSH = CFUNCTYPE(c_uint32, c_void_p)
+COUNTERS = CFUNCTYPE(None, c_void_p, POINTER(Counters))
+TICK_WAIT = CFUNCTYPE(c_int64, c_void_p)
+VOID = CFUNCTYPE(None, c_void_p)
+WALL_NOW = CFUNCTYPE(c_double, c_void_p)
+WAIT_WAKE = CFUNCTYPE(c_bool, c_void_p, c_double)
+CRIT_ENTER = CFUNCTYPE(c_uint32, c_void_p)
+CRIT_EXIT = CFUNCTYPE(None, c_void_p, c_uint32)
+DI_READ = CFUNCTYPE(c_bool, c_void_p, POINTER(c_uint8), POINTER(c_uint8))
+DO_WRITE = CFUNCTYPE(None, c_void_p, c_uint8)
+TIMER_START = CFUNCTYPE(c_bool, c_void_p, c_double)
+NV_READ = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint8), c_uint32, POINTER(c_uint32))
+NV_WRITE = CFUNCTYPE(c_bool, c_void_p, POINTER(c_uint8), c_uint32, c_bool)
+
+
+class Hal(ctypes.Structure):
+    _fields_ = [("ctx", c_void_p), ("can_send", CAN_SEND), ("can_flush", CAN_FLUSH), ("counters", COUNTERS),
+                ("tick_wait", TICK_WAIT), ("cycle_done", VOID), ("wall_now", WALL_NOW), ("wait_wake", WAIT_WAKE),
+                ("wake", VOID), ("critical_enter", CRIT_ENTER), ("critical_exit", CRIT_EXIT),
+                ("di_read", DI_READ), ("do_write", DO_WRITE), ("watchdog_timer_start", TIMER_START),
+                ("watchdog_timer_stop", VOID), ("watchdog_kick", VOID), ("nv_read", NV_READ),
+                ("nv_write", NV_WRITE)]
+
+
+class PythonHal:
+    """A gfw_hal_t whose CAN send appends (id, payload) to ``sent`` (refusing when ``refuse(n)``
+    says so for the n-th frame), with a nestable critical section that counts its depth; the other
+    members do what a ctypes core with the Python bus does (nothing board-specific). ``hal`` is
+    the record to hand to C; keep this object alive as long as C may call it."""
+
+    def __init__(self, refuse=lambda n: False) -> None:
+        self.sent: list[tuple[int, bytes]] = []
+        self.offered = 0
+        self.depth = 0
+        self.refuse = refuse
+
+        def can_send(_ctx, frame):
+            f = frame.contents
+            self.offered += 1
+            if self.refuse(self.offered):
+                return False
+            self.sent.append((f.id, bytes(f.data[:f.dlc])))
+            return True
+
+        def enter(_ctx):
+            self.depth += 1
+            return self.depth - 1
+
+        def leave(_ctx, state):
+            self.depth = state
+
+        self._keep = [CAN_SEND(can_send), CAN_FLUSH(lambda _c: 0), COUNTERS(lambda _c, _o: None),
+                      WALL_NOW(lambda _c: 0.0), WAIT_WAKE(lambda _c, _t: False), VOID(lambda _c: None),
+                      CRIT_ENTER(enter), CRIT_EXIT(leave), DI_READ(lambda _c, _b, _b2: False),
+                      DO_WRITE(lambda _c, _b: None), TIMER_START(lambda _c, _p: False), VOID(lambda _c: None),
+                      VOID(lambda _c: None), NV_READ(lambda _c, _b, _n, _l: 1), NV_WRITE(lambda _c, _i, _n, _m: False)]
+        k = self._keep
+        self.hal = Hal(ctx=None, can_send=k[0], can_flush=k[1], counters=k[2], wall_now=k[3], wait_wake=k[4],
+                       wake=k[5], critical_enter=k[6], critical_exit=k[7], di_read=k[8], do_write=k[9],
+                       watchdog_timer_start=k[10], watchdog_timer_stop=k[11], watchdog_kick=k[12],
+                       nv_read=k[13], nv_write=k[14])
