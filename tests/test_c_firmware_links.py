@@ -32,5 +32,9 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
                  # the nonvolatile parameter image and the boot fallback
                  "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
                  "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",
-                 "gfw_param_rule_message"):
+                 "gfw_param_rule_message",
+                 # supervision: faults, trips, resets, the watchdog ISR
+                 "gfw_sup_init", "gfw_sup_field_name", "gfw_sup_input_miss_ticks", "gfw_sup_input_set",
+                 "gfw_sup_supervise", "gfw_sup_operator_reset", "gfw_sup_plant_events", "gfw_sup_trip",
+                 "gfw_sup_watchdog_isr", "gfw_sup_acknowledge_store_faults"):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name

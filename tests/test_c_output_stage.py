@@ -9,7 +9,7 @@ from __future__ import annotations
 import ctypes
 import math
 import random
-from ctypes import POINTER, c_bool, c_char_p, c_double, c_int, c_int32, c_int64, c_uint8, c_uint32
+from ctypes import POINTER, c_bool, c_char_p, c_int, c_int32, c_int64, c_uint8, c_uint32
 from types import SimpleNamespace
 
 import pytest
@@ -17,32 +17,11 @@ import pytest
 from governor_fw.hal import codec
 from governor_fw.hal.output_stage import OutputStage
 from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
-from tests.support.c_hal import Hal, PythonHal
+from tests.support.c_hal import Hal, PythonHal, RecordingCan
 from tests.support.c_init import check_init_like_python, python_error
-from tests.support.c_io_records import Ao, AoCfg, CanFrame
+from tests.support.c_io_records import LAW_OUTPUT_FIELDS as LAW_FIELDS, AoCfg, CanFrame, Do, LawOutputs, Out, OutCfg
 
 SOURCES = ["gfw_output_stage.c", "gfw_hal_analog.c", "gfw_dio.c", "gfw_hal.c", str(C_DIR / "gen" / "governor_can.c")]
-
-
-class Do(ctypes.Structure):
-    _fields_ = [("bits", c_uint8), ("esd_latched", c_bool)]
-
-
-class OutCfg(ctypes.Structure):
-    _fields_ = [("gate", AoCfg), ("blade", AoCfg)]
-
-
-LAW_FIELDS = ("gate_cmd", "blade_cmd", "emergency_shutdown", "speed_relay_95", "speed_relay_5", "ready",
-              "sync_permit")
-
-
-class LawOutputs(ctypes.Structure):
-    _fields_ = [(n, c_double if n.endswith("_cmd") else c_bool) for n in LAW_FIELDS]
-
-
-class Out(ctypes.Structure):
-    _fields_ = [("ao_gate", Ao), ("ao_blade", Ao), ("dout", Do), ("tx_rpdo1", CanFrame), ("tx_rpdo2", CanFrame),
-                ("gate_count", c_int32), ("blade_count", c_int32), ("do_bits", c_uint8)]
 
 
 @pytest.fixture(scope="module")
@@ -71,23 +50,6 @@ def lib(tmp_path_factory):
 
 def test_builds_clean_under_the_strict_warnings(tmp_path):
     build_shared(tmp_path, SOURCES, "gfw_output_stage_strict", extra=STRICT_WARNINGS)
-
-
-class RecordingCan:
-    """The CAN controller as OutputStage uses it: transmit(mailbox) -> accepted unless ``refuse(n)``
-    for the n-th frame offered; keeps the bytes sent."""
-
-    def __init__(self, refuse=lambda n: False) -> None:
-        self.sent: list[tuple[int, bytes]] = []
-        self.offered = 0
-        self.refuse = refuse
-
-    def transmit(self, mb) -> bool:
-        self.offered += 1
-        if self.refuse(self.offered):
-            return False
-        self.sent.append((mb.msg.arbitration_id, bytes(mb.data)))
-        return True
 
 
 def payload(frame: CanFrame) -> bytes:

@@ -27,6 +27,7 @@ from governor_fw.params.mapping import governor_config
 from governor_fw.params.store import FAULT_EEPROM_CORRUPT, FAULT_EEPROM_INVALID, FAULT_EEPROM_MISSING, ParamStore
 from scripts import gen_c_params
 from tests.support.c_build import STRICT_WARNINGS, build_shared
+from tests.support.c_io_records import Params
 
 SOURCES = ["gfw_params_image.c"]
 N = T.COUNT
@@ -40,12 +41,6 @@ class ParamDef(ctypes.Structure):
     _fields_ = [("name", c_char_p), ("type", c_uint8), ("target", c_uint8), ("min_f", c_float), ("max_f", c_float),
                 ("min_i", c_int32), ("max_i", c_int32), ("default_i", c_int32), ("default_value", c_double),
                 ("options", c_uint32), ("field", c_char_p)]
-
-
-class Params(ctypes.Structure):
-    _fields_ = [("value", c_double * N), ("saved", c_bool * N), ("faults", c_uint32), ("sequence", c_uint32),
-                ("table_version", c_uint16), ("image_error", c_int), ("loaded", c_uint32), ("dropped", c_uint32),
-                ("broken_rule", c_int32), ("dirty", c_bool), ("keep_bad", c_bool)]
 
 
 @pytest.fixture(scope="module")

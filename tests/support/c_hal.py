@@ -1,6 +1,7 @@
 """The C firmware's HAL record (governor_fw/c/gfw_hal.h gfw_hal_t) in ctypes, member for member,
 and a HAL implemented in Python with ctypes callbacks: the shape of the ctypes core (the Python
-super-loop and bus under the C application). Used by the tests of the C rooms that call the HAL."""
+super-loop and bus under the C application); and the Python side's stand-in, a CAN controller that
+records what the Python rooms transmit. Used by the tests of the C rooms that call the HAL."""
 from __future__ import annotations
 
 import ctypes
@@ -39,6 +40,23 @@ class Hal(ctypes.Structure):
                 ("nv_write", NV_WRITE)]
 
 
+class RecordingCan:
+    """The CAN controller as OutputStage uses it: transmit(mailbox) -> accepted unless ``refuse(n)``
+    for the n-th frame offered; keeps the bytes sent."""
+
+    def __init__(self, refuse=lambda n: False) -> None:
+        self.sent: list[tuple[int, bytes]] = []
+        self.offered = 0
+        self.refuse = refuse
+
+    def transmit(self, mb) -> bool:
+        self.offered += 1
+        if self.refuse(self.offered):
+            return False
+        self.sent.append((mb.msg.arbitration_id, bytes(mb.data)))
+        return True
+
+
 class PythonHal:
     """A gfw_hal_t whose CAN send appends (id, payload) to ``sent`` (refusing when ``refuse(n)``
     says so for the n-th frame), with a nestable critical section that counts its depth; the other
@@ -59,7 +77,10 @@ class PythonHal:
             self.sent.append((f.id, bytes(f.data[:f.dlc])))
             return True
 
+        self.entries = 0
+
         def enter(_ctx):
+            self.entries += 1
             self.depth += 1
             return self.depth - 1
 

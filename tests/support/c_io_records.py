@@ -1,11 +1,14 @@
-"""ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_types.h CAN frame, gfw_hal_analog.h, gfw_hal_freq.h,
-gfw_inputs.h), field for field in the headers' order: the C A/D, D/A and capture channels, the
-input record and the input image, shared by tests/test_c_analog_in.py, test_c_inputs.py and
-test_c_conditioning.py."""
+"""ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_types.h CAN frame, gfw_hal_analog.h,
+gfw_hal_freq.h, gfw_inputs.h, gfw_dio.h DO port, gfw_output_stage.h, gfw_params_image.h), field for field in the headers'
+order: the C A/D, D/A and capture channels, the input record and the input image, the output stage,
+shared by tests/test_c_analog_in.py, test_c_inputs.py, test_c_conditioning.py, test_c_output_stage.py
+test_c_params_image.py and test_c_supervision.py."""
 from __future__ import annotations
 
 import ctypes
 from ctypes import c_bool, c_double, c_int, c_int16, c_int32, c_int64, c_uint8, c_uint16, c_uint32
+
+from governor_fw.params.table import COUNT as _PARAM_COUNT
 
 
 class AiCfg(ctypes.Structure):
@@ -64,3 +67,35 @@ class InputImage(ctypes.Structure):
 class CanFrame(ctypes.Structure):
     """gfw_can_frame_t (gfw_types.h): identifier, length, payload."""
     _fields_ = [("id", c_uint32), ("dlc", c_uint8), ("data", c_uint8 * 8)]
+
+
+class Do(ctypes.Structure):
+    """gfw_do_t (gfw_dio.h)."""
+    _fields_ = [("bits", c_uint8), ("esd_latched", c_bool)]
+
+
+class OutCfg(ctypes.Structure):
+    """gfw_out_cfg_t (gfw_output_stage.h): the two D/A spans."""
+    _fields_ = [("gate", AoCfg), ("blade", AoCfg)]
+
+
+# gfw_out_law_outputs_t: the GovernorOutputs fields the output stage reads
+LAW_OUTPUT_FIELDS = ("gate_cmd", "blade_cmd", "emergency_shutdown", "speed_relay_95", "speed_relay_5", "ready",
+                     "sync_permit")
+
+
+class LawOutputs(ctypes.Structure):
+    _fields_ = [(n, c_double if n.endswith("_cmd") else c_bool) for n in LAW_OUTPUT_FIELDS]
+
+
+class Out(ctypes.Structure):
+    """gfw_out_t (gfw_output_stage.h)."""
+    _fields_ = [("ao_gate", Ao), ("ao_blade", Ao), ("dout", Do), ("tx_rpdo1", CanFrame), ("tx_rpdo2", CanFrame),
+                ("gate_count", c_int32), ("blade_count", c_int32), ("do_bits", c_uint8)]
+
+
+class Params(ctypes.Structure):
+    """gfw_params_t (gfw_params_image.h): the parameter store after boot, indexed like the table."""
+    _fields_ = [("value", c_double * _PARAM_COUNT), ("saved", c_bool * _PARAM_COUNT), ("faults", c_uint32),
+                ("sequence", c_uint32), ("table_version", c_uint16), ("image_error", c_int), ("loaded", c_uint32),
+                ("dropped", c_uint32), ("broken_rule", c_int32), ("dirty", c_bool), ("keep_bad", c_bool)]
