@@ -10,12 +10,15 @@ table (GFW_NAME_INIT) with its length (GFW_NAME_COUNT). codes.py's line comments
 """
 from __future__ import annotations
 
-import argparse
 import ast
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from scripts import header_gen  # noqa: E402  (after the path: run as a script)
+
 CODES_PY = ROOT / "governor_fw" / "control" / "codes.py"
 HEADER = ROOT / "governor_fw" / "c" / "gfw_codes.h"
 
@@ -90,18 +93,7 @@ def render() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 when the header is out of date")
-    args = ap.parse_args(argv)
-    text = render()
-    if args.check:
-        current = HEADER.read_text(encoding="utf-8") if HEADER.exists() else ""
-        if current != text:
-            print(f"{HEADER} is out of date: run python scripts/gen_c_codes.py", file=sys.stderr)
-            return 1
-        return 0
-    HEADER.write_text(text, encoding="utf-8")
-    return 0
+    return header_gen.main(__doc__.splitlines()[0], render, HEADER, "scripts/gen_c_codes.py", argv)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ with enough digits to round-trip.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -23,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from governor_fw.params import table as T  # noqa: E402  (after the path: run as a script)
+from scripts import header_gen  # noqa: E402
 
 HEADER = ROOT / "governor_fw" / "c" / "gfw_params_table.h"
 TYPES = {T.FLOAT: "GFW_PARAM_FLOAT", T.INT: "GFW_PARAM_INT", T.ENUM: "GFW_PARAM_ENUM"}
@@ -115,18 +115,7 @@ def render() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--check", action="store_true", help="exit 1 when the header is out of date")
-    args = ap.parse_args(argv)
-    text = render()
-    if args.check:
-        current = HEADER.read_text(encoding="utf-8") if HEADER.exists() else ""
-        if current != text:
-            print(f"{HEADER} is out of date: run python scripts/gen_c_params.py", file=sys.stderr)
-            return 1
-        return 0
-    HEADER.write_text(text, encoding="utf-8")
-    return 0
+    return header_gen.main(__doc__.splitlines()[0], render, HEADER, "scripts/gen_c_params.py", argv)
 
 
 if __name__ == "__main__":
