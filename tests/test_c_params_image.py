@@ -16,7 +16,7 @@ import struct
 import subprocess
 import sys
 import zlib
-from ctypes import POINTER, c_bool, c_char_p, c_double, c_float, c_int, c_int32, c_uint8, c_uint16, c_uint32
+from ctypes import POINTER, c_bool, c_char_p, c_double, c_float, c_int, c_int32, c_uint8, c_uint32
 
 import pytest
 
