@@ -34,8 +34,8 @@
  * fault reset or a save of the operator's changes); the firmware reports FAULT_REPORTED as
  * PARAMS_FAULT (gfw_faults.h GFW_F_PARAMS_FAULT).
  *
- * Boot time only (a few ms of integer work per image on a Cortex-M: the CRC and, per float
- * record, a short big-number decimal conversion); never in the tick. No allocation, no I/O: the
+ * Boot time only, never in the tick: integer work (the CRC bit by bit; per float record, an exact
+ * big-number decimal conversion of a few thousand word operations). No allocation, no I/O: the
  * HAL reads the image (gfw_hal_nv_read) into a buffer of GFW_EEPROM_IMAGE_MAX bytes, the largest
  * image this table writes (an image larger than the caller's buffer is the caller's to refuse:
  * the Python reads any size). Every function takes NULL pointers without dereferencing them.
