@@ -42,5 +42,18 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS, *LAW_FUNCTIONS):
+                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS, *LAW_FUNCTIONS,
+                 # the output stage (D/A, DO, RPDO1/2)
+                 "gfw_out_init", "gfw_out_field_name", "gfw_out_write", "gfw_out_pack",
+                 "gfw_out_force_safe_state", "gfw_out_send",
+                 # the HAL record's check
+                 "gfw_hal_complete",
+                 # the nonvolatile parameter image and the boot fallback
+                 "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
+                 "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",
+                 "gfw_param_rule_message",
+                 # supervision: faults, trips, resets, the watchdog ISR
+                 "gfw_sup_init", "gfw_sup_field_name", "gfw_sup_input_miss_ticks", "gfw_sup_input_set",
+                 "gfw_sup_supervise", "gfw_sup_operator_reset", "gfw_sup_plant_events", "gfw_sup_trip",
+                 "gfw_sup_watchdog_isr", "gfw_sup_acknowledge_store_faults"):
         assert isinstance(getattr(lib, name), C._CFuncPtr), name
