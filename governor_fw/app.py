@@ -74,6 +74,7 @@ class Firmware:
         self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
         self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
         self._closed = False
+        self._opened = -1               # tick whose SYNC already went out (sent ahead, run())
         self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
     # -- boot / shutdown ----------------------------------------------------------
@@ -130,6 +131,7 @@ class Firmware:
     # -- super-loop --------------------------------------------------------------------
     def run(self) -> int:
         limit = self.settings.ticks
+        ahead = self._sync_ahead()
         while limit is None or self.ticks_run < limit:
             k = self.pit.wait_tick()
             if k < 0 or (limit is not None and k >= limit):
@@ -138,14 +140,24 @@ class Firmware:
                 self.hold_before(k)
                 if self.pit.stopped:
                     break
-            self.cycle(k)
+            self.cycle(k, k + 1 if ahead and (limit is None or k + 1 < limit) else -1)
             if self.pit.stopped:
                 break
         return 0
 
-    def cycle(self, k: int) -> None:
-        """One whole cycle of tick k: SYNC, input window, control task, background."""
-        self._start_tick(k)
+    def _sync_ahead(self) -> bool:
+        """Lockstep as fast as the plant answers, no hold point: tick k+1 fires as soon as cycle k
+        ends and nothing in the background can delay it, so SYNC(k+1) may go out before the
+        background work of k (as a CANopen SYNC master sends SYNC before its own background):
+        the plant integrates while the background runs (docs/DESIGN.md, the tick step by step)."""
+        return self.settings.mode == LOCKSTEP and self.pit.speedup == 0.0 and not self.hold.enabled
+
+    def cycle(self, k: int, next_tick: int = -1) -> None:
+        """One whole cycle of tick k: SYNC, input window, control task, background. ``next_tick``
+        >= 0: SYNC(next_tick) goes out after the control task, before the background
+        (run(): ``_sync_ahead``)."""
+        if self._opened != k:
+            self._start_tick(k)
         self._wait_for_inputs()
         if self.pit.stopped and not self.inputs.complete:
             return      # SIGTERM during the window: end without a control task on partial inputs
@@ -153,6 +165,9 @@ class Firmware:
         wd.begin()
         self.control_task(k)
         wd.kick()
+        if next_tick >= 0 and not self.pit.stopped:
+            self._start_tick(next_tick)
+            self._opened = next_tick
         wd.begin()
         self.background(k)
         wd.kick()

@@ -71,14 +71,16 @@ def wait_for_heartbeat(ns: netns.Namespace, proc: subprocess.Popen, frame_id: in
 
 def run_loop(tmp: Path, scenario: Path, *, mode: str = "lockstep", speedup: float = 0.0, duration: float,
              period: float = 0.02, node_args: tuple = (), fw_args: tuple = (), bus: str = "udp_multicast",
-             during=None, timeout: float = 120.0, trace: bool = True, log: bool = True) -> LoopRun:
+             during=None, timeout: float = 120.0, trace: bool = True, log: bool = True,
+             fw_cmd: tuple = (GOVERNOR_FW,), node_cmd: tuple = (HIL_PLANT,)) -> LoopRun:
     """Start the node, wait for its heartbeat, start the firmware; `during(ns, node, fw, run)`
-    runs while both are up; then wait for both to end (SIGTERM after `timeout`)."""
+    runs while both are up; then wait for both to end (SIGTERM after `timeout`). `fw_cmd`,
+    `node_cmd`: the command that stands for `governor-fw` / `hil-plant` (a probe wrapper)."""
     tmp.mkdir(parents=True, exist_ok=True)
     run = LoopRun(tmp)
-    node_argv = [HIL_PLANT, "node", "--plant", str(_scenario_plant(scenario)), "--bus", bus,
+    node_argv = [*node_cmd, "node", "--plant", str(_scenario_plant(scenario)), "--bus", bus,
                  "--scenario", str(scenario), "--mode", mode, "--stats", str(tmp / "node_stats.json")]
-    fw_argv = [GOVERNOR_FW, "run", "--bus", bus, "--mode", mode, "--speedup", str(speedup),
+    fw_argv = [*fw_cmd, "run", "--bus", bus, "--mode", mode, "--speedup", str(speedup),
                "--period", str(period), "--duration", str(duration), "--params", str(PARAMS),
                "--eeprom", str(tmp / "eeprom.bin"), "--mavlink", "none"]
     if trace:
