@@ -1,13 +1,20 @@
 """Bad scenario files: a clear error naming the file and the line, exit 2, before any process starts.
 
-Exercised through the real command (`hil-bench run`), as a user runs it.
+Exercised through the real command (`hil-bench run`), as a user runs it: its entry point
+(`hil.bench.cli.main`, what the `hil-bench` script calls) in this process for the many bad
+files (an interpreter start-up each would cost seconds and test nothing more), and as its own
+process for the run-directory refusals below.
 """
+import contextlib
+import io
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
+from hil.bench.cli import main as bench_main
 from hil.bench.criteria import parse_criteria
 from hil.bench.report import load_checked
 from hil.scenario import ScenarioError
@@ -32,9 +39,10 @@ def run_bench(tmp_path, text, name="bad.toml"):
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out)],
-                          capture_output=True, text=True, cwd=REPO, timeout=60)
-    return done, path, out
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        code = bench_main(["run", str(path), "--out", str(out)])
+    return SimpleNamespace(returncode=code, stdout=stdout.getvalue(), stderr=stderr.getvalue()), path, out
 
 
 CASES = {
