@@ -21,7 +21,6 @@ import numpy as np
 from hil.bench import audit
 from hil.bench import criteria as C
 from hil.bench import files
-from hil.bench import plots
 from hil.bench.tracefile import TraceFileError, numeric, read_csv
 from hil.scenario import Scenario, ScenarioError, load_scenario
 
@@ -180,6 +179,9 @@ def judge_dir(out: Path, run_info: dict[str, Any] | None = None) -> dict[str, An
         try:
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")   # NaN or constant traces plot as they are
+                # matplotlib is imported only to judge a run: the checks before a run and the
+                # namespace switch (the run's first process) start without it
+                from hil.bench import plots
                 pngs = plots.all_plots(trace, scenario, crits, out)
         except Exception as exc:   # noqa: BLE001 -- a plot that fails is a note, the report is still written
             result.setdefault("notes", []).append(f"plotting failed: {type(exc).__name__}: {exc}")
