@@ -5,10 +5,12 @@ processes in a private network namespace (created here), T = 20 ms, the
 nonlinear Francis plant starting up from standstill. The figure is ticks per
 second of wall time between the node's first and last SYNC (from the node's
 --stats JSON, so process start-up is not counted). Each configuration runs
---repeat times; medians are printed. Goal: >= 5,000 ticks/s. The last two
-lines turn on the receive spin on both sides (``--rx-spin 100``: poll before
-blocking in the socket), which pays when the loop has two free cores to
-itself and costs when loops outnumber cores/2 (see ``governor-fw run --help``).
+--repeat times; medians are printed. Goal: >= 5,000 ticks/s by default (no
+options). Side by side, in the same run: the loop with the receive spin off on
+both sides (``--rx-spin 0``: block in the socket at once; the default spins
+adaptively, see ``governor-fw run --help``), and the bus's own floor: the same
+frames per tick between two processes with no firmware and no plant behind
+them (tests/support/bus_floor.py). The load average is printed with the figures.
 
     .venv/bin/python benchmarks/bench_loop_udp.py [--ticks 4000] [--repeat 3] [--bus SPEC]
 
@@ -18,7 +20,9 @@ does that in the vcan VM, against udp_multicast in the same VM).
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -27,6 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from tests.support.loop_harness import run_loop  # noqa: E402
+from hil import netns  # noqa: E402
 from tests.support.node_harness import write_scenario  # noqa: E402
 
 PLANT = ROOT / "configs" / "plants" / "francis_medium_head.toml"
@@ -60,6 +65,25 @@ def loop_rate(run_dir: Path, scenario: Path, ticks: int, *, bus: str = "udp_mult
     return rate
 
 
+def bus_floor(ticks: int, bus: str = "udp_multicast") -> float:
+    """Ticks/s of the bare frame exchange of a tick between two processes (tests/support/bus_floor.py)."""
+    script = [sys.executable, str(ROOT / "tests" / "support" / "bus_floor.py")]
+    ns_ctx = netns.Namespace() if netns.needs_namespace(bus) else None
+    ns = ns_ctx.open() if ns_ctx else None
+    spawn = ns.popen if ns else subprocess.Popen
+    try:
+        node = spawn([*script, "node", bus, str(ticks)], stdout=subprocess.DEVNULL)
+        master = spawn([*script, "master", bus, str(ticks)], stdout=subprocess.PIPE, text=True)
+        out, _ = master.communicate(timeout=300)
+        node.wait(60)
+        if master.returncode != 0:
+            raise IncompleteRun("bus floor failed", f"bus floor exit {master.returncode}")
+        return float(out.strip())
+    finally:
+        if ns_ctx:
+            ns_ctx.close()
+
+
 def startup_scenario(tmp: Path, ticks: int, period: float = 0.02) -> Path:
     return write_scenario(tmp / "startup.toml", PLANT, ticks * period, [{"t": 0.5, "action": "start"}])
 
@@ -76,26 +100,30 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="bench_loop_udp_") as tmp:
         tmp = Path(tmp)
         scen = startup_scenario(tmp, args.ticks, period)
-        spin = ("--rx-spin", "100")
-        for label, record, extra in (("bare (no trace, no log)", False, ()),
-                                     ("with traces + BLF logs", True, ()),
-                                     ("bare, --rx-spin 100", False, spin),
-                                     ("traces + BLF, --rx-spin 100", True, spin)):
-            rates = []
-            for i in range(args.repeat):
-                try:
-                    rates.append(loop_rate(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, args.ticks,
-                                           bus=args.bus, period=period, record=record, extra=extra))
-                except IncompleteRun as exc:
-                    print(exc, file=sys.stderr)
-                    return 1
-            results[label] = rates
+        nospin = ("--rx-spin", "0")
+        configs = (("bare (no trace, no log)", False, ()), ("with traces + BLF logs", True, ()),
+                   ("bare, --rx-spin 0", False, nospin), ("traces + BLF, --rx-spin 0", True, nospin))
+        results["bus alone (floor)"] = []
+        results.update((label, []) for label, _, _ in configs)
+        for i in range(args.repeat):          # interleaved: each repeat sees the same load
+            try:
+                results["bus alone (floor)"].append(bus_floor(args.ticks, args.bus))
+                for label, record, extra in configs:
+                    results[label].append(loop_rate(tmp / f"{label[:4]}{record}{len(extra)}_{i}", scen, args.ticks,
+                                                    bus=args.bus, period=period, record=record, extra=extra))
+            except IncompleteRun as exc:
+                print(exc, file=sys.stderr)
+                return 1
+    load = os.getloadavg()
     print(f"lockstep closed loop over {args.bus}, 2 processes, T = 20 ms, nonlinear plant, "
-          f"{args.ticks} ticks x {args.repeat} runs")
+          f"{args.ticks} ticks x {args.repeat} runs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    floor = statistics.median(results["bus alone (floor)"])
     for label, rates in results.items():
         med = statistics.median(rates)
+        goal = "" if label.startswith("bus alone") else \
+            f"  {100 * med / floor:3.0f} % of the floor   goal >= {GOAL:.0f}: {'met' if med >= GOAL else 'NOT met'}"
         print(f"  {label:27s} median {med:8.0f} ticks/s  ({med * period:5.1f}x real time)  "
-              f"runs: {', '.join(f'{r:.0f}' for r in rates)}   goal >= {GOAL:.0f}: {'met' if med >= GOAL else 'NOT met'}")
+              f"runs: {', '.join(f'{r:.0f}' for r in rates)}{goal}")
     return 0
 
 

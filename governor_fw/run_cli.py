@@ -15,11 +15,10 @@ from governor_fw.hal import faults as F
 from governor_fw.hal.busspec import BusOpenError, BusSpecError, default_bus_spec, open_bus
 from governor_fw.hal.input_wait import ReceiveMode
 from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME, SoftTimer
-from governor_fw.settings import LOCKSTEP_PLANT_TIMEOUT, build_settings
+from governor_fw.settings import LOCKSTEP_PLANT_TIMEOUT, RX_SPIN, build_settings
 from governor_fw.telemetry.interface import NullLink
 
 BOOT_WAIT = 60.0               # s of wall time: default --boot-wait (a slow VM needs ~20 s to start a node)
-SPIN_SUGGESTED = 100           # --rx-spin for a lockstep loop with two free cores (docs/DESIGN.md)
 
 USAGE = """Boot the governor firmware image on a CAN bus and run its control loop.
 
@@ -90,10 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="lockstep: receive in a Notifier thread (the receive ISR of realtime) instead of "
                          "polling the controller from the super-loop while it waits (default, faster)")
     ap.add_argument("--rx-spin", type=int, default=None, metavar="N",
-                    help=f"lockstep polled receive: poll the controller N times without blocking before "
-                         f"sleeping in it (default 0; {SPIN_SUGGESTED} for a loop with two free cores to itself, "
-                         f"slower when loops outnumber cores/2). Only wall time and CPU use change, never the "
-                         f"frames or the trace")
+                    help=f"lockstep polled receive: poll the controller up to N times without blocking "
+                         f"(yielding the core between polls) before sleeping in it; the number adapts between "
+                         f"2 and N, growing while the plant's answers come during the spin, shrinking while "
+                         f"they do not (a loaded machine); 0 = never spin (default {RX_SPIN}). Only wall time "
+                         f"and CPU use change, never the frames or the trace")
     ap.add_argument("--lockstep-hold", action="store_true",
                     help="lockstep: hold before tick 0, and before every tick a ground station names with "
                          "MAV_CMD_DO_PAUSE_CONTINUE, servicing only MAVLink until it releases the hold: what it "

@@ -8,6 +8,8 @@ import math
 from governor_fw.kernel import LOCKSTEP, MODE_NAMES, REALTIME
 from governor_fw.params.mapping import settings as param_settings
 
+RX_SPIN = 100   # polls at most before the polled receive blocks (--rx-spin; hal/can_controller.py poll)
+
 LOCKSTEP_PLANT_TIMEOUT = 5.0   # s of wall time: default --plant-timeout in lockstep
 AI_CHANNELS = ("gate", "blade", "power", "head")   # A/D inputs with a span (AI_*_4MA / AI_*_20MA)
 AO_CHANNELS = ("gate", "blade")                    # D/A outputs with a span (AO_*_4MA / AO_*_20MA)
@@ -48,7 +50,7 @@ class FirmwareSettings:
         self.tx_depth = 16
         self.blade_used = False            # Kaplan: runner-blade feedback supervised
         # polled receive: recv(0) polls before poll() blocks (CanController.poll_spin, --rx-spin)
-        self.rx_spin = 0
+        self.rx_spin = RX_SPIN
         # boot: wall s to wait for the I/O node's heartbeat before SYNC(0) (0 = start at once);
         # pre-operational heartbeats go out meanwhile, like a CANopen master's boot-up
         self.boot_wait = 0.0

@@ -452,9 +452,12 @@ def test_no_answer_needs_heartbeats_sent_after_our_sync():
 
 
 def test_controller_poll_spins_then_blocks():
-    """poll_spin = N: a waiting poll() polls N times without blocking, then blocks for its
-    timeout; a frame found while spinning or while blocked is handled the same way; the
-    drain after the first frame does not spin; an error while spinning is counted."""
+    """poll_spin = N: a waiting poll() polls without blocking, then blocks for its timeout; the
+    number of polls adapts between SPIN_MIN and N (doubled after a spin that found its frame,
+    halved after one that did not); a frame found while spinning or while blocked is handled
+    the same way; the drain after the first frame does not spin; poll_spin = 0 never spins;
+    an error while spinning is counted."""
+    from governor_fw.hal.can_controller import SPIN_MIN
     ctrl, box = _controller("ctl-spin")
     peer = can.Bus(interface="virtual", channel="ctl-spin", ignore_config=True)
     real_recv = ctrl.bus._recv_internal
@@ -464,24 +467,44 @@ def test_controller_poll_spins_then_blocks():
         calls.append(timeout)
         return real_recv(timeout)
 
+    def spins() -> int:
+        n = 0
+        while n < len(calls) and calls[n] == 0.0:
+            n += 1
+        return n
+
     ctrl.bus._recv_internal = counting
-    ctrl.poll_spin = 5
+    ctrl.poll_spin = 8
     frame = can.Message(arbitration_id=codec.ID_TPDO4, is_extended_id=False, data=bytes(6))
     try:
         assert ctrl.poll(0.01) == 0
-        assert calls[:5] == [0.0] * 5 and len(calls) >= 6 and calls[5] > 0.0   # 5 spins, then blocked
-        calls.clear()
-        peer.send(frame)
-        peer.send(frame)
-        assert ctrl.poll(0.01) == 2 and len(box.got) == 2
-        assert calls[0] == 0.0 and len(calls) == 3          # found on the first spin, drained, none left
+        assert spins() == SPIN_MIN == 2 and calls[2] > 0.0   # SPIN_MIN spins at first, then blocked
+        got = 0
+        for budget in (2, 4, 8, 8):                          # each spin that finds its frame doubles, up to N
+            calls.clear()
+            peer.send(frame)
+            peer.send(frame)
+            got += 2
+            assert ctrl.poll(0.01) == 2 and len(box.got) == got
+            assert calls[0] == 0.0 and len(calls) == 3      # found on the first spin, drained, none left
+            assert ctrl.spin_budget == min(2 * budget, 8)
         calls.clear()
         timer = threading.Timer(0.05, peer.send, (frame,))
         timer.start()
-        assert ctrl.poll(2.0) == 1 and len(box.got) == 3    # arrived while blocked
+        assert ctrl.poll(2.0) == 1 and len(box.got) == got + 1   # arrived while blocked
         timer.join()
-        assert calls[:5] == [0.0] * 5 and calls[5] > 0.0
-        assert ctrl.poll(0.0) == 0                          # no wait, no spin
+        assert spins() == 8 and calls[8] > 0.0
+        assert ctrl.spin_budget == 4                         # a spin that found nothing halves
+        calls.clear()
+        assert ctrl.poll(0.01) == 0 and spins() == 4 and ctrl.spin_budget == 2
+        calls.clear()
+        assert ctrl.poll(0.01) == 0 and spins() == 2 and ctrl.spin_budget == SPIN_MIN   # never below
+        calls.clear()
+        assert ctrl.poll(0.0) == 0 and calls == [0.0]       # no wait, no spin
+        ctrl.poll_spin = 0
+        calls.clear()
+        assert ctrl.poll(0.01) == 0 and calls[0] > 0.0       # --rx-spin 0: blocks at once
+        ctrl.poll_spin = 8
         state = {"n": 0}
 
         def failing(timeout):

@@ -24,13 +24,17 @@ listener raises ``IRQ_CAN_RX`` on the interrupt controller and the ISR
 ``on_error`` of the listener counts the exception, raises ``IRQ_CAN_ERROR``
 and returns, so the Notifier thread never dies (python-can kills it when no
 listener handles the error). In polled mode (no thread: lockstep, and the
-in-process benchmark) ``poll()`` drains the bus through the same ISR. With
-``poll_spin`` = N > 0 a waiting ``poll()`` first polls the bus up to N times
-without blocking (``recv(0)``, a few us each) before it blocks for the rest
-of its timeout, as an MCU driver spins on the receive flag before it sleeps:
-in lockstep the peer answers within ~100-300 us, and waking a thread blocked
-in the socket costs about as much again on these machines. Only wall time
-and CPU use change, never which frames are received or in what order.
+in-process benchmark) ``poll()`` drains the bus through the same ISR. A waiting
+``poll()`` first polls the bus without blocking (``recv(0)``, a few us each,
+yielding the core between two polls) before it blocks for the rest of its
+timeout, as an MCU driver spins on the receive flag before it sleeps: in
+lockstep the peer answers within ~100-300 us, and waking a thread blocked in
+the socket costs about as much again on these machines. The number of polls
+adapts, as an adaptive mutex does: up to ``poll_spin`` (``--rx-spin``, default
+100: governor_fw/settings.py RX_SPIN), doubled after a spin that found its frame, halved after one that
+did not (the peer is not running: a loaded machine, more loops than cores),
+never below SPIN_MIN; ``poll_spin`` = 0 never spins. Only wall time and CPU
+use change, never which frames are received or in what order.
 
 Transmit: preallocated ``TxMailbox`` objects (one ``can.Message`` with a
 fixed bytearray each, filled with ``struct.pack_into``). ``transmit()``
@@ -47,6 +51,7 @@ can.player``, ``cantools plot`` and ``can.viewer`` show the run as it went.
 """
 from __future__ import annotations
 
+import os
 import threading
 
 import can
@@ -55,6 +60,7 @@ from governor_fw.kernel import IRQ_CAN_ERROR, IRQ_CAN_RX, Clock, InterruptContro
 
 ECHO_DEPTH = 8     # frames per own identifier whose echo may still be on its way
 ECHO_DLC = 8       # classic CAN payload
+SPIN_MIN = 2       # polls before a waiting poll() blocks, at least, while poll_spin > 0 (module doc)
 
 
 def bus_echoes(bus) -> bool:
@@ -103,7 +109,7 @@ class CanController:
                  "tx_frames", "tx_errors", "tx_overflow", "last_error",
                  "_fifo", "_head", "_count", "_tx_lock", "_notifier", "_listener", "_logger",
                  "_log_lock", "_err_pause", "threaded", "_closed", "last_unknown_id", "on_own",
-                 "poll_spin", "echoes", "rx_conflict", "last_conflict_id", "_echo_slot", "_echo_buf",
+                 "poll_spin", "spin_budget", "echoes", "rx_conflict", "last_conflict_id", "_echo_slot", "_echo_buf",
                  "_echo_len", "_echo_head", "_echo_count", "_echo_lock")
 
     def __init__(self, bus: can.BusABC, pic: InterruptController, clock: Clock,
@@ -139,7 +145,8 @@ class CanController:
         self._err_pause = threading.Event()
         self.threaded = False
         self._closed = False
-        self.poll_spin = 0             # non-blocking polls before a waiting poll() blocks (module doc)
+        self.poll_spin = 0             # non-blocking polls before a waiting poll() blocks, at most (module doc)
+        self.spin_budget = SPIN_MIN    # ... the adaptive number now
         # own-frame echo supervision (module doc): all allocated here, fixed size
         self.echoes = bus_echoes(bus)
         self.rx_conflict = 0
@@ -188,15 +195,21 @@ class CanController:
         n = 0
         recv = self.bus.recv
         request = self.pic.request
-        spin = self.poll_spin if timeout > 0.0 else 0
+        spin = min(self.spin_budget, self.poll_spin) if timeout > 0.0 else 0
         while True:
             try:
                 msg = None
-                while spin:            # spin-then-block (module doc)
-                    spin -= 1
-                    msg = recv(0.0)
-                    if msg is not None:
-                        break
+                if spin:               # spin-then-block, adaptive (module doc)
+                    left = spin
+                    while left:
+                        left -= 1
+                        msg = recv(0.0)
+                        if msg is not None:
+                            break
+                        os.sched_yield()
+                    self.spin_budget = min(2 * spin, self.poll_spin) if msg is not None \
+                        else max(spin // 2, SPIN_MIN)
+                    spin = 0
                 if msg is None:
                     msg = recv(timeout)
             except Exception as exc:
@@ -207,7 +220,6 @@ class CanController:
             request(IRQ_CAN_RX, msg)
             n += 1
             timeout = 0.0
-            spin = 0
 
     # -- ISRs ----------------------------------------------------------------------
     # -- own-frame echoes ------------------------------------------------------------

@@ -39,7 +39,7 @@ from hil import bus_names, netns
 from hil.node.cycle import PlantNode
 from hil.node.frames import DEFAULT_DBC, FW_HEARTBEAT_NAME, NMT_BOOT, NMT_STOPPED, REQUIRED_SIGNALS, RPDO_NAMES, \
     SYNC_NAME
-from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
+from hil.node.receive import SPIN_DEFAULT, SPIN_MIN, _Listener, _Receiver
 from hil.node.supervise import EXIT_OK, supervise
 from hil.node.unit_control import SYNC_DWELL, SYNC_WINDOW
 from hil.scenario import ScenarioError, load_scenario
@@ -91,10 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--rx-spin", type=int, default=0, metavar="N",
-                   help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
-                        f"(default 0: a plain can.Notifier; {SPIN_SUGGESTED} for a lockstep loop with two free "
-                        f"cores to itself); only wall time and CPU use change, never the frames or the trace")
+    p.add_argument("--rx-spin", type=int, default=SPIN_DEFAULT, metavar="N",
+                   help=f"receive: after a frame, poll the bus up to N times without blocking (yielding the core "
+                        f"between polls) before sleeping in it; the number adapts between {SPIN_MIN} and N, growing "
+                        f"while the next frame comes during the spin, shrinking while it does not (a loaded "
+                        f"machine); 0 = never spin, a plain receive loop (default {SPIN_DEFAULT}); only wall time "
+                        f"and CPU use change, never the frames or the trace")
     p.add_argument("--tick-origin", choices=("zero", "first-sync"), default="zero",
                    help="scenario time origin: zero = tick 0 (the bench started the firmware), first-sync = the "
                         "first SYNC heard (a controller that was already running)")

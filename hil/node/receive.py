@@ -13,6 +13,7 @@ place that drops them).
 """
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -23,7 +24,8 @@ import can
 from hil.node.frames import NMT_OPERATIONAL, NMT_PREOP
 
 HEARTBEAT_PERIOD = 0.1   # s (DBC GenMsgCycleTime of IO_Heartbeat)
-SPIN_SUGGESTED = 100     # --rx-spin for a lockstep loop with two free cores to itself
+SPIN_DEFAULT = 100       # --rx-spin: polls after a frame before the thread sleeps, at most
+SPIN_MIN = 2             # ... at least, while --rx-spin > 0 (a spin that finds a frame grows it again)
 
 if TYPE_CHECKING:
     from hil.node.cycle import PlantNode
@@ -41,10 +43,10 @@ class _Receiver:
       unhandled, and the firmware's lockstep rule "heartbeats after my SYNC(k) but no TPDO:
       the burst was withheld" is exact on any bus, however loaded the machine (on a kernel
       bus there is no echo of the SYNC to order them by);
-    * with ``spin`` = N > 0 it polls the bus N times without blocking after a frame before
-      it blocks again (``--rx-spin``: in lockstep the firmware answers within ~100-300 us
-      and waking a blocked thread costs about as much); only wall time and CPU use change,
-      never which frames come or in what order."""
+    * with ``spin`` = N > 0 it polls the bus up to N times (adaptive, module doc) without
+      blocking after a frame before it blocks again (``--rx-spin``: in lockstep the firmware
+      answers within ~100-300 us and waking a blocked thread costs about as much); only wall
+      time and CPU use change, never which frames come or in what order."""
 
     def __init__(self, bus: can.BusABC, listener: "_Listener", spin: int, node: "PlantNode",
                  timeout: float = 0.05) -> None:
@@ -62,21 +64,27 @@ class _Receiver:
         recv = self.bus.recv
         listener = self.listener
         node = self.node
-        spin0 = self.spin
+        spin_max = self.spin
+        budget = min(SPIN_MIN, spin_max)
         spin = 0                 # no spin before the first frame
         next_hb = time.monotonic() + HEARTBEAT_PERIOD
         while not self._stopped:
             try:
                 msg = None
-                while spin:
-                    spin -= 1
-                    msg = recv(0.0)
-                    if msg is not None:
-                        break
+                if spin:
+                    left = spin
+                    while left:
+                        left -= 1
+                        msg = recv(0.0)
+                        if msg is not None:
+                            break
+                        os.sched_yield()
+                    budget = min(2 * spin if msg is not None else max(spin // 2, SPIN_MIN), spin_max)
+                    spin = 0
                 if msg is None:
                     msg = recv(max(0.0, min(self.timeout, next_hb - time.monotonic())))
                 if msg is not None:
-                    spin = spin0
+                    spin = budget
                     listener(msg)
                 if time.monotonic() >= next_hb:
                     pending = recv(0.0)
