@@ -13,6 +13,7 @@ import pytest
 
 from hil.bench import commands, mavlink_wiring
 from hil.bench import run as R
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
@@ -141,8 +142,7 @@ def test_unopenable_bus_is_one_line_and_no_run_directory(scenario, tmp_path):
                        ("socketcan", ("expected socketcan:CHANNEL",)),
                        ("pcan:PCAN_USBBUS1,bitrate=500000", ("pcan", "driver"))):
         out = tmp_path / bus.replace(":", "_").replace(",", "_")
-        done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(scenario), "--out", str(out),
-                               "--bus", bus], capture_output=True, text=True, cwd=REPO, timeout=60)
+        done = bench_cli("run", scenario, "--out", out, "--bus", bus)   # in-process: 4 start-ups spared
         assert done.returncode == 2, done.stdout + done.stderr
         lines = [line for line in done.stderr.splitlines() if line.startswith("hil-bench run:")]
         assert len(lines) == 1 and any(w in lines[0] for w in words), done.stderr

@@ -2,22 +2,19 @@
 
 Exercised through the real command (`hil-bench run`), as a user runs it: its entry point
 (`hil.bench.cli.main`, what the `hil-bench` script calls) in this process for the many bad
-files (an interpreter start-up each would cost seconds and test nothing more), and as its own
-process for the run-directory refusals below.
+files (tests/support/bench_cli.py: an interpreter start-up each would cost seconds and test
+nothing more), and as its own process for the run-directory refusals below.
 """
-import contextlib
-import io
 import subprocess
 import sys
 from pathlib import Path
-from types import SimpleNamespace
 
 import pytest
 
-from hil.bench.cli import main as bench_main
 from hil.bench.criteria import parse_criteria
 from hil.bench.report import load_checked
 from hil.scenario import ScenarioError
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs" / "plants" / "francis_medium_head.toml"
@@ -39,10 +36,7 @@ def run_bench(tmp_path, text, name="bad.toml"):
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     out = tmp_path / "run"
-    stdout, stderr = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
-        code = bench_main(["run", str(path), "--out", str(out)])
-    return SimpleNamespace(returncode=code, stdout=stdout.getvalue(), stderr=stderr.getvalue()), path, out
+    return bench_cli("run", path, "--out", out), path, out
 
 
 CASES = {
