@@ -139,10 +139,10 @@ def test_lockstep_repeatable_on_a_loaded_machine(reference, scenario, tmp_path):
 
 
 def test_lockstep_identical_with_the_receive_spin(reference, scenario, tmp_path):
-    """The spin-then-block receive (--rx-spin on both sides: the firmware's polled driver,
-    the node's own receive thread) against the default blocking receive (the node on a
-    can.Notifier): same frames, same traces."""
+    """The adaptive spin-then-block receive (the default on both sides: the firmware's polled
+    driver, the node's receive thread) against the plain blocking receive (--rx-spin 0 on both
+    sides): same frames, same traces."""
     _ok(reference)
-    spun = run_loop(tmp_path / "spin", scenario, duration=DURATION, fw_args=FW_ARGS + ("--rx-spin", "100"),
-                    node_args=("--rx-spin", "100"))
+    spun = run_loop(tmp_path / "spin", scenario, duration=DURATION, fw_args=FW_ARGS + ("--rx-spin", "0"),
+                    node_args=("--rx-spin", "0"))
     _ok_same(spun, reference)
