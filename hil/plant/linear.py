@@ -66,7 +66,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from hil.plant.records import InputLatch, State
 
@@ -102,6 +101,7 @@ def discretize_zoh(A, B, dt):
     M = np.zeros((n + m, n + m))
     M[:n, :n] = A * dt
     M[:n, n:] = B * dt
+    from scipy.linalg import expm   # here, not at the top: a node on the nonlinear model starts without scipy
     E = expm(M)
     return E[:n, :n], E[:n, n:]
 
