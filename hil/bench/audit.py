@@ -15,9 +15,6 @@ import os
 import re
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
-
 BENCH_COMPONENT = 25     # MAV_COMP_ID_USER1: the bench's scenario player
 SCENARIO = "scenario"
 
@@ -50,6 +47,8 @@ def _command_name(command: int, named: dict[str, int]) -> str:
     for name, cid in named.items():
         if cid == command:
             return name
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil   # here: judging a run without commands, and the checks, need no MAVLink
     entry = mavutil.mavlink.enums["MAV_CMD"].get(command)
     return entry.name if entry is not None else str(command)
 

@@ -29,7 +29,6 @@ from hil.bench.outdir import prepare_out
 from hil.bench.ready import READY_TIMEOUT
 from hil.bench.recording import merge_traces
 from hil.bench.run_record import RunRecord, versions
-from hil.bench.session import execute
 from hil.bench.trace_columns import check_signals
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
@@ -127,6 +126,7 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
                        started=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                        argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware,
                        time_epoch=round(time.time(), 6), versions=versions())
+    from hil.bench.session import execute   # the run's processes and links: not needed for the checks above
     try:
         execute(scenario, out, bus, where, mode, speedup, record, gcs=gcs, bench_port=bench_port,
                 ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget)
