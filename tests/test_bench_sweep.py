@@ -18,6 +18,7 @@ import psutil
 import pytest
 
 from hil.bench.sweep.cli import main as sweep_main
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
@@ -113,7 +114,7 @@ def check_rows(out: Path) -> list[dict[str, str]]:
 
 @needs_bench
 @pytest.mark.timeout(900)  # ~40 s on 2 free cores; a shared, loaded machine is many times slower
-def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path):
+def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path, capsys):
     path = write_sweep(tmp_path)
     out = tmp_path / "out"
     done = sweep(path, "--out", out, "--workers", "2", "--keep", "all")
@@ -129,8 +130,7 @@ def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path):
     with open(run / "trace.csv", newline="") as fh:
         head0 = float(next(csv.DictReader(fh))["head"])
     assert head0 == pytest.approx(0.95, abs=0.01)  # the no-load head at h_0 = 0.95
-    report = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(run)], capture_output=True,
-                            text=True, cwd=REPO, timeout=300)  # a kept run opens on its own
+    report = bench_cli("report", run)  # a kept run opens on its own (hil-bench report, in this process)
     assert report.returncode == 0 and "verdict: PASS" in report.stdout, report.stdout + report.stderr
     summary = (out / "summary.md").read_text()
     assert "**Pass rate: 4 / 4 = 100.0 %**" in summary
@@ -148,9 +148,9 @@ def test_grid_sweep_on_two_workers_then_restart_skips_finished_points(tmp_path):
     assert {int(r["point"]) for r in again[:3]} == kept  # the finished rows are untouched, first
     # --keep none: the re-run point keeps no run directory (its earlier one is gone too)
     assert sorted(p.name for p in (out / "runs").iterdir()) == sorted(f"{p:04d}" for p in kept)
-    # nothing left: no cluster is started
-    done = sweep(path, "--out", out)
-    assert done.returncode == 0 and "nothing to run" in done.stdout, done.stdout + done.stderr
+    # nothing left: no cluster is started (the command's entry point in this process: no start-up to pay)
+    assert sweep_main([str(path), "--out", str(out)]) == 0
+    assert "nothing to run" in capsys.readouterr().out
     assert len(rows(out)) == 4
 
 
