@@ -19,11 +19,13 @@ Three set-ups, each with the real GovernorLaw (default parameters):
   firmware itself costs per tick, without python-can's VirtualBus (which
   deep-copies every frame it delivers).
 
-Prints the median over repeats of ticks/s and of the control-task
-execution time (PIT statistics). Goal: >= 20,000 ticks/s.
+Prints the median over repeats of ticks/s, each beside the floor measured
+in the same run (the goal: the firmware on the bus >= 80 % of the bus's own
+floor), and of the control-task execution time (PIT statistics).
 """
 from __future__ import annotations
 
+import os
 import statistics
 import sys
 import time
@@ -155,14 +157,18 @@ def main() -> int:
              ("virtual, threaded", lambda r: run_virtual(True, r)),
              ("virtual, lockstep poll", lambda r: run_virtual(True, r, rx_polled=True)),
              ("no bus (firmware path)", run_no_bus))
-    print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters")
+    print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters, "
+          f"load average {os.getloadavg()[0]:.2f}")
+    floor = None
     for name, fn in cases:
         rates, execs = [], []
         for r in range(REPEATS):
             rate, ex = fn(r)
             rates.append(rate)
             execs.append(ex)
-        print(f"  {name:26s} median {statistics.median(rates):9.0f} ticks/s   "
+        med = statistics.median(rates)
+        floor = med if floor is None else floor       # the first case is the bus alone
+        print(f"  {name:26s} median {med:9.0f} ticks/s  {100 * med / floor:4.0f} % of the floor   "
               f"(min {min(rates):.0f}, max {max(rates):.0f}; control task p50 "
               f"{statistics.median(execs) * 1e6:.0f} us incl. waiting for inputs)")
     return 0
