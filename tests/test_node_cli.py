@@ -533,6 +533,64 @@ def test_receiver_delivers_in_order_survives_errors_and_produces_heartbeats_when
     assert not rx._thread.is_alive()
 
 
+def test_receiver_spin_adapts_to_whether_the_next_frame_comes_during_it(monkeypatch):
+    """--rx-spin N: after a frame the receive thread polls without blocking, SPIN_MIN times at
+    first; a spin that finds the next frame doubles the next one (up to N), a spin that finds
+    nothing halves it (not below SPIN_MIN), then the thread blocks; --rx-spin 0 never spins."""
+    import threading
+    from hil.node import receive
+    from hil.node.receive import SPIN_MIN, _Receiver
+    monkeypatch.setattr(receive, "HEARTBEAT_PERIOD", 3600.0)   # no heartbeat poll among the counted ones
+
+    class Node:
+        lock = threading.RLock()
+        last_sync_wall = None
+
+        def send_heartbeat(self, state):
+            pass
+
+    for spin in (8, 0):
+        bus = can.Bus(interface="virtual", channel=f"node-adapt-{spin}", ignore_config=True)
+        peer = can.Bus(interface="virtual", channel=f"node-adapt-{spin}", ignore_config=True)
+        for fid in (0x080, 0x202, 0x302, 0x080):     # queued before the thread starts: each spin finds one
+            peer.send(can.Message(arbitration_id=fid, is_extended_id=False, data=bytes(4)))
+        real_recv = bus._recv_internal
+        calls, got = [], []
+
+        def counting(timeout, calls=calls, real_recv=real_recv):
+            calls.append(timeout)
+            return real_recv(timeout)
+
+        bus._recv_internal = counting
+        rx = _Receiver(bus, got.append, spin, Node(), timeout=0.02)
+        try:
+            deadline = time.monotonic() + 5.0
+            while (len(got) < 4 or len(calls) < (13 if spin else 2)) and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(0.05)
+            first = list(calls)
+            peer.send(can.Message(arbitration_id=0x202, is_extended_id=False, data=bytes(4)))
+            while len(got) < 5 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(0.05)
+            later = calls[len(first):]
+        finally:
+            rx.stop()
+            bus.shutdown()
+            peer.shutdown()
+        # a frame that came while the thread slept: then a spin of the halved number, nothing found
+        assert later.count(0.0) == (4 if spin else 0) and (rx.budget == 2 if spin else rx.budget == 0)
+        calls = first
+        assert [m.arbitration_id for m in got][:4] == [0x080, 0x202, 0x302, 0x080]
+        # the first frame from a blocking recv; then spins of 2 (found), 4 (found), 8 (found),
+        # 16 -> capped at 8 (nothing), then blocked again; without a spin: blocking recvs only
+        assert calls[0] > 0.0
+        if spin:
+            assert calls[1:4] == [0.0, 0.0, 0.0] and calls[4:12] == [0.0] * 8 and calls[12] > 0.0
+        else:
+            assert all(t > 0.0 for t in calls)
+
+
 def test_node_for_a_controller_that_was_already_running(ns, master, tmp_path):
     """`--tick-origin first-sync --exit-at-end` (hil-bench run --firmware external): scenario
     time starts at the first SYNC heard (here k = 5000), events apply relative to it, the trace

@@ -53,6 +53,7 @@ class _Receiver:
         self.bus = bus
         self.listener = listener
         self.spin = spin
+        self.budget = min(SPIN_MIN, spin)   # polls of the next spin (adaptive, module doc)
         self.node = node
         self.timeout = timeout
         self._stopped = False
@@ -65,7 +66,6 @@ class _Receiver:
         listener = self.listener
         node = self.node
         spin_max = self.spin
-        budget = min(SPIN_MIN, spin_max)
         spin = 0                 # no spin before the first frame
         next_hb = time.monotonic() + HEARTBEAT_PERIOD
         while not self._stopped:
@@ -79,12 +79,12 @@ class _Receiver:
                         if msg is not None:
                             break
                         os.sched_yield()
-                    budget = min(2 * spin if msg is not None else max(spin // 2, SPIN_MIN), spin_max)
+                    self.budget = min(2 * spin if msg is not None else max(spin // 2, SPIN_MIN), spin_max)
                     spin = 0
                 if msg is None:
                     msg = recv(max(0.0, min(self.timeout, next_hb - time.monotonic())))
                 if msg is not None:
-                    spin = budget
+                    spin = self.budget
                     listener(msg)
                 if time.monotonic() >= next_hb:
                     pending = recv(0.0)
