@@ -91,11 +91,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--rx-spin", type=int, default=SPIN_DEFAULT, metavar="N",
+    p.add_argument("--rx-spin", type=int, default=None, metavar="N",
                    help=f"receive: after a frame, poll the bus up to N times without blocking (yielding the core "
                         f"between polls) before sleeping in it; the number adapts between {SPIN_MIN} and N, growing "
                         f"while the next frame comes during the spin, shrinking while it does not (a loaded "
-                        f"machine); 0 = never spin, a plain receive loop (default {SPIN_DEFAULT}); only wall time "
+                        f"machine); 0 = never spin, a plain receive loop (default {SPIN_DEFAULT} in lockstep, 0 in "
+                        f"realtime); only wall time "
                         f"and CPU use change, never the frames or the trace")
     p.add_argument("--tick-origin", choices=("zero", "first-sync"), default="zero",
                    help="scenario time origin: zero = tick 0 (the bench started the firmware), first-sync = the "
@@ -157,8 +158,11 @@ class NodeSettings:
             v = getattr(args, name)
             if not (math.isfinite(v) and v >= 0):
                 raise NodeConfigError(f"--{name.replace('_', '-')}: must be a finite number >= 0, got {v}")
-        if not 0 <= args.rx_spin <= 1_000_000:
-            raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
+        rx_spin = args.rx_spin
+        if rx_spin is None:      # the spin pays in lockstep; in realtime a frame is due once a period
+            rx_spin = SPIN_DEFAULT if args.mode == "lockstep" else 0
+        if not 0 <= rx_spin <= 1_000_000:
+            raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {rx_spin}")
         exit_after = args.exit_after
         if exit_after is None:
             exit_after = 10.0 if args.mode == "lockstep" else 0.0
@@ -180,7 +184,7 @@ class NodeSettings:
             lockstep_wait=args.lockstep_wait, exit_after=exit_after, boot_wait=args.boot_wait,
             free_run_speedup=args.free_run_speedup, transport_delay=args.transport_delay,
             seed=seed, noise_seed=args.seed, pulse=args.pulse, sync_window=args.sync_window,
-            sync_dwell=args.sync_dwell, rx_spin=args.rx_spin, tick_origin=args.tick_origin,
+            sync_dwell=args.sync_dwell, rx_spin=rx_spin, tick_origin=args.tick_origin,
             exit_at_end=args.exit_at_end,
             initial=args.initial if args.initial is not None else (getattr(scenario, "initial", None) or "standstill"))
 
