@@ -1,6 +1,9 @@
 """Bad scenario files: a clear error naming the file and the line, exit 2, before any process starts.
 
-Exercised through the real command (`hil-bench run`), as a user runs it.
+Exercised through the real command (`hil-bench run`), as a user runs it: its entry point
+(`hil.bench.cli.main`, what the `hil-bench` script calls) in this process for the many bad
+files (tests/support/bench_cli.py: an interpreter start-up each would cost seconds and test
+nothing more), and as its own process for the run-directory refusals below.
 """
 import subprocess
 import sys
@@ -11,6 +14,7 @@ import pytest
 from hil.bench.criteria import parse_criteria
 from hil.bench.report import load_checked
 from hil.scenario import ScenarioError
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs" / "plants" / "francis_medium_head.toml"
@@ -32,9 +36,7 @@ def run_bench(tmp_path, text, name="bad.toml"):
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     out = tmp_path / "run"
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "run", str(path), "--out", str(out)],
-                          capture_output=True, text=True, cwd=REPO, timeout=60)
-    return done, path, out
+    return bench_cli("run", path, "--out", out), path, out
 
 
 CASES = {

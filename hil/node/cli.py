@@ -41,7 +41,7 @@ from hil.node import realtime
 from hil.node.cycle import PlantNode
 from hil.node.frames import DEFAULT_DBC, FW_HEARTBEAT_NAME, NMT_BOOT, NMT_STOPPED, REQUIRED_SIGNALS, RPDO_NAMES, \
     SYNC_NAME
-from hil.node.receive import SPIN_SUGGESTED, _Listener, _Receiver
+from hil.node.receive import SPIN_DEFAULT, SPIN_MIN, _Listener, _Receiver
 from hil.node.supervise import EXIT_OK, supervise
 from hil.node.unit_control import SYNC_DWELL, SYNC_WINDOW
 from hil.scenario import ScenarioError, load_scenario
@@ -93,10 +93,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"synchronizer slip window |n - f_grid|, pu (default {SYNC_WINDOW})")
     p.add_argument("--sync-dwell", type=float, default=SYNC_DWELL,
                    help=f"time inside the window before the breaker closes, s (default {SYNC_DWELL})")
-    p.add_argument("--rx-spin", type=int, default=0, metavar="N",
-                   help=f"receive: after a frame, poll the bus N times without blocking before sleeping in it "
-                        f"(default 0: a plain can.Notifier; {SPIN_SUGGESTED} for a lockstep loop with two free "
-                        f"cores to itself); only wall time and CPU use change, never the frames or the trace")
+    p.add_argument("--rx-spin", type=int, default=None, metavar="N",
+                   help=f"receive: after a frame, poll the bus up to N times without blocking (yielding the core "
+                        f"between polls) before sleeping in it; the number adapts between {SPIN_MIN} and N, growing "
+                        f"while the next frame comes during the spin, shrinking while it does not (a loaded "
+                        f"machine); 0 = never spin, a plain receive loop (default {SPIN_DEFAULT} in lockstep, 0 in "
+                        f"realtime); only wall time "
+                        f"and CPU use change, never the frames or the trace")
     p.add_argument("--tick-origin", choices=("zero", "first-sync"), default="zero",
                    help="scenario time origin: zero = tick 0 (the bench started the firmware), first-sync = the "
                         "first SYNC heard (a controller that was already running)")
@@ -171,8 +174,11 @@ class NodeSettings:
             raise NodeConfigError("--rt-priority / --cpu: realtime only")
         if args.late_limit is not None and not (math.isfinite(args.late_limit) and args.late_limit > 0):
             raise NodeConfigError(f"--late-limit: must be a finite number > 0, got {args.late_limit}")
-        if not 0 <= args.rx_spin <= 1_000_000:
-            raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {args.rx_spin}")
+        rx_spin = args.rx_spin
+        if rx_spin is None:      # the spin pays in lockstep; in realtime a frame is due once a period
+            rx_spin = SPIN_DEFAULT if args.mode == "lockstep" else 0
+        if not 0 <= rx_spin <= 1_000_000:
+            raise NodeConfigError(f"--rx-spin: must be within 0..1000000 polls, got {rx_spin}")
         exit_after = args.exit_after
         if exit_after is None:
             exit_after = 10.0 if args.mode == "lockstep" else 0.0
@@ -194,7 +200,7 @@ class NodeSettings:
             lockstep_wait=args.lockstep_wait, exit_after=exit_after, boot_wait=args.boot_wait,
             free_run_speedup=args.free_run_speedup, transport_delay=args.transport_delay,
             seed=seed, noise_seed=args.seed, pulse=args.pulse, sync_window=args.sync_window,
-            sync_dwell=args.sync_dwell, rx_spin=args.rx_spin, tick_origin=args.tick_origin,
+            sync_dwell=args.sync_dwell, rx_spin=rx_spin, tick_origin=args.tick_origin,
             exit_at_end=args.exit_at_end, rt_priority=args.rt_priority, cpu=args.cpu,
             late_limit=args.late_limit if args.late_limit is not None else 0.5 * period,
             initial=args.initial if args.initial is not None else (getattr(scenario, "initial", None) or "standstill"))
