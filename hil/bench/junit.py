@@ -4,7 +4,8 @@ read (GitLab, Jenkins, GitHub actions' test reporters).
 One ``<testcase>`` per scenario (classname ``hil-bench.suite``, name the scenario's file stem,
 time its wall time): a scenario that fails has a ``<failure>`` (message: the verdict's reason;
 text: each criterion that did not pass, with its value and limit), one that errors (a bad file, a
-run that could not be judged) an ``<error>`` with its reason; ``<system-out>`` names the run's
+run that could not be judged, and an "invalid" run: the bench could not keep time) an ``<error>``
+with its reason and its verdict as the type; ``<system-out>`` names the run's
 report.md. Written with xml.etree, atomically (hil.bench.files).
 """
 from __future__ import annotations
@@ -31,7 +32,9 @@ def _criterion_line(c: dict[str, Any]) -> str:
 
 def render(rows: list[dict[str, Any]], wall_time_s: float, timestamp: str | None = None) -> str:
     """The JUnit XML text of the suite's ``rows`` (hil/bench/suite.py run_one / error rows)."""
-    counts = {v: sum(r["verdict"] == v for r in rows) for v in ("pass", "fail", "error")}
+    # every verdict but pass and fail is an <error> (error; invalid: the bench could not keep time)
+    counts = {"fail": sum(r["verdict"] == "fail" for r in rows),
+              "error": sum(r["verdict"] not in ("pass", "fail") for r in rows)}
     stamp = timestamp or dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     attrs = {"name": SUITE_NAME, "tests": str(len(rows)), "failures": str(counts["fail"]),
              "errors": str(counts["error"]), "skipped": "0", "time": f"{wall_time_s:.3f}"}
