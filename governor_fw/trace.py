@@ -99,8 +99,7 @@ class TraceWriter:
         while the plant computes, not between our outputs and the next SYNC)."""
         if self._pending:
             self.write_pending()
-        self._sources.snapshot = snapshot
-        self._values = self._get(self._sources)
+        self._values = self.take(snapshot)
         self._pending = True
 
     def take(self, snapshot) -> tuple:
