@@ -146,7 +146,7 @@ def open_link(args, store, firmware: Firmware):
                            budget=budget, hold=firmware.hold)
 
 
-LAW_FAULT_NAMES = {v: n[len("FAULT_"):].lower() for n, v in vars(codes).items() if n.startswith("FAULT_")}
+LAW_FAULT_NAMES = {bit: name.lower() for bit, name in codes.FAULT_NAMES.items()}
 ALARM_WORDS = (("faults", F.describe),
                ("law_faults", lambda m: "|".join(n for b, n in LAW_FAULT_NAMES.items() if m & b)))
 

@@ -111,6 +111,9 @@ FAULT_START_FAILURE = 1 << 9   # latched until CMD_FAULT_RESET
 FAULT_OVERSPEED = 1 << 10      # latched until CMD_FAULT_RESET
 FAULT_IO = 1 << 11             # io_faults from the HAL non-zero
 FAULT_SPEED_LOST = 1 << 12     # no usable speed at all (no redundant measurement)
+# bit -> name of each fault bit above (the firmware's alarm log, the ground station's FAULT texts);
+# not in __all__: a lookup table of the Python side, the C port has the bits themselves
+FAULT_NAMES = {v: n[len("FAULT_"):] for n, v in tuple(globals().items()) if n.startswith("FAULT_")}
 # faults that raise the governor_fault DO and clear `ready`
 GOVERNOR_FAULT_MASK = (FAULT_SPEED_SIGNAL | FAULT_GATE_FEEDBACK | FAULT_KERNEL
                        | FAULT_START_FAILURE | FAULT_OVERSPEED | FAULT_IO | FAULT_SPEED_LOST)

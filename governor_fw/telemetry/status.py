@@ -9,19 +9,14 @@ import os
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402  (after MAVLINK20)
 
+from governor_fw.control import codes  # noqa: E402
 from governor_fw.control import governor as gov  # noqa: E402
 from governor_fw.control import modes  # noqa: E402
 from governor_fw.hal import faults as hal_faults  # noqa: E402
 
 __all__ = ["StatusWatch", "EVENT_TEXT", "FAULT_NAMES", "FW_FAULT_NAMES", "DROP_TEXT_S"]
 
-FAULT_NAMES = {
-    gov.FAULT_SPEED_SIGNAL: "SPEED_SIGNAL", gov.FAULT_GRID_FREQ: "GRID_FREQ", gov.FAULT_GATE_FEEDBACK: "GATE_FEEDBACK",
-    gov.FAULT_BLADE_FEEDBACK: "BLADE_FEEDBACK", gov.FAULT_POWER_SIGNAL: "POWER_SIGNAL",
-    gov.FAULT_HEAD_SIGNAL: "HEAD_SIGNAL", gov.FAULT_SETPOINT: "SETPOINT", gov.FAULT_NAN_INPUT: "NAN_INPUT",
-    gov.FAULT_KERNEL: "KERNEL", gov.FAULT_START_FAILURE: "START_FAILURE", gov.FAULT_OVERSPEED: "OVERSPEED",
-    gov.FAULT_IO: "IO", gov.FAULT_SPEED_LOST: "SPEED_LOST",
-}
+FAULT_NAMES = dict(codes.FAULT_NAMES)   # the law's fault word (GovernorOutputs.faults), names from codes.py
 FW_FAULT_NAMES = dict(hal_faults.NAMES)   # firmware / HAL fault word (snapshot.faults)
 
 EVENT_TEXT = (
