@@ -67,9 +67,10 @@ class Supervision:
         self.din = din
         self.store = store
         self.snapshot = snapshot
-        # IN_MISS_S as a count of control ticks, rounded up (the law turns SIG_LOSS_S into its hold
-        # count the same way, at boot): the sets of the ticks this firmware ran, so ticks missed by
-        # a late realtime wake-up (OVERRUN) do not make one late set a lost input
+        # IN_MISS_S as a count of control ticks, rounded up so that a time that is not a whole number
+        # of periods is never shortened (the law's SIG_LOSS_S hold count is rounded to the nearest
+        # tick instead, governor.py): the sets of the ticks this firmware ran, so ticks missed by a
+        # late realtime wake-up (OVERRUN) do not make one late set a lost input
         self.input_miss_ticks = input_miss_ticks(input_miss_time, clock.period)
         self.latched = 0
         self.events = 0
