@@ -29,6 +29,13 @@ TUNE_FUNCTIONS = (
 # the law tick (gfw_law)
 LAW_FUNCTIONS = ("gfw_law_init", "gfw_law_reset", "gfw_law_reconfigure", "gfw_law_reconfigure_pending",
                  "gfw_law_step")
+# the application (gfw_app): boot, the cycle and its phases, the ISR entries, the views
+APP_FUNCTIONS = ("gfw_app_load_params", "gfw_app_init", "gfw_app_error_text", "gfw_app_boot", "gfw_app_shutdown",
+                 "gfw_app_stop", "gfw_app_cycle", "gfw_app_start_tick", "gfw_app_wait_inputs",
+                 "gfw_app_control_task", "gfw_app_background", "gfw_app_rx", "gfw_app_own_rx",
+                 "gfw_app_watchdog_timer", "gfw_app_post", "gfw_app_set_params", "gfw_app_set_store_faults",
+                 "gfw_app_take_store_reset", "gfw_app_status", "gfw_app_snapshot", "gfw_app_law_inputs",
+                 "gfw_app_law_outputs", "gfw_app_selftune", "gfw_app_layout")
 
 
 def test_every_c_file_links_into_one_firmware(tmp_path):
@@ -42,7 +49,7 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
     # one home each: the bilinear table of the cam and of the adaptive table is gfw_bilinear's
     for name in ("gfw_bilinear_locate", "gfw_bilinear_interp", "gfw_bilinear_axis_check",
                  "gfw_bilinear_grid_check", "gfw_cam_blade", "gfw_adaptive_validate",
-                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS, *LAW_FUNCTIONS,
+                 "gfw_config_validate", "gfw_test_all_headers", *TUNE_FUNCTIONS, *LAW_FUNCTIONS, *APP_FUNCTIONS,
                  # the output stage (D/A, DO, RPDO1/2)
                  "gfw_out_init", "gfw_out_field_name", "gfw_out_write", "gfw_out_pack",
                  "gfw_out_force_safe_state", "gfw_out_send",

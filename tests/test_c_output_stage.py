@@ -194,8 +194,9 @@ def test_a_hal_record_with_a_member_missing_is_refused(lib):
     for name, ftype in Hal._fields_[1:]:
         rec = Hal.from_buffer_copy(hal.hal)
         setattr(rec, name, ftype())
-        # the PIT pair may be left out together (the ctypes core runs the loop itself), not one alone
-        assert lib.gfw_hal_complete(ctypes.byref(rec)) == (name in ("tick_wait", "cycle_done")), name
+        # the PIT pair may be left out together (the ctypes core runs the loop itself), not one alone;
+        # the board's background hook may be left out (a board with no background work of its own)
+        assert lib.gfw_hal_complete(ctypes.byref(rec)) == (name in ("tick_wait", "cycle_done", "background")), name
     rec = Hal.from_buffer_copy(hal.hal)
     rec.tick_wait = Hal._fields_[4][1](lambda _c: 0)
     assert not lib.gfw_hal_complete(ctypes.byref(rec))

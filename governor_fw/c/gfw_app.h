@@ -55,7 +55,6 @@ typedef struct {
     double heartbeat_period;   /* s simulated, our heartbeat (0.1 s) */
     double watchdog_timeout;   /* s wall, control task budget (0.5 s) */
     double boot_wait;          /* s wall to wait for the I/O node's heartbeat at boot, 0 = none */
-    bool sync_ahead;           /* lockstep as fast as the plant answers: SYNC(k+1) before the background */
 } gfw_app_cfg_t;
 
 /* Which part refused the init (gfw_app_error_text gives the Python's wording of the field). */
@@ -137,6 +136,9 @@ typedef struct {
     int64_t opened;                       /* tick whose SYNC already went out, -1 none */
     uint64_t ticks_run;
     uint32_t command_event;
+    double fired_at;                      /* wall s the cycle began (the realtime input window's origin) */
+    int64_t tick;                         /* k of the cycle running (the watchdog ISR's tick) */
+    bool store_reset;                     /* a fault reset acknowledged to the store (take_store_reset) */
     bool stop_requested;
     bool closed;
     int32_t peer_heard_at_boot;           /* 1 heard, 0 given up, -1 not waited */
@@ -168,7 +170,8 @@ void gfw_app_stop(gfw_app_t *app);
 
 /* app.py cycle(k, next_tick): start tick k (unless already started ahead), wait for its inputs,
  * the control task and the background, each supervised by the watchdog; next_tick >= 0:
- * SYNC(next_tick) goes out between them (cfg.sync_ahead). The HAL's cycle_done at the end when set. */
+ * SYNC(next_tick) goes out between them (a lockstep run as fast as the plant answers, with no hold
+ * point: app.py _sync_ahead; the caller decides). The HAL's cycle_done at the end when set. */
 void gfw_app_cycle(gfw_app_t *app, int64_t k, int64_t next_tick);
 
 /* The phases (app.py _start_tick, _wait_for_inputs, control_task, background). */
@@ -200,9 +203,23 @@ gfw_status_t gfw_app_set_params(gfw_app_t *app, const double values[GFW_PARAM_CO
  * outside the app may own them; they are app->params.faults otherwise). Background. */
 void gfw_app_set_store_faults(gfw_app_t *app, uint32_t faults);
 
-/* Background acknowledge of a fault reset to the store (supervision): true when latched EEPROM
- * faults were cleared in app->params.faults. */
-bool gfw_app_acknowledge_store_faults(gfw_app_t *app);
+/* A fault reset the supervision acknowledged to the store since the last call (its background
+ * clears the latched EEPROM faults of app->params; a store outside the app does the same to its
+ * own: ParamStore.reset_faults). Background, once per cycle. */
+bool gfw_app_take_store_reset(gfw_app_t *app);
+
+/* The application's counters and boot outcome (what `governor-fw run` reports at the end). */
+typedef struct {
+    uint64_t ticks_run;            /* cycles completed */
+    uint32_t watchdog_trips;       /* trips since init */
+    int32_t peer_heard_at_boot;    /* 1 heard, 0 given up, -1 not waited */
+    uint32_t mailbox_dropped;      /* posts refused by a full mailbox */
+    uint32_t rx_isr_faults;        /* receive entry calls with no data */
+    uint8_t nmt_state;             /* GFW_NMT_* of our heartbeat */
+} gfw_app_status_t;
+
+/* *out = the status now. Task context. */
+void gfw_app_status(const gfw_app_t *app, gfw_app_status_t *out);
 
 /* Read-only views for telemetry and the trace (valid until the next control task). */
 const gfw_app_snapshot_t *gfw_app_snapshot(const gfw_app_t *app);
@@ -212,7 +229,8 @@ const gfw_selftune_t *gfw_app_selftune(const gfw_app_t *app);
 
 /* sizeof of the records a host binding mirrors (ctypes): [0] gfw_app_t, [1] gfw_law_inputs_t,
  * [2] gfw_law_outputs_t, [3] gfw_selftune_t, [4] gfw_app_snapshot_t, [5] gfw_hal_t,
- * [6] gfw_can_frame_t, [7] gfw_hal_counters_t, [8] gfw_params_t, [9] gfw_app_cfg_t. n entries at most; returns 10. */
+ * [6] gfw_can_frame_t, [7] gfw_hal_counters_t, [8] gfw_params_t, [9] gfw_app_cfg_t, [10] gfw_app_status_t,
+ * [11] gfw_app_error_t. n entries at most; returns 12. */
 uint32_t gfw_app_layout(uint32_t *sizes, uint32_t n);
 
 #endif /* GFW_APP_H */

@@ -132,6 +132,13 @@ typedef struct {
      * (a corrupt one, store.py). true when written. Background (task context), never in the
      * control task: a flash erase takes milliseconds. */
     bool (*nv_write)(void *ctx, const uint8_t *image, uint32_t len, bool move_bad);
+
+    /* -- the board's own background work ---------------------------------------------------------- */
+    /* Called at the end of the application's background of tick k, inside its supervised section
+     * (the watchdog counts it): what the board adds to the super-loop's background, e.g. a ground
+     * link, a trace recorder, the write-back of a parameter store the board keeps (the ctypes core:
+     * the Python trace, ParamStore.service and the MAVLink pass). May be NULL. Task context. */
+    void (*background)(void *ctx, int64_t k);
 } gfw_hal_t;
 
 /* true when every member that must be set is set (tick_wait / cycle_done may be NULL together).
