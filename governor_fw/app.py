@@ -90,16 +90,20 @@ class Firmware:
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
         self.can.start(threaded=self.receive == ReceiveMode.THREADED_ISR)
+        self._boot_application()
+        if self.settings.mode == REALTIME and self.settings.freeze_gc:
+            realtime.freeze_gc(self.realtime)   # before tick 0: the collection is not a tick's
+        self.alarms.start()
+        self.pit.start(0)
+
+    def _boot_application(self) -> None:
+        """Boot-up heartbeat, the wait for the I/O node, operational, the watchdog armed."""
         self._send_heartbeat(codec.NMT_BOOT_UP)
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         if self.settings.boot_wait > 0.0:
             self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
         self.watchdog.start(thread=self.receive != ReceiveMode.SINGLE_THREAD)
-        if self.settings.mode == REALTIME and self.settings.freeze_gc:
-            realtime.freeze_gc(self.realtime)   # before tick 0: the collection is not a tick's
-        self.alarms.start()
-        self.pit.start(0)
 
     def _wait_for_peer(self, limit: float) -> bool:
         """Boot: wait up to ``limit`` wall s for the I/O node's heartbeat, sending our
@@ -123,9 +127,8 @@ class Firmware:
         if self._closed:
             return
         self._closed = True
-        self.watchdog.stop()
         try:
-            self._send_heartbeat(codec.NMT_STOPPED)
+            self._halt_application()
         finally:
             try:
                 self.link.close()
@@ -138,6 +141,10 @@ class Firmware:
                 if self.store is not None:
                     self.store.flush()
                 self.can.shutdown()
+
+    def _halt_application(self) -> None:
+        self.watchdog.stop()
+        self._send_heartbeat(codec.NMT_STOPPED)
 
     def stop(self) -> None:
         """Request the super-loop to end (signal handlers): wakes any wait."""
@@ -319,6 +326,10 @@ class Firmware:
             self._send_heartbeat(self.nmt_state)
         if self.can.tx_pending:
             self.can.flush()
+        self._record_and_serve()
+
+    def _record_and_serve(self) -> None:
+        """The background after the bus work: the trace row, the parameter store, the ground link."""
         now = self.clock.now()
         if self.trace is not None:
             if self.writer is not None:
@@ -326,9 +337,12 @@ class Firmware:
             else:
                 self.trace.row(self.snapshot)
         if self.store is not None:
-            self.supervision.acknowledge_store_faults()
+            self._acknowledge_store_faults()
             self.store.service(now)
         self._service_link(now)
+
+    def _acknowledge_store_faults(self) -> None:
+        self.supervision.acknowledge_store_faults()
 
     def _service_link(self, now: float) -> None:
         """The ground link's pass, then the live parameters it changed (background, lockstep hold)."""
@@ -337,9 +351,12 @@ class Firmware:
             # a parameter changed (the link's PARAM_SET, a wipe): live ones reach the law at the next tick
             self._params_generation = self.store.generation
             try:
-                mapping.apply_live(self.law, self.store)
+                self._apply_live_params()
             except ValueError as exc:   # guarded by the validator; never leaves a half state
                 self.store.say(SEV_ERROR, f"params not applied: {exc}"[:50])
+
+    def _apply_live_params(self) -> None:
+        mapping.apply_live(self.law, self.store)
 
     def _send_heartbeat(self, state: int) -> None:
         codec.pack_heartbeat(self.tx_hb.data, state)

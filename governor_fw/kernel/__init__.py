@@ -8,8 +8,9 @@ from .mailbox import Mailbox
 from .hold import HOLD_HEARTBEAT_PASSES, HOLD_POLL_S, NO_HOLD, TickHold
 from .alarms import AlarmLog
 from .writer import BackgroundWriter
+from .periodic import PeriodicTimer
 from .pit import SPIN_TAIL_S
 
-__all__ = ["AlarmLog", "BackgroundWriter", "SPIN_TAIL_S", "Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox", "TickHold",
+__all__ = ["AlarmLog", "BackgroundWriter", "PeriodicTimer", "SPIN_TAIL_S", "Clock", "SoftTimer", "InterruptController", "IntervalTimer", "TimingStats", "Watchdog", "Mailbox", "TickHold",
            "LOCKSTEP", "REALTIME", "MODE_NAMES", "HOLD_HEARTBEAT_PASSES", "HOLD_POLL_S", "NO_HOLD",
            "IRQ_WATCHDOG", "IRQ_CAN_ERROR", "IRQ_CAN_RX", "IRQ_PIT"]

@@ -30,6 +30,7 @@ import math
 import threading
 
 from .clock import Clock
+from .periodic import PeriodicTimer
 from .pic import IRQ_WATCHDOG, InterruptController
 
 
@@ -53,8 +54,7 @@ class Watchdog:
         self._counted = 0.0      # supervised time counted by the timer thread (debug freeze)
         self._last_wake = 0.0
         self._poll = self.timeout / 4.0
-        self._thread: threading.Thread | None = None
-        self._stop = threading.Event()
+        self._thread: PeriodicTimer | None = None
         self._lock = threading.Lock()
 
     def start(self, thread: bool = True) -> None:
@@ -62,14 +62,13 @@ class Watchdog:
         self._last_kick = self.clock.wall()
         self._armed = True
         if thread and self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="watchdog", daemon=True)
+            self._thread = PeriodicTimer(self._poll, self.timer_tick, "watchdog")
             self._thread.start()
 
     def stop(self) -> None:
         self._armed = False
-        self._stop.set()
         if self._thread is not None:
-            self._thread.join(timeout=1.0)
+            self._thread.stop()
             self._thread = None
 
     def begin(self) -> None:
@@ -123,7 +122,3 @@ class Watchdog:
             over = self._in_task and self._counted > self.timeout
         if self._armed and over and not self.tripped:
             self._trip()
-
-    def _run(self) -> None:
-        while not self._stop.wait(self._poll):
-            self.timer_tick()
