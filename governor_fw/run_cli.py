@@ -111,6 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--late-limit", type=_positive, default=None, metavar="S",
                     help="realtime: a tick that wakes up later than S wall s counts as a late cycle "
                          "(default T/2)")
+    ap.add_argument("--core", choices=("python", "c"), default="python",
+                    help="the control application that runs each tick: python (governor_fw/, default) or c "
+                         "(the C port, governor_fw/c/, built with the system compiler on first use and called "
+                         "through ctypes; the super-loop, bus, trace and link stay Python)")
     return ap
 
 
@@ -206,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
         settings = build_settings(args, store)
         config = build_config(store, args.period)
         settings.blade_used = config.cam is not None
-        law = GovernorLaw(config)
+        law = GovernorLaw(config) if args.core == "python" else None
     except (ValueError, OSError) as exc:
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
@@ -219,14 +223,21 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         polled = settings.mode == LOCKSTEP and not args.rx_thread
-        fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store,
-                      receive=ReceiveMode.POLLED if polled else ReceiveMode.THREADED_ISR)
-    except (ValueError, OSError) as exc:
+        receive = ReceiveMode.POLLED if polled else ReceiveMode.THREADED_ISR
+        if args.core == "c":
+            from governor_fw.core_c.firmware import CoreCFirmware
+            fw = CoreCFirmware(settings, bus, config, trace=args.trace, log_path=args.log, store=store,
+                               receive=receive)
+        else:
+            fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store, receive=receive)
+    except (ValueError, OSError, RuntimeError) as exc:
         bus.shutdown()
         print(f"governor-fw run: {exc}", file=sys.stderr)
         return 2
     if hardening is not None:
         fw.realtime.update(hardening)
+    if args.core == "c":
+        print(f"governor-fw run: control application: C ({fw.library_name})", file=sys.stderr, flush=True)
     if args.time_epoch is None:
         args.time_epoch = fw.clock.wall_epoch()
     if settings.mode == LOCKSTEP:

@@ -6,14 +6,14 @@ from hil.bench.run_record import UNRECORDED, ProcessRecord, RunRecord, ready_rec
 
 def _record() -> RunRecord:
     return RunRecord(scenario="s.toml", started="2026-01-01T00:00:00+00:00", argv=["hil-bench", "run"],
-                     bus="udp_multicast", mode="lockstep", speedup=0.0, firmware="python", time_epoch=1.5,
+                     bus="udp_multicast", mode="lockstep", speedup=0.0, firmware="python", core="python", time_epoch=1.5,
                      versions={"python": "3.11"})
 
 
 def test_unset_fields_are_left_out_and_the_order_is_the_runs():
     rec = _record()
     assert list(rec.as_json()) == ["scenario", "started", "argv", "bus", "mode", "speedup", "firmware",
-                                   "time_epoch", "versions"]
+                                   "core", "time_epoch", "versions"]
     rec.error = "boom"
     rec.node_ready = ready_record("boot-up", 0.12345)
     rec.mavlink = {"firmware": "udpout:127.0.0.1:14550"}

@@ -25,7 +25,7 @@ def suite(*args, timeout=240):
 
 
 @pytest.mark.e2e
-@pytest.mark.timeout(1200)  # ~180 s on 2 free cores; the suite's own limit is 900 s
+@pytest.mark.timeout(2400)  # ~2 x 180 s on 2 free cores (both cores); the suite's own limit is 900 s
 def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     names = sorted(p.stem for p in SCEN.glob("*.toml"))
     assert len(names) >= 16
@@ -50,6 +50,15 @@ def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     overlapping = [(a, b) for i, a in enumerate(spans) for b in spans[i + 1:] if a[0] < b[1] and b[0] < a[1]]
     assert overlapping, "--jobs 2: no two runs overlapped in time"
     assert all(a[2] != b[2] for a, b in overlapping), "two runs at the same time shared a network namespace"
+    # issue 11: every scenario passes with the C application in the loop, and its trace.csv is
+    # byte for byte the Python core's (governor-fw run --core c; tests/test_core_c.py in make test)
+    done = suite(SCEN, "--out", tmp_path / "c", "--jobs", "2", "--core", "c", timeout=900)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert f"{n} scenarios: {n} pass, 0 fail, 0 error" in done.stdout
+    differ = [name for name in names if (tmp_path / "c" / name / "trace.csv").read_bytes()
+              != (tmp_path / "out" / name / "trace.csv").read_bytes()]
+    assert not differ, f"--core c traces differ from the Python core's: {differ}"
+    assert all(json.loads((tmp_path / "c" / name / "run.json").read_text())["core"] == "c" for name in names)
 
 
 def test_suite_exit_nonzero_when_one_fails(tmp_path):

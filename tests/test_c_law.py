@@ -31,6 +31,7 @@ from governor_fw.control.adaptive import AdaptiveGainTable
 from governor_fw.control.cam import KaplanCam
 from governor_fw.control.config import ConfigFieldError, GovernorConfig
 from governor_fw.control.governor import GovernorInputs, GovernorLaw, GovernorOutputs
+from governor_fw.core_c.records import LawInputs, LawOutputs
 from governor_fw.hal.codec import DI_BREAKER_CLOSED, DI_ESTOP, DI_MODE_MASK, DI_MODE_SHIFT, DI_START, DI_STOP
 from governor_fw.params.mapping import governor_config
 from governor_fw.params.parmfile import load_parm
@@ -43,17 +44,9 @@ from tests.support.unit_models import LinearUnit, TinyUnit
 
 PARAMS = ROOT / "configs" / "params" / "default.parm"
 _D, _B, _I32, _U32 = C.c_double, C.c_bool, C.c_int32, C.c_uint32
-_PY_CTYPE = {"float": _D, "bool": _B, "int": _I32}
-_UNSIGNED = {"io_faults", "faults", "events"}
+Inputs = LawInputs      # gfw_law_inputs_t / gfw_law_outputs_t (governor_fw/core_c/records.py)
+Outputs = LawOutputs
 
-
-def _struct(name: str, cls) -> type:
-    return type(name, (C.Structure,), {"_fields_": [
-        (f.name, _U32 if f.name in _UNSIGNED else _PY_CTYPE[f.type]) for f in dataclasses.fields(cls)]})
-
-
-Inputs = _struct("Inputs", GovernorInputs)
-Outputs = _struct("Outputs", GovernorOutputs)
 
 # _Tick's slots in order with their C types (gfw_law_tick_t)
 _TICK_TYPES = {"events": _U32, "faults": _U32, "control_request": _I32, "speed": _D, "y_prev": _D,

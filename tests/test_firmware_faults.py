@@ -14,6 +14,8 @@ import pytest
 
 from governor_fw import app, supervision
 from governor_fw.app import Firmware, FirmwareSettings
+from governor_fw.core_c.firmware import CoreCFirmware
+from governor_fw.params.store import ParamStore
 from governor_fw.control.governor import (EV_SPEED_SOURCE_GRID, FAULT_GATE_FEEDBACK, FAULT_IO, FAULT_SPEED_SIGNAL,
                                           GovernorConfig, GovernorLaw)
 from governor_fw.hal import codec
@@ -26,20 +28,33 @@ from tests.support.fake_io_node import RATED_COUNT, FakeIoNode, pu_to_ma
 GATE_CLOSED_COUNT = ma_to_count(4.0)
 
 
-class Rig:
-    """Firmware + fake node on one virtual channel; ``tick()`` runs one cycle and records it."""
+CORES = ("python", "c")   # the Python control application, or the C one (governor-fw run --core c)
 
-    def __init__(self, channel: str, threaded: bool = False, law=None, **settings) -> None:
+
+class Rig:
+    """Firmware + fake node on one virtual channel; ``tick()`` runs one cycle and records it.
+    ``core="c"``: the C application (CoreCFirmware, configured from the parameter table's
+    defaults) in place of the Python control path, on the same bus and super-loop."""
+
+    def __init__(self, channel: str, threaded: bool = False, law=None, core: str = "python", miss_param=None,
+                 **settings) -> None:
         self.node = FakeIoNode(channel, threaded=threaded)
         bus = can.Bus(interface="virtual", channel=channel, ignore_config=True)
         s = FirmwareSettings()
         for k, v in settings.items():
             setattr(s, k, v)
-        self.law = law if law is not None else GovernorLaw(GovernorConfig())
-        if threaded:
-            self.fw = Firmware(s, bus, self.law, receive=ReceiveMode.THREADED_ISR)
+        receive = dict(receive=ReceiveMode.THREADED_ISR) if threaded else \
+            dict(receive=ReceiveMode.SINGLE_THREAD, poll=self._poll)
+        if core == "c":
+            assert law is None, "the C core builds its own law"
+            self.law = None
+            store = None
+            if miss_param is not None:   # the C core takes IN_MISS_S from the parameter values
+                store = ParamStore(parm_defaults={"IN_MISS_S": miss_param})
+            self.fw = CoreCFirmware(s, bus, GovernorConfig(period=s.period), store=store, **receive)
         else:
-            self.fw = Firmware(s, bus, self.law, receive=ReceiveMode.SINGLE_THREAD, poll=self._poll)
+            self.law = law if law is not None else GovernorLaw(GovernorConfig())
+            self.fw = Firmware(s, bus, self.law, **receive)
         self.rows: list[dict] = []
         self.fw.boot()
 
@@ -54,13 +69,13 @@ class Rig:
             if self.fw.receive == ReceiveMode.SINGLE_THREAD:
                 self.node.poll()
             s = self.fw.snapshot
-            i = self.fw.gin
+            i = s.inputs
             self.rows.append(dict(k=k, faults=s.faults, fw_events=s.fw_events, law_faults=s.law_faults,
                                   events=s.events, speed=i.speed, speed_valid=i.speed_valid, gate=i.gate,
                                   gate_valid=i.gate_valid, power=i.power, power_valid=i.power_valid,
                                   head_valid=i.head_valid, grid_valid=i.grid_freq_valid,
                                   psp_valid=i.power_setpoint_valid, fsp_valid=i.freq_setpoint_valid,
-                                  gate_count=s.gate_cmd_count, do=s.do_bits, mode=self.fw.gout.mode))
+                                  gate_count=s.gate_cmd_count, do=s.do_bits, mode=s.outputs.mode))
         return self.rows[-1]
 
     def close(self) -> None:
@@ -68,9 +83,9 @@ class Rig:
         self.node.close()
 
 
-@pytest.fixture
+@pytest.fixture(params=CORES)
 def rig(request):
-    r = Rig(f"fw-{request.node.name}")
+    r = Rig(f"fw-{request.node.name}", core=request.param)
     yield r
     r.close()
 
@@ -103,12 +118,15 @@ def test_missing_frame_invalidates_its_signals_then_raises_input_missing(rig):
     assert sorted(rig.node.outputs) == list(range(16))    # outputs every tick, also the faulty ones
 
 
+@pytest.mark.parametrize("core", CORES)
 @pytest.mark.parametrize("period, miss_time, sets", [(0.01, 0.06, 6), (0.02, 0.1, 5), (0.02, 0.001, 1)])
-def test_input_fault_comes_after_the_signal_loss_time_not_a_tick_count(request, period, miss_time, sets):
+def test_input_fault_comes_after_the_signal_loss_time_not_a_tick_count(request, period, miss_time, sets, core):
     """IN_MISS_S is a time: the same 0.06 s is 6 incomplete sets at T = 10 ms (3 at 20 ms, above),
-    a longer time more sets; each set before it is only EV_INPUT_INCOMPLETE (a late input)."""
-    r = Rig(f"fw-{request.node.name}", law=GovernorLaw(GovernorConfig(period=period)), period=period,
-            input_miss_time=miss_time)
+    a longer time more sets; each set before it is only EV_INPUT_INCOMPLETE (a late input).
+    (The C core takes IN_MISS_S from its parameter values: the store's.)"""
+    law = GovernorLaw(GovernorConfig(period=period)) if core == "python" else None
+    r = Rig(f"fw-{request.node.name}", law=law, period=period, input_miss_time=miss_time, core=core,
+            miss_param=miss_time)
     try:
         for k in range(2, 2 + sets + 1):
             r.node.drop[k] = {codec.ID_TPDO1}
@@ -135,9 +153,10 @@ def test_late_frame_is_discarded_and_flagged(rig):
     rig.tick(7)
     r7, r8 = rig.rows[7], rig.rows[8]
     assert r7["fw_events"] & EV_INPUT_INCOMPLETE and not r7["grid_valid"]
-    assert rig.fw.conditioning.din.breaker_closed is False
+    assert rig.fw.snapshot.inputs.breaker_closed is False
     assert r8["faults"] & F.INPUT_LATE and not r8["fw_events"] & EV_INPUT_INCOMPLETE
-    assert rig.fw.inputs.n_late == 1
+    if rig.law is not None:     # the Python input image's counter
+        assert rig.fw.inputs.n_late == 1
 
 
 def test_duplicate_frame_keeps_the_first_copy(rig):
@@ -145,7 +164,8 @@ def test_duplicate_frame_keeps_the_first_copy(rig):
     rig.tick(6)
     assert rig.rows[4]["faults"] == F.INPUT_DUPLICATE
     assert rig.rows[4]["gate_valid"] and rig.rows[5]["faults"] == 0
-    assert rig.fw.inputs.n_duplicate == 1
+    if rig.law is not None:     # the Python input image's counter (the C one's is in its record)
+        assert rig.fw.inputs.n_duplicate == 1
 
 
 def test_stale_tick_tag_is_rejected(rig):
@@ -360,13 +380,14 @@ def test_mailbox_command_reaches_the_law(rig):
     rig.tick(2)
     assert rig.fw.mailbox.post(CMD_START)
     r = rig.tick()
-    assert r["fw_events"] & supervision.EV_COMMAND and rig.fw.gin.command == CMD_START
+    assert r["fw_events"] & supervision.EV_COMMAND and rig.fw.snapshot.inputs.command == CMD_START
     rig.tick()
-    assert rig.fw.gin.command == 0
+    assert rig.fw.snapshot.inputs.command == 0
 
 
-def test_receive_errors_are_flagged_and_the_receive_thread_survives(request):
-    r = Rig(f"fw-{request.node.name}", threaded=True)
+@pytest.mark.parametrize("core", CORES)
+def test_receive_errors_are_flagged_and_the_receive_thread_survives(request, core):
+    r = Rig(f"fw-{request.node.name}", threaded=True, core=core)
     try:
         r.tick(3)
         real = r.fw.can.bus._recv_internal
@@ -387,10 +408,11 @@ def test_receive_errors_are_flagged_and_the_receive_thread_survives(request):
         r.close()
 
 
-def test_lockstep_burst_ends_at_its_last_frame_without_a_wall_window(request):
+@pytest.mark.parametrize("core", CORES)
+def test_lockstep_burst_ends_at_its_last_frame_without_a_wall_window(request, core):
     """A frame the plant withholds is known missing when the burst's last frame (TPDO4) comes:
     with a 30 s plant timeout this test would hang if the firmware waited on the wall clock."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0, core=core)
     try:
         for k in range(2, 8):
             r.node.drop[k] = {codec.ID_TPDO3}
@@ -402,9 +424,10 @@ def test_lockstep_burst_ends_at_its_last_frame_without_a_wall_window(request):
         r.close()
 
 
-def test_lockstep_lost_last_frame_ends_at_the_next_heartbeat(request):
+@pytest.mark.parametrize("core", CORES)
+def test_lockstep_lost_last_frame_ends_at_the_next_heartbeat(request, core):
     """TPDO4 lost: the node's heartbeat, sent after its burst, closes the set (no wall window)."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0, core=core)
     r.node.heartbeat_every = 1
     try:
         r.node.drop[4] = {codec.ID_TPDO4}
@@ -419,10 +442,11 @@ def test_lockstep_lost_last_frame_ends_at_the_next_heartbeat(request):
         r.close()
 
 
-def test_lockstep_whole_burst_withheld_node_alive_is_missing_not_plant_lost(request):
+@pytest.mark.parametrize("core", CORES)
+def test_lockstep_whole_burst_withheld_node_alive_is_missing_not_plant_lost(request, core):
     """No TPDO at all for some ticks while the node's heartbeat runs: those sets are
     incomplete (INPUT_MISSING after IN_MISS_S), the plant is not lost, the loop goes on."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0, core=core)
     r.node.start_heartbeat(0.01)
     try:
         all_ids = {codec.ID_TPDO1, codec.ID_TPDO2, codec.ID_TPDO3, codec.ID_TPDO4}
@@ -432,14 +456,16 @@ def test_lockstep_whole_burst_withheld_node_alive_is_missing_not_plant_lost(requ
         assert [bool(row["fw_events"] & EV_INPUT_INCOMPLETE) for row in r.rows] == \
             [False] * 3 + [True] * 3 + [False] * 2
         assert r.rows[5]["faults"] & F.INPUT_MISSING and not r.rows[5]["faults"] & F.PLANT_LOST
-        assert r.rows[7]["faults"] == 0 and r.fw.inputs.n_no_answer == 3
+        assert r.rows[7]["faults"] == 0
+        assert core == "c" or r.fw.inputs.n_no_answer == 3    # the Python input image's counter
     finally:
         r.close()
 
 
-def test_lockstep_node_stopped_heartbeat_is_plant_lost_at_once(request):
+@pytest.mark.parametrize("core", CORES)
+def test_lockstep_node_stopped_heartbeat_is_plant_lost_at_once(request, core):
     """The I/O node says NMT 'stopped' (it is leaving): PLANT_LOST without waiting for the timeout."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0, core=core)
     try:
         r.tick(3)
 
@@ -461,18 +487,18 @@ def test_lockstep_node_stopped_heartbeat_is_plant_lost_at_once(request):
 def test_ground_station_setpoint_overrides_the_lcu_until_it_changes(rig):
     rig.node.power_sp = codec.power_setpoint_to_raw(0.3)
     rig.tick(2)
-    assert rig.fw.gin.power_setpoint == pytest.approx(0.3, abs=1e-4)
+    assert rig.fw.snapshot.inputs.power_setpoint == pytest.approx(0.3, abs=1e-4)
     assert rig.fw.mailbox.post(app.CMD_POWER_SETPOINT, 0.7)
     rig.tick()
-    assert rig.fw.gin.power_setpoint == 0.7 and rig.fw.gin.command == 0    # not passed on as a law command
+    assert rig.fw.snapshot.inputs.power_setpoint == 0.7 and rig.fw.snapshot.inputs.command == 0    # not passed on as a law command
     rig.tick(3)
-    assert rig.fw.gin.power_setpoint == 0.7                                 # the LCU still sends 0.3
+    assert rig.fw.snapshot.inputs.power_setpoint == 0.7                                 # the LCU still sends 0.3
     rig.node.power_sp = codec.power_setpoint_to_raw(0.5)                    # the LCU moves: it wins
     rig.tick()
-    assert rig.fw.gin.power_setpoint == pytest.approx(0.5, abs=1e-4)
+    assert rig.fw.snapshot.inputs.power_setpoint == pytest.approx(0.5, abs=1e-4)
     assert rig.fw.mailbox.post(app.CMD_FREQ_SETPOINT, 1.01)
     rig.tick()
-    assert rig.fw.gin.freq_setpoint == 1.01 and rig.fw.gin.freq_setpoint_valid
+    assert rig.fw.snapshot.inputs.freq_setpoint == 1.01 and rig.fw.snapshot.inputs.freq_setpoint_valid
 
 
 def test_tick_tags_wrap_without_faults(rig):
@@ -489,11 +515,12 @@ def test_tick_tags_wrap_without_faults(rig):
     assert by_k[65546]["faults"] == F.INPUT_DUPLICATE and by_k[65546]["fw_events"] & EV_INPUT_INCOMPLETE
 
 
-def test_lockstep_stopped_node_that_answers_again_is_taken_up_and_reset(request):
+@pytest.mark.parametrize("core", CORES)
+def test_lockstep_stopped_node_that_answers_again_is_taken_up_and_reset(request, core):
     """One 'stopped' heartbeat, then the node answers as before (a spoofed frame, or a restart):
     PLANT_LOST at once, the next bursts are taken up again (the window waits for them), and the
     LCU's e-stop reset clears the latch (issue 17, point 3)."""
-    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0)
+    r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=30.0, core=core)
     try:
         r.tick(3)
 
@@ -505,7 +532,7 @@ def test_lockstep_stopped_node_that_answers_again_is_taken_up_and_reset(request)
         r.node.hook = script
         r.tick(12)
         assert r.rows[3]["faults"] & F.PLANT_LOST
-        assert r.fw.inputs.n_peer_back == 1 and not r.fw.inputs.peer_stopped
+        assert core == "c" or (r.fw.inputs.n_peer_back == 1 and not r.fw.inputs.peer_stopped)
         assert all(not row["fw_events"] & EV_INPUT_INCOMPLETE for row in r.rows[5:])
         assert any(row["fw_events"] & EV_ESD_RESET for row in r.rows[8:11])
         assert not r.rows[-1]["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)

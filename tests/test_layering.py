@@ -22,7 +22,9 @@ FIRMWARE_ROOMS = {
     "supervision": {"hal", "kernel", "params"},
     "telemetry": {"control", "hal", "params", "snapshot"},
     "app": {"control", "hal", "kernel", "params", "settings", "snapshot", "supervision", "telemetry", "trace"},
-    "run_cli": {"app", "control", "hal", "kernel", "params", "settings", "telemetry"},
+    # the ctypes core: the C application behind the Python super-loop (governor-fw run --core c)
+    "core_c": {"app", "control", "hal", "kernel", "params", "settings", "snapshot", "telemetry", "trace"},
+    "run_cli": {"app", "control", "core_c", "hal", "kernel", "params", "settings", "telemetry"},
     "cli": set(),                                       # routes by module name only
 }
 # what a room may not import at all, whatever the room table says

@@ -54,9 +54,10 @@ def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: flo
 
 
 def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
-                     mavlink: str, epoch: float, hold: bool = False) -> list[str]:
+                     mavlink: str, epoch: float, hold: bool = False, core: str = "python") -> list[str]:
     """argv of the firmware; ``speedup``: lockstep pace (x real time, 0 = as fast as possible);
-    ``hold``: --lockstep-hold (the bench's link plays firmware-side events at their ticks)."""
+    ``hold``: --lockstep-hold (the bench's link plays firmware-side events at their ticks); ``core``:
+    --core (python or c, the control application)."""
     # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
     return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
             "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
@@ -64,4 +65,5 @@ def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup
             "--mavlink", mavlink, "--time-epoch", repr(epoch)] + \
         (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else []) + \
         (["--lockstep-hold"] if hold else []) + \
+        (["--core", core] if core != "python" else []) + \
         (realtime_options(scenario, FIRMWARE_CPU) if mode == "realtime" else [])

@@ -37,6 +37,7 @@ from hil.scenario import Scenario, ScenarioError
 # tests/test_loop_socketcan.py, tests/test_mavlink_flood.py); their homes are the modules above
 
 FIRMWARES = ("python", "external")   # --firmware: who runs the governor
+CORES = ("python", "c")                # --core: the control application of `governor-fw run`
 
 
 def _interrupt(signum, frame) -> None:
@@ -68,7 +69,8 @@ def _merge(scenario: Scenario, out: Path, record: RunRecord) -> None:
 
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
         gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT,
-        firmware: str = "python", wall_budget: float | None = None, argv: list[str] | None = None) -> int:
+        firmware: str = "python", wall_budget: float | None = None, argv: list[str] | None = None,
+        core: str = "python") -> int:
     """One bench run (module doc). ``argv``: this command's own arguments, so that a run on
     udp_multicast without root can start itself again inside an unprivileged user namespace."""
     out = out.resolve()  # the processes run with the run directory as their working directory
@@ -85,6 +87,13 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         return 2
     if firmware not in FIRMWARES:
         print(f"hil-bench run: --firmware {firmware!r}: expected one of {', '.join(FIRMWARES)}", file=sys.stderr)
+        return 2
+    if core not in CORES:
+        print(f"hil-bench run: --core {core!r}: expected one of {', '.join(CORES)}", file=sys.stderr)
+        return 2
+    if core != "python" and firmware != "python":
+        print(f"hil-bench run: --core {core}: only with --firmware python (the bench starts `governor-fw run "
+              f"--core {core}`); --firmware {firmware} is not started by the bench's firmware command", file=sys.stderr)
         return 2
     try:
         bus = check_bus(bus or netns.default_bus_spec(), firmware)
@@ -128,12 +137,12 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         return 2
     record = RunRecord(scenario=str(scenario.path),
                        started=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-                       argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware,
+                       argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware, core=core,
                        time_epoch=round(time.time(), 6), versions=versions())
     from hil.bench.session import execute   # the run's processes and links: not needed for the checks above
     try:
         execute(scenario, out, bus, where, mode, speedup, record, gcs=gcs, bench_port=bench_port,
-                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget)
+                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget, core=core)
         _merge(scenario, out, record)
     except (RunError, TraceFileError, OSError) as exc:
         record.error = str(exc)
@@ -172,6 +181,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="python: the bench starts `governor-fw run`; external: a governor controller already on "
                          "the bus (the bench starts only the plant, waits for the controller's heartbeat 0x701; "
                          "firmware-side events go to its MAVLink endpoint, the first --gcs URL)")
+    ap.add_argument("--core", choices=CORES, default="python",
+                    help="the firmware's control application: python (default) or c, the C port of governor_fw/c/ "
+                         "(`governor-fw run --core c`: the same super-loop, bus, trace and link, the C code each tick)")
     ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
                     help="wall s the run may take before it is stopped with verdict error (default: from the "
                          "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")
@@ -204,7 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, _interrupt)
     try:
         return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
-                   args.ready_timeout, args.firmware, args.wall_timeout, argv)
+                   args.ready_timeout, args.firmware, args.wall_timeout, argv, args.core)
     finally:
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():

@@ -46,6 +46,7 @@ class RunRecord:
     mode: str
     speedup: float
     firmware: str
+    core: str                     # the firmware's control application: python or c (--core)
     # the recordings' common time origin (Unix s): bus.blf and telemetry.tlog are stamped
     # epoch + simulated time in lockstep (the bus log keeps wall time in realtime)
     time_epoch: float

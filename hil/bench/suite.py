@@ -91,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="passed to each run (hil-bench run --mode; default lockstep)")
     ap.add_argument("--speedup", type=float, default=None,
                     help="passed to each run: lockstep pace N x real time (default: each scenario's own)")
+    ap.add_argument("--core", choices=("python", "c"), default="python",
+                    help="the firmware's control application of every run (hil-bench run --core)")
     ap.add_argument("--junit", type=Path, default=None, metavar="FILE",
                     help="also write the verdicts as JUnit XML to FILE (one testcase per scenario)")
     args = ap.parse_args(argv)
@@ -133,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     extra: list[str] = ["--mode", args.mode, "--gcs", "none", "--bus", bus]  # parallel runs: no live ground station
+    if args.core != "python":
+        extra += ["--core", args.core]
     if args.speedup is not None:
         extra += ["--speedup", str(args.speedup)]
     t0 = time.monotonic()

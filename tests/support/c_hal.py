@@ -1,43 +1,11 @@
-"""The C firmware's HAL record (governor_fw/c/gfw_hal.h gfw_hal_t) in ctypes, member for member,
-and a HAL implemented in Python with ctypes callbacks: the shape of the ctypes core (the Python
+"""The C firmware's HAL record (governor_fw/c/gfw_hal.h gfw_hal_t; its ctypes mirror is
+governor_fw/core_c/records.py) and a HAL implemented in Python with ctypes callbacks: the shape of the ctypes core (the Python
 super-loop and bus under the C application); and the Python side's stand-in, a CAN controller that
 records what the Python rooms transmit. Used by the tests of the C rooms that call the HAL."""
 from __future__ import annotations
 
-import ctypes
-from ctypes import CFUNCTYPE, POINTER, c_bool, c_double, c_int, c_int64, c_uint8, c_uint32, c_void_p
-
-from tests.support.c_io_records import CanFrame
-
-
-class Counters(ctypes.Structure):
-    _fields_ = [("rx_unknown", c_uint32), ("rx_errors", c_uint32), ("tx_errors", c_uint32),
-                ("rx_conflict", c_uint32), ("overruns", c_uint32)]
-
-
-CAN_SEND = CFUNCTYPE(c_bool, c_void_p, POINTER(CanFrame))
-CAN_FLUSH = CFUNCTYPE(c_uint32, c_void_p)
-COUNTERS = CFUNCTYPE(None, c_void_p, POINTER(Counters))
-TICK_WAIT = CFUNCTYPE(c_int64, c_void_p)
-VOID = CFUNCTYPE(None, c_void_p)
-WALL_NOW = CFUNCTYPE(c_double, c_void_p)
-WAIT_WAKE = CFUNCTYPE(c_bool, c_void_p, c_double)
-CRIT_ENTER = CFUNCTYPE(c_uint32, c_void_p)
-CRIT_EXIT = CFUNCTYPE(None, c_void_p, c_uint32)
-DI_READ = CFUNCTYPE(c_bool, c_void_p, POINTER(c_uint8), POINTER(c_uint8))
-DO_WRITE = CFUNCTYPE(None, c_void_p, c_uint8)
-TIMER_START = CFUNCTYPE(c_bool, c_void_p, c_double)
-NV_READ = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint8), c_uint32, POINTER(c_uint32))
-NV_WRITE = CFUNCTYPE(c_bool, c_void_p, POINTER(c_uint8), c_uint32, c_bool)
-
-
-class Hal(ctypes.Structure):
-    _fields_ = [("ctx", c_void_p), ("can_send", CAN_SEND), ("can_flush", CAN_FLUSH), ("counters", COUNTERS),
-                ("tick_wait", TICK_WAIT), ("cycle_done", VOID), ("wall_now", WALL_NOW), ("wait_wake", WAIT_WAKE),
-                ("wake", VOID), ("critical_enter", CRIT_ENTER), ("critical_exit", CRIT_EXIT),
-                ("di_read", DI_READ), ("do_write", DO_WRITE), ("watchdog_timer_start", TIMER_START),
-                ("watchdog_timer_stop", VOID), ("watchdog_kick", VOID), ("nv_read", NV_READ),
-                ("nv_write", NV_WRITE)]
+from governor_fw.core_c.records import CAN_FLUSH, CAN_SEND, COUNTERS, CRIT_ENTER, CRIT_EXIT, DI_READ, DO_WRITE, \
+    NV_READ, NV_WRITE, TIMER_START, VOID, WAIT_WAKE, WALL_NOW, Counters, Hal  # noqa: F401 (re-exported)
 
 
 class RecordingCan:

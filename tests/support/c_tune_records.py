@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes as C
 import struct
 
+from governor_fw.core_c.records import RLS_N_MAX, SELFTUNE_SCALARS, Prbs, Rls, Selftune  # noqa: F401 (shared)
 from tests.support.c_build import STRICT_WARNINGS, build_shared
 
 _D = C.c_double
@@ -14,23 +15,9 @@ _B = C.c_bool
 _I32 = C.c_int32
 _U32 = C.c_uint32
 
-RLS_N_MAX = 4
-
-
-class Prbs(C.Structure):
-    _fields_ = [(n, _U32) for n in ("register_length", "mask", "tap_mask", "seed", "reg", "clock_ticks",
-                                    "tick", "bits", "period_bits")] + [("amplitude", _D), ("value", _D)]
-
-
 # PrbsState field -> gfw_prbs_t field ("register" is a C keyword)
 PRBS_MAP = tuple((n, n) for n in ("register_length", "mask", "tap_mask", "seed")) + (("register", "reg"),) + \
     tuple((n, n) for n in ("clock_ticks", "tick", "bits", "period_bits", "amplitude", "value"))
-
-
-class Rls(C.Structure):
-    _fields_ = [("n", _U32), ("theta", _D * RLS_N_MAX), ("P", (_D * RLS_N_MAX) * RLS_N_MAX),
-                ("phi", _D * RLS_N_MAX), ("pphi", _D * RLS_N_MAX)] + \
-               [(n, _D) for n in ("forgetting", "p0", "trace_max", "sigma2", "eps")] + [("updates", _U32)]
 
 
 RLS_FIELDS = ("n", "theta", "P", "phi", "pphi", "forgetting", "p0", "trace_max", "sigma2", "eps", "updates")
@@ -43,22 +30,6 @@ _SETTING_TYPES = {"enabled": _B, "decimation": _I32, "min_updates": _I32, "prbs_
 
 class SelftuneParams(C.Structure):
     _fields_ = [(n, _SETTING_TYPES.get(n, _D)) for n in SELFTUNE_SETTINGS]
-
-
-# SelfTuner's scalar fields after turbine, column, prbs, in the C record's order (Python name)
-SELFTUNE_SCALARS = ("enabled", "decimation", "period", "excitation_min", "covariance_max", "min_updates", "zeta",
-                    "servo_time", "kp_min", "kp_max", "ki_min", "ki_max", "step_max", "prbs_amplitude", "state",
-                    "_n", "_sum_y", "_sum_h", "_sum_p", "_have_prev", "_y1", "_h1", "_y_slow", "_h_slow",
-                    "_p_slow", "_yf1", "_hf1", "excitation", "covariance", "gain", "head_gain", "column_time",
-                    "zero_time", "kp_target", "ki_target", "retunes", "pc_offset")
-_SCALAR_TYPES = {"enabled": _B, "decimation": _U32, "min_updates": _U32, "state": _I32, "_n": _U32,
-                 "_have_prev": _B, "retunes": _U32}
-
-
-class Selftune(C.Structure):
-    _fields_ = [("turbine", Rls), ("column", Rls), ("prbs", Prbs)] + \
-               [(n.lstrip("_"), _SCALAR_TYPES.get(n, _D)) for n in SELFTUNE_SCALARS] + \
-               [("theta_turbine", _D * 3), ("theta_column", _D * 3)]
 
 
 IDENT_SETTINGS = ("register_length", "clock_ticks", "amplitude", "seed", "loop", "periods", "speed_band",

@@ -1,0 +1,110 @@
+"""The C firmware (governor_fw/c/) as a shared library for the ctypes core: built from the sources
+with the system C compiler and the flags bit-exactness with the Python reference needs, cached by
+the hash of the sources, flags and compiler, and loaded with every function's signature declared.
+
+The flags are the port's build rules (PORTING.md): no FMA contraction, no fast-math, warnings as
+errors. tests/support/c_build.py takes them from here, so the tests and the user path build alike.
+"""
+from __future__ import annotations
+
+import ctypes as C
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from ctypes import POINTER, c_bool, c_char_p, c_double, c_int32, c_int64, c_uint8, c_uint32, c_void_p
+from pathlib import Path
+
+from governor_fw.core_c import records as R
+
+C_DIR = Path(__file__).resolve().parents[1] / "c"
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
+CACHE_ENV = "GOVERNOR_FW_C_CACHE"   # where built libraries are kept (default ~/.cache/governor-fw)
+
+
+class CoreBuildError(RuntimeError):
+    """The C sources do not build (the compiler's message), or no compiler."""
+
+
+def sources() -> list[Path]:
+    """Every C file of the firmware: the rooms, the kernels, the generated codec."""
+    return sorted(C_DIR.glob("*.c")) + sorted((C_DIR / "gen").glob("*.c"))
+
+
+def _cache_dir() -> Path:
+    d = os.environ.get(CACHE_ENV)
+    return Path(d) if d else Path.home() / ".cache" / "governor-fw"
+
+
+def _digest(cc: str, flags: tuple[str, ...]) -> str:
+    h = hashlib.sha256()
+    h.update(subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.encode())
+    h.update(" ".join(flags).encode())
+    for p in sources() + sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def build(flags: tuple[str, ...] = (), out_dir: Path | None = None) -> Path:
+    """The shared library of the whole firmware (built when the cache has none for these sources and
+    flags); ``flags`` are added to CFLAGS (e.g. --coverage). CoreBuildError with the compiler's output."""
+    cc = shutil.which("cc")
+    if cc is None:
+        raise CoreBuildError("--core c: no C compiler 'cc' on PATH (install gcc: make sysdeps)")
+    allflags = CFLAGS + tuple(flags)
+    out_dir = Path(out_dir) if out_dir is not None else _cache_dir()
+    out = out_dir / f"libgfw-{_digest(cc, allflags)}.so"
+    if out.is_file():
+        return out
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".libgfw-", suffix=".so", dir=out_dir)
+    os.close(fd)
+    try:
+        res = subprocess.run([cc, *allflags, f"-I{C_DIR}", *map(str, sources()), "-o", tmp, "-lm"],
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            raise CoreBuildError(f"--core c: the C firmware does not build:\n{res.stderr}")
+        os.replace(tmp, out)    # atomic: two runs building at once both load a whole library
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
+
+
+_APP = c_void_p
+_SIGNATURES = {
+    "gfw_app_layout": (c_uint32, [POINTER(c_uint32), c_uint32]),
+    "gfw_app_init": (c_int32, [_APP, POINTER(R.AppCfg), POINTER(R.Hal), POINTER(R.Params), POINTER(R.AppError)]),
+    "gfw_app_error_text": (None, [POINTER(R.AppError), c_char_p, c_uint32]),
+    "gfw_app_boot": (None, [_APP]),
+    "gfw_app_shutdown": (None, [_APP]),
+    "gfw_app_stop": (None, [_APP]),
+    "gfw_app_cycle": (None, [_APP, c_int64, c_int64]),
+    "gfw_app_rx": (c_uint32, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
+    "gfw_app_own_rx": (None, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
+    "gfw_app_watchdog_timer": (None, [_APP]),
+    "gfw_app_post": (c_bool, [_APP, c_int32, c_double]),
+    "gfw_app_set_params": (c_int32, [_APP, POINTER(c_double), POINTER(c_int32)]),
+    "gfw_app_set_store_faults": (None, [_APP, c_uint32]),
+    "gfw_app_take_store_reset": (c_bool, [_APP]),
+    "gfw_app_status": (None, [_APP, POINTER(R.AppStatus)]),
+    "gfw_app_snapshot": (POINTER(R.AppSnapshot), [_APP]),
+    "gfw_app_law_inputs": (POINTER(R.LawInputs), [_APP]),
+    "gfw_app_law_outputs": (POINTER(R.LawOutputs), [_APP]),
+    "gfw_app_selftune": (POINTER(R.Selftune), [_APP]),
+    "gfw_params_defaults": (c_int32, [POINTER(R.Params)]),
+    "gfw_config_field_name": (c_char_p, [c_int32]),
+}
+
+
+def load(path: Path | None = None) -> tuple[C.CDLL, int]:
+    """(the library with its signatures declared, sizeof(gfw_app_t)); builds it when ``path`` is None.
+    ValueError when a record's ctypes mirror does not match the library (records.check_layout)."""
+    lib = C.CDLL(str(path if path is not None else build()))
+    for name, (res, args) in _SIGNATURES.items():
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+    return lib, R.check_layout(lib)
