@@ -23,7 +23,7 @@ from governor_fw.hal.inputs import PDO4, InputImage as PyImage, InputRecord as P
 from governor_fw.kernel import Clock, InterruptController
 from tests.support.c_build import C_DIR, STRICT_WARNINGS, build_shared
 from tests.support.c_init import check_init_like_python, python_error
-from tests.support.c_io_records import Ai, Fc, InputImage as Image, InputRecord
+from tests.support.c_io_records import Ai, CondCfg, Fc, InputImage as Image, InputRecord
 
 SOURCES = ["gfw_conditioning.c", "gfw_dio.c", "gfw_hal_analog.c", "gfw_hal_freq.c", "gfw_inputs.c",
            str(C_DIR / "gen" / "governor_can.c")]
@@ -45,11 +45,6 @@ LAW_FIELDS = ("speed", "speed_valid", "grid_freq", "grid_freq_valid", "gate", "g
 class LawInputs(ctypes.Structure):
     _fields_ = [(n, c_uint8 if n == "control_mode_request" else c_bool if n.endswith(("_valid", "_request", "closed"))
                  else c_double) for n in LAW_FIELDS]
-
-
-class CondCfg(ctypes.Structure):
-    _fields_ = [(f"{ch}_{end}", c_double) for ch in CHANNELS for end in ("lo", "hi")] + \
-        [("fcap_clock_hz", c_double), ("rated_hz", c_double), ("blade_used", c_bool)]
 
 
 class Cond(ctypes.Structure):

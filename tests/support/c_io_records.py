@@ -1,8 +1,9 @@
 """ctypes mirrors of the C I/O layer's records (governor_fw/c/gfw_types.h CAN frame, gfw_hal_analog.h,
-gfw_hal_freq.h, gfw_inputs.h, gfw_dio.h DO port, gfw_output_stage.h, gfw_params_image.h), field for field in the headers'
-order: the C A/D, D/A and capture channels, the input record and the input image, the output stage,
-shared by tests/test_c_analog_in.py, test_c_inputs.py, test_c_conditioning.py, test_c_output_stage.py
-test_c_params_image.py and test_c_supervision.py."""
+gfw_hal_freq.h, gfw_inputs.h, gfw_dio.h DO port, gfw_conditioning.h configuration, gfw_output_stage.h,
+gfw_params_image.h), field for field in the headers' order: the C A/D, D/A and capture channels, the
+input record and the input image, the conditioning's and the output stage's configuration, the
+output stage, shared by tests/test_c_analog_in.py, test_c_inputs.py, test_c_conditioning.py,
+test_c_output_stage.py, test_c_params_image.py, test_c_supervision.py and test_c_mapping.py."""
 from __future__ import annotations
 
 import ctypes
@@ -72,6 +73,12 @@ class CanFrame(ctypes.Structure):
 class Do(ctypes.Structure):
     """gfw_do_t (gfw_dio.h)."""
     _fields_ = [("bits", c_uint8), ("esd_latched", c_bool)]
+
+
+class CondCfg(ctypes.Structure):
+    """gfw_cond_cfg_t (gfw_conditioning.h): the four A/D spans, the capture clock, the rated frequency."""
+    _fields_ = [(f"{ch}_{end}", c_double) for ch in ("gate", "blade", "power", "head") for end in ("lo", "hi")] + \
+        [("fcap_clock_hz", c_double), ("rated_hz", c_double), ("blade_used", c_bool)]
 
 
 class OutCfg(ctypes.Structure):
