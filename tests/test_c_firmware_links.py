@@ -52,6 +52,9 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
                  "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
                  "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",
                  "gfw_param_rule_message",
+                 # the parameter mapping: values -> the law's configuration, the boot fallback, the hal settings
+                 "gfw_mapping_law", "gfw_mapping_law_rebase", "gfw_mapping_boot", "gfw_mapping_field_name",
+                 "gfw_mapping_settings",
                  # supervision: faults, trips, resets, the watchdog ISR
                  "gfw_sup_init", "gfw_sup_field_name", "gfw_sup_input_miss_ticks", "gfw_sup_input_set",
                  "gfw_sup_supervise", "gfw_sup_operator_reset", "gfw_sup_plant_events", "gfw_sup_trip",

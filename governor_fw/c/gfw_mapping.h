@@ -36,9 +36,12 @@ typedef struct {
  * as value != 0, ints truncated as the Python's int()), the ADT_* / CAM_* grids, then
  * gfw_config_validate. GFW_OK; GFW_E_NULL; the validation's GFW_E_* with *field (may be NULL) the
  * field the Python's ConfigFieldError names, or GFW_CFG_ADAPTIVE_TABLE / GFW_CFG_CAM (the Python's
- * table / cam constructors' ValueError, which names no ConfigFieldError field); *out untouched on
- * error. After it, out->law's pointers point into *out (copying the record needs
- * gfw_mapping_law_rebase). */
+ * table / cam constructors' ValueError, which names no ConfigFieldError field), or GFW_E_NOT_FINITE
+ * with GFW_CFG_NONE (an int parameter's value is NaN or +-inf: the Python's int() raises, naming no
+ * field; checked before the table, as the Python's loop does); *out untouched on error. An int value
+ * beyond int32 saturates (the law's range checks then refuse it naming the field, as the Python's
+ * unbounded int). The cam's storage holds the CAM_* values whether CAM is on or not. After it,
+ * out->law's pointers point into *out (copying the record needs gfw_mapping_law_rebase). */
 gfw_status_t gfw_mapping_law(gfw_law_params_t *out, const double values[GFW_PARAM_COUNT], double period,
                              gfw_config_field_t *field);
 
