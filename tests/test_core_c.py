@@ -4,8 +4,9 @@ through ctypes on the Python super-loop and bus), and the recorded trace.csv is 
 Python core's.
 
 In `make test`: the 30 s default run against the golden trace (which the Python core makes), and a
-fault scenario and a MAVLink-driven one (the bench's ground link changes GOV_ALGO mid-run, so a
-live parameter change and the firmware's lockstep hold go through the C core) run with both cores.
+fault scenario and the default one with ground-station events (live parameters, the algorithm by
+PARAM_SET and by command, a set point, a reset: the bench's MAVLink link and the firmware's
+lockstep hold go through the C core's mailbox and live parameter path) run with both cores.
 In `make test-e2e`: every shipped scenario with both cores (tests/test_bench_suite.py).
 """
 from __future__ import annotations
@@ -47,11 +48,48 @@ def test_default_run_with_the_c_core_is_byte_identical_to_the_golden_trace(tmp_p
     assert any("--core" in p["argv"] and "c" in p["argv"] for p in info["processes"] if p.get("argv"))
 
 
-@pytest.mark.parametrize("stem, seconds", [("sensor_fault_gate", 50.0), ("algorithm_comparison", 85.0)])
-def test_c_core_trace_is_byte_identical_to_the_python_core(tmp_path, stem, seconds):
+# the ground station's part, played by the bench's MAVLink link on its ticks (lockstep hold): a live
+# parameter (the grid gain set), the algorithm switched by PARAM_SET and by command, a power set point
+# by command, a fault reset
+LINK_EVENTS = """
+[[event]]
+t = 44.0
+action = "param"
+name = "GC_BT"
+value = 0.5
+[[event]]
+t = 46.0
+action = "param"
+name = "GOV_ALGO"
+value = 1
+[[event]]
+t = 50.0
+action = "command"
+name = "user_4"
+value = 2
+[[event]]
+t = 52.0
+action = "command"
+name = "user_3"
+value = 0.6
+[[event]]
+t = 56.0
+action = "command"
+name = "user_1"
+value = 5
+"""
+
+
+@pytest.mark.parametrize("stem, seconds, extra", [("sensor_fault_gate", 50.0, ""), ("default", 60.0, LINK_EVENTS)],
+                         ids=["sensor_fault_gate", "default_with_link_events"])
+def test_c_core_trace_is_byte_identical_to_the_python_core(tmp_path, stem, seconds, extra):
     scen = cut_scenario(SCEN / f"{stem}.toml", seconds, tmp_path / f"{stem}.toml")
+    scen.write_text(scen.read_text() + extra)
     py = (_run(tmp_path, scen, "python", "py") / "trace.csv").read_bytes()
-    c = (_run(tmp_path, scen, "c", "c") / "trace.csv").read_bytes()
+    out = _run(tmp_path, scen, "c", "c")
+    c = (out / "trace.csv").read_bytes()
+    events = json.loads((out / "run.json").read_text()).get("firmware_events", [])
+    assert all(e["accepted"] for e in events) and len(events) == extra.count("[[event]]")
     assert len(py.splitlines()) > 1000
     assert c == py, first_difference(c, py)
 
