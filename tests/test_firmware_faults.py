@@ -286,6 +286,85 @@ def test_overrunning_control_task_trips_the_watchdog(request):
         r.close()
 
 
+class _StallingDriver:
+    """The C core's board reads the PIT's counters inside the control task (the supervision's
+    overrun check): this one stalls there once, on its ``at``-th read, until ``release`` is set or
+    ``seconds`` passed, the way a driver that hangs stalls a task on a board."""
+
+    def __init__(self, pit, at: int, seconds: float, release: threading.Event | None = None) -> None:
+        self._pit = pit
+        self.at = at
+        self.seconds = seconds
+        self.release = release if release is not None else threading.Event()
+        self.calls = 0
+
+    @property
+    def stats(self):
+        self.calls += 1
+        if self.calls == self.at:
+            self.release.wait(self.seconds)
+        return self._pit.stats
+
+
+def test_overrunning_c_control_task_trips_the_watchdog(request):
+    """The C application's watchdog (gfw_app.c: the kick of the control task's section) on the same
+    path as test_overrunning_control_task_trips_the_watchdog: tripped at the kick, the safe state,
+    the firmware keeps running, the e-stop reset clears it."""
+    r = Rig(f"fw-{request.node.name}", core="c", watchdog_timeout=0.1)
+    try:
+        r.fw.board.pit = _StallingDriver(r.fw.pit, at=6, seconds=0.3)   # the control task of tick 5
+        r.node.gate = ma_to_count(pu_to_ma(0.2))
+        r.tick(5)
+        assert all(row["faults"] == 0 for row in r.rows)
+        r.tick()
+        r.tick(5)
+        assert r.fw.watchdog.trips == 1
+        after = r.rows[6:]
+        assert all(row["faults"] & F.WATCHDOG and row["faults"] & F.ESD_LATCHED for row in after)
+        assert r.rows[6]["fw_events"] & EV_WATCHDOG
+        assert all(row["do"] & codec.DO_EMERGENCY_SHUTDOWN for row in after)
+        assert all(row["gate_count"] == GATE_CLOSED_COUNT for row in after)
+        assert sorted(r.node.outputs) == list(range(11))
+        r.node.di2 = codec.DI2_ESTOP_RESET
+        row = r.tick()
+        r.node.di2 = 0
+        assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.WATCHDOG | F.ESD_LATCHED)
+    finally:
+        r.close()
+
+
+def test_hung_c_control_task_is_tripped_by_the_watchdog_timer(request):
+    """The C task hangs in a driver; the watchdog timer (a kernel PeriodicTimer raising the C timer
+    entry as IRQ_WATCHDOG) puts the ESD frame on the bus while it is still stuck."""
+    release = threading.Event()
+    r = Rig(f"fw-{request.node.name}", threaded=True, core="c", watchdog_timeout=0.1)
+    stall = _StallingDriver(r.fw.pit, at=4, seconds=20.0, release=release)   # the control task of tick 3
+    r.fw.board.pit = stall
+    worker = threading.Thread(target=r.tick, args=(6,))
+    worker.start()
+    try:
+        seen = False
+        for _ in range(2000):
+            st = r.node.status.get(3)
+            if st is not None and st[0] & codec.DO_EMERGENCY_SHUTDOWN:
+                seen = True
+                break
+            threading.Event().wait(0.01)
+        hung = stall.calls == 4 and worker.is_alive()
+        release.set()
+        assert seen, "no emergency shutdown frame while the task hung"
+        assert hung, "the ESD frame must come while the task is still stuck"
+        worker.join(20.0)
+        assert not worker.is_alive()
+        assert r.fw.watchdog.trips == 1
+        assert r.node.outputs[3][0] == GATE_CLOSED_COUNT
+        assert all(row["faults"] & F.WATCHDOG for row in r.rows[3:])
+    finally:
+        release.set()
+        worker.join(5.0)
+        r.close()
+
+
 def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
     """The task hangs; the watchdog's own thread puts the ESD frame on the bus meanwhile."""
     release = threading.Event()
@@ -370,6 +449,36 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         r.node.di2 = 0
         assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
         assert len(r.rows) == n + 6
+    finally:
+        r.close()
+
+
+def test_silent_plant_is_declared_lost_by_the_c_core(request):
+    """test_silent_plant_is_declared_lost_and_shuts_down with the C application: its plant and
+    heartbeat timers on the board's wall clock, the trip, the frames back, the reset."""
+    r = Rig(f"fw-{request.node.name}", threaded=True, core="c", plant_timeout=0.2, heartbeat_timeout=0.2)
+    try:
+        r.node.heartbeat_every = 5
+        r.tick(10)
+        assert all(row["faults"] == 0 for row in r.rows)
+        r.node.silent = True
+        for _ in range(200):
+            row = r.tick()
+            if row["faults"] & F.PLANT_LOST:
+                break
+        assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
+        assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
+        assert row["faults"] & F.HEARTBEAT_LOST and row["gate_count"] == GATE_CLOSED_COUNT
+        r.tick(2)
+        assert r.rows[-1]["faults"] & F.INPUT_MISSING
+        r.node.silent = False
+        r.tick(3)
+        assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
+        assert [bool(row["fw_events"] & supervision.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
+        r.node.di2 = codec.DI2_ESTOP_RESET
+        row = r.tick()
+        r.node.di2 = 0
+        assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
     finally:
         r.close()
 
