@@ -49,8 +49,9 @@ def test_default_run_with_the_c_core_is_byte_identical_to_the_golden_trace(tmp_p
 
 
 # the ground station's part, played by the bench's MAVLink link on its ticks (lockstep hold): a live
-# parameter (the grid gain set), the algorithm switched by PARAM_SET and by command, a power set point
-# by command, a fault reset
+# parameter (the grid gain set), the algorithm switched by PARAM_SET and by command (incremental, the
+# analog-equivalent structure, pseudo-incremental: no shipped scenario runs the analog one), a power
+# set point by command, a fault reset
 LINK_EVENTS = """
 [[event]]
 t = 44.0
@@ -66,12 +67,17 @@ value = 1
 t = 50.0
 action = "command"
 name = "user_4"
-value = 2
+value = 3
 [[event]]
 t = 52.0
 action = "command"
 name = "user_3"
 value = 0.6
+[[event]]
+t = 54.0
+action = "command"
+name = "user_4"
+value = 2
 [[event]]
 t = 56.0
 action = "command"
