@@ -32,11 +32,40 @@ class Firmware:
                  receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None) -> None:
         """``receive``: who runs the CAN receive ISR (hal/input_wait.py); ``poll(timeout)``: the
         receive poll of the polled modes (default: the CAN controller's)."""
-        self.settings = settings.check()
         self.law = law
+        poll = self._platform(settings, bus, law.config.period, log_path, link, store, receive, poll, wall)
+        self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
+        self.mailbox = Mailbox(8)
+        self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
+        self.outputs = OutputStage(self.can, settings.ao_spans)
+        self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
+        self.can.on_own = self.inputs.own_frame
+        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
+        self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
+        self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
+        self.gin = GovernorInputs()
+        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
+                                               settings.rated_hz, settings.blade_used)
+        self.gout = GovernorOutputs()
+        self.snapshot = FirmwareSnapshot(self.gin, self.gout)
+        self.snapshot.timing = self.pit.stats
+        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
+                                       self.outputs, self.conditioning.din, store, self.snapshot,
+                                       settings.input_miss_time)
+        self._recorders(settings, trace, log_path, law.selftuner if law.config.selftune_enabled else None)
+        self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
+        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
+        self._opened = -1               # tick whose SYNC already went out (sent ahead, run())
+
+    def _platform(self, settings: FirmwareSettings, bus, period: float, log_path, link, store, receive,
+                  poll, wall):
+        """What every control application of this image runs on: the settings, the parameter store's
+        validator at the law's ``period``, the ground link, the kernel (clock, PIC, PIT, alarm log,
+        lockstep hold) and the CAN controller; returns the receive poll of the polled modes."""
+        self.settings = settings.check()
         self.store = store
         if store is not None:   # the law's own rules refuse a parameter change from now on
-            store.validator = mapping.validator(law.config.period)
+            store.validator = mapping.validator(period)
         self._params_generation = store.generation if store is not None else 0
         self.link = link if link is not None else NullLink()
         self.receive = ReceiveMode(receive)
@@ -50,42 +79,25 @@ class Firmware:
         self.alarms = AlarmLog(self.clock)     # word 0: the fault word, 1: the law's faults
         # realtime hardening, step by step (kernel/realtime.py); run_cli fills it before boot
         self.realtime: dict[str, str] = {}
-        self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
-        self.mailbox = Mailbox(8)
         self.hold = TickHold(settings.lockstep_hold)   # the link moves it (MAV_CMD_DO_PAUSE_CONTINUE)
-        self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
-        self.outputs = OutputStage(self.can, settings.ao_spans)
-        self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
-        self.can.on_own = self.inputs.own_frame
         self.can.poll_spin = settings.rx_spin
+        self.nmt_state = codec.NMT_PRE_OPERATIONAL
+        self.ticks_run = 0
+        self._closed = False
+        self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
         if self.receive != ReceiveMode.THREADED_ISR and poll is None:
             poll = self.can.poll
-        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
-        self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
-        self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
-        self.gin = GovernorInputs()
-        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
-                                               settings.rated_hz, settings.blade_used)
-        self.gout = GovernorOutputs()
-        self.snapshot = FirmwareSnapshot(self.gin, self.gout)
-        self.snapshot.timing = self.pit.stats
-        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
-                                       self.outputs, self.conditioning.din, store, self.snapshot,
-                                       settings.input_miss_time)
-        self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
-            if trace else None
+        return poll
+
+    def _recorders(self, settings: FirmwareSettings, trace: str | None, log_path: str | None, selftuner) -> None:
+        """The firmware trace (with the self-tuner's columns when ``selftuner`` is its state) and, in
+        realtime, the background writer of its rows and of the bus log."""
+        self.trace = TraceWriter(trace, selftuner) if trace else None
         # realtime: trace rows and bus-log frames written by a background thread, not in a tick
         self.writer = BackgroundWriter() if settings.mode == REALTIME and (trace or log_path) else None
         if self.writer is not None:
             self.can.log_defer = self.writer.put
-        self.nmt_state = codec.NMT_PRE_OPERATIONAL
-        self.ticks_run = 0
-        self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
-        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
-        self._closed = False
-        self._opened = -1               # tick whose SYNC already went out (sent ahead, run())
-        self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:

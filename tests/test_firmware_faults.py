@@ -83,6 +83,14 @@ class Rig:
         self.node.close()
 
 
+def _estop_reset(r: Rig) -> dict:
+    """An LCU e-stop reset pulse (DI2 EstopReset) for one tick; that tick's row."""
+    r.node.di2 = codec.DI2_ESTOP_RESET
+    row = r.tick()
+    r.node.di2 = 0
+    return row
+
+
 @pytest.fixture(params=CORES)
 def rig(request):
     r = Rig(f"fw-{request.node.name}", core=request.param)
@@ -277,9 +285,7 @@ def test_overrunning_control_task_trips_the_watchdog(request):
         assert sorted(r.node.outputs) == list(range(11))
         assert r.node.status[10][0] & codec.DO_EMERGENCY_SHUTDOWN
         # emergency-stop reset (DI pulse) clears the latch: the cause (one overrun) is gone
-        r.node.di2 = codec.DI2_ESTOP_RESET
-        row = r.tick()
-        r.node.di2 = 0
+        row = _estop_reset(r)
         assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.WATCHDOG | F.ESD_LATCHED)
         assert not r.fw.watchdog.tripped
     finally:
@@ -325,48 +331,17 @@ def test_overrunning_c_control_task_trips_the_watchdog(request):
         assert all(row["do"] & codec.DO_EMERGENCY_SHUTDOWN for row in after)
         assert all(row["gate_count"] == GATE_CLOSED_COUNT for row in after)
         assert sorted(r.node.outputs) == list(range(11))
-        r.node.di2 = codec.DI2_ESTOP_RESET
-        row = r.tick()
-        r.node.di2 = 0
+        row = _estop_reset(r)
         assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.WATCHDOG | F.ESD_LATCHED)
     finally:
         r.close()
 
 
-def test_hung_c_control_task_is_tripped_by_the_watchdog_timer(request):
-    """The C task hangs in a driver; the watchdog timer (a kernel PeriodicTimer raising the C timer
-    entry as IRQ_WATCHDOG) puts the ESD frame on the bus while it is still stuck."""
-    release = threading.Event()
-    r = Rig(f"fw-{request.node.name}", threaded=True, core="c", watchdog_timeout=0.1)
-    stall = _StallingDriver(r.fw.pit, at=4, seconds=20.0, release=release)   # the control task of tick 3
-    r.fw.board.pit = stall
-    worker = threading.Thread(target=r.tick, args=(6,))
-    worker.start()
-    try:
-        seen = False
-        for _ in range(2000):
-            st = r.node.status.get(3)
-            if st is not None and st[0] & codec.DO_EMERGENCY_SHUTDOWN:
-                seen = True
-                break
-            threading.Event().wait(0.01)
-        hung = stall.calls == 4 and worker.is_alive()
-        release.set()
-        assert seen, "no emergency shutdown frame while the task hung"
-        assert hung, "the ESD frame must come while the task is still stuck"
-        worker.join(20.0)
-        assert not worker.is_alive()
-        assert r.fw.watchdog.trips == 1
-        assert r.node.outputs[3][0] == GATE_CLOSED_COUNT
-        assert all(row["faults"] & F.WATCHDOG for row in r.rows[3:])
-    finally:
-        release.set()
-        worker.join(5.0)
-        r.close()
-
-
-def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
-    """The task hangs; the watchdog's own thread puts the ESD frame on the bus meanwhile."""
+@pytest.mark.parametrize("core", CORES)
+def test_hung_control_task_is_tripped_by_the_watchdog_thread(request, core):
+    """The task hangs; the watchdog's own thread puts the ESD frame on the bus meanwhile (the C
+    core: its task hangs in a driver, and the watchdog timer -- a kernel PeriodicTimer raising the C
+    timer entry as IRQ_WATCHDOG -- does it)."""
     release = threading.Event()
     seen_esd = threading.Event()
 
@@ -377,9 +352,20 @@ def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
             self.calls += 1
             return super().step(inp)
 
-    law = HangingLaw(GovernorConfig())
-    law.calls = 0
-    r = Rig(f"fw-{request.node.name}", threaded=True, law=law, watchdog_timeout=0.1)
+    if core == "c":
+        r = Rig(f"fw-{request.node.name}", threaded=True, core="c", watchdog_timeout=0.1)
+        stall = _StallingDriver(r.fw.pit, at=4, seconds=20.0, release=release)   # the control task of tick 3
+        r.fw.board.pit = stall
+
+        def stuck() -> bool:
+            return stall.calls == 4
+    else:
+        law = HangingLaw(GovernorConfig())
+        law.calls = 0
+        r = Rig(f"fw-{request.node.name}", threaded=True, law=law, watchdog_timeout=0.1)
+
+        def stuck() -> bool:
+            return law.calls == 3
     worker = threading.Thread(target=r.tick, args=(6,))
     worker.start()
     try:
@@ -389,13 +375,15 @@ def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
                 seen_esd.set()
                 break
             release.wait(0.01)
-        hung = law.calls == 3 and worker.is_alive()
+        hung = stuck() and worker.is_alive()
         release.set()
         assert seen_esd.is_set(), "no emergency shutdown frame while the task hung"
         assert hung, "the ESD frame must come while the task is still stuck"
         worker.join(20.0)
         assert not worker.is_alive()
-        assert r.fw.watchdog.tripped and r.fw.supervision.latched & F.WATCHDOG
+        assert r.fw.watchdog.trips == 1
+        if core == "python":
+            assert r.fw.watchdog.tripped and r.fw.supervision.latched & F.WATCHDOG
         # the ESD frame was sent while the task was still stuck in tick 3
         assert 3 in r.node.status and r.node.status[3][0] & codec.DO_EMERGENCY_SHUTDOWN
         assert r.node.outputs[3][0] == GATE_CLOSED_COUNT
@@ -406,21 +394,27 @@ def test_hung_control_task_is_tripped_by_the_watchdog_thread(request):
         r.close()
 
 
+def _silence_until_lost(r: Rig) -> None:
+    """10 healthy ticks, then the plant process hangs (no frames, no heartbeat) until the firmware
+    declares it lost: the trip, the safe state, the heartbeat lost too."""
+    r.node.heartbeat_every = 5
+    r.tick(10)
+    assert all(row["faults"] == 0 for row in r.rows)
+    r.node.silent = True
+    for _ in range(200):
+        row = r.tick()
+        if row["faults"] & F.PLANT_LOST:
+            break
+    assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
+    assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
+    assert row["faults"] & F.HEARTBEAT_LOST and row["fw_events"] & EV_INPUT_INCOMPLETE
+    assert row["gate_count"] == GATE_CLOSED_COUNT
+
+
 def test_silent_plant_is_declared_lost_and_shuts_down(request):
     r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=0.2, heartbeat_timeout=0.2)
     try:
-        r.node.heartbeat_every = 5
-        r.tick(10)
-        assert all(row["faults"] == 0 for row in r.rows)
-        r.node.silent = True                # the plant process hangs: no frames, no heartbeat
-        for _ in range(200):
-            row = r.tick()
-            if row["faults"] & F.PLANT_LOST:
-                break
-        assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
-        assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
-        assert row["faults"] & F.HEARTBEAT_LOST and row["fw_events"] & EV_INPUT_INCOMPLETE
-        assert row["gate_count"] == GATE_CLOSED_COUNT
+        _silence_until_lost(r)
         n = len(r.rows)
         r.tick(2)                           # still running, SYNC keeps going
         for _ in range(200):                # (the node's receive thread may still be on its way)
@@ -444,9 +438,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
         r.tick(3)
         assert [bool(row["fw_events"] & supervision.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
         n += len(r.rows) - before
-        r.node.di2 = codec.DI2_ESTOP_RESET
-        row = r.tick()
-        r.node.di2 = 0
+        row = _estop_reset(r)
         assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
         assert len(r.rows) == n + 6
     finally:
@@ -458,26 +450,14 @@ def test_silent_plant_is_declared_lost_by_the_c_core(request):
     heartbeat timers on the board's wall clock, the trip, the frames back, the reset."""
     r = Rig(f"fw-{request.node.name}", threaded=True, core="c", plant_timeout=0.2, heartbeat_timeout=0.2)
     try:
-        r.node.heartbeat_every = 5
-        r.tick(10)
-        assert all(row["faults"] == 0 for row in r.rows)
-        r.node.silent = True
-        for _ in range(200):
-            row = r.tick()
-            if row["faults"] & F.PLANT_LOST:
-                break
-        assert row["faults"] & F.PLANT_LOST and row["fw_events"] & EV_PLANT_LOST
-        assert row["faults"] & F.ESD_LATCHED and row["do"] & codec.DO_EMERGENCY_SHUTDOWN
-        assert row["faults"] & F.HEARTBEAT_LOST and row["gate_count"] == GATE_CLOSED_COUNT
+        _silence_until_lost(r)
         r.tick(2)
         assert r.rows[-1]["faults"] & F.INPUT_MISSING
         r.node.silent = False
         r.tick(3)
         assert r.rows[-1]["faults"] & F.ESD_LATCHED and not r.rows[-1]["faults"] & F.INPUT_MISSING
         assert [bool(row["fw_events"] & supervision.EV_PLANT_BACK) for row in r.rows[-3:]] == [True, False, False]
-        r.node.di2 = codec.DI2_ESTOP_RESET
-        row = r.tick()
-        r.node.di2 = 0
+        row = _estop_reset(r)
         assert row["fw_events"] & EV_ESD_RESET and not row["faults"] & (F.PLANT_LOST | F.ESD_LATCHED)
     finally:
         r.close()

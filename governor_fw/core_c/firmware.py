@@ -20,16 +20,11 @@ from governor_fw.core_c import records as R
 from governor_fw.core_c.board import PythonBoard, frame_buffer
 from governor_fw.app import Firmware
 from governor_fw.hal import codec
-from governor_fw.hal.can_controller import CanController
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
-from governor_fw.kernel import REALTIME, AlarmLog, BackgroundWriter, Clock, InterruptController, IntervalTimer, \
-    TickHold
 from governor_fw.params import mapping
 from governor_fw.params.table import COUNT as PARAM_COUNT
 from governor_fw.settings import FirmwareSettings
 from governor_fw.snapshot import FirmwareSnapshot
-from governor_fw.telemetry.interface import NullLink
-from governor_fw.trace import TraceWriter
 
 _RX_IDS = ((codec.ID_TPDO1, codec.DLC_TPDO1), (codec.ID_TPDO2, codec.DLC_TPDO2), (codec.ID_TPDO3, codec.DLC_TPDO3),
            (codec.ID_TPDO4, codec.DLC_TPDO4), (codec.ID_HB_IO, codec.DLC_HB))
@@ -71,29 +66,9 @@ class CoreCFirmware(Firmware):
     def __init__(self, settings: FirmwareSettings, bus, config, *, trace: str | None = None,
                  log_path: str | None = None, link=None, store=None,
                  receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None, lib=None) -> None:
-        self.settings = settings.check()
         self.config = config
         self.law = None
-        self.store = store
-        if store is not None:
-            store.validator = mapping.validator(config.period)
-        self._params_generation = store.generation if store is not None else 0
-        self.link = link if link is not None else NullLink()
-        self.receive = ReceiveMode(receive)
-        if poll is not None and self.receive == ReceiveMode.THREADED_ISR:
-            raise ValueError("poll: only the polled receive modes take a poll function")
-        self.clock = Clock(settings.period) if wall is None else Clock(settings.period, wall=wall)
-        self.pic = InterruptController()
-        self.pit = IntervalTimer(self.clock, settings.mode, settings.speedup)
-        self.pit.spin_tail = settings.spin_tail
-        self.pit.late_limit = settings.late_limit if settings.late_limit is not None else 0.5 * settings.period
-        self.alarms = AlarmLog(self.clock)
-        self.realtime: dict[str, str] = {}
-        self.hold = TickHold(settings.lockstep_hold)
-        self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
-        self.can.poll_spin = settings.rx_spin
-        if self.receive != ReceiveMode.THREADED_ISR and poll is None:
-            poll = self.can.poll
+        poll = self._platform(settings, bus, config.period, log_path, link, store, receive, poll, wall)
         self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
         self.board = PythonBoard(self.can, self.pic, self.clock, self.pit, poll,
                                  timer_thread=self.receive != ReceiveMode.SINGLE_THREAD)
@@ -113,16 +88,9 @@ class CoreCFirmware(Firmware):
         self.snapshot.timing = self.pit.stats
         self._csnap = lib.gfw_app_snapshot(app).contents
         self.selftuner = lib.gfw_app_selftune(app).contents if config.selftune_enabled else None
-        self.trace = TraceWriter(trace, self.selftuner) if trace else None
-        self.writer = BackgroundWriter() if settings.mode == REALTIME and (trace or log_path) else None
-        if self.writer is not None:
-            self.can.log_defer = self.writer.put
+        self._recorders(settings, trace, log_path, self.selftuner)
         self.mailbox = CoreMailbox(lib, app)
         self.watchdog = CoreWatchdog(self.status)
-        self.nmt_state = codec.NMT_PRE_OPERATIONAL
-        self.ticks_run = 0
-        self._closed = False
-        self.peer_heard_at_boot = None
 
     def _init_application(self, settings: FirmwareSettings, store) -> None:
         lib = self._lib
