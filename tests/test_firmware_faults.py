@@ -415,6 +415,7 @@ def test_silent_plant_is_declared_lost_and_shuts_down(request):
     r = Rig(f"fw-{request.node.name}", threaded=True, plant_timeout=0.2, heartbeat_timeout=0.2)
     try:
         _silence_until_lost(r)
+        assert r.rows[-1]["faults"] & F.HEARTBEAT_LOST    # (the fault matrix reads it here)
         n = len(r.rows)
         r.tick(2)                           # still running, SYNC keeps going
         for _ in range(200):                # (the node's receive thread may still be on its way)

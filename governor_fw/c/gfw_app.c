@@ -287,7 +287,7 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     app->nmt_state = GFW_NMT_PRE_OPERATIONAL;
     app->opened = -1;
     app->ticks_run = 0U;
-    hb_ticks = round(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))) */
+    hb_ticks = rint(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))): half to even */
     app->hb_every = (hb_ticks >= 1.0) ? ((hb_ticks < 4294967295.0) ? (uint32_t)hb_ticks : 4294967295U) : 1U;
     app->command_event = 0U;
     app->fired_at = 0.0;
