@@ -142,6 +142,7 @@ gfw_status_t gfw_app_load_params(gfw_params_t *p, const gfw_hal_t *hal, uint8_t 
     if ((p != NULL) && (hal != NULL) && (hal->nv_read != NULL) && (buf != NULL)) {
         uint32_t len = 0U;
         const gfw_nv_status_t read = hal->nv_read(hal->ctx, buf, cap, &len);
+        (void)gfw_params_defaults(p);    /* the store as constructed, then its load */
         if ((read == GFW_NV_IMAGE) && (len <= cap)) {
             st = gfw_params_load(p, read, buf, len);
         } else {

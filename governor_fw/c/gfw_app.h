@@ -147,7 +147,7 @@ typedef struct {
 } gfw_app_t;
 
 /* The parameter store at boot from the HAL's nonvolatile image (ParamStore.boot without a
- * defaults file: nv_read, gfw_params_load). GFW_OK (a bad image is a fault in p->faults, and the
+ * defaults file: the store as constructed, gfw_params_defaults, then nv_read and gfw_params_load). GFW_OK (a bad image is a fault in p->faults, and the
  * values are the defaults) or GFW_E_NULL. Boot, before gfw_app_init. */
 gfw_status_t gfw_app_load_params(gfw_params_t *p, const gfw_hal_t *hal, uint8_t *buf, uint32_t cap);
 
