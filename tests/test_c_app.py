@@ -164,3 +164,40 @@ def test_a_live_parameter_change_the_law_refuses_leaves_the_law_as_it_was(lib):
     assert lib.gfw_app_set_params(app, values, C.byref(field)) < 0
     assert lib.gfw_config_field_name(field.value) == b"gate_max"     # as the Python names it
     assert bytes(app) == before
+
+
+def _load(lib, image):
+    """gfw_app_load_params on a HAL whose nv_read gives ``image`` (bytes), None = no image."""
+    hal = Hal()
+
+    def nv_read(_c, buf, cap, length):
+        if image is None:
+            return 1                                   # GFW_NV_MISSING
+        C.memmove(buf, image, len(image))
+        length[0] = len(image)
+        return 0                                       # GFW_NV_IMAGE
+    hal._nv = R.NV_READ(nv_read)
+    hal.hal.nv_read = hal._nv
+    p = R.Params()
+    for i in range(len(PARAMS)):
+        p.value[i] = 12345.0                           # what the record held before: overwritten
+    buf = (C.c_uint8 * 4096)()
+    assert lib.gfw_app_load_params(C.byref(p), C.byref(hal.hal), buf, len(buf)) == 0
+    return p
+
+
+def test_the_store_at_boot_is_the_python_stores(lib, tmp_path):
+    """gfw_app_load_params (defaults, then the image the HAL reads) against ParamStore.boot."""
+    from governor_fw.params.store import ParamStore
+    path = tmp_path / "eeprom.bin"
+    py = ParamStore(str(path))
+    assert py.set("GOV_BP", 0.03)[0] and py.set("GOV_ALGO", 2)[0] and py.save()
+    cases = [(path.read_bytes(), str(path)), (None, str(tmp_path / "none.bin")), (b"garbage" * 9, None)]
+    for image, where in cases:
+        if where is None:
+            (tmp_path / "bad.bin").write_bytes(image)
+            where = str(tmp_path / "bad.bin")
+        want = ParamStore.boot(where)
+        got = _load(lib, image)
+        assert list(got.value) == list(want.values), where
+        assert list(got.saved) == list(want.saved) and got.faults == want.faults, where

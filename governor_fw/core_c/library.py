@@ -76,6 +76,7 @@ def build(flags: tuple[str, ...] = (), out_dir: Path | None = None) -> Path:
 _APP = c_void_p
 _SIGNATURES = {
     "gfw_app_layout": (c_uint32, [POINTER(c_uint32), c_uint32]),
+    "gfw_app_load_params": (c_int32, [POINTER(R.Params), POINTER(R.Hal), POINTER(c_uint8), c_uint32]),
     "gfw_app_init": (c_int32, [_APP, POINTER(R.AppCfg), POINTER(R.Hal), POINTER(R.Params), POINTER(R.AppError)]),
     "gfw_app_error_text": (None, [POINTER(R.AppError), c_char_p, c_uint32]),
     "gfw_app_boot": (None, [_APP]),
