@@ -48,6 +48,8 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
                  "gfw_out_force_safe_state", "gfw_out_send",
                  # the HAL record's check
                  "gfw_hal_complete",
+                 # the build rules' self-test
+                 "gfw_platform_check", "gfw_platform_rule_name",
                  # the nonvolatile parameter image and the boot fallback
                  "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
                  "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",

@@ -7,12 +7,17 @@
  * Status: 0 is success; a refused configuration returns a negative GFW_E_* code and names the
  * refused field in the module's own field enumeration (the same field the Python validation
  * names), and writes nothing of the record it refused (no half-written state).
+ *
+ * Every file includes gfw_platform.h through this one: a build that breaks a rule the compiler
+ * can see (-ffast-math, excess precision, a double that is not binary64) stops with #error.
  */
 #ifndef GFW_TYPES_H
 #define GFW_TYPES_H
 
 #include <stdbool.h>
 #include <stdint.h>
+
+#include "gfw_platform.h"   /* the build rules' #error guards (bit-exactness with the Python) */
 
 typedef int32_t gfw_status_t;
 
