@@ -19,6 +19,7 @@ import pytest
 from tests.golden import c_vectors
 from tests.golden import generate as g
 from tests.golden import qconfig
+from tests.support.c_build import coverage_flags, output_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 CDIR = ROOT / "governor_fw" / "c"
@@ -34,8 +35,8 @@ def _cc() -> str:
 
 
 def _build_runner(tmp: Path, form: str, arith: str, vectors_dir: Path) -> Path:
-    exe = tmp / f"runner_{form}_{arith}"
-    res = subprocess.run([_cc(), *CFLAGS, f"-I{CDIR}", f"-I{MCU}", f"-I{vectors_dir}",
+    exe = output_dir(tmp, f"runner_{form}_{arith}") / f"runner_{form}_{arith}"
+    res = subprocess.run([_cc(), *CFLAGS, *coverage_flags(), f"-I{CDIR}", f"-I{MCU}", f"-I{vectors_dir}",
                           f'-DGV_HEADER="pid_{form}_{arith}.h"', str(MCU / "golden_runner.c"),
                           str(MCU / "host_platform.c"), str(CDIR / KERNEL[arith]), "-o", str(exe)],
                          capture_output=True, text=True)
@@ -99,8 +100,8 @@ int main(void)
     return rc;
 }
 """)
-    exe = tmp_path / "port"
-    res = subprocess.run([_cc(), *CFLAGS, f"-I{CDIR}", str(src), str(CDIR / "governor_pid_q.c"),
+    exe = output_dir(tmp_path, "port") / "port"
+    res = subprocess.run([_cc(), *CFLAGS, *coverage_flags(), f"-I{CDIR}", str(src), str(CDIR / "governor_pid_q.c"),
                           "-o", str(exe)], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
