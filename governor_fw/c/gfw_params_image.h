@@ -1,7 +1,7 @@
 /* gfw_params_image.h -- mirrors governor_fw/params/eeprom.py (the nonvolatile parameter image:
  * layout, version, CRC-32) and the boot half of governor_fw/params/store.py (ParamStore(),
  * ParamStore.load: which records are taken, which are dropped, which image boots on defaults, and
- * the fault bits it raises), on the parameter table generated from governor_fw/params/table.py
+ * the fault bits it raises). On the parameter table generated from governor_fw/params/table.py
  * (gfw_params_table.h: never edit it, run scripts/gen_c_params.py).
  *
  * Image layout (little-endian; eeprom.py):

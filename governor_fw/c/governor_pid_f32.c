@@ -1,7 +1,7 @@
 /*
  * governor_pid_f32.c - single-precision (binary32) PID kernels (seed 000).
  * See governor_pid.h.  The double kernels of governor_pid.c with every
- * double replaced by float, operation for operation; the reference is
+ * double replaced by float, operation for operation; it mirrors
  * governor_fw/control/pid_float32.py (numpy float32, same order), and the
  * golden vectors tests/golden/pid_<form>_float32.json check it bit for bit.
  * For cores with a single-precision FPU: no double operation, no double
