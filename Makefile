@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench rt-tests golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu
+.PHONY: hil test test-e2e bench rt-tests golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu coverage-c
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -73,6 +73,12 @@ mcu-sysdeps:
 # build links (arm-none-eabi-nm); MISRA C:2012 Required findings (scripts/mcu.py).
 test-mcu: $(STAMP) mcu-sysdeps
 	$(PY) scripts/mcu.py test
+
+# Line coverage of the C firmware (gcov, gcovr): the C tests and the golden vectors with every C build
+# a --coverage build, then `hil-bench run --core c` of every shipped scenario; per C file the lines run
+# and every line not run (file:line and its text) in build/c_coverage.md. Minutes: not in make test.
+coverage-c: $(STAMP)
+	$(PY) scripts/c_coverage.py --out build/c_coverage.md
 
 # cyclictest (Debian rt-tests): the operating system's own wake-up floor, printed by
 # bench_realtime_jitter.py beside the firmware's, measured in the same run under the same hog.

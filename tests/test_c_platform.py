@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.c_build import C_DIR, CFLAGS, STRICT_WARNINGS, build_shared
+from tests.support.c_build import C_DIR, CFLAGS, STRICT_WARNINGS, build_shared, compile_shared
 
 OK, BINARY64, EVAL_METHOD, CONTRACTION, NAN, SUBNORMAL, ROUNDING = 0, 1, 2, 4, 8, 16, 32
 NAMES = {BINARY64: "binary64", EVAL_METHOD: "eval_method", CONTRACTION: "contraction", NAN: "nan",
@@ -28,14 +28,19 @@ def _bind(lib: C.CDLL) -> C.CDLL:
     return lib
 
 
-def _check_in_own_process(lib: C.CDLL) -> int:
-    """gfw_platform_check() of ``lib`` loaded by a fresh interpreter: a library linked with
-    -ffast-math brings gcc's crtfastmath.o, which sets flush-to-zero for the whole process that
-    loads it (it must not leak into this test worker)."""
+def _check_in_own_process(lib: Path) -> int:
+    """gfw_platform_check() of the library ``lib`` loaded by a fresh interpreter, never by this
+    one: a library linked with -ffast-math brings gcc's crtfastmath.o, which sets flush-to-zero for
+    the whole process that loads it (every later test of this worker would see it)."""
     code = ("import ctypes, sys; lib = ctypes.CDLL(sys.argv[1]); "
             "lib.gfw_platform_check.restype = ctypes.c_uint32; print(lib.gfw_platform_check())")
-    res = subprocess.run([sys.executable, "-c", code, lib._name], capture_output=True, text=True, check=True)
+    res = subprocess.run([sys.executable, "-c", code, str(lib)], capture_output=True, text=True, check=True)
     return int(res.stdout)
+
+
+def _subnormals_survive() -> bool:
+    tiny = 2.2250738585072014e-308        # the smallest normal double; / 4 is subnormal
+    return tiny / 4.0 > 0.0
 
 
 def _fma_flags() -> tuple[str, ...]:
@@ -75,10 +80,11 @@ def test_a_contracting_build_fails_the_check(tmp_path):
 def test_a_fast_math_build_the_guards_cannot_see_fails_the_check(tmp_path):
     """-ffast-math with its announcing macros removed (a compiler that does not say so): the NaN
     checks are folded away and the subnormals flush (crtfastmath.o sets FTZ/DAZ at load)."""
-    lib = build_shared(tmp_path, ["gfw_platform.c"], "gfw_platform_fast",
-                       extra=("-ffast-math", "-U__FAST_MATH__", "-U__FINITE_MATH_ONLY__"))
+    lib = compile_shared(tmp_path, ["gfw_platform.c"], "gfw_platform_fast",
+                         extra=("-ffast-math", "-U__FAST_MATH__", "-U__FINITE_MATH_ONLY__"))
     bits = _check_in_own_process(lib)
     assert bits & NAN, bits
+    assert _subnormals_survive(), "the fast-math library leaked flush-to-zero into this process"
     if platform.machine() in ("x86_64", "AMD64"):
         assert bits & SUBNORMAL, bits          # gcc links crtfastmath.o into x86 -ffast-math builds
 

@@ -43,9 +43,10 @@ def output_dir(out_dir: Path, name: str) -> Path:
     return Path(tempfile.mkdtemp(prefix=f"{name}-", dir=cov))
 
 
-def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> ctypes.CDLL:
-    """Compile ``sources`` (file names in governor_fw/c/, or paths) into ``out_dir/lib<name>.so``
-    and load it; a build error fails the calling test with the compiler's output."""
+def compile_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> Path:
+    """Compile ``sources`` (file names in governor_fw/c/, or paths) into ``lib<name>.so`` (in
+    ``out_dir``, or under $GFW_C_COVERAGE) without loading it; a build error fails the calling test
+    with the compiler's output."""
     cc = shutil.which("cc")
     assert cc, "no C compiler 'cc' on PATH (make sysdeps installs gcc)"
     out = output_dir(out_dir, name) / f"lib{name}.so"
@@ -53,4 +54,9 @@ def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str,
     res = subprocess.run([cc, *CFLAGS, *coverage_flags(), *extra, f"-I{C_DIR}", *paths, "-o", str(out), "-lm"],
                          capture_output=True, text=True)
     assert res.returncode == 0, f"C sources {sources} do not build:\n{res.stderr}"
-    return ctypes.CDLL(str(out))
+    return out
+
+
+def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> ctypes.CDLL:
+    """compile_shared, then load the library into this process."""
+    return ctypes.CDLL(str(compile_shared(out_dir, sources, name, extra)))
