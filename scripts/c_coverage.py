@@ -4,10 +4,11 @@ runs, with gcov (``make coverage-c``; minutes, not part of ``make test``).
 
     scripts/c_coverage.py [--out build/c_coverage.md] [--jobs 2] [--no-loop] [--scenario FILE ...]
 
-1. The C tests with every C build a --coverage build: tests/test_c_*.py and tests/test_mcu_golden.py
-   (the golden vectors through the host runner) under ``GFW_C_COVERAGE=DIR``, which
-   tests/support/c_build.py reads (same sources and flags as the suite, plus ``--coverage``, each
-   build in its own directory under DIR, where gcov's notes and counts stay).
+1. The C tests with every C build a --coverage build: tests/test_c_*.py, tests/test_mcu_golden.py
+   (the golden vectors through the host runner), tests/test_core_c.py and tests/test_firmware_faults.py
+   (the ctypes core in the loop) under ``GFW_C_COVERAGE=DIR``, which tests/support/c_build.py and
+   governor_fw/core_c/library.py read (same sources and flags as the suite, plus ``--coverage``,
+   each build in a directory under DIR, where gcov's notes and counts stay).
 2. The in-loop runs with the C application: ``hil-bench run SCENARIO --core c`` for every shipped
    scenario (configs/scenarios/*.toml), whose ``governor-fw run --core c`` builds the ctypes core's
    library with ``--coverage`` under the same variable (governor_fw/core_c/library.py). Skipped,
@@ -31,12 +32,16 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from governor_fw.core_c.library import COVERAGE_ENV   # read by it and by tests/support/c_build.py
+
 ROOT = Path(__file__).resolve().parents[1]
 C_DIR = ROOT / "governor_fw" / "c"
 BUILD = ROOT / "build" / "c_coverage"
 REPORT = ROOT / "build" / "c_coverage.md"
-COVERAGE_ENV = "GFW_C_COVERAGE"           # tests/support/c_build.py, governor_fw/core_c/library.py
 VENV_BIN = Path(sys.executable).parent
+# besides tests/test_c_*.py: the golden vectors' host runner, and the suite's tests of the ctypes core
+# (the C application in the loop, its faults on both cores)
+LOOP_TESTS = ["tests/test_mcu_golden.py", "tests/test_core_c.py", "tests/test_firmware_faults.py"]
 
 
 @dataclass
@@ -172,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     objects = BUILD / "objects"
     objects.mkdir(parents=True)
     tests = sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "tests").glob("test_c_*.py"))
-    tests.append("tests/test_mcu_golden.py")
+    tests += LOOP_TESTS
     ok, note = run_tests(objects, args.jobs, tests)
     notes = [note]
     if args.no_loop:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from governor_fw.core_c import library
 from tests.support.c_build import C_DIR, CFLAGS, STRICT_WARNINGS, build_shared, compile_shared
 
 OK, BINARY64, EVAL_METHOD, CONTRACTION, NAN, SUBNORMAL, ROUNDING = 0, 1, 2, 4, 8, 16, 32
@@ -71,6 +72,9 @@ def test_a_contracting_build_fails_the_check(tmp_path):
     flags = _fma_flags()
     lib = _bind(build_shared(tmp_path, ["gfw_platform.c"], "gfw_platform_fma", extra=flags))
     assert lib.gfw_platform_check() == CONTRACTION
+    # the ctypes core's load (governor-fw run --core c) refuses such a library, naming the rule
+    with pytest.raises(library.CoreBuildError, match=r"gfw_platform_check: contraction;"):
+        library.load(Path(lib._name))
     # the same FMA instructions without contraction are fine: -mfma alone is no build error
     off = _bind(build_shared(tmp_path, ["gfw_platform.c"], "gfw_platform_fma_off",
                              extra=(*flags[1:], "-ffp-contract=off")))

@@ -21,6 +21,9 @@ from governor_fw.core_c import records as R
 C_DIR = Path(__file__).resolve().parents[1] / "c"
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
 CACHE_ENV = "GOVERNOR_FW_C_CACHE"   # where built libraries are kept (default ~/.cache/governor-fw)
+# a coverage run (scripts/c_coverage.py, make coverage-c): every build gets --coverage and goes to
+# $GFW_C_COVERAGE/core, where gcov's notes stay beside the counts each process writes at its exit
+COVERAGE_ENV = "GFW_C_COVERAGE"
 
 
 class CoreBuildError(RuntimeError):
@@ -49,12 +52,16 @@ def _digest(cc: str, flags: tuple[str, ...]) -> str:
 
 def build(flags: tuple[str, ...] = (), out_dir: Path | None = None) -> Path:
     """The shared library of the whole firmware (built when the cache has none for these sources and
-    flags); ``flags`` are added to CFLAGS (e.g. --coverage). CoreBuildError with the compiler's output."""
+    flags); ``flags`` are added to CFLAGS. In a coverage run ($GFW_C_COVERAGE set) --coverage too, and
+    the library goes under that directory. CoreBuildError with the compiler's output."""
     cc = shutil.which("cc")
     if cc is None:
         raise CoreBuildError("--core c: no C compiler 'cc' on PATH (install gcc: make sysdeps)")
     allflags = CFLAGS + tuple(flags)
     out_dir = Path(out_dir) if out_dir is not None else _cache_dir()
+    if os.environ.get(COVERAGE_ENV):
+        allflags += ("--coverage",)
+        out_dir = Path(os.environ[COVERAGE_ENV]) / "core"
     out = out_dir / f"libgfw-{_digest(cc, allflags)}.so"
     if out.is_file():
         return out
@@ -99,10 +106,27 @@ _SIGNATURES = {
 }
 
 
+def check_platform(lib: C.CDLL) -> None:
+    """The build rules' self-test of the loaded library (gfw_platform_check, PORTING.md "Build
+    rules"): CoreBuildError naming each rule the build or this CPU breaks (a contracted
+    multiply-add, flushed subnormals...), which would make the C application's bits differ."""
+    check = lib.gfw_platform_check
+    check.restype, check.argtypes = c_uint32, []
+    name = lib.gfw_platform_rule_name
+    name.restype, name.argtypes = c_char_p, [c_uint32]
+    bad = check()
+    if bad:
+        rules = [name(1 << i).decode() for i in range(32) if bad & (1 << i)]
+        raise CoreBuildError(f"--core c: the C firmware's build breaks the build rules bit-exactness needs "
+                             f"(gfw_platform_check: {', '.join(rules)}; PORTING.md, \"Build rules\")")
+
+
 def load(path: Path | None = None) -> tuple[C.CDLL, int]:
     """(the library with its signatures declared, sizeof(gfw_app_t)); builds it when ``path`` is None.
-    ValueError when a record's ctypes mirror does not match the library (records.check_layout)."""
+    CoreBuildError when its self-test fails (check_platform); ValueError when a record's ctypes
+    mirror does not match the library (records.check_layout)."""
     lib = C.CDLL(str(path if path is not None else build()))
+    check_platform(lib)
     for name, (res, args) in _SIGNATURES.items():
         fn = getattr(lib, name)
         fn.restype = res

@@ -15,16 +15,15 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from governor_fw.core_c.library import CFLAGS, COVERAGE_ENV  # noqa: F401 (CFLAGS re-exported): the user path's
+
 C_DIR = Path(__file__).resolve().parents[2] / "governor_fw" / "c"
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
 # the stricter warnings every file of governor_fw/c/ also builds clean under (extra= of build_shared)
 STRICT_WARNINGS = ("-Wextra", "-Wconversion", "-Wshadow", "-Wdouble-promotion", "-pedantic")
 # the law tick (gfw_law.c) and every room it calls: what a firmware with the C law links
 LAW_SOURCES = ("gfw_law.c", "gfw_config.c", "gfw_adaptive.c", "gfw_analog.c", "gfw_cam.c", "gfw_bilinear.c",
                "gfw_signal.c", "gfw_modes.c", "governor_pid.c", "gfw_ident.c", "gfw_prbs.c", "gfw_selftune.c",
                "gfw_rls.c", "gfw_tuning.c")
-
-COVERAGE_ENV = "GFW_C_COVERAGE"
 
 
 def coverage_flags() -> tuple[str, ...]:
