@@ -7,16 +7,19 @@ Both run the same ticks with the same frames, without a bus (the path the firmwa
 as bench_loop_virtual.py's "no bus" case): lockstep, T = 20 ms, the parameters of
 configs/params/default.parm, the I/O node's TPDO1..4 of tick k handed to the receive ISR while the
 cycle waits for them (the unit at rated speed, a start request held: the law leaves standstill
-and regulates at no load), transmit into a sink that keeps the last RPDO1/RPDO2.
+and regulates at no load), transmit into a sink that keeps the last frame of each identifier.
 
 * C: a small host program built with the flags of the bit-exactness check (tests/support/c_build.py,
   -O2, no FMA contraction) over every C file of the firmware, with a HAL in C (gfw_hal_t: the frame
   sink, CLOCK_MONOTONIC, the injection in wait_wake, no critical section to take); it times
   gfw_app_control_task and gfw_app_cycle per tick with CLOCK_MONOTONIC.
-* Python: Firmware with the same parameters on a null bus, its receive ISR fed the same frames
-  from the polled wait; Firmware.control_task and Firmware.cycle timed per tick (perf_counter_ns).
+* Python: Firmware with the same parameters on a bus without wires that answers SYNC(k) with the
+  same frames, handed to the receive ISR from the polled wait; Firmware.control_task and
+  Firmware.cycle timed per tick (perf_counter_ns).
+* --core c: the same with CoreCFirmware (governor_fw/core_c/), the C cycle through ctypes on the
+  Python super-loop and drivers, what `governor-fw run --core c` runs; its cycle timed the same way.
 
-The RPDO1 and RPDO2 of the last tick of both are printed side by side (the same inputs give the
+The RPDO1 and RPDO2 of the last tick of all three are printed side by side (the same inputs give the
 same frames: the C application is the Python one). The C program then runs as many ticks again
 through gfw_app_cycle, the cycle as the application runs it, which is the C cycle figure. Prints medians, their ratio and the load average.
 
@@ -42,6 +45,7 @@ sys.path.insert(0, str(ROOT))
 from benchmarks.bench_loop_virtual import NullBus  # noqa: E402
 from governor_fw.app import Firmware, FirmwareSettings  # noqa: E402
 from governor_fw.control.governor import GovernorLaw  # noqa: E402
+from governor_fw.core_c.firmware import CoreCFirmware  # noqa: E402
 from governor_fw.hal import codec  # noqa: E402
 from governor_fw.hal.input_wait import ReceiveMode  # noqa: E402
 from governor_fw.kernel import IRQ_CAN_RX  # noqa: E402
@@ -69,58 +73,71 @@ def frames(k: int) -> list[tuple[int, bytes]]:
 
 # -- Python ---------------------------------------------------------------------------------------
 
-class SinkBus(NullBus):
-    """NullBus that keeps the last payload per identifier."""
+class AnsweringBus(NullBus):
+    """A bus without wires: keeps the last payload sent per identifier, and answers SYNC(k) with the
+    I/O node's TPDO1..4 of k, which the firmware's polled wait hands to its receive ISR."""
 
     def __init__(self) -> None:
         super().__init__()
         self.last: dict[int, bytes] = {}
+        self.pending: list[can.Message] = []
+        # one reusable message per TPDO, only its tick tag rewritten per tick (as the C driver does)
+        self._answer = [can.Message(arbitration_id=cid, is_extended_id=False, data=bytearray(p))
+                        for cid, p in frames(0)]
 
     def send(self, msg, timeout=None) -> None:
         self.last[msg.arbitration_id] = bytes(msg.data)
+        if msg.arbitration_id == codec.ID_SYNC:
+            tag = codec.SYNC.unpack_from(msg.data)[0] & codec.TICK_MASK
+            for m in self._answer:
+                m.data[0], m.data[1] = tag & 0xFF, tag >> 8
+            self.pending = self._answer
 
 
-def python_run(ticks: int, store: ParamStore) -> tuple[list[int], list[int], dict[int, bytes]]:
-    """(control task ns per tick, cycle ns per tick, last payloads) of the Python firmware."""
-    bus = SinkBus()
-    template = frames(0)
-    msgs = [can.Message(arbitration_id=cid, is_extended_id=False, data=bytearray(p)) for cid, p in template]
-    answered = [-1]
+def python_run(ticks: int, core: str) -> tuple[list[int], list[int], dict[int, bytes]]:
+    """(control task ns per tick, cycle ns per tick, last payloads) of the firmware with the Python
+    application (core "python": Firmware) or the C one through ctypes (core "c": CoreCFirmware,
+    `governor-fw run --core c`; its control task runs inside the C cycle: no figure of its own)."""
+    bus = AnsweringBus()
+    store = ParamStore.boot(None, str(PARM))
 
-    def inject(timeout=0.0):
-        inp = fw.inputs
-        if not inp.open or inp.k == answered[0]:
-            return
-        k = answered[0] = inp.k
-        for m, (_, payload) in zip(msgs, frames(k)):
-            m.data[:] = payload
+    def deliver(timeout=0.0):
+        pending, bus.pending = bus.pending, []
+        for m in pending:
             fw.pic.request(IRQ_CAN_RX, m)
 
     s = FirmwareSettings(ticks=ticks)
     s.watchdog_timeout = 5.0     # throughput, not supervision: a stall of the shared machine must not trip it
-    fw = Firmware(s, bus, GovernorLaw(build_config(store, PERIOD)), store=store,
-                  receive=ReceiveMode.SINGLE_THREAD, poll=inject)
+    config = build_config(store, PERIOD)
+    if core == "python":
+        fw = Firmware(s, bus, GovernorLaw(config), store=store, receive=ReceiveMode.SINGLE_THREAD, poll=deliver)
+    else:
+        fw = CoreCFirmware(s, bus, config, store=store, receive=ReceiveMode.SINGLE_THREAD, poll=deliver)
     task_ns: list[int] = []
     cycle_ns: list[int] = []
-    control_task, cycle = fw.control_task, fw.cycle
-
-    def timed_task(k):
-        t0 = time.perf_counter_ns()
-        control_task(k)
-        task_ns.append(time.perf_counter_ns() - t0)
+    cycle = fw.cycle
 
     def timed_cycle(k, next_tick=-1):
         t0 = time.perf_counter_ns()
         cycle(k, next_tick)
         cycle_ns.append(time.perf_counter_ns() - t0)
 
-    fw.control_task, fw.cycle = timed_task, timed_cycle
+    fw.cycle = timed_cycle
+    if core == "python":
+        control_task = fw.control_task
+
+        def timed_task(k):
+            t0 = time.perf_counter_ns()
+            control_task(k)
+            task_ns.append(time.perf_counter_ns() - t0)
+
+        fw.control_task = timed_task
     fw.boot()
     try:
         fw.run()
     finally:
         fw.shutdown()
-    assert fw.ticks_run == ticks, fw.ticks_run
+    assert fw.ticks_run == ticks and fw.faults == 0, (fw.ticks_run, hex(fw.faults))
     return task_ns, cycle_ns, bus.last
 
 
@@ -140,7 +157,6 @@ static const uint8_t TPDO_DATA[4][8] = { %(data)s };
 
 typedef struct {
     gfw_app_t *app;
-    int64_t k;             /* tick whose cycle runs */
     int64_t answered;      /* tick whose frames went in */
     uint8_t last[2][8];    /* RPDO1, RPDO2 */
     uint8_t last_len[2];
@@ -167,14 +183,17 @@ static bool wait_wake(void *ctx, double timeout)
 {
     board_t *b = ctx;
     (void)timeout;
-    if (b->answered != b->k) {               /* the I/O node's answer to SYNC(k), once */
+    /* the I/O node's answer to SYNC(k), once, into the open window of k (a wait before the window
+     * opens -- the drain at the start of the tick -- gets nothing, as on the bus) */
+    const gfw_inputs_t *img = &b->app->inputs;
+    if (img->open && (img->k != b->answered)) {
         int i;
-        b->answered = b->k;
+        b->answered = img->k;
         for (i = 0; i < 4; i++) {
             uint8_t d[8];
             memcpy(d, TPDO_DATA[i], 8);
-            d[0] = (uint8_t)(b->k & 0xFF);
-            d[1] = (uint8_t)((b->k >> 8) & 0xFF);
+            d[0] = (uint8_t)(img->k & 0xFF);
+            d[1] = (uint8_t)((img->k >> 8) & 0xFF);
             (void)gfw_app_rx(b->app, TPDO_ID[i], d, TPDO_LEN[i]);
         }
     }
@@ -235,7 +254,6 @@ int main(int argc, char **argv)
     gfw_app_boot(&app);
     for (k = 0; k < n; k++) {                 /* the cycle's phases, the control task timed */
         double t0, t1, t2;
-        board.k = k;
         t0 = now_s();
         gfw_app_start_tick(&app, k);
         gfw_app_wait_inputs(&app);
@@ -250,7 +268,6 @@ int main(int argc, char **argv)
     memcpy(last_len, board.last_len, sizeof last_len);
     for (k = 0; k < n; k++) {                 /* the whole cycle as the application runs it */
         double t0;
-        board.k = n + k;
         t0 = now_s();
         gfw_app_cycle(&app, n + k, -1);
         cycle[k] = (now_s() - t0) * 1e6;
@@ -301,7 +318,6 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ticks", type=int, default=4000)
     args = ap.parse_args()
-    store = ParamStore.boot(None, str(PARM))
     print(f"one control-application cycle, lockstep T = {PERIOD * 1e3:.0f} ms, no bus, {args.ticks} ticks "
           f"(medians without the first {WARMUP}), load average {os.getloadavg()[0]:.2f}")
     if not c_available():
@@ -309,22 +325,26 @@ def main() -> int:
         c = None
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            exe = build_driver(Path(tmp), store)
+            exe = build_driver(Path(tmp), ParamStore.boot(None, str(PARM)))
             out = subprocess.run([str(exe), str(args.ticks)], check=True, capture_output=True, text=True).stdout
         task_c, cycle_c, *last_c = out.split()
         c = (float(task_c), float(cycle_c), last_c)
-    task_py, cycle_py, last_py = python_run(args.ticks, ParamStore.boot(None, str(PARM)))
+    task_py, cycle_py, last_py = python_run(args.ticks, "python")
     med_task = statistics.median(task_py[WARMUP:]) / 1e3
     med_cycle = statistics.median(cycle_py[WARMUP:]) / 1e3
     if c is None:
         print(f"  control task   Python {med_task:7.1f} us")
         print(f"  whole cycle    Python {med_cycle:7.1f} us")
         return 0
+    _, cycle_core, last_core = python_run(args.ticks, "c")
+    med_core = statistics.median(cycle_core[WARMUP:]) / 1e3
     print(f"  control task   C {c[0]:7.3f} us   Python {med_task:7.1f} us   Python / C {med_task / c[0]:6.0f}")
-    print(f"  whole cycle    C {c[1]:7.3f} us   Python {med_cycle:7.1f} us   Python / C {med_cycle / c[1]:6.0f}")
-    py_last = [last_py.get(codec.ID_RPDO1, b"").hex(), last_py.get(codec.ID_RPDO2, b"").hex()]
-    same = "the same" if py_last == c[2] else "DIFFERENT"
-    print(f"  last RPDO1 / RPDO2: C {' '.join(c[2])}, Python {' '.join(py_last)} ({same})")
+    print(f"  whole cycle    C {c[1]:7.3f} us   Python {med_cycle:7.1f} us   Python / C {med_cycle / c[1]:6.0f}   "
+          f"(the C cycle through ctypes on the Python super-loop, --core c: {med_core:.1f} us)")
+    rows = {"C": c[2], "Python": [last_py.get(codec.ID_RPDO1, b"").hex(), last_py.get(codec.ID_RPDO2, b"").hex()],
+            "--core c": [last_core.get(codec.ID_RPDO1, b"").hex(), last_core.get(codec.ID_RPDO2, b"").hex()]}
+    same = "the same" if rows["C"] == rows["Python"] == rows["--core c"] else "DIFFERENT"
+    print("  last RPDO1 / RPDO2: " + ", ".join(f"{k} {' '.join(v)}" for k, v in rows.items()) + f" ({same})")
     return 0
 
 
