@@ -12,6 +12,7 @@ from governor_fw.core_c import library
 from governor_fw.core_c import records as R
 from governor_fw.params.table import PARAMS
 from tests.support.c_build import STRICT_WARNINGS
+from tests.test_c_platform import _fma_flags
 
 INDEX = {d.name: i for i, d in enumerate(PARAMS)}
 
@@ -201,3 +202,23 @@ def test_the_store_at_boot_is_the_python_stores(lib, tmp_path):
         got = _load(lib, image)
         assert list(got.value) == list(want.values), where
         assert list(got.saved) == list(want.saved) and got.faults == want.faults, where
+
+
+def test_a_build_that_breaks_a_build_rule_does_not_boot(tmp_path):
+    """gfw_app_init runs the build rules' self-test first: a library built with FMA contraction
+    (which the ctypes core's loader refuses before any init) refuses to boot, naming the rule."""
+    path = library.build(flags=_fma_flags(), out_dir=tmp_path)
+    lib = C.CDLL(str(path))
+    for name in ("gfw_app_init", "gfw_app_error_text", "gfw_params_defaults"):
+        res, args = library._SIGNATURES[name]
+        getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
+    lib.size = R.check_layout(lib)
+    st, app, text = _init(lib, Hal(), _cfg(), _params(lib))
+    assert st < 0 and text == "platform: " + lib_rule_name(lib, 0x04)
+    assert bytes(app) == bytes([0xA5] * lib.size)
+
+
+def lib_rule_name(lib, bit: int) -> str:
+    lib.gfw_platform_rule_name.restype = C.c_char_p
+    lib.gfw_platform_rule_name.argtypes = [C.c_uint32]
+    return lib.gfw_platform_rule_name(bit).decode()

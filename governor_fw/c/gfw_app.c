@@ -8,6 +8,7 @@
 #include <stddef.h>
 
 #include "gfw_faults.h"
+#include "gfw_platform.h"
 #include "gen/governor_can.h"
 
 #define APP_NAP_S 0.25            /* input_wait.py wait_event: the longest sleep between checks */
@@ -67,7 +68,7 @@ static bool settings_ok(double v, bool zero_ok)
 void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
 {
     static const char *const parts[] = {"", "settings", "hal", "law", "spans", "conditioning", "outputs",
-                                        "supervision", "watchdog"};
+                                        "supervision", "watchdog", "platform"};
     static const char *const settings_fields[] = {"period", "mode", "plant_timeout", "heartbeat_period",
                                                   "watchdog_timeout", "boot_wait"};
     const char *part = "";
@@ -102,6 +103,14 @@ void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
             break;
         case GFW_APP_PART_WATCHDOG:
             field = gfw_wdt_field_name((gfw_wdt_field_t)err->field);
+            break;
+        case GFW_APP_PART_PLATFORM:   /* the first broken rule's name */
+            for (uint32_t b = 0U; b < GFW_PLATFORM_RULES; b++) {
+                if (((uint32_t)err->field & (1UL << b)) != 0U) {
+                    field = gfw_platform_rule_name(1UL << b);
+                    break;
+                }
+            }
             break;
         default:
             break;
@@ -211,6 +220,12 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     }
     if (!gfw_hal_complete(hal)) {
         return refuse(err, GFW_E_NULL, GFW_APP_PART_HAL, 0);
+    }
+    {
+        const uint32_t broken = gfw_platform_check();
+        if (broken != GFW_PLATFORM_OK) {
+            return refuse(err, GFW_E_STATE, GFW_APP_PART_PLATFORM, (int32_t)broken);
+        }
     }
     st = check_cfg(cfg, err);
     if (st != GFW_OK) {

@@ -67,7 +67,8 @@ typedef enum {
     GFW_APP_PART_CONDITIONING, /* gfw_cond_init: gfw_cond_field_t */
     GFW_APP_PART_OUTPUTS,      /* gfw_out_init: gfw_out_field_t */
     GFW_APP_PART_SUPERVISION,  /* gfw_sup_init: gfw_sup_field_t */
-    GFW_APP_PART_WATCHDOG      /* gfw_wdt_init: gfw_wdt_field_t */
+    GFW_APP_PART_WATCHDOG,     /* gfw_wdt_init: gfw_wdt_field_t */
+    GFW_APP_PART_PLATFORM      /* gfw_platform_check: field the GFW_PLATFORM_* bits of the broken build rules */
 } gfw_app_part_t;
 
 typedef struct {
@@ -152,8 +153,11 @@ typedef struct {
 gfw_status_t gfw_app_load_params(gfw_params_t *p, const gfw_hal_t *hal, uint8_t *buf, uint32_t cap);
 
 /* Configure every room from cfg and the parameter values *params (copied; the law by the boot
- * rule, gfw_mapping_boot, which may revert values: app->params has them). GFW_OK, or the refusal
- * in *err (may be NULL) and *app untouched. Boot time; the HAL must outlive the app. */
+ * rule, gfw_mapping_boot, which may revert values: app->params has them). First of all the build
+ * rules' self-test (gfw_platform_check, PORTING.md): a build that breaks one (FMA contraction,
+ * flush-to-zero...) would not compute the reference's bits, so it does not boot (GFW_E_STATE,
+ * part PLATFORM). GFW_OK, or the refusal in *err (may be NULL) and *app untouched. Boot time; the
+ * HAL must outlive the app. */
 gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_hal_t *hal,
                           const gfw_params_t *params, gfw_app_error_t *err);
 
