@@ -31,13 +31,13 @@ def _node(channel):
     return node
 
 
-def _run(channel, tmp_path, *extra, name="fw"):
+def _run(channel, tmp_path, *extra, name="fw", core="python"):
     node = _node(channel)
     trace = tmp_path / f"{name}_trace.csv"
     log = tmp_path / f"{name}.blf"
     try:
-        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--mavlink", "none", "--params", str(PARM), "--trace", str(trace),
-                       "--log", str(log), *extra])
+        rc = cli_main(["run", "--core", core, "--bus", f"virtual:{channel}", "--mavlink", "none", "--params", str(PARM),
+                       "--trace", str(trace), "--log", str(log), *extra])
     finally:
         node.close()
     return rc, node, trace, log
@@ -56,8 +56,9 @@ def _start_script(node):
     node.hook = hook
 
 
-def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path):
-    rc, node, trace, log = _run("cli-basic", tmp_path, "--ticks", "60")
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_cli_run_writes_trace_and_a_bus_log_tools_can_read(tmp_path, core):
+    rc, node, trace, log = _run("cli-basic", tmp_path, "--ticks", "60", core=core)
     assert rc == 0
     rows = _rows(trace)
     assert [r["k"] for r in rows] == [str(k) for k in range(60)]
@@ -105,7 +106,8 @@ def test_lockstep_is_repeatable_and_independent_of_speedup(tmp_path):
     assert any(float(r["gate_cmd"]) > 0.0 for r in rows)
 
 
-def test_sigterm_ends_the_run_cleanly(tmp_path):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_sigterm_ends_the_run_cleanly(tmp_path, core):
     channel = "cli-sigterm"
     node = _node(channel)
     trace = tmp_path / "sig.csv"
@@ -121,7 +123,7 @@ def test_sigterm_ends_the_run_cleanly(tmp_path):
     t = threading.Thread(target=killer)
     t.start()
     try:
-        rc = cli_main(["run", "--bus", f"virtual:{channel}", "--mavlink", "none", "--trace", str(trace), "--log", str(log),
+        rc = cli_main(["run", "--core", core, "--bus", f"virtual:{channel}", "--mavlink", "none", "--trace", str(trace), "--log", str(log),
                        "--speedup", "5"])
     finally:
         t.join()
@@ -134,9 +136,10 @@ def test_sigterm_ends_the_run_cleanly(tmp_path):
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL   # handlers restored
 
 
-def test_realtime_mode_runs_and_reports_timing(tmp_path, capsys):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_realtime_mode_runs_and_reports_timing(tmp_path, capsys, core):
     rc, node, trace, _ = _run("cli-realtime", tmp_path, "--mode", "realtime", "--duration", "0.4",
-                              "--period", "0.01", name="rt")
+                              "--period", "0.01", name="rt", core=core)
     assert rc == 0
     rows = _rows(trace)
     assert 1 <= len(rows) <= 40 and int(rows[-1]["k"]) < 40
@@ -223,22 +226,24 @@ def test_params_fault_bits_match_the_parameter_store():
     assert not supervision.PARAMS_FAULT_BITS & store.FAULT_EEPROM_MISSING
 
 
-def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_corrupted_eeprom_boots_on_defaults_with_params_fault(tmp_path, core):
     from governor_fw.hal import faults as F
     ee = tmp_path / "eeprom.bin"
     ee.write_bytes(b"\x00garbage" * 10)
-    rc, node, trace, _ = _run("cli-eeprom", tmp_path, "--ticks", "5", "--eeprom", str(ee), name="ee")
+    rc, node, trace, _ = _run("cli-eeprom", tmp_path, "--ticks", "5", "--eeprom", str(ee), name="ee", core=core)
     assert rc == 0
     rows = _rows(trace)
     assert len(rows) == 5 and all(int(r["faults"]) == F.PARAMS_FAULT for r in rows)
     assert all(st[2] == F.PARAMS_FAULT for st in node.status.values())     # on the bus too (RPDO2 FaultMask)
 
 
-def test_fresh_eeprom_file_is_a_first_boot_not_a_params_fault(tmp_path):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_fresh_eeprom_file_is_a_first_boot_not_a_params_fault(tmp_path, core):
     """A missing EEPROM image (first boot) boots on defaults without PARAMS_FAULT; the image
     is formatted by the background save."""
     ee = tmp_path / "fresh.bin"
-    rc, node, trace, _ = _run("cli-eeprom-fresh", tmp_path, "--ticks", "80", "--eeprom", str(ee), name="fresh")
+    rc, node, trace, _ = _run("cli-eeprom-fresh", tmp_path, "--ticks", "80", "--eeprom", str(ee), name="fresh", core=core)
     assert rc == 0
     rows = _rows(trace)
     assert len(rows) == 80 and all(int(r["faults"]) == 0 for r in rows)
@@ -246,7 +251,8 @@ def test_fresh_eeprom_file_is_a_first_boot_not_a_params_fault(tmp_path):
     assert ee.exists()
 
 
-def test_eeprom_value_refused_at_this_period_boots_on_its_default_with_params_fault(tmp_path, capsys):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_eeprom_value_refused_at_this_period_boots_on_its_default_with_params_fault(tmp_path, capsys, core):
     """The parameter store's boot rule through the CLI: a saved GC_TN the law refuses at
     T = 10 ms boots on its default, PARAMS_FAULT on every tick, the message on stderr."""
     from governor_fw.hal import faults as F
@@ -257,7 +263,7 @@ def test_eeprom_value_refused_at_this_period_boots_on_its_default_with_params_fa
         assert s.set(name, v)[0], name
     assert s.flush()
     rc, node, trace, _ = _run("cli-eeprom-refused", tmp_path, "--ticks", "5", "--period", "0.01", "--eeprom", str(ee),
-                              name="refused")
+                              name="refused", core=core)
     assert rc == 0
     assert all(int(r["faults"]) == F.PARAMS_FAULT for r in _rows(trace))
     assert "GC_TN" in capsys.readouterr().err
@@ -294,7 +300,8 @@ def test_run_help_is_a_short_usage_that_points_to_the_design(capsys):
         assert topic in section, topic
 
 
-def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp_path):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp_path, core):
     """A latched EEPROM fault is cleared by a fault reset that reaches the control task
     even with --mavlink none: here the LCU's EstopReset DI edge at tick 10."""
     from governor_fw.hal import faults as F
@@ -307,7 +314,7 @@ def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp
     node.hook = hook
     trace = tmp_path / "reset_trace.csv"
     try:
-        rc = cli_main(["run", "--bus", "virtual:cli-eeprom-reset", "--mavlink", "none", "--params", str(PARM),
+        rc = cli_main(["run", "--core", core, "--bus", "virtual:cli-eeprom-reset", "--mavlink", "none", "--params", str(PARM),
                        "--trace", str(trace), "--ticks", "30", "--eeprom", str(ee)])
     finally:
         node.close()
@@ -317,7 +324,8 @@ def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp
     assert not any(f & F.PARAMS_FAULT for f in faults[15:])   # acknowledged by the reset
 
 
-def test_sync_waits_for_a_node_that_starts_later(tmp_path):
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_sync_waits_for_a_node_that_starts_later(tmp_path, core):
     """The start-up race of a kernel CAN bus (frames sent before a socket is bound are lost;
     the virtual bus behaves the same: a bus opened later never sees earlier frames): the
     firmware sends pre-operational heartbeats and no SYNC until the I/O node's heartbeat is
@@ -332,7 +340,7 @@ def test_sync_waits_for_a_node_that_starts_later(tmp_path):
     t = threading.Thread(target=late_node)
     t.start()
     try:
-        box["rc"] = cli_main(["run", "--bus", "virtual:cli-late", "--mavlink", "none", "--params", str(PARM),
+        box["rc"] = cli_main(["run", "--core", core, "--bus", "virtual:cli-late", "--mavlink", "none", "--params", str(PARM),
                               "--trace", str(trace), "--ticks", "20", "--boot-wait", "10"])
     finally:
         t.join(10)
@@ -344,8 +352,9 @@ def test_sync_waits_for_a_node_that_starts_later(tmp_path):
     assert [r["k"] for r in _rows(trace)] == [str(k) for k in range(20)]
 
 
-def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys):
-    assert cli_main(["run", "--bus", "virtual:cli-nonode", "--mavlink", "none", "--params", str(PARM),
+@pytest.mark.parametrize("core", ("python", "c"))
+def test_no_node_at_boot_starts_after_the_boot_wait(tmp_path, capsys, core):
+    assert cli_main(["run", "--core", core, "--bus", "virtual:cli-nonode", "--mavlink", "none", "--params", str(PARM),
                      "--ticks", "3", "--boot-wait", "0.3", "--plant-timeout", "0.2"]) == 0
     assert "no I/O node heartbeat within --boot-wait 0.3 s; starting anyway" in capsys.readouterr().err
 
