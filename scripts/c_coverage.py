@@ -5,7 +5,8 @@ runs, with gcov (``make coverage-c``; minutes, not part of ``make test``).
     scripts/c_coverage.py [--out build/c_coverage.md] [--jobs 2] [--no-loop] [--scenario FILE ...]
 
 1. The C tests with every C build a --coverage build: tests/test_c_*.py, tests/test_mcu_golden.py
-   (the golden vectors through the host runner), tests/test_core_c.py and tests/test_firmware_faults.py
+   (the golden vectors through the host runner), tests/test_core_c.py, tests/test_firmware_faults.py and
+   tests/test_firmware_run.py
    (the ctypes core in the loop) under ``GFW_C_COVERAGE=DIR``, which tests/support/c_build.py and
    governor_fw/core_c/library.py read (same sources and flags as the suite, plus ``--coverage``,
    each build in a directory under DIR, where gcov's notes and counts stay).
@@ -43,7 +44,8 @@ REPORT = ROOT / "build" / "c_coverage.md"
 VENV_BIN = Path(sys.executable).parent
 # besides tests/test_c_*.py: the golden vectors' host runner, and the suite's tests of the ctypes core
 # (the C application in the loop, its faults on both cores)
-LOOP_TESTS = ["tests/test_mcu_golden.py", "tests/test_core_c.py", "tests/test_firmware_faults.py"]
+LOOP_TESTS = ["tests/test_mcu_golden.py", "tests/test_core_c.py", "tests/test_firmware_faults.py",
+              "tests/test_firmware_run.py"]
 
 
 @dataclass
