@@ -11,8 +11,7 @@ import pytest
 from governor_fw.core_c import library
 from governor_fw.core_c import records as R
 from governor_fw.params.table import PARAMS
-from tests.support.c_build import STRICT_WARNINGS
-from tests.test_c_platform import _fma_flags
+from tests.support.c_build import STRICT_WARNINGS, fma_flags
 
 INDEX = {d.name: i for i, d in enumerate(PARAMS)}
 
@@ -207,7 +206,7 @@ def test_the_store_at_boot_is_the_python_stores(lib, tmp_path):
 def test_a_build_that_breaks_a_build_rule_does_not_boot(tmp_path):
     """gfw_app_init runs the build rules' self-test first: a library built with FMA contraction
     (which the ctypes core's loader refuses before any init) refuses to boot, naming the rule."""
-    path = library.build(flags=_fma_flags(), out_dir=tmp_path)
+    path = library.build(flags=fma_flags(), out_dir=tmp_path)
     lib = C.CDLL(str(path))
     for name in ("gfw_app_init", "gfw_app_error_text", "gfw_params_defaults"):
         res, args = library._SIGNATURES[name]

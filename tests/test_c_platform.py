@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from governor_fw.core_c import library
-from tests.support.c_build import C_DIR, CFLAGS, STRICT_WARNINGS, build_shared, compile_shared
+from tests.support.c_build import C_DIR, CFLAGS, STRICT_WARNINGS, build_shared, compile_shared, fma_flags
 
 OK, BINARY64, EVAL_METHOD, CONTRACTION, NAN, SUBNORMAL, ROUNDING = 0, 1, 2, 4, 8, 16, 32
 NAMES = {BINARY64: "binary64", EVAL_METHOD: "eval_method", CONTRACTION: "contraction", NAN: "nan",
@@ -44,20 +44,6 @@ def _subnormals_survive() -> bool:
     return tiny / 4.0 > 0.0
 
 
-def _fma_flags() -> tuple[str, ...]:
-    """The flags that make the compiler fuse a * b + c on this host's CPU, or skip."""
-    machine = platform.machine()
-    if machine in ("aarch64", "arm64"):
-        return ("-ffp-contract=fast",)            # every AArch64 core has fused multiply-add
-    if machine in ("x86_64", "AMD64"):
-        flags = Path("/proc/cpuinfo").read_text().split() if Path("/proc/cpuinfo").exists() else []
-        if "fma" not in flags:
-            pytest.skip("this x86-64 CPU has no FMA instructions (no 'fma' in /proc/cpuinfo): "
-                        "a contracted build cannot run here")
-        return ("-ffp-contract=fast", "-mfma")
-    pytest.skip(f"no known FMA flags for {machine}")
-
-
 def test_the_check_passes_in_the_check_build(tmp_path):
     lib = _bind(build_shared(tmp_path, ["gfw_platform.c"], "gfw_platform", extra=STRICT_WARNINGS))
     assert lib.gfw_platform_check() == OK
@@ -69,7 +55,7 @@ def test_the_check_passes_in_the_check_build(tmp_path):
 def test_a_contracting_build_fails_the_check(tmp_path):
     """-ffp-contract=fast with FMA instructions: no macro tells (gcc defines __FP_FAST_FMA with
     -mfma whether contraction is on or off), so only the self-test sees it."""
-    flags = _fma_flags()
+    flags = fma_flags()
     lib = _bind(build_shared(tmp_path, ["gfw_platform.c"], "gfw_platform_fma", extra=flags))
     assert lib.gfw_platform_check() == CONTRACTION
     # the ctypes core's load (governor-fw run --core c) refuses such a library, naming the rule

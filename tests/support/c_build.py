@@ -9,11 +9,14 @@ test's temporary directory."""
 from __future__ import annotations
 
 import ctypes
+import platform
 import os
 import shutil
 import subprocess
 import tempfile
 from pathlib import Path
+
+import pytest
 
 from governor_fw.core_c.library import CFLAGS, COVERAGE_ENV  # noqa: F401 (CFLAGS re-exported): the user path's
 
@@ -59,3 +62,17 @@ def compile_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[st
 def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> ctypes.CDLL:
     """compile_shared, then load the library into this process."""
     return ctypes.CDLL(str(compile_shared(out_dir, sources, name, extra)))
+
+
+def fma_flags() -> tuple[str, ...]:
+    """The flags that make the compiler fuse a * b + c on this host's CPU, or skip."""
+    machine = platform.machine()
+    if machine in ("aarch64", "arm64"):
+        return ("-ffp-contract=fast",)            # every AArch64 core has fused multiply-add
+    if machine in ("x86_64", "AMD64"):
+        flags = Path("/proc/cpuinfo").read_text().split() if Path("/proc/cpuinfo").exists() else []
+        if "fma" not in flags:
+            pytest.skip("this x86-64 CPU has no FMA instructions (no 'fma' in /proc/cpuinfo): "
+                        "a contracted build cannot run here")
+        return ("-ffp-contract=fast", "-mfma")
+    pytest.skip(f"no known FMA flags for {machine}")
