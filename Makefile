@@ -4,7 +4,8 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: hil test test-e2e bench rt-tests golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu
+.PHONY: hil test test-e2e bench rt-tests golden cgen clean sysdeps test-vcan bench-vcan fuzz mcu-sysdeps test-mcu \
+        governor-fw-c
 
 # System packages: iproute2 (ip, for the private network namespace of the
 # udp_multicast bus), util-linux (unshare), a C compiler for the C reference.
@@ -20,6 +21,31 @@ $(STAMP): pyproject.toml | sysdeps
 
 hil: $(STAMP)
 	$(VENV)/bin/hil-bench run configs/scenarios/default.toml --out runs/default --force
+
+# The C firmware as a Linux SocketCAN process (governor_fw/c/README.md, "The SocketCAN host build"):
+# every room of governor_fw/c/ and gen/ with the host HAL and main of governor_fw/c/host/, built
+# with the flags bit-exactness needs and the strict warnings of tests/support/c_build.py
+# (tests/test_c_host.py pins the two lists together); objects and the program in build/c-host/.
+# `hil-bench run ... --firmware c` starts it.
+C_DIR          := governor_fw/c
+C_HOST_BUILD   := build/c-host
+GOVERNOR_FW_C  := $(C_HOST_BUILD)/governor-fw-c
+C_HOST_CFLAGS  := -std=c99 -O2 -ffp-contract=off -Wall -Werror -Wextra -Wconversion -Wshadow \
+                  -Wdouble-promotion -pedantic
+C_HOST_VERSION := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
+C_HOST_SRCS    := $(wildcard $(C_DIR)/*.c) $(wildcard $(C_DIR)/gen/*.c) $(wildcard $(C_DIR)/host/*.c)
+C_HOST_OBJS    := $(patsubst $(C_DIR)/%.c,$(C_HOST_BUILD)/obj/%.o,$(C_HOST_SRCS))
+
+governor-fw-c: $(GOVERNOR_FW_C)
+
+$(GOVERNOR_FW_C): $(C_HOST_OBJS)
+	$(CC) $(C_HOST_OBJS) -o $@ -lm
+
+$(C_HOST_BUILD)/obj/%.o: $(C_DIR)/%.c Makefile pyproject.toml
+	@mkdir -p $(dir $@)
+	$(CC) $(C_HOST_CFLAGS) -MMD -MP -I$(C_DIR) -I$(C_DIR)/host -DGFW_HOST_VERSION='"$(C_HOST_VERSION)"' -c $< -o $@
+
+-include $(C_HOST_OBJS:.o=.d)
 
 # The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`,
 # the long end-to-end runs (e2e: every shipped scenario in one suite, identification through the
@@ -37,7 +63,7 @@ test-e2e: $(STAMP)
 # Only the files that say `mark.socketcan` are collected (collecting the whole suite takes
 # minutes under emulation). pytest exit 5 (nothing collected) is a failure too.
 VCAN_TIMEOUT ?= 3600
-test-vcan: $(STAMP)
+test-vcan: $(STAMP) governor-fw-c
 	@files=$$(grep -l 'mark\.socketcan' tests/test_*.py); \
 	  $(PY) scripts/vcan_vm.py run --timeout $(VCAN_TIMEOUT) -- \
 	    $(PY) -m pytest -m socketcan -v -p no:cacheprovider --durations=20 $$files; rc=$$?; \
