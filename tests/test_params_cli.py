@@ -95,3 +95,31 @@ def test_check_takes_field_pid_settings_with_the_derivative_on_measurement(tmp_p
     on_measurement = tmp_path / "on_measurement.parm"
     on_measurement.write_text(field + "PID_D_INPUT 1\nPID_D_FILT_N 10\n", encoding="utf-8")
     assert _cli("check", str(on_measurement)).returncode == 0
+
+
+def test_import_saves_a_parm_file_into_the_eeprom_as_one_set(tmp_path):
+    """`params import FILE.parm --eeprom FILE`: every value of the file saved in one write (the image
+    the C firmware boots from, `governor-fw-c --eeprom`); the rules are checked on the whole new set,
+    so lines that each break a cross rule against the image's old values are taken together; a
+    refused set writes nothing; other saved values stay."""
+    ee = tmp_path / "ee.bin"
+    first = tmp_path / "first.parm"
+    first.write_text("GATE_MIN 0.6\nGATE_MAX 0.9\nGC_BT 0.6\n", encoding="utf-8")
+    done = _cli("import", str(first), "--eeprom", str(ee))
+    assert f"{ee}: 3 parameters saved from {first}" in done.stdout
+    lower = tmp_path / "lower.parm"
+    lower.write_text("GATE_MAX 0.5   # below the saved GATE_MIN 0.6: one set() at a time would refuse it\n"
+                     "GATE_MIN 0.4\n", encoding="utf-8")
+    _cli("import", str(lower), "--eeprom", str(ee))
+    store = ParamStore.boot(str(ee))
+    assert (store.get("GATE_MIN"), store.get("GATE_MAX"), store.get("GC_BT")) == (0.4, 0.5, 0.6)
+    assert store.faults == 0 and sum(store.saved) == 3
+    image = ee.read_bytes()
+    for text, said in (("GATE_MAX 0.3\n", "GATE_MIN must be < GATE_MAX"),      # the table's cross rule
+                       ("GC_TN 20\n", "GovernorConfig"),                         # the law's rule
+                       ("GC_BT fast\n", ":1:")):                                 # a bad line, named
+        bad = tmp_path / "bad.parm"
+        bad.write_text(text, encoding="utf-8")
+        p = _cli("import", str(bad), "--eeprom", str(ee), check=False)
+        assert p.returncode == 2 and said in p.stderr and str(bad) in p.stderr, p.stderr
+        assert ee.read_bytes() == image      # nothing written

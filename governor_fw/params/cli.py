@@ -3,6 +3,7 @@
     governor-fw params list   [--eeprom FILE] [--defaults FILE.parm] [--period S]
     governor-fw params show   NAME... [--eeprom FILE] [--defaults FILE.parm] [--period S]
     governor-fw params set    NAME VALUE --eeprom FILE [--period S]   (offline edit of the EEPROM)
+    governor-fw params import FILE.parm --eeprom FILE [--period S]     (every value of a .parm saved)
     governor-fw params export [--eeprom FILE] [--defaults FILE.parm] [--period S] [-o FILE.parm]
 
 list, show and export give the values the firmware boots with at control
@@ -29,7 +30,7 @@ from governor_fw.params.table import PARAMS, find
 
 EXIT_CODES = """exit status:
   0  done (check: every file accepted)
-  1  docs / pdef --check: the file is out of date; set / wipe: the EEPROM file cannot be written
+  1  docs / pdef --check: the file is out of date; set / import / wipe: the EEPROM file cannot be written
   2  bad input: unknown name, bad value, a refused file (the message names the file and line)"""
 
 # files generated from the table: sub-command -> renderer
@@ -71,6 +72,26 @@ def _check_file(path: str, period: float) -> int:
     return len(values)
 
 
+def _import(args) -> int:
+    """`params import FILE.parm --eeprom FILE`: the file's values saved into the image as one set
+    (the table's cross rules and the law's rules at the period checked on the whole set, so the
+    order of its lines does not matter); a refused set writes nothing."""
+    values = load_parm(args.file)
+    store = ParamStore.boot(args.eeprom)
+    _report_faults(store, [])
+    from governor_fw.params.mapping import validator
+    store.validator = validator(args.period)
+    ok, reason = store.set_many(values)
+    if not ok:
+        print(f"error: {args.file}: {reason}", file=sys.stderr)
+        return 2
+    if not store.save():
+        print(f"error: cannot write {args.eeprom}", file=sys.stderr)
+        return 1
+    print(f"{args.eeprom}: {len(values)} parameters saved from {args.file}")
+    return 0
+
+
 def _period(text: str) -> float:
     v = float(text)
     if not (0.0 < v <= 1.0):
@@ -95,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
     p = common(sub.add_parser("set", help="set a value in the EEPROM file"), True)
     p.add_argument("name", help="parameter name (docs/PARAMETERS.md)")
     p.add_argument("value", help="the new value: a number, or an enum's name (GOV_ALGO incremental)")
+    p = sub.add_parser("import", help="save every value of a .parm file into the EEPROM file, in one write (the "
+                                      "image a firmware without a defaults file boots from: governor-fw-c --eeprom)")
+    p.add_argument("file", metavar="FILE.parm", help="the values to save (its lines checked as `check` does)")
+    p.add_argument("--eeprom", required=True, help="EEPROM image file (created, or updated: its other saved values stay)")
+    p.add_argument("--period", type=_period, default=0.02, help="control period T, s (the law's rules)")
     common(sub.add_parser("export", help="current values as a .parm file")).add_argument(
         "-o", "--output", help=".parm file to write (default: stdout)")
     p = sub.add_parser("check", help="validate .parm files, each on its own (lines, ranges, the table's cross "
@@ -136,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
                 else:
                     print(f"{path}: {n} parameters OK")
             return 2 if refused else 0
+        if args.cmd == "import":
+            return _import(args)
         store = _store(args)
         boot_msgs = []
         if args.cmd in ("list", "show", "export"):

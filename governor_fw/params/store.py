@@ -241,6 +241,36 @@ class ParamStore:
             self.generation += 1
         return True, ""
 
+    def set_many(self, values: dict[str, float | int]) -> tuple[bool, str]:
+        """Validate and set several values at once -> (accepted, reason), checking the table's cross
+        rules and the validator on the whole new set (so the order of the names does not matter, as
+        it would for one set() after another); a refusal leaves every value unchanged."""
+        new = list(self.values)
+        for name, value in values.items():
+            i = INDEX.get(name)
+            if i is None:
+                return False, f"unknown parameter {name!r}"
+            checked, reason = PARAMS[i].check(value)
+            if checked is None:
+                return False, reason
+            new[i] = checked
+        bad = self._violations(new)
+        if bad:
+            return False, bad[0]
+        if self.validator is not None:
+            reason = self.validator(new)
+            if reason:
+                return False, reason
+        if new != self.values:
+            self.generation += 1
+        self.values = new
+        for name in values:
+            self.saved[INDEX[name]] = 1
+        self._dirty = True
+        self._changed = True
+        self._operator = True
+        return True, ""
+
     def revert(self, key: int | str) -> None:
         """Boot fallback: back to the default (defaults file / table) and forget the saved value."""
         i = INDEX[key] if isinstance(key, str) else key
