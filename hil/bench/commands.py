@@ -34,9 +34,10 @@ def realtime_options(scenario: Scenario, cpu: int) -> list[str]:
 
 
 def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: float,
-                  external: bool = False, boot_wait: float = 60.0, hold: bool = False) -> list[str]:
+                  external: bool = False, boot_wait: float = 60.0, hold: bool = False, log_bus: bool = False) -> list[str]:
     """argv of the plant node; ``epoch``: the recordings' time origin (Unix s), ``boot_wait`` in wall s;
-    ``hold``: the firmware holds in lockstep (--lockstep-hold): the node waits HOLD_SYNC_WAIT for SYNC."""
+    ``hold``: the firmware holds in lockstep (--lockstep-hold): the node waits HOLD_SYNC_WAIT for SYNC;
+    ``log_bus``: the node records DIR/bus.blf (a firmware that keeps no bus log: the C build)."""
     # boot_wait: the node waits for the firmware's first frame as long as the bench waits for the
     # node (--ready-timeout) and at least its own default: the firmware starts after the node
     argv = [*python_module("hil.plant.cli"), "node", "--plant", str(scenario.plant), "--bus", bus, "--mode", mode,
@@ -49,7 +50,9 @@ def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: flo
     if external:
         # a controller the bench did not start: scenario time starts at the first SYNC heard,
         # the node records the bus and leaves when the scenario's last row is written
-        argv += ["--tick-origin", "first-sync", "--exit-at-end", "--log", str(out / "bus.blf")]
+        argv += ["--tick-origin", "first-sync", "--exit-at-end"]
+    if external or log_bus:
+        argv += ["--log", str(out / "bus.blf")]
     return argv
 
 

@@ -143,9 +143,13 @@ def write_report(out: Path, scenario: Scenario | None, result: dict[str, Any], p
     lines += T.report_section(run_info)
     if run_info:
         lines += ["## Run", ""]
-        for key in ("mode", "bus", "speedup", "wall_time_s", "started"):
+        for key in ("firmware", "mode", "bus", "speedup", "wall_time_s", "started"):
             if key in run_info:
                 lines.append(f"- {key}: {run_info[key]}")
+        build = run_info.get("firmware_build")
+        if build:
+            lines.append(f"- firmware build: the C build `{build.get('program')}` ({build.get('version', '?')}), "
+                         f"`{build.get('path')}`, SHA-256 {build.get('sha256')}")
         for proc in run_info.get("processes", []):
             lines.append(f"- `{proc.get('name')}` exit {proc.get('exit_code')}: `{' '.join(proc.get('argv', []))}`")
         for ev in run_info.get("firmware_events", []):

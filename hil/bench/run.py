@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from hil import netns
-from hil.bench import audit, files
+from hil.bench import audit, c_firmware, files
 from hil.bench import report as R
 from hil.bench.errors import Interrupted, RunError
 from hil.bench.inputs import check_inputs, save_scenario_copy
@@ -29,14 +29,14 @@ from hil.bench.outdir import prepare_out
 from hil.bench.ready import READY_TIMEOUT
 from hil.bench.recording import merge_traces
 from hil.bench.run_record import RunRecord, versions
-from hil.bench.trace_columns import check_signals
+from hil.bench.trace_columns import check_signals, firmware_trace_reads
 from hil.bench.tracefile import TraceFileError
 from hil.scenario import Scenario, ScenarioError
 
 # names importers of the single-file run.py still take from here (hil/bench/sweep/check.py,
 # tests/test_loop_socketcan.py, tests/test_mavlink_flood.py); their homes are the modules above
 
-FIRMWARES = ("python", "external")   # --firmware: who runs the governor
+FIRMWARES = ("python", "c", "external")   # --firmware: who runs the governor
 
 
 def _interrupt(signum, frame) -> None:
@@ -91,6 +91,19 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     except ValueError as exc:
         print(f"hil-bench run: --bus: {exc}", file=sys.stderr)
         return 2
+    c_build, unjudged = None, []
+    if firmware == "c":
+        try:   # what the C build cannot take, and the program itself (hil/bench/c_firmware.py)
+            c_firmware.check_scenario(scenario)
+            c_firmware.check_run(gcs, netns.parse_bus_spec(bus)["interface"])
+            c_build = c_firmware.program()
+        except c_firmware.CFirmwareError as exc:
+            print(f"hil-bench run: {exc}", file=sys.stderr)
+            return 2
+        gcs = ["none"]   # no MAVLink: no live ground station by default either
+        unjudged = firmware_trace_reads(scenario, criteria, R.param_values(scenario))
+        for line in unjudged:
+            print(f"hil-bench run: note: {line}", file=sys.stderr)
     try:
         gcs = resolve_gcs(gcs, mode)
     except ValueError as exc:
@@ -129,11 +142,14 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
     record = RunRecord(scenario=str(scenario.path),
                        started=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                        argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware,
-                       time_epoch=round(time.time(), 6), versions=versions())
+                       time_epoch=round(time.time(), 6), versions=versions(),
+                       firmware_build=c_firmware.identity(c_build) if c_build is not None else None)
+    if unjudged:
+        record.add_notes(unjudged)
     from hil.bench.session import execute   # the run's processes and links: not needed for the checks above
     try:
         execute(scenario, out, bus, where, mode, speedup, record, gcs=gcs, bench_port=bench_port,
-                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget)
+                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget, c_build=c_build)
         _merge(scenario, out, record)
     except (RunError, TraceFileError, OSError) as exc:
         record.error = str(exc)
@@ -169,9 +185,11 @@ def main(argv: list[str] | None = None) -> int:
                          "[:GROUP[:PORT]] (default: socketcan:vcan0 where it exists, else udp_multicast in a "
                          "private network namespace)")
     ap.add_argument("--firmware", choices=FIRMWARES, default="python",
-                    help="python: the bench starts `governor-fw run`; external: a governor controller already on "
-                         "the bus (the bench starts only the plant, waits for the controller's heartbeat 0x701; "
-                         "firmware-side events go to its MAVLink endpoint, the first --gcs URL)")
+                    help="python: the bench starts `governor-fw run`; c: the C build `governor-fw-c` (make "
+                         "governor-fw-c; SocketCAN only, no MAVLink: a scenario with firmware-side events is refused, "
+                         "no firmware_trace.csv, the plant node records bus.blf); external: a governor controller "
+                         "already on the bus (the bench starts only the plant, waits for the controller's heartbeat "
+                         "0x701; firmware-side events go to its MAVLink endpoint, the first --gcs URL)")
     ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
                     help="wall s the run may take before it is stopped with verdict error (default: from the "
                          "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")

@@ -50,6 +50,8 @@ class RunRecord:
     # epoch + simulated time in lockstep (the bus log keeps wall time in realtime)
     time_epoch: float
     versions: dict[str, str]
+    # --firmware c: which program ran (hil/bench/c_firmware.py identity: path, version, SHA-256)
+    firmware_build: dict[str, str] | None = None
     mavlink: dict[str, Any] | None = None
     processes: list[ProcessRecord] | None = None
     namespace: str | None = None            # the ip netns this run made

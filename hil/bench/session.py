@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from hil import netns
-from hil.bench import commands
+from hil.bench import c_firmware, commands
 from hil.bench.errors import RunError
 from hil.bench.inputs import write_firmware_params
 from hil.bench.mavlink_wiring import wire_firmware
@@ -22,14 +22,17 @@ from hil.scenario import Scenario
 
 def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, mode: str, speedup: float,
             record: RunRecord, gcs: list[str] | None = None, bench_port: int = 0,
-            ready_timeout: float = READY_TIMEOUT, firmware: str = "python", wall_budget: float | None = None) -> None:
+            ready_timeout: float = READY_TIMEOUT, firmware: str = "python", wall_budget: float | None = None,
+            c_build: Path | None = None) -> None:
     """Start the processes, play the scenario, stop them; fills ``record`` (run.json) as it goes.
 
     ``where``: the bus's namespace (netns.bus_namespace, decided once by the caller);
     ``ready_timeout``, ``wall_budget``: wall s. ``firmware="external"``: a governor the bench did
     not start (a controller on a real bus): only the plant node is started; the bench waits for
     the controller's heartbeat (0x701), and firmware-side events go to the controller's MAVLink
-    endpoint, the first ``gcs`` URL (none: they are reported as not applied)."""
+    endpoint, the first ``gcs`` URL (none: they are reported as not applied). ``firmware="c"``: the
+    C build ``c_build`` (hil/bench/c_firmware.py: checked by the caller, no MAVLink, the
+    parameters as DIR/eeprom.bin, the bus recorded by the plant node)."""
     from hil.bench import audit
     from hil.bench.link import COMMANDS, GroundLink
     from hil.mavlink_relay import MavlinkRelay
@@ -49,6 +52,12 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
         elif fw_events:
             record.add_notes([f"{len(fw_events)} firmware-side event(s) not applied: the external controller's "
                               "MAVLink endpoint was not given (--gcs URL)"])
+    elif firmware == "c":
+        eeprom = c_firmware.write_eeprom(scenario, params, out)
+        fw_argv = c_firmware.command(c_build, scenario, bus, mode, speedup, eeprom)
+        record.add_notes(["firmware: the C build (governor-fw-c) booted from eeprom.bin (params.parm saved by "
+                          "`governor-fw params import`); it writes no firmware_trace.csv (trace.csv has the plant's "
+                          "columns only) and has no MAVLink; bus.blf is the plant node's recording"])
     else:
         wiring = wire_firmware(bench_port, gcs or [], ns is not None)
         # lockstep: the firmware holds where the bench's link plays an event, so each lands on its tick
@@ -58,7 +67,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
                                             hold=hold)
         record.mavlink = wiring.as_record()
     plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout,
-                                        hold=link is not None and link.hold)
+                                        hold=link is not None and link.hold, log_bus=firmware == "c")
     record.processes = [ProcessRecord("plant", argv=plant_argv),
                         ProcessRecord("firmware", argv=fw_argv) if fw_argv else
                         ProcessRecord("firmware", external=True, ended="not started by the bench")]

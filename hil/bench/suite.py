@@ -26,7 +26,7 @@ from typing import Any
 from tqdm import tqdm
 
 from hil import netns
-from hil.bench import files, junit
+from hil.bench import c_firmware, files, junit
 from hil.bench import report as R
 from hil.bench.trace_columns import check_signals
 from hil.scenario import ScenarioError
@@ -91,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="passed to each run (hil-bench run --mode; default lockstep)")
     ap.add_argument("--speedup", type=float, default=None,
                     help="passed to each run: lockstep pace N x real time (default: each scenario's own)")
+    ap.add_argument("--firmware", choices=("python", "c"), default="python",
+                    help="passed to each run: python (`governor-fw run`) or c (the C build `governor-fw-c`: "
+                         "SocketCAN only, so --jobs 1; hil-bench run --firmware)")
     ap.add_argument("--junit", type=Path, default=None, metavar="FILE",
                     help="also write the verdicts as JUnit XML to FILE (one testcase per scenario)")
     args = ap.parse_args(argv)
@@ -109,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             scenario, criteria = R.load_checked(f)
             check_signals(scenario, criteria, R.param_values(scenario))
+            if args.firmware == "c":
+                c_firmware.check_scenario(scenario)
         except (ScenarioError, ValueError, OSError) as exc:
             print(f"hil-bench suite: {exc}", file=sys.stderr)
             rows.append({"scenario": f.stem, "file": str(f), "dir": "", "exit_code": 2, "verdict": "error",
@@ -131,8 +136,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hil-bench suite: --bus {bus} is one bus shared by every run: parallel runs would mix their frames; "
               "use --jobs 1 or the udp_multicast bus", file=sys.stderr)
         return 2
+    if args.firmware == "c":
+        try:
+            c_firmware.check_run(None, kind)
+            c_firmware.program()
+        except c_firmware.CFirmwareError as exc:
+            print(f"hil-bench suite: {exc}", file=sys.stderr)
+            return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    extra: list[str] = ["--mode", args.mode, "--gcs", "none", "--bus", bus]  # parallel runs: no live ground station
+    extra: list[str] = ["--mode", args.mode, "--gcs", "none", "--bus", bus,  # parallel runs: no live ground station
+                        "--firmware", args.firmware]
     if args.speedup is not None:
         extra += ["--speedup", str(args.speedup)]
     t0 = time.monotonic()

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 FIRMWARE_TIMING = "governor-fw run: timing "
+FIRMWARE_C_TIMING = "governor-fw-c: timing "   # the C build's line (governor_fw/c/host/main.c)
 PLANT_SUMMARY = "hil-plant node: {"
 PROCESSES = ("firmware", "plant")
 REPORT_ALARMS = 200   # rows of the alarm table in report.md (all of them in run.json)
@@ -43,7 +44,10 @@ def read_timing(out: Path) -> dict[str, Any] | None:
     """{"firmware": ..., "plant": ...} from DIR/firmware.log and DIR/plant.log (None: neither)."""
     got: dict[str, Any] = {}
     for name, prefix, skip in (("firmware", FIRMWARE_TIMING, len(FIRMWARE_TIMING)),
+                               ("firmware", FIRMWARE_C_TIMING, len(FIRMWARE_C_TIMING)),
                                ("plant", PLANT_SUMMARY, len(PLANT_SUMMARY) - 1)):
+        if name in got:
+            continue
         try:
             text = (out / f"{name}.log").read_text(encoding="utf-8", errors="replace")
         except OSError:
@@ -64,7 +68,7 @@ def invalid_reasons(run_info: dict[str, Any] | None, late_limit: float) -> list[
     timing = run_info.get("timing") or {}
     reasons = []
     if run_info.get("mode") == "realtime":
-        if run_info.get("firmware") == "python" and "firmware" not in timing:
+        if run_info.get("firmware") in ("python", "c") and "firmware" not in timing:
             reasons.append("the firmware's timing figures are missing (firmware.log has no timing line)")
         for name in PROCESSES:
             t = timing.get(name)

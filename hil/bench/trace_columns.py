@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hil.bench.criteria import STEADY_SPEED_SIGNAL
 from hil.node.cycle import TRACE_COLUMNS as PLANT_COLUMNS
 from hil.scenario import Scenario, ScenarioError, did_you_mean, key_line
 
@@ -27,16 +28,27 @@ SELFTUNE_COLUMNS = ("stune_state", "stune_gain", "stune_tau", "stune_tz", "stune
 # added by the bench for a Kaplan unit (tracefile.add_cam_reference; `blade_cam` is in every run)
 CAM_COLUMNS = ("blade_cam_error",)
 # a criterion's options that name a trace column (hil/bench/criteria.py), besides `signal`
-SIGNAL_OPTIONS = ("droop_signal", "stroke")
+SIGNAL_OPTIONS = ("droop_signal", "stroke", "final_signal")
 
 
-def columns(selftune: bool = False, kaplan: bool = False) -> tuple[str, ...]:
-    """trace.csv's columns in order, as the bench's merge makes them from the two traces."""
+def columns(selftune: bool = False, kaplan: bool = False, firmware_trace: bool = True) -> tuple[str, ...]:
+    """trace.csv's columns in order, as the bench's merge makes them from the two traces
+    (``firmware_trace`` False: a firmware that writes none, the C build: the plant's alone)."""
     from hil.bench.tracefile import merge
     plant = {name: np.zeros(0) for name in PLANT_COLUMNS}
-    firmware = {name: np.zeros(0) for name in FIRMWARE_COLUMNS + (SELFTUNE_COLUMNS if selftune else ())}
+    firmware = {name: np.zeros(0) for name in FIRMWARE_COLUMNS + (SELFTUNE_COLUMNS if selftune else ())} \
+        if firmware_trace else {}
     merged, _ = merge(plant, firmware, 0.02)
     return tuple(merged) + (CAM_COLUMNS if kaplan else ())
+
+
+def _read_columns(crit) -> list[tuple[str, str]]:
+    """(key, column) of every trace column ``crit`` reads: its signal, the options that name one,
+    and the steady-state speed a settling_ratio reads unless it is given (criteria.py)."""
+    read = [("signal", crit.signal), *((k, crit.options[k]) for k in SIGNAL_OPTIONS if k in crit.options)]
+    if crit.metric == "settling_ratio" and "final" not in crit.options and "final_signal" not in crit.options:
+        read.append(("metric", STEADY_SPEED_SIGNAL))
+    return read
 
 
 def _is_kaplan(plant: Path) -> bool:
@@ -55,7 +67,7 @@ def check_signals(scenario: Scenario, criteria, param_values: dict[str, float]) 
     known = columns(selftune=param_values.get("STUNE_ENABLE", 0) == 1, kaplan=_is_kaplan(scenario.plant))
     text = scenario.path.read_text(encoding="utf-8")
     for crit in criteria:
-        for key, name in (("signal", crit.signal), *((k, crit.options[k]) for k in SIGNAL_OPTIONS if k in crit.options)):
+        for key, name in _read_columns(crit):
             if name in known:
                 continue
             line = key_line(text, crit.line, key) if crit.line else 0
@@ -66,3 +78,20 @@ def check_signals(scenario: Scenario, criteria, param_values: dict[str, float]) 
                 hint = " (only for a Kaplan unit: the plant file's [kaplan] cam)"
             raise ScenarioError(f"{scenario.path}:{line}: criterion {crit.name!r}: {key} = {name!r} is not a column "
                                 f"of the run's trace.csv{hint}; the columns: README.md, \"Run directory\"")
+
+
+def firmware_trace_reads(scenario: Scenario, criteria, param_values: dict[str, float]) -> list[str]:
+    """For a firmware that writes no trace (the C build): one line per criterion column that only
+    the firmware's trace has (the judge will make that criterion an error row), at its line."""
+    selftune, kaplan = param_values.get("STUNE_ENABLE", 0) == 1, _is_kaplan(scenario.plant)
+    plant_only = columns(selftune, kaplan, firmware_trace=False)
+    text = scenario.path.read_text(encoding="utf-8")
+    out = []
+    for crit in criteria:
+        for key, name in _read_columns(crit):
+            if name not in plant_only:
+                line = key_line(text, crit.line, key) if crit.line else 0
+                out.append(f"{scenario.path}:{line}: criterion {crit.name!r}: {key} = {name!r} is a column of the "
+                           "firmware's own trace (firmware_trace.csv), which the C build does not write: the judge "
+                           "gives this criterion an error")
+    return out
