@@ -27,6 +27,7 @@ import can
 import pytest
 
 from hil import netns
+from tests.support.c_host import governor_fw_c
 from tests.support.loop_harness import by_tick, csv_rows, read_rows, run_loop, tagged_frames
 from tests.support.node_harness import DB, GOVERNOR_FW, HIL_PLANT, ROOT, write_scenario
 from tests.support.scenario_cut import cut_scenario
@@ -100,21 +101,28 @@ CUTS = {"default": 30.0, "sensor_fault_gate": 27.0, "load_rejection_25": 32.0}
 
 @pytest.fixture(scope="module")
 def bench_runs(tmp_path_factory):
-    """{scenario: (cut scenario file, {bus: run dir})}, each run made once, when first asked for."""
+    """{scenario: (cut scenario file, {(bus, firmware): run dir})}, each run made once, when first
+    asked for (``firmware`` "c": the C build, governor-fw-c, built first)."""
     made: dict = {}
 
-    def get(name: str, bus: str):
+    def get(name: str, bus: str, firmware: str = "python"):
         if name not in made:
             tmp = tmp_path_factory.mktemp(name)
             made[name] = (cut_scenario(SCENARIOS / f"{name}.toml", CUTS[name], tmp / f"{name}.toml"), {})
         scen, runs = made[name]
-        if bus not in runs:
-            out = scen.parent / bus.split(":")[0]
-            done = bench(scen, out, "--bus", bus)
-            assert done.returncode in (0, 1), done.stdout + done.stderr
-            runs[bus] = out
-        return scen, runs[bus]
+        if (bus, firmware) not in runs:
+            if firmware == "c":
+                governor_fw_c()
+            out = scen.parent / (bus.split(":")[0] + ("" if firmware == "python" else f"-{firmware}"))
+            done = bench(scen, out, "--bus", bus, "--firmware", firmware)
+            assert done.returncode in (0, 1), done.stdout + done.stderr + _logs(out)
+            runs[bus, firmware] = out
+        return scen, runs[bus, firmware]
     return get
+
+
+def _logs(out: Path) -> str:
+    return "".join(f"\n--- {p.name}:\n{p.read_text(errors='replace')[-3000:]}" for p in sorted(out.glob("*.log")))
 
 
 @pytest.mark.parametrize("name", list(CUTS))
@@ -137,6 +145,80 @@ def test_lockstep_trace_is_the_same_on_vcan_and_udp_multicast(bench_runs, name):
     stamps = [m.timestamp for m in can.LogReader(str(runs[BUS] / "bus.blf"))]
     assert all(b >= a for a, b in zip(stamps, stamps[1:])), "bus.blf time stamps go backwards"
     assert stamps[0] == pytest.approx(epoch, abs=1e-3) and stamps[-1] - stamps[0] == pytest.approx(cut, abs=0.05)
+
+
+def _rpdo_payloads(blf: Path) -> list[tuple[int, bytes]]:
+    """(id, payload) of every RPDO1 / RPDO2 frame of a bus log, in recorded order."""
+    from governor_fw.hal import codec
+    return [(m.arbitration_id, bytes(m.data)) for m in can.LogReader(str(blf))
+            if m.arbitration_id in (codec.ID_RPDO1, codec.ID_RPDO2) and not m.is_error_frame]
+
+
+@pytest.mark.parametrize("name", list(CUTS))
+def test_c_firmware_on_vcan_matches_the_python_firmware(bench_runs, name):
+    """`hil-bench run --firmware c`: the C build (governor-fw-c, the C application over the SocketCAN
+    HAL) in the Python firmware's place, the same scenario on the same bus: plant_trace.csv byte for
+    byte and the payload of every RPDO frame (0x202 gate / blade commands, 0x302 DO, mode, fault
+    word), in order, are the Python firmware's; the verdicts agree; run.json says the C build ran."""
+    scen, py = bench_runs(name, BUS)
+    _, c = bench_runs(name, BUS, "c")
+    a, b = ((d / "plant_trace.csv").read_bytes() for d in (py, c))
+    rows_a, rows_b = a.splitlines(), b.splitlines()
+    first = next((i for i, (x, y) in enumerate(zip(rows_a, rows_b)) if x != y), min(len(rows_a), len(rows_b)))
+    assert a == b, (f"{name}: plant_trace.csv of the C firmware differs from line {first + 1}: "
+                    f"{rows_b[first:first + 1]} != {rows_a[first:first + 1]}" + _logs(c))
+    ticks = int(round(CUTS[name] / 0.02)) + 1          # the firmware runs the scenario's ticks + 1
+    frames_py, frames_c = _rpdo_payloads(py / "bus.blf"), _rpdo_payloads(c / "bus.blf")
+    assert len(frames_py) == 2 * ticks, len(frames_py)
+    diff = next((i for i, (x, y) in enumerate(zip(frames_py, frames_c)) if x != y), None)
+    assert frames_c == frames_py, (f"{name}: RPDO frame {diff} of the C firmware: "
+                                   f"{frames_c[diff] if diff is not None else len(frames_c)} != "
+                                   f"{frames_py[diff] if diff is not None else len(frames_py)}")
+    verdicts = [json.loads((d / "metrics.json").read_text())["verdict"] for d in (py, c)]
+    assert verdicts == ["pass", "pass"], verdicts
+    info = json.loads((c / "run.json").read_text())
+    assert info["firmware"] == "c" and info["firmware_build"]["program"] == "governor-fw-c"
+    assert info["processes"][1]["argv"][0].endswith("governor-fw-c")
+    assert info["timing"]["firmware"]["ticks"] == ticks and info["timing"]["firmware"]["watchdog_trips"] == 0
+    assert not (c / "firmware_trace.csv").exists() and "governor-fw-c" in (c / "report.md").read_text()
+    assert "own-echo dropped 0 unknown 0 rx errors 0 bus conflicts 0" in (c / "firmware.log").read_text()
+
+
+def test_c_firmware_boots_a_corrupt_eeprom_on_defaults_with_params_fault(tmp_path):
+    """A corrupt EEPROM image (one bit flipped): governor-fw-c says so, boots on the table's
+    defaults and reports PARAMS_FAULT in every RPDO2 of the run (latched; that the C store's faults
+    and values are the Python store's for the same images: tests/test_c_host.py)."""
+    from governor_fw.hal import codec
+    from governor_fw.hal import faults as F
+    from governor_fw.params import FAULT_EEPROM_CORRUPT, ParamStore
+    program = governor_fw_c()
+    ee = tmp_path / "eeprom.bin"
+    store = ParamStore(str(ee))
+    assert store.set("GC_BT", 0.6)[0] and store.save()
+    image = bytearray(ee.read_bytes())
+    image[30] ^= 0x10
+    ee.write_bytes(bytes(image))
+    assert ParamStore.boot(str(ee)).faults & FAULT_EEPROM_CORRUPT      # the Python store's verdict on it
+    scen = write_scenario(tmp_path / "s.toml", FRANCIS, 3.0, [{"t": 0.5, "action": "start"}])
+    log = tmp_path / "bus.blf"
+    with open(tmp_path / "node.err", "w") as node_err:
+        node = subprocess.Popen([HIL_PLANT, "node", "--plant", str(FRANCIS), "--bus", BUS, "--scenario", str(scen),
+                                 "--mode", "lockstep", "--log", str(log), "--boot-wait", "900"],
+                                stdout=subprocess.DEVNULL, stderr=node_err)
+    try:
+        fw = subprocess.run([str(program), "--bus", BUS, "--eeprom", str(ee), "--ticks", "150", *BOOT],
+                            capture_output=True, text=True, timeout=900)
+    finally:
+        time.sleep(1.0)
+        node.send_signal(signal.SIGTERM)
+        node.wait(60)
+    assert fw.returncode == 0, fw.stderr
+    assert f"EEPROM {ee} corrupt (CRC mismatch): booted on defaults" in fw.stderr
+    assert fw.stderr.count("governor-fw-c: 150 ticks, faults 0x") == 1 and "params_fault" in fw.stderr
+    rpdo2 = [m for m in can.LogReader(str(log)) if m.arbitration_id == codec.ID_RPDO2]
+    assert len(rpdo2) == 150
+    assert all(int.from_bytes(bytes(m.data)[4:8], "little") & F.PARAMS_FAULT for m in rpdo2)
+    assert ee.read_bytes() == bytes(image)      # the C application never rewrites the image at boot
 
 
 @pytest.mark.skipif(IN_VM, reason="realtime cannot keep a 20 ms period in a TCG VM (Python runs several times "

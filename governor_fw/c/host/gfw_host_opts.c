@@ -235,7 +235,7 @@ void gfw_host_help(FILE *out)
         "                        always in realtime, mlockall; a step the system refuses is reported\n"
         "  --cpu N               realtime: pin the process to CPU N\n"
         "  --late-limit S        realtime: a wake-up later than S wall s is a late cycle (default T/2)\n\n"
-        "exit status: 0 the run ended (its ticks ran, or SIGTERM / SIGINT); 1 the run broke off (an\n"
-        "operating-system call failed); 2 bad input (option, bus, parameters), nothing run\n",
+        "exit status: 0 the run ended (its ticks ran, or SIGTERM / SIGINT); 2 bad input (option, bus,\n"
+        "parameters), nothing run\n",
         out);
 }
