@@ -32,11 +32,40 @@ class Firmware:
                  receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None) -> None:
         """``receive``: who runs the CAN receive ISR (hal/input_wait.py); ``poll(timeout)``: the
         receive poll of the polled modes (default: the CAN controller's)."""
-        self.settings = settings.check()
         self.law = law
+        poll = self._platform(settings, bus, law.config.period, log_path, link, store, receive, poll, wall)
+        self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
+        self.mailbox = Mailbox(8)
+        self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
+        self.outputs = OutputStage(self.can, settings.ao_spans)
+        self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
+        self.can.on_own = self.inputs.own_frame
+        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
+        self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
+        self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
+        self.gin = GovernorInputs()
+        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
+                                               settings.rated_hz, settings.blade_used)
+        self.gout = GovernorOutputs()
+        self.snapshot = FirmwareSnapshot(self.gin, self.gout)
+        self.snapshot.timing = self.pit.stats
+        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
+                                       self.outputs, self.conditioning.din, store, self.snapshot,
+                                       settings.input_miss_time)
+        self._recorders(settings, trace, log_path, law.selftuner if law.config.selftune_enabled else None)
+        self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
+        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
+        self._opened = -1               # tick whose SYNC already went out (sent ahead, run())
+
+    def _platform(self, settings: FirmwareSettings, bus, period: float, log_path, link, store, receive,
+                  poll, wall):
+        """What every control application of this image runs on: the settings, the parameter store's
+        validator at the law's ``period``, the ground link, the kernel (clock, PIC, PIT, alarm log,
+        lockstep hold) and the CAN controller; returns the receive poll of the polled modes."""
+        self.settings = settings.check()
         self.store = store
         if store is not None:   # the law's own rules refuse a parameter change from now on
-            store.validator = mapping.validator(law.config.period)
+            store.validator = mapping.validator(period)
         self._params_generation = store.generation if store is not None else 0
         self.link = link if link is not None else NullLink()
         self.receive = ReceiveMode(receive)
@@ -50,56 +79,43 @@ class Firmware:
         self.alarms = AlarmLog(self.clock)     # word 0: the fault word, 1: the law's faults
         # realtime hardening, step by step (kernel/realtime.py); run_cli fills it before boot
         self.realtime: dict[str, str] = {}
-        self.watchdog = Watchdog(self.clock, self.pic, settings.watchdog_timeout)
-        self.mailbox = Mailbox(8)
         self.hold = TickHold(settings.lockstep_hold)   # the link moves it (MAV_CMD_DO_PAUSE_CONTINUE)
-        self.inputs = InputImage(self.pic, self.clock, settings.plant_timeout, settings.heartbeat_timeout)
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
-        self.outputs = OutputStage(self.can, settings.ao_spans)
-        self.can.set_handlers(self.inputs.handlers(), self.inputs.bad_length)
-        self.can.on_own = self.inputs.own_frame
         self.can.poll_spin = settings.rx_spin
+        self.nmt_state = codec.NMT_PRE_OPERATIONAL
+        self.ticks_run = 0
+        self._closed = False
+        self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
         if self.receive != ReceiveMode.THREADED_ISR and poll is None:
             poll = self.can.poll
-        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
-        self.tx_sync = TxMailbox(codec.ID_SYNC, codec.DLC_SYNC)
-        self.tx_hb = TxMailbox(codec.ID_HB_FW, codec.DLC_HB)
-        self.gin = GovernorInputs()
-        self.conditioning = SignalConditioning(self.gin, settings.ai_spans, settings.fcap_clock_hz,
-                                               settings.rated_hz, settings.blade_used)
-        self.gout = GovernorOutputs()
-        self.snapshot = FirmwareSnapshot(self.gin, self.gout)
-        self.snapshot.timing = self.pit.stats
-        self.supervision = Supervision(self.pic, self.clock, self.can, self.inputs, self.pit, self.watchdog,
-                                       self.outputs, self.conditioning.din, store, self.snapshot,
-                                       settings.input_miss_time)
-        self.trace = TraceWriter(trace, law.selftuner if law.config.selftune_enabled else None) \
-            if trace else None
+        return poll
+
+    def _recorders(self, settings: FirmwareSettings, trace: str | None, log_path: str | None, selftuner) -> None:
+        """The firmware trace (with the self-tuner's columns when ``selftuner`` is its state) and, in
+        realtime, the background writer of its rows and of the bus log."""
+        self.trace = TraceWriter(trace, selftuner) if trace else None
         # realtime: trace rows and bus-log frames written by a background thread, not in a tick
         self.writer = BackgroundWriter() if settings.mode == REALTIME and (trace or log_path) else None
         if self.writer is not None:
             self.can.log_defer = self.writer.put
-        self.nmt_state = codec.NMT_PRE_OPERATIONAL
-        self.ticks_run = 0
-        self._hb_every = max(1, int(round(settings.heartbeat_period / settings.period)))
-        self._command_event = 0         # EV_COMMAND when the mailbox gave a code this tick
-        self._closed = False
-        self._opened = -1               # tick whose SYNC already went out (sent ahead, run())
-        self.peer_heard_at_boot = None  # boot wait: True heard, False given up, None not waited
 
     # -- boot / shutdown ----------------------------------------------------------
     def boot(self) -> None:
         self.can.start(threaded=self.receive == ReceiveMode.THREADED_ISR)
+        self._boot_application()
+        if self.settings.mode == REALTIME and self.settings.freeze_gc:
+            realtime.freeze_gc(self.realtime)   # before tick 0: the collection is not a tick's
+        self.alarms.start()
+        self.pit.start(0)
+
+    def _boot_application(self) -> None:
+        """Boot-up heartbeat, the wait for the I/O node, operational, the watchdog armed."""
         self._send_heartbeat(codec.NMT_BOOT_UP)
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         if self.settings.boot_wait > 0.0:
             self.peer_heard_at_boot = self._wait_for_peer(self.settings.boot_wait)
         self.nmt_state = codec.NMT_OPERATIONAL
         self.watchdog.start(thread=self.receive != ReceiveMode.SINGLE_THREAD)
-        if self.settings.mode == REALTIME and self.settings.freeze_gc:
-            realtime.freeze_gc(self.realtime)   # before tick 0: the collection is not a tick's
-        self.alarms.start()
-        self.pit.start(0)
 
     def _wait_for_peer(self, limit: float) -> bool:
         """Boot: wait up to ``limit`` wall s for the I/O node's heartbeat, sending our
@@ -123,9 +139,8 @@ class Firmware:
         if self._closed:
             return
         self._closed = True
-        self.watchdog.stop()
         try:
-            self._send_heartbeat(codec.NMT_STOPPED)
+            self._halt_application()
         finally:
             try:
                 self.link.close()
@@ -138,6 +153,10 @@ class Firmware:
                 if self.store is not None:
                     self.store.flush()
                 self.can.shutdown()
+
+    def _halt_application(self) -> None:
+        self.watchdog.stop()
+        self._send_heartbeat(codec.NMT_STOPPED)
 
     def stop(self) -> None:
         """Request the super-loop to end (signal handlers): wakes any wait."""
@@ -319,6 +338,10 @@ class Firmware:
             self._send_heartbeat(self.nmt_state)
         if self.can.tx_pending:
             self.can.flush()
+        self._record_and_serve()
+
+    def _record_and_serve(self) -> None:
+        """The background after the bus work: the trace row, the parameter store, the ground link."""
         now = self.clock.now()
         if self.trace is not None:
             if self.writer is not None:
@@ -326,9 +349,12 @@ class Firmware:
             else:
                 self.trace.row(self.snapshot)
         if self.store is not None:
-            self.supervision.acknowledge_store_faults()
+            self._acknowledge_store_faults()
             self.store.service(now)
         self._service_link(now)
+
+    def _acknowledge_store_faults(self) -> None:
+        self.supervision.acknowledge_store_faults()
 
     def _service_link(self, now: float) -> None:
         """The ground link's pass, then the live parameters it changed (background, lockstep hold)."""
@@ -337,9 +363,12 @@ class Firmware:
             # a parameter changed (the link's PARAM_SET, a wipe): live ones reach the law at the next tick
             self._params_generation = self.store.generation
             try:
-                mapping.apply_live(self.law, self.store)
+                self._apply_live_params()
             except ValueError as exc:   # guarded by the validator; never leaves a half state
                 self.store.say(SEV_ERROR, f"params not applied: {exc}"[:50])
+
+    def _apply_live_params(self) -> None:
+        mapping.apply_live(self.law, self.store)
 
     def _send_heartbeat(self, state: int) -> None:
         codec.pack_heartbeat(self.tx_hb.data, state)

@@ -149,7 +149,7 @@ static void boot_revert_lines(const gfw_params_t *before, const gfw_params_t *af
     }
 }
 
-static void timing_json(gfw_sc_t *s, const gfw_sc_timing_t *st, const gfw_app_t *a)
+static void timing_json(gfw_sc_t *s, const gfw_sc_timing_t *st, const gfw_app_status_t *a)
 {
     const bool rt = opts.mode == GFW_APP_REALTIME;
     (void)fprintf(stderr, P ": timing {\"mode\": \"%s\", \"ticks\": %llu", rt ? "realtime" : "lockstep",
@@ -167,7 +167,7 @@ static void timing_json(gfw_sc_t *s, const gfw_sc_timing_t *st, const gfw_app_t 
         gfw_json_string(stderr, hardening.cpu_affinity);
         (void)fputc('}', stderr);
     }
-    (void)fprintf(stderr, ", \"watchdog_trips\": %u, \"alarms\": ", (unsigned)a->wdt.trips);
+    (void)fprintf(stderr, ", \"watchdog_trips\": %u, \"alarms\": ", (unsigned)a->watchdog_trips);
     gfw_alarm_json(stderr, &alarms, opts.period);
     if (alarms.not_kept > 0U) {
         (void)fprintf(stderr, ", \"alarms_not_kept\": %u", (unsigned)alarms.not_kept);
@@ -179,11 +179,13 @@ static void exit_report(void)
 {
     gfw_sc_timing_t st;
     gfw_sc_timing(&bus, &st);
+    gfw_app_status_t status;
+    gfw_app_status(&app, &status);
     const gfw_app_snapshot_t *snap = gfw_app_snapshot(&app);
     char names[1024];
     (void)gfw_fault_describe(GFW_ALARM_WORD_FAULTS, snap->faults, names, sizeof names);
     (void)fprintf(stderr, P ": %llu ticks, faults 0x%08x (%s), rx %u tx %u own-echo dropped 0 unknown %u rx errors %u "
-                  "bus conflicts %u", (unsigned long long)app.ticks_run, (unsigned)snap->faults, names,
+                  "bus conflicts %u", (unsigned long long)status.ticks_run, (unsigned)snap->faults, names,
                   (unsigned)bus.rx_frames, (unsigned)bus.tx_frames, (unsigned)bus.rx_unknown, (unsigned)bus.rx_errors,
                   (unsigned)bus.rx_conflict);
     if (opts.mode == GFW_APP_REALTIME) {
@@ -196,7 +198,7 @@ static void exit_report(void)
     if (opts.mode == GFW_APP_REALTIME) {
         hardening_line(&hardening);
     }
-    timing_json(&bus, &st, &app);
+    timing_json(&bus, &st, &status);
 }
 
 static int bad_input(const char *what)
@@ -258,17 +260,19 @@ int main(int argc, char *argv[])
         return bad_input(err);
     }
     gfw_sc_hal(&bus, &hal);
+    (void)gfw_params_defaults(&params);   /* the store as constructed (ParamStore()), then the image */
     if (opts.eeprom != NULL) {
+        /* gfw_app_load_params loads into the record as given (gfw_params_load): it must hold the defaults */
         (void)gfw_app_load_params(&params, &hal, image, (uint32_t)sizeof image);
         eeprom_lines(opts.eeprom, &params, &bus);
-    } else {
-        (void)gfw_params_defaults(&params);
     }
     const gfw_app_cfg_t cfg = {
         .period = opts.period, .mode = opts.mode, .plant_timeout = opts.plant_timeout,
         .heartbeat_period = GFW_HOST_HEARTBEAT_PERIOD, .watchdog_timeout = opts.watchdog,
-        .boot_wait = opts.boot_wait, .sync_ahead = opts.mode == GFW_APP_LOCKSTEP && opts.speedup == 0.0,
+        .boot_wait = opts.boot_wait,
     };
+    /* app.py _sync_ahead: lockstep as fast as the plant answers (no hold point here: no MAVLink) */
+    const bool sync_ahead = opts.mode == GFW_APP_LOCKSTEP && opts.speedup == 0.0;
     gfw_app_error_t refused;
     if (gfw_app_init(&app, &cfg, &hal, &params, &refused) != GFW_OK) {
         char text[256];
@@ -291,19 +295,21 @@ int main(int argc, char *argv[])
         return 2;
     }
     gfw_app_boot(&app);
-    if (app.peer_heard_at_boot == 0) {
+    gfw_app_status_t status;
+    gfw_app_status(&app, &status);
+    if (status.peer_heard_at_boot == 0) {
         (void)fprintf(stderr, P ": no I/O node heartbeat within --boot-wait %g s; starting anyway\n", opts.boot_wait);
     }
     gfw_alarm_start(&alarms, hal.wall_now(hal.ctx));
     /* the super-loop (app.py Firmware.run; SYNC ahead as _sync_ahead decides) */
     const int64_t limit = opts.ticks_given ? opts.ticks : -1;
     int64_t last_k = -1;
-    while (limit < 0 || (int64_t)app.ticks_run < limit) {
+    for (uint64_t ran = 0U; limit < 0 || (int64_t)ran < limit; ran = status.ticks_run) {
         const int64_t k = hal.tick_wait(hal.ctx);
         if (k < 0 || (limit >= 0 && k >= limit)) {
             break;
         }
-        const int64_t next = cfg.sync_ahead && (limit < 0 || k + 1 < limit) ? k + 1 : -1;
+        const int64_t next = sync_ahead && (limit < 0 || k + 1 < limit) ? k + 1 : -1;
         gfw_app_cycle(&app, k, next);
         const gfw_app_snapshot_t *snap = gfw_app_snapshot(&app);
         if (snap->k != last_k) {   /* the control task ran (not cut short by a stop in the window) */
@@ -312,6 +318,7 @@ int main(int argc, char *argv[])
             gfw_alarm_update(&alarms, snap->k, GFW_ALARM_WORD_FAULTS, snap->faults, now);
             gfw_alarm_update(&alarms, snap->k, GFW_ALARM_WORD_LAW, snap->law_faults, now);
         }
+        gfw_app_status(&app, &status);
         if (bus.stopping) {
             break;
         }
