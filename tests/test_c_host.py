@@ -237,3 +237,102 @@ def test_boot_messages_of_each_eeprom_case(program, tmp_path):
     assert "1 record(s) dropped" in said and "1 saved values loaded" in said and "PARAMS_FAULT raised" in said
     py = ParamStore.boot(str(unknown))
     assert py.faults != 0 and sum(py.saved) == 1
+
+
+# -- the EEPROM file under the application: the boot of the Python store, bit for bit -----------------
+@pytest.fixture(scope="module")
+def app_lib(tmp_path_factory):
+    from governor_fw.core_c import library
+    from governor_fw.core_c import records as R
+    out = tmp_path_factory.mktemp("app_nv")
+    build_shared(out, [str(p) for p in library.sources()] + [str(HOST / "gfw_nv_file.c")], "gfw_app_nv",
+                 extra=STRICT_WARNINGS)
+    lib, size = library.load(out / "libgfw_app_nv.so")
+    lib.size = size
+    lib.gfw_app_load_params.argtypes = (C.POINTER(R.Params), C.POINTER(R.Hal), C.POINTER(C.c_uint8), C.c_uint32)
+    lib.gfw_app_load_params.restype = C.c_int32
+    lib.gfw_app_control_task.argtypes = (C.c_void_p, C.c_int64)
+    lib.gfw_app_control_task.restype = None
+    lib.gfw_nv_file_init.argtypes = (C.POINTER(NvFile), C.c_char_p)
+    return lib
+
+
+def _c_store(lib, path):
+    """(params, app): gfw_app_load_params through the EEPROM file HAL (on the store as constructed,
+    as the program does), then gfw_app_init and the first control tasks on a HAL of stand-ins."""
+    from governor_fw.core_c import records as R
+    from tests.support.c_hal import PythonHal
+    nv = NvFile()
+    assert lib.gfw_nv_file_init(C.byref(nv), str(path).encode()) == 0
+    board = PythonHal()
+    board.hal.ctx = C.cast(C.pointer(nv), C.c_void_p)
+    board.hal.nv_read = R.NV_READ(("gfw_nv_file_read", lib))
+    board.hal.nv_write = R.NV_WRITE(("gfw_nv_file_write", lib))
+    params = R.Params()
+    assert lib.gfw_params_defaults(C.byref(params)) == 0
+    buf = (C.c_uint8 * 8192)()
+    assert lib.gfw_app_load_params(C.byref(params), C.byref(board.hal), buf, len(buf)) == 0
+    app = (C.c_uint8 * lib.size)()
+    cfg = R.AppCfg(period=0.02, mode=0, plant_timeout=5.0, heartbeat_period=0.1, watchdog_timeout=0.5, boot_wait=0.0)
+    err = R.AppError()
+    assert lib.gfw_app_init(app, C.byref(cfg), C.byref(board.hal), C.byref(params), C.byref(err)) == 0, err.part
+    faults = []
+    for k in range(5):
+        lib.gfw_app_control_task(app, k)
+        faults.append(lib.gfw_app_snapshot(app).contents.faults)
+    return params, faults, (nv, board, app)
+
+
+def _images(tmp_path):
+    """Every case of store.py load, as files."""
+    from governor_fw.params import eeprom
+    from governor_fw.params.table import TABLE_VERSION
+    saved = ParamStore(str(tmp_path / "saved.bin"))
+    for name, v in (("GC_BT", 0.6), ("CTRL_MODE", 2), ("GATE_MIN", 0.05), ("PSP_RAMP", 0.0123456789)):
+        assert saved.set(name, v)[0]
+    assert saved.save()
+    good = (tmp_path / "saved.bin").read_bytes()
+    flipped = bytearray(good)
+    flipped[40] ^= 0x04
+    rec = lambda *r: eeprom.encode(list(r), TABLE_VERSION, 7)   # noqa: E731
+    folder = tmp_path / "a_directory"
+    folder.mkdir()
+    cases = {"missing": None, "good": good, "crc": bytes(flipped), "truncated": good[:10],
+             "magic": b"XXEE" + good[4:], "unknown record": rec(("GC_BT", eeprom.MAV_REAL32, 0.7),
+                                                               ("NOT_A_PARAM", eeprom.MAV_REAL32, 1.0)),
+             "wrong type": rec(("GC_BT", eeprom.MAV_INT32, 1)), "out of range": rec(("GC_BT", eeprom.MAV_REAL32, 1e9)),
+             "cross rule": rec(("GATE_MIN", eeprom.MAV_REAL32, 0.9), ("GATE_MAX", eeprom.MAV_REAL32, 0.5)),
+             "directory": folder}
+    out = {}
+    for name, data in cases.items():
+        path = tmp_path / f"{name.replace(' ', '_')}.bin"
+        if isinstance(data, Path):
+            path = data
+        elif data is not None:
+            path.write_bytes(data)
+        out[name] = path
+    return out
+
+
+def test_the_eeprom_file_boots_the_c_store_as_the_python_store(app_lib, tmp_path):
+    """The same file read by the C build (the file HAL, gfw_app_load_params) and by the Python store
+    (ParamStore.boot): every value bit for bit, the saved flags, the fault bits; and the fault word
+    of the C application's first control tasks carries PARAMS_FAULT exactly when the Python store
+    reports one (FAULT_REPORTED: corrupt, unreadable, invalid; not a first boot), latched over the
+    ticks; the file itself is never written at boot."""
+    import struct
+    from governor_fw.params import FAULT_REPORTED
+    from governor_fw.params.table import PARAMS
+    said = {}
+    for name, path in _images(tmp_path).items():
+        before = path.read_bytes() if path.is_file() else None
+        py = ParamStore.boot(str(path))
+        c, faults, _keep = _c_store(app_lib, path)
+        assert c.faults == py.faults, (name, c.faults, py.faults)
+        for i, d in enumerate(PARAMS):
+            assert struct.pack("<d", c.value[i]) == struct.pack("<d", float(py.values[i])), (name, d.name)
+            assert bool(c.saved[i]) == bool(py.saved[i]), (name, d.name)
+        said[name] = reported = bool(py.faults & FAULT_REPORTED)
+        assert [bool(f & F.PARAMS_FAULT) for f in faults] == [reported] * 5, (name, faults)
+        assert (path.read_bytes() if path.is_file() else None) == before, name
+    assert [n for n, r in said.items() if not r] == ["missing", "good"]   # every other case reports
