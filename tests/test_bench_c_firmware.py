@@ -107,6 +107,10 @@ def test_a_build_older_than_its_sources_is_refused(tmp_path, monkeypatch):
     os.utime(src / "gfw_law.c", (now - 100, now - 100))
     os.utime(built, (now - 50, now - 50))
     assert c_firmware.program() == built
+    (src / "mcu").mkdir()
+    (src / "mcu" / "golden_runner.c").write_text("/* not part of this build */\n")
+    os.utime(src / "mcu" / "golden_runner.c", (now, now))
+    assert c_firmware.program() == built
     (src / "host" / "main.c").write_text("/* edited after the build */\n")
     os.utime(src / "host" / "main.c", (now, now))
     with pytest.raises(c_firmware.CFirmwareError, match=r"older than governor_fw/c/host/main.c: run `make governor-fw-c`"):

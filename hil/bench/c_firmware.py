@@ -48,11 +48,16 @@ def program() -> Path:
         raise CFirmwareError(f"--firmware c: {how}")
     if not given and SOURCES.is_dir():
         built = path.stat().st_mtime
-        newer = [p for p in sorted(SOURCES.rglob("*")) if p.suffix in (".c", ".h") and p.stat().st_mtime > built]
+        newer = [p for p in _build_inputs() if p.stat().st_mtime > built]
         if newer:
             raise CFirmwareError(f"--firmware c: {path.relative_to(ROOT)} is older than {newer[0].relative_to(ROOT)}: "
                                  "run `make governor-fw-c`")
     return path
+
+
+def _build_inputs() -> list[Path]:
+    """What `make governor-fw-c` compiles: the rooms, the generated codec and the host code."""
+    return sorted(p for d in (SOURCES, SOURCES / "gen", SOURCES / "host") for p in d.glob("*.[ch]"))
 
 
 def identity(path: Path) -> dict[str, str]:
@@ -88,16 +93,31 @@ def check_run(gcs: list[str] | None, bus_kind: str) -> None:
                              f"socketcan:vcan0), not {bus_kind}")
 
 
-def write_eeprom(scenario: Scenario, params: Path, out: Path) -> Path:
-    """DIR/eeprom.bin: every value of DIR/params.parm saved by `governor-fw params import` at the
-    scenario's period; RunError with the firmware's own words when it cannot."""
-    path = out / EEPROM_NAME
-    done = subprocess.run([*python_module("governor_fw.cli"), "params", "import", str(params), "--eeprom", str(path),
-                           "--period", repr(scenario.period)], capture_output=True, text=True, timeout=120)
-    if done.returncode != 0:   # the values passed `params check` already: a full disk, say
-        said = (done.stderr.strip() or done.stdout.strip() or f"exit {done.returncode}").splitlines()[-1]
+def start_eeprom(scenario: Scenario, params: Path, out: Path) -> subprocess.Popen:
+    """Start writing DIR/eeprom.bin: every value of DIR/params.parm saved by `governor-fw params
+    import` at the scenario's period (a Python start-up: run while the plant node starts up)."""
+    return subprocess.Popen([*python_module("governor_fw.cli"), "params", "import", str(params), "--eeprom",
+                             str(out / EEPROM_NAME), "--period", repr(scenario.period)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True)
+
+
+def finish_eeprom(job: subprocess.Popen, params: Path, timeout: float = 300.0) -> Path:
+    """Wait for start_eeprom's job; the image's path, or RunError with the firmware's own words."""
+    try:
+        stdout, stderr = job.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        job.kill()
+        job.communicate()
+        raise RunError(f"{params}: `governor-fw params import` did not end within {timeout:g} s") from None
+    if job.returncode != 0:   # the values passed `params check` already: a full disk, say
+        said = (stderr.strip() or stdout.strip() or f"exit {job.returncode}").splitlines()[-1]
         raise RunError(f"{params}: the EEPROM image for governor-fw-c cannot be written: {said}")
-    return path
+    return Path(job.args[job.args.index("--eeprom") + 1])
+
+
+def write_eeprom(scenario: Scenario, params: Path, out: Path) -> Path:
+    """DIR/eeprom.bin, written now (start_eeprom, then finish_eeprom)."""
+    return finish_eeprom(start_eeprom(scenario, params, out), params)
 
 
 def command(binary: Path, scenario: Scenario, bus: str, mode: str, speedup: float, eeprom: Path) -> list[str]:

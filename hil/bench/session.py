@@ -43,7 +43,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
     # runs in one of its own (the unprivileged user namespace of run(), see netns)
     ns = netns.Namespace() if where is netns.BusNamespace.TO_MAKE else None
     fw_events = scenario.firmware_events()
-    link = relay = listener = wiring = None
+    link = relay = listener = wiring = eeprom_job = None
     if external:
         fw_argv = None
         if gcs:
@@ -53,8 +53,9 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             record.add_notes([f"{len(fw_events)} firmware-side event(s) not applied: the external controller's "
                               "MAVLink endpoint was not given (--gcs URL)"])
     elif firmware == "c":
-        eeprom = c_firmware.write_eeprom(scenario, params, out)
-        fw_argv = c_firmware.command(c_build, scenario, bus, mode, speedup, eeprom)
+        # the image is written while the plant node starts up (both are Python start-ups)
+        eeprom_job = c_firmware.start_eeprom(scenario, params, out)
+        fw_argv = c_firmware.command(c_build, scenario, bus, mode, speedup, out / c_firmware.EEPROM_NAME)
         record.add_notes(["firmware: the C build (governor-fw-c) booted from eeprom.bin (params.parm saved by "
                           "`governor-fw params import`); it writes no firmware_trace.csv (trace.csv has the plant's "
                           "columns only) and has no MAVLink; bus.blf is the plant node's recording"])
@@ -106,6 +107,8 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             listener.close()
             listener = None
         fw = None
+        if eeprom_job is not None:
+            c_firmware.finish_eeprom(eeprom_job, params)
         if not external:
             fw = spawn(fw_argv, "firmware", out, ns, logs)
             procs.append(fw)
@@ -128,6 +131,9 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             if ended[name] != "exited":
                 record.add_notes([f"the {name} process did not exit by itself at the end ({ended[name]})"])
     finally:
+        if eeprom_job is not None and eeprom_job.poll() is None:
+            eeprom_job.kill()
+            eeprom_job.communicate()
         for entry, p in zip(record.processes, procs):
             how = stop_process(p)
             if entry.ended is UNRECORDED:
