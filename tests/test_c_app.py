@@ -12,6 +12,7 @@ from governor_fw.core_c import library
 from governor_fw.core_c import records as R
 from governor_fw.params.table import PARAMS
 from tests.support.c_build import STRICT_WARNINGS
+from tests.test_c_platform import _fma_flags
 
 INDEX = {d.name: i for i, d in enumerate(PARAMS)}
 
@@ -164,3 +165,60 @@ def test_a_live_parameter_change_the_law_refuses_leaves_the_law_as_it_was(lib):
     assert lib.gfw_app_set_params(app, values, C.byref(field)) < 0
     assert lib.gfw_config_field_name(field.value) == b"gate_max"     # as the Python names it
     assert bytes(app) == before
+
+
+def _load(lib, image):
+    """gfw_app_load_params on a HAL whose nv_read gives ``image`` (bytes), None = no image."""
+    hal = Hal()
+
+    def nv_read(_c, buf, cap, length):
+        if image is None:
+            return 1                                   # GFW_NV_MISSING
+        C.memmove(buf, image, len(image))
+        length[0] = len(image)
+        return 0                                       # GFW_NV_IMAGE
+    hal._nv = R.NV_READ(nv_read)
+    hal.hal.nv_read = hal._nv
+    p = R.Params()
+    for i in range(len(PARAMS)):
+        p.value[i] = 12345.0                           # what the record held before: overwritten
+    buf = (C.c_uint8 * 4096)()
+    assert lib.gfw_app_load_params(C.byref(p), C.byref(hal.hal), buf, len(buf)) == 0
+    return p
+
+
+def test_the_store_at_boot_is_the_python_stores(lib, tmp_path):
+    """gfw_app_load_params (defaults, then the image the HAL reads) against ParamStore.boot."""
+    from governor_fw.params.store import ParamStore
+    path = tmp_path / "eeprom.bin"
+    py = ParamStore(str(path))
+    assert py.set("GOV_BP", 0.03)[0] and py.set("GOV_ALGO", 2)[0] and py.save()
+    cases = [(path.read_bytes(), str(path)), (None, str(tmp_path / "none.bin")), (b"garbage" * 9, None)]
+    for image, where in cases:
+        if where is None:
+            (tmp_path / "bad.bin").write_bytes(image)
+            where = str(tmp_path / "bad.bin")
+        want = ParamStore.boot(where)
+        got = _load(lib, image)
+        assert list(got.value) == list(want.values), where
+        assert list(got.saved) == list(want.saved) and got.faults == want.faults, where
+
+
+def test_a_build_that_breaks_a_build_rule_does_not_boot(tmp_path):
+    """gfw_app_init runs the build rules' self-test first: a library built with FMA contraction
+    (which the ctypes core's loader refuses before any init) refuses to boot, naming the rule."""
+    path = library.build(flags=_fma_flags(), out_dir=tmp_path)
+    lib = C.CDLL(str(path))
+    for name in ("gfw_app_init", "gfw_app_error_text", "gfw_params_defaults"):
+        res, args = library._SIGNATURES[name]
+        getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
+    lib.size = R.check_layout(lib)
+    st, app, text = _init(lib, Hal(), _cfg(), _params(lib))
+    assert st < 0 and text == "platform: " + lib_rule_name(lib, 0x04)
+    assert bytes(app) == bytes([0xA5] * lib.size)
+
+
+def lib_rule_name(lib, bit: int) -> str:
+    lib.gfw_platform_rule_name.restype = C.c_char_p
+    lib.gfw_platform_rule_name.argtypes = [C.c_uint32]
+    return lib.gfw_platform_rule_name(bit).decode()

@@ -8,6 +8,7 @@
 #include <stddef.h>
 
 #include "gfw_faults.h"
+#include "gfw_platform.h"
 #include "gen/governor_can.h"
 
 #define APP_NAP_S 0.25            /* input_wait.py wait_event: the longest sleep between checks */
@@ -67,7 +68,7 @@ static bool settings_ok(double v, bool zero_ok)
 void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
 {
     static const char *const parts[] = {"", "settings", "hal", "law", "spans", "conditioning", "outputs",
-                                        "supervision", "watchdog"};
+                                        "supervision", "watchdog", "platform"};
     static const char *const settings_fields[] = {"period", "mode", "plant_timeout", "heartbeat_period",
                                                   "watchdog_timeout", "boot_wait"};
     const char *part = "";
@@ -102,6 +103,14 @@ void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
             break;
         case GFW_APP_PART_WATCHDOG:
             field = gfw_wdt_field_name((gfw_wdt_field_t)err->field);
+            break;
+        case GFW_APP_PART_PLATFORM:   /* the first broken rule's name */
+            for (uint32_t b = 0U; b < GFW_PLATFORM_RULES; b++) {
+                if (((uint32_t)err->field & (1UL << b)) != 0U) {
+                    field = gfw_platform_rule_name(1UL << b);
+                    break;
+                }
+            }
             break;
         default:
             break;
@@ -142,6 +151,7 @@ gfw_status_t gfw_app_load_params(gfw_params_t *p, const gfw_hal_t *hal, uint8_t 
     if ((p != NULL) && (hal != NULL) && (hal->nv_read != NULL) && (buf != NULL)) {
         uint32_t len = 0U;
         const gfw_nv_status_t read = hal->nv_read(hal->ctx, buf, cap, &len);
+        (void)gfw_params_defaults(p);    /* the store as constructed, then its load */
         if ((read == GFW_NV_IMAGE) && (len <= cap)) {
             st = gfw_params_load(p, read, buf, len);
         } else {
@@ -210,6 +220,12 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     }
     if (!gfw_hal_complete(hal)) {
         return refuse(err, GFW_E_NULL, GFW_APP_PART_HAL, 0);
+    }
+    {
+        const uint32_t broken = gfw_platform_check();
+        if (broken != GFW_PLATFORM_OK) {
+            return refuse(err, GFW_E_STATE, GFW_APP_PART_PLATFORM, (int32_t)broken);
+        }
     }
     st = check_cfg(cfg, err);
     if (st != GFW_OK) {
@@ -287,7 +303,7 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     app->nmt_state = GFW_NMT_PRE_OPERATIONAL;
     app->opened = -1;
     app->ticks_run = 0U;
-    hb_ticks = round(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))) */
+    hb_ticks = rint(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))): half to even */
     app->hb_every = (hb_ticks >= 1.0) ? ((hb_ticks < 4294967295.0) ? (uint32_t)hb_ticks : 4294967295U) : 1U;
     app->command_event = 0U;
     app->fired_at = 0.0;

@@ -3,7 +3,7 @@
 EEPROM image its parameters become, and its command line. DESIGN.md "Run directory" and
 governor_fw/c/README.md, "The SocketCAN host build".
 
-* The program: $GOVERNOR_FW_C, else build/c-host/governor-fw-c of this checkout; refused when it
+* The program: $GOVERNOR_FW_C_PROGRAM, else build/c-host/governor-fw-c of this checkout; refused when it
   is missing or older than any source of governor_fw/c/ (a stale build would judge old code).
 * What it cannot take (refused before anything starts, never skipped): firmware-side events (the
   scenario's `param` / `command` events reach a firmware over MAVLink, which the C build has
@@ -27,7 +27,7 @@ from hil.bench.commands import FIRMWARE_CPU, python_module, realtime_options
 from hil.bench.errors import RunError
 from hil.scenario import Scenario
 
-ENV = "GOVERNOR_FW_C"   # the program to run instead of this checkout's build
+ENV = "GOVERNOR_FW_C_PROGRAM"   # the program to run instead of this checkout's build
 ROOT = Path(__file__).resolve().parents[2]
 BUILT = ROOT / "build" / "c-host" / "governor-fw-c"
 SOURCES = ROOT / "governor_fw" / "c"

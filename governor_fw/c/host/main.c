@@ -260,11 +260,11 @@ int main(int argc, char *argv[])
         return bad_input(err);
     }
     gfw_sc_hal(&bus, &hal);
-    (void)gfw_params_defaults(&params);   /* the store as constructed (ParamStore()), then the image */
-    if (opts.eeprom != NULL) {
-        /* gfw_app_load_params loads into the record as given (gfw_params_load): it must hold the defaults */
+    if (opts.eeprom != NULL) {   /* ParamStore.boot without a defaults file: the defaults, then the image */
         (void)gfw_app_load_params(&params, &hal, image, (uint32_t)sizeof image);
         eeprom_lines(opts.eeprom, &params, &bus);
+    } else {                     /* no EEPROM (governor-fw run without --eeprom): the table's defaults */
+        (void)gfw_params_defaults(&params);
     }
     const gfw_app_cfg_t cfg = {
         .period = opts.period, .mode = opts.mode, .plant_timeout = opts.plant_timeout,
