@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from hil import netns
-from hil.bench import commands
+from hil.bench import c_firmware, commands
 from hil.bench.errors import RunError
 from hil.bench.inputs import write_firmware_params
 from hil.bench.mavlink_wiring import wire_firmware
@@ -23,14 +23,16 @@ from hil.scenario import Scenario
 def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, mode: str, speedup: float,
             record: RunRecord, gcs: list[str] | None = None, bench_port: int = 0,
             ready_timeout: float = READY_TIMEOUT, firmware: str = "python", wall_budget: float | None = None,
-            core: str = "python") -> None:
+            core: str = "python", c_build: Path | None = None) -> None:
     """Start the processes, play the scenario, stop them; fills ``record`` (run.json) as it goes.
 
     ``where``: the bus's namespace (netns.bus_namespace, decided once by the caller);
     ``ready_timeout``, ``wall_budget``: wall s. ``firmware="external"``: a governor the bench did
     not start (a controller on a real bus): only the plant node is started; the bench waits for
     the controller's heartbeat (0x701), and firmware-side events go to the controller's MAVLink
-    endpoint, the first ``gcs`` URL (none: they are reported as not applied)."""
+    endpoint, the first ``gcs`` URL (none: they are reported as not applied). ``firmware="c"``: the
+    C build ``c_build`` (hil/bench/c_firmware.py: checked by the caller, no MAVLink, the
+    parameters as DIR/eeprom.bin, the bus recorded by the plant node)."""
     from hil.bench import audit
     from hil.bench.link import COMMANDS, GroundLink
     from hil.mavlink_relay import MavlinkRelay
@@ -41,7 +43,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
     # runs in one of its own (the unprivileged user namespace of run(), see netns)
     ns = netns.Namespace() if where is netns.BusNamespace.TO_MAKE else None
     fw_events = scenario.firmware_events()
-    link = relay = listener = wiring = None
+    link = relay = listener = wiring = eeprom_job = None
     if external:
         fw_argv = None
         if gcs:
@@ -50,6 +52,13 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
         elif fw_events:
             record.add_notes([f"{len(fw_events)} firmware-side event(s) not applied: the external controller's "
                               "MAVLink endpoint was not given (--gcs URL)"])
+    elif firmware == "c":
+        # the image is written while the plant node starts up (both are Python start-ups)
+        eeprom_job = c_firmware.start_eeprom(scenario, params, out)
+        fw_argv = c_firmware.command(c_build, scenario, bus, mode, speedup, out / c_firmware.EEPROM_NAME)
+        record.add_notes(["firmware: the C build (governor-fw-c) booted from eeprom.bin (params.parm saved by "
+                          "`governor-fw params import`); it writes no firmware_trace.csv (trace.csv has the plant's "
+                          "columns only) and has no MAVLink; bus.blf is the plant node's recording"])
     else:
         wiring = wire_firmware(bench_port, gcs or [], ns is not None)
         # lockstep: the firmware holds where the bench's link plays an event, so each lands on its tick
@@ -59,7 +68,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
                                             hold=hold, core=core)
         record.mavlink = wiring.as_record()
     plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout,
-                                        hold=link is not None and link.hold)
+                                        hold=link is not None and link.hold, log_bus=firmware == "c")
     record.processes = [ProcessRecord("plant", argv=plant_argv),
                         ProcessRecord("firmware", argv=fw_argv) if fw_argv else
                         ProcessRecord("firmware", external=True, ended="not started by the bench")]
@@ -98,6 +107,8 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             listener.close()
             listener = None
         fw = None
+        if eeprom_job is not None:
+            c_firmware.finish_eeprom(eeprom_job, params)
         if not external:
             fw = spawn(fw_argv, "firmware", out, ns, logs)
             procs.append(fw)
@@ -120,6 +131,9 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
             if ended[name] != "exited":
                 record.add_notes([f"the {name} process did not exit by itself at the end ({ended[name]})"])
     finally:
+        if eeprom_job is not None and eeprom_job.poll() is None:
+            eeprom_job.kill()
+            eeprom_job.communicate()
         for entry, p in zip(record.processes, procs):
             how = stop_process(p)
             if entry.ended is UNRECORDED:
