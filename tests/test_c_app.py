@@ -207,17 +207,8 @@ def test_a_build_that_breaks_a_build_rule_does_not_boot(tmp_path):
     """gfw_app_init runs the build rules' self-test first: a library built with FMA contraction
     (which the ctypes core's loader refuses before any init) refuses to boot, naming the rule."""
     path = library.build(flags=fma_flags(), out_dir=tmp_path)
-    lib = C.CDLL(str(path))
-    for name in ("gfw_app_init", "gfw_app_error_text", "gfw_params_defaults"):
-        res, args = library._SIGNATURES[name]
-        getattr(lib, name).restype, getattr(lib, name).argtypes = res, args
+    lib = library.declare(C.CDLL(str(path)))     # not load(): it refuses such a build before any init
     lib.size = R.check_layout(lib)
     st, app, text = _init(lib, Hal(), _cfg(), _params(lib))
-    assert st < 0 and text == "platform: " + lib_rule_name(lib, 0x04)
+    assert st < 0 and text == "platform: " + lib.gfw_platform_rule_name(0x04).decode()
     assert bytes(app) == bytes([0xA5] * lib.size)
-
-
-def lib_rule_name(lib, bit: int) -> str:
-    lib.gfw_platform_rule_name.restype = C.c_char_p
-    lib.gfw_platform_rule_name.argtypes = [C.c_uint32]
-    return lib.gfw_platform_rule_name(bit).decode()

@@ -243,14 +243,11 @@ def test_boot_messages_of_each_eeprom_case(program, tmp_path):
 @pytest.fixture(scope="module")
 def app_lib(tmp_path_factory):
     from governor_fw.core_c import library
-    from governor_fw.core_c import records as R
     out = tmp_path_factory.mktemp("app_nv")
     built = build_shared(out, [str(p) for p in library.sources()] + [str(HOST / "gfw_nv_file.c")], "gfw_app_nv",
                          extra=STRICT_WARNINGS)
     lib, size = library.load(Path(built._name))   # (a coverage build lands elsewhere: c_build.output_dir)
     lib.size = size
-    lib.gfw_app_load_params.argtypes = (C.POINTER(R.Params), C.POINTER(R.Hal), C.POINTER(C.c_uint8), C.c_uint32)
-    lib.gfw_app_load_params.restype = C.c_int32
     lib.gfw_app_control_task.argtypes = (C.c_void_p, C.c_int64)
     lib.gfw_app_control_task.restype = None
     lib.gfw_nv_file_init.argtypes = (C.POINTER(NvFile), C.c_char_p)

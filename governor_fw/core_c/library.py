@@ -104,20 +104,29 @@ _SIGNATURES = {
     "gfw_app_selftune": (POINTER(R.Selftune), [_APP]),
     "gfw_params_defaults": (c_int32, [POINTER(R.Params)]),
     "gfw_config_field_name": (c_char_p, [c_int32]),
+    "gfw_platform_check": (c_uint32, []),
+    "gfw_platform_rule_name": (c_char_p, [c_uint32]),
 }
+
+
+def declare(lib: C.CDLL, names=_SIGNATURES) -> C.CDLL:
+    """The signatures of ``names`` (default: every function) on ``lib``: the ctypes core's and the
+    tests' one list."""
+    for name in names:
+        res, args = _SIGNATURES[name]
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+    return lib
 
 
 def check_platform(lib: C.CDLL) -> None:
     """The build rules' self-test of the loaded library (gfw_platform_check, PORTING.md "Build
     rules"): CoreBuildError naming each rule the build or this CPU breaks (a contracted
     multiply-add, flushed subnormals...), which would make the C application's bits differ."""
-    check = lib.gfw_platform_check
-    check.restype, check.argtypes = c_uint32, []
-    name = lib.gfw_platform_rule_name
-    name.restype, name.argtypes = c_char_p, [c_uint32]
-    bad = check()
+    bad = declare(lib, ("gfw_platform_check", "gfw_platform_rule_name")).gfw_platform_check()
     if bad:
-        rules = [name(1 << i).decode() for i in range(32) if bad & (1 << i)]
+        rules = [lib.gfw_platform_rule_name(1 << i).decode() for i in range(32) if bad & (1 << i)]
         raise CoreBuildError(f"--core c: the C firmware's build breaks the build rules bit-exactness needs "
                              f"(gfw_platform_check: {', '.join(rules)}; PORTING.md, \"Build rules\")")
 
@@ -127,9 +136,5 @@ def load(path: Path | None = None) -> tuple[C.CDLL, int]:
     CoreBuildError when its self-test fails (check_platform); ValueError when a record's ctypes
     mirror does not match the library (records.check_layout)."""
     lib = C.CDLL(str(path if path is not None else build()))
-    check_platform(lib)
-    for name, (res, args) in _SIGNATURES.items():
-        fn = getattr(lib, name)
-        fn.restype = res
-        fn.argtypes = args
-    return lib, R.check_layout(lib)
+    check_platform(lib)      # first: a library of the platform check alone is refused by its rule
+    return declare(lib), R.check_layout(lib)

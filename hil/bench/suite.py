@@ -28,6 +28,7 @@ from tqdm import tqdm
 from hil import netns
 from hil.bench import c_firmware, files, junit
 from hil.bench import report as R
+from hil.bench.run import CORES
 from hil.bench.trace_columns import check_signals
 from hil.scenario import ScenarioError
 
@@ -91,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="passed to each run (hil-bench run --mode; default lockstep)")
     ap.add_argument("--speedup", type=float, default=None,
                     help="passed to each run: lockstep pace N x real time (default: each scenario's own)")
-    ap.add_argument("--core", choices=("python", "c"), default="python",
+    ap.add_argument("--core", choices=CORES, default="python",
                     help="the firmware's control application of every run (hil-bench run --core)")
     ap.add_argument("--firmware", choices=("python", "c"), default="python",
                     help="passed to each run: python (`governor-fw run`) or c (the C build `governor-fw-c`: "
