@@ -65,6 +65,17 @@ static bool settings_ok(double v, bool zero_ok)
 }
 
 /* -- init --------------------------------------------------------------------------------------- */
+/* text into buf[i ..], leaving room for the NUL of a buffer of n bytes; returns the next index */
+static uint32_t append(char *buf, uint32_t n, uint32_t i, const char *text)
+{
+    uint32_t at = i;
+    for (uint32_t j = 0U; (text[j] != '\0') && ((at + 1U) < n); j++) {
+        buf[at] = text[j];
+        at++;
+    }
+    return at;
+}
+
 void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
 {
     static const char *const parts[] = {"", "settings", "hal", "law", "spans", "conditioning", "outputs",
@@ -73,8 +84,7 @@ void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
                                                   "watchdog_timeout", "boot_wait"};
     const char *part = "";
     const char *field = "";
-    uint32_t i = 0U;
-    uint32_t j = 0U;
+    uint32_t i;
     if ((buf == NULL) || (n == 0U)) {
         return;
     }
@@ -116,21 +126,9 @@ void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n)
             break;
         }
     }
-    while ((part[j] != '\0') && (i + 1U < n)) {
-        buf[i] = part[j];
-        i++;
-        j++;
-    }
+    i = append(buf, n, 0U, part);
     if ((field[0] != '\0') && (i + 3U < n)) {
-        buf[i] = ':';
-        buf[i + 1U] = ' ';
-        i += 2U;
-        j = 0U;
-        while ((field[j] != '\0') && (i + 1U < n)) {
-            buf[i] = field[j];
-            i++;
-            j++;
-        }
+        i = append(buf, n, append(buf, n, i, ": "), field);
     }
     buf[i] = '\0';
 }

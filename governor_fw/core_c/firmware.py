@@ -20,7 +20,7 @@ from governor_fw.core_c import records as R
 from governor_fw.core_c.board import PythonBoard, frame_buffer
 from governor_fw.app import Firmware
 from governor_fw.hal import codec
-from governor_fw.hal.input_wait import InputWait, ReceiveMode
+from governor_fw.hal.input_wait import ReceiveMode
 from governor_fw.params import mapping
 from governor_fw.params.table import COUNT as PARAM_COUNT
 from governor_fw.settings import FirmwareSettings
@@ -69,7 +69,6 @@ class CoreCFirmware(Firmware):
         self.config = config
         self.law = None
         poll = self._platform(settings, bus, config.period, log_path, link, store, receive, poll, wall)
-        self.input_wait = InputWait(self.pic, self.clock, self.pit, poll)
         self.board = PythonBoard(self.can, self.pic, self.clock, self.pit, poll,
                                  timer_thread=self.receive != ReceiveMode.SINGLE_THREAD)
         lib, size = library.load() if lib is None else lib
