@@ -6,6 +6,8 @@
 
 void gv_puts(const char *s) { (void)fputs(s, stdout); }
 
+uint64_t gv_clock(void) { return 0u; }
+
 void gv_exit(int code)
 {
     (void)fflush(stdout);

@@ -3,7 +3,12 @@
 #ifndef GV_PLATFORM_H
 #define GV_PLATFORM_H
 
+#include <stdint.h>
+
 void gv_puts(const char *s);
 void gv_exit(int code);
+/* A clock for instruction counts: target, semihosting SYS_ELAPSED (under QEMU -icount shift=0 one
+ * tick per instruction); host: 0 (no count). */
+uint64_t gv_clock(void);
 
 #endif

@@ -50,6 +50,13 @@ void gv_exit(int code)
     }
 }
 
+uint64_t gv_clock(void)
+{
+    uint32_t block[2] = {0u, 0u};
+    (void)semihost(0x30u, block);                                    /* SYS_ELAPSED */
+    return ((uint64_t)block[1] << 32) | block[0];
+}
+
 void gv_fault(void)
 {
     gv_puts("FAIL fault exception\n");
