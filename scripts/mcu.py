@@ -64,6 +64,31 @@ STARTUP_FLAGS = ["-fno-tree-loop-distribute-patterns"]
 LDFLAGS = ["-nostdlib", "-Wl,--gc-sections"]
 QEMU_TIMEOUT = 120
 
+# -- the whole firmware (every governor_fw/c/*.c and gen/*.c) on the replay board ----------------
+# One row per build: its defines, its forbidden-helper rule (link_violations' arithmetic) and the
+# golden frames it must send (tests/golden/c/, app_vectors.py); enabled False: not buildable here yet.
+APP_BUILDS = {
+    "double": dict(defs=[], rule="double", header="app_loop.h", enabled=True),
+    # the float32 build of the whole firmware (gfw_real_t, branch f32): switch on when merged; its
+    # frames are not the Python's double ones (a float32 recording or the float32 C on the host)
+    "float32": dict(defs=["-DGFW_FLOAT32"], rule="float32", header="app_loop_float32.h", enabled=False),
+}
+APP_SOURCES = sorted(CDIR.glob("*.c")) + sorted((CDIR / "gen").glob("*.c"))
+# arm-none-eabi-gcc makes an enum with no negative member unsigned (short enums, the bare-metal
+# AAPCS): gfw_config.c's range check "(int32_t)f >= 0" is then always true (-Wtype-limits)
+APP_FW_FLAGS = ["-Wno-type-limits"]
+# libm (sqrt, floor, ceil, rint, ldexp: exact in newlib) and what it needs from libc (errno)
+APP_LIBS = ["-Wl,--start-group", "-lm", "-lc", "-lgcc", "-Wl,--end-group"]
+# where the whole firmware runs per core: (machine, linker script, RAM of the core's own board).
+# gfw_app_t alone is ~17 KiB: the M0 build does not fit the microbit's 16 KiB RAM, so it runs on
+# mps2-an385, a Cortex-M3 (ARMv7-M executes the ARMv6-M code; the flags stay -mcpu=cortex-m0)
+MICROBIT_RAM = 16 * 1024
+APP_STACK = 4 * 1024        # B kept for the stack when judging whether an image fits a RAM
+APP_MACHINES = {
+    "m4f": ("mps2-an386", "link_mps2.ld", "Cortex-M4F on mps2-an386"),
+    "m0": ("mps2-an385", "link_mps2.ld", "Cortex-M0 build (-mcpu=cortex-m0, ARMv6-M code) on mps2-an385's Cortex-M3"),
+}
+
 LIBM = {"floor", "floorf", "frexp", "frexpf", "ldexp", "ldexpf", "scalbn", "scalbnf", "sqrt",
         "sqrtf", "fabs", "fabsf", "modf", "pow", "exp", "log", "sin", "cos", "lrint", "round"}
 FLOAT_HELPER = re.compile(r"^__aeabi_[df]|^__(add|sub|mul|div|fix|float|extend|trunc|cmp|eq|ne|lt|le|gt|ge|unord)[sd]f")
@@ -129,15 +154,67 @@ def runner_image(core: str, arith: str, form: str, bench_steps: int | None = Non
     return elf, objs
 
 
-def qemu_cmd(core: str, elf: Path, extra=()) -> list:
-    return ["qemu-system-arm", "-machine", CORES[core]["machine"], "-display", "none",
+def firmware_objects(core: str, defs=()) -> list[Path]:
+    """Every file of the firmware compiled for one core with a build's defines (two at a time)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    tag = "".join("_" + re.sub(r"\W", "", d) for d in defs)
+    d = BUILD / core / f"firmware{tag}"
+    d.mkdir(parents=True, exist_ok=True)
+    flags = [*CORES[core]["cflags"], *CFLAGS, *APP_FW_FLAGS, *defs, f"-I{CDIR}"]
+
+    def one(src: Path) -> Path:
+        out = d / f"{src.parent.name}_{src.stem}.o" if src.parent != CDIR else d / f"{src.stem}.o"
+        _checked(["arm-none-eabi-gcc", *flags, "-c", src, "-o", out])
+        return out
+
+    with ThreadPoolExecutor(2) as pool:
+        return list(pool.map(one, APP_SOURCES))
+
+
+def app_image(core: str, build: str, bench: bool = False, header: Path | None = None,
+              fw: list[Path] | None = None) -> tuple[Path, list[Path], list[Path], str]:
+    """ELF of the replay runner with the whole firmware for one (core, build); returns it, the
+    firmware's objects, the runner's own and the QEMU machine it runs on.  ``header``: golden
+    frames other than the build's (a test's corrupted copy); ``fw``: objects already compiled."""
+    row = APP_BUILDS[build]
+    c = CORES[core]
+    vectors = VECTORS if header is None else header.parent
+    name = row["header"] if header is None else header.name
+    d = BUILD / core / f"app_{build}" / ("bench" if bench else "check")
+    if header is not None:
+        d = header.parent / f"app_{core}_{build}"
+    d.mkdir(parents=True, exist_ok=True)
+    fw = firmware_objects(core, row["defs"]) if fw is None else fw
+    flags = [*c["cflags"], *CFLAGS, *row["defs"], f"-I{CDIR}", f"-I{MCU}", f"-I{vectors}",
+             f'-DGA_HEADER="{name}"', f'-DGA_BUILD="{build}"', *(["-DGA_BENCH"] if bench else [])]
+    own = [d / "app_runner.o", d / "startup.o"]
+    _checked(["arm-none-eabi-gcc", *flags, "-c", MCU / "app_runner.c", "-o", own[0]])
+    _checked(["arm-none-eabi-gcc", *c["cflags"], *CFLAGS, *STARTUP_FLAGS, f"-I{MCU}", "-c", MCU / "startup.c",
+              "-o", own[1]])
+    machine, ld, _ = APP_MACHINES[core]
+    elf = d / "app.elf"
+    _checked(["arm-none-eabi-gcc", *c["cflags"], *LDFLAGS, f"-L{MCU}", "-T", ld, *own, *fw, *APP_LIBS,
+              f"-Wl,-Map={elf.with_suffix('.map')}", "-o", elf])
+    return elf, fw, own, machine
+
+
+def image_size(elf: Path) -> dict[str, int]:
+    """text, data, bss of an image (arm-none-eabi-size); flash = text + data, ram = data + bss."""
+    text, data, bss = (int(x) for x in _checked(["arm-none-eabi-size", elf]).splitlines()[1].split()[:3])
+    return dict(text=text, data=data, bss=bss, flash=text + data, ram=data + bss)
+
+
+def qemu_cmd(core: str, elf: Path, extra=(), machine: str | None = None) -> list:
+    return ["qemu-system-arm", "-machine", machine or CORES[core]["machine"], "-display", "none",
             "-monitor", "none", "-serial", "none", "-chardev", "stdio,id=semi",
             "-semihosting-config", "enable=on,target=native,chardev=semi", *extra, "-kernel", elf]
 
 
-def run_image(core: str, elf: Path, extra=(), timeout: float = QEMU_TIMEOUT) -> subprocess.CompletedProcess:
+def run_image(core: str, elf: Path, extra=(), timeout: float = QEMU_TIMEOUT,
+              machine: str | None = None) -> subprocess.CompletedProcess:
     try:
-        return _run(qemu_cmd(core, elf, extra), timeout=timeout, stdin=subprocess.DEVNULL)
+        return _run(qemu_cmd(core, elf, extra, machine), timeout=timeout, stdin=subprocess.DEVNULL)
     except subprocess.TimeoutExpired as exc:
         return subprocess.CompletedProcess(exc.cmd, 124, exc.stdout or "",
                                            f"no exit within {timeout} s")
@@ -166,9 +243,12 @@ def runtime_helpers(elf: Path, objs: list[Path]) -> list[str]:
     return sorted(set(defined_symbols(elf)) - ours)
 
 
-def link_violations(core: str, arith: str, elf: Path, objs: list[Path]) -> list[str]:
-    """What the build may not link (checked on the image and on the kernel object)."""
-    names = set(defined_symbols(elf)) | undefined_symbols(objs[0])
+def link_violations(core: str, arith: str, elf: Path, objs: list[Path], checked: int = 1) -> list[str]:
+    """What the build may not link (checked on the image and on what objs[:checked] need: the
+    kernel object, or every object of the whole firmware)."""
+    names = set(defined_symbols(elf))
+    for o in objs[:checked]:
+        names |= undefined_symbols(o)
     bad = []
     if arith == "fixed":
         bad += [f"floating-point helper {n}" for n in sorted(names) if FLOAT_HELPER.search(n)]
@@ -214,7 +294,65 @@ def check_misra() -> list[str]:
             for f, line, rule in req]
 
 
-def test(cores=tuple(CORES), ariths=tuple(KERNELS), forms=FORMS, misra: bool = True) -> int:
+def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
+    """The whole firmware of every enabled build on every core against its golden frames."""
+    failures, images = [], 0
+    for build, row in APP_BUILDS.items():
+        if builds is not None and build not in builds:
+            continue
+        if not row["enabled"]:
+            print(f"skip app/{build}: not enabled in scripts/mcu.py APP_BUILDS (defines {' '.join(row['defs'])})")
+            continue
+        for core in cores:
+            name = f"{core}/app/{build}"
+            elf, fw, own, machine = app_image(core, build)
+            size = image_size(elf)
+            res = run_image(core, elf, machine=machine)
+            images += 1
+            last = (res.stdout.strip().splitlines() or ["(no output)"])[-1]
+            ok = res.returncode == 0 and last.startswith("PASS ")
+            print(f"{'ok  ' if ok else 'FAIL'} {name:28s} {last}")
+            print(f"     {APP_MACHINES[core][2]}: flash {size['flash']} B, RAM {size['ram']} B"
+                  f" (data + bss; + stack)")
+            if core == "m0":
+                fits = size["ram"] + APP_STACK <= MICROBIT_RAM
+                print(f"     the microbit's {MICROBIT_RAM} B RAM: {size['ram']} B + {APP_STACK} B stack "
+                      f"{'fit' if fits else 'do not fit'}")
+            if not ok:
+                failures.append(f"{name}: exit {res.returncode}\n{res.stdout}{res.stderr}")
+            bad = link_violations(core, row["rule"], elf, fw, checked=len(fw))
+            helpers = runtime_helpers(elf, fw + own)
+            print(f"     {name} links: {' '.join(helpers) or 'no runtime helper'}")
+            failures += [f"{name}: links {b}" for b in bad]
+            if core == cores[0] and header_of(build) == "app_loop.h":
+                failures += corrupted_copy_fails(core, build, fw)
+    return failures, images
+
+
+def header_of(build: str) -> str:
+    return APP_BUILDS[build]["header"]
+
+
+def corrupted_copy_fails(core: str, build: str, fw: list[Path]) -> list[str]:
+    """The replay of a copy of the golden frames with one bit flipped (RPDO1 of tick 200) must fail,
+    naming that tick: proof that the runner compares what the firmware sends."""
+    sys.path.insert(0, str(ROOT))
+    from tests.golden import app_vectors
+
+    d = BUILD / core / f"app_{build}" / "corrupted"
+    d.mkdir(parents=True, exist_ok=True)
+    doc, _ = app_vectors.flip_bit(app_vectors.read_recording(), 200)
+    header = d / "app_loop.h"
+    header.write_text(app_vectors.header_text(doc))
+    elf, _, _, machine = app_image(core, build, header=header, fw=fw)
+    res = run_image(core, elf, machine=machine)
+    first = (res.stdout.splitlines() or ["(no output)"])[0]
+    ok = res.returncode == 1 and first.startswith("FAIL tick 200: id 0x202 expected ")
+    print(f"{'ok  ' if ok else 'FAIL'} {core}/app/{build} one flipped bit fails: {first}")
+    return [] if ok else [f"{core}/app/{build}: a corrupted frame was not caught ({res.returncode}): {first}"]
+
+
+def test(cores=tuple(CORES), ariths=tuple(KERNELS), forms=FORMS, misra: bool = True, app: bool = True) -> int:
     missing = missing_tools() + ([] if not misra or shutil.which("cppcheck") else ["cppcheck"])
     if missing:
         print(f"test-mcu: missing {', '.join(missing)} (make mcu-sysdeps installs them)", file=sys.stderr)
@@ -237,12 +375,16 @@ def test(cores=tuple(CORES), ariths=tuple(KERNELS), forms=FORMS, misra: bool = T
                     print(f"     {core}/{arith} kernel needs: {' '.join(needs) or 'nothing'};"
                           f" image links: {' '.join(runtime_helpers(elf, objs)) or 'no runtime helper'}")
                 failures += [f"{name}: links {b}" for b in bad]
+    images = len(cores) * len(ariths) * len(forms)
+    if app:
+        app_failures, app_images = test_app(cores)
+        failures += app_failures
+        images += app_images
     if misra:
         failures += check_misra()
     for f in failures:
         print(f"FAIL {f}", file=sys.stderr)
-    print(f"test-mcu: {'FAILED' if failures else 'passed'}"
-          f" ({len(cores) * len(ariths) * len(forms)} images)")
+    print(f"test-mcu: {'FAILED' if failures else 'passed'} ({images} images)")
     return 1 if failures else 0
 
 
@@ -253,6 +395,7 @@ def main(argv=None) -> int:
     t.add_argument("--core", choices=sorted(CORES), action="append")
     t.add_argument("--arith", choices=sorted(KERNELS), action="append")
     t.add_argument("--no-misra", action="store_true")
+    t.add_argument("--no-app", action="store_true", help="only the kernels, not the whole firmware")
     sub.add_parser("misra", help="only the MISRA C:2012 check")
     ns = ap.parse_args(argv)
     if ns.cmd == "misra":
@@ -263,7 +406,7 @@ def main(argv=None) -> int:
         for b in bad:
             print(f"FAIL {b}", file=sys.stderr)
         return 1 if bad else 0
-    return test(tuple(ns.core or CORES), tuple(ns.arith or KERNELS), misra=not ns.no_misra)
+    return test(tuple(ns.core or CORES), tuple(ns.arith or KERNELS), misra=not ns.no_misra, app=not ns.no_app)
 
 
 if __name__ == "__main__":

@@ -122,6 +122,19 @@ def groups(doc: dict) -> tuple[list, list[int], list, list[int]]:
     return rx, rx_start, tx, tx_start
 
 
+def flip_bit(doc: dict, tick: int, byte: int = 3, bit: int = 0) -> tuple[dict, bytes]:
+    """A copy of the recording whose RPDO1 of ``tick`` has one payload bit flipped (a check that the
+    replay fails), and that frame's corrupted payload."""
+    doc = json.loads(json.dumps(doc))
+    _, _, tx, tx_start = groups(doc)
+    target = next(i for i in range(tx_start[1 + tick], tx_start[2 + tick]) if tx[i][0] == ID_RPDO1)
+    sent = [f for f in doc["frames"] if f[0] == "tx"]
+    data = bytearray.fromhex(sent[target][2])
+    data[byte] ^= 1 << bit
+    sent[target][2] = data.hex()
+    return doc, bytes(data)
+
+
 def _frames(name: str, frames: list) -> list[str]:
     out = [f"static const ga_frame_t {name}[] = {{"]
     for can_id, data in frames:

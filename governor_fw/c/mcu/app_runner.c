@@ -17,12 +17,16 @@
  * Prints "PASS app/<build> <ticks> ticks, <n> frames" or "FAIL ..."; exits 0 / 1 (semihosting on the
  * target, stdio on the host: platform.h).
  *
- * -DGA_BENCH: no compare; prints the instructions of each cycle's gfw_app_cycle call
- * (platform.h gv_clock: QEMU -icount, one virtual ns per instruction) as "BENCH min med max".
+ * -DGA_BENCH: also prints the instructions of the gfw_app_cycle calls (platform.h gv_clock: QEMU
+ * -icount shift=0, one virtual ns per instruction), "BENCH <min> <median> <p90> <max> <tick of max>" over the ticks;
+ * they include the board's callbacks (the frame compare: some tens of instructions per frame).
  */
 #include <stdint.h>
 
-#include "app_loop.h"
+#ifndef GA_HEADER
+#define GA_HEADER "app_loop.h"
+#endif
+#include GA_HEADER
 #include "gfw_app.h"
 #include "platform.h"
 
@@ -107,7 +111,6 @@ static void ga_fail_end(ga_board_t *b)
 static bool ga_can_send(void *ctx, const gfw_can_frame_t *f)
 {
     ga_board_t *b = ctx;
-#ifndef GA_BENCH
     if (b->tx_next >= ga_tx_seg[b->seg + 1u]) {
         ga_where(b);
         gv_puts("unexpected frame ");
@@ -133,7 +136,6 @@ static bool ga_can_send(void *ctx, const gfw_can_frame_t *f)
         gv_puts("\n");
         ga_fail_end(b);
     }
-#endif
     b->tx_next++;
     if (f->id == 0x080u) {
         b->rx_open++;        /* the plant's answers to this SYNC may come now */
@@ -210,7 +212,6 @@ static bool ga_nv_write(void *ctx, const uint8_t *image, uint32_t len, bool move
 /* The end of one call (boot, cycle, shutdown): every frame the Python firmware sent in it was sent. */
 static void ga_segment_done(ga_board_t *b)
 {
-#ifndef GA_BENCH
     if (b->tx_next != ga_tx_seg[b->seg + 1u]) {
         const ga_frame_t *e = &ga_tx[b->tx_next];
         ga_where(b);
@@ -223,7 +224,6 @@ static void ga_segment_done(ga_board_t *b)
         gv_puts(", firmware sent nothing\n");
         ga_fail_end(b);
     }
-#endif
     b->tx_next = ga_tx_seg[b->seg + 1u];
     b->seg++;
     b->idle_waits = 0u;
@@ -306,13 +306,21 @@ int main(void)
     gfw_app_shutdown(&ga_app);
     ga_segment_done(b);
 #ifdef GA_BENCH
+    uint32_t kmax = 0u;
+    for (uint32_t k = 1u; k < GA_TICKS; k++) {
+        kmax = (ga_insn[k] > ga_insn[kmax]) ? k : kmax;
+    }
     ga_sort(ga_insn, GA_TICKS);
     gv_puts("BENCH ");
     ga_put_u(ga_insn[0]);
     gv_puts(" ");
     ga_put_u(ga_insn[GA_TICKS / 2u]);
     gv_puts(" ");
+    ga_put_u(ga_insn[(GA_TICKS * 9u) / 10u]);
+    gv_puts(" ");
     ga_put_u(ga_insn[GA_TICKS - 1u]);
+    gv_puts(" ");
+    ga_put_u(kmax);
     gv_puts("\n");
 #endif
     if (b->rx_next != GA_N_RX) {

@@ -1,0 +1,77 @@
+"""The whole C firmware against the Python firmware's golden frames (tests/golden/app_vectors.py).
+
+On the host: the replay runner (governor_fw/c/mcu/app_runner.c) linked with the firmware's shared
+library (governor_fw/core_c/library.py, the suite's cached build) sends every frame the Python
+firmware sent, and fails on one flipped bit of one expected frame, naming the tick, the
+identifier and both payloads (``make test-mcu`` runs the same replay on both cores, and checks
+that a corrupted copy fails there too).  The header is what the generator makes of the recording.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from governor_fw.core_c import library
+from tests.golden import app_vectors as av
+
+ROOT = Path(__file__).resolve().parents[1]
+MCU_DIR = ROOT / "governor_fw" / "c" / "mcu"
+
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+
+
+def test_header_is_what_the_generator_makes_of_the_recording():
+    doc = av.read_recording()
+    assert doc["format"] == av.FORMAT
+    assert av.HEADER.read_text() == av.header_text(doc)
+    # a recording worth replaying: every tick's SYNC and RPDOs, a start, a fault and a trip
+    rx, rx_start, tx, tx_start = av.groups(doc)
+    assert doc["ticks"] == 401 and len(tx_start) == doc["ticks"] + 3
+    assert sum(1 for i, _ in tx if i == av.ID_SYNC) == doc["ticks"]
+
+
+def test_generator_refuses_a_recording_that_lost_a_frame():
+    doc = av.read_recording()
+    frames = [f for f in doc["frames"] if not (f[0] == "tx" and f[1] == av.ID_SYNC and f[2] == "05000000")]
+    with pytest.raises(ValueError, match="SYNC"):
+        av.groups({**doc, "frames": frames})
+
+
+def _flip_one_bit(tmp: Path, tick: int = 200) -> tuple[Path, int, bytes]:
+    """A copy of the header whose expected RPDO1 of ``tick`` has one payload bit flipped."""
+    doc, data = av.flip_bit(av.read_recording(), tick)
+    out = tmp / "app_loop.h"
+    out.write_text(av.header_text(doc))
+    return out, tick, data
+
+
+def _host_runner(tmp: Path, vectors: Path) -> Path:
+    lib = library.build()
+    exe = tmp / "app_runner"
+    subprocess.run(["cc", "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
+                    f"-I{ROOT / 'governor_fw' / 'c'}", f"-I{MCU_DIR}", f"-I{vectors}",
+                    str(MCU_DIR / "app_runner.c"), str(MCU_DIR / "host_platform.c"), str(lib),
+                    f"-Wl,-rpath,{lib.parent}", "-o", str(exe)], check=True, capture_output=True, text=True)
+    return exe
+
+
+@needs_cc
+def test_whole_firmware_sends_the_python_frames_on_the_host(tmp_path):
+    res = subprocess.run([str(_host_runner(tmp_path, av.HEADER.parent))], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert res.stdout.strip().splitlines()[-1] == "PASS app/double 401 ticks, 1286 frames sent as recorded"
+
+
+@needs_cc
+def test_one_flipped_bit_of_one_expected_frame_fails_on_the_host(tmp_path):
+    header, tick, data = _flip_one_bit(tmp_path)
+    res = subprocess.run([str(_host_runner(tmp_path, header.parent))], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1, res.stdout
+    first = res.stdout.splitlines()[0]
+    assert first.startswith(f"FAIL tick {tick}: id 0x202 expected 0x202 [{data.hex()}], firmware sent 0x202 [")
+    assert re.search(r"firmware sent 0x202 \[[0-9a-f]{12}\]$", first)
