@@ -95,8 +95,11 @@ mcu-sysdeps:
 	      libnewlib-arm-none-eabi qemu-system-arm cppcheck; }
 
 # Every kernel build (double, float32, Q2.29 integer-only) with the golden vectors, bare metal on
-# emulated Cortex-M4F (mps2-an386) and Cortex-M0 (microbit) under QEMU, bit for bit; what each
-# build links (arm-none-eabi-nm); MISRA C:2012 Required findings (scripts/mcu.py).
+# emulated Cortex-M4F (mps2-an386) and Cortex-M0 (microbit) under QEMU, bit for bit; the whole
+# firmware (every build row of scripts/mcu.py APP_BUILDS) replayed against the Python firmware's
+# golden frames on the Cortex-M4F and, built for the Cortex-M0, on mps2-an385's Cortex-M3 (it needs
+# more than the microbit's 16 KiB RAM); what each build links (arm-none-eabi-nm); MISRA C:2012
+# Required findings (scripts/mcu.py).
 test-mcu: $(STAMP) mcu-sysdeps
 	$(PY) scripts/mcu.py test
 
@@ -127,9 +130,13 @@ cgen: $(STAMP)
 	$(PY) scripts/cgen.py
 	$(PY) scripts/gen_c_params.py
 
+# ... and the whole firmware's golden frames: a lockstep bench run of tests/golden/app_loop.toml
+# (the Python firmware) recorded into tests/golden/app_loop.json.gz, then as C arrays
+# (tests/golden/c/app_loop.h) for the replay runner of make test-mcu (tests/golden/app_vectors.py).
 golden: $(STAMP)
 	$(PY) -m tests.golden.generate
 	$(PY) -m tests.golden.default_trace
+	$(PY) -m tests.golden.app_vectors
 
 clean:
 	rm -rf $(VENV) runs build *.egg-info

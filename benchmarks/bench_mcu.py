@@ -17,6 +17,22 @@ incremental, pseudo-incremental):
 * which runtime helpers the kernel pulls in (none for the fixed-point
   build, no ``__aeabi_d*`` for the float32 build on the M4F).
 
+Then the whole firmware (every build row of ``scripts/mcu.py`` APP_BUILDS
+that is enabled, per core, on the replay board of ``make test-mcu``):
+
+* flash and RAM per module: what the linker kept of each object (the map
+  file, after ``--gc-sections``): code + constants, initialised data, bss;
+  libgcc / libm / libc per archive; and the firmware's RAM, ``gfw_app_t``
+  (the runner's one static instance);
+* instructions per control-application cycle: the ``gfw_app_cycle`` call of
+  each of the recorded ticks under ``qemu-system-arm -icount shift=6`` (the
+  virtual clock advances 64 ns per instruction; the runner reads the mps2
+  board's 25 MHz CMSDK timer around each call: 1.6 ticks per instruction;
+  semihosting ``SYS_ELAPSED`` is host time in QEMU 7.2 and QEMU ships no TCG
+  plugin in Debian), min / median / 90th percentile / max; they include
+  the replay board's callbacks (the frame compare);
+* which runtime helpers the image links.
+
 Instruction counts are exact for QEMU's model (one per executed
 instruction, conditional ones included), not cycles.  Skips with a message
 when the Arm toolchain or QEMU is missing (``make mcu-sysdeps``).
@@ -85,6 +101,88 @@ def measure(core: str, arith: str, form: str) -> dict:
                 helper_flash=helper_flash)
 
 
+# -icount shift=6: 64 virtual ns per instruction; the mps2 timer ticks every 40 ns (25 MHz), so
+# 1.6 ticks per instruction: the count is exact to one instruction
+ICOUNT_SHIFT = 6
+TIMER_NS = 40
+MAP_ONE = re.compile(r"^ (\.(?:text|rodata|data|bss)\S*)\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+)$")
+MAP_NAME = re.compile(r"^ (\.(?:text|rodata|data|bss)\S*)$")
+MAP_REST = re.compile(r"^\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+)$")
+
+
+def linked_per_module(map_file: Path) -> dict[str, dict[str, int]]:
+    """module -> {flash, data, bss}: the input sections the linker kept (after the memory map's
+    heading), per object file, or per archive (libgcc.a, libm.a, libc.a) for the libraries."""
+    out: dict[str, dict[str, int]] = {}
+    name = None
+    started = False
+    for line in map_file.read_text().splitlines():
+        if not started:
+            started = line.startswith("Linker script and memory map")
+            continue
+        m = MAP_ONE.match(line)
+        if m:
+            sec, size, obj = m.groups()
+        elif MAP_NAME.match(line):
+            name = MAP_NAME.match(line).group(1)
+            continue
+        elif name is not None and MAP_REST.match(line):
+            sec, (size, obj) = name, MAP_REST.match(line).groups()
+        else:
+            name = None
+            continue
+        name = None
+        mod = re.sub(r"\(.*\)$", "", Path(obj).name) if "(" in obj else Path(obj).stem
+        rec = out.setdefault(mod, {"flash": 0, "data": 0, "bss": 0})
+        kind = "bss" if sec.startswith(".bss") else "data" if sec.startswith(".data") else "flash"
+        rec[kind] += int(size, 16)
+    return out
+
+
+def measure_app(core: str, build: str) -> dict:
+    elf, fw, own, machine = mcu.app_image(core, build, bench=True)
+    res = mcu.run_image(core, elf, extra=["-icount", f"shift={ICOUNT_SHIFT}"], machine=machine)
+    line = next((x for x in res.stdout.splitlines() if x.startswith("BENCH ")), None)
+    if res.returncode != 0 or line is None:
+        raise RuntimeError(f"{elf}: bench run failed ({res.returncode}): {res.stdout}{res.stderr}")
+    *ticks, kmax = (int(x) for x in line.split()[1:])
+    lo, med, p90, hi = (round(t * TIMER_NS / 2 ** ICOUNT_SHIFT) for t in ticks)
+    helpers = mcu.runtime_helpers(elf, fw + own)
+    sizes = mcu.defined_symbols(elf, types="TtWwBbDdRr")
+    return dict(machine=machine, size=mcu.image_size(elf), modules=linked_per_module(elf.with_suffix(".map")),
+                insn=(lo, med, p90, hi, kmax), helpers=helpers, app=sizes.get("ga_app", 0),
+                helper_flash=sum(sizes.get(h, 0) for h in helpers))
+
+
+def main_app() -> None:
+    print()
+    print("the whole firmware on the replay board (scripts/mcu.py APP_BUILDS; make test-mcu's golden frames)")
+    for build, row in mcu.APP_BUILDS.items():
+        if not row["enabled"]:
+            print(f"  {build}: not enabled (scripts/mcu.py APP_BUILDS)")
+            continue
+        results = {core: measure_app(core, build) for core in mcu.CORES}
+        print(f"instructions per gfw_app_cycle call (QEMU -icount, {build}), over the recorded ticks:")
+        print(f"  {'core':4s} {'machine':11s} {'min':>7s} {'median':>7s} {'p90':>7s} {'max':>9s} (tick) "
+              f"{'flash B':>8s} {'RAM B':>6s} {'gfw_app_t':>9s}")
+        for core, r in results.items():
+            lo, med, p90, hi, kmax = r["insn"]
+            print(f"  {core:4s} {r['machine']:11s} {lo:7d} {med:7d} {p90:7d} {hi:9d} ({kmax}) "
+                  f"{r['size']['flash']:8d} {r['size']['ram']:6d} {r['app']:9d}", flush=True)
+        mods = sorted({m for r in results.values() for m in r["modules"]})
+        print(f"flash (code + constants + data) / RAM (data + bss) per module kept by the linker ({build}):")
+        print("  " + f"{'module':22s}" + "".join(f" {c + ' flash':>10s} {c + ' RAM':>8s}" for c in results))
+        for m in mods:
+            cells = ""
+            for r in results.values():
+                rec = r["modules"].get(m, {"flash": 0, "data": 0, "bss": 0})
+                cells += f" {rec['flash'] + rec['data']:10d} {rec['data'] + rec['bss']:8d}"
+            print(f"  {m:22s}{cells}")
+        print(f"runtime helpers the image links ({build}):")
+        for core, r in results.items():
+            print(f"  {core:4s} {len(r['helpers']):2d} ({r['helper_flash']} B): {' '.join(r['helpers'])}")
+
+
 def main() -> int:
     missing = mcu.missing_tools()
     if missing:
@@ -107,6 +205,7 @@ def main() -> int:
     print("runtime helpers each kernel file needs (arm-none-eabi-nm -u):")
     for (core, arith), names in needs.items():
         print(f"  {core:4s} {arith:8s} {len(names):2d}: {' '.join(names) or 'none'}")
+    main_app()
     return 0
 
 

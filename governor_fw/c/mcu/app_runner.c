@@ -17,9 +17,10 @@
  * Prints "PASS app/<build> <ticks> ticks, <n> frames" or "FAIL ..."; exits 0 / 1 (semihosting on the
  * target, stdio on the host: platform.h).
  *
- * -DGA_BENCH: also prints the instructions of the gfw_app_cycle calls (platform.h gv_clock: QEMU
- * -icount shift=0, one virtual ns per instruction), "BENCH <min> <median> <p90> <max> <tick of max>" over the ticks;
- * they include the board's callbacks (the frame compare: some tens of instructions per frame).
+ * -DGA_BENCH: also prints the clock ticks of the gfw_app_cycle calls (platform.h gv_clock; under
+ * QEMU -icount a fixed number per instruction: benchmarks/bench_mcu.py), "BENCH <min> <median>
+ * <p90> <max> <tick of max>" over the ticks; they include the board's callbacks (the frame
+ * compare: some tens of instructions per frame).
  */
 #include <stdint.h>
 
@@ -106,6 +107,26 @@ static void ga_fail_end(ga_board_t *b)
     gv_exit(1);
 }
 
+/* "FAIL tick k: id 0x... expected 0x... [..], firmware sent 0x... [..]" (sent NULL: "nothing"), exit 1. */
+static void ga_fail_expected(ga_board_t *b, const ga_frame_t *e, const gfw_can_frame_t *sent)
+{
+    char s[8];
+    ga_where(b);
+    gv_puts("id 0x");
+    ga_put_hex(s, e->id, 3u);
+    gv_puts(s);
+    gv_puts(" expected ");
+    ga_put_frame(e->id, e->dlc, e->data);
+    gv_puts(", firmware sent ");
+    if (sent == 0) {
+        gv_puts("nothing");
+    } else {
+        ga_put_frame(sent->id, sent->dlc, sent->data);
+    }
+    gv_puts("\n");
+    ga_fail_end(b);
+}
+
 /* ------------------------------------------------------------ the board */
 
 static bool ga_can_send(void *ctx, const gfw_can_frame_t *f)
@@ -124,17 +145,7 @@ static bool ga_can_send(void *ctx, const gfw_can_frame_t *f)
         same = f->data[i] == e->data[i];
     }
     if (!same) {
-        ga_where(b);
-        gv_puts("id 0x");
-        char s[8];
-        ga_put_hex(s, e->id, 3u);
-        gv_puts(s);
-        gv_puts(" expected ");
-        ga_put_frame(e->id, e->dlc, e->data);
-        gv_puts(", firmware sent ");
-        ga_put_frame(f->id, f->dlc, f->data);
-        gv_puts("\n");
-        ga_fail_end(b);
+        ga_fail_expected(b, e, f);
     }
     b->tx_next++;
     if (f->id == 0x080u) {
@@ -213,16 +224,7 @@ static bool ga_nv_write(void *ctx, const uint8_t *image, uint32_t len, bool move
 static void ga_segment_done(ga_board_t *b)
 {
     if (b->tx_next != ga_tx_seg[b->seg + 1u]) {
-        const ga_frame_t *e = &ga_tx[b->tx_next];
-        ga_where(b);
-        gv_puts("id 0x");
-        char s[8];
-        ga_put_hex(s, e->id, 3u);
-        gv_puts(s);
-        gv_puts(" expected ");
-        ga_put_frame(e->id, e->dlc, e->data);
-        gv_puts(", firmware sent nothing\n");
-        ga_fail_end(b);
+        ga_fail_expected(b, &ga_tx[b->tx_next], 0);
     }
     b->tx_next = ga_tx_seg[b->seg + 1u];
     b->seg++;

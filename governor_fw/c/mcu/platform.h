@@ -7,8 +7,8 @@
 
 void gv_puts(const char *s);
 void gv_exit(int code);
-/* A clock for instruction counts: target, semihosting SYS_ELAPSED (under QEMU -icount shift=0 one
- * tick per instruction); host: 0 (no count). */
+/* A clock for instruction counts: target (mps2), the CMSDK timer's ticks (under QEMU -icount
+ * shift=N: 2^N / 40 ticks per instruction, startup.c); host: 0 (no count). */
 uint64_t gv_clock(void);
 
 #endif

@@ -50,11 +50,18 @@ void gv_exit(int code)
     }
 }
 
+/* mps2 boards: CMSDK APB TIMER0 (0x40000000), a 32-bit down-counter on the 25 MHz system clock,
+ * started at the first call; returns the ticks counted since (modulo 2^32).  Under QEMU
+ * -icount shift=N the clock is virtual, 2^N ns per instruction: instructions = ticks * 40 / 2^N. */
 uint64_t gv_clock(void)
 {
-    uint32_t block[2] = {0u, 0u};
-    (void)semihost(0x30u, block);                                    /* SYS_ELAPSED */
-    return ((uint64_t)block[1] << 32) | block[0];
+    volatile uint32_t *timer = (volatile uint32_t *)0x40000000u;   /* CTRL, VALUE, RELOAD */
+    if ((timer[0] & 1u) == 0u) {
+        timer[2] = 0xFFFFFFFFu;
+        timer[1] = 0xFFFFFFFFu;
+        timer[0] = 1u;
+    }
+    return (uint64_t)(0xFFFFFFFFu - timer[1]);
 }
 
 void gv_fault(void)
