@@ -141,6 +141,9 @@ def linked_per_module(map_file: Path) -> dict[str, dict[str, int]]:
 
 def measure_app(core: str, build: str) -> dict:
     elf, fw, own, machine = mcu.app_image(core, build, bench=True)
+    if not machine.startswith("mps2-"):
+        # gv_clock reads the mps2 board's timer (startup.c): no count on another board
+        raise RuntimeError(f"{core}/{build} runs on {machine}: instructions are counted on the mps2 boards only")
     res = mcu.run_image(core, elf, extra=["-icount", f"shift={ICOUNT_SHIFT}"], machine=machine)
     line = next((x for x in res.stdout.splitlines() if x.startswith("BENCH ")), None)
     if res.returncode != 0 or line is None:

@@ -79,14 +79,16 @@ APP_SOURCES = sorted(CDIR.glob("*.c")) + sorted((CDIR / "gen").glob("*.c"))
 APP_FW_FLAGS = ["-Wno-type-limits"]
 # libm (sqrt, floor, ceil, rint, ldexp: exact in newlib) and what it needs from libc (errno)
 APP_LIBS = ["-Wl,--start-group", "-lm", "-lc", "-lgcc", "-Wl,--end-group"]
-# where the whole firmware runs per core: (machine, linker script, RAM of the core's own board).
-# gfw_app_t alone is ~17 KiB: the M0 build does not fit the microbit's 16 KiB RAM, so it runs on
-# mps2-an385, a Cortex-M3 (ARMv7-M executes the ARMv6-M code; the flags stay -mcpu=cortex-m0)
-MICROBIT_RAM = 16 * 1024
+# where the whole firmware runs per core: (machine, linker script, what it is), the core's own
+# board first when the image fits its RAM (data + bss + APP_STACK), else the fallback. The double
+# build's gfw_app_t alone is ~17 KiB: it does not fit the microbit's 16 KiB, so the M0 build runs
+# on mps2-an385, a Cortex-M3 (ARMv7-M executes ARMv6-M code; the flags stay -mcpu=cortex-m0)
 APP_STACK = 4 * 1024        # B kept for the stack when judging whether an image fits a RAM
 APP_MACHINES = {
-    "m4f": ("mps2-an386", "link_mps2.ld", "Cortex-M4F on mps2-an386"),
-    "m0": ("mps2-an385", "link_mps2.ld", "Cortex-M0 build (-mcpu=cortex-m0, ARMv6-M code) on mps2-an385's Cortex-M3"),
+    "m4f": [("mps2-an386", "link_mps2.ld", "Cortex-M4F on mps2-an386", 4 << 20)],
+    "m0": [("microbit", "link_microbit.ld", "Cortex-M0 on microbit", 16 << 10),
+           ("mps2-an385", "link_mps2.ld",
+            "Cortex-M0 build (-mcpu=cortex-m0, ARMv6-M code) on mps2-an385's Cortex-M3", 4 << 20)],
 }
 
 LIBM = {"floor", "floorf", "frexp", "frexpf", "ldexp", "ldexpf", "scalbn", "scalbnf", "sqrt",
@@ -192,11 +194,27 @@ def app_image(core: str, build: str, bench: bool = False, header: Path | None = 
     _checked(["arm-none-eabi-gcc", *flags, "-c", MCU / "app_runner.c", "-o", own[0]])
     _checked(["arm-none-eabi-gcc", *c["cflags"], *CFLAGS, *STARTUP_FLAGS, f"-I{MCU}", "-c", MCU / "startup.c",
               "-o", own[1]])
-    machine, ld, _ = APP_MACHINES[core]
     elf = d / "app.elf"
-    _checked(["arm-none-eabi-gcc", *c["cflags"], *LDFLAGS, f"-L{MCU}", "-T", ld, *own, *fw, *APP_LIBS,
-              f"-Wl,-Map={elf.with_suffix('.map')}", "-o", elf])
-    return elf, fw, own, machine
+
+    def link(ld: str) -> None:
+        _checked(["arm-none-eabi-gcc", *c["cflags"], *LDFLAGS, f"-L{MCU}", "-T", ld, *own, *fw, *APP_LIBS,
+                  f"-Wl,-Map={elf.with_suffix('.map')}", "-o", elf])
+
+    # linked for the largest board to measure it, then again for the first board whose RAM it fits
+    largest = max(APP_MACHINES[core], key=lambda m: m[3])
+    link(largest[1])
+    board = app_board(core, elf)
+    if board is not largest:
+        link(board[1])
+    return elf, fw, own, board[0]
+
+
+def app_board(core: str, elf: Path) -> tuple:
+    """The board an image runs on: the first of APP_MACHINES[core] whose RAM holds its data + bss +
+    APP_STACK, else the largest."""
+    boards = APP_MACHINES[core]
+    ram = image_size(elf)["ram"] + APP_STACK
+    return next((b for b in boards if ram <= b[3]), max(boards, key=lambda m: m[3]))
 
 
 def image_size(elf: Path) -> dict[str, int]:
@@ -303,6 +321,9 @@ def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
         if not row["enabled"]:
             print(f"skip app/{build}: not enabled in scripts/mcu.py APP_BUILDS (defines {' '.join(row['defs'])})")
             continue
+        if not (VECTORS / row["header"]).exists():
+            failures.append(f"app/{build}: no golden frames tests/golden/c/{row['header']}")
+            continue
         for core in cores:
             name = f"{core}/app/{build}"
             elf, fw, own, machine = app_image(core, build)
@@ -312,12 +333,13 @@ def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
             last = (res.stdout.strip().splitlines() or ["(no output)"])[-1]
             ok = res.returncode == 0 and last.startswith("PASS ")
             print(f"{'ok  ' if ok else 'FAIL'} {name:28s} {last}")
-            print(f"     {APP_MACHINES[core][2]}: flash {size['flash']} B, RAM {size['ram']} B"
-                  f" (data + bss; + stack)")
-            if core == "m0":
-                fits = size["ram"] + APP_STACK <= MICROBIT_RAM
-                print(f"     the microbit's {MICROBIT_RAM} B RAM: {size['ram']} B + {APP_STACK} B stack "
-                      f"{'fit' if fits else 'do not fit'}")
+            board = app_board(core, elf)
+            print(f"     {board[2]}: flash {size['flash']} B, RAM {size['ram']} B (data + bss)"
+                  f" + {APP_STACK} B stack")
+            for other in APP_MACHINES[core]:
+                if other[3] < size["ram"] + APP_STACK:
+                    print(f"     does not fit {other[0]}'s {other[3]} B RAM: {size['ram']} B + {APP_STACK} B"
+                          f" stack (gfw_app_t {defined_symbols(elf, 'bB').get('ga_app', 0)} B)")
             if not ok:
                 failures.append(f"{name}: exit {res.returncode}\n{res.stdout}{res.stderr}")
             bad = link_violations(core, row["rule"], elf, fw, checked=len(fw))

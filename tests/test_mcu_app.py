@@ -21,6 +21,7 @@ from tests.golden import app_vectors as av
 
 ROOT = Path(__file__).resolve().parents[1]
 MCU_DIR = ROOT / "governor_fw" / "c" / "mcu"
+ID_HB_IO = 0x702
 
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
@@ -75,3 +76,20 @@ def test_one_flipped_bit_of_one_expected_frame_fails_on_the_host(tmp_path):
     first = res.stdout.splitlines()[0]
     assert first.startswith(f"FAIL tick {tick}: id 0x202 expected 0x202 [{data.hex()}], firmware sent 0x202 [")
     assert re.search(r"firmware sent 0x202 \[[0-9a-f]{12}\]$", first)
+
+
+@pytest.mark.e2e
+def test_the_recording_is_what_the_bench_records_today():
+    """``make golden`` again gives the checked-in frames: the lockstep run is repeatable bit for bit
+    and the Python firmware still sends what the target replay expects (a behaviour change shows
+    here first; re-record with ``make golden`` when it is meant). All but the I/O node's heartbeats:
+    the node sends them on its wall clock, so how many fall in a run depends on its speed."""
+    doc = av.record()
+    old = av.read_recording()
+
+    def tick_bound(d):
+        return [f for f in d["frames"] if not (f[0] == "rx" and f[1] == ID_HB_IO)]
+
+    assert doc["image"] == old["image"]
+    assert doc["ticks"] == old["ticks"]
+    assert tick_bound(doc) == tick_bound(old)

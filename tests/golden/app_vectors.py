@@ -10,7 +10,9 @@ them) and the parameter values it ran on (``params.parm``).  Kept as
 ``app_loop.json.gz``: the period, the tick count, the parameter values'
 EEPROM image (``eeprom.encode`` of every parameter: the C boots from it
 through ``nv_read``) and the frames ``[direction, id, data hex]``.  Lockstep
-runs are repeatable bit for bit, so re-recording gives the same file.
+runs are repeatable bit for bit, so re-recording gives the same frames, but
+for how many of the I/O node's heartbeats fall in the run (the node sends
+them on its wall clock; tests/test_mcu_app.py, e2e).
 
 Header (``c/app_loop.h``, types in ``governor_fw/c/mcu/app_types.h``), what
 the replay board (``governor_fw/c/mcu/app_runner.c``) needs:
