@@ -93,3 +93,30 @@ def test_the_recording_is_what_the_bench_records_today():
     assert doc["image"] == old["image"]
     assert doc["ticks"] == old["ticks"]
     assert tick_bound(doc) == tick_bound(old)
+
+
+def test_bench_counts_what_the_linker_kept_per_module(tmp_path):
+    """benchmarks/bench_mcu.py's per-module flash and RAM: the sections of the memory map (after the
+    discarded ones), one-line and two-line entries, objects and archive members."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_mcu", ROOT / "benchmarks" / "bench_mcu.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    m = tmp_path / "app.map"
+    m.write_text("\n".join([
+        "Discarded input sections",
+        " .text.gone     0x00000000       0x40 /b/gfw_law.o",
+        "Linker script and memory map",
+        " .text.gfw_law_tick",
+        "                0x00000100      0x1a0 /b/gfw_law.o",
+        " .rodata.tbl    0x000002a0       0x20 /b/gfw_law.o",
+        " .text          0x000002c0       0x30 /usr/lib/gcc/arm-none-eabi/12/libgcc.a(_arm_addsubdf3.o)",
+        " .bss.ga_app    0x20000000     0x4340 /b/app_runner.o",
+        " .data.x        0x20004340        0x8 /b/app_runner.o",
+        " *(.text*)",
+    ]) + "\n")
+    mods = bench.linked_per_module(m)
+    assert mods["gfw_law"] == {"flash": 0x1a0 + 0x20, "data": 0, "bss": 0}
+    assert mods["libgcc.a"] == {"flash": 0x30, "data": 0, "bss": 0}
+    assert mods["app_runner"] == {"flash": 0, "data": 8, "bss": 0x4340}
