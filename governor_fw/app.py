@@ -230,10 +230,12 @@ class Firmware:
 
     def _start_tick(self, k: int) -> None:
         """Open the input window of tick k and send SYNC(k) (this node is the SYNC producer)."""
-        if self.settings.mode == LOCKSTEP:
+        if self.settings.mode == LOCKSTEP and not self.can.echoes:
             # what came before SYNC(k) is handled before its window opens: a heartbeat the node
             # sent before it got SYNC(k) must not count as one that followed it (no-answer rule;
-            # a kernel bus has no echo of our SYNC to order them by)
+            # a kernel bus has no echo of our SYNC to order them by). A bus that echoes orders
+            # them by the echo of SYNC(k) (inputs.py): no drain, SYNC(k) goes out at once and
+            # the echoes of RPDO1/2 of k-1 are read while the plant works (docs/DESIGN.md)
             self.input_wait.drain()
         self.inputs.open_window(k)
         codec.pack_sync(self.tx_sync.data, k)
