@@ -7,7 +7,7 @@ from governor_fw.control.codes import CMD_FREQ_SETPOINT, CMD_POWER_SETPOINT  # g
 from governor_fw.control.governor import CMD_ESTOP_RESET, CMD_FAULT_RESET, GovernorInputs, GovernorLaw, GovernorOutputs
 from governor_fw.hal import codec
 from governor_fw.hal import faults as F
-from governor_fw.hal.can_controller import CanController, TxMailbox
+from governor_fw.hal.can_controller import CanController, TxMailbox, bus_in_process
 from governor_fw.hal.conditioning import SignalConditioning
 from governor_fw.hal.input_wait import InputWait, ReceiveMode
 from governor_fw.hal.inputs import InputImage
@@ -81,7 +81,8 @@ class Firmware:
         self.realtime: dict[str, str] = {}
         self.hold = TickHold(settings.lockstep_hold)   # the link moves it (MAV_CMD_DO_PAUSE_CONTINUE)
         self.can = CanController(bus, self.pic, self.clock, codec.FW_TX_IDS, settings.tx_depth, log_path)
-        self.can.poll_spin = settings.rx_spin
+        # spinning helps only where the peer runs on another core (a bus between processes)
+        self.can.poll_spin = 0 if bus_in_process(bus) else settings.rx_spin
         self.nmt_state = codec.NMT_PRE_OPERATIONAL
         self.ticks_run = 0
         self._closed = False

@@ -451,6 +451,34 @@ def test_no_answer_needs_heartbeats_sent_after_our_sync():
     assert img.burst_over()
 
 
+def test_firmware_spins_only_on_a_bus_between_processes():
+    """--rx-spin is the polls of a waiting poll() on a bus whose peer runs in another process; on
+    python-can's virtual bus the peers share this interpreter and run only while we block: 0."""
+    from governor_fw.app import Firmware, FirmwareSettings
+    from governor_fw.control.governor import GovernorConfig, GovernorLaw
+    from governor_fw.hal.input_wait import ReceiveMode
+
+    class OtherProcessBus(can.BusABC):
+        def __init__(self) -> None:
+            super().__init__(channel="x")
+
+        def send(self, msg, timeout=None) -> None:
+            pass
+
+        def _recv_internal(self, timeout):
+            return None, False
+
+    for bus, spin in ((can.Bus(interface="virtual", channel="fw-spin", ignore_config=True), 0),
+                      (OtherProcessBus(), 37)):
+        s = FirmwareSettings(ticks=1)
+        s.rx_spin = 37
+        fw = Firmware(s, bus, GovernorLaw(GovernorConfig()), receive=ReceiveMode.POLLED)
+        try:
+            assert fw.can.poll_spin == spin, type(bus).__name__
+        finally:
+            fw.can.shutdown()
+
+
 def test_controller_poll_spins_then_blocks():
     """poll_spin = N: a waiting poll() polls without blocking, then blocks for its timeout; the
     number of polls adapts between SPIN_MIN and N (doubled after a spin that found its frame,

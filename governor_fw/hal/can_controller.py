@@ -33,7 +33,8 @@ the socket costs about as much again on these machines. The number of polls
 adapts, as an adaptive mutex does: up to ``poll_spin`` (``--rx-spin``, default
 100: governor_fw/settings.py RX_SPIN), doubled after a spin that found its frame, halved after one that
 did not (the peer is not running: a loaded machine, more loops than cores),
-never below SPIN_MIN; ``poll_spin`` = 0 never spins. Only wall time and CPU
+never below SPIN_MIN; ``poll_spin`` = 0 never spins (the firmware sets 0 on a bus whose peers
+live in this process, ``bus_in_process``: they run only when this thread blocks). Only wall time and CPU
 use change, never which frames are received or in what order.
 
 Transmit: preallocated ``TxMailbox`` objects (one ``can.Message`` with a
@@ -61,6 +62,12 @@ from governor_fw.kernel import IRQ_CAN_ERROR, IRQ_CAN_RX, Clock, InterruptContro
 ECHO_DEPTH = 8     # frames per own identifier whose echo may still be on its way
 ECHO_DLC = 8       # classic CAN payload
 SPIN_MIN = 2       # polls before a waiting poll() blocks, at least, while poll_spin > 0 (module doc)
+
+
+def bus_in_process(bus) -> bool:
+    """True when every peer on ``bus`` runs in this process (python-can's virtual bus): a peer that
+    needs this interpreter to run cannot answer while we spin, so a waiting poll never spins."""
+    return type(bus).__name__ == "VirtualBus"
 
 
 def bus_echoes(bus) -> bool:
@@ -196,7 +203,7 @@ class CanController:
         """Polled mode: wait up to ``timeout`` wall s for a frame, then run the ISR
         for it and every frame already waiting; returns how many."""
         n = 0
-        recv = self.bus.recv
+        recv = self._recv
         request = self.pic.request
         spin = min(self.spin_budget, self.poll_spin) if timeout > 0.0 else 0
         while True:
@@ -223,6 +230,17 @@ class CanController:
             request(IRQ_CAN_RX, msg)
             n += 1
             timeout = 0.0
+
+    def _recv(self, timeout: float):
+        """One frame from the bus within ``timeout`` s, or None: what ``BusABC.recv`` does
+        (``_recv_internal``, then the bus's receive filters), without its per-call clock reads
+        and debug logging. A frame the filters drop ends a blocking wait early (None); the
+        polled waits call again."""
+        bus = self.bus
+        msg, filtered = bus._recv_internal(timeout)
+        while msg is not None and not (filtered or bus._matches_filters(msg)):
+            msg, filtered = bus._recv_internal(0.0)
+        return msg
 
     # -- ISRs ----------------------------------------------------------------------
     # -- own-frame echoes ------------------------------------------------------------

@@ -61,8 +61,18 @@ class _Receiver:
         self._thread = threading.Thread(target=self._run, name="can.rx", daemon=True)
         self._thread.start()
 
+    def _recv(self, timeout: float):
+        """One frame within ``timeout`` s, or None: ``BusABC.recv`` (``_recv_internal``, then the
+        bus's receive filters, which drop our own echoes) without its per-call clock reads and
+        debug logging; a frame the filters drop ends a blocking wait early (the loop calls again)."""
+        bus = self.bus
+        msg, filtered = bus._recv_internal(timeout)
+        while msg is not None and not (filtered or bus._matches_filters(msg)):
+            msg, filtered = bus._recv_internal(0.0)
+        return msg
+
     def _run(self) -> None:
-        recv = self.bus.recv
+        recv = self._recv
         listener = self.listener
         node = self.node
         spin_max = self.spin
