@@ -14,7 +14,8 @@ take in turn:
 * ``firmware: to SYNC(k+1)``: RPDO2 of k sent -> SYNC(k+1) sent (with SYNC sent ahead of the
   background, only the input drain; otherwise the background work too);
 
-and the time each process spends per tick inside the bus's recv (frames / empty) and send.
+and the time each process spends per tick inside the bus's receive (``_recv_internal``: frames,
+udp_multicast's echoes of its own frames included / empty polls) and send.
 The probe's wrappers cost a few us per tick; ticks/s here are below bench_loop_udp.py's.
 
     .venv/bin/python benchmarks/bench_loop_profile.py [--ticks 3000] [--bus SPEC] [--rx-spin N]

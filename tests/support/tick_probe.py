@@ -4,8 +4,8 @@
 
 Runs ``governor-fw ARGV`` or ``hil-plant ARGV`` in this process with time stamps taken at the
 named steps of each tick (CLOCK_MONOTONIC, ns: one clock for every process on the machine, so
-the two processes' stamps line up) and the wall time spent inside the bus's ``recv`` and
-``send`` (python-can's BusABC: every interface), written to OUT.npz at exit. The wrappers cost
+the two processes' stamps line up) and the wall time spent inside the bus's ``_recv_internal``
+(each datagram read, own echoes included) and ``send`` (the concrete interface class), written to OUT.npz at exit. The wrappers cost
 a few microseconds per tick themselves; the figures are for finding where the time goes, the
 throughput figures are bench_loop_udp.py's.
 """
@@ -39,40 +39,43 @@ class Probe:
         self.stamps[name][(self.k if k is None else k) % N] = now()
 
     def wrap_bus(self) -> None:
+        """Time the concrete bus class's ``_recv_internal`` (what both processes' receive paths
+        call, and BusABC.recv too) and ``send``, once the class is known."""
         probe = self
-        recv = can.BusABC.recv
-
-        def timed_recv(bus, timeout=None):
-            t = now()
-            msg = recv(bus, timeout)
-            i = probe.k % N
-            s = probe.stamps
-            if msg is None:
-                s["recv_none_ns"][i] += now() - t
-                s["recv_none"][i] += 1
-            else:
-                s["recv_frame_ns"][i] += now() - t
-                s["recv_frames"][i] += 1
-            return msg
-
-        can.BusABC.recv = timed_recv
         real_init = can.BusABC.__init__
 
-        def init(bus, *a, **kw):      # wrap the concrete class's send once it is known
+        def timed_recv(recv):
+            def wrapped(bus, timeout):
+                t = now()
+                result = recv(bus, timeout)
+                i = probe.k % N
+                s = probe.stamps
+                if result[0] is None:
+                    s["recv_none_ns"][i] += now() - t
+                    s["recv_none"][i] += 1
+                else:
+                    s["recv_frame_ns"][i] += now() - t
+                    s["recv_frames"][i] += 1
+                return result
+            return wrapped
+
+        def timed_send(send):
+            def wrapped(b, msg, timeout=None):
+                t = now()
+                try:
+                    return send(b, msg, timeout)
+                finally:
+                    i = probe.k % N
+                    probe.stamps["send_ns"][i] += now() - t
+                    probe.stamps["sends"][i] += 1
+            return wrapped
+
+        def init(bus, *a, **kw):
             real_init(bus, *a, **kw)
             cls = type(bus)
             if not getattr(cls, "_probe_wrapped", False):
-                send = cls.send
-
-                def timed_send(b, msg, timeout=None):
-                    t = now()
-                    try:
-                        return send(b, msg, timeout)
-                    finally:
-                        i = probe.k % N
-                        probe.stamps["send_ns"][i] += now() - t
-                        probe.stamps["sends"][i] += 1
-                cls.send = timed_send
+                cls._recv_internal = timed_recv(cls._recv_internal)
+                cls.send = timed_send(cls.send)
                 cls._probe_wrapped = True
 
         can.BusABC.__init__ = init
