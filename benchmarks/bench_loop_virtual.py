@@ -19,7 +19,8 @@ Three set-ups, each with the real GovernorLaw (default parameters):
   firmware itself costs per tick, without python-can's VirtualBus (which
   deep-copies every frame it delivers).
 
-Prints the median over repeats of ticks/s, each beside the floor measured
+Prints the median over repeats of ticks/s (the cases interleaved, so each
+repeat of every case sees the same load), each beside the floor measured
 in the same run (the goal: the firmware on the bus >= 80 % of the bus's own
 floor), and of the control-task execution time (PIT statistics).
 """
@@ -159,18 +160,20 @@ def main() -> int:
              ("no bus (firmware path)", run_no_bus))
     print(f"lockstep, {TICKS} ticks x {REPEATS} repeats, GovernorLaw with default parameters, "
           f"load average {os.getloadavg()[0]:.2f}")
-    floor = None
-    for name, fn in cases:
-        rates, execs = [], []
-        for r in range(REPEATS):
+    rates = {name: [] for name, _ in cases}
+    execs = {name: [] for name, _ in cases}
+    for r in range(REPEATS):          # interleaved: each repeat of every case sees the same load
+        for name, fn in cases:
             rate, ex = fn(r)
-            rates.append(rate)
-            execs.append(ex)
-        med = statistics.median(rates)
-        floor = med if floor is None else floor       # the first case is the bus alone
+            rates[name].append(rate)
+            execs[name].append(ex)
+    floor = statistics.median(rates[cases[0][0]])   # the first case is the bus alone
+    for name, _ in cases:
+        med = statistics.median(rates[name])
         print(f"  {name:26s} median {med:9.0f} ticks/s  {100 * med / floor:4.0f} % of the floor   "
-              f"(min {min(rates):.0f}, max {max(rates):.0f}; control task p50 "
-              f"{statistics.median(execs) * 1e6:.0f} us incl. waiting for inputs)")
+              f"(min {min(rates[name]):.0f}, max {max(rates[name]):.0f}; control task p50 "
+              f"{statistics.median(execs[name]) * 1e6:.0f} us incl. waiting for inputs)")
+    print(f"  load average at the end {os.getloadavg()[0]:.2f}")
     return 0
 
 
