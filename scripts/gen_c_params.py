@@ -67,9 +67,10 @@ def _options(d) -> str:
 
 def _row(d) -> str:
     if d.ptype == T.FLOAT:
-        nums = f"{_f32(d.min)}, {_f32(d.max)}, 0, 0, 0, {_f64(d.default)}"
+        # the default in both builds: the canon double, or (GFW_FLOAT32) its float32 literal
+        nums = f"{_f32(d.min)}, {_f32(d.max)}, 0, 0, 0, GFW_PARAM_REAL({_f64(d.default)}, {_f32(d.default)})"
     else:
-        nums = f"0.0f, 0.0f, {d.min}, {d.max}, {d.default}, {_f64(d.default)}"
+        nums = f"0.0f, 0.0f, {d.min}, {d.max}, {d.default}, GFW_R({_f64(d.default)})"
     target = f"GFW_PARAM_TARGET_{d.target.upper()}"
     return f'{{ "{d.name}", {TYPES[d.ptype]}, {target}, {nums}, {_options(d)}, "{d.field}" }}'
 

@@ -7,7 +7,7 @@
 #include <stddef.h>
 
 #define N_MAX GFW_TABLE_AXIS_MAX
-#define INF ((double)INFINITY)
+#define INF ((gfw_real_t)INFINITY)
 
 static const char *const field_names[GFW_ADAPTIVE_F_COUNT] = {
     "", "adaptive.kp.heads", "adaptive.kp.powers", "adaptive.kp", "adaptive.ki", "adaptive.kd",
@@ -41,17 +41,17 @@ gfw_status_t gfw_adaptive_validate(const gfw_adaptive_cfg_t *cfg, gfw_adaptive_f
         }
         if (st == GFW_OK) {
             st = gfw_bilinear_grid_check(cfg->kp, cfg->n_heads, cfg->n_powers,
-                                         GFW_BILINEAR_LO_ABOVE, 0.0, &p);
+                                         GFW_BILINEAR_LO_ABOVE, GFW_R(0.0), &p);
             f = GFW_ADAPTIVE_F_KP;
         }
         if (st == GFW_OK) {
             st = gfw_bilinear_grid_check(cfg->ki, cfg->n_heads, cfg->n_powers,
-                                         GFW_BILINEAR_LO_MIN, 0.0, &p);
+                                         GFW_BILINEAR_LO_MIN, GFW_R(0.0), &p);
             f = GFW_ADAPTIVE_F_KI;
         }
         if (st == GFW_OK) {
             st = gfw_bilinear_grid_check(cfg->kd, cfg->n_heads, cfg->n_powers,
-                                         GFW_BILINEAR_LO_MIN, 0.0, &p);
+                                         GFW_BILINEAR_LO_MIN, GFW_R(0.0), &p);
             f = GFW_ADAPTIVE_F_KD;
         }
         if (st == GFW_OK) {
@@ -88,28 +88,28 @@ gfw_status_t gfw_adaptive_init(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg,
         }
         s->cell.i = 0U;
         s->cell.j = 0U;
-        s->cell.fu = 0.0;
-        s->cell.fv = 0.0;
+        s->cell.fu = GFW_R(0.0);
+        s->cell.fv = GFW_R(0.0);
         s->cell.clamped = false;
         s->clamped = false;
-        s->kp = 0.0;
+        s->kp = GFW_R(0.0);
         s->ti = INF;
-        s->td = 0.0;
+        s->td = GFW_R(0.0);
         (void)gfw_adaptive_update(s, cfg, cfg->heads[0], cfg->powers[0]);
     }
     return st;
 }
 
-bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, double head,
-                         double power)
+bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, gfw_real_t head,
+                         gfw_real_t power)
 {
     bool ok = false;
     if ((s != NULL) && (cfg != NULL) && (isfinite(head) != 0) && (isfinite(power) != 0)) {
-        double kp;
-        double ki;
-        double kd;
-        double ti = INF;
-        double td = 0.0;
+        gfw_real_t kp;
+        gfw_real_t ki;
+        gfw_real_t kd;
+        gfw_real_t ti = INF;
+        gfw_real_t td = GFW_R(0.0);
         gfw_bilinear_locate(&s->cell, cfg->heads, cfg->n_heads, cfg->powers, cfg->n_powers,
                             head, power);
         /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
@@ -120,13 +120,13 @@ bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, doubl
         kd = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->kd_cells);
         /* kernel gains only: Kp in (0, inf), T_I > 0, T_D finite (rounding in an extreme table,
          * or a NaN corner, gives others) */
-        ok = (kp > 0.0) && (kp < INF);
+        ok = (kp > GFW_R(0.0)) && (kp < INF);
         if (ok) {
-            if (ki > 0.0) {
+            if (ki > GFW_R(0.0)) {
                 ti = kp / ki;
             }
             td = kd / kp;
-            ok = (ti > 0.0) && (td < INF);
+            ok = (ti > GFW_R(0.0)) && (td < INF);
         }
         if (ok) {
             s->kp = kp;
@@ -138,9 +138,9 @@ bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, doubl
     return ok;
 }
 
-static double clamp(double x, double lo, double hi)
+static gfw_real_t clamp(gfw_real_t x, gfw_real_t lo, gfw_real_t hi)
 {
-    double r = x;
+    gfw_real_t r = x;
     if (x < lo) {
         r = lo;
     } else if (x > hi) {
@@ -152,18 +152,18 @@ static double clamp(double x, double lo, double hi)
 }
 
 typedef struct {
-    double w00;
-    double w01;
-    double w10;
-    double w11;
-    double inv;
+    gfw_real_t w00;
+    gfw_real_t w01;
+    gfw_real_t w10;
+    gfw_real_t w11;
+    gfw_real_t inv;
 } weights_t;
 
-static void retune_cell(double (*t)[N_MAX], uint32_t i, uint32_t j, const weights_t *w,
-                        double now, double target, double step_max, double lo, double hi)
+static void retune_cell(gfw_real_t (*t)[N_MAX], uint32_t i, uint32_t j, const weights_t *w,
+                        gfw_real_t now, gfw_real_t target, gfw_real_t step_max, gfw_real_t lo, gfw_real_t hi)
 {
-    double d = target - now;
-    double lim = step_max * now;
+    gfw_real_t d = target - now;
+    gfw_real_t lim = step_max * now;
     if (d > lim) {
         d = lim;
     } else if (d < -lim) {
@@ -178,25 +178,25 @@ static void retune_cell(double (*t)[N_MAX], uint32_t i, uint32_t j, const weight
     t[i + 1U][j + 1U] = clamp(t[i + 1U][j + 1U] + (w->w11 * d), lo, hi);
 }
 
-void gfw_adaptive_retune(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, double head,
-                         double power, double kp, double ki, double step_max, double kp_lo,
-                         double kp_hi, double ki_lo, double ki_hi)
+void gfw_adaptive_retune(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, gfw_real_t head,
+                         gfw_real_t power, gfw_real_t kp, gfw_real_t ki, gfw_real_t step_max, gfw_real_t kp_lo,
+                         gfw_real_t kp_hi, gfw_real_t ki_lo, gfw_real_t ki_hi)
 {
     if ((s != NULL) && (cfg != NULL)) {
         weights_t w;
-        double fu;
-        double fv;
-        double kp_now;
-        double ki_now;
+        gfw_real_t fu;
+        gfw_real_t fv;
+        gfw_real_t kp_now;
+        gfw_real_t ki_now;
         gfw_bilinear_locate(&s->cell, cfg->heads, cfg->n_heads, cfg->powers, cfg->n_powers,
                             head, power);
         fu = s->cell.fu;
         fv = s->cell.fv;
-        w.w00 = (1.0 - fu) * (1.0 - fv);
-        w.w01 = (1.0 - fu) * fv;
-        w.w10 = fu * (1.0 - fv);
+        w.w00 = (GFW_R(1.0) - fu) * (GFW_R(1.0) - fv);
+        w.w01 = (GFW_R(1.0) - fu) * fv;
+        w.w10 = fu * (GFW_R(1.0) - fv);
         w.w11 = fu * fv;
-        w.inv = 1.0 / ((((w.w00 * w.w00) + (w.w01 * w.w01)) + (w.w10 * w.w10)) + (w.w11 * w.w11));
+        w.inv = GFW_R(1.0) / ((((w.w00 * w.w00) + (w.w01 * w.w01)) + (w.w10 * w.w10)) + (w.w11 * w.w11));
         /* cppcheck-suppress misra-c2012-17.7 ; false positive, MISRA.md D1 */
         kp_now = gfw_bilinear_interp(&s->cell, (const gfw_table_row_t *)s->kp_cells);
         retune_cell(s->kp_cells, s->cell.i, s->cell.j, &w, kp_now, kp, step_max, kp_lo, kp_hi);

@@ -36,22 +36,22 @@ typedef enum {
 typedef struct {
     uint32_t n_heads;
     uint32_t n_powers;
-    double heads[GFW_TABLE_AXIS_MAX];
-    double powers[GFW_TABLE_AXIS_MAX];
-    double kp[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
-    double ki[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
-    double kd[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
+    gfw_real_t heads[GFW_TABLE_AXIS_MAX];
+    gfw_real_t powers[GFW_TABLE_AXIS_MAX];
+    gfw_real_t kp[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
+    gfw_real_t ki[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
+    gfw_real_t kd[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
 } gfw_adaptive_cfg_t;
 
 /* State. kp / ti / td / clamped: the gains of the last successful update. */
 typedef struct {
-    double kp_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];  /* working copies */
-    double ki_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
-    double kd_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
+    gfw_real_t kp_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];  /* working copies */
+    gfw_real_t ki_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
+    gfw_real_t kd_cells[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX];
     gfw_bilinear_t cell;       /* last located point (update and retune) */
-    double kp;                 /* Kp */
-    double ti;                 /* T_I = Kp/Ki, s (INFINITY: no integral) */
-    double td;                 /* T_D = Kd/Kp, s */
+    gfw_real_t kp;                 /* Kp */
+    gfw_real_t ti;                 /* T_I = Kp/Ki, s (INFINITY: no integral) */
+    gfw_real_t td;                 /* T_D = Kd/Kp, s */
     bool clamped;              /* the last updated point lay outside the grid */
 } gfw_adaptive_t;
 
@@ -77,15 +77,15 @@ gfw_status_t gfw_adaptive_init(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg,
  * step while the table is in use. Returns false and keeps the last gains when an input is not
  * finite, or when the interpolated gains are not a kernel's gains (Kp not in (0, inf), T_I = 0 or
  * T_D = inf, which extreme but valid tables can give through rounding). NULL: false. */
-bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, double head,
-                         double power);
+bool gfw_adaptive_update(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, gfw_real_t head,
+                         gfw_real_t power);
 
 /* Move the cell of (head, power) towards the gains (kp, ki) (AdaptiveGainTable.retune): the
  * minimum-norm corner correction, limited to step_max of the interpolated value, each corner kept
  * in [lo, hi]; Kd untouched. Finite inputs (the caller checks); between steps or in the
  * self-tuner's part of the step. NULL: nothing. */
-void gfw_adaptive_retune(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, double head,
-                         double power, double kp, double ki, double step_max, double kp_lo,
-                         double kp_hi, double ki_lo, double ki_hi);
+void gfw_adaptive_retune(gfw_adaptive_t *s, const gfw_adaptive_cfg_t *cfg, gfw_real_t head,
+                         gfw_real_t power, gfw_real_t kp, gfw_real_t ki, gfw_real_t step_max, gfw_real_t kp_lo,
+                         gfw_real_t kp_hi, gfw_real_t ki_lo, gfw_real_t ki_hi);
 
 #endif /* GFW_ADAPTIVE_H */

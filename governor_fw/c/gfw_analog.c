@@ -6,7 +6,7 @@
 #include <math.h>
 #include <stddef.h>
 
-#define INF ((double)INFINITY)
+#define INF ((gfw_real_t)INFINITY)
 
 static const char *const field_names[GFW_ANALOG_F_COUNT] = {
     "", "period", "out_min/out_max", "rate_max", "permanent_droop", "temporary_droop",
@@ -22,22 +22,22 @@ const char *gfw_analog_field_name(gfw_analog_field_t field)
     return name;
 }
 
-static bool finite(double v)
+static bool finite(gfw_real_t v)
 {
     return isfinite(v) != 0;
 }
 
 /* ---- parameter conversions ----------------------------------------------------------------- */
 
-gfw_status_t gfw_analog_to_pid(double temporary_droop, double dashpot_time,
-                               double derivative_time, double *kp, double *ti, double *t_d,
+gfw_status_t gfw_analog_to_pid(gfw_real_t temporary_droop, gfw_real_t dashpot_time,
+                               gfw_real_t derivative_time, gfw_real_t *kp, gfw_real_t *ti, gfw_real_t *t_d,
                                gfw_analog_field_t *bad)
 {
     gfw_status_t st = GFW_E_RANGE;
     gfw_analog_field_t f = GFW_ANALOG_F_NONE;
-    double bt = temporary_droop;
-    double td = dashpot_time;
-    double tn = derivative_time;
+    gfw_real_t bt = temporary_droop;
+    gfw_real_t td = dashpot_time;
+    gfw_real_t tn = derivative_time;
     if ((kp == NULL) || (ti == NULL) || (t_d == NULL)) {
         st = GFW_E_NULL;
     } else if (!finite(bt)) {
@@ -49,17 +49,17 @@ gfw_status_t gfw_analog_to_pid(double temporary_droop, double dashpot_time,
     } else if (!finite(tn)) {
         f = GFW_ANALOG_F_DERIVATIVE_TIME;
         st = GFW_E_NOT_FINITE;
-    } else if (bt <= 0.0) {
+    } else if (bt <= GFW_R(0.0)) {
         f = GFW_ANALOG_F_TEMPORARY_DROOP;
-    } else if (td <= 0.0) {
+    } else if (td <= GFW_R(0.0)) {
         f = GFW_ANALOG_F_DASHPOT_TIME;
-    } else if (tn < 0.0) {
+    } else if (tn < GFW_R(0.0)) {
         f = GFW_ANALOG_F_DERIVATIVE_TIME;
     } else {
-        double den = bt * td;
-        double k = (den > 0.0) ? ((td + tn) / den) : INF;  /* b_t T_d may underflow to 0 */
-        double i = td + tn;
-        double d = (tn * td) / (td + tn);
+        gfw_real_t den = bt * td;
+        gfw_real_t k = (den > GFW_R(0.0)) ? ((td + tn) / den) : INF;  /* b_t T_d may underflow to 0 */
+        gfw_real_t i = td + tn;
+        gfw_real_t d = (tn * td) / (td + tn);
         if (!(k < INF)) {   /* T_I overflowing makes Kp overflow too */
             f = GFW_ANALOG_F_TEMPORARY_DROOP;
         } else if (!(d < INF)) {
@@ -79,21 +79,21 @@ gfw_status_t gfw_analog_to_pid(double temporary_droop, double dashpot_time,
 
 /* T_d (the larger root), T_n for finite Kp > 0, T_I >= 4 T_D > 0 (as pid_to_analog and
  * AnalogPID.set_gains compute them); den = Kp T_d */
-static void roots(double kp, double ti, double td, double *dashpot, double *deriv, double *den)
+static void roots(gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t *dashpot, gfw_real_t *deriv, gfw_real_t *den)
 {
-    double root = sqrt((ti * ti) - ((4.0 * ti) * td));
-    double dp = 0.5 * (ti + root);
-    double dv = (td > 0.0) ? (ti - dp) : 0.0;
-    if (dv < 0.0) {
-        dv = 0.0;
+    gfw_real_t root = GFW_SQRT((ti * ti) - ((GFW_R(4.0) * ti) * td));
+    gfw_real_t dp = GFW_R(0.5) * (ti + root);
+    gfw_real_t dv = (td > GFW_R(0.0)) ? (ti - dp) : GFW_R(0.0);
+    if (dv < GFW_R(0.0)) {
+        dv = GFW_R(0.0);
     }
     *dashpot = dp;
     *deriv = dv;
     *den = kp * dp;
 }
 
-gfw_status_t gfw_pid_to_analog(double kp, double ti, double td, double *temporary_droop,
-                               double *dashpot_time, double *derivative_time,
+gfw_status_t gfw_pid_to_analog(gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t *temporary_droop,
+                               gfw_real_t *dashpot_time, gfw_real_t *derivative_time,
                                gfw_analog_field_t *bad)
 {
     gfw_status_t st = GFW_E_RANGE;
@@ -109,25 +109,25 @@ gfw_status_t gfw_pid_to_analog(double kp, double ti, double td, double *temporar
     } else if (!finite(td)) {
         f = GFW_ANALOG_F_TD;
         st = GFW_E_NOT_FINITE;
-    } else if (kp <= 0.0) {
+    } else if (kp <= GFW_R(0.0)) {
         f = GFW_ANALOG_F_KP;
-    } else if (ti <= 0.0) {
+    } else if (ti <= GFW_R(0.0)) {
         f = GFW_ANALOG_F_TI;
-    } else if (td < 0.0) {
+    } else if (td < GFW_R(0.0)) {
         f = GFW_ANALOG_F_TD;
-    } else if (((ti * ti) - ((4.0 * ti) * td)) < 0.0) {
+    } else if (((ti * ti) - ((GFW_R(4.0) * ti) * td)) < GFW_R(0.0)) {
         f = GFW_ANALOG_F_TI;   /* complex roots: no series (T_n s + 1)(T_d s + 1) */
         st = GFW_E_CONFLICT;
     } else {
-        double dashpot;
-        double deriv;
-        double den;
-        double bt;
+        gfw_real_t dashpot;
+        gfw_real_t deriv;
+        gfw_real_t den;
+        gfw_real_t bt;
         roots(kp, ti, td, &dashpot, &deriv, &den);
-        bt = ((0.0 < den) && (den < INF)) ? (ti / den) : 0.0;
+        bt = ((GFW_R(0.0) < den) && (den < INF)) ? (ti / den) : GFW_R(0.0);
         if (!(dashpot < INF)) {
             f = GFW_ANALOG_F_TI;
-        } else if (!((0.0 < bt) && (bt < INF))) {
+        } else if (!((GFW_R(0.0) < bt) && (bt < INF))) {
             f = GFW_ANALOG_F_KP;
         } else {
             *temporary_droop = bt;
@@ -145,36 +145,36 @@ gfw_status_t gfw_pid_to_analog(double kp, double ti, double td, double *temporar
 /* ---- the structure ------------------------------------------------------------------------- */
 
 typedef struct {
-    double h;
-    double g;
-    double c;
-    double a11;
-    double a12;
-    double a21;
-    double a22;
-    double det;
+    gfw_real_t h;
+    gfw_real_t g;
+    gfw_real_t c;
+    gfw_real_t a11;
+    gfw_real_t a12;
+    gfw_real_t a21;
+    gfw_real_t a22;
+    gfw_real_t det;
 } coef_t;
 
 /* The coefficients of (b_p, b_t, T_d, T_AL) and T, and the parameter whose value makes one
  * overflow (NONE if none; AnalogPID._set and _overflow). */
-static gfw_analog_field_t coefficients(double period, double bp, double bt, double tdash,
-                                       double tal, coef_t *k)
+static gfw_analog_field_t coefficients(gfw_real_t period, gfw_real_t bp, gfw_real_t bt, gfw_real_t tdash,
+                                       gfw_real_t tal, coef_t *k)
 {
     gfw_analog_field_t f = GFW_ANALOG_F_NONE;
-    double delta = bp + bt;
-    k->h = 0.5 * period;
-    k->g = (0.5 * period) / tdash;
-    k->c = 1.0 / tal;
-    k->a11 = 1.0 + ((k->h * delta) * k->c);
+    gfw_real_t delta = bp + bt;
+    k->h = GFW_R(0.5) * period;
+    k->g = (GFW_R(0.5) * period) / tdash;
+    k->c = GFW_R(1.0) / tal;
+    k->a11 = GFW_R(1.0) + ((k->h * delta) * k->c);
     k->a12 = -k->h;
     k->a21 = ((-k->g) * bt) * k->c;
-    k->a22 = 1.0 + k->g;
+    k->a22 = GFW_R(1.0) + k->g;
     k->det = (k->a11 * k->a22) - (k->a12 * k->a21);
     if (!(k->g < INF)) {
         f = GFW_ANALOG_F_DASHPOT_TIME;
     } else if (!(k->c < INF)) {
         f = GFW_ANALOG_F_SERVO_TIME;
-    } else if (!(finite(k->a11) && finite(k->a21) && finite(k->det) && (k->det > 0.0))) {
+    } else if (!(finite(k->a11) && finite(k->a21) && finite(k->det) && (k->det > GFW_R(0.0)))) {
         f = GFW_ANALOG_F_TEMPORARY_DROOP;
     } else {
         /* usable */
@@ -184,8 +184,8 @@ static gfw_analog_field_t coefficients(double period, double bp, double bt, doub
 
 /* AnalogPID._set's checks in its order; NONE if the set is accepted (then `k` holds its
  * coefficients) */
-static gfw_analog_field_t check_set(double period, double bp, double bt, double tdash, double tn,
-                                    double tal, coef_t *k, gfw_status_t *st)
+static gfw_analog_field_t check_set(gfw_real_t period, gfw_real_t bp, gfw_real_t bt, gfw_real_t tdash, gfw_real_t tn,
+                                    gfw_real_t tal, coef_t *k, gfw_status_t *st)
 {
     gfw_analog_field_t f = GFW_ANALOG_F_NONE;
     *st = GFW_E_NOT_FINITE;
@@ -201,15 +201,15 @@ static gfw_analog_field_t check_set(double period, double bp, double bt, double 
         f = GFW_ANALOG_F_SERVO_TIME;
     } else {
         *st = GFW_E_RANGE;
-        if (bp < 0.0) {
+        if (bp < GFW_R(0.0)) {
             f = GFW_ANALOG_F_PERMANENT_DROOP;
-        } else if (bt <= 0.0) {
+        } else if (bt <= GFW_R(0.0)) {
             f = GFW_ANALOG_F_TEMPORARY_DROOP;
-        } else if (tdash <= 0.0) {
+        } else if (tdash <= GFW_R(0.0)) {
             f = GFW_ANALOG_F_DASHPOT_TIME;
-        } else if (tn < 0.0) {
+        } else if (tn < GFW_R(0.0)) {
             f = GFW_ANALOG_F_DERIVATIVE_TIME;
-        } else if (tal <= 0.0) {
+        } else if (tal <= GFW_R(0.0)) {
             f = GFW_ANALOG_F_SERVO_TIME;
         } else {
             f = coefficients(period, bp, bt, tdash, tal, k);
@@ -221,7 +221,7 @@ static gfw_analog_field_t check_set(double period, double bp, double bt, double 
     return f;
 }
 
-static void store(gfw_analog_t *s, double bp, double bt, double tdash, double tn, double tal,
+static void store(gfw_analog_t *s, gfw_real_t bp, gfw_real_t bt, gfw_real_t tdash, gfw_real_t tn, gfw_real_t tal,
                   const coef_t *k)
 {
     s->permanent_droop = bp;
@@ -239,7 +239,7 @@ static void store(gfw_analog_t *s, double bp, double bt, double tdash, double tn
     s->det = k->det;
 }
 
-static double rate_term(const gfw_analog_t *s, double e, double y, double q)
+static gfw_real_t rate_term(const gfw_analog_t *s, gfw_real_t e, gfw_real_t y, gfw_real_t q)
 {
     return ((e - ((s->permanent_droop + s->temporary_droop) * y))
             + (s->permanent_droop * s->stroke_setpoint)) + q;
@@ -250,18 +250,18 @@ gfw_status_t gfw_analog_init(gfw_analog_cfg_t *cfg, gfw_analog_t *s,
 {
     gfw_status_t st = GFW_E_RANGE;
     gfw_analog_field_t f = GFW_ANALOG_F_NONE;
-    coef_t k = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    coef_t k = {GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0)};
     if ((cfg == NULL) || (s == NULL) || (p == NULL)) {
         st = GFW_E_NULL;
     } else if (!finite(p->period)) {
         f = GFW_ANALOG_F_PERIOD;
         st = GFW_E_NOT_FINITE;
-    } else if (p->period <= 0.0) {
+    } else if (p->period <= GFW_R(0.0)) {
         f = GFW_ANALOG_F_PERIOD;
     } else if ((p->out_min != p->out_min) || (p->out_max != p->out_max)
                || (p->out_min > p->out_max)) {
         f = GFW_ANALOG_F_OUT_LIMITS;
-    } else if ((p->rate_max != p->rate_max) || (p->rate_max <= 0.0)) {
+    } else if ((p->rate_max != p->rate_max) || (p->rate_max <= GFW_R(0.0))) {
         f = GFW_ANALOG_F_RATE_MAX;
     } else {
         f = check_set(p->period, p->permanent_droop, p->temporary_droop, p->dashpot_time,
@@ -272,7 +272,7 @@ gfw_status_t gfw_analog_init(gfw_analog_cfg_t *cfg, gfw_analog_t *s,
             cfg->out_max = p->out_max;
             cfg->rate_max = p->rate_max;
             cfg->dy_max = p->rate_max * p->period;
-            s->stroke_setpoint = 0.0;
+            s->stroke_setpoint = GFW_R(0.0);
             store(s, p->permanent_droop, p->temporary_droop, p->dashpot_time,
                   p->derivative_time, p->servo_time, &k);
             gfw_analog_reset(cfg, s);
@@ -287,31 +287,31 @@ gfw_status_t gfw_analog_init(gfw_analog_cfg_t *cfg, gfw_analog_t *s,
 void gfw_analog_reset(const gfw_analog_cfg_t *cfg, gfw_analog_t *s)
 {
     if ((cfg != NULL) && (s != NULL)) {
-        double y = ((cfg->out_min <= 0.0) && (0.0 <= cfg->out_max)) ? 0.0 : cfg->out_min;
+        gfw_real_t y = ((cfg->out_min <= GFW_R(0.0)) && (GFW_R(0.0) <= cfg->out_max)) ? GFW_R(0.0) : cfg->out_min;
         s->fault = false;
         s->fresh = false;
-        s->e = 0.0;
+        s->e = GFW_R(0.0);
         s->y = y;
         s->q = s->temporary_droop * y;
         s->w = s->servo_time * y;
-        s->f = rate_term(s, 0.0, y, s->q);
+        s->f = rate_term(s, GFW_R(0.0), y, s->q);
     }
 }
 
 gfw_status_t gfw_analog_set_analog(const gfw_analog_cfg_t *cfg, gfw_analog_t *s,
-                                   double temporary_droop, double dashpot_time,
-                                   double derivative_time, double permanent_droop,
-                                   double servo_time, gfw_analog_field_t *bad)
+                                   gfw_real_t temporary_droop, gfw_real_t dashpot_time,
+                                   gfw_real_t derivative_time, gfw_real_t permanent_droop,
+                                   gfw_real_t servo_time, gfw_analog_field_t *bad)
 {
     gfw_status_t st = GFW_E_NULL;
     gfw_analog_field_t f = GFW_ANALOG_F_NONE;
     if ((cfg != NULL) && (s != NULL)) {
-        coef_t k = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+        coef_t k = {GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0), GFW_R(0.0)};
         f = check_set(cfg->period, permanent_droop, temporary_droop, dashpot_time,
                       derivative_time, servo_time, &k, &st);
         if (f == GFW_ANALOG_F_NONE) {
-            double y = s->y;
-            double z = (s->temporary_droop * y) - s->q;  /* dashpot displacement, kept */
+            gfw_real_t y = s->y;
+            gfw_real_t z = (s->temporary_droop * y) - s->q;  /* dashpot displacement, kept */
             store(s, permanent_droop, temporary_droop, dashpot_time, derivative_time,
                   servo_time, &k);
             s->q = (s->temporary_droop * y) - z;
@@ -325,22 +325,22 @@ gfw_status_t gfw_analog_set_analog(const gfw_analog_cfg_t *cfg, gfw_analog_t *s,
     return st;
 }
 
-bool gfw_analog_set_gains(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double kp, double ti,
-                          double td)
+bool gfw_analog_set_gains(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t kp, gfw_real_t ti,
+                          gfw_real_t td)
 {
     bool ok = false;
     if ((cfg != NULL) && (s != NULL)
-        && ((kp > 0.0) && (ti > 0.0) && (td >= 0.0))
-        && (ti != INF) && (kp != INF) && (td != INF) && !(ti < (4.0 * td))) {
-        double dashpot;
-        double deriv;
-        double den;
+        && ((kp > GFW_R(0.0)) && (ti > GFW_R(0.0)) && (td >= GFW_R(0.0)))
+        && (ti != INF) && (kp != INF) && (td != INF) && !(ti < (GFW_R(4.0) * td))) {
+        gfw_real_t dashpot;
+        gfw_real_t deriv;
+        gfw_real_t den;
         roots(kp, ti, td, &dashpot, &deriv, &den);
         /* an extreme gain table: T_I^2 or 1/Kp overflow (as gfw_pid_to_analog refuses them) */
-        if ((dashpot < INF) && (0.0 < den) && (den < INF)) {
-            double bt = ti / den;
+        if ((dashpot < INF) && (GFW_R(0.0) < den) && (den < INF)) {
+            gfw_real_t bt = ti / den;
             coef_t k;
-            if ((0.0 < bt) && (bt < INF)
+            if ((GFW_R(0.0) < bt) && (bt < INF)
                 && (coefficients(cfg->period, s->permanent_droop, bt, dashpot, s->servo_time, &k)
                     == GFW_ANALOG_F_NONE)) {
                 ok = gfw_analog_set_analog(cfg, s, bt, dashpot, deriv, s->permanent_droop,
@@ -351,7 +351,7 @@ bool gfw_analog_set_gains(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double k
     return ok;
 }
 
-void gfw_analog_track(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double y)
+void gfw_analog_track(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t y)
 {
     if ((cfg != NULL) && (s != NULL)) {
         if (!finite(y)) {
@@ -373,35 +373,35 @@ void gfw_analog_track(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double y)
     }
 }
 
-double gfw_analog_step(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double e)
+gfw_real_t gfw_analog_step(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t e)
 {
-    double out = NAN;
+    gfw_real_t out = NAN;
     if ((cfg != NULL) && (s != NULL)) {
         out = s->y;
         if (!finite(e)) {
             s->fault = true;
         } else {
-            double h;
-            double g;
-            double c;
-            double tn;
-            double bt;
-            double bp;
-            double y_prev;
-            double q_prev;
-            double r1;
-            double r2q;
-            double r2;
-            double w;
-            double q;
-            double y;
-            double dy;
-            double f;
+            gfw_real_t h;
+            gfw_real_t g;
+            gfw_real_t c;
+            gfw_real_t tn;
+            gfw_real_t bt;
+            gfw_real_t bp;
+            gfw_real_t y_prev;
+            gfw_real_t q_prev;
+            gfw_real_t r1;
+            gfw_real_t r2q;
+            gfw_real_t r2;
+            gfw_real_t w;
+            gfw_real_t q;
+            gfw_real_t y;
+            gfw_real_t dy;
+            gfw_real_t f;
             bool lim = false;
             if (s->fault || s->fresh) {
                 /* resume from the held stroke with e(k-1) = e(k), dashpot pre-charged so the
                  * servomotor starts at rest: the integral action only */
-                double z;
+                gfw_real_t z;
                 s->fault = false;
                 s->fresh = false;
                 y = s->y;
@@ -451,7 +451,7 @@ double gfw_analog_step(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double e)
             }
             if (lim) {
                 w = (s->servo_time * y) - (tn * e);
-                q = (r2q + ((g * bt) * y)) / (1.0 + g);
+                q = (r2q + ((g * bt) * y)) / (GFW_R(1.0) + g);
             }
             f = rate_term(s, e, y, q);
             if (!(finite(y) && finite(w) && finite(q) && finite(f))) {

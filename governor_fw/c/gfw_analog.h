@@ -39,48 +39,48 @@ typedef enum {
 
 /* Set-up of the structure (AnalogPID's arguments). */
 typedef struct {
-    double permanent_droop;   /* b_p, finite >= 0 */
-    double temporary_droop;   /* b_t, finite > 0 */
-    double dashpot_time;      /* T_d, s, finite > 0 */
-    double derivative_time;   /* T_n, s, finite >= 0 */
-    double servo_time;        /* T_AL = b_lambda T_y, s, finite > 0 */
-    double period;            /* T, s, finite > 0 */
-    double out_min;           /* servomotor end stops, pu stroke (-INFINITY..INFINITY, not NaN) */
-    double out_max;           /* >= out_min */
-    double rate_max;          /* servomotor speed, pu/s, > 0 (INFINITY: unlimited) */
+    gfw_real_t permanent_droop;   /* b_p, finite >= 0 */
+    gfw_real_t temporary_droop;   /* b_t, finite > 0 */
+    gfw_real_t dashpot_time;      /* T_d, s, finite > 0 */
+    gfw_real_t derivative_time;   /* T_n, s, finite >= 0 */
+    gfw_real_t servo_time;        /* T_AL = b_lambda T_y, s, finite > 0 */
+    gfw_real_t period;            /* T, s, finite > 0 */
+    gfw_real_t out_min;           /* servomotor end stops, pu stroke (-INFINITY..INFINITY, not NaN) */
+    gfw_real_t out_max;           /* >= out_min */
+    gfw_real_t rate_max;          /* servomotor speed, pu/s, > 0 (INFINITY: unlimited) */
 } gfw_analog_params_t;
 
 typedef struct {
-    double period;
-    double out_min;
-    double out_max;
-    double rate_max;
-    double dy_max;            /* rate_max * T, pu per step */
+    gfw_real_t period;
+    gfw_real_t out_min;
+    gfw_real_t out_max;
+    gfw_real_t rate_max;
+    gfw_real_t dy_max;            /* rate_max * T, pu per step */
 } gfw_analog_cfg_t;
 
 typedef struct {
     /* parameters in use */
-    double permanent_droop;
-    double temporary_droop;
-    double dashpot_time;
-    double derivative_time;
-    double servo_time;
-    double stroke_setpoint;   /* Yc, pu: the droop reference; the caller writes it before step */
+    gfw_real_t permanent_droop;
+    gfw_real_t temporary_droop;
+    gfw_real_t dashpot_time;
+    gfw_real_t derivative_time;
+    gfw_real_t servo_time;
+    gfw_real_t stroke_setpoint;   /* Yc, pu: the droop reference; the caller writes it before step */
     /* coefficients (from the parameters and T) */
-    double h;
-    double g;
-    double c;
-    double a11;
-    double a12;
-    double a21;
-    double a22;
-    double det;
+    gfw_real_t h;
+    gfw_real_t g;
+    gfw_real_t c;
+    gfw_real_t a11;
+    gfw_real_t a12;
+    gfw_real_t a21;
+    gfw_real_t a22;
+    gfw_real_t det;
     /* state: w = T_AL y - T_n e, q = b_t y - z (z the transient feedback), y, e(k-1), f(k-1) */
-    double w;
-    double q;
-    double y;
-    double e;
-    double f;
+    gfw_real_t w;
+    gfw_real_t q;
+    gfw_real_t y;
+    gfw_real_t e;
+    gfw_real_t f;
     bool fault;               /* the last step held the stroke (non-finite or overflowing input) */
     bool fresh;               /* the next step resumes bumplessly (after track) */
 } gfw_analog_t;
@@ -91,15 +91,15 @@ const char *gfw_analog_field_name(gfw_analog_field_t field);
 /* (b_t, T_d s, T_n s) -> (Kp, T_I s, T_D s). GFW_OK; GFW_E_NOT_FINITE / GFW_E_RANGE with *bad
  * naming the parameter (b_t <= 0, T_d <= 0, T_n < 0, or gains that overflow); outputs written
  * only on GFW_OK. Pointers may not be NULL except `bad`. Offline or at init (config checks). */
-gfw_status_t gfw_analog_to_pid(double temporary_droop, double dashpot_time,
-                               double derivative_time, double *kp, double *ti, double *t_d,
+gfw_status_t gfw_analog_to_pid(gfw_real_t temporary_droop, gfw_real_t dashpot_time,
+                               gfw_real_t derivative_time, gfw_real_t *kp, gfw_real_t *ti, gfw_real_t *t_d,
                                gfw_analog_field_t *bad);
 
 /* (Kp, T_I s, T_D s) -> (b_t, T_d s, T_n s): T_d the larger root of s^2 - T_I s + T_I T_D.
  * Refused (GFW_E_*, *bad): Kp <= 0, T_I <= 0 or not finite, T_D < 0, T_I < 4 T_D (complex
  * roots: GFW_E_CONFLICT naming "ti"), or values that overflow. Outputs written only on GFW_OK. */
-gfw_status_t gfw_pid_to_analog(double kp, double ti, double td, double *temporary_droop,
-                               double *dashpot_time, double *derivative_time,
+gfw_status_t gfw_pid_to_analog(gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t *temporary_droop,
+                               gfw_real_t *dashpot_time, gfw_real_t *derivative_time,
                                gfw_analog_field_t *bad);
 
 /* Validate `p` in analog.py's order, fill `cfg`, set the parameters and reset `s` (stroke set
@@ -114,24 +114,24 @@ void gfw_analog_reset(const gfw_analog_cfg_t *cfg, gfw_analog_t *s);
  * pass the values in use (s->permanent_droop, s->servo_time) to keep them. Between steps.
  * Refused: GFW_E_* with *bad, nothing written. */
 gfw_status_t gfw_analog_set_analog(const gfw_analog_cfg_t *cfg, gfw_analog_t *s,
-                                   double temporary_droop, double dashpot_time,
-                                   double derivative_time, double permanent_droop,
-                                   double servo_time, gfw_analog_field_t *bad);
+                                   gfw_real_t temporary_droop, gfw_real_t dashpot_time,
+                                   gfw_real_t derivative_time, gfw_real_t permanent_droop,
+                                   gfw_real_t servo_time, gfw_analog_field_t *bad);
 
 /* Apply PID gains through the inverse of gfw_analog_to_pid, bumplessly. Returns false and
  * changes nothing when they have no analog realisation (see gfw_pid_to_analog) -- a gain table
  * meant for the digital forms cannot break this kernel in the tick. Between steps. */
-bool gfw_analog_set_gains(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double kp, double ti,
-                          double td);
+bool gfw_analog_set_gains(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t kp, gfw_real_t ti,
+                          gfw_real_t td);
 
 /* Take over from the actual stroke y (pu, clamped to the end stops): the next step continues
  * from y with the integral action only. A non-finite y sets fault and changes nothing else. */
-void gfw_analog_track(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double y);
+void gfw_analog_track(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t y);
 
 /* One period: error e (pu, positive opens) -> stroke command y(k) (pu), within the end stops
  * and the rate limit. A non-finite e, or a finite one so large that the difference equation
  * overflows, sets fault and returns the held stroke (state kept); the next valid step resumes
  * bumplessly. NULL: NAN. */
-double gfw_analog_step(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, double e);
+gfw_real_t gfw_analog_step(const gfw_analog_cfg_t *cfg, gfw_analog_t *s, gfw_real_t e);
 
 #endif /* GFW_ANALOG_H */

@@ -11,11 +11,11 @@
 #include "gfw_platform.h"
 #include "gen/governor_can.h"
 
-#define APP_NAP_S 0.25            /* input_wait.py wait_event: the longest sleep between checks */
-#define APP_WAIT_MIN_S 0.001      /* ... and the shortest WFI */
+#define APP_NAP_S GFW_R(0.25)            /* input_wait.py wait_event: the longest sleep between checks */
+#define APP_WAIT_MIN_S GFW_R(0.001)      /* ... and the shortest WFI */
 
 /* -- small pieces: soft timers (kernel/clock.py SoftTimer), the critical section ------------------ */
-static double wall(const gfw_app_t *app)
+static gfw_real_t wall(const gfw_app_t *app)
 {
     return app->hal->wall_now(app->hal->ctx);
 }
@@ -28,12 +28,12 @@ static void timer_restart(gfw_app_t *app, gfw_soft_timer_t *t)
 
 static bool timer_expired(const gfw_app_t *app, const gfw_soft_timer_t *t)
 {
-    return t->running && (t->timeout > 0.0) && ((wall(app) - t->start) > t->timeout);
+    return t->running && (t->timeout > GFW_R(0.0)) && ((wall(app) - t->start) > t->timeout);
 }
 
-static double timer_elapsed(const gfw_app_t *app, const gfw_soft_timer_t *t)
+static gfw_real_t timer_elapsed(const gfw_app_t *app, const gfw_soft_timer_t *t)
 {
-    return t->running ? (wall(app) - t->start) : 0.0;
+    return t->running ? (wall(app) - t->start) : GFW_R(0.0);
 }
 
 static uint32_t enter(const gfw_app_t *app)
@@ -59,9 +59,9 @@ static void send_heartbeat(gfw_app_t *app, uint8_t state)
     (void)send(app, &app->tx_hb);
 }
 
-static bool settings_ok(double v, bool zero_ok)
+static bool settings_ok(gfw_real_t v, bool zero_ok)
 {
-    return isfinite(v) && (zero_ok ? (v >= 0.0) : (v > 0.0));
+    return isfinite(v) && (zero_ok ? (v >= GFW_R(0.0)) : (v > GFW_R(0.0)));
 }
 
 /* -- init --------------------------------------------------------------------------------------- */
@@ -210,8 +210,8 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     gfw_out_field_t of = GFW_OUT_FIELD_NONE;
     gfw_sup_field_t sf = GFW_SUP_FIELD_NONE;
     gfw_wdt_field_t wf = GFW_WDT_FIELD_NONE;
-    double plant_timeout;
-    double hb_ticks;
+    gfw_real_t plant_timeout;
+    gfw_real_t hb_ticks;
     gfw_status_t st;
     if ((app == NULL) || (cfg == NULL) || (params == NULL)) {
         return refuse(err, GFW_E_NULL, GFW_APP_PART_NONE, 0);
@@ -285,15 +285,15 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     (void)gfw_inputs_init(&app->inputs);
     app->gin = (gfw_law_inputs_t){0};
     app->gin.control_mode_request = GFW_CONTROL_NONE;
-    app->plant_timer = (gfw_soft_timer_t){plant_timeout, 0.0, false};
-    app->heartbeat_timer = (gfw_soft_timer_t){plant_timeout, 0.0, false};
+    app->plant_timer = (gfw_soft_timer_t){plant_timeout, GFW_R(0.0), false};
+    app->heartbeat_timer = (gfw_soft_timer_t){plant_timeout, GFW_R(0.0), false};
     app->mb_head = 0U;
     app->mb_count = 0U;
     app->mb_dropped = 0U;
-    app->mb_last_value = 0.0;
+    app->mb_last_value = GFW_R(0.0);
     for (uint32_t i = 0U; i < GFW_APP_MAILBOX_DEPTH; i++) {
         app->mb_code[i] = 0;
-        app->mb_value[i] = 0.0;
+        app->mb_value[i] = GFW_R(0.0);
     }
     app->tx_sync = (gfw_can_frame_t){GOVERNOR_CAN_SYNC_FRAME_ID, (uint8_t)GOVERNOR_CAN_SYNC_LENGTH, {0U}};
     app->tx_hb = (gfw_can_frame_t){GOVERNOR_CAN_FW_HEARTBEAT_FRAME_ID, (uint8_t)GOVERNOR_CAN_FW_HEARTBEAT_LENGTH,
@@ -301,10 +301,10 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
     app->nmt_state = GFW_NMT_PRE_OPERATIONAL;
     app->opened = -1;
     app->ticks_run = 0U;
-    hb_ticks = rint(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))): half to even */
-    app->hb_every = (hb_ticks >= 1.0) ? ((hb_ticks < 4294967295.0) ? (uint32_t)hb_ticks : 4294967295U) : 1U;
+    hb_ticks = GFW_RINT(cfg->heartbeat_period / cfg->period);   /* max(1, int(round(hb / T))): half to even */
+    app->hb_every = (hb_ticks >= GFW_R(1.0)) ? ((hb_ticks < GFW_R(4294967295.0)) ? (uint32_t)hb_ticks : 4294967295U) : 1U;
     app->command_event = 0U;
-    app->fired_at = 0.0;
+    app->fired_at = GFW_R(0.0);
     app->tick = 0;
     app->store_reset = false;
     app->stop_requested = false;
@@ -317,20 +317,20 @@ gfw_status_t gfw_app_init(gfw_app_t *app, const gfw_app_cfg_t *cfg, const gfw_ha
 }
 
 /* -- boot / shutdown ---------------------------------------------------------------------------- */
-static bool wait_for_peer(gfw_app_t *app, double limit)
+static bool wait_for_peer(gfw_app_t *app, gfw_real_t limit)
 {
-    const double start = wall(app);
-    const double step = (app->cfg.heartbeat_period < limit) ? app->cfg.heartbeat_period : limit;
+    const gfw_real_t start = wall(app);
+    const gfw_real_t step = (app->cfg.heartbeat_period < limit) ? app->cfg.heartbeat_period : limit;
     while (!gfw_inputs_peer_alive(&app->inputs)) {
-        double t0;
+        gfw_real_t t0;
         bool heard = false;
         if (app->stop_requested || ((wall(app) - start) > limit)) {
             return false;
         }
         t0 = wall(app);     /* input_wait.wait_for(peer_alive, step) */
         while (!heard && !app->stop_requested) {
-            const double left = (t0 + step) - wall(app);
-            if (left <= 0.0) {
+            const gfw_real_t left = (t0 + step) - wall(app);
+            if (left <= GFW_R(0.0)) {
                 break;
             }
             (void)app->hal->wait_wake(app->hal->ctx, left);
@@ -350,7 +350,7 @@ void gfw_app_boot(gfw_app_t *app)
     }
     send_heartbeat(app, GFW_NMT_BOOT_UP);
     app->nmt_state = GFW_NMT_PRE_OPERATIONAL;
-    if (app->cfg.boot_wait > 0.0) {
+    if (app->cfg.boot_wait > GFW_R(0.0)) {
         app->peer_heard_at_boot = wait_for_peer(app, app->cfg.boot_wait) ? 1 : 0;
     }
     app->nmt_state = GFW_NMT_OPERATIONAL;
@@ -442,7 +442,7 @@ void gfw_app_start_tick(gfw_app_t *app, int64_t k)
     }
     if (app->cfg.mode == GFW_APP_LOCKSTEP) {
         /* what came before SYNC(k) is handled before its window opens (app.py _start_tick) */
-        (void)app->hal->wait_wake(app->hal->ctx, 0.0);
+        (void)app->hal->wait_wake(app->hal->ctx, GFW_R(0.0));
     }
     cs = enter(app);
     gfw_inputs_open_window(&app->inputs, k);
@@ -456,12 +456,12 @@ void gfw_app_start_tick(gfw_app_t *app, int64_t k)
 }
 
 /* input_wait.py _wait: until done or the wall time `due` */
-static bool wait_until(gfw_app_t *app, bool complete_only, double due)
+static bool wait_until(gfw_app_t *app, bool complete_only, gfw_real_t due)
 {
     for (;;) {
         const bool done = complete_only ? gfw_inputs_is_complete(&app->inputs)
                                         : gfw_inputs_burst_over(&app->inputs);
-        double left;
+        gfw_real_t left;
         if (done) {
             return true;
         }
@@ -469,7 +469,7 @@ static bool wait_until(gfw_app_t *app, bool complete_only, double due)
             return false;
         }
         left = due - wall(app);
-        if (left <= 0.0) {
+        if (left <= GFW_R(0.0)) {
             return false;
         }
         (void)app->hal->wait_wake(app->hal->ctx, left);
@@ -488,19 +488,19 @@ void gfw_app_wait_inputs(gfw_app_t *app)
         } else {
             /* input_wait.py wait_event: the burst's end, bounded by the plant timer only */
             while (!gfw_inputs_burst_over(&app->inputs)) {
-                double left;
+                gfw_real_t left;
                 if (app->stop_requested || timer_expired(app, &app->plant_timer)) {
                     break;
                 }
                 left = app->plant_timer.running ? (app->plant_timer.timeout - timer_elapsed(app, &app->plant_timer))
                                                 : APP_NAP_S;
-                left = (left > 0.0) ? left : 0.0;
+                left = (left > GFW_R(0.0)) ? left : GFW_R(0.0);
                 (void)app->hal->wait_wake(app->hal->ctx, (left < APP_NAP_S) ? left : APP_NAP_S);
             }
         }
     } else {
-        const double half = 0.5 * app->cfg.period;
-        const double window = (app->hw.input_window < half) ? app->hw.input_window : half;
+        const gfw_real_t half = GFW_R(0.5) * app->cfg.period;
+        const gfw_real_t window = (app->hw.input_window < half) ? app->hw.input_window : half;
         (void)wait_until(app, true, app->fired_at + window);
     }
 }
@@ -511,7 +511,7 @@ static int32_t mailbox_fetch(gfw_app_t *app)
     int32_t code = 0;
     uint32_t cs = enter(app);
     if (app->mb_count == 0U) {
-        app->mb_last_value = 0.0;
+        app->mb_last_value = GFW_R(0.0);
     } else {
         const uint32_t i = app->mb_head;
         app->mb_head = (i + 1U) % GFW_APP_MAILBOX_DEPTH;
@@ -609,7 +609,7 @@ static void publish(gfw_app_t *app, int64_t k, const gfw_law_outputs_t *out, uin
     gfw_app_snapshot_t *s = &app->snap;
     s->faults = fault;
     s->k = k;
-    s->t = (double)k * app->cfg.period;
+    s->t = (gfw_real_t)k * app->cfg.period;
     s->law_faults = out->faults;
     s->events = out->events;
     s->fw_events = app->sup.events | app->command_event;
@@ -721,7 +721,7 @@ void gfw_app_watchdog_timer(gfw_app_t *app)
 }
 
 /* -- mailbox, parameters, views ------------------------------------------------------------------- */
-bool gfw_app_post(gfw_app_t *app, int32_t code, double value)
+bool gfw_app_post(gfw_app_t *app, int32_t code, gfw_real_t value)
 {
     bool ok = false;
     uint32_t cs;
@@ -742,7 +742,7 @@ bool gfw_app_post(gfw_app_t *app, int32_t code, double value)
     return ok;
 }
 
-gfw_status_t gfw_app_set_params(gfw_app_t *app, const double values[GFW_PARAM_COUNT], gfw_config_field_t *field)
+gfw_status_t gfw_app_set_params(gfw_app_t *app, const gfw_real_t values[GFW_PARAM_COUNT], gfw_config_field_t *field)
 {
     gfw_status_t st;
     uint8_t slot = 0U;

@@ -49,12 +49,12 @@
 /* What the command line gives (FirmwareSettings without the parameter-derived part: that comes
  * from the parameter values, gfw_mapping_settings). */
 typedef struct {
-    double period;             /* T, s: finite, > 0 */
+    gfw_real_t period;             /* T, s: finite, > 0 */
     int32_t mode;              /* GFW_APP_LOCKSTEP / GFW_APP_REALTIME */
-    double plant_timeout;      /* s wall, lockstep (--plant-timeout, 5 s); realtime: PEER_HB_MS */
-    double heartbeat_period;   /* s simulated, our heartbeat (0.1 s) */
-    double watchdog_timeout;   /* s wall, control task budget (0.5 s) */
-    double boot_wait;          /* s wall to wait for the I/O node's heartbeat at boot, 0 = none */
+    gfw_real_t plant_timeout;      /* s wall, lockstep (--plant-timeout, 5 s); realtime: PEER_HB_MS */
+    gfw_real_t heartbeat_period;   /* s simulated, our heartbeat (0.1 s) */
+    gfw_real_t watchdog_timeout;   /* s wall, control task budget (0.5 s) */
+    gfw_real_t boot_wait;          /* s wall to wait for the I/O node's heartbeat at boot, 0 = none */
 } gfw_app_cfg_t;
 
 /* Which part refused the init (gfw_app_error_text gives the Python's wording of the field). */
@@ -82,15 +82,15 @@ void gfw_app_error_text(const gfw_app_error_t *err, char *buf, uint32_t n);
 
 /* kernel/clock.py SoftTimer on the HAL's wall clock (restart from an ISR, expired from the task). */
 typedef struct {
-    double timeout;    /* s, >= 0 (0: never expires) */
-    double start;      /* wall s of the last restart */
+    gfw_real_t timeout;    /* s, >= 0 (0: never expires) */
+    gfw_real_t start;      /* wall s of the last restart */
     bool running;
 } gfw_soft_timer_t;
 
 /* What the Python's FirmwareSnapshot holds besides the law's inputs and outputs (app.py _publish). */
 typedef struct {
     int64_t k;                 /* tick of the last control task, -1 before the first */
-    double t;                  /* k T, s */
+    gfw_real_t t;                  /* k T, s */
     uint32_t faults;           /* the fault word sent in RPDO2 (gfw_faults.h) */
     uint32_t law_faults;       /* the law's faults of the tick */
     uint32_t events;           /* the law's events */
@@ -125,11 +125,11 @@ typedef struct {
     gfw_soft_timer_t heartbeat_timer;     /* its heartbeat (after the first) */
     /* mailbox (kernel/mailbox.py) */
     int32_t mb_code[GFW_APP_MAILBOX_DEPTH];
-    double mb_value[GFW_APP_MAILBOX_DEPTH];
+    gfw_real_t mb_value[GFW_APP_MAILBOX_DEPTH];
     uint32_t mb_head;
     uint32_t mb_count;
     uint32_t mb_dropped;
-    double mb_last_value;                 /* value of the code last fetched */
+    gfw_real_t mb_last_value;                 /* value of the code last fetched */
     /* the loop */
     gfw_can_frame_t tx_sync;
     gfw_can_frame_t tx_hb;
@@ -137,7 +137,7 @@ typedef struct {
     int64_t opened;                       /* tick whose SYNC already went out, -1 none */
     uint64_t ticks_run;
     uint32_t command_event;
-    double fired_at;                      /* wall s the cycle began (the realtime input window's origin) */
+    gfw_real_t fired_at;                      /* wall s the cycle began (the realtime input window's origin) */
     int64_t tick;                         /* k of the cycle running (the watchdog ISR's tick) */
     bool store_reset;                     /* a fault reset acknowledged to the store (take_store_reset) */
     bool stop_requested;
@@ -196,12 +196,12 @@ void gfw_app_watchdog_timer(gfw_app_t *app);
 
 /* Mailbox (kernel/mailbox.py post): a command code (non-zero) with a value for the next control
  * task; false when full (counted) or code 0. Task context (the ground link's background pass). */
-bool gfw_app_post(gfw_app_t *app, int32_t code, double value);
+bool gfw_app_post(gfw_app_t *app, int32_t code, gfw_real_t value);
 
 /* A live parameter change (app.py _service_link + mapping.apply_live): the values -> the law's
  * configuration -> gfw_law_reconfigure (the next tick takes the live fields). GFW_OK or the
  * refusal (*field, may be NULL), the law as it was. Background. */
-gfw_status_t gfw_app_set_params(gfw_app_t *app, const double values[GFW_PARAM_COUNT], gfw_config_field_t *field);
+gfw_status_t gfw_app_set_params(gfw_app_t *app, const gfw_real_t values[GFW_PARAM_COUNT], gfw_config_field_t *field);
 
 /* The parameter store's fault bits the supervision reports (ParamStore.faults: a host store
  * outside the app may own them; they are app->params.faults otherwise). Background. */

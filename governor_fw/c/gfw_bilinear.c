@@ -39,7 +39,7 @@ static gfw_status_t status_of(gfw_bilinear_problem_t p)
     return st;
 }
 
-gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n,
+gfw_status_t gfw_bilinear_axis_check(const gfw_real_t *axis, uint32_t n,
                                      gfw_bilinear_problem_t *problem)
 {
     gfw_status_t st;
@@ -57,7 +57,7 @@ gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n,
             }
         }
         for (k = 0U; ((k + 1U) < n) && (p == GFW_BILINEAR_P_NONE); k++) {
-            if (!((axis[k + 1U] - axis[k]) > 0.0)) {
+            if (!((axis[k + 1U] - axis[k]) > GFW_R(0.0))) {
                 p = GFW_BILINEAR_P_NOT_INCREASING;
             }
         }
@@ -75,7 +75,7 @@ gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n,
 }
 
 gfw_status_t gfw_bilinear_grid_check(const gfw_table_row_t *grid, uint32_t n0, uint32_t n1,
-                                     gfw_bilinear_bound_t bound, double lo,
+                                     gfw_bilinear_bound_t bound, gfw_real_t lo,
                                      gfw_bilinear_problem_t *problem)
 {
     gfw_status_t st;
@@ -112,7 +112,7 @@ gfw_status_t gfw_bilinear_grid_check(const gfw_table_row_t *grid, uint32_t n0, u
 }
 
 /* Python's bisect_right(a, x): the number of leading points <= x (a NaN x compares false: n). */
-static uint32_t bisect_right(const double *a, uint32_t n, double x)
+static uint32_t bisect_right(const gfw_real_t *a, uint32_t n, gfw_real_t x)
 {
     uint32_t lo = 0U;
     uint32_t hi = n;
@@ -128,7 +128,7 @@ static uint32_t bisect_right(const double *a, uint32_t n, double x)
 }
 
 /* the cell index of x on an axis of n points: bisect_right - 1, at most n - 2 */
-static uint32_t cell_of(const double *a, uint32_t n, double x)
+static uint32_t cell_of(const gfw_real_t *a, uint32_t n, gfw_real_t x)
 {
     uint32_t k = bisect_right(a, n, x);
     uint32_t i = (k > 0U) ? (k - 1U) : 0U;  /* k >= 1 after the clamp (a[0] <= x) */
@@ -138,8 +138,8 @@ static uint32_t cell_of(const double *a, uint32_t n, double x)
     return i;
 }
 
-void gfw_bilinear_locate(gfw_bilinear_t *b, const double *u_axis, uint32_t nu,
-                         const double *v_axis, uint32_t nv, double u, double v)
+void gfw_bilinear_locate(gfw_bilinear_t *b, const gfw_real_t *u_axis, uint32_t nu,
+                         const gfw_real_t *v_axis, uint32_t nv, gfw_real_t u, gfw_real_t v)
 {
     if ((b != NULL) && (u_axis != NULL) && (v_axis != NULL) && (nu >= 2U) && (nv >= 2U)) {
         bool clamped = false;
@@ -173,16 +173,16 @@ void gfw_bilinear_locate(gfw_bilinear_t *b, const double *u_axis, uint32_t nu,
     }
 }
 
-double gfw_bilinear_interp(const gfw_bilinear_t *b, const gfw_table_row_t *grid)
+gfw_real_t gfw_bilinear_interp(const gfw_bilinear_t *b, const gfw_table_row_t *grid)
 {
-    double result = (double)NAN;
+    gfw_real_t result = (gfw_real_t)NAN;
     if ((b != NULL) && (grid != NULL)) {
-        const double *r0 = grid[b->i];
-        const double *r1 = grid[b->i + 1U];
+        const gfw_real_t *r0 = grid[b->i];
+        const gfw_real_t *r1 = grid[b->i + 1U];
         uint32_t j = b->j;
-        double fv = b->fv;
-        double a = r0[j] + (fv * (r0[j + 1U] - r0[j]));
-        double c = r1[j] + (fv * (r1[j + 1U] - r1[j]));
+        gfw_real_t fv = b->fv;
+        gfw_real_t a = r0[j] + (fv * (r0[j + 1U] - r0[j]));
+        gfw_real_t c = r1[j] + (fv * (r1[j + 1U] - r1[j]));
         result = a + (b->fu * (c - a));
     }
     return result;

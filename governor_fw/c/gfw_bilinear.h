@@ -17,14 +17,14 @@
 #define GFW_TABLE_AXIS_MAX 8U
 
 /* One row of a grid: a grid is `const gfw_table_row_t *` (grid[i][j] = f(u_axis[i], v_axis[j])). */
-typedef double gfw_table_row_t[GFW_TABLE_AXIS_MAX];
+typedef gfw_real_t gfw_table_row_t[GFW_TABLE_AXIS_MAX];
 
 /* Where the last lookup landed (BilinearTable._i, _j, _fu, _fv, clamped). */
 typedef struct {
     uint32_t i;          /* u cell: u_axis[i] <= u <= u_axis[i + 1] */
     uint32_t j;          /* v cell */
-    double fu;           /* (u - u_axis[i]) / (u_axis[i + 1] - u_axis[i]), 0..1 */
-    double fv;           /* likewise on the v axis */
+    gfw_real_t fu;           /* (u - u_axis[i]) / (u_axis[i + 1] - u_axis[i]), 0..1 */
+    gfw_real_t fv;           /* likewise on the v axis */
     bool clamped;        /* (u, v) lay outside the grid */
 } gfw_bilinear_t;
 
@@ -56,7 +56,7 @@ const char *gfw_bilinear_problem_text(gfw_bilinear_problem_t problem);
  * finite, checked in that order. GFW_OK, GFW_E_NULL (axis NULL), GFW_E_RANGE (points,
  * order) or GFW_E_NOT_FINITE (a value, a step), with *problem (may be NULL) naming the
  * problem. Configuration time only. */
-gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n,
+gfw_status_t gfw_bilinear_axis_check(const gfw_real_t *axis, uint32_t n,
                                      gfw_bilinear_problem_t *problem);
 
 /* _grid: every value of the n0 x n1 grid finite, then every value within the bound (all of
@@ -64,19 +64,19 @@ gfw_status_t gfw_bilinear_axis_check(const double *axis, uint32_t n,
  * gfw_bilinear_axis_check. GFW_OK, GFW_E_NULL, GFW_E_NOT_FINITE or GFW_E_RANGE, with *problem
  * (may be NULL). Configuration time only. */
 gfw_status_t gfw_bilinear_grid_check(const gfw_table_row_t *grid, uint32_t n0, uint32_t n1,
-                                     gfw_bilinear_bound_t bound, double lo,
+                                     gfw_bilinear_bound_t bound, gfw_real_t lo,
                                      gfw_bilinear_problem_t *problem);
 
 /* BilinearTable.locate: finds the cell and fractions of (u, v) on checked axes u_axis (nu
  * points) and v_axis (nv points), clamping at the edges, the cell found by the same binary
  * search as Python's bisect_right. Finite u, v (the caller checks; a NaN gives a NaN fraction,
  * as in the Python). NULL or fewer than 2 points: nothing. Any time. */
-void gfw_bilinear_locate(gfw_bilinear_t *b, const double *u_axis, uint32_t nu,
-                         const double *v_axis, uint32_t nv, double u, double v);
+void gfw_bilinear_locate(gfw_bilinear_t *b, const gfw_real_t *u_axis, uint32_t nu,
+                         const gfw_real_t *v_axis, uint32_t nv, gfw_real_t u, gfw_real_t v);
 
 /* BilinearTable.interp: the grid's value at the point last located by gfw_bilinear_locate
  * (a = r0[j] + fv (r0[j+1] - r0[j]), c likewise on row i+1, a + fu (c - a)); a grid of the
  * axes' shape. NULL: NaN. Any time after a locate. */
-double gfw_bilinear_interp(const gfw_bilinear_t *b, const gfw_table_row_t *grid);
+gfw_real_t gfw_bilinear_interp(const gfw_bilinear_t *b, const gfw_table_row_t *grid);
 
 #endif /* GFW_BILINEAR_H */

@@ -23,12 +23,12 @@ gfw_status_t gfw_cam_config_check(const gfw_cam_config_t *cfg, gfw_cam_part_t *p
         }
         if (st == GFW_OK) {
             st = gfw_bilinear_grid_check(cfg->blade, cfg->n_gates, cfg->n_heads,
-                                         GFW_BILINEAR_LO_MIN, 0.0, NULL);
+                                         GFW_BILINEAR_LO_MIN, GFW_R(0.0), NULL);
             bad = GFW_CAM_PART_BLADE;
         }
         for (i = 0U; (i < cfg->n_gates) && (st == GFW_OK); i++) {
             for (j = 0U; (j < cfg->n_heads) && (st == GFW_OK); j++) {
-                if (cfg->blade[i][j] > 1.0) {
+                if (cfg->blade[i][j] > GFW_R(1.0)) {
                     st = GFW_E_RANGE;
                 }
             }
@@ -57,26 +57,26 @@ gfw_status_t gfw_cam_init(gfw_cam_t *cam, const gfw_cam_config_t *cfg, gfw_cam_p
     if (st == GFW_OK) {
         gfw_bilinear_t b;
         gfw_bilinear_locate(&b, cfg->gates, cfg->n_gates, cfg->heads, cfg->n_heads,
-                            cfg->gates[0], 1.0);
+                            cfg->gates[0], GFW_R(1.0));
         cam->last = gfw_bilinear_interp(&b, cfg->blade);
         cam->table = b;
-        cam->head = 1.0;
+        cam->head = GFW_R(1.0);
         cam->fault = false;
         cam->clamped = false;
     }
     return st;
 }
 
-double gfw_cam_blade(gfw_cam_t *cam, const gfw_cam_config_t *cfg, double gate, double head)
+gfw_real_t gfw_cam_blade(gfw_cam_t *cam, const gfw_cam_config_t *cfg, gfw_real_t gate, gfw_real_t head)
 {
-    double out;
-    if ((gate != gate) || (gate == (double)INFINITY) || (gate == -(double)INFINITY)) {
+    gfw_real_t out;
+    if ((gate != gate) || (gate == (gfw_real_t)INFINITY) || (gate == -(gfw_real_t)INFINITY)) {
         cam->fault = true;
         out = cam->last;
     } else {
         bool fault = false;
-        double v;
-        if ((head != head) || (head == (double)INFINITY) || (head == -(double)INFINITY)) {
+        gfw_real_t v;
+        if ((head != head) || (head == (gfw_real_t)INFINITY) || (head == -(gfw_real_t)INFINITY)) {
             head = cam->head;
             fault = true;
         } else {

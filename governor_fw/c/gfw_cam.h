@@ -18,9 +18,9 @@
 typedef struct {
     uint32_t n_gates;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
     uint32_t n_heads;                                     /* 2 .. GFW_TABLE_AXIS_MAX */
-    double gates[GFW_TABLE_AXIS_MAX];                     /* pu gate stroke */
-    double heads[GFW_TABLE_AXIS_MAX];                     /* pu of rated head */
-    double blade[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX]; /* pu blade stroke, each in [0, 1] */
+    gfw_real_t gates[GFW_TABLE_AXIS_MAX];                     /* pu gate stroke */
+    gfw_real_t heads[GFW_TABLE_AXIS_MAX];                     /* pu of rated head */
+    gfw_real_t blade[GFW_TABLE_AXIS_MAX][GFW_TABLE_AXIS_MAX]; /* pu blade stroke, each in [0, 1] */
 } gfw_cam_config_t;
 
 /* The part of a cam configuration refused (cam.py's ValueError names "cam.blade.gates",
@@ -34,8 +34,8 @@ typedef enum {
 
 typedef struct {
     gfw_bilinear_t table;   /* the last lookup */
-    double head;            /* last good head, pu (KaplanCam._head) */
-    double last;            /* last blade command, pu */
+    gfw_real_t head;            /* last good head, pu (KaplanCam._head) */
+    gfw_real_t last;            /* last blade command, pu */
     bool fault;             /* the last call had a non-finite gate or head */
     bool clamped;           /* the last good point lay outside the table */
 } gfw_cam_t;
@@ -52,6 +52,6 @@ gfw_status_t gfw_cam_init(gfw_cam_t *cam, const gfw_cam_config_t *cfg, gfw_cam_p
 /* KaplanCam.blade: the cam blade stroke (pu, within the table's values) for gate (pu) and head
  * (pu). A non-finite gate returns the last value (fault set, nothing else changes); a
  * non-finite head uses the last good head (fault set). Once per law step, after init. */
-double gfw_cam_blade(gfw_cam_t *cam, const gfw_cam_config_t *cfg, double gate, double head);
+gfw_real_t gfw_cam_blade(gfw_cam_t *cam, const gfw_cam_config_t *cfg, gfw_real_t gate, gfw_real_t head);
 
 #endif /* GFW_CAM_H */

@@ -7,9 +7,9 @@
 
 #include "gfw_faults.h"
 
-#define POWER_SETPOINT_LSB (1.0 / 16384.0)   /* Q2.14 */
-#define FREQ_SETPOINT_LSB  (1.0 / 32768.0)   /* Q1.15 */
-#define MAX_PU 2.0                            /* FrequencyCapture's default */
+#define POWER_SETPOINT_LSB (GFW_R(1.0) / GFW_R(16384.0))   /* Q2.14 */
+#define FREQ_SETPOINT_LSB  (GFW_R(1.0) / GFW_R(32768.0))   /* Q1.15 */
+#define MAX_PU GFW_R(2.0)                            /* FrequencyCapture's default */
 
 const char *gfw_cond_field_name(gfw_cond_field_t field)
 {
@@ -46,21 +46,21 @@ const char *gfw_cond_field_name(gfw_cond_field_t field)
 /* GovernorInputs() defaults (control/governor.py) */
 static void law_inputs_init(gfw_cond_law_inputs_t *gi)
 {
-    gi->speed = 0.0;
+    gi->speed = GFW_R(0.0);
     gi->speed_valid = true;
-    gi->grid_freq = 1.0;
+    gi->grid_freq = GFW_R(1.0);
     gi->grid_freq_valid = true;
-    gi->gate = 0.0;
+    gi->gate = GFW_R(0.0);
     gi->gate_valid = true;
-    gi->blade = 0.0;
+    gi->blade = GFW_R(0.0);
     gi->blade_valid = true;
-    gi->power = 0.0;
+    gi->power = GFW_R(0.0);
     gi->power_valid = true;
-    gi->head = 1.0;
+    gi->head = GFW_R(1.0);
     gi->head_valid = true;
-    gi->power_setpoint = 0.0;
+    gi->power_setpoint = GFW_R(0.0);
     gi->power_setpoint_valid = true;
-    gi->freq_setpoint = 1.0;
+    gi->freq_setpoint = GFW_R(1.0);
     gi->freq_setpoint_valid = true;
     gi->breaker_closed = false;
     gi->start_request = false;
@@ -86,9 +86,9 @@ gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_fi
     if ((c == NULL) || (cfg == NULL)) {
         st = GFW_E_NULL;
     } else {
-        const double lo[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, cfg->head_lo };
-        const double hi[N_AI] = { cfg->gate_hi, cfg->blade_hi, cfg->power_hi, cfg->head_hi };
-        const double initial[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, 1.0 };   /* head: 1.0 pu */
+        const gfw_real_t lo[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, cfg->head_lo };
+        const gfw_real_t hi[N_AI] = { cfg->gate_hi, cfg->blade_hi, cfg->power_hi, cfg->head_hi };
+        const gfw_real_t initial[N_AI] = { cfg->gate_lo, cfg->blade_lo, cfg->power_lo, GFW_R(1.0) };   /* head: 1.0 pu */
         uint32_t i;
         for (i = 0U; (i < N_AI) && (st == GFW_OK); i++) {
             gfw_ai_cfg_t a;
@@ -106,7 +106,7 @@ gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_fi
             fc.clock_hz = cfg->fcap_clock_hz;
             fc.rated_hz = cfg->rated_hz;
             fc.max_pu = MAX_PU;
-            fc.initial = 0.0;
+            fc.initial = GFW_R(0.0);
             st = gfw_fc_init(&unit, &fc, &ff);
             if (st != GFW_OK) {
                 if (ff == GFW_FC_FIELD_CLOCK_HZ) {
@@ -117,7 +117,7 @@ gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_fi
                     bad = GFW_COND_FIELD_UNIT_FREQ_MAX_PU;
                 }
             } else {
-                fc.initial = 1.0;
+                fc.initial = GFW_R(1.0);
                 st = gfw_fc_init(&grid, &fc, NULL);   /* the same parameters: accepted */
             }
         }
@@ -133,9 +133,9 @@ gfw_status_t gfw_cond_init(gfw_cond_t *c, const gfw_cond_cfg_t *cfg, gfw_cond_fi
             c->blade_used = cfg->blade_used;
             c->unit_lost = false;
             c->psp_override_set = false;
-            c->psp_override = 0.0;
+            c->psp_override = GFW_R(0.0);
             c->fsp_override_set = false;
-            c->fsp_override = 0.0;
+            c->fsp_override = GFW_R(0.0);
             c->psp_lcu_raw = 0;
             c->fsp_lcu_raw = 0U;
         }
@@ -169,7 +169,7 @@ static uint32_t unit_frequency(gfw_cond_t *c, uint32_t count)
     if (st == GFW_FC_OK) {
         c->unit_lost = false;
     } else if ((st == GFW_FC_NO_SIGNAL) && (!c->unit_lost) && (fu->value < GFW_FREQ_STANDSTILL_PU)) {
-        fu->value = 0.0;     /* standstill: no residual voltage, speed 0 */
+        fu->value = GFW_R(0.0);     /* standstill: no residual voltage, speed 0 */
         fu->valid = true;
     } else {
         c->unit_lost = true;
@@ -213,7 +213,7 @@ uint32_t gfw_cond_measurements(gfw_cond_t *c, const gfw_input_record_t *front, u
     return fault;
 }
 
-void gfw_cond_override_power_setpoint(gfw_cond_t *c, double value, const gfw_input_record_t *front,
+void gfw_cond_override_power_setpoint(gfw_cond_t *c, gfw_real_t value, const gfw_input_record_t *front,
                                       uint8_t present)
 {
     c->psp_override_set = true;
@@ -223,7 +223,7 @@ void gfw_cond_override_power_setpoint(gfw_cond_t *c, double value, const gfw_inp
     }
 }
 
-void gfw_cond_override_freq_setpoint(gfw_cond_t *c, double value, const gfw_input_record_t *front,
+void gfw_cond_override_freq_setpoint(gfw_cond_t *c, gfw_real_t value, const gfw_input_record_t *front,
                                      uint8_t present)
 {
     c->fsp_override_set = true;
@@ -241,8 +241,8 @@ uint32_t gfw_cond_setpoints(gfw_cond_t *c, const gfw_input_record_t *front, uint
         gi->power_setpoint_valid = false;
         gi->freq_setpoint_valid = false;
     } else {
-        double psp;
-        double fsp;
+        gfw_real_t psp;
+        gfw_real_t fsp;
         bool psp_ok;
         bool fsp_ok;
         if (c->psp_override_set && (front->power_sp != c->psp_lcu_raw)) {
@@ -251,8 +251,8 @@ uint32_t gfw_cond_setpoints(gfw_cond_t *c, const gfw_input_record_t *front, uint
         if (c->fsp_override_set && (front->freq_sp != c->fsp_lcu_raw)) {
             c->fsp_override_set = false;
         }
-        psp = c->psp_override_set ? c->psp_override : ((double)front->power_sp * POWER_SETPOINT_LSB);
-        fsp = c->fsp_override_set ? c->fsp_override : ((double)front->freq_sp * FREQ_SETPOINT_LSB);
+        psp = c->psp_override_set ? c->psp_override : ((gfw_real_t)front->power_sp * POWER_SETPOINT_LSB);
+        fsp = c->fsp_override_set ? c->fsp_override : ((gfw_real_t)front->freq_sp * FREQ_SETPOINT_LSB);
         psp_ok = (GFW_POWER_SETPOINT_MIN <= psp) && (psp <= GFW_POWER_SETPOINT_MAX);
         fsp_ok = (GFW_FREQ_SETPOINT_MIN <= fsp) && (fsp <= GFW_FREQ_SETPOINT_MAX);
         if (psp_ok) {

@@ -21,11 +21,11 @@
 #include "gfw_hal_freq.h"
 #include "gfw_inputs.h"
 
-#define GFW_FREQ_STANDSTILL_PU 0.1     /* below this a lost frequency signal is taken as standstill */
-#define GFW_POWER_SETPOINT_MIN (-0.5)  /* plausible LCU set points, pu */
-#define GFW_POWER_SETPOINT_MAX 1.5
-#define GFW_FREQ_SETPOINT_MIN  0.8
-#define GFW_FREQ_SETPOINT_MAX  1.2
+#define GFW_FREQ_STANDSTILL_PU GFW_R(0.1)     /* below this a lost frequency signal is taken as standstill */
+#define GFW_POWER_SETPOINT_MIN (-GFW_R(0.5))  /* plausible LCU set points, pu */
+#define GFW_POWER_SETPOINT_MAX GFW_R(1.5)
+#define GFW_FREQ_SETPOINT_MIN  GFW_R(0.8)
+#define GFW_FREQ_SETPOINT_MAX  GFW_R(1.2)
 
 /* The field a refused init names: "<channel>.span" (Python "<channel>: span ..."), or
  * "unit_freq.<parameter>" (Python "unit_freq.<parameter>: ..."). */
@@ -44,32 +44,32 @@ typedef enum {
 const char *gfw_cond_field_name(gfw_cond_field_t field);
 
 typedef struct {
-    double gate_lo, gate_hi;      /* pu at 4 mA / 20 mA of each A/D channel (settings AI_*) */
-    double blade_lo, blade_hi;
-    double power_lo, power_hi;
-    double head_lo, head_hi;
-    double fcap_clock_hz;         /* frequency-capture clock, Hz */
-    double rated_hz;              /* rated frequency, Hz */
+    gfw_real_t gate_lo, gate_hi;      /* pu at 4 mA / 20 mA of each A/D channel (settings AI_*) */
+    gfw_real_t blade_lo, blade_hi;
+    gfw_real_t power_lo, power_hi;
+    gfw_real_t head_lo, head_hi;
+    gfw_real_t fcap_clock_hz;         /* frequency-capture clock, Hz */
+    gfw_real_t rated_hz;              /* rated frequency, Hz */
     bool blade_used;              /* Kaplan: runner-blade feedback supervised */
 } gfw_cond_cfg_t;
 
 /* The law's inputs this module writes (GovernorInputs fields of the same names). */
 typedef struct {
-    double speed;
+    gfw_real_t speed;
     bool speed_valid;
-    double grid_freq;
+    gfw_real_t grid_freq;
     bool grid_freq_valid;
-    double gate;
+    gfw_real_t gate;
     bool gate_valid;
-    double blade;
+    gfw_real_t blade;
     bool blade_valid;
-    double power;
+    gfw_real_t power;
     bool power_valid;
-    double head;
+    gfw_real_t head;
     bool head_valid;
-    double power_setpoint;
+    gfw_real_t power_setpoint;
     bool power_setpoint_valid;
-    double freq_setpoint;
+    gfw_real_t freq_setpoint;
     bool freq_setpoint_valid;
     bool breaker_closed;
     bool start_request;
@@ -91,9 +91,9 @@ typedef struct {
     bool blade_used;
     bool unit_lost;               /* unit frequency signal lost while turning (sticky) */
     bool psp_override_set;        /* a ground-station power set point holds (Python: not None) */
-    double psp_override;
+    gfw_real_t psp_override;
     bool fsp_override_set;
-    double fsp_override;
+    gfw_real_t fsp_override;
     int16_t psp_lcu_raw;          /* the LCU value the override replaced */
     uint16_t fsp_lcu_raw;
 } gfw_cond_t;
@@ -113,11 +113,11 @@ uint32_t gfw_ai_fault_bits(gfw_ai_status_t status, uint32_t fail_bit);
 uint32_t gfw_cond_measurements(gfw_cond_t *c, const gfw_input_record_t *front, uint8_t present);
 
 /* A ground-station power set point (pu): it holds until the LCU sends a different value. */
-void gfw_cond_override_power_setpoint(gfw_cond_t *c, double value, const gfw_input_record_t *front,
+void gfw_cond_override_power_setpoint(gfw_cond_t *c, gfw_real_t value, const gfw_input_record_t *front,
                                       uint8_t present);
 
 /* A ground-station frequency set point (pu), held like the power one. */
-void gfw_cond_override_freq_setpoint(gfw_cond_t *c, double value, const gfw_input_record_t *front,
+void gfw_cond_override_freq_setpoint(gfw_cond_t *c, gfw_real_t value, const gfw_input_record_t *front,
                                      uint8_t present);
 
 /* LCU set points (TPDO4) or their overrides, range-checked into the law's inputs -> fault bits. */

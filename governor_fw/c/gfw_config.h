@@ -19,78 +19,78 @@
 
 /* GovernorConfig, field for field (NULL table / cam: None; cam NULL is a Francis unit). */
 typedef struct {
-    double period;                          /* T, s */
+    gfw_real_t period;                          /* T, s */
     int32_t algorithm;                      /* ALGORITHM_* (codes.py) */
-    double temporary_droop;                 /* b_t */
-    double dashpot_time;                    /* T_d, s */
-    double acceleration_time;               /* T_n (derivative / acceleration time), s; PI in grid */
-    double power_temporary_droop;           
-    double power_dashpot_time;              
-    double power_acceleration_time;         
-    double no_load_temporary_droop;         
-    double no_load_dashpot_time;            
-    double no_load_acceleration_time;       
-    double servo_time;                      /* T_AL = b_lambda T_y, analog structure, s */
+    gfw_real_t temporary_droop;                 /* b_t */
+    gfw_real_t dashpot_time;                    /* T_d, s */
+    gfw_real_t acceleration_time;               /* T_n (derivative / acceleration time), s; PI in grid */
+    gfw_real_t power_temporary_droop;           
+    gfw_real_t power_dashpot_time;              
+    gfw_real_t power_acceleration_time;         
+    gfw_real_t no_load_temporary_droop;         
+    gfw_real_t no_load_dashpot_time;            
+    gfw_real_t no_load_acceleration_time;       
+    gfw_real_t servo_time;                      /* T_AL = b_lambda T_y, analog structure, s */
     bool derivative_on_measurement;         /* D of the digital forms on -X through T_f = T_D/N (true) or on e(k) */
-    double derivative_filter;               /* N, the derivative filter T_f = T_D / N */
-    double permanent_droop;                 /* b_p, on stroke */
-    double power_droop;                     /* e_p, on power */
-    double frequency_dead_band;             /* measurement dead band, pu */
-    double artificial_dead_band;            /* 人工失灵区 on the frequency error, pu (grid modes) */
-    double gate_min;                        
-    double gate_max;                        
-    double gate_rate_max;                   /* command slew, pu/s */
-    double opening_limit;                   /* grid operation, pu */
-    double no_load_opening_limit;           /* no-load / load rejection, pu */
-    double opening_limit_rate;              /* pu/s */
-    double follow_band;                     /* servomotor follow band, pu */
-    double start_opening;                   /* start opening limit, pu */
-    double start_opening_rate;              /* gate opening rate while starting, pu/s */
-    double start_release_speed;             
-    double start_timeout;                   /* s */
-    double normal_stop_rate;                /* controlled closing, pu/s */
-    double stopped_speed;                   
-    double speed_relay_high;                /* speed_relay_95 threshold */
-    double speed_relay_low;                 /* speed_relay_5 threshold */
-    double overspeed_trip;                  /* electrical overspeed -> emergency stop */
-    double no_load_gate;                    
-    double full_load_gate;                  
-    double freq_setpoint_default;           /* X0 until the LCU sends one */
-    double freq_setpoint_rate;              /* X0 ramp (tracking / LCU changes), pu/s */
-    double power_setpoint_rate;             /* Pc ramp, pu/s */
+    gfw_real_t derivative_filter;               /* N, the derivative filter T_f = T_D / N */
+    gfw_real_t permanent_droop;                 /* b_p, on stroke */
+    gfw_real_t power_droop;                     /* e_p, on power */
+    gfw_real_t frequency_dead_band;             /* measurement dead band, pu */
+    gfw_real_t artificial_dead_band;            /* 人工失灵区 on the frequency error, pu (grid modes) */
+    gfw_real_t gate_min;                        
+    gfw_real_t gate_max;                        
+    gfw_real_t gate_rate_max;                   /* command slew, pu/s */
+    gfw_real_t opening_limit;                   /* grid operation, pu */
+    gfw_real_t no_load_opening_limit;           /* no-load / load rejection, pu */
+    gfw_real_t opening_limit_rate;              /* pu/s */
+    gfw_real_t follow_band;                     /* servomotor follow band, pu */
+    gfw_real_t start_opening;                   /* start opening limit, pu */
+    gfw_real_t start_opening_rate;              /* gate opening rate while starting, pu/s */
+    gfw_real_t start_release_speed;             
+    gfw_real_t start_timeout;                   /* s */
+    gfw_real_t normal_stop_rate;                /* controlled closing, pu/s */
+    gfw_real_t stopped_speed;                   
+    gfw_real_t speed_relay_high;                /* speed_relay_95 threshold */
+    gfw_real_t speed_relay_low;                 /* speed_relay_5 threshold */
+    gfw_real_t overspeed_trip;                  /* electrical overspeed -> emergency stop */
+    gfw_real_t no_load_gate;                    
+    gfw_real_t full_load_gate;                  
+    gfw_real_t freq_setpoint_default;           /* X0 until the LCU sends one */
+    gfw_real_t freq_setpoint_rate;              /* X0 ramp (tracking / LCU changes), pu/s */
+    gfw_real_t power_setpoint_rate;             /* Pc ramp, pu/s */
     bool frequency_tracking;                /* no-load X0 follows the grid frequency */
-    double tracking_range;                  /* grid frequency accepted for tracking, |fg - 1| */
-    double sync_window;                     /* |speed - grid| for the sync permit, pu */
+    gfw_real_t tracking_range;                  /* grid frequency accepted for tracking, |fg - 1| */
+    gfw_real_t sync_window;                     /* |speed - grid| for the sync permit, pu */
     int32_t control_mode;                   /* grid control mode at breaker closing */
-    double load_rejection_power;            
-    double load_rejection_gate;             
-    double load_rejection_band;             
-    double load_rejection_settle_time;      
-    double signal_loss_time;                /* hold last good value this long, s */
+    gfw_real_t load_rejection_power;            
+    gfw_real_t load_rejection_gate;             
+    gfw_real_t load_rejection_band;             
+    gfw_real_t load_rejection_settle_time;      
+    gfw_real_t signal_loss_time;                /* hold last good value this long, s */
     bool adaptive_enabled;                  
     const gfw_adaptive_cfg_t *adaptive_table;  /* None: no table (AdaptiveGainTable) */
     const gfw_cam_config_t *cam;            /* None: Francis, blade_cmd = 0 */
     int32_t ident_register_length;          /* n: period 2^n - 1 bits */
     int32_t ident_clock_ticks;              /* ticks per bit */
-    double ident_amplitude;                 /* a, pu of the gate / set point */
+    gfw_real_t ident_amplitude;                 /* a, pu of the gate / set point */
     int32_t ident_seed;                     /* initial register, 1 .. 2^n - 1 */
     int32_t ident_loop;                     /* 0 gate (open loop), 1 set point (closed loop) */
     int32_t ident_periods;                  /* whole periods, then the test ends (0: until stopped) */
-    double ident_speed_band;                /* open loop: abort when |speed - X0| > band, pu */
+    gfw_real_t ident_speed_band;                /* open loop: abort when |speed - X0| > band, pu */
     bool selftune_enabled;                  
-    double selftune_forgetting;             /* RLS forgetting factor lambda (per sample) */
+    gfw_real_t selftune_forgetting;             /* RLS forgetting factor lambda (per sample) */
     int32_t selftune_decimation;            /* control periods per RLS sample (block average) */
-    double selftune_excitation_min;         /* EW mean square of the stroke increments below which nothing is learnt, pu^2 */
-    double selftune_covariance_max;         /* confident when sigma^2 trace(P) <= this */
+    gfw_real_t selftune_excitation_min;         /* EW mean square of the stroke increments below which nothing is learnt, pu^2 */
+    gfw_real_t selftune_covariance_max;         /* confident when sigma^2 trace(P) <= this */
     int32_t selftune_min_updates;           /* ... and at least this many RLS steps since the reset */
-    double selftune_zeta;                   /* damping ratio the retuned power loop is given */
-    double selftune_servo_time;             /* T_y (+ pilot valve and sampling lags) in the rule, s */
-    double selftune_kp_min;                 /* bounds of the retuned gains (Kp; Ki 1/s) */
-    double selftune_kp_max;                 
-    double selftune_ki_min;                 
-    double selftune_ki_max;                 
-    double selftune_step_max;               /* largest relative move of the table per retune */
-    double selftune_prbs_amplitude;         /* optional PRBS on Pc while self-tuning, pu (0: none) */
+    gfw_real_t selftune_zeta;                   /* damping ratio the retuned power loop is given */
+    gfw_real_t selftune_servo_time;             /* T_y (+ pilot valve and sampling lags) in the rule, s */
+    gfw_real_t selftune_kp_min;                 /* bounds of the retuned gains (Kp; Ki 1/s) */
+    gfw_real_t selftune_kp_max;                 
+    gfw_real_t selftune_ki_min;                 
+    gfw_real_t selftune_ki_max;                 
+    gfw_real_t selftune_step_max;               /* largest relative move of the table per retune */
+    gfw_real_t selftune_prbs_amplitude;         /* optional PRBS on Pc while self-tuning, pu (0: none) */
     int32_t selftune_prbs_clock;            /* ... ticks per bit */
 } gfw_config_t;
 

@@ -78,14 +78,14 @@ typedef struct {
     void (*cycle_done)(void *ctx);
     /* Monotonic wall time in s (the watchdog, the plant and heartbeat timers, the input window).
      * Any context. */
-    double (*wall_now)(void *ctx);
+    gfw_real_t (*wall_now)(void *ctx);
 
     /* -- waiting for the receive ISR ----------------------------------------------------------- */
     /* Sleep until wake() was called since the last wait_wake, or timeout_s (s, >= 0; 0: poll)
      * passed; returns true when woken. The application checks its input image after each return.
      * Task context (the input wait of the cycle; a polled implementation runs its receive ISR
      * here: SocketCAN lockstep reads the socket, an MCU may poll the controller's flag). */
-    bool (*wait_wake)(void *ctx, double timeout_s);
+    bool (*wait_wake)(void *ctx, gfw_real_t timeout_s);
     /* Wake the super-loop's wait_wake (InterruptController.wake). ISR context: called by the
      * application's receive entry when the input image says so (GFW_IN_EV_WAKE). */
     void (*wake)(void *ctx);
@@ -113,7 +113,7 @@ typedef struct {
      * (s, the watchdog timeout / 4; gfw_watchdog.h gfw_wdt_timer_tick) in ISR context; false when
      * the board has none (then the watchdog measures each supervised section at its kick only).
      * Boot, task context. */
-    bool (*watchdog_timer_start)(void *ctx, double period_s);
+    bool (*watchdog_timer_start)(void *ctx, gfw_real_t period_s);
     /* Stop that timer. Shutdown, task context. */
     void (*watchdog_timer_stop)(void *ctx);
     /* Refresh the hardware (independent) watchdog: called once per cycle, after both supervised

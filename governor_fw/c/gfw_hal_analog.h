@@ -29,7 +29,7 @@
 #include "gfw_types.h"
 
 #define GFW_ADC_FULL_SCALE 65535      /* counts */
-#define GFW_MA_FULL_SCALE  24.0       /* mA at full scale */
+#define GFW_MA_FULL_SCALE  GFW_R(24.0)       /* mA at full scale */
 
 /* A/D channel status (analog.py AI_*) */
 typedef enum {
@@ -50,31 +50,31 @@ const char *gfw_hal_analog_field_name(gfw_hal_analog_field_t field);
 
 /* mA -> the nearest converter count, halves rounded up, saturated 0..65535 (analog.py
  * ma_to_count). A NaN gives 0 (the Python raises). Any time. */
-int32_t gfw_ma_to_count(double ma);
+int32_t gfw_ma_to_count(gfw_real_t ma);
 
 /* count (0..65535) -> mA (analog.py count_to_ma). Any time. */
-double gfw_count_to_ma(int32_t count);
+gfw_real_t gfw_count_to_ma(int32_t count);
 
 /* -- A/D input channel (analog.py AnalogInput) ---------------------------------------------- */
 typedef struct {
-    double lo_pu;      /* value at 4 mA, pu (finite) */
-    double hi_pu;      /* value at 20 mA, pu (finite, != lo_pu; hi < lo: reverse-acting) */
-    double initial;    /* value before the first good sample, pu (the Python default: lo_pu) */
+    gfw_real_t lo_pu;      /* value at 4 mA, pu (finite) */
+    gfw_real_t hi_pu;      /* value at 20 mA, pu (finite, != lo_pu; hi < lo: reverse-acting) */
+    gfw_real_t initial;    /* value before the first good sample, pu (the Python default: lo_pu) */
 } gfw_ai_cfg_t;
 
 typedef struct {
     /* scale, fixed at init */
-    double lo_pu;
-    double hi_pu;
+    gfw_real_t lo_pu;
+    gfw_real_t hi_pu;
     int32_t open_max;      /* <= : open circuit (count nearest 3.6 mA) */
     int32_t warn_lo;       /* <  : low warning band (3.8 mA) */
     int32_t warn_hi;       /* >  : high warning band (20.5 mA) */
     int32_t short_min;     /* >= : short / overrange (21.0 mA) */
-    double c4;             /* counts at 4 mA (not rounded) */
-    double c20;            /* counts at 20 mA */
-    double pu_per_count;
+    gfw_real_t c4;             /* counts at 4 mA (not rounded) */
+    gfw_real_t c20;            /* counts at 20 mA */
+    gfw_real_t pu_per_count;
     /* state */
-    double value;          /* pu: the last good value (held while invalid) */
+    gfw_real_t value;          /* pu: the last good value (held while invalid) */
     bool valid;            /* the last sample was a measurement */
     gfw_ai_status_t status;
     int32_t count;         /* the last count */
@@ -94,18 +94,18 @@ gfw_ai_status_t gfw_ai_update(gfw_ai_t *ai, int32_t count);
 
 /* -- D/A output channel (analog.py AnalogOutput) -------------------------------------------- */
 typedef struct {
-    double lo_pu;      /* command at 4 mA, pu (the Python default 0.0) */
-    double hi_pu;      /* command at 20 mA, pu (default 1.0; hi < lo: reverse-acting valve) */
+    gfw_real_t lo_pu;      /* command at 4 mA, pu (the Python default 0.0) */
+    gfw_real_t hi_pu;      /* command at 20 mA, pu (default 1.0; hi < lo: reverse-acting valve) */
 } gfw_ao_cfg_t;
 
 typedef struct {
     /* scale, fixed at init */
-    double lo_pu;
-    double hi_pu;
-    double c4;             /* counts at 4 mA */
-    double counts_per_pu;
-    double min_pu;         /* min(lo, hi) */
-    double max_pu;         /* max(lo, hi) */
+    gfw_real_t lo_pu;
+    gfw_real_t hi_pu;
+    gfw_real_t c4;             /* counts at 4 mA */
+    gfw_real_t counts_per_pu;
+    gfw_real_t min_pu;         /* min(lo, hi) */
+    gfw_real_t max_pu;         /* max(lo, hi) */
     /* state */
     int32_t count;         /* the last count written (4 mA after init) */
 } gfw_ao_t;
@@ -115,9 +115,9 @@ gfw_status_t gfw_ao_init(gfw_ao_t *ao, const gfw_ao_cfg_t *cfg, gfw_hal_analog_f
 
 /* Command (pu) -> count 0..65535, clamped to the span; a NaN or infinite command holds the last
  * count. Output side of the tick, after the law's step. */
-int32_t gfw_ao_write(gfw_ao_t *ao, double value_pu);
+int32_t gfw_ao_write(gfw_ao_t *ao, gfw_real_t value_pu);
 
 /* Inverse mapping count -> pu (for the trace and the tests). Any time after init. */
-double gfw_ao_to_pu(const gfw_ao_t *ao, int32_t count);
+gfw_real_t gfw_ao_to_pu(const gfw_ao_t *ao, int32_t count);
 
 #endif /* GFW_HAL_ANALOG_H */

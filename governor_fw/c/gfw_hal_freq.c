@@ -21,12 +21,12 @@ const char *gfw_fc_field_name(gfw_fc_field_t field)
 }
 
 /* freq.py: "must be a finite number > 0" */
-static gfw_status_t check_positive(double v)
+static gfw_status_t check_positive(gfw_real_t v)
 {
     gfw_status_t st;
     if (isfinite(v) == 0) {
         st = GFW_E_NOT_FINITE;
-    } else if (!(v > 0.0)) {
+    } else if (!(v > GFW_R(0.0))) {
         st = GFW_E_RANGE;
     } else {
         st = GFW_OK;
@@ -57,7 +57,7 @@ gfw_status_t gfw_fc_init(gfw_fc_t *fc, const gfw_fc_cfg_t *cfg, gfw_fc_field_t *
                     bad = GFW_FC_FIELD_CLOCK_HZ;
                 } else {
                     fc->num = cfg->clock_hz / cfg->rated_hz;
-                    fc->min_count = ceil(fc->num / cfg->max_pu);
+                    fc->min_count = GFW_CEIL(fc->num / cfg->max_pu);
                     fc->value = cfg->initial;
                     fc->valid = false;
                     fc->status = GFW_FC_NO_SIGNAL;
@@ -79,12 +79,12 @@ gfw_fc_status_t gfw_fc_update(gfw_fc_t *fc, uint32_t count)
     if (count == 0U) {
         st = GFW_FC_NO_SIGNAL;
         fc->valid = false;
-    } else if ((double)count < fc->min_count) {
+    } else if ((gfw_real_t)count < fc->min_count) {
         /* exact, as the Python int compare: the count is an exact double, min_count an integer */
         st = GFW_FC_IMPLAUSIBLE;
         fc->valid = false;
     } else {
-        fc->value = fc->num / (double)count;
+        fc->value = fc->num / (gfw_real_t)count;
         fc->valid = true;
         st = GFW_FC_OK;
     }

@@ -32,18 +32,18 @@ typedef enum {
 const char *gfw_fc_field_name(gfw_fc_field_t field);
 
 typedef struct {
-    double clock_hz;   /* capture counter clock, Hz (finite, > 0; the Python default 10e6) */
-    double rated_hz;   /* rated frequency, Hz (finite, > 0; default 50.0) */
-    double max_pu;     /* highest plausible frequency, pu (finite, > 0; default 2.0) */
-    double initial;    /* value before the first good sample, pu (default 0.0) */
+    gfw_real_t clock_hz;   /* capture counter clock, Hz (finite, > 0; the Python default 10e6) */
+    gfw_real_t rated_hz;   /* rated frequency, Hz (finite, > 0; default 50.0) */
+    gfw_real_t max_pu;     /* highest plausible frequency, pu (finite, > 0; default 2.0) */
+    gfw_real_t initial;    /* value before the first good sample, pu (default 0.0) */
 } gfw_fc_cfg_t;
 
 typedef struct {
     /* scale, fixed at init */
-    double num;        /* counts per period at 1 pu: clock_hz / rated_hz */
-    double min_count;  /* ceil(num / max_pu), an integer-valued double: below it, implausible */
+    gfw_real_t num;        /* counts per period at 1 pu: clock_hz / rated_hz */
+    gfw_real_t min_count;  /* ceil(num / max_pu), an integer-valued double: below it, implausible */
     /* state */
-    double value;      /* pu, the last good value (held while invalid) */
+    gfw_real_t value;      /* pu, the last good value (held while invalid) */
     bool valid;
     gfw_fc_status_t status;
     uint32_t count;    /* the last count */

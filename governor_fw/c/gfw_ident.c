@@ -32,16 +32,16 @@ void gfw_ident_construct(gfw_ident_t *st)
         gfw_prbs_construct(&st->staged);
         st->loop = GFW_IDENT_LOOP_GATE;
         st->periods = 0;
-        st->speed_band = 0.05;
+        st->speed_band = GFW_R(0.05);
         st->next_loop = GFW_IDENT_LOOP_GATE;
         st->next_periods = 0;
-        st->next_band = 0.05;
+        st->next_band = GFW_R(0.05);
         st->state = GFW_IDENT_OFF;
         st->request = GFW_IDENT_REQ_NONE;
         st->mode = 0;
-        st->hold = 0.0;
-        st->x0_offset = 0.0;
-        st->pc_offset = 0.0;
+        st->hold = GFW_R(0.0);
+        st->x0_offset = GFW_R(0.0);
+        st->pc_offset = GFW_R(0.0);
         st->fault_mask = 0U;
         st->fault_hold = 0;
         st->fault_ticks = 0U;
@@ -105,8 +105,8 @@ void gfw_ident_reset(gfw_ident_t *st)
     if (st != NULL) {
         st->state = GFW_IDENT_OFF;
         st->request = GFW_IDENT_REQ_NONE;
-        st->x0_offset = 0.0;
-        st->pc_offset = 0.0;
+        st->x0_offset = GFW_R(0.0);
+        st->pc_offset = GFW_R(0.0);
     }
 }
 
@@ -135,7 +135,7 @@ bool gfw_ident_busy(const gfw_ident_t *st)
 }
 
 /* the start request: the staged settings become the running test's */
-static uint32_t start(gfw_ident_t *st, int32_t mode, uint32_t faults, double gate_cmd_prev)
+static uint32_t start(gfw_ident_t *st, int32_t mode, uint32_t faults, gfw_real_t gate_cmd_prev)
 {
     uint32_t ev;
     if (regulated(mode) && (faults == 0U)) {
@@ -159,10 +159,10 @@ static uint32_t start(gfw_ident_t *st, int32_t mode, uint32_t faults, double gat
 }
 
 /* a running test, after the start: abort, end, or this tick's PRBS */
-static uint32_t run(gfw_ident_t *st, int32_t req, int32_t mode, uint32_t faults, double dev)
+static uint32_t run(gfw_ident_t *st, int32_t req, int32_t mode, uint32_t faults, gfw_real_t dev)
 {
     uint32_t ev = 0U;
-    double band = st->speed_band;
+    gfw_real_t band = st->speed_band;
     const gfw_prbs_t *p = &st->prbs;
     if (faults != 0U) {
         if (st->fault_ticks < 0xFFFFFFFFU) {
@@ -182,7 +182,7 @@ static uint32_t run(gfw_ident_t *st, int32_t req, int32_t mode, uint32_t faults,
         ev = GFW_EV_IDENT_DONE;
         gfw_ident_reset(st);
     } else {
-        double w = gfw_prbs_step(&st->prbs);
+        gfw_real_t w = gfw_prbs_step(&st->prbs);
         if (st->state == GFW_IDENT_CLOSED_LOOP) {
             if (mode == GFW_MODE_GRID_POWER) {
                 st->pc_offset = w;
@@ -194,8 +194,8 @@ static uint32_t run(gfw_ident_t *st, int32_t req, int32_t mode, uint32_t faults,
     return ev;
 }
 
-uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, double speed, double x0,
-                        double gate_cmd_prev)
+uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, gfw_real_t speed, gfw_real_t x0,
+                        gfw_real_t gate_cmd_prev)
 {
     uint32_t ev = 0U;
     if (st != NULL) {
@@ -205,8 +205,8 @@ uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, double s
             ev |= start(st, mode, faults, gate_cmd_prev);
         }
         if (st->state == GFW_IDENT_OFF) {
-            st->x0_offset = 0.0;
-            st->pc_offset = 0.0;
+            st->x0_offset = GFW_R(0.0);
+            st->pc_offset = GFW_R(0.0);
         } else {
             ev |= run(st, req, mode, faults, speed - x0);
         }
@@ -214,11 +214,11 @@ uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, double s
     return ev;
 }
 
-double gfw_ident_gate(const gfw_ident_t *st, double gate_cmd_prev, double step_max)
+gfw_real_t gfw_ident_gate(const gfw_ident_t *st, gfw_real_t gate_cmd_prev, gfw_real_t step_max)
 {
-    double out = gate_cmd_prev;
+    gfw_real_t out = gate_cmd_prev;
     if (st != NULL) {
-        double d = (st->hold + st->prbs.value) - gate_cmd_prev;
+        gfw_real_t d = (st->hold + st->prbs.value) - gate_cmd_prev;
         if (d > step_max) {
             d = step_max;
         } else if (d < -step_max) {

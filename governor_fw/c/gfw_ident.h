@@ -51,11 +51,11 @@ typedef enum {
 typedef struct {
     int32_t register_length;   /* n, 3..16 */
     int32_t clock_ticks;       /* ticks per bit, >= 1 */
-    double amplitude;          /* a, pu of the gate / set point, finite >= 0 */
+    gfw_real_t amplitude;          /* a, pu of the gate / set point, finite >= 0 */
     int32_t seed;              /* initial register, 1 .. 2^n - 1 */
     int32_t loop;              /* GFW_IDENT_LOOP_GATE or _SETPOINT */
     int32_t periods;           /* whole periods, then the test ends (<= 0: until stopped) */
-    double speed_band;         /* open loop: abort when |speed - X0| > band, pu (not checked) */
+    gfw_real_t speed_band;         /* open loop: abort when |speed - X0| > band, pu (not checked) */
     uint32_t fault_mask;       /* faults that abort a test at once */
     int32_t fault_hold;        /* ticks any other fault may last */
 } gfw_ident_params_t;
@@ -66,16 +66,16 @@ typedef struct {
     gfw_prbs_t staged;         /* settings for the next start (_staged) */
     int32_t loop;              /* the running test's loop */
     int32_t periods;
-    double speed_band;         /* pu */
+    gfw_real_t speed_band;         /* pu */
     int32_t next_loop;         /* settings for the next start */
     int32_t next_periods;
-    double next_band;
+    gfw_real_t next_band;
     int32_t state;             /* GFW_IDENT_OFF / _OPEN_LOOP / _CLOSED_LOOP */
     int32_t request;           /* GFW_IDENT_REQ_* */
     int32_t mode;              /* the mode the test runs in */
-    double hold;               /* opening held by the open-loop test, pu */
-    double x0_offset;          /* PRBS on X0 this tick, pu */
-    double pc_offset;          /* PRBS on Pc this tick, pu */
+    gfw_real_t hold;               /* opening held by the open-loop test, pu */
+    gfw_real_t x0_offset;          /* PRBS on X0 this tick, pu */
+    gfw_real_t pc_offset;          /* PRBS on Pc this tick, pu */
     uint32_t fault_mask;       /* faults that abort at once */
     int32_t fault_hold;        /* ticks any other fault may last */
     uint32_t fault_ticks;      /* ticks the current fault has lasted (_fault_ticks) */
@@ -107,12 +107,12 @@ bool gfw_ident_busy(const gfw_ident_t *st);
  * PRBS. Leaves x0_offset / pc_offset for this tick's set points; returns the GFW_EV_IDENT_* bits.
  * faults: the law's fault word of this tick; speed, x0 and the previous gate command in pu (any
  * double: a NaN deviation never aborts, as in the Python). NULL: 0. */
-uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, double speed, double x0,
-                        double gate_cmd_prev);
+uint32_t gfw_ident_tick(gfw_ident_t *st, int32_t mode, uint32_t faults, gfw_real_t speed, gfw_real_t x0,
+                        gfw_real_t gate_cmd_prev);
 
 /* IdentTest.gate: open loop: this tick's gate command, the held opening plus the PRBS, at most
  * step_max (pu per tick) from the previous command gate_cmd_prev. After gfw_ident_tick.
  * NULL: gate_cmd_prev. */
-double gfw_ident_gate(const gfw_ident_t *st, double gate_cmd_prev, double step_max);
+gfw_real_t gfw_ident_gate(const gfw_ident_t *st, gfw_real_t gate_cmd_prev, gfw_real_t step_max);
 
 #endif /* GFW_IDENT_H */

@@ -14,11 +14,11 @@ static void name_field(gfw_config_field_t *field, gfw_config_field_t f)
 }
 
 /* int(round(signal_loss_time / T)) (round half to even, as Python's round), saturated. */
-static uint32_t hold_count(double signal_loss_time, double period)
+static uint32_t hold_count(gfw_real_t signal_loss_time, gfw_real_t period)
 {
-    double n = rint(signal_loss_time / period);
+    gfw_real_t n = GFW_RINT(signal_loss_time / period);
     uint32_t c;
-    if (!(n >= 0.0)) {
+    if (!(n >= GFW_R(0.0))) {
         c = 0U;
     } else if (n >= GFW_LAW_HOLD_MAX) {
         c = 0xFFFFFFFFU;
@@ -160,7 +160,7 @@ static int32_t mode_gain_set(int32_t mode)
 }
 
 /* _apply_gains: the one path by which gains reach the active kernel (bumpless). */
-static void apply_gains(gfw_law_t *law, int32_t src, double kp, double ti, double td)
+static void apply_gains(gfw_law_t *law, int32_t src, gfw_real_t kp, gfw_real_t ti, gfw_real_t td)
 {
     const gfw_config_t *c = &law->config;
     gfw_analog_t *an = &law->analog;
@@ -211,7 +211,7 @@ static void set_gain_set(gfw_law_t *law, int32_t src)
 }
 
 /* _take_over: the active kernel continues from the stroke y (pu). */
-static void take_over(gfw_law_t *law, double y)
+static void take_over(gfw_law_t *law, gfw_real_t y)
 {
     if (law->alg == GFW_ALGORITHM_POSITIONAL) {
         gpid_pos_track(&law->pos, y);
@@ -242,7 +242,7 @@ static void switch_algorithm(gfw_law_t *law, int32_t alg)
 
 /* ---- init, reset, reconfigure -------------------------------------------------------------- */
 
-static void hold_init(gfw_law_hold_t *h, double initial, uint32_t hold_ticks)
+static void hold_init(gfw_law_hold_t *h, gfw_real_t initial, uint32_t hold_ticks)
 {
     h->cfg.initial = initial;
     h->cfg.hold_ticks = hold_ticks;
@@ -252,7 +252,7 @@ static void hold_init(gfw_law_hold_t *h, double initial, uint32_t hold_ticks)
 /* AnalogPID(0.0, no-load b_t, T_d, T_n, servo_time, T, gate limits) of GovernorLaw(). */
 static void analog_params(const gfw_config_t *c, gfw_analog_params_t *ap)
 {
-    ap->permanent_droop = 0.0;
+    ap->permanent_droop = GFW_R(0.0);
     ap->temporary_droop = c->no_load_temporary_droop;
     ap->dashpot_time = c->no_load_dashpot_time;
     ap->derivative_time = c->no_load_acceleration_time;
@@ -280,8 +280,8 @@ static void modes_params(const gfw_config_t *c, gfw_modes_params_t *mp)
 static gfw_status_t build(gfw_law_t *law)
 {
     const gfw_config_t *c = &law->config;
-    double T = c->period;
-    double dfilt;
+    gfw_real_t T = c->period;
+    gfw_real_t dfilt;
     gfw_status_t st;
     gfw_law_gains_t g[3];
     uint32_t hold;
@@ -296,7 +296,7 @@ static gfw_status_t build(gfw_law_t *law)
     law->grid_gains = g[1];
     law->power_gains = g[2];
     /* derivative on the speed measurement (filtered, T_f = T_D/N) or, by default, on e(k) */
-    dfilt = c->derivative_on_measurement ? c->derivative_filter : 0.0;
+    dfilt = c->derivative_on_measurement ? c->derivative_filter : GFW_R(0.0);
     if (st == GFW_OK) {
         st = (gpid_pos_init_dm(&law->pos, g[0].kp, g[0].ti, g[0].td, T, c->gate_min, c->gate_max,
                                c->gate_rate_max, dfilt) == GPID_OK) ? GFW_OK : GFW_E_STATE;
@@ -320,13 +320,13 @@ static gfw_status_t build(gfw_law_t *law)
     law->ti = g[0].ti;
     law->td = g[0].td;
     hold = hold_count(c->signal_loss_time, T);
-    hold_init(&law->speed, 0.0, hold);
-    hold_init(&law->grid, 1.0, hold);
-    hold_init(&law->gate, 0.0, hold);
-    hold_init(&law->blade, 0.0, hold);
-    hold_init(&law->power, 0.0, hold);
-    hold_init(&law->head, 1.0, hold);
-    hold_init(&law->pc_in, 0.0, 0U);
+    hold_init(&law->speed, GFW_R(0.0), hold);
+    hold_init(&law->grid, GFW_R(1.0), hold);
+    hold_init(&law->gate, GFW_R(0.0), hold);
+    hold_init(&law->blade, GFW_R(0.0), hold);
+    hold_init(&law->power, GFW_R(0.0), hold);
+    hold_init(&law->head, GFW_R(1.0), hold);
+    hold_init(&law->pc_in, GFW_R(0.0), 0U);
     hold_init(&law->x0_in, c->freq_setpoint_default, 0U);
     law->fdb.width = c->frequency_dead_band;
     law->adb.width = c->artificial_dead_band;
@@ -340,11 +340,11 @@ static gfw_status_t build(gfw_law_t *law)
     if (st == GFW_OK) {
         rc.rate_up = c->power_setpoint_rate;
         rc.rate_down = c->power_setpoint_rate;
-        rc.initial = 0.0;
+        rc.initial = GFW_R(0.0);
         st = gfw_ramp_init(&law->pc_ramp, &rc, NULL);
     }
     if (st == GFW_OK) {
-        oc.limit = 0.0;
+        oc.limit = GFW_R(0.0);
         oc.rate = c->opening_limit_rate;
         oc.period = T;
         st = gfw_opening_limit_init(&law->opening_limit, &oc, NULL);
@@ -357,7 +357,7 @@ static gfw_status_t build(gfw_law_t *law)
     if (st == GFW_OK) {
         rc.rate_up = c->start_opening_rate;
         rc.rate_down = INFINITY;
-        rc.initial = 0.0;
+        rc.initial = GFW_R(0.0);
         st = gfw_ramp_init(&law->start_ramp, &rc, NULL);
     }
     if (st == GFW_OK) {
@@ -372,7 +372,7 @@ static gfw_status_t build(gfw_law_t *law)
     law->dy_max = c->gate_rate_max * T;
     law->ynl = c->no_load_gate;
     law->yfl = c->full_load_gate;
-    law->ylc = 0.0;
+    law->ylc = GFW_R(0.0);
     law->adaptive_on = c->adaptive_enabled;
     if ((st == GFW_OK) && (c->adaptive_table != NULL)) {
         st = gfw_adaptive_init(&law->adaptive, c->adaptive_table, NULL, NULL);
@@ -463,7 +463,7 @@ gfw_status_t gfw_law_init(gfw_law_t *law, const gfw_config_t *cfg, gfw_config_fi
 void gfw_law_reset(gfw_law_t *law)
 {
     if (law != NULL) {
-        double y;
+        gfw_real_t y;
         gpid_pos_reset(&law->pos);
         gpid_inc_reset(&law->inc);
         gpid_pse_reset(&law->pseudo);
@@ -485,9 +485,9 @@ void gfw_law_reset(gfw_law_t *law)
         law->cmd_estop = false;
         law->cmd_reset = false;
         law->cmd_ctrl = 0;
-        gfw_opening_limit_reset(&law->opening_limit, 0.0);
+        gfw_opening_limit_reset(&law->opening_limit, GFW_R(0.0));
         gfw_ramp_reset(&law->x0_ramp, law->config.freq_setpoint_default);
-        gfw_ramp_reset(&law->pc_ramp, 0.0);
+        gfw_ramp_reset(&law->pc_ramp, GFW_R(0.0));
         gfw_ident_reset(&law->ident);
         gfw_selftune_reset(&law->stune);
         set_gain_set(law, GFW_GAINS_NO_LOAD);
@@ -593,7 +593,7 @@ static void take_staged(gfw_law_t *law)
 
 /* ---- the tick's phases --------------------------------------------------------------------- */
 
-static double hold_update(gfw_law_hold_t *h, double x, bool valid)
+static gfw_real_t hold_update(gfw_law_hold_t *h, gfw_real_t x, bool valid)
 {
     return gfw_hold_update(&h->s, &h->cfg, x, valid);
 }
@@ -747,7 +747,7 @@ static void step_modes(gfw_law_t *law)
     gfw_law_tick_t *tk = &law->tick;
     const gfw_config_t *c = &law->config;
     int32_t mode = law->modes.mode;
-    double x = tk->speed;
+    gfw_real_t x = tk->speed;
     bool speed_known = tk->speed_known;
     bool running_open;
     gfw_modes_in_t mi;
@@ -788,10 +788,10 @@ static void take_over_on_change(gfw_law_t *law)
     gfw_law_tick_t *tk = &law->tick;
     const gfw_config_t *c = &law->config;
     int32_t mode = law->modes.mode;
-    double y_prev = tk->y_prev;
+    gfw_real_t y_prev = tk->y_prev;
     const gfw_hold_t *ga = &law->gate.s;
-    double gate = ga->value;
-    double y0 = y_prev;
+    gfw_real_t gate = ga->value;
+    gfw_real_t y0 = y_prev;
     int32_t gset;
     if (ga->ok && (((gate - y_prev) > c->follow_band) || ((y_prev - gate) > c->follow_band))) {
         y0 = gate;
@@ -837,10 +837,10 @@ static void set_points(gfw_law_t *law)
     bool grid_mode = gfw_modes_is_grid(mode);
     bool running;
     bool isolated;
-    double x0_target;
+    gfw_real_t x0_target;
     gfw_opening_limit_t *ol = &law->opening_limit;
     if ((mode == GFW_MODE_NO_LOAD) && c->frequency_tracking && !gr->lost
-        && (-c->tracking_range <= (gr->value - 1.0)) && ((gr->value - 1.0) <= c->tracking_range)) {
+        && (-c->tracking_range <= (gr->value - GFW_R(1.0))) && ((gr->value - GFW_R(1.0)) <= c->tracking_range)) {
         x0_target = gr->value;
     } else if (mode == GFW_MODE_LOAD_REJECTION) {
         x0_target = c->freq_setpoint_default;
@@ -887,8 +887,8 @@ static void ident_and_selftune(gfw_law_t *law)
         if ((mode == GFW_MODE_GRID_POWER) && law->adaptive_on && ga->ok && pw->ok && hd->ok
             && ((tk->faults & GFW_GOVERNOR_FAULT_MASK) == 0U) && !gfw_ident_busy(idt)) {
             const gfw_config_t *c = &law->config;
-            double head = hd->value;
-            double power = pw->value;
+            gfw_real_t head = hd->value;
+            gfw_real_t power = pw->value;
             if (gfw_selftune_tick(stn, ga->value, head, power, c->power_droop)) {
                 gfw_adaptive_retune(&law->adaptive, c->adaptive_table, head, power,
                                     stn->kp_target, stn->ki_target, stn->step_max, stn->kp_min,
@@ -910,18 +910,18 @@ static void error_signal(gfw_law_t *law)
     const gfw_config_t *c = &law->config;
     int32_t mode = law->modes.mode;
     bool grid_mode = tk->grid_mode;
-    double e = 0.0;
-    double m = 0.0;
+    gfw_real_t e = GFW_R(0.0);
+    gfw_real_t m = GFW_R(0.0);
     bool hold = false;
     bool regulated = (mode == GFW_MODE_NO_LOAD) || (mode == GFW_MODE_LOAD_REJECTION) || grid_mode;
     if (regulated) {
-        double x0 = tk->x0;
-        double pc = tk->pc;
-        double xm = gfw_frequency_dead_band(&law->fdb, x0, tk->speed);
-        double ef = 0.0;
-        double bp = 0.0;
-        double droop = 0.0;
-        double ylc;
+        gfw_real_t x0 = tk->x0;
+        gfw_real_t pc = tk->pc;
+        gfw_real_t xm = gfw_frequency_dead_band(&law->fdb, x0, tk->speed);
+        gfw_real_t ef = GFW_R(0.0);
+        gfw_real_t bp = GFW_R(0.0);
+        gfw_real_t droop = GFW_R(0.0);
+        gfw_real_t ylc;
         if (tk->freq_term) {
             ef = x0 - xm;
             m = -xm;
@@ -998,9 +998,9 @@ static void gate_command(gfw_law_t *law)
     gfw_law_tick_t *tk = &law->tick;
     const gfw_config_t *c = &law->config;
     int32_t mode = law->modes.mode;
-    double y_prev = tk->y_prev;
+    gfw_real_t y_prev = tk->y_prev;
     bool kern_fault = false;
-    double y;
+    gfw_real_t y;
     if ((mode == GFW_MODE_STOPPED) || (mode == GFW_MODE_EMERGENCY_STOP)) {
         y = c->gate_min;
         take_over(law, y);
@@ -1017,8 +1017,8 @@ static void gate_command(gfw_law_t *law)
         y = gfw_ident_gate(&law->ident, y_prev, law->dy_max);  /* held opening + PRBS */
         take_over(law, y);
     } else {
-        double e = tk->error;
-        double m = tk->d_input;
+        gfw_real_t e = tk->error;
+        gfw_real_t m = tk->d_input;
         if (law->alg == GFW_ALGORITHM_POSITIONAL) {
             y = gpid_pos_step_dm(&law->pos, e, m);
             kern_fault = law->pos.core.fault;
@@ -1028,20 +1028,20 @@ static void gate_command(gfw_law_t *law)
             kern_fault = law->inc.core.fault;
         } else if (law->alg == GFW_ALGORITHM_PSEUDO_INCREMENTAL) {
             const gfw_hold_t *ga = &law->gate.s;
-            double ym = ga->ok ? ga->value : y_prev;
+            gfw_real_t ym = ga->ok ? ga->value : y_prev;
             y = ym + gpid_pse_step_dm(&law->pseudo, e, ym, m);
             kern_fault = law->pseudo.y0.core.fault;
         } else {
             /* the opening limit is an end stop of the analog servomotor */
-            double limit = tk->limit;
+            gfw_real_t limit = tk->limit;
             law->analog_cfg.out_max = (limit < c->gate_max) ? limit : c->gate_max;
             y = gfw_analog_step(&law->analog_cfg, &law->analog, e);
             kern_fault = law->analog.fault;
         }
     }
-    if (kern_fault || ((y - y) != 0.0)) {
+    if (kern_fault || ((y - y) != GFW_R(0.0))) {
         tk->faults |= GFW_FAULT_KERNEL;
-        if ((y - y) != 0.0) {
+        if ((y - y) != GFW_R(0.0)) {
             y = y_prev;
             take_over(law, y);
         }
@@ -1053,7 +1053,7 @@ static void gate_command(gfw_law_t *law)
 static void limit_output(gfw_law_t *law)
 {
     gfw_law_tick_t *tk = &law->tick;
-    double y = tk->gate_cmd;
+    gfw_real_t y = tk->gate_cmd;
     bool lim_hit = false;
     if (tk->running) {
         y = gfw_opening_limit_apply(&law->opening_limit, y);
@@ -1080,7 +1080,7 @@ static void kaplan_cam(gfw_law_t *law)
         tk->blade_cmd = gfw_cam_blade(&law->cam, cam, ga->ok ? ga->value : law->gate_cmd,
                                       law->head.s.value);
     } else {
-        tk->blade_cmd = 0.0;
+        tk->blade_cmd = GFW_R(0.0);
     }
 }
 
@@ -1092,7 +1092,7 @@ static const gfw_law_outputs_t *publish(gfw_law_t *law)
     uint32_t faults = tk->faults;
     uint32_t ev = tk->events;
     int32_t mode = law->modes.mode;
-    double x = tk->speed;
+    gfw_real_t x = tk->speed;
     const gfw_hold_t *gr = &law->grid.s;
     gfw_law_outputs_t *out = &law->out;
     bool gfault;

@@ -38,25 +38,25 @@
 
 /* Largest signal-loss hold in periods: round(signal_loss_time / T) saturates here (a hold of
  * 2^32 - 1 periods is 2.7 years at 20 ms; the Python's count is unbounded). */
-#define GFW_LAW_HOLD_MAX  4294967295.0
+#define GFW_LAW_HOLD_MAX  GFW_R(4294967295.0)
 
 /* GovernorInputs: one tick of inputs (pu; each analog with its *_valid flag from the HAL). */
 typedef struct {
-    double speed;                  /* unit frequency / rated */
+    gfw_real_t speed;                  /* unit frequency / rated */
     bool speed_valid;
-    double grid_freq;              /* grid frequency / rated */
+    gfw_real_t grid_freq;              /* grid frequency / rated */
     bool grid_freq_valid;
-    double gate;                   /* measured guide-vane stroke 0..1 */
+    gfw_real_t gate;                   /* measured guide-vane stroke 0..1 */
     bool gate_valid;
-    double blade;                  /* measured runner-blade stroke 0..1 */
+    gfw_real_t blade;                  /* measured runner-blade stroke 0..1 */
     bool blade_valid;
-    double power;                  /* active power, pu of rated */
+    gfw_real_t power;                  /* active power, pu of rated */
     bool power_valid;
-    double head;                   /* pu of rated head */
+    gfw_real_t head;                   /* pu of rated head */
     bool head_valid;
-    double power_setpoint;         /* Pc from the LCU, pu */
+    gfw_real_t power_setpoint;         /* Pc from the LCU, pu */
     bool power_setpoint_valid;
-    double freq_setpoint;          /* X0 from the LCU, pu */
+    gfw_real_t freq_setpoint;          /* X0 from the LCU, pu */
     bool freq_setpoint_valid;
     bool breaker_closed;
     bool start_request;
@@ -70,8 +70,8 @@ typedef struct {
 
 /* GovernorOutputs: one tick of outputs (pu, DO bits, codes). */
 typedef struct {
-    double gate_cmd;
-    double blade_cmd;
+    gfw_real_t gate_cmd;
+    gfw_real_t blade_cmd;
     bool emergency_shutdown;
     bool speed_relay_95;
     bool speed_relay_5;
@@ -81,14 +81,14 @@ typedef struct {
     int32_t mode;                  /* GFW_MODE_* */
     int32_t control_mode;          /* GFW_CONTROL_* */
     int32_t algorithm;             /* GFW_ALGORITHM_* */
-    double error;                  /* e(k) fed to the kernel, pu */
-    double speed;                  /* speed measurement used (pu), NaN-free */
-    double freq_setpoint;          /* active X0 (after tracking / ramp), pu */
-    double power_setpoint;         /* active Pc (after ramp), pu */
-    double opening_limit;          /* active opening limit, pu */
-    double kp;                     /* active gains (Kp, T_I s, T_D s) */
-    double ti;
-    double td;
+    gfw_real_t error;                  /* e(k) fed to the kernel, pu */
+    gfw_real_t speed;                  /* speed measurement used (pu), NaN-free */
+    gfw_real_t freq_setpoint;          /* active X0 (after tracking / ramp), pu */
+    gfw_real_t power_setpoint;         /* active Pc (after ramp), pu */
+    gfw_real_t opening_limit;          /* active opening limit, pu */
+    gfw_real_t kp;                     /* active gains (Kp, T_I s, T_D s) */
+    gfw_real_t ti;
+    gfw_real_t td;
     uint32_t faults;               /* GFW_FAULT_* of this tick */
     uint32_t events;               /* GFW_EV_* of this tick */
     int32_t ident_test;            /* GFW_IDENT_* */
@@ -99,7 +99,7 @@ typedef struct {
     uint32_t events;               /* event word of this tick (GFW_EV_*) */
     uint32_t faults;               /* fault word of this tick (GFW_FAULT_*) */
     bool breaker;                  /* generator breaker closed (DI) */
-    double speed;                  /* X, the speed measurement used, pu */
+    gfw_real_t speed;                  /* X, the speed measurement used, pu */
     bool speed_known;              /* a usable speed measurement exists */
     bool freq_term;                /* the error has a frequency term */
     bool start;                    /* requests of this tick (DI or command) */
@@ -107,25 +107,25 @@ typedef struct {
     bool estop;
     bool reset;
     int32_t control_request;
-    double y_prev;                 /* gate command the kernel continues from, pu */
+    gfw_real_t y_prev;                 /* gate command the kernel continues from, pu */
     bool grid_mode;
     bool running;                  /* the opening limit acts */
     bool regulated;                /* the regulation kernel runs */
-    double x0;                     /* active X0, pu (after tracking, ramp and test offsets) */
-    double pc;                     /* active Pc, pu */
-    double limit;                  /* active opening limit, pu */
-    double error;                  /* e(k), pu */
-    double d_input;                /* m(k) = -X, the derivative on measurement's input, pu */
+    gfw_real_t x0;                     /* active X0, pu (after tracking, ramp and test offsets) */
+    gfw_real_t pc;                     /* active Pc, pu */
+    gfw_real_t limit;                  /* active opening limit, pu */
+    gfw_real_t error;                  /* e(k), pu */
+    gfw_real_t d_input;                /* m(k) = -X, the derivative on measurement's input, pu */
     bool hold;                     /* gate held (gate feedback lost) */
-    double gate_cmd;               /* Y before the output limits, pu */
-    double blade_cmd;              /* runner-blade command, pu */
+    gfw_real_t gate_cmd;               /* Y before the output limits, pu */
+    gfw_real_t blade_cmd;              /* runner-blade command, pu */
 } gfw_law_tick_t;
 
 /* A gain set: Kp, T_I s (INFINITY: no integral), T_D s. */
 typedef struct {
-    double kp;
-    double ti;
-    double td;
+    gfw_real_t kp;
+    gfw_real_t ti;
+    gfw_real_t td;
 } gfw_law_gains_t;
 
 /* One last-good hold: its settings (hold_ticks rewritten by a reconfiguration) and state. */
@@ -140,7 +140,7 @@ typedef struct {
     gfw_law_outputs_t out;         /* the output record gfw_law_step returns */
     gfw_modes_cfg_t modes_cfg;     /* the mode machine */
     gfw_modes_t modes;
-    double period;                 /* T, s */
+    gfw_real_t period;                 /* T, s */
     gpid_pos_t pos;                /* the four kernels; only the active one is stepped */
     gpid_inc_t inc;
     gpid_pse_t pseudo;
@@ -151,9 +151,9 @@ typedef struct {
     gfw_law_gains_t nl_gains;
     gfw_law_gains_t power_gains;
     int32_t gains_src;             /* GFW_GAINS_*: the set the kernel runs with */
-    double kp;                     /* the gains in use */
-    double ti;
-    double td;
+    gfw_real_t kp;                     /* the gains in use */
+    gfw_real_t ti;
+    gfw_real_t td;
     gfw_law_hold_t speed;          /* last-good holds of the analogs and the set points */
     gfw_law_hold_t grid;
     gfw_law_hold_t gate;
@@ -173,7 +173,7 @@ typedef struct {
     gfw_limiter_t stroke_limit;
     gfw_adaptive_t adaptive;       /* the table's working state (config.adaptive_table non-NULL) */
     gfw_cam_t cam;                 /* the cam's state (config.cam non-NULL) */
-    double gate_cmd;               /* Y(k-1), the last published gate command, pu */
+    gfw_real_t gate_cmd;               /* Y(k-1), the last published gate command, pu */
     uint32_t faults;               /* fault word of the last tick */
     uint32_t latched;              /* latched faults (start failure, overspeed) */
     bool speed_from_grid;
@@ -185,10 +185,10 @@ typedef struct {
     bool cmd_estop;
     bool cmd_reset;
     int32_t cmd_ctrl;              /* a commanded control mode, for the next decode */
-    double dy_max;                 /* gate_rate_max T, pu per tick */
-    double ylc;                    /* Yc, the opening set point of the last regulated tick */
-    double ynl;                    /* no_load_gate, full_load_gate */
-    double yfl;
+    gfw_real_t dy_max;                 /* gate_rate_max T, pu per tick */
+    gfw_real_t ylc;                    /* Yc, the opening set point of the last regulated tick */
+    gfw_real_t ynl;                    /* no_load_gate, full_load_gate */
+    gfw_real_t yfl;
     gfw_config_t staged;           /* reconfigure(): the staged configuration */
     gfw_law_gains_t staged_gains[3];   /* no load, grid, power */
     uint32_t staged_hold;

@@ -41,7 +41,7 @@ static const map_grid_t governor_grids[GFW_PARAM_GOVERNOR_GRID_COUNT] = GFW_PARA
 /* ---- gfw_mapping_law ------------------------------------------------------------------------ */
 
 /* c->f = v for a double field f; false when f is not one. */
-static bool set_double(gfw_config_t *c, gfw_config_field_t f, double v)
+static bool set_double(gfw_config_t *c, gfw_config_field_t f, gfw_real_t v)
 {
     bool ok = true;
     switch (f) {
@@ -143,13 +143,13 @@ static bool set_bool(gfw_config_t *c, gfw_config_field_t f, bool v)
 /* The Python's int(v) where the law's range checks can tell: NaN and +-inf have no integer
  * (false); beyond int32 saturates (the Python's unbounded int is outside every range the law
  * accepts for an int field, and so is the saturated value: the same field is refused). */
-static bool to_int(double v, int32_t *out)
+static bool to_int(gfw_real_t v, int32_t *out)
 {
     bool ok = (isfinite(v) != 0);
     if (ok) {
-        if (v >= 2147483648.0) {
+        if (v >= GFW_R(2147483648.0)) {
             *out = INT32_MAX;
-        } else if (v <= -2147483649.0) {
+        } else if (v <= -GFW_R(2147483649.0)) {
             *out = INT32_MIN;
         } else {
             *out = (int32_t)v;    /* truncation toward zero, as int() */
@@ -159,7 +159,7 @@ static bool to_int(double v, int32_t *out)
 }
 
 /* One scalar row into c (and *cam_on): false when the value or the row is not one the kind takes. */
-static bool take_scalar(gfw_config_t *c, bool *cam_on, const map_field_t *row, double v)
+static bool take_scalar(gfw_config_t *c, bool *cam_on, const map_field_t *row, gfw_real_t v)
 {
     bool ok;
     int32_t n = 0;
@@ -168,9 +168,9 @@ static bool take_scalar(gfw_config_t *c, bool *cam_on, const map_field_t *row, d
     } else if (row->kind == GFW_PARAM_MAP_INT) {
         ok = to_int(v, &n) && set_int(c, row->field, n);
     } else if (row->kind == GFW_PARAM_MAP_BOOL) {
-        ok = set_bool(c, row->field, v != 0.0);
+        ok = set_bool(c, row->field, v != GFW_R(0.0));
     } else if ((row->kind == GFW_PARAM_MAP_CAM) && (row->field == GFW_CFG_CAM)) {
-        *cam_on = (v != 0.0);
+        *cam_on = (v != GFW_R(0.0));
         ok = true;
     } else {
         ok = false;
@@ -180,7 +180,7 @@ static bool take_scalar(gfw_config_t *c, bool *cam_on, const map_field_t *row, d
 
 /* One point of the adaptive table or the cam into p (the generator checked i, j against the
  * axes' sizes). */
-static void take_point(gfw_law_params_t *p, const map_grid_t *row, double v)
+static void take_point(gfw_law_params_t *p, const map_grid_t *row, gfw_real_t v)
 {
     switch (row->grid) {
     case GFW_PARAM_GRID_ADT_HEADS: p->adaptive.heads[row->i] = v; break;
@@ -205,20 +205,20 @@ static void clear_tables(gfw_law_params_t *p)
     p->cam.n_gates = GFW_PARAM_CAM_N_GATES;
     p->cam.n_heads = GFW_PARAM_CAM_N_HEADS;
     for (i = 0U; i < GFW_TABLE_AXIS_MAX; i++) {
-        p->adaptive.heads[i] = 0.0;
-        p->adaptive.powers[i] = 0.0;
-        p->cam.gates[i] = 0.0;
-        p->cam.heads[i] = 0.0;
+        p->adaptive.heads[i] = GFW_R(0.0);
+        p->adaptive.powers[i] = GFW_R(0.0);
+        p->cam.gates[i] = GFW_R(0.0);
+        p->cam.heads[i] = GFW_R(0.0);
         for (j = 0U; j < GFW_TABLE_AXIS_MAX; j++) {
-            p->adaptive.kp[i][j] = 0.0;
-            p->adaptive.ki[i][j] = 0.0;
-            p->adaptive.kd[i][j] = 0.0;
-            p->cam.blade[i][j] = 0.0;
+            p->adaptive.kp[i][j] = GFW_R(0.0);
+            p->adaptive.ki[i][j] = GFW_R(0.0);
+            p->adaptive.kd[i][j] = GFW_R(0.0);
+            p->cam.blade[i][j] = GFW_R(0.0);
         }
     }
 }
 
-gfw_status_t gfw_mapping_law(gfw_law_params_t *out, const double values[GFW_PARAM_COUNT], double period,
+gfw_status_t gfw_mapping_law(gfw_law_params_t *out, const gfw_real_t values[GFW_PARAM_COUNT], gfw_real_t period,
                              gfw_config_field_t *field)
 {
     gfw_status_t st = GFW_OK;
@@ -278,7 +278,7 @@ void gfw_mapping_law_rebase(gfw_law_params_t *out)
 
 /* ---- gfw_mapping_boot ----------------------------------------------------------------------- */
 
-gfw_status_t gfw_mapping_boot(gfw_law_params_t *out, gfw_params_t *p, double period, gfw_config_field_t *field)
+gfw_status_t gfw_mapping_boot(gfw_law_params_t *out, gfw_params_t *p, gfw_real_t period, gfw_config_field_t *field)
 {
     gfw_status_t st = GFW_E_NULL;
     gfw_config_field_t bad = GFW_CFG_NONE;
@@ -341,7 +341,7 @@ const char *gfw_mapping_field_name(gfw_mapping_field_t field)
     return name;
 }
 
-gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const double values[GFW_PARAM_COUNT], bool blade_used,
+gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const gfw_real_t values[GFW_PARAM_COUNT], bool blade_used,
                                   gfw_mapping_field_t *field)
 {
     /* apply_params' order: the A/D channels (settings.AI_CHANNELS), then the D/A (AO_CHANNELS) */
@@ -361,8 +361,8 @@ gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const double values[GFW_
     } else {
         /* _span: both values finite and different */
         for (k = 0U; (k < (sizeof(spans) / sizeof(spans[0]))) && (st == GFW_OK); k++) {
-            const double lo = values[spans[k].lo];
-            const double hi = values[spans[k].hi];
+            const gfw_real_t lo = values[spans[k].lo];
+            const gfw_real_t hi = values[spans[k].hi];
             if ((isfinite(lo) == 0) || (isfinite(hi) == 0) || (hi == lo)) {
                 st = GFW_E_RANGE;
                 bad = spans[k].field;
@@ -385,9 +385,9 @@ gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const double values[GFW_
         s->out.gate.hi_pu = values[GFW_PARAM_AO_GATE_20MA];
         s->out.blade.lo_pu = values[GFW_PARAM_AO_BLADE_4MA];
         s->out.blade.hi_pu = values[GFW_PARAM_AO_BLADE_20MA];
-        s->input_window = values[GFW_PARAM_IN_WINDOW_MS] / 1000.0;
+        s->input_window = values[GFW_PARAM_IN_WINDOW_MS] / GFW_R(1000.0);
         s->input_miss_time = values[GFW_PARAM_IN_MISS_S];
-        s->peer_timeout = values[GFW_PARAM_PEER_HB_MS] / 1000.0;
+        s->peer_timeout = values[GFW_PARAM_PEER_HB_MS] / GFW_R(1000.0);
     }
     if (field != NULL) {
         *field = bad;

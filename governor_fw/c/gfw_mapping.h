@@ -42,7 +42,7 @@ typedef struct {
  * beyond int32 saturates (the law's range checks then refuse it naming the field, as the Python's
  * unbounded int). The cam's storage holds the CAM_* values whether CAM is on or not. After it,
  * out->law's pointers point into *out (copying the record needs gfw_mapping_law_rebase). */
-gfw_status_t gfw_mapping_law(gfw_law_params_t *out, const double values[GFW_PARAM_COUNT], double period,
+gfw_status_t gfw_mapping_law(gfw_law_params_t *out, const gfw_real_t values[GFW_PARAM_COUNT], gfw_real_t period,
                              gfw_config_field_t *field);
 
 /* Point out->law.adaptive_table / .cam at *out's own storage again (after a struct copy). */
@@ -53,15 +53,15 @@ void gfw_mapping_law_rebase(gfw_law_params_t *out);
  * retry. GFW_OK with *out built (p may have reverted values and FAULT_EEPROM_INVALID);
  * GFW_E_RANGE: the period itself is refused (*field = GFW_CFG_PERIOD); GFW_E_STATE: the defaults
  * are refused (*field names the field); *out untouched on error. Boot time. */
-gfw_status_t gfw_mapping_boot(gfw_law_params_t *out, gfw_params_t *p, double period, gfw_config_field_t *field);
+gfw_status_t gfw_mapping_boot(gfw_law_params_t *out, gfw_params_t *p, gfw_real_t period, gfw_config_field_t *field);
 
 /* The hal / kernel parameters the firmware's rooms take (FirmwareSettings.apply_params). */
 typedef struct {
     gfw_cond_cfg_t cond;       /* AI_* spans, FCAP_CLOCK_HZ, RATED_HZ; blade_used = cam configured */
     gfw_out_cfg_t out;         /* AO_* spans */
-    double input_window;       /* s, IN_WINDOW_MS / 1000 (realtime input window before the T/2 clamp) */
-    double input_miss_time;    /* s, IN_MISS_S */
-    double peer_timeout;       /* s, PEER_HB_MS / 1000: the realtime plant and heartbeat timeout */
+    gfw_real_t input_window;       /* s, IN_WINDOW_MS / 1000 (realtime input window before the T/2 clamp) */
+    gfw_real_t input_miss_time;    /* s, IN_MISS_S */
+    gfw_real_t peer_timeout;       /* s, PEER_HB_MS / 1000: the realtime plant and heartbeat timeout */
 } gfw_hw_settings_t;
 
 /* The refusal of gfw_mapping_settings: the first span whose 4 mA / 20 mA values are not finite or
@@ -82,7 +82,7 @@ const char *gfw_mapping_field_name(gfw_mapping_field_t field);
 
 /* values -> *s (blade_used: whether the cam is configured, run_cli's rule). GFW_OK; GFW_E_NULL;
  * GFW_E_RANGE with *field (may be NULL) naming the span; *s untouched on error. Boot time. */
-gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const double values[GFW_PARAM_COUNT], bool blade_used,
+gfw_status_t gfw_mapping_settings(gfw_hw_settings_t *s, const gfw_real_t values[GFW_PARAM_COUNT], bool blade_used,
                                   gfw_mapping_field_t *field);
 
 #endif /* GFW_MAPPING_H */

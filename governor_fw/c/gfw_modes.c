@@ -21,23 +21,23 @@ const char *gfw_modes_field_name(gfw_modes_field_t field)
     return name;
 }
 
-static bool positive(double v)
+static bool positive(gfw_real_t v)
 {
-    return (isfinite(v) != 0) && (v > 0.0);
+    return (isfinite(v) != 0) && (v > GFW_R(0.0));
 }
 
-static bool non_negative(double v)
+static bool non_negative(gfw_real_t v)
 {
-    return (isfinite(v) != 0) && (v >= 0.0);
+    return (isfinite(v) != 0) && (v >= GFW_R(0.0));
 }
 
 /* ceil(t / T) periods, refused (false) beyond GFW_MODES_TICKS_MAX (t / T may overflow) */
-static bool ticks_of(double t, double period, uint32_t *ticks)
+static bool ticks_of(gfw_real_t t, gfw_real_t period, uint32_t *ticks)
 {
-    double x = t / period;
+    gfw_real_t x = t / period;
     bool ok = x <= GFW_MODES_TICKS_MAX;
     if (ok) {
-        *ticks = (uint32_t)ceil(x);
+        *ticks = (uint32_t)GFW_CEIL(x);
     }
     return ok;
 }
@@ -149,7 +149,7 @@ static void step_running(const gfw_modes_cfg_t *cfg, gfw_modes_t *s, const gfw_m
             go(s, grid_mode);
         }
     } else if (m == GFW_MODE_LOAD_REJECTION) {
-        double d = in->speed - in->freq_setpoint;
+        gfw_real_t d = in->speed - in->freq_setpoint;
         if (in->breaker_closed && breaker_edge_close) {
             go(s, grid_mode);
         } else if (in->speed_known && (-cfg->load_rejection_band < d)
@@ -250,7 +250,7 @@ int32_t gfw_modes_step(const gfw_modes_cfg_t *cfg, gfw_modes_t *s, const gfw_mod
             if (start_edge || reset_edge) {
                 s->events |= GFW_EV_REQUEST_IGNORED;
             }
-            if ((in->gate_cmd <= 0.0)
+            if ((in->gate_cmd <= GFW_R(0.0))
                 && (!in->speed_known || (in->speed < cfg->stopped_speed))) {
                 go(s, GFW_MODE_STOPPED);
             }

@@ -19,7 +19,7 @@
 #include "gfw_types.h"
 
 /* Longest timeout in periods: the counters are 32-bit and must count one tick beyond it. */
-#define GFW_MODES_TICKS_MAX  4294967294.0
+#define GFW_MODES_TICKS_MAX  GFW_R(4294967294.0)
 /* The ticks-in-mode counter saturates here (it is only compared with start_ticks). */
 #define GFW_MODES_COUNT_MAX  0xFFFFFFFFU
 
@@ -40,24 +40,24 @@ typedef enum {
 
 /* Settings (ModeMachine's arguments). Times in s, speeds/powers/strokes in pu. */
 typedef struct {
-    double period;                      /* control period T, finite > 0 */
-    double start_release_speed;         /* STARTING -> NO_LOAD at this speed, finite >= 0 */
-    double start_timeout;               /* longest STARTING before a start failure, finite > 0 */
-    double stopped_speed;               /* standstill (NORMAL_STOP -> STOPPED, estop reset), >= 0 */
-    double load_rejection_power;        /* breaker opening above it is a load rejection, >= 0 */
-    double load_rejection_gate;         /* ... the same on the gate command without power, >= 0 */
-    double load_rejection_band;         /* |speed - X0| that ends a load rejection, finite > 0 */
-    double load_rejection_settle_time;  /* ... when held this long, finite >= 0 */
+    gfw_real_t period;                      /* control period T, finite > 0 */
+    gfw_real_t start_release_speed;         /* STARTING -> NO_LOAD at this speed, finite >= 0 */
+    gfw_real_t start_timeout;               /* longest STARTING before a start failure, finite > 0 */
+    gfw_real_t stopped_speed;               /* standstill (NORMAL_STOP -> STOPPED, estop reset), >= 0 */
+    gfw_real_t load_rejection_power;        /* breaker opening above it is a load rejection, >= 0 */
+    gfw_real_t load_rejection_gate;         /* ... the same on the gate command without power, >= 0 */
+    gfw_real_t load_rejection_band;         /* |speed - X0| that ends a load rejection, finite > 0 */
+    gfw_real_t load_rejection_settle_time;  /* ... when held this long, finite >= 0 */
     int32_t control_mode;               /* initial GFW_CONTROL_OPENING / _POWER / _FREQUENCY */
 } gfw_modes_params_t;
 
 /* Configuration: what the tick reads. */
 typedef struct {
-    double start_release_speed;
-    double stopped_speed;
-    double load_rejection_power;
-    double load_rejection_gate;
-    double load_rejection_band;
+    gfw_real_t start_release_speed;
+    gfw_real_t stopped_speed;
+    gfw_real_t load_rejection_power;
+    gfw_real_t load_rejection_gate;
+    gfw_real_t load_rejection_band;
     uint32_t start_ticks;               /* ceil(start_timeout / T) */
     uint32_t settle_ticks;              /* ceil(load_rejection_settle_time / T) */
 } gfw_modes_cfg_t;
@@ -85,12 +85,12 @@ typedef struct {
     bool estop;                         /* emergency stop request (level) */
     bool estop_reset;                   /* emergency stop reset (rising edge) */
     int32_t control_mode_request;       /* GFW_CONTROL_*; GFW_CONTROL_NONE or other = none */
-    double speed;                       /* unit speed, pu */
+    gfw_real_t speed;                       /* unit speed, pu */
     bool speed_known;                   /* a usable speed measurement exists */
-    double power;                       /* active power, pu */
+    gfw_real_t power;                       /* active power, pu */
     bool power_known;                   /* the power measurement is usable */
-    double gate_cmd;                    /* gate command of the previous tick, pu */
-    double freq_setpoint;               /* frequency set point X0, pu */
+    gfw_real_t gate_cmd;                    /* gate command of the previous tick, pu */
+    gfw_real_t freq_setpoint;               /* frequency set point X0, pu */
     bool trip;                          /* a protection demands an emergency stop */
     bool start_allowed;                 /* no fault blocks a start */
 } gfw_modes_in_t;

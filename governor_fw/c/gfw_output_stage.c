@@ -76,7 +76,7 @@ void gfw_out_write(gfw_out_t *o, const gfw_out_law_outputs_t *out, bool governor
 {
     if ((o != NULL) && (out != NULL)) {
         if (o->dout.esd_latched) {
-            o->gate_count = gfw_ao_write(&o->ao_gate, 0.0);
+            o->gate_count = gfw_ao_write(&o->ao_gate, GFW_R(0.0));
         } else {
             o->gate_count = gfw_ao_write(&o->ao_gate, out->gate_cmd);
         }
@@ -138,7 +138,7 @@ void gfw_out_force_safe_state(gfw_out_t *o, const gfw_hal_t *hal, int64_t k, int
 {
     if (o != NULL) {
         const uint8_t do_bits = gfw_do_trip(&o->dout);
-        const int32_t gate_count = gfw_ao_write(&o->ao_gate, 0.0);
+        const int32_t gate_count = gfw_ao_write(&o->ao_gate, GFW_R(0.0));
         pack_rpdo1(&o->tx_rpdo1, k, gate_count, o->ao_blade.count);
         pack_rpdo2(&o->tx_rpdo2, k, do_bits, mode, fault_mask);
         if ((hal != NULL) && (hal->can_send != NULL)) {

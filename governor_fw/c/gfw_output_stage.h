@@ -38,8 +38,8 @@ typedef struct {
 
 /* The law's outputs the stage reads (control/governor.py GovernorOutputs fields, same names). */
 typedef struct {
-    double gate_cmd;             /* pu; NaN / inf hold the last count */
-    double blade_cmd;            /* pu */
+    gfw_real_t gate_cmd;             /* pu; NaN / inf hold the last count */
+    gfw_real_t blade_cmd;            /* pu */
     bool emergency_shutdown;
     bool speed_relay_95;
     bool speed_relay_5;

@@ -71,6 +71,7 @@ uint32_t gfw_crc32(const uint8_t *data, uint32_t len)
     return crc ^ 0xFFFFFFFFU;
 }
 
+#if !defined(GFW_FLOAT32)
 /* -- table.canon: exact decimal arithmetic on small big numbers ---------------------------------
  * A float32 is M 2^E (M < 2^24); its rounding to d <= 9 significant digits is D 10^q, and the
  * double nearest to D 10^q is found from the exact quotient num / den. The numbers stay below
@@ -356,15 +357,24 @@ double gfw_params_canon(float v)
     return out;
 }
 
+#else
+/* The float build: table.canon(v) is the shortest decimal that rounds back to the float32 v, so in
+ * binary32 the value a float parameter holds is v itself (no decimal arithmetic needed). */
+gfw_real_t gfw_params_canon(float v)
+{
+    return v;
+}
+#endif
+
 /* -- ParamDef.check ---------------------------------------------------------------------------- */
-bool gfw_param_check(uint32_t i, double value, double *out)
+bool gfw_param_check(uint32_t i, gfw_real_t value, gfw_real_t *out)
 {
     bool ok = (i < GFW_PARAM_COUNT) && (out != NULL) && isfinite(value);
-    double v = value;
+    gfw_real_t v = value;
     if (ok) {
         const gfw_param_def_t *d = &defs[i];
         if (d->type == GFW_PARAM_FLOAT) {
-            if (fabs(value) > (double)FLT_MAX) {
+            if (GFW_FABS(value) > (gfw_real_t)FLT_MAX) {
                 ok = false;
             } else {
                 /* canon keeps the order of float32 values (each canon rounds back to its float32),
@@ -374,9 +384,9 @@ bool gfw_param_check(uint32_t i, double value, double *out)
                 v = gfw_params_canon(f);
             }
         } else {
-            if (value != floor(value)) {
+            if (value != GFW_FLOOR(value)) {
                 ok = false;
-            } else if ((value < (double)d->min_i) || (value > (double)d->max_i)) {
+            } else if ((value < (gfw_real_t)d->min_i) || (value > (gfw_real_t)d->max_i)) {
                 ok = false;
             } else if (d->type == GFW_PARAM_ENUM) {
                 const int32_t offset = (int32_t)value - d->min_i;
@@ -462,35 +472,35 @@ gfw_eeprom_error_t gfw_eeprom_check(const uint8_t *image, uint32_t len, uint32_t
 
 /* the record's value widened to double, as eeprom.decode reads it: an IEEE-754 binary32 (built
  * from its fields, no type punning: exact, a float32 has 24 significant bits) or an int32 */
-static double record_value(const uint8_t *raw, bool real)
+static gfw_real_t record_value(const uint8_t *raw, bool real)
 {
     const uint32_t bits = get_u32(raw);
-    double v;
+    gfw_real_t v;
     if (real) {
         const uint32_t ex = (bits >> 23U) & 0xFFU;
         const uint32_t frac = bits & 0x7FFFFFU;
         if (ex == 0xFFU) {
-            v = (frac == 0U) ? (double)INFINITY : (double)NAN;
+            v = (frac == 0U) ? (gfw_real_t)INFINITY : (gfw_real_t)NAN;
         } else if (ex == 0U) {
-            v = ldexp((double)frac, -149);
+            v = GFW_LDEXP((gfw_real_t)frac, -149);
         } else {
             const uint32_t mant = frac | 0x800000U;
-            v = ldexp((double)mant, (int)ex - 150);
+            v = GFW_LDEXP((gfw_real_t)mant, (int)ex - 150);
         }
         if ((bits & 0x80000000U) != 0U) {
             v = -v;
         }
     } else {
         /* two's complement read without an implementation-defined conversion */
-        v = ((bits & 0x80000000U) != 0U) ? ((double)bits - 4294967296.0) : (double)bits;
+        v = ((bits & 0x80000000U) != 0U) ? ((gfw_real_t)bits - GFW_R(4294967296.0)) : (gfw_real_t)bits;
     }
     return v;
 }
 
-static bool rule_holds(const gfw_param_rule_pair_t *r, const double *value)
+static bool rule_holds(const gfw_param_rule_pair_t *r, const gfw_real_t *value)
 {
-    const double a = value[r->a];
-    const double b = value[r->b];
+    const gfw_real_t a = value[r->a];
+    const gfw_real_t b = value[r->b];
     bool ok;
     if (r->op == GFW_PARAM_OP_LT) {
         ok = a < b;
@@ -523,7 +533,7 @@ gfw_status_t gfw_params_load(gfw_params_t *p, gfw_nv_status_t read, const uint8_
             p->dirty = true;
         } else {
             /* built aside: the store takes them only when no cross rule is broken */
-            double value[GFW_PARAM_COUNT];
+            gfw_real_t value[GFW_PARAM_COUNT];
             bool saved[GFW_PARAM_COUNT];
             uint32_t n;
             uint32_t i;
@@ -549,7 +559,7 @@ gfw_status_t gfw_params_load(gfw_params_t *p, gfw_nv_status_t read, const uint8_
                     }
                 }
                 if (take) {
-                    double checked = 0.0;
+                    gfw_real_t checked = GFW_R(0.0);
                     take = gfw_param_check((uint32_t)ix,
                                            record_value(&rec[GFW_PARAM_NAME_MAX + 1U], ptype == GFW_MAV_REAL32),
                                            &checked);

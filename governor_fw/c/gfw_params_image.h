@@ -61,6 +61,15 @@
 #define GFW_PARAM_OP_NE 2U
 
 /* One row of the table (generated: gfw_params_table.h GFW_PARAM_DEFS_INIT). */
+/* A float parameter's default in the table (gfw_params_table.h): d, its table.canon as a double,
+ * in the double build; f, the 9-digit float32 literal that rounds to float32(d) exactly, in the
+ * float build (GFW_FLOAT32), so neither build rounds the default twice. */
+#if defined(GFW_FLOAT32)
+#define GFW_PARAM_REAL(d, f) (f)
+#else
+#define GFW_PARAM_REAL(d, f) (d)
+#endif
+
 typedef struct {
     const char *name;        /* 1..16 upper-case ASCII characters */
     uint8_t type;            /* GFW_PARAM_FLOAT / _INT / _ENUM */
@@ -70,7 +79,7 @@ typedef struct {
     int32_t min_i;           /* INT / ENUM: limits and default */
     int32_t max_i;
     int32_t default_i;
-    double default_value;    /* the default as the store holds it (a float's table.canon) */
+    gfw_real_t default_value;    /* the default as the store holds it (a float's table.canon) */
     uint32_t options;        /* ENUM: bit (v - min_i) for each named value v */
     const char *field;       /* the GovernorConfig field (or the setting) it maps to */
 } gfw_param_def_t;
@@ -115,7 +124,7 @@ typedef enum {
 
 /* The store's values after boot (ParamStore: values, saved, faults, sequence). */
 typedef struct {
-    double value[GFW_PARAM_COUNT];    /* indexed like the table (GFW_PARAM_<NAME>) */
+    gfw_real_t value[GFW_PARAM_COUNT];    /* indexed like the table (GFW_PARAM_<NAME>) */
     bool saved[GFW_PARAM_COUNT];      /* the value came from the image */
     uint32_t faults;                  /* GFW_PARAMS_FAULT_* */
     uint32_t sequence;                /* the image's write sequence (0 without a valid image) */
@@ -141,13 +150,13 @@ uint32_t gfw_crc32(const uint8_t *data, uint32_t len);
 /* table.canon: the value a float parameter holds, the shortest decimal (6 to 9 significant
  * digits) that float32 rounds to v, as the nearest double; v itself (widened) when none does, and
  * for 0, -0, inf and NaN. Bit for bit the Python's. Boot time (big-number arithmetic). */
-double gfw_params_canon(float v);
+gfw_real_t gfw_params_canon(float v);
 
 /* ParamDef.check of parameter i for a candidate value (a record's float32 or int32, widened):
  * true and *out = the value the store holds (canon for a float), or false (not finite, beyond
  * float32, not an integer for an int, out of [min, max], not a named enum value) and *out
  * untouched. Any time. */
-bool gfw_param_check(uint32_t i, double value, double *out);
+bool gfw_param_check(uint32_t i, gfw_real_t value, gfw_real_t *out);
 
 /* The store as constructed (ParamStore.__init__ without a defaults file): every value its table
  * default, nothing saved, no fault. GFW_OK or GFW_E_NULL. Boot time. */

@@ -3,7 +3,8 @@
  * these rules describe). Every gfw_* file includes this header through gfw_types.h.
  *
  * The rules (PORTING.md, "Build rules"):
- *   R1 double is IEEE-754 binary64, integers two's complement.
+ *   R1 double is IEEE-754 binary64, integers two's complement (the float build, GFW_FLOAT32: float is
+ *      IEEE-754 binary32, and R2..R6 apply to float; the self-test runs on the build's real type).
  *   R2 no excess precision: FLT_EVAL_METHOD == 0 (each operation rounded to double).
  *   R3 no contraction of a * b + c into a fused multiply-add (-ffp-contract=off).
  *   R4 no value-changing optimisation (-ffast-math and its parts: finite-math-only, reassociation).
@@ -25,12 +26,59 @@
 #include <float.h>
 #include <stdint.h>
 
+/* The firmware's real type (PORTING.md, "The float32 build"): double by default (IEEE binary64,
+ * the Python reference's arithmetic, bit-identical with it), float (IEEE binary32, for cores with
+ * a single-precision FPU such as the Cortex-M4F) when the build defines GFW_FLOAT32. Every
+ * floating-point object, constant and math call of the firmware goes through these names, so the
+ * float build contains no double operation (it builds clean with -Wdouble-promotion
+ * -Wfloat-conversion -Werror) and links no double helper.
+ *   GFW_R(c)       a constant of the real type: c in the double build, c with the f suffix (the
+ *                  compiler rounds the decimal once, correctly, to binary32) in the float build
+ *   GFW_FLOOR ...  the math function of the real type (floor / floorf, ...)
+ *   GFW_REAL_MAX   DBL_MAX / FLT_MAX */
+#include <math.h>
+
+#if defined(GFW_FLOAT32)
+typedef float gfw_real_t;
+#define GFW_R(c) (c##f)
+#define GFW_FLOOR(x) floorf(x)
+#define GFW_CEIL(x) ceilf(x)
+#define GFW_RINT(x) rintf(x)
+#define GFW_FABS(x) fabsf(x)
+#define GFW_SQRT(x) sqrtf(x)
+#define GFW_LDEXP(x, e) ldexpf((x), (e))
+#define GFW_REAL_MAX FLT_MAX
+#define GFW_REAL_BITS 32U
+#else
+typedef double gfw_real_t;
+#define GFW_R(c) (c)
+#define GFW_FLOOR(x) floor(x)
+#define GFW_CEIL(x) ceil(x)
+#define GFW_RINT(x) rint(x)
+#define GFW_FABS(x) fabs(x)
+#define GFW_SQRT(x) sqrt(x)
+#define GFW_LDEXP(x, e) ldexp((x), (e))
+#define GFW_REAL_MAX DBL_MAX
+#define GFW_REAL_BITS 64U
+#endif
+
+
 /* Each <float.h> test only where its macros are defined: every C99 compiler defines them, and a
  * checker that does not read the system headers (cppcheck) must not stop at the #error. */
 /* R1: binary64 (radix 2, 53-bit significand, exponents -1021..1024 as <float.h> counts them) */
+#if defined(GFW_FLOAT32)
+/* the float build (GFW_FLOAT32, gfw_types.h): the same rules for float, IEEE-754 binary32 (radix 2,
+ * 24-bit significand, exponents -125..128 as <float.h> counts them); double is not used */
+#if defined(FLT_RADIX) && defined(FLT_MANT_DIG) && defined(FLT_MAX_EXP) && defined(FLT_MIN_EXP)
+#if (FLT_RADIX != 2) || (FLT_MANT_DIG != 24) || (FLT_MAX_EXP != 128) || (FLT_MIN_EXP != -125)
+#error "gfw: the GFW_FLOAT32 build needs float to be IEEE-754 binary32"
+#endif
+#endif
+#else
 #if defined(FLT_RADIX) && defined(DBL_MANT_DIG) && defined(DBL_MAX_EXP) && defined(DBL_MIN_EXP)
 #if (FLT_RADIX != 2) || (DBL_MANT_DIG != 53) || (DBL_MAX_EXP != 1024) || (DBL_MIN_EXP != -1021)
 #error "gfw: double must be IEEE-754 binary64 (a 32-bit double, e.g. avr-gcc or -fshort-double, changes every result)"
+#endif
 #endif
 #endif
 /* R2 */
@@ -54,7 +102,7 @@
 
 /* The rules gfw_platform_check() found broken, one bit each (0: all hold). */
 #define GFW_PLATFORM_OK          0x00U
-#define GFW_PLATFORM_BINARY64    0x01U   /* R1: the bits of 1.0 / -0.5 / DBL_EPSILON, int32 wrap */
+#define GFW_PLATFORM_BINARY64    0x01U   /* R1: binary64 (float build: binary32) significand, int32 wrap */
 #define GFW_PLATFORM_EVAL_METHOD 0x02U   /* R2: (1 + 2^-53) - 1 kept its 2^-53 (excess precision) */
 #define GFW_PLATFORM_CONTRACTION 0x04U   /* R3: a * b + c was fused (one rounding instead of two) */
 #define GFW_PLATFORM_NAN         0x08U   /* R4: a NaN or an infinity not recognised as such */

@@ -58,8 +58,8 @@ void gfw_prbs_construct(gfw_prbs_t *st)
         st->tick = 0U;
         st->bits = 0U;
         st->period_bits = st->mask;
-        st->amplitude = 0.0;
-        st->value = 0.0;
+        st->amplitude = GFW_R(0.0);
+        st->value = GFW_R(0.0);
     }
 }
 
@@ -75,7 +75,7 @@ static uint32_t parity32(uint32_t v)
     return x & 1U;
 }
 
-gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, double amplitude,
+gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, gfw_real_t amplitude,
                             int32_t seed, gfw_prbs_field_t *bad)
 {
     gfw_prbs_field_t f = GFW_PRBS_F_NONE;
@@ -83,7 +83,7 @@ gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, double
         f = GFW_PRBS_F_REGISTER_LENGTH;
     } else if (clock_ticks < 1) {
         f = GFW_PRBS_F_CLOCK_TICKS;
-    } else if (!(((amplitude - amplitude) == 0.0) && (amplitude >= 0.0))) {
+    } else if (!(((amplitude - amplitude) == GFW_R(0.0)) && (amplitude >= GFW_R(0.0)))) {
         f = GFW_PRBS_F_AMPLITUDE;  /* a NaN or an infinity gives a NaN difference */
     } else if ((seed < 1) || ((uint32_t)seed > gfw_prbs_period_bits((uint32_t)register_length))) {
         f = GFW_PRBS_F_SEED;
@@ -97,7 +97,7 @@ gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, double
 }
 
 gfw_status_t gfw_prbs_init(gfw_prbs_t *st, int32_t register_length, int32_t clock_ticks,
-                           double amplitude, int32_t seed, gfw_prbs_field_t *bad)
+                           gfw_real_t amplitude, int32_t seed, gfw_prbs_field_t *bad)
 {
     gfw_status_t rc;
     if (st == NULL) {
@@ -129,13 +129,13 @@ void gfw_prbs_reset(gfw_prbs_t *st)
         st->reg = st->seed & st->mask;
         st->tick = 0U;
         st->bits = 0U;
-        st->value = 0.0;
+        st->value = GFW_R(0.0);
     }
 }
 
-double gfw_prbs_step(gfw_prbs_t *st)
+gfw_real_t gfw_prbs_step(gfw_prbs_t *st)
 {
-    double out = 0.0;
+    gfw_real_t out = GFW_R(0.0);
     if (st != NULL) {
         if (st->tick == 0U) {
             uint32_t r = st->reg;

@@ -39,8 +39,8 @@ typedef struct {
     uint32_t tick;                /* tick within the current bit, 0 .. clock_ticks - 1 */
     uint32_t bits;                /* bits emitted since the reset (wraps) */
     uint32_t period_bits;         /* N = 2^n - 1 */
-    double amplitude;             /* a, pu, finite >= 0 */
-    double value;                 /* output of the last step, +-a (0 after a reset) */
+    gfw_real_t amplitude;             /* a, pu, finite >= 0 */
+    gfw_real_t value;                 /* output of the last step, +-a (0 after a reset) */
 } gfw_prbs_t;
 
 /* Name of a field ("register_length", ...), "" for NONE / out of range. */
@@ -56,20 +56,20 @@ uint32_t gfw_prbs_period_bits(uint32_t n);
 /* The checks of prbs_init, in its order, writing nothing: register_length in 3..16, clock_ticks
  * >= 1, amplitude finite >= 0, seed in 1 .. 2^n - 1. GFW_OK or GFW_E_RANGE with *bad (may be
  * NULL) naming the first refused argument. */
-gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, double amplitude,
+gfw_status_t gfw_prbs_check(int32_t register_length, int32_t clock_ticks, gfw_real_t amplitude,
                             int32_t seed, gfw_prbs_field_t *bad);
 
 /* prbs_init: check (gfw_prbs_check), then configure `st` and reset it. Outside the tick.
  * GFW_OK; GFW_E_NULL (st NULL); GFW_E_RANGE with *bad; a refused init writes nothing. */
 gfw_status_t gfw_prbs_init(gfw_prbs_t *st, int32_t register_length, int32_t clock_ticks,
-                           double amplitude, int32_t seed, gfw_prbs_field_t *bad);
+                           gfw_real_t amplitude, int32_t seed, gfw_prbs_field_t *bad);
 
 /* prbs_reset: register = seed, first bit next, value 0. Any time; NULL: nothing. */
 void gfw_prbs_reset(gfw_prbs_t *st);
 
 /* prbs_step: one tick, returns +-amplitude (a new bit every clock_ticks ticks), also st->value.
  * After init, once per tick. NULL: 0. */
-double gfw_prbs_step(gfw_prbs_t *st);
+gfw_real_t gfw_prbs_step(gfw_prbs_t *st);
 
 /* prbs_copy: dst takes src's configuration and is reset (no validation). NULL: nothing. */
 void gfw_prbs_copy(gfw_prbs_t *dst, const gfw_prbs_t *src);

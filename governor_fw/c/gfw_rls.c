@@ -19,9 +19,9 @@ const char *gfw_rls_field_name(gfw_rls_field_t field)
 }
 
 /* finite: x - x is 0 (NaN and +-inf give NaN), the Python's v - v != 0.0 test */
-static bool finite(double x)
+static bool finite(gfw_real_t x)
 {
-    return (x - x) == 0.0;
+    return (x - x) == GFW_R(0.0);
 }
 
 /* the parameters in use, never beyond the arrays (init keeps n in 1..GFW_RLS_N_MAX) */
@@ -37,23 +37,23 @@ void gfw_rls_construct(gfw_rls_t *st)
     if (st != NULL) {
         st->n = (uint32_t)GFW_RLS_N_MAX;
         for (i = 0U; i < (uint32_t)GFW_RLS_N_MAX; i++) {
-            st->theta[i] = 0.0;
-            st->phi[i] = 0.0;
-            st->pphi[i] = 0.0;
+            st->theta[i] = GFW_R(0.0);
+            st->phi[i] = GFW_R(0.0);
+            st->pphi[i] = GFW_R(0.0);
             for (j = 0U; j < (uint32_t)GFW_RLS_N_MAX; j++) {
-                st->P[i][j] = 0.0;
+                st->P[i][j] = GFW_R(0.0);
             }
         }
-        st->forgetting = 1.0;
-        st->p0 = 1.0e3;
-        st->trace_max = 4.0e3;
-        st->sigma2 = 0.0;
-        st->eps = 0.0;
+        st->forgetting = GFW_R(1.0);
+        st->p0 = GFW_R(1.0e3);
+        st->trace_max = GFW_R(4.0e3);
+        st->sigma2 = GFW_R(0.0);
+        st->eps = GFW_R(0.0);
         st->updates = 0U;
     }
 }
 
-gfw_status_t gfw_rls_check(int32_t n, double forgetting, double p0, double trace_max,
+gfw_status_t gfw_rls_check(int32_t n, gfw_real_t forgetting, gfw_real_t p0, gfw_real_t trace_max,
                            gfw_rls_field_t *bad)
 {
     gfw_status_t rc = GFW_E_RANGE;
@@ -69,11 +69,11 @@ gfw_status_t gfw_rls_check(int32_t n, double forgetting, double p0, double trace
     } else if (!finite(trace_max)) {
         f = GFW_RLS_F_TRACE_MAX;
         rc = GFW_E_NOT_FINITE;
-    } else if (!((0.5 <= forgetting) && (forgetting <= 1.0))) {
+    } else if (!((GFW_R(0.5) <= forgetting) && (forgetting <= GFW_R(1.0)))) {
         f = GFW_RLS_F_FORGETTING;
-    } else if (!(p0 > 0.0)) {
+    } else if (!(p0 > GFW_R(0.0))) {
         f = GFW_RLS_F_P0;
-    } else if (trace_max < ((double)n * p0)) {
+    } else if (trace_max < ((gfw_real_t)n * p0)) {
         f = GFW_RLS_F_TRACE_MAX;
     } else {
         rc = GFW_OK;
@@ -84,8 +84,8 @@ gfw_status_t gfw_rls_check(int32_t n, double forgetting, double p0, double trace
     return rc;
 }
 
-gfw_status_t gfw_rls_init(gfw_rls_t *st, int32_t n, double forgetting, double p0,
-                          double trace_max, const double *theta0, gfw_rls_field_t *bad)
+gfw_status_t gfw_rls_init(gfw_rls_t *st, int32_t n, gfw_real_t forgetting, gfw_real_t p0,
+                          gfw_real_t trace_max, const gfw_real_t *theta0, gfw_rls_field_t *bad)
 {
     gfw_status_t rc;
     if (st == NULL) {
@@ -106,29 +106,29 @@ gfw_status_t gfw_rls_init(gfw_rls_t *st, int32_t n, double forgetting, double p0
     return rc;
 }
 
-void gfw_rls_reset(gfw_rls_t *st, const double *theta0)
+void gfw_rls_reset(gfw_rls_t *st, const gfw_real_t *theta0)
 {
     uint32_t i;
     uint32_t j;
     if (st != NULL) {
         uint32_t n = used(st);
         for (i = 0U; i < (uint32_t)GFW_RLS_N_MAX; i++) {
-            st->theta[i] = ((theta0 != NULL) && (i < n)) ? theta0[i] : 0.0;
-            st->phi[i] = 0.0;
-            st->pphi[i] = 0.0;
+            st->theta[i] = ((theta0 != NULL) && (i < n)) ? theta0[i] : GFW_R(0.0);
+            st->phi[i] = GFW_R(0.0);
+            st->pphi[i] = GFW_R(0.0);
             for (j = 0U; j < (uint32_t)GFW_RLS_N_MAX; j++) {
-                st->P[i][j] = ((i == j) && (i < n)) ? st->p0 : 0.0;
+                st->P[i][j] = ((i == j) && (i < n)) ? st->p0 : GFW_R(0.0);
             }
         }
-        st->sigma2 = 0.0;
-        st->eps = 0.0;
+        st->sigma2 = GFW_R(0.0);
+        st->eps = GFW_R(0.0);
         st->updates = 0U;
     }
 }
 
-double gfw_rls_trace(const gfw_rls_t *st)
+gfw_real_t gfw_rls_trace(const gfw_rls_t *st)
 {
-    double s = 0.0;
+    gfw_real_t s = GFW_R(0.0);
     uint32_t i;
     if (st != NULL) {
         uint32_t n = used(st);
@@ -141,12 +141,12 @@ double gfw_rls_trace(const gfw_rls_t *st)
 
 /* theta += K eps and P = (P - P phi phi^T P / den) / lambda (upper triangle, mirrored; no
  * forgetting at the covariance bound), then the eps^2 mean: the accepted step of rls_step */
-static void update(gfw_rls_t *st, uint32_t n, double eps, double inv)
+static void update(gfw_rls_t *st, uint32_t n, gfw_real_t eps, gfw_real_t inv)
 {
-    double lam = st->forgetting;
-    double tr = 0.0;
-    double scale;
-    double w;
+    gfw_real_t lam = st->forgetting;
+    gfw_real_t tr = GFW_R(0.0);
+    gfw_real_t scale;
+    gfw_real_t w;
     uint32_t i;
     uint32_t j;
     for (i = 0U; i < n; i++) {
@@ -155,11 +155,11 @@ static void update(gfw_rls_t *st, uint32_t n, double eps, double inv)
     for (i = 0U; i < n; i++) {
         tr += st->P[i][i] - (st->pphi[i] * st->pphi[i] * inv);
     }
-    scale = ((tr / lam) <= st->trace_max) ? (1.0 / lam) : 1.0;
+    scale = ((tr / lam) <= st->trace_max) ? (GFW_R(1.0) / lam) : GFW_R(1.0);
     for (i = 0U; i < n; i++) {
-        double ki = st->pphi[i] * inv;
+        gfw_real_t ki = st->pphi[i] * inv;
         for (j = i; j < n; j++) {
-            double v = (st->P[i][j] - (ki * st->pphi[j])) * scale;
+            gfw_real_t v = (st->P[i][j] - (ki * st->pphi[j])) * scale;
             st->P[i][j] = v;
             st->P[j][i] = v;
         }
@@ -167,20 +167,20 @@ static void update(gfw_rls_t *st, uint32_t n, double eps, double inv)
     st->eps = eps;
     st->updates += 1U;  /* wraps, as the Python's & 0xFFFFFFFF */
     /* sigma2: the mean of eps^2 over the first steps, then EW with the weight 1 - lambda */
-    w = 1.0 - lam;
-    if ((st->updates > 0U) && (((double)st->updates * w) < 1.0)) {
-        w = 1.0 / (double)st->updates;
+    w = GFW_R(1.0) - lam;
+    if ((st->updates > 0U) && (((gfw_real_t)st->updates * w) < GFW_R(1.0))) {
+        w = GFW_R(1.0) / (gfw_real_t)st->updates;
     }
     st->sigma2 += w * ((eps * eps) - st->sigma2);
 }
 
-int32_t gfw_rls_step(gfw_rls_t *st, double y)
+int32_t gfw_rls_step(gfw_rls_t *st, gfw_real_t y)
 {
     int32_t ok = 0;
     if (st != NULL) {
         uint32_t n = used(st);
-        double yhat = 0.0;
-        double eps;
+        gfw_real_t yhat = GFW_R(0.0);
+        gfw_real_t eps;
         uint32_t i;
         uint32_t j;
         for (i = 0U; i < n; i++) {
@@ -188,17 +188,17 @@ int32_t gfw_rls_step(gfw_rls_t *st, double y)
         }
         eps = y - yhat;
         if (finite(eps)) {
-            double den = st->forgetting;
+            gfw_real_t den = st->forgetting;
             for (i = 0U; i < n; i++) {
-                double s = 0.0;
+                gfw_real_t s = GFW_R(0.0);
                 for (j = 0U; j < n; j++) {
                     s += st->P[i][j] * st->phi[j];
                 }
                 st->pphi[i] = s;
                 den += st->phi[i] * s;
             }
-            if ((den > 0.0) && finite(den)) {
-                update(st, n, eps, 1.0 / den);
+            if ((den > GFW_R(0.0)) && finite(den)) {
+                update(st, n, eps, GFW_R(1.0) / den);
                 ok = 1;
             }
         }

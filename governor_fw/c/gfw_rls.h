@@ -32,15 +32,15 @@ typedef enum {
 /* RlsState. Units: theta and phi those of the regression, eps of y, sigma2 of y^2. */
 typedef struct {
     uint32_t n;                                  /* parameters in use, 1..GFW_RLS_N_MAX */
-    double theta[GFW_RLS_N_MAX];                 /* estimate theta */
-    double P[GFW_RLS_N_MAX][GFW_RLS_N_MAX];      /* covariance (scaled by sigma^2) */
-    double phi[GFW_RLS_N_MAX];                   /* regressor of the next step (the caller's) */
-    double pphi[GFW_RLS_N_MAX];                  /* work vector P phi */
-    double forgetting;                           /* lambda, [0.5, 1] */
-    double p0;                                   /* P(0) = p0 I, > 0 */
-    double trace_max;                            /* bound of trace(P), >= n p0 */
-    double sigma2;                               /* mean of eps^2 (noise variance) */
-    double eps;                                  /* last prediction error */
+    gfw_real_t theta[GFW_RLS_N_MAX];                 /* estimate theta */
+    gfw_real_t P[GFW_RLS_N_MAX][GFW_RLS_N_MAX];      /* covariance (scaled by sigma^2) */
+    gfw_real_t phi[GFW_RLS_N_MAX];                   /* regressor of the next step (the caller's) */
+    gfw_real_t pphi[GFW_RLS_N_MAX];                  /* work vector P phi */
+    gfw_real_t forgetting;                           /* lambda, [0.5, 1] */
+    gfw_real_t p0;                                   /* P(0) = p0 I, > 0 */
+    gfw_real_t trace_max;                            /* bound of trace(P), >= n p0 */
+    gfw_real_t sigma2;                               /* mean of eps^2 (noise variance) */
+    gfw_real_t eps;                                  /* last prediction error */
     uint32_t updates;                            /* steps taken since the reset (wraps) */
 } gfw_rls_t;
 
@@ -54,26 +54,26 @@ void gfw_rls_construct(gfw_rls_t *st);
 /* rls_check: the checks of rls_init in its order, writing nothing: n in 1..GFW_RLS_N_MAX;
  * forgetting, p0, trace_max finite (in that order); forgetting in [0.5, 1]; p0 > 0;
  * trace_max >= n p0. GFW_OK, GFW_E_NOT_FINITE or GFW_E_RANGE with *bad (may be NULL). */
-gfw_status_t gfw_rls_check(int32_t n, double forgetting, double p0, double trace_max,
+gfw_status_t gfw_rls_check(int32_t n, gfw_real_t forgetting, gfw_real_t p0, gfw_real_t trace_max,
                            gfw_rls_field_t *bad);
 
 /* rls_init: check, then configure `st` and reset it with theta0 (n values; NULL: zeros).
  * Outside the tick. GFW_OK; GFW_E_NULL (st NULL); else the status of gfw_rls_check, nothing
  * written. */
-gfw_status_t gfw_rls_init(gfw_rls_t *st, int32_t n, double forgetting, double p0,
-                          double trace_max, const double *theta0, gfw_rls_field_t *bad);
+gfw_status_t gfw_rls_init(gfw_rls_t *st, int32_t n, gfw_real_t forgetting, gfw_real_t p0,
+                          gfw_real_t trace_max, const gfw_real_t *theta0, gfw_rls_field_t *bad);
 
 /* rls_reset: theta = theta0 (its first n values; NULL: 0), P = p0 I, phi = pphi = 0, sigma2 =
  * eps = 0, no updates. theta0 is read, not kept. Any time; NULL st: nothing. */
-void gfw_rls_reset(gfw_rls_t *st, const double *theta0);
+void gfw_rls_reset(gfw_rls_t *st, const gfw_real_t *theta0);
 
 /* rls_trace: trace(P) over the n parameters in use. NULL: 0. */
-double gfw_rls_trace(const gfw_rls_t *st);
+gfw_real_t gfw_rls_trace(const gfw_rls_t *st);
 
 /* rls_step: one step with the regressor st->phi[0..n-1] and the measurement y. Returns 1 when
  * the estimate was updated; 0 when refused (a non-finite prediction error, or a denominator
  * lambda + phi^T P phi not finite and positive): then only the work vector pphi may have
  * changed, as in rls.py. Any double accepted. NULL: 0. */
-int32_t gfw_rls_step(gfw_rls_t *st, double y);
+int32_t gfw_rls_step(gfw_rls_t *st, gfw_real_t y);
 
 #endif /* GFW_RLS_H */

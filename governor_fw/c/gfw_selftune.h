@@ -32,12 +32,12 @@
 #define GFW_STUNE_STATE_NAMES_INIT  { "off", "idle", "estimating", "confident" }
 
 /* MODEL_BOUNDS: plausible stroke -> power models */
-#define GFW_STUNE_GAIN_LO          0.1    /* K, pu/pu */
-#define GFW_STUNE_GAIN_HI          5.0
-#define GFW_STUNE_COLUMN_TIME_LO   0.01   /* tau, s */
-#define GFW_STUNE_COLUMN_TIME_HI   10.0
-#define GFW_STUNE_ZERO_TIME_LO     0.0    /* T_z, s */
-#define GFW_STUNE_ZERO_TIME_HI     20.0
+#define GFW_STUNE_GAIN_LO          GFW_R(0.1)    /* K, pu/pu */
+#define GFW_STUNE_GAIN_HI          GFW_R(5.0)
+#define GFW_STUNE_COLUMN_TIME_LO   GFW_R(0.01)   /* tau, s */
+#define GFW_STUNE_COLUMN_TIME_HI   GFW_R(10.0)
+#define GFW_STUNE_ZERO_TIME_LO     GFW_R(0.0)    /* T_z, s */
+#define GFW_STUNE_ZERO_TIME_HI     GFW_R(20.0)
 
 #define GFW_STUNE_PRBS_REGISTER    7      /* PRBS_REGISTER: period 127 bits */
 
@@ -67,20 +67,20 @@ typedef enum {
 /* SelfTuner.configure's arguments, in its order (GovernorConfig's selftune_* fields). */
 typedef struct {
     bool enabled;
-    double period;            /* control period T, s, finite > 0 */
-    double forgetting;        /* RLS lambda per sample, [0.5, 1] */
+    gfw_real_t period;            /* control period T, s, finite > 0 */
+    gfw_real_t forgetting;        /* RLS lambda per sample, [0.5, 1] */
     int32_t decimation;       /* ticks per RLS sample, >= 1 */
-    double excitation_min;    /* pu^2, finite > 0 */
-    double covariance_max;    /* sigma^2 trace(P), finite > 0 */
+    gfw_real_t excitation_min;    /* pu^2, finite > 0 */
+    gfw_real_t covariance_max;    /* sigma^2 trace(P), finite > 0 */
     int32_t min_updates;      /* RLS steps before a retune, >= 1 */
-    double zeta;              /* damping ratio of the retuned power loop, (0, 1] */
-    double servo_time;        /* T_y + lags, s, finite > 0 */
-    double kp_min;            /* gain bounds, finite > 0, max >= min */
-    double kp_max;
-    double ki_min;            /* 1/s */
-    double ki_max;
-    double step_max;          /* relative table change per retune, finite > 0 */
-    double prbs_amplitude;    /* PRBS on Pc, pu, [0, 0.1] (0: none) */
+    gfw_real_t zeta;              /* damping ratio of the retuned power loop, (0, 1] */
+    gfw_real_t servo_time;        /* T_y + lags, s, finite > 0 */
+    gfw_real_t kp_min;            /* gain bounds, finite > 0, max >= min */
+    gfw_real_t kp_max;
+    gfw_real_t ki_min;            /* 1/s */
+    gfw_real_t ki_max;
+    gfw_real_t step_max;          /* relative table change per retune, finite > 0 */
+    gfw_real_t prbs_amplitude;    /* PRBS on Pc, pu, [0, 0.1] (0: none) */
     int32_t prbs_clock;       /* ticks per PRBS bit, >= 1 */
 } gfw_selftune_params_t;
 
@@ -91,43 +91,43 @@ typedef struct {
     gfw_prbs_t prbs;
     bool enabled;
     uint32_t decimation;      /* ticks per RLS sample */
-    double period;            /* control period T, s */
-    double excitation_min;    /* pu^2 */
-    double covariance_max;    /* sigma^2 trace(P) */
+    gfw_real_t period;            /* control period T, s */
+    gfw_real_t excitation_min;    /* pu^2 */
+    gfw_real_t covariance_max;    /* sigma^2 trace(P) */
     uint32_t min_updates;
-    double zeta;
-    double servo_time;        /* s */
-    double kp_min;
-    double kp_max;
-    double ki_min;            /* 1/s */
-    double ki_max;
-    double step_max;
-    double prbs_amplitude;    /* pu of power; 0 = no PRBS */
+    gfw_real_t zeta;
+    gfw_real_t servo_time;        /* s */
+    gfw_real_t kp_min;
+    gfw_real_t kp_max;
+    gfw_real_t ki_min;            /* 1/s */
+    gfw_real_t ki_max;
+    gfw_real_t step_max;
+    gfw_real_t prbs_amplitude;    /* pu of power; 0 = no PRBS */
     int32_t state;            /* GFW_STUNE_* */
     uint32_t n;               /* ticks in the current block (_n) */
-    double sum_y;             /* block sums of stroke, head, power, pu */
-    double sum_h;
-    double sum_p;
+    gfw_real_t sum_y;             /* block sums of stroke, head, power, pu */
+    gfw_real_t sum_h;
+    gfw_real_t sum_p;
     bool have_prev;           /* a previous sample exists */
-    double y1;                /* previous block's stroke average y(k-1), pu */
-    double h1;                /* previous block's head average h(k-1), pu */
-    double y_slow;            /* slow EW means (the high-pass of the regressions), pu */
-    double h_slow;
-    double p_slow;
-    double yf1;               /* previous high-passed stroke and head, pu */
-    double hf1;
-    double excitation;        /* EW mean square of the stroke increments, pu^2 */
-    double covariance;        /* the larger sigma^2 trace(P) of the two estimators */
-    double gain;              /* K = e_y, pu/pu */
-    double head_gain;         /* e_h, pu/pu */
-    double column_time;       /* tau = e_qh T_w, s */
-    double zero_time;         /* T_z, s */
-    double kp_target;         /* the rule's gains for the estimated model */
-    double ki_target;         /* 1/s */
+    gfw_real_t y1;                /* previous block's stroke average y(k-1), pu */
+    gfw_real_t h1;                /* previous block's head average h(k-1), pu */
+    gfw_real_t y_slow;            /* slow EW means (the high-pass of the regressions), pu */
+    gfw_real_t h_slow;
+    gfw_real_t p_slow;
+    gfw_real_t yf1;               /* previous high-passed stroke and head, pu */
+    gfw_real_t hf1;
+    gfw_real_t excitation;        /* EW mean square of the stroke increments, pu^2 */
+    gfw_real_t covariance;        /* the larger sigma^2 trace(P) of the two estimators */
+    gfw_real_t gain;              /* K = e_y, pu/pu */
+    gfw_real_t head_gain;         /* e_h, pu/pu */
+    gfw_real_t column_time;       /* tau = e_qh T_w, s */
+    gfw_real_t zero_time;         /* T_z, s */
+    gfw_real_t kp_target;         /* the rule's gains for the estimated model */
+    gfw_real_t ki_target;         /* 1/s */
     uint32_t retunes;         /* retunes requested since the construction (wraps) */
-    double pc_offset;         /* PRBS on Pc this tick, pu */
-    double theta_turbine[3];  /* initial estimates (the ideal turbine at rated head) */
-    double theta_column[3];   /* ... and a column of tau = 2 T_s */
+    gfw_real_t pc_offset;         /* PRBS on Pc this tick, pu */
+    gfw_real_t theta_turbine[3];  /* initial estimates (the ideal turbine at rated head) */
+    gfw_real_t theta_column[3];   /* ... and a column of tau = 2 T_s */
 } gfw_selftune_t;
 
 /* Name of a setting ("enabled", "decimation", ...), "" for NONE / out of range. */
@@ -147,7 +147,7 @@ gfw_status_t gfw_selftune_configure(gfw_selftune_t *st, const gfw_selftune_param
 /* SelfTuner.configure_prbs: the optional PRBS on Pc (amplitude in [0, 0.1] pu, clock >= 1
  * ticks a bit; checked clock first); the estimates are kept. Outside the tick. GFW_OK;
  * GFW_E_NULL; GFW_E_RANGE with *bad (GFW_STUNE_F_PRBS_CLOCK / _AMPLITUDE), nothing written. */
-gfw_status_t gfw_selftune_configure_prbs(gfw_selftune_t *st, double amplitude, int32_t clock,
+gfw_status_t gfw_selftune_configure_prbs(gfw_selftune_t *st, gfw_real_t amplitude, int32_t clock,
                                          gfw_selftune_field_t *bad);
 
 /* SelfTuner.reset: forget the estimates (P = p0 I, theta = the initial guesses), the model and
@@ -166,7 +166,7 @@ void gfw_selftune_idle(gfw_selftune_t *st);
  * accepted: a non-finite (or overflowing) sample gives no retune, the estimator whose regression
  * it reaches refuses the step, and the high-pass means keep the non-finite value until the next
  * idle or reset (as in selftune.py: the tuner then stays ESTIMATING). NULL: false. */
-bool gfw_selftune_tick(gfw_selftune_t *st, double gate, double head, double power,
-                       double power_droop);
+bool gfw_selftune_tick(gfw_selftune_t *st, gfw_real_t gate, gfw_real_t head, gfw_real_t power,
+                       gfw_real_t power_droop);
 
 #endif /* GFW_SELFTUNE_H */

@@ -30,9 +30,9 @@ gfw_status_t gfw_hold_init(gfw_hold_t *s, const gfw_hold_config_t *cfg)
     return st;
 }
 
-double gfw_hold_update(gfw_hold_t *s, const gfw_hold_config_t *cfg, double x, bool valid)
+gfw_real_t gfw_hold_update(gfw_hold_t *s, const gfw_hold_config_t *cfg, gfw_real_t x, bool valid)
 {
-    if (valid && ((x - x) == 0.0)) {      /* finite */
+    if (valid && ((x - x) == GFW_R(0.0))) {      /* finite */
         s->value = x;
         s->ok = true;
         s->lost = false;
@@ -62,7 +62,7 @@ gfw_status_t gfw_dead_band_check(const gfw_dead_band_config_t *cfg, gfw_signal_f
     } else if (isfinite(cfg->width) == 0) {
         st = GFW_E_NOT_FINITE;
         f = GFW_SIGNAL_FIELD_WIDTH;
-    } else if (cfg->width < 0.0) {
+    } else if (cfg->width < GFW_R(0.0)) {
         st = GFW_E_RANGE;
         f = GFW_SIGNAL_FIELD_WIDTH;
     } else {
@@ -72,20 +72,20 @@ gfw_status_t gfw_dead_band_check(const gfw_dead_band_config_t *cfg, gfw_signal_f
     return st;
 }
 
-double gfw_frequency_dead_band(const gfw_dead_band_config_t *cfg, double setpoint, double measured)
+gfw_real_t gfw_frequency_dead_band(const gfw_dead_band_config_t *cfg, gfw_real_t setpoint, gfw_real_t measured)
 {
-    double d = measured - setpoint;
-    double out = measured;
+    gfw_real_t d = measured - setpoint;
+    gfw_real_t out = measured;
     if ((-cfg->width <= d) && (d <= cfg->width)) {
         out = setpoint;
     }
     return out;
 }
 
-double gfw_artificial_dead_band(const gfw_dead_band_config_t *cfg, double freq_error)
+gfw_real_t gfw_artificial_dead_band(const gfw_dead_band_config_t *cfg, gfw_real_t freq_error)
 {
-    double w = cfg->width;
-    double out;
+    gfw_real_t w = cfg->width;
+    gfw_real_t out;
     if (freq_error > w) {
         out = freq_error - w;
     } else if (freq_error < -w) {
@@ -93,7 +93,7 @@ double gfw_artificial_dead_band(const gfw_dead_band_config_t *cfg, double freq_e
     } else if (freq_error != freq_error) {
         out = freq_error;                 /* NaN passes through; the caller flags it */
     } else {
-        out = 0.0;
+        out = GFW_R(0.0);
     }
     return out;
 }
@@ -122,9 +122,9 @@ gfw_status_t gfw_limiter_init(gfw_limiter_t *s, const gfw_limiter_config_t *cfg,
     return st;
 }
 
-double gfw_limiter_apply(gfw_limiter_t *s, const gfw_limiter_config_t *cfg, double x)
+gfw_real_t gfw_limiter_apply(gfw_limiter_t *s, const gfw_limiter_config_t *cfg, gfw_real_t x)
 {
-    double out;
+    gfw_real_t out;
     if (x != x) {
         s->fault = true;
         s->active = false;
@@ -148,17 +148,17 @@ double gfw_limiter_apply(gfw_limiter_t *s, const gfw_limiter_config_t *cfg, doub
 
 /* ---- RateLimiter --------------------------------------------------------------------------- */
 
-static gfw_status_t ramp_check(double rate_up, double rate_down, double period, double initial,
+static gfw_status_t ramp_check(gfw_real_t rate_up, gfw_real_t rate_down, gfw_real_t period, gfw_real_t initial,
                                gfw_signal_field_t *f)
 {
     gfw_status_t st = GFW_OK;
-    if ((isfinite(period) == 0) || (period <= 0.0)) {
+    if ((isfinite(period) == 0) || (period <= GFW_R(0.0))) {
         st = (isfinite(period) == 0) ? GFW_E_NOT_FINITE : GFW_E_RANGE;
         *f = GFW_SIGNAL_FIELD_PERIOD;
-    } else if ((rate_up != rate_up) || (rate_up <= 0.0)) {
+    } else if ((rate_up != rate_up) || (rate_up <= GFW_R(0.0))) {
         st = GFW_E_RANGE;
         *f = GFW_SIGNAL_FIELD_RATE_UP;
-    } else if ((rate_down != rate_down) || (rate_down <= 0.0)) {
+    } else if ((rate_down != rate_down) || (rate_down <= GFW_R(0.0))) {
         st = GFW_E_RANGE;
         *f = GFW_SIGNAL_FIELD_RATE_DOWN;
     } else if (isfinite(initial) == 0) {
@@ -170,8 +170,8 @@ static gfw_status_t ramp_check(double rate_up, double rate_down, double period, 
     return st;
 }
 
-static void ramp_start(gfw_ramp_t *s, double rate_up, double rate_down, double period,
-                       double initial)
+static void ramp_start(gfw_ramp_t *s, gfw_real_t rate_up, gfw_real_t rate_down, gfw_real_t period,
+                       gfw_real_t initial)
 {
     s->up = rate_up * period;
     s->down = rate_down * period;
@@ -194,18 +194,18 @@ gfw_status_t gfw_ramp_init(gfw_ramp_t *s, const gfw_ramp_config_t *cfg, gfw_sign
     return st;
 }
 
-void gfw_ramp_reset(gfw_ramp_t *s, double value)
+void gfw_ramp_reset(gfw_ramp_t *s, gfw_real_t value)
 {
-    if ((value - value) == 0.0) {         /* finite */
+    if ((value - value) == GFW_R(0.0)) {         /* finite */
         s->value = value;
     }
 }
 
-double gfw_ramp_step(gfw_ramp_t *s, double target)
+gfw_real_t gfw_ramp_step(gfw_ramp_t *s, gfw_real_t target)
 {
-    double v = s->value;
-    if ((target - target) == 0.0) {       /* a NaN or +-inf target holds */
-        double d = target - v;
+    gfw_real_t v = s->value;
+    if ((target - target) == GFW_R(0.0)) {       /* a NaN or +-inf target holds */
+        gfw_real_t d = target - v;
         if (d > s->up) {
             v += s->up;
         } else if (d < -s->down) {
@@ -227,7 +227,7 @@ gfw_status_t gfw_opening_limit_init(gfw_opening_limit_t *s, const gfw_opening_li
     gfw_signal_field_t f = GFW_SIGNAL_FIELD_NONE;
     if ((s == NULL) || (cfg == NULL)) {
         st = GFW_E_NULL;
-    } else if (!((0.0 <= cfg->limit) && (cfg->limit <= 1.0))) {
+    } else if (!((GFW_R(0.0) <= cfg->limit) && (cfg->limit <= GFW_R(1.0)))) {
         st = GFW_E_RANGE;
         f = GFW_SIGNAL_FIELD_LIMIT;
     } else {
@@ -242,27 +242,27 @@ gfw_status_t gfw_opening_limit_init(gfw_opening_limit_t *s, const gfw_opening_li
     return st;
 }
 
-void gfw_opening_limit_reset(gfw_opening_limit_t *s, double limit)
+void gfw_opening_limit_reset(gfw_opening_limit_t *s, gfw_real_t limit)
 {
     gfw_ramp_reset(&s->ramp, limit);
 }
 
-double gfw_opening_limit_step(gfw_opening_limit_t *s, double target)
+gfw_real_t gfw_opening_limit_step(gfw_opening_limit_t *s, gfw_real_t target)
 {
-    if (target > 1.0) {
-        target = 1.0;
-    } else if (target < 0.0) {
-        target = 0.0;
+    if (target > GFW_R(1.0)) {
+        target = GFW_R(1.0);
+    } else if (target < GFW_R(0.0)) {
+        target = GFW_R(0.0);
     } else {
         /* inside [0, 1] (or NaN: the ramp holds) */
     }
     return gfw_ramp_step(&s->ramp, target);
 }
 
-double gfw_opening_limit_apply(gfw_opening_limit_t *s, double y)
+gfw_real_t gfw_opening_limit_apply(gfw_opening_limit_t *s, gfw_real_t y)
 {
-    double lim = s->ramp.value;
-    double out = y;
+    gfw_real_t lim = s->ramp.value;
+    gfw_real_t out = y;
     s->fault = y != y;
     if (y > lim) {
         s->active = true;

@@ -29,12 +29,12 @@ typedef enum {
 /* ---- SignalHold: last-good hold of one analog input (pu) ---------------------------------- */
 
 typedef struct {
-    double initial;         /* value before the first good sample, pu */
+    gfw_real_t initial;         /* value before the first good sample, pu */
     uint32_t hold_ticks;    /* bad samples in a row held before the signal counts as lost */
 } gfw_hold_config_t;
 
 typedef struct {
-    double value;           /* last good sample (initial until the first), pu */
+    gfw_real_t value;           /* last good sample (initial until the first), pu */
     uint32_t miss;          /* bad samples in a row, up to hold_ticks */
     bool ok;                /* this tick's sample was good */
     bool lost;              /* hold_ticks bad samples have passed (starts lost) */
@@ -47,12 +47,12 @@ gfw_status_t gfw_hold_init(gfw_hold_t *s, const gfw_hold_config_t *cfg);
 
 /* A finite, valid x becomes the value; otherwise the last good value is held. Returns the
  * value (pu). cfg->hold_ticks may change between calls (the law's reconfigure). */
-double gfw_hold_update(gfw_hold_t *s, const gfw_hold_config_t *cfg, double x, bool valid);
+gfw_real_t gfw_hold_update(gfw_hold_t *s, const gfw_hold_config_t *cfg, gfw_real_t x, bool valid);
 
 /* ---- FrequencyDeadBand: measurement dead band around the set point ------------------------ */
 
 typedef struct {
-    double width;           /* pu, finite, >= 0 (0 disables) */
+    gfw_real_t width;           /* pu, finite, >= 0 (0 disables) */
 } gfw_dead_band_config_t;
 
 /* GFW_OK, or GFW_E_NOT_FINITE / GFW_E_RANGE (width < 0) naming GFW_SIGNAL_FIELD_WIDTH. Used by
@@ -60,23 +60,23 @@ typedef struct {
 gfw_status_t gfw_dead_band_check(const gfw_dead_band_config_t *cfg, gfw_signal_field_t *field);
 
 /* setpoint when |measured - setpoint| <= width, else measured unchanged (NaN passes, pu). */
-double gfw_frequency_dead_band(const gfw_dead_band_config_t *cfg, double setpoint, double measured);
+gfw_real_t gfw_frequency_dead_band(const gfw_dead_band_config_t *cfg, gfw_real_t setpoint, gfw_real_t measured);
 
 /* ---- ArtificialDeadBand: intentional dead band on the frequency error (grid modes) -------- */
 
 /* 0 inside +-width, freq_error -/+ width outside (continuous); a NaN passes (the caller flags
  * it). pu. */
-double gfw_artificial_dead_band(const gfw_dead_band_config_t *cfg, double freq_error);
+gfw_real_t gfw_artificial_dead_band(const gfw_dead_band_config_t *cfg, gfw_real_t freq_error);
 
 /* ---- Limiter: clamp to [lo, hi] ----------------------------------------------------------- */
 
 typedef struct {
-    double lo;              /* finite, <= hi */
-    double hi;              /* finite */
+    gfw_real_t lo;              /* finite, <= hi */
+    gfw_real_t hi;              /* finite */
 } gfw_limiter_config_t;
 
 typedef struct {
-    double last;            /* last output (lo before the first) */
+    gfw_real_t last;            /* last output (lo before the first) */
     bool active;            /* the last value was clipped */
     bool fault;             /* the last input was NaN (the last output was returned) */
 } gfw_limiter_t;
@@ -86,38 +86,38 @@ gfw_status_t gfw_limiter_init(gfw_limiter_t *s, const gfw_limiter_config_t *cfg,
                               gfw_signal_field_t *field);
 
 /* x clamped to [lo, hi]; a NaN returns the last output and sets fault: never NaN or inf. */
-double gfw_limiter_apply(gfw_limiter_t *s, const gfw_limiter_config_t *cfg, double x);
+gfw_real_t gfw_limiter_apply(gfw_limiter_t *s, const gfw_limiter_config_t *cfg, gfw_real_t x);
 
 /* ---- RateLimiter: ramp toward a target at a bounded rate ---------------------------------- */
 
 typedef struct {
-    double rate_up;         /* pu/s, > 0 (INFINITY: no limit) */
-    double rate_down;       /* pu/s, > 0 (INFINITY: no limit) */
-    double period;          /* s, finite, > 0 */
-    double initial;         /* pu, finite */
+    gfw_real_t rate_up;         /* pu/s, > 0 (INFINITY: no limit) */
+    gfw_real_t rate_down;       /* pu/s, > 0 (INFINITY: no limit) */
+    gfw_real_t period;          /* s, finite, > 0 */
+    gfw_real_t initial;         /* pu, finite */
 } gfw_ramp_config_t;
 
 typedef struct {
-    double up;              /* rate_up * period, derived at init */
-    double down;            /* rate_down * period, derived at init */
-    double value;           /* the ramped value, pu (always finite) */
+    gfw_real_t up;              /* rate_up * period, derived at init */
+    gfw_real_t down;            /* rate_down * period, derived at init */
+    gfw_real_t value;           /* the ramped value, pu (always finite) */
 } gfw_ramp_t;
 
 /* GFW_OK, or a GFW_E_* code naming PERIOD, RATE_UP, RATE_DOWN or INITIAL (signal.py's order). */
 gfw_status_t gfw_ramp_init(gfw_ramp_t *s, const gfw_ramp_config_t *cfg, gfw_signal_field_t *field);
 
 /* The ramp jumps to value; a non-finite value is ignored (the ramp keeps its value). */
-void gfw_ramp_reset(gfw_ramp_t *s, double value);
+void gfw_ramp_reset(gfw_ramp_t *s, gfw_real_t value);
 
 /* One period toward target; returns the value. A non-finite target holds the value. */
-double gfw_ramp_step(gfw_ramp_t *s, double target);
+gfw_real_t gfw_ramp_step(gfw_ramp_t *s, gfw_real_t target);
 
 /* ---- OpeningLimit: an upper bound on the gate command, moving at a rate ------------------- */
 
 typedef struct {
-    double limit;           /* initial limit, pu, in [0, 1] */
-    double rate;            /* pu/s, > 0 (INFINITY: no limit) */
-    double period;          /* s, finite, > 0 */
+    gfw_real_t limit;           /* initial limit, pu, in [0, 1] */
+    gfw_real_t rate;            /* pu/s, > 0 (INFINITY: no limit) */
+    gfw_real_t period;          /* s, finite, > 0 */
 } gfw_opening_limit_config_t;
 
 typedef struct {
@@ -131,13 +131,13 @@ gfw_status_t gfw_opening_limit_init(gfw_opening_limit_t *s, const gfw_opening_li
                                     gfw_signal_field_t *field);
 
 /* The limit jumps to limit (non-finite: ignored). */
-void gfw_opening_limit_reset(gfw_opening_limit_t *s, double limit);
+void gfw_opening_limit_reset(gfw_opening_limit_t *s, gfw_real_t limit);
 
 /* Moves the limit one period toward target clamped to [0, 1]; returns the limit, pu. */
-double gfw_opening_limit_step(gfw_opening_limit_t *s, double target);
+gfw_real_t gfw_opening_limit_step(gfw_opening_limit_t *s, gfw_real_t target);
 
 /* y clipped to the current limit (active set when it clips); a NaN y is returned as it is with
  * fault set (the stroke limiter after it holds its last output). */
-double gfw_opening_limit_apply(gfw_opening_limit_t *s, double y);
+gfw_real_t gfw_opening_limit_apply(gfw_opening_limit_t *s, gfw_real_t y);
 
 #endif /* GFW_SIGNAL_H */

@@ -26,19 +26,19 @@ const char *gfw_sup_field_name(gfw_sup_field_t field)
     return name;
 }
 
-static bool positive_finite(double v)
+static bool positive_finite(gfw_real_t v)
 {
-    return isfinite(v) && (v > 0.0);
+    return isfinite(v) && (v > GFW_R(0.0));
 }
 
-uint32_t gfw_sup_input_miss_ticks(double miss_time, double period)
+uint32_t gfw_sup_input_miss_ticks(gfw_real_t miss_time, gfw_real_t period)
 {
     uint32_t n = 0U;
     if (positive_finite(miss_time) && positive_finite(period)) {
-        const double ticks = ceil((miss_time / period) - 1e-9);
-        if (!(ticks <= 4294967295.0)) {
+        const gfw_real_t ticks = GFW_CEIL((miss_time / period) - GFW_R(1e-9));
+        if (!(ticks <= GFW_R(4294967295.0))) {
             n = 0U;                      /* beyond 32 bits (or inf): refused by init */
-        } else if (ticks < 1.0) {
+        } else if (ticks < GFW_R(1.0)) {
             n = 1U;
         } else {
             n = (uint32_t)ticks;
@@ -181,7 +181,7 @@ uint32_t gfw_sup_supervise(gfw_sup_t *s, const gfw_sup_in_t *in, gfw_out_t *out,
 
 /* Supervision.try_reset: clear each latched cause that is gone */
 static void try_reset(gfw_sup_t *s, bool plant_expired, bool peer_stopped, uint32_t rx_conflict, gfw_out_t *out,
-                      gfw_wdt_t *wdt, double now, const gfw_hal_t *hal)
+                      gfw_wdt_t *wdt, gfw_real_t now, const gfw_hal_t *hal)
 {
     const uint32_t state = enter(hal);
     if (((s->latched & GFW_F_PLANT_LOST) != 0U) && (!plant_expired) && (!peer_stopped)) {
@@ -202,7 +202,7 @@ static void try_reset(gfw_sup_t *s, bool plant_expired, bool peer_stopped, uint3
 }
 
 void gfw_sup_operator_reset(gfw_sup_t *s, bool estop_reset, bool reset_command, bool plant_expired,
-                            bool peer_stopped, uint32_t rx_conflict, gfw_out_t *out, gfw_wdt_t *wdt, double now,
+                            bool peer_stopped, uint32_t rx_conflict, gfw_out_t *out, gfw_wdt_t *wdt, gfw_real_t now,
                             const gfw_hal_t *hal)
 {
     if ((s != NULL) && (out != NULL) && (wdt != NULL)) {

@@ -58,8 +58,8 @@ typedef enum {
 const char *gfw_sup_field_name(gfw_sup_field_t field);
 
 typedef struct {
-    double period;            /* s, the control period T: finite, > 0 */
-    double input_miss_time;   /* s, IN_MISS_S: finite, > 0 */
+    gfw_real_t period;            /* s, the control period T: finite, > 0 */
+    gfw_real_t input_miss_time;   /* s, IN_MISS_S: finite, > 0 */
 } gfw_sup_cfg_t;
 
 /* What supervise reads this tick (the Python's controller, PIT, input image and its timers). */
@@ -93,7 +93,7 @@ typedef struct {
 /* IN_MISS_S -> the fewest ticks covering it, at least 1: max(1, ceil(miss_time / period - 1e-9))
  * (the 1e-9 absorbs 0.06 / 0.02 = 2.9999999999999996); 0 when it does not fit 32 bits or the
  * arguments are not finite and > 0. Any time. */
-uint32_t gfw_sup_input_miss_ticks(double miss_time, double period);
+uint32_t gfw_sup_input_miss_ticks(gfw_real_t miss_time, gfw_real_t period);
 
 /* GFW_OK; GFW_E_NULL; GFW_E_NOT_FINITE / GFW_E_RANGE naming period, then input_miss_time (not a
  * finite number > 0 s; and, C only, more than 2^32 - 1 ticks), *s untouched. `field` may be NULL.
@@ -116,7 +116,7 @@ uint32_t gfw_sup_supervise(gfw_sup_t *s, const gfw_sup_in_t *in, gfw_out_t *out,
  * since the tick's check (rx_conflict now)) and, when none is left, the emergency shutdown
  * (EV_ESD_RESET). Control task, after gfw_sup_supervise. */
 void gfw_sup_operator_reset(gfw_sup_t *s, bool estop_reset, bool reset_command, bool plant_expired,
-                            bool peer_stopped, uint32_t rx_conflict, gfw_out_t *out, gfw_wdt_t *wdt, double now,
+                            bool peer_stopped, uint32_t rx_conflict, gfw_out_t *out, gfw_wdt_t *wdt, gfw_real_t now,
                             const gfw_hal_t *hal);
 
 /* EV_PLANT_LOST when the latch was set, EV_PLANT_BACK at the first frames (`present` != 0) after

@@ -19,50 +19,50 @@ const char *gfw_tuning_field_name(gfw_tuning_field_t field)
     return name;
 }
 
-static bool finite(double x)
+static bool finite(gfw_real_t x)
 {
-    return (x - x) == 0.0;
+    return (x - x) == GFW_R(0.0);
 }
 
-double gfw_tuning_power_loop_gain(double zero_time, double servo_time, double zeta)
+gfw_real_t gfw_tuning_power_loop_gain(gfw_real_t zero_time, gfw_real_t servo_time, gfw_real_t zeta)
 {
-    double k;
-    if (zero_time <= 1e-9) {
-        double d = 4.0 * zeta * zeta * servo_time;
-        k = (d > 0.0) ? (1.0 / d) : (double)INFINITY;  /* a subnormal zeta or T_y: inf */
+    gfw_real_t k;
+    if (zero_time <= GFW_R(1e-9)) {
+        gfw_real_t d = GFW_R(4.0) * zeta * zeta * servo_time;
+        k = (d > GFW_R(0.0)) ? (GFW_R(1.0) / d) : (gfw_real_t)INFINITY;  /* a subnormal zeta or T_y: inf */
     } else {
-        double r = (sqrt((zeta * zeta * servo_time) + zero_time) - (zeta * sqrt(servo_time)))
+        gfw_real_t r = (GFW_SQRT((zeta * zeta * servo_time) + zero_time) - (zeta * GFW_SQRT(servo_time)))
                    / zero_time;
         k = r * r;
     }
     return k;
 }
 
-gfw_status_t gfw_tuning_power_pi_gains(double gain, double column_time, double zero_time,
-                                       double servo_time, double power_droop, double zeta,
-                                       double *kp, double *ki, gfw_tuning_field_t *bad)
+gfw_status_t gfw_tuning_power_pi_gains(gfw_real_t gain, gfw_real_t column_time, gfw_real_t zero_time,
+                                       gfw_real_t servo_time, gfw_real_t power_droop, gfw_real_t zeta,
+                                       gfw_real_t *kp, gfw_real_t *ki, gfw_tuning_field_t *bad)
 {
     gfw_status_t rc = GFW_E_RANGE;
     gfw_tuning_field_t f = GFW_TUNING_F_NONE;
     if ((kp == NULL) || (ki == NULL)) {
         rc = GFW_E_NULL;
-    } else if (!(finite(gain) && (gain > 0.0))) {
+    } else if (!(finite(gain) && (gain > GFW_R(0.0)))) {
         f = GFW_TUNING_F_GAIN;
-    } else if (!(finite(column_time) && (column_time > 0.0))) {
+    } else if (!(finite(column_time) && (column_time > GFW_R(0.0)))) {
         f = GFW_TUNING_F_COLUMN_TIME;
-    } else if (!(finite(servo_time) && (servo_time > 0.0))) {
+    } else if (!(finite(servo_time) && (servo_time > GFW_R(0.0)))) {
         f = GFW_TUNING_F_SERVO_TIME;
-    } else if (!(finite(power_droop) && (power_droop > 0.0))) {
+    } else if (!(finite(power_droop) && (power_droop > GFW_R(0.0)))) {
         f = GFW_TUNING_F_POWER_DROOP;
-    } else if (!(finite(zero_time) && (zero_time >= 0.0))) {
+    } else if (!(finite(zero_time) && (zero_time >= GFW_R(0.0)))) {
         f = GFW_TUNING_F_ZERO_TIME;
-    } else if (!(finite(zeta) && (0.0 < zeta) && (zeta <= 1.0))) {
+    } else if (!(finite(zeta) && (GFW_R(0.0) < zeta) && (zeta <= GFW_R(1.0)))) {
         f = GFW_TUNING_F_ZETA;
-    } else if (!((power_droop * gain) > 0.0)) {
+    } else if (!((power_droop * gain) > GFW_R(0.0))) {
         f = GFW_TUNING_F_POWER_DROOP;  /* e_p K underflows to 0 */
     } else {
-        double k = gfw_tuning_power_loop_gain(zero_time, servo_time, zeta);
-        double k_i = k / (power_droop * gain);
+        gfw_real_t k = gfw_tuning_power_loop_gain(zero_time, servo_time, zeta);
+        gfw_real_t k_i = k / (power_droop * gain);
         *kp = k_i * column_time;
         *ki = k_i;
         rc = GFW_OK;
@@ -73,9 +73,9 @@ gfw_status_t gfw_tuning_power_pi_gains(double gain, double column_time, double z
     return rc;
 }
 
-void gfw_tuning_power_model_of_linearization(double e_y, double e_h, double e_qy, double e_qh,
-                                             double t_w, double *gain, double *column_time,
-                                             double *zero_time)
+void gfw_tuning_power_model_of_linearization(gfw_real_t e_y, gfw_real_t e_h, gfw_real_t e_qy, gfw_real_t e_qh,
+                                             gfw_real_t t_w, gfw_real_t *gain, gfw_real_t *column_time,
+                                             gfw_real_t *zero_time)
 {
     if ((gain != NULL) && (column_time != NULL) && (zero_time != NULL)) {
         *gain = e_y;

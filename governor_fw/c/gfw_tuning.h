@@ -28,21 +28,21 @@ const char *gfw_tuning_field_name(gfw_tuning_field_t field);
 /* power_loop_gain: loop gain k [1/s] for the damping ratio zeta. zero_time T_z >= 0 s (at most
  * 1e-9 counts as 0: k = 1 / (4 zeta^2 T_y)), servo_time T_y > 0 s, zeta in (0, 1]; the
  * caller checks its inputs (no check here, as in tuning.py). Any time. */
-double gfw_tuning_power_loop_gain(double zero_time, double servo_time, double zeta);
+gfw_real_t gfw_tuning_power_loop_gain(gfw_real_t zero_time, gfw_real_t servo_time, gfw_real_t zeta);
 
 /* power_pi_gains: (*kp, *ki [1/s]) of the rule. gain K > 0, column_time tau > 0 s, servo_time
  * T_y > 0 s, power_droop e_p > 0 (each finite, checked in this order), zero_time T_z finite >=
  * 0 s, zeta in (0, 1]. GFW_OK; GFW_E_NULL (kp or ki NULL); GFW_E_RANGE with *bad (may be NULL)
  * naming the first refused argument, *kp / *ki untouched. */
-gfw_status_t gfw_tuning_power_pi_gains(double gain, double column_time, double zero_time,
-                                       double servo_time, double power_droop, double zeta,
-                                       double *kp, double *ki, gfw_tuning_field_t *bad);
+gfw_status_t gfw_tuning_power_pi_gains(gfw_real_t gain, gfw_real_t column_time, gfw_real_t zero_time,
+                                       gfw_real_t servo_time, gfw_real_t power_droop, gfw_real_t zeta,
+                                       gfw_real_t *kp, gfw_real_t *ki, gfw_tuning_field_t *bad);
 
 /* power_model_of_linearization: (*gain K, *column_time tau [s], *zero_time T_z [s]) of the
  * stroke -> power model from the linear coefficients e_y, e_h, e_qy, e_qh and T_w [s]:
  * K = e_y, tau = e_qh T_w, T_z = (e_h e_qy / e_y - e_qh) T_w. A NULL output: nothing written. */
-void gfw_tuning_power_model_of_linearization(double e_y, double e_h, double e_qy, double e_qh,
-                                             double t_w, double *gain, double *column_time,
-                                             double *zero_time);
+void gfw_tuning_power_model_of_linearization(gfw_real_t e_y, gfw_real_t e_h, gfw_real_t e_qy, gfw_real_t e_qh,
+                                             gfw_real_t t_w, gfw_real_t *gain, gfw_real_t *column_time,
+                                             gfw_real_t *zero_time);
 
 #endif /* GFW_TUNING_H */

@@ -19,6 +19,8 @@
 
 #include "gfw_platform.h"   /* the build rules' #error guards (bit-exactness with the Python) */
 
+/* gfw_real_t, GFW_R() and the math names of the real type: gfw_platform.h (a build choice). */
+
 typedef int32_t gfw_status_t;
 
 #define GFW_OK            ((gfw_status_t)0)

@@ -6,7 +6,7 @@
 #include <stddef.h>
 
 /* Python min(a, b): b only when b < a */
-static double py_min(double a, double b)
+static gfw_real_t py_min(gfw_real_t a, gfw_real_t b)
 {
     return (b < a) ? b : a;
 }
@@ -31,22 +31,22 @@ gfw_status_t gfw_wdt_init(gfw_wdt_t *w, const gfw_wdt_cfg_t *cfg, gfw_wdt_field_
     } else if (isfinite(cfg->timeout) == 0) {
         st = GFW_E_NOT_FINITE;
         bad = GFW_WDT_FIELD_TIMEOUT;
-    } else if (!(cfg->timeout > 0.0)) {
+    } else if (!(cfg->timeout > GFW_R(0.0))) {
         st = GFW_E_RANGE;
         bad = GFW_WDT_FIELD_TIMEOUT;
     } else {
         st = GFW_OK;
         w->timeout = cfg->timeout;
-        w->poll = w->timeout / 4.0;
+        w->poll = w->timeout / GFW_R(4.0);
         w->timer = false;
         w->tripped = false;
         w->trips = 0U;
-        w->last_gap = 0.0;
-        w->last_kick = 0.0;
+        w->last_gap = GFW_R(0.0);
+        w->last_kick = GFW_R(0.0);
         w->armed = false;
         w->in_task = false;
-        w->counted = 0.0;
-        w->last_wake = 0.0;
+        w->counted = GFW_R(0.0);
+        w->last_wake = GFW_R(0.0);
     }
     if (field != NULL) {
         *field = bad;
@@ -54,7 +54,7 @@ gfw_status_t gfw_wdt_init(gfw_wdt_t *w, const gfw_wdt_cfg_t *cfg, gfw_wdt_field_
     return st;
 }
 
-void gfw_wdt_start(gfw_wdt_t *w, double now, bool timer)
+void gfw_wdt_start(gfw_wdt_t *w, gfw_real_t now, bool timer)
 {
     w->last_kick = now;
     w->armed = true;
@@ -69,10 +69,10 @@ void gfw_wdt_stop(gfw_wdt_t *w)
     w->timer = false;
 }
 
-void gfw_wdt_begin(gfw_wdt_t *w, double now)
+void gfw_wdt_begin(gfw_wdt_t *w, gfw_real_t now)
 {
     w->last_kick = now;
-    w->counted = 0.0;
+    w->counted = GFW_R(0.0);
     w->last_wake = now;
     w->in_task = true;
 }
@@ -89,7 +89,7 @@ static bool trip(gfw_wdt_t *w)
     return fired;
 }
 
-bool gfw_wdt_kick(gfw_wdt_t *w, double now, bool *irq)
+bool gfw_wdt_kick(gfw_wdt_t *w, gfw_real_t now, bool *irq)
 {
     bool fired = false;
     w->in_task = false;
@@ -109,14 +109,14 @@ bool gfw_wdt_kick(gfw_wdt_t *w, double now, bool *irq)
     return w->tripped;
 }
 
-void gfw_wdt_reset(gfw_wdt_t *w, double now)
+void gfw_wdt_reset(gfw_wdt_t *w, gfw_real_t now)
 {
     w->tripped = false;
-    w->last_gap = 0.0;
+    w->last_gap = GFW_R(0.0);
     w->last_kick = now;
 }
 
-bool gfw_wdt_timer_tick(gfw_wdt_t *w, double now)
+bool gfw_wdt_timer_tick(gfw_wdt_t *w, gfw_real_t now)
 {
     bool fired = false;
     bool over;

@@ -29,21 +29,21 @@ typedef enum {
 const char *gfw_wdt_field_name(gfw_wdt_field_t field);
 
 typedef struct {
-    double timeout;    /* s, finite, > 0 (the settings' watchdog_timeout) */
+    gfw_real_t timeout;    /* s, finite, > 0 (the settings' watchdog_timeout) */
 } gfw_wdt_cfg_t;
 
 typedef struct {
-    double timeout;    /* s, fixed at init */
-    double poll;       /* timer period, timeout / 4 s, fixed at init */
+    gfw_real_t timeout;    /* s, fixed at init */
+    gfw_real_t poll;       /* timer period, timeout / 4 s, fixed at init */
     bool timer;        /* a periodic timer drives gfw_wdt_timer_tick (the Python's thread) */
     bool tripped;      /* latched until reset */
     uint32_t trips;    /* trips since init */
-    double last_gap;   /* s, the last section measured by kick */
-    double last_kick;  /* wall s of the last begin / kick / reset / start */
+    gfw_real_t last_gap;   /* s, the last section measured by kick */
+    gfw_real_t last_kick;  /* wall s of the last begin / kick / reset / start */
     bool armed;
     bool in_task;      /* inside a supervised section */
-    double counted;    /* s of supervised time counted by the timer ticks */
-    double last_wake;  /* wall s of the last timer tick (or begin) */
+    gfw_real_t counted;    /* s of supervised time counted by the timer ticks */
+    gfw_real_t last_wake;  /* wall s of the last timer tick (or begin) */
 } gfw_wdt_t;
 
 /* Configure: GFW_OK; GFW_E_NULL; GFW_E_NOT_FINITE or GFW_E_RANGE with *field = TIMEOUT (the Python
@@ -53,24 +53,24 @@ gfw_status_t gfw_wdt_init(gfw_wdt_t *w, const gfw_wdt_cfg_t *cfg, gfw_wdt_field_
 
 /* Arm (watchdog.py start): at wall time now; with `timer`, the caller starts the periodic timer
  * that calls gfw_wdt_timer_tick (a started timer stays until gfw_wdt_stop). Boot, before the loop. */
-void gfw_wdt_start(gfw_wdt_t *w, double now, bool timer);
+void gfw_wdt_start(gfw_wdt_t *w, gfw_real_t now, bool timer);
 
 /* Disarm and forget the timer (the caller stops it). Shutdown. */
 void gfw_wdt_stop(gfw_wdt_t *w);
 
 /* Open a supervised section at wall time now (start of the control task / the background). */
-void gfw_wdt_begin(gfw_wdt_t *w, double now);
+void gfw_wdt_begin(gfw_wdt_t *w, gfw_real_t now);
 
 /* Close the section at wall time now; trips when it overran the timeout (armed only). Returns
  * true when the watchdog is (now or already) tripped; *irq (may be NULL) is set true only when
  * this call tripped it. */
-bool gfw_wdt_kick(gfw_wdt_t *w, double now, bool *irq);
+bool gfw_wdt_kick(gfw_wdt_t *w, gfw_real_t now, bool *irq);
 
 /* Clear the latched trip (operator reset) at wall time now. */
-void gfw_wdt_reset(gfw_wdt_t *w, double now);
+void gfw_wdt_reset(gfw_wdt_t *w, gfw_real_t now);
 
 /* One wake-up of the watchdog's periodic timer at wall time now (timer ISR context). Returns true
  * when this tick tripped the watchdog (a hung task). */
-bool gfw_wdt_timer_tick(gfw_wdt_t *w, double now);
+bool gfw_wdt_timer_tick(gfw_wdt_t *w, gfw_real_t now);
 
 #endif /* GFW_WATCHDOG_H */

@@ -24,29 +24,29 @@
 /* Configuration checks                                                */
 /* ------------------------------------------------------------------ */
 
-static bool finite_d(double x) { return isfinite(x) != 0; }
-static bool nan_d(double x) { return isnan(x) != 0; }
+static bool finite_d(gfw_real_t x) { return isfinite(x) != 0; }
+static bool nan_d(gfw_real_t x) { return isnan(x) != 0; }
 /* +inf / -inf tests without comparing against the float INFINITY macro */
-static bool pinf_d(double x) { return (isinf(x) != 0) && (x > 0.0); }
-static bool ninf_d(double x) { return (isinf(x) != 0) && (x < 0.0); }
+static bool pinf_d(gfw_real_t x) { return (isinf(x) != 0) && (x > GFW_R(0.0)); }
+static bool ninf_d(gfw_real_t x) { return (isinf(x) != 0) && (x < GFW_R(0.0)); }
 
-static int32_t check_period(double period)
+static int32_t check_period(gfw_real_t period)
 {
     int32_t rc = GPID_OK;
-    if (!(finite_d(period) && (period > 0.0))) {
+    if (!(finite_d(period) && (period > GFW_R(0.0)))) {
         rc = GPID_E_PERIOD;
     }
     return rc;
 }
 
-static int32_t check_gains(double kp, double ti, double td)
+static int32_t check_gains(gfw_real_t kp, gfw_real_t ti, gfw_real_t td)
 {
     int32_t rc = GPID_OK;
     if (!finite_d(kp)) {
         rc = GPID_E_KP;
-    } else if (!(ti > 0.0)) {                       /* also NaN */
+    } else if (!(ti > GFW_R(0.0))) {                       /* also NaN */
         rc = GPID_E_TI;
-    } else if (!(finite_d(td) && (td >= 0.0))) {
+    } else if (!(finite_d(td) && (td >= GFW_R(0.0)))) {
         rc = GPID_E_TD;
     } else {
         rc = GPID_OK;
@@ -54,7 +54,7 @@ static int32_t check_gains(double kp, double ti, double td)
     return rc;
 }
 
-static int32_t check_limits(double out_min, double out_max, double rate_max)
+static int32_t check_limits(gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max)
 {
     int32_t rc = GPID_OK;
     if (nan_d(out_min) || nan_d(out_max)) {
@@ -63,7 +63,7 @@ static int32_t check_limits(double out_min, double out_max, double rate_max)
         rc = GPID_E_LIMITS;
     } else if (out_min > out_max) {
         rc = GPID_E_LIMITS;
-    } else if (!(rate_max > 0.0)) {                 /* also NaN */
+    } else if (!(rate_max > GFW_R(0.0))) {                 /* also NaN */
         rc = GPID_E_RATE;
     } else {
         rc = GPID_OK;
@@ -73,11 +73,11 @@ static int32_t check_limits(double out_min, double out_max, double rate_max)
 
 /* KI = Kp T/(2 T_I) (0 when T_I = inf), KD = Kp T_D/T; a gain set whose
  * KI or KD overflows is refused. */
-static int32_t coefficients_d(double kp, double ti, double td, double period,
-                              double *ki, double *kd)
+static int32_t coefficients_d(gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                              gfw_real_t *ki, gfw_real_t *kd)
 {
     int32_t rc = GPID_OK;
-    *ki = (isinf(ti) != 0) ? 0.0 : ((kp * period) / (2.0 * ti));
+    *ki = (isinf(ti) != 0) ? GFW_R(0.0) : ((kp * period) / (GFW_R(2.0) * ti));
     *kd = (kp * td) / period;
     if (!finite_d(*ki)) {
         rc = GPID_E_TI;
@@ -90,19 +90,19 @@ static int32_t coefficients_d(double kp, double ti, double td, double period,
 }
 
 /* derivative_filter N: 0 (derivative on the error, pid.py's None) or finite > 0 */
-static int32_t check_filter(double n)
+static int32_t check_filter(gfw_real_t n)
 {
     int32_t rc = GPID_OK;
-    if ((n != 0.0) && !(finite_d(n) && (n > 0.0))) {
+    if ((n != GFW_R(0.0)) && !(finite_d(n) && (n > GFW_R(0.0)))) {
         rc = GPID_E_FILTER;
     }
     return rc;
 }
 
 /* Every check of init, in the Python order: period, gains, limits, filter, coefficients. */
-static int32_t check_all(double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max, double d_filter,
-                         double *ki, double *kd)
+static int32_t check_all(gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t d_filter,
+                         gfw_real_t *ki, gfw_real_t *kd)
 {
     int32_t rc = check_period(period);
     if (rc == GPID_OK) {
@@ -120,9 +120,9 @@ static int32_t check_all(double kp, double ti, double td, double period,
     return rc;
 }
 
-static double clamp_d(double y, double lo, double hi)
+static gfw_real_t clamp_d(gfw_real_t y, gfw_real_t lo, gfw_real_t hi)
 {
-    double v = y;
+    gfw_real_t v = y;
     if (v > hi) {
         v = hi;
     }
@@ -135,33 +135,33 @@ static double clamp_d(double y, double lo, double hi)
 /* Seed's initial history: e(-1) = e(-2) = 0, no fault. */
 static void core_forget(gpid_core_t *c)
 {
-    c->e_prev = 0.0;
-    c->de_prev = 0.0;
-    c->m_prev = 0.0;
-    c->d_state = 0.0;
+    c->e_prev = GFW_R(0.0);
+    c->de_prev = GFW_R(0.0);
+    c->m_prev = GFW_R(0.0);
+    c->d_state = GFW_R(0.0);
     c->fault = false;
     c->fresh = false;
 }
 
 /* a and (1 - a) KD of the filtered derivative on measurement for T_D = td (s) and KD = kd
  * (pid.py _derivative_filter) */
-static void set_derivative_filter(gpid_core_t *c, double td, double kd)
+static void set_derivative_filter(gpid_core_t *c, gfw_real_t td, gfw_real_t kd)
 {
-    if (c->d_filter == 0.0) {
-        c->d_pole = 0.0;
-        c->d_gain = 0.0;
+    if (c->d_filter == GFW_R(0.0)) {
+        c->d_pole = GFW_R(0.0);
+        c->d_gain = GFW_R(0.0);
     } else {
-        double tf = td / c->d_filter;
+        gfw_real_t tf = td / c->d_filter;
         c->d_pole = tf / (tf + c->period);
-        c->d_gain = (1.0 - c->d_pole) * kd;
+        c->d_gain = (GFW_R(1.0) - c->d_pole) * kd;
     }
 }
 
 /* D(k-1) under the new KD (bumpless set_gains), then a and (1 - a) KD for the new T_D
  * (pid.py _rescale_derivative); returns the rescaled D(k-1). */
-static double rescale_derivative(gpid_core_t *c, double td, double kd)
+static gfw_real_t rescale_derivative(gpid_core_t *c, gfw_real_t td, gfw_real_t kd)
 {
-    double d = (c->kd != 0.0) ? (c->d_state * (kd / c->kd)) : 0.0;
+    gfw_real_t d = (c->kd != GFW_R(0.0)) ? (c->d_state * (kd / c->kd)) : GFW_R(0.0);
     c->d_state = d;
     set_derivative_filter(c, td, kd);
     return d;
@@ -169,9 +169,9 @@ static double rescale_derivative(gpid_core_t *c, double td, double kd)
 
 /* D(k) of the derivative on measurement for m(k); updates m(k-1), D(k-1)
  * (pid.py _filtered_derivative) */
-static double filtered_derivative(gpid_core_t *c, double m, bool restart)
+static gfw_real_t filtered_derivative(gpid_core_t *c, gfw_real_t m, bool restart)
 {
-    double d = 0.0;
+    gfw_real_t d = GFW_R(0.0);
     if (!restart) {
         d = (c->d_pole * c->d_state) + (c->d_gain * (m - c->m_prev));
     }
@@ -181,8 +181,8 @@ static double filtered_derivative(gpid_core_t *c, double m, bool restart)
 }
 
 /* Writes the core; the caller has checked everything (check_all). */
-static void core_set(gpid_core_t *c, double kp, double ki, double kd, double td, double period,
-                     double out_min, double out_max, double rate_max, double d_filter)
+static void core_set(gpid_core_t *c, gfw_real_t kp, gfw_real_t ki, gfw_real_t kd, gfw_real_t td, gfw_real_t period,
+                     gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t d_filter)
 {
     c->kp = kp;
     c->ki = ki;
@@ -197,7 +197,7 @@ static void core_set(gpid_core_t *c, double kp, double ki, double kd, double td,
 }
 
 /* track(): true with *y clamped to the limits, or false (fault set) for a non-finite y. */
-static bool core_take_over(gpid_core_t *c, double *y)
+static bool core_take_over(gpid_core_t *c, gfw_real_t *y)
 {
     bool ok = false;
     if (!finite_d(*y)) {
@@ -211,15 +211,15 @@ static bool core_take_over(gpid_core_t *c, double *y)
 }
 
 /* Slew window of a command: at most dmax per step from ref, inside the limits. */
-static double window_hi(double ref, double dmax, double out_max)
+static gfw_real_t window_hi(gfw_real_t ref, gfw_real_t dmax, gfw_real_t out_max)
 {
-    double hi = ref + dmax;
+    gfw_real_t hi = ref + dmax;
     return (hi > out_max) ? out_max : hi;
 }
 
-static double window_lo(double ref, double dmax, double out_min)
+static gfw_real_t window_lo(gfw_real_t ref, gfw_real_t dmax, gfw_real_t out_min)
 {
-    double lo = ref - dmax;
+    gfw_real_t lo = ref - dmax;
     return (lo < out_min) ? out_min : lo;
 }
 
@@ -227,12 +227,12 @@ static double window_lo(double ref, double dmax, double out_min)
 /* Positional                                                          */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_pos_init_dm(gpid_pos_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max,
-                         double derivative_filter)
+int32_t gpid_pos_init_dm(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max,
+                         gfw_real_t derivative_filter)
 {
-    double ki = 0.0;
-    double kd = 0.0;
+    gfw_real_t ki = GFW_R(0.0);
+    gfw_real_t kd = GFW_R(0.0);
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
         rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
@@ -246,24 +246,24 @@ int32_t gpid_pos_init_dm(gpid_pos_t *s, double kp, double ti, double td, double 
     return rc;
 }
 
-int32_t gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max)
+int32_t gpid_pos_init(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max)
 {
-    return gpid_pos_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, 0.0);
+    return gpid_pos_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, GFW_R(0.0));
 }
 
 void gpid_pos_reset(gpid_pos_t *s)
 {
     if (s != NULL) {
         core_forget(&s->core);
-        s->integral = 0.0;
-        s->output = clamp_d(0.0, s->core.out_min, s->core.out_max);
+        s->integral = GFW_R(0.0);
+        s->output = clamp_d(GFW_R(0.0), s->core.out_min, s->core.out_max);
     }
 }
 
 /* The new gains' coefficients, or an error code (record untouched). */
-static int32_t new_gains(const gpid_core_t *c, double kp, double ti, double td,
-                         double *ki, double *kd)
+static int32_t new_gains(const gpid_core_t *c, gfw_real_t kp, gfw_real_t ti, gfw_real_t td,
+                         gfw_real_t *ki, gfw_real_t *kd)
 {
     int32_t rc = check_gains(kp, ti, td);
     if (rc == GPID_OK) {
@@ -272,12 +272,12 @@ static int32_t new_gains(const gpid_core_t *c, double kp, double ti, double td,
     return rc;
 }
 
-int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
+int32_t gpid_pos_set_gains(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td)
 {
-    double ki = 0.0;
-    double kd = 0.0;
-    double e1;
-    double de1;
+    gfw_real_t ki = GFW_R(0.0);
+    gfw_real_t kd = GFW_R(0.0);
+    gfw_real_t e1;
+    gfw_real_t de1;
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
         rc = new_gains(&s->core, kp, ti, td, &ki, &kd);
@@ -285,9 +285,9 @@ int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
             e1 = s->core.e_prev;
             de1 = s->core.de_prev;
             /* keep the unlimited sum at the last sample: output continuous */
-            if (s->core.d_filter != 0.0) {      /* derivative on measurement: D(k-1) rescaled */
-                double d1 = s->core.d_state;
-                double d1_new = rescale_derivative(&s->core, td, kd);
+            if (s->core.d_filter != GFW_R(0.0)) {      /* derivative on measurement: D(k-1) rescaled */
+                gfw_real_t d1 = s->core.d_state;
+                gfw_real_t d1_new = rescale_derivative(&s->core, td, kd);
                 s->integral = (s->integral + ((s->core.kp * e1) + d1))
                               - ((kp * e1) + d1_new);
             } else {
@@ -302,9 +302,9 @@ int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td)
     return rc;
 }
 
-void gpid_pos_track(gpid_pos_t *s, double y)
+void gpid_pos_track(gpid_pos_t *s, gfw_real_t y)
 {
-    double v = y;
+    gfw_real_t v = y;
     if (s != NULL) {
         if (core_take_over(&s->core, &v)) {
             s->output = v;
@@ -318,23 +318,23 @@ void gpid_pos_track(gpid_pos_t *s, double y)
  * holds a gpid_pos_t), which adds the follow-band stop:
  * stop = 0 integrate freely, +1 the integral may not rise, -1 not fall.
  */
-static double pos_law(gpid_pos_t *s, double e, int32_t stop, double meas)
+static gfw_real_t pos_law(gpid_pos_t *s, gfw_real_t e, int32_t stop, gfw_real_t meas)
 {
     gpid_core_t *c = &s->core;
-    double kp = c->kp;
-    double yp = s->output;
+    gfw_real_t kp = c->kp;
+    gfw_real_t yp = s->output;
     bool restart = c->fault || c->fresh;
-    double e1;
-    double integ;
-    double de;
-    double p;
-    double d;
-    double ic;
-    double u;
-    double hi;
-    double lo;
-    double lim;
-    double m;
+    gfw_real_t e1;
+    gfw_real_t integ;
+    gfw_real_t de;
+    gfw_real_t p;
+    gfw_real_t d;
+    gfw_real_t ic;
+    gfw_real_t u;
+    gfw_real_t hi;
+    gfw_real_t lo;
+    gfw_real_t lim;
+    gfw_real_t m;
 
     if (restart) {                      /* bumpless resume from the held command */
         e1 = e;
@@ -347,7 +347,7 @@ static double pos_law(gpid_pos_t *s, double e, int32_t stop, double meas)
     }
     de = e - e1;
     p = kp * e;
-    if (c->d_filter != 0.0) {
+    if (c->d_filter != GFW_R(0.0)) {
         d = filtered_derivative(c, meas, restart);
     } else {
         d = c->kd * de;
@@ -388,9 +388,9 @@ static double pos_law(gpid_pos_t *s, double e, int32_t stop, double meas)
     return u;
 }
 
-double gpid_pos_step_dm(gpid_pos_t *s, double e, double m)
+gfw_real_t gpid_pos_step_dm(gpid_pos_t *s, gfw_real_t e, gfw_real_t m)
 {
-    double u = 0.0;
+    gfw_real_t u = GFW_R(0.0);
     if (s != NULL) {
         if (!finite_d(e) || !finite_d(m)) {
             s->core.fault = true;
@@ -402,21 +402,21 @@ double gpid_pos_step_dm(gpid_pos_t *s, double e, double m)
     return u;
 }
 
-double gpid_pos_step(gpid_pos_t *s, double e)
+gfw_real_t gpid_pos_step(gpid_pos_t *s, gfw_real_t e)
 {
-    return gpid_pos_step_dm(s, e, 0.0);
+    return gpid_pos_step_dm(s, e, GFW_R(0.0));
 }
 
 /* ------------------------------------------------------------------ */
 /* Incremental                                                         */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_inc_init_dm(gpid_inc_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max,
-                         double derivative_filter)
+int32_t gpid_inc_init_dm(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max,
+                         gfw_real_t derivative_filter)
 {
-    double ki = 0.0;
-    double kd = 0.0;
+    gfw_real_t ki = GFW_R(0.0);
+    gfw_real_t kd = GFW_R(0.0);
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
         rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
@@ -430,29 +430,29 @@ int32_t gpid_inc_init_dm(gpid_inc_t *s, double kp, double ti, double td, double 
     return rc;
 }
 
-int32_t gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max)
+int32_t gpid_inc_init(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max)
 {
-    return gpid_inc_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, 0.0);
+    return gpid_inc_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, GFW_R(0.0));
 }
 
 void gpid_inc_reset(gpid_inc_t *s)
 {
     if (s != NULL) {
         core_forget(&s->core);
-        s->accumulator = clamp_d(0.0, s->core.out_min, s->core.out_max);
+        s->accumulator = clamp_d(GFW_R(0.0), s->core.out_min, s->core.out_max);
     }
 }
 
-int32_t gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
+int32_t gpid_inc_set_gains(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td)
 {
-    double ki = 0.0;
-    double kd = 0.0;
+    gfw_real_t ki = GFW_R(0.0);
+    gfw_real_t kd = GFW_R(0.0);
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
         rc = new_gains(&s->core, kp, ti, td, &ki, &kd);
         if (rc == GPID_OK) {
-            if (s->core.d_filter != 0.0) {
+            if (s->core.d_filter != GFW_R(0.0)) {
                 (void)rescale_derivative(&s->core, td, kd);
             }
             s->core.kp = kp;
@@ -463,9 +463,9 @@ int32_t gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td)
     return rc;
 }
 
-void gpid_inc_track(gpid_inc_t *s, double y)
+void gpid_inc_track(gpid_inc_t *s, gfw_real_t y)
 {
-    double v = y;
+    gfw_real_t v = y;
     if (s != NULL) {
         if (core_take_over(&s->core, &v)) {
             s->accumulator = v;
@@ -473,23 +473,23 @@ void gpid_inc_track(gpid_inc_t *s, double y)
     }
 }
 
-static double inc_law(gpid_inc_t *s, double e, double meas)
+static gfw_real_t inc_law(gpid_inc_t *s, gfw_real_t e, gfw_real_t meas)
 {
     gpid_core_t *c = &s->core;
     bool restart = c->fault || c->fresh;
-    double e1;
-    double de1;
-    double de;
-    double dd;
-    double dy;
-    double acc;
-    double hi;
-    double lo;
-    double target;
+    gfw_real_t e1;
+    gfw_real_t de1;
+    gfw_real_t de;
+    gfw_real_t dd;
+    gfw_real_t dy;
+    gfw_real_t acc;
+    gfw_real_t hi;
+    gfw_real_t lo;
+    gfw_real_t target;
 
     if (restart) {
         e1 = e;
-        de1 = 0.0;
+        de1 = GFW_R(0.0);
         c->fault = false;
         c->fresh = false;
     } else {
@@ -497,8 +497,8 @@ static double inc_law(gpid_inc_t *s, double e, double meas)
         de1 = c->de_prev;
     }
     de = e - e1;
-    if (c->d_filter != 0.0) {
-        double d1 = restart ? 0.0 : c->d_state;
+    if (c->d_filter != GFW_R(0.0)) {
+        gfw_real_t d1 = restart ? GFW_R(0.0) : c->d_state;
         dd = filtered_derivative(c, meas, restart) - d1;
     } else {
         dd = c->kd * (de - de1);
@@ -523,9 +523,9 @@ static double inc_law(gpid_inc_t *s, double e, double meas)
     return dy;
 }
 
-double gpid_inc_step_dm(gpid_inc_t *s, double e, double m)
+gfw_real_t gpid_inc_step_dm(gpid_inc_t *s, gfw_real_t e, gfw_real_t m)
 {
-    double dy = 0.0;
+    gfw_real_t dy = GFW_R(0.0);
     if (s != NULL) {
         if (!finite_d(e) || !finite_d(m)) {
             s->core.fault = true;       /* accumulator holds, increment 0 */
@@ -536,26 +536,26 @@ double gpid_inc_step_dm(gpid_inc_t *s, double e, double m)
     return dy;
 }
 
-double gpid_inc_step(gpid_inc_t *s, double e)
+gfw_real_t gpid_inc_step(gpid_inc_t *s, gfw_real_t e)
 {
-    return gpid_inc_step_dm(s, e, 0.0);
+    return gpid_inc_step_dm(s, e, GFW_R(0.0));
 }
 
 /* ------------------------------------------------------------------ */
 /* Pseudo-incremental: the positional law on the command               */
 /* ------------------------------------------------------------------ */
 
-int32_t gpid_pse_init_dm(gpid_pse_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max, double follow_band,
-                         double derivative_filter)
+int32_t gpid_pse_init_dm(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t follow_band,
+                         gfw_real_t derivative_filter)
 {
-    double ki = 0.0;
-    double kd = 0.0;
+    gfw_real_t ki = GFW_R(0.0);
+    gfw_real_t kd = GFW_R(0.0);
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
         rc = check_all(kp, ti, td, period, out_min, out_max, rate_max, derivative_filter,
                        &ki, &kd);
-        if ((rc == GPID_OK) && !(follow_band > 0.0)) {     /* also NaN */
+        if ((rc == GPID_OK) && !(follow_band > GFW_R(0.0))) {     /* also NaN */
             rc = GPID_E_BAND;
         }
         if (rc == GPID_OK) {            /* nothing written before every check passed */
@@ -568,10 +568,10 @@ int32_t gpid_pse_init_dm(gpid_pse_t *s, double kp, double ti, double td, double 
     return rc;
 }
 
-int32_t gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max, double follow_band)
+int32_t gpid_pse_init(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t follow_band)
 {
-    return gpid_pse_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, follow_band, 0.0);
+    return gpid_pse_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, follow_band, GFW_R(0.0));
 }
 
 void gpid_pse_reset(gpid_pse_t *s)
@@ -581,7 +581,7 @@ void gpid_pse_reset(gpid_pse_t *s)
     }
 }
 
-int32_t gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td)
+int32_t gpid_pse_set_gains(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td)
 {
     int32_t rc = GPID_E_NULL;
     if (s != NULL) {
@@ -590,18 +590,18 @@ int32_t gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td)
     return rc;
 }
 
-void gpid_pse_track(gpid_pse_t *s, double y)
+void gpid_pse_track(gpid_pse_t *s, gfw_real_t y)
 {
     if (s != NULL) {
         gpid_pos_track(&s->y0, y);
     }
 }
 
-double gpid_pse_step_dm(gpid_pse_t *s, double e, double y, double m)
+gfw_real_t gpid_pse_step_dm(gpid_pse_t *s, gfw_real_t e, gfw_real_t y, gfw_real_t m)
 {
-    double out = 0.0;
-    double yp;
-    double lag;
+    gfw_real_t out = GFW_R(0.0);
+    gfw_real_t yp;
+    gfw_real_t lag;
     int32_t stop = 0;
 
     if (s != NULL) {
@@ -626,9 +626,9 @@ double gpid_pse_step_dm(gpid_pse_t *s, double e, double y, double m)
     return out;
 }
 
-double gpid_pse_step(gpid_pse_t *s, double e, double y)
+gfw_real_t gpid_pse_step(gpid_pse_t *s, gfw_real_t e, gfw_real_t y)
 {
-    return gpid_pse_step_dm(s, e, y, 0.0);
+    return gpid_pse_step_dm(s, e, y, GFW_R(0.0));
 }
 
 

@@ -34,6 +34,8 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "gfw_types.h"   /* gfw_real_t: the double kernels' type (float in the GFW_FLOAT32 build) */
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -57,41 +59,41 @@ extern "C" {
 
 /* Configuration and e history shared by the three forms. */
 typedef struct {
-    double kp;                  /* Kp */
-    double ki;                  /* KI = Kp T/(2 T_I) */
-    double kd;                  /* KD = Kp T_D/T */
-    double period;              /* T, s */
-    double out_min;             /* pu */
-    double out_max;             /* pu */
-    double dmax;                /* rate_max * T, pu per step */
-    double e_prev;              /* e(k-1), pu */
-    double de_prev;             /* de(k-1), pu */
+    gfw_real_t kp;                  /* Kp */
+    gfw_real_t ki;                  /* KI = Kp T/(2 T_I) */
+    gfw_real_t kd;                  /* KD = Kp T_D/T */
+    gfw_real_t period;              /* T, s */
+    gfw_real_t out_min;             /* pu */
+    gfw_real_t out_max;             /* pu */
+    gfw_real_t dmax;                /* rate_max * T, pu per step */
+    gfw_real_t e_prev;              /* e(k-1), pu */
+    gfw_real_t de_prev;             /* de(k-1), pu */
     bool fault;                 /* true after a non-finite input */
     bool fresh;                 /* true: no history, next step continues from the held command */
     /* derivative on measurement (pid.py derivative_filter=N; *_init_dm, *_step_dm) */
-    double d_filter;            /* N (0: derivative on the error, the seed's equations) */
-    double d_pole;              /* a = T_f/(T_f + T), T_f = T_D/N */
-    double d_gain;              /* (1 - a) KD */
-    double m_prev;              /* m(k-1), pu */
-    double d_state;             /* D(k-1), pu */
+    gfw_real_t d_filter;            /* N (0: derivative on the error, the seed's equations) */
+    gfw_real_t d_pole;              /* a = T_f/(T_f + T), T_f = T_D/N */
+    gfw_real_t d_gain;              /* (1 - a) KD */
+    gfw_real_t m_prev;              /* m(k-1), pu */
+    gfw_real_t d_state;             /* D(k-1), pu */
 } gpid_core_t;
 
 typedef struct {
     gpid_core_t core;
-    double integral;            /* KI * sum, pu */
-    double output;              /* Y0(k-1), pu */
+    gfw_real_t integral;            /* KI * sum, pu */
+    gfw_real_t output;              /* Y0(k-1), pu */
 } gpid_pos_t;
 
 typedef struct {
     gpid_core_t core;
-    double accumulator;         /* intermediate servomotor, pu */
+    gfw_real_t accumulator;         /* intermediate servomotor, pu */
 } gpid_inc_t;
 
 /* Pseudo-incremental: its command Y0 is the positional law (y0.output,
  * y0.integral, y0.core.fault) plus the follow-band integral stop. */
 typedef struct {
     gpid_pos_t y0;              /* Y0(k-1) = y0.output, pu */
-    double follow_band;         /* pu */
+    gfw_real_t follow_band;         /* pu */
 } gpid_pse_t;
 
 /*
@@ -107,38 +109,38 @@ typedef struct {
  * rescales D(k-1) to the new KD (bumpless). A non-finite m is a fault like a non-finite e.
  * The plain *_step is *_step_dm with m = 0 (pid.py's default).
  */
-int32_t gpid_pos_init(gpid_pos_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max);
-int32_t gpid_pos_init_dm(gpid_pos_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max,
-                         double derivative_filter);
+int32_t gpid_pos_init(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max);
+int32_t gpid_pos_init_dm(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max,
+                         gfw_real_t derivative_filter);
 void    gpid_pos_reset(gpid_pos_t *s);
-int32_t gpid_pos_set_gains(gpid_pos_t *s, double kp, double ti, double td);
-void    gpid_pos_track(gpid_pos_t *s, double y);
-double  gpid_pos_step(gpid_pos_t *s, double e);
-double  gpid_pos_step_dm(gpid_pos_t *s, double e, double m);
+int32_t gpid_pos_set_gains(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td);
+void    gpid_pos_track(gpid_pos_t *s, gfw_real_t y);
+gfw_real_t  gpid_pos_step(gpid_pos_t *s, gfw_real_t e);
+gfw_real_t  gpid_pos_step_dm(gpid_pos_t *s, gfw_real_t e, gfw_real_t m);
 
-int32_t gpid_inc_init(gpid_inc_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max);
-int32_t gpid_inc_init_dm(gpid_inc_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max,
-                         double derivative_filter);
+int32_t gpid_inc_init(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max);
+int32_t gpid_inc_init_dm(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max,
+                         gfw_real_t derivative_filter);
 void    gpid_inc_reset(gpid_inc_t *s);
-int32_t gpid_inc_set_gains(gpid_inc_t *s, double kp, double ti, double td);
-void    gpid_inc_track(gpid_inc_t *s, double y);
-double  gpid_inc_step(gpid_inc_t *s, double e);
-double  gpid_inc_step_dm(gpid_inc_t *s, double e, double m);
+int32_t gpid_inc_set_gains(gpid_inc_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td);
+void    gpid_inc_track(gpid_inc_t *s, gfw_real_t y);
+gfw_real_t  gpid_inc_step(gpid_inc_t *s, gfw_real_t e);
+gfw_real_t  gpid_inc_step_dm(gpid_inc_t *s, gfw_real_t e, gfw_real_t m);
 
-int32_t gpid_pse_init(gpid_pse_t *s, double kp, double ti, double td, double period,
-                      double out_min, double out_max, double rate_max, double follow_band);
-int32_t gpid_pse_init_dm(gpid_pse_t *s, double kp, double ti, double td, double period,
-                         double out_min, double out_max, double rate_max, double follow_band,
-                         double derivative_filter);
+int32_t gpid_pse_init(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                      gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t follow_band);
+int32_t gpid_pse_init_dm(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td, gfw_real_t period,
+                         gfw_real_t out_min, gfw_real_t out_max, gfw_real_t rate_max, gfw_real_t follow_band,
+                         gfw_real_t derivative_filter);
 void    gpid_pse_reset(gpid_pse_t *s);
-int32_t gpid_pse_set_gains(gpid_pse_t *s, double kp, double ti, double td);
-void    gpid_pse_track(gpid_pse_t *s, double y);
-double  gpid_pse_step(gpid_pse_t *s, double e, double y);
-double  gpid_pse_step_dm(gpid_pse_t *s, double e, double y, double m);
+int32_t gpid_pse_set_gains(gpid_pse_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td);
+void    gpid_pse_track(gpid_pse_t *s, gfw_real_t y);
+gfw_real_t  gpid_pse_step(gpid_pse_t *s, gfw_real_t e, gfw_real_t y);
+gfw_real_t  gpid_pse_step_dm(gpid_pse_t *s, gfw_real_t e, gfw_real_t y, gfw_real_t m);
 
 /* ------------------------------------------------------------------ */
 /* Single precision (governor_pid_f32.c)                               */

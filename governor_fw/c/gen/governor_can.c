@@ -165,9 +165,9 @@ bool governor_can_sync_sync_tick_is_in_range(uint32_t value)
     return (true);
 }
 
-bool governor_can_sync_sync_tick_is_in_phys_range(double value)
+bool governor_can_sync_sync_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 4294967295.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(4294967295.0)));
 }
 
 int governor_can_io_tpdo1_analog_pack(
@@ -230,9 +230,9 @@ bool governor_can_io_tpdo1_analog_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo1_analog_tick_is_in_phys_range(double value)
+bool governor_can_io_tpdo1_analog_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_io_tpdo1_analog_gate_stroke_is_in_range(uint16_t value)
@@ -242,9 +242,9 @@ bool governor_can_io_tpdo1_analog_gate_stroke_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo1_analog_gate_stroke_is_in_phys_range(double value)
+bool governor_can_io_tpdo1_analog_gate_stroke_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 bool governor_can_io_tpdo1_analog_blade_stroke_is_in_range(uint16_t value)
@@ -254,9 +254,9 @@ bool governor_can_io_tpdo1_analog_blade_stroke_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo1_analog_blade_stroke_is_in_phys_range(double value)
+bool governor_can_io_tpdo1_analog_blade_stroke_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 bool governor_can_io_tpdo1_analog_active_power_is_in_range(uint16_t value)
@@ -266,9 +266,9 @@ bool governor_can_io_tpdo1_analog_active_power_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo1_analog_active_power_is_in_phys_range(double value)
+bool governor_can_io_tpdo1_analog_active_power_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 int governor_can_io_tpdo2_unit_freq_head_pack(
@@ -331,9 +331,9 @@ bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_phys_range(double value)
+bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_range(uint32_t value)
@@ -343,9 +343,9 @@ bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_range(uint32_t v
     return (true);
 }
 
-bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_phys_range(double value)
+bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 4294967295.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(4294967295.0)));
 }
 
 bool governor_can_io_tpdo2_unit_freq_head_head_is_in_range(uint16_t value)
@@ -355,9 +355,9 @@ bool governor_can_io_tpdo2_unit_freq_head_head_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo2_unit_freq_head_head_is_in_phys_range(double value)
+bool governor_can_io_tpdo2_unit_freq_head_head_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 int governor_can_io_tpdo3_grid_freq_di_pack(
@@ -432,9 +432,9 @@ bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_range(uint32_t value)
@@ -444,9 +444,9 @@ bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_range(uint32_t val
     return (true);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 4294967295.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(4294967295.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_range(uint8_t value)
@@ -454,9 +454,9 @@ bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_range(uint8_t v
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_range(uint8_t value)
@@ -464,9 +464,9 @@ bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_range(uint8_t
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_range(uint8_t value)
@@ -474,9 +474,9 @@ bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_range(uint8_t value)
@@ -484,9 +484,9 @@ bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_range(uint8_t value)
@@ -494,9 +494,9 @@ bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_range(uint8_t value)
@@ -504,9 +504,9 @@ bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_range(uint8_t 
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_range(uint8_t value)
@@ -514,9 +514,9 @@ bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_range(uint8_t
     return (value <= 3u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 3.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(3.0)));
 }
 
 bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_range(uint8_t value)
@@ -524,9 +524,9 @@ bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_phys_range(double value)
+bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 int governor_can_io_tpdo4_lcu_setpoints_pack(
@@ -591,9 +591,9 @@ bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_phys_range(double value)
+bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_range(int16_t value)
@@ -603,9 +603,9 @@ bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_range(int16_t valu
     return (true);
 }
 
-bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_phys_range(double value)
+bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= -2.0) && (value <= 1.99993896484375));
+    return ((value >= GOVERNOR_CAN_PHYS(-2.0)) && (value <= GOVERNOR_CAN_PHYS(1.99993896484375)));
 }
 
 bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_range(uint16_t value)
@@ -615,9 +615,9 @@ bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_range(uint16_t valu
     return (true);
 }
 
-bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_phys_range(double value)
+bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.999969482421875));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.999969482421875)));
 }
 
 int governor_can_fw_rpdo1_actuators_pack(
@@ -676,9 +676,9 @@ bool governor_can_fw_rpdo1_actuators_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo1_actuators_tick_is_in_phys_range(double value)
+bool governor_can_fw_rpdo1_actuators_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_range(uint16_t value)
@@ -688,9 +688,9 @@ bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_phys_range(double value)
+bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_range(uint16_t value)
@@ -700,9 +700,9 @@ bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_phys_range(double value)
+bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 24.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(24.0)));
 }
 
 int governor_can_fw_rpdo2_digital_out_pack(
@@ -775,9 +775,9 @@ bool governor_can_fw_rpdo2_digital_out_tick_is_in_range(uint16_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo2_digital_out_tick_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_tick_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 65535.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(65535.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_range(uint8_t value)
@@ -785,9 +785,9 @@ bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_range(uint8_t va
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_range(uint8_t value)
@@ -795,9 +795,9 @@ bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_range(uint8_t value)
@@ -805,9 +805,9 @@ bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_range(uint8_t value)
@@ -815,9 +815,9 @@ bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_ready_is_in_range(uint8_t value)
@@ -825,9 +825,9 @@ bool governor_can_fw_rpdo2_digital_out_ready_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_ready_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_ready_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_range(uint8_t value)
@@ -835,9 +835,9 @@ bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_range(uint8_t value)
     return (value <= 1u);
 }
 
-bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 1.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(1.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_range(uint8_t value)
@@ -847,9 +847,9 @@ bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_range(uint8_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 255.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(255.0)));
 }
 
 bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_range(uint32_t value)
@@ -859,9 +859,9 @@ bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_range(uint32_t value)
     return (true);
 }
 
-bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_phys_range(double value)
+bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 4294967295.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(4294967295.0)));
 }
 
 int governor_can_fw_heartbeat_pack(
@@ -908,9 +908,9 @@ bool governor_can_fw_heartbeat_nmt_state_is_in_range(uint8_t value)
     return (value <= 127u);
 }
 
-bool governor_can_fw_heartbeat_nmt_state_is_in_phys_range(double value)
+bool governor_can_fw_heartbeat_nmt_state_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 127.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(127.0)));
 }
 
 int governor_can_io_heartbeat_pack(
@@ -957,7 +957,7 @@ bool governor_can_io_heartbeat_nmt_state_is_in_range(uint8_t value)
     return (value <= 127u);
 }
 
-bool governor_can_io_heartbeat_nmt_state_is_in_phys_range(double value)
+bool governor_can_io_heartbeat_nmt_state_is_in_phys_range(governor_can_phys_t value)
 {
-    return ((value >= 0.0) && (value <= 127.0));
+    return ((value >= GOVERNOR_CAN_PHYS(0.0)) && (value <= GOVERNOR_CAN_PHYS(127.0)));
 }

@@ -40,6 +40,16 @@ extern "C" {
 #include <stdbool.h>
 #include <stddef.h>
 
+/* The type of the *_is_in_phys_range checks: double, float in the firmware's GFW_FLOAT32 build
+ * (written by scripts/cgen.py after cantools). */
+#if defined(GFW_FLOAT32)
+typedef float governor_can_phys_t;
+#define GOVERNOR_CAN_PHYS(c) (c##f)
+#else
+typedef double governor_can_phys_t;
+#define GOVERNOR_CAN_PHYS(c) (c)
+#endif
+
 #ifndef EINVAL
 #    define EINVAL 22
 #endif
@@ -642,7 +652,7 @@ bool governor_can_sync_sync_tick_is_in_range(uint32_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_sync_sync_tick_is_in_phys_range(double value);
+bool governor_can_sync_sync_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message IO_TPDO1_Analog.
@@ -701,7 +711,7 @@ bool governor_can_io_tpdo1_analog_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo1_analog_tick_is_in_phys_range(double value);
+bool governor_can_io_tpdo1_analog_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -723,7 +733,7 @@ bool governor_can_io_tpdo1_analog_gate_stroke_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo1_analog_gate_stroke_is_in_phys_range(double value);
+bool governor_can_io_tpdo1_analog_gate_stroke_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -745,7 +755,7 @@ bool governor_can_io_tpdo1_analog_blade_stroke_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo1_analog_blade_stroke_is_in_phys_range(double value);
+bool governor_can_io_tpdo1_analog_blade_stroke_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -767,7 +777,7 @@ bool governor_can_io_tpdo1_analog_active_power_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo1_analog_active_power_is_in_phys_range(double value);
+bool governor_can_io_tpdo1_analog_active_power_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message IO_TPDO2_UnitFreqHead.
@@ -826,7 +836,7 @@ bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_phys_range(double value);
+bool governor_can_io_tpdo2_unit_freq_head_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -848,7 +858,7 @@ bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_range(uint32_t v
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_phys_range(double value);
+bool governor_can_io_tpdo2_unit_freq_head_unit_freq_count_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -870,7 +880,7 @@ bool governor_can_io_tpdo2_unit_freq_head_head_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo2_unit_freq_head_head_is_in_phys_range(double value);
+bool governor_can_io_tpdo2_unit_freq_head_head_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message IO_TPDO3_GridFreqDI.
@@ -929,7 +939,7 @@ bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -951,7 +961,7 @@ bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_range(uint32_t val
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_grid_freq_count_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -973,7 +983,7 @@ bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_range(uint8_t v
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_gen_breaker_closed_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -995,7 +1005,7 @@ bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_range(uint8_t
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_field_breaker_closed_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1017,7 +1027,7 @@ bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_range(uint8_t value)
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_start_request_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1039,7 +1049,7 @@ bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_stop_request_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1061,7 +1071,7 @@ bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_range(uint8_t value)
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_estop_request_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1083,7 +1093,7 @@ bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_range(uint8_t 
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_servo_lock_released_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1105,7 +1115,7 @@ bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_range(uint8_t
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_control_mode_request_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1127,7 +1137,7 @@ bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_phys_range(double value);
+bool governor_can_io_tpdo3_grid_freq_di_estop_reset_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message IO_TPDO4_LcuSetpoints.
@@ -1186,7 +1196,7 @@ bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_phys_range(double value);
+bool governor_can_io_tpdo4_lcu_setpoints_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1208,7 +1218,7 @@ bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_range(int16_t valu
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_phys_range(double value);
+bool governor_can_io_tpdo4_lcu_setpoints_power_setpoint_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1230,7 +1240,7 @@ bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_range(uint16_t valu
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_phys_range(double value);
+bool governor_can_io_tpdo4_lcu_setpoints_freq_setpoint_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message FW_RPDO1_Actuators.
@@ -1289,7 +1299,7 @@ bool governor_can_fw_rpdo1_actuators_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo1_actuators_tick_is_in_phys_range(double value);
+bool governor_can_fw_rpdo1_actuators_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1311,7 +1321,7 @@ bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_phys_range(double value);
+bool governor_can_fw_rpdo1_actuators_gate_cmd_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1333,7 +1343,7 @@ bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_phys_range(double value);
+bool governor_can_fw_rpdo1_actuators_blade_cmd_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message FW_RPDO2_DigitalOut.
@@ -1392,7 +1402,7 @@ bool governor_can_fw_rpdo2_digital_out_tick_is_in_range(uint16_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_tick_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_tick_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1414,7 +1424,7 @@ bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_range(uint8_t va
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_emergency_shutdown_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1436,7 +1446,7 @@ bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_speed_relay95_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1458,7 +1468,7 @@ bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_speed_relay5_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1480,7 +1490,7 @@ bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_range(uint8_t value)
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_governor_fault_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1502,7 +1512,7 @@ bool governor_can_fw_rpdo2_digital_out_ready_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_ready_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_ready_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1524,7 +1534,7 @@ bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_sync_permit_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1546,7 +1556,7 @@ bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_governor_mode_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Check that given signal is in allowed range.
@@ -1568,7 +1578,7 @@ bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_range(uint32_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_phys_range(double value);
+bool governor_can_fw_rpdo2_digital_out_fault_mask_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message FW_Heartbeat.
@@ -1627,7 +1637,7 @@ bool governor_can_fw_heartbeat_nmt_state_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_fw_heartbeat_nmt_state_is_in_phys_range(double value);
+bool governor_can_fw_heartbeat_nmt_state_is_in_phys_range(governor_can_phys_t value);
 
 /**
  * Pack message IO_Heartbeat.
@@ -1686,7 +1696,7 @@ bool governor_can_io_heartbeat_nmt_state_is_in_range(uint8_t value);
  *
  * @return true if in range, false otherwise.
  */
-bool governor_can_io_heartbeat_nmt_state_is_in_phys_range(double value);
+bool governor_can_io_heartbeat_nmt_state_is_in_phys_range(governor_can_phys_t value);
 
 
 #ifdef __cplusplus
