@@ -115,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the control application that runs each tick: python (governor_fw/, default) or c "
                          "(the C port, governor_fw/c/, built with the system compiler on first use and called "
                          "through ctypes; the super-loop, bus, trace and link stay Python)")
+    ap.add_argument("--c-build", choices=("double", "float32"), default="double",
+                    help="--core c: the C firmware's arithmetic: double (default, bit-identical with the Python) or "
+                         "float32 (the GFW_FLOAT32 build for single-precision FPUs; governor_fw/c/PORTING.md)")
     return ap
 
 
@@ -227,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.core == "c":
             from governor_fw.core_c.firmware import CoreCFirmware
             fw = CoreCFirmware(settings, bus, config, trace=args.trace, log_path=args.log, store=store,
-                               receive=receive)
+                               receive=receive, c_build=args.c_build)
         else:
             fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store, receive=receive)
     except (ValueError, OSError, RuntimeError) as exc:
@@ -237,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     if hardening is not None:
         fw.realtime.update(hardening)
     if args.core == "c":
-        print(f"governor-fw run: control application: C ({fw.library_name})", file=sys.stderr, flush=True)
+        print(f"governor-fw run: control application: C, {args.c_build} ({fw.library_name})", file=sys.stderr, flush=True)
     if args.time_epoch is None:
         args.time_epoch = fw.clock.wall_epoch()
     if settings.mode == LOCKSTEP:

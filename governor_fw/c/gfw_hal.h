@@ -30,8 +30,10 @@
  *   timer a hardware timer, watchdog_kick the independent watchdog's refresh, nv_* the data flash.
  *
  * Contexts: "task" = the super-loop (boot, the cycle's control task and background); "ISR" =
- * an interrupt or the thread standing in for one. Units: seconds as double (wall time from
- * wall_now, monotonic; simulated time is k T and the HAL does not keep it), bytes, counts.
+ * an interrupt or the thread standing in for one. Units: seconds as gfw_real_t (wall time from
+ * wall_now, monotonic; simulated time is k T and the HAL does not keep it), bytes, counts. In the
+ * float build (GFW_FLOAT32) wall_now should count from boot: binary32 resolves 1 ms up to 4.6 h and
+ * 8 ms at a day (the wall times only time out the peer, the boot wait and the watchdog, 0.1-5 s).
  * Every member must be set unless it says it may be NULL. No member is called before the
  * application's init has been handed the record, and none after its shutdown.
  */

@@ -252,11 +252,29 @@ int32_t gpid_pos_init(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td
     return gpid_pos_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, GFW_R(0.0));
 }
 
+#if defined(GFW_FLOAT32)
+/* The float build's compensated sum (PORTING.md, "The float32 build"): a + b rounded, and in *lost
+ * exactly what the rounding dropped (Knuth's TwoSum, six operations, any magnitudes). An integral
+ * carries *lost into its next sum, so an increment below half a unit in the last place of the
+ * integral is not dropped and a larger one is not rounded step after step. */
+static gfw_real_t sum_compensated(gfw_real_t a, gfw_real_t b, gfw_real_t *lost)
+{
+    const gfw_real_t t = a + b;
+    const gfw_real_t bp = t - a;
+    const gfw_real_t ap = t - bp;
+    *lost = (a - ap) + (b - bp);
+    return t;
+}
+#endif
+
 void gpid_pos_reset(gpid_pos_t *s)
 {
     if (s != NULL) {
         core_forget(&s->core);
         s->integral = GFW_R(0.0);
+#if defined(GFW_FLOAT32)
+        s->integral_lost = GFW_R(0.0);
+#endif
         s->output = clamp_d(GFW_R(0.0), s->core.out_min, s->core.out_max);
     }
 }
@@ -335,6 +353,10 @@ static gfw_real_t pos_law(gpid_pos_t *s, gfw_real_t e, int32_t stop, gfw_real_t 
     gfw_real_t lo;
     gfw_real_t lim;
     gfw_real_t m;
+#if defined(GFW_FLOAT32)
+    gfw_real_t free_sum;
+    gfw_real_t lost = GFW_R(0.0);
+#endif
 
     if (restart) {                      /* bumpless resume from the held command */
         e1 = e;
@@ -352,7 +374,12 @@ static gfw_real_t pos_law(gpid_pos_t *s, gfw_real_t e, int32_t stop, gfw_real_t 
     } else {
         d = c->kd * de;
     }
+#if defined(GFW_FLOAT32)
+    ic = sum_compensated(integ, (c->ki * (e + e1)) + (restart ? GFW_R(0.0) : s->integral_lost), &lost);
+    free_sum = ic;
+#else
     ic = integ + (c->ki * (e + e1));
+#endif
     if ((stop > 0) && (ic > integ)) {
         ic = integ;
     } else if ((stop < 0) && (ic < integ)) {
@@ -382,6 +409,9 @@ static gfw_real_t pos_law(gpid_pos_t *s, gfw_real_t e, int32_t stop, gfw_real_t 
         /* inside the window */
     }
     s->integral = ic;
+#if defined(GFW_FLOAT32)
+    s->integral_lost = (ic == free_sum) ? lost : GFW_R(0.0);   /* a stopped or clamped sum keeps none */
+#endif
     c->e_prev = e;
     c->de_prev = de;
     s->output = u;
@@ -441,6 +471,9 @@ void gpid_inc_reset(gpid_inc_t *s)
     if (s != NULL) {
         core_forget(&s->core);
         s->accumulator = clamp_d(GFW_R(0.0), s->core.out_min, s->core.out_max);
+#if defined(GFW_FLOAT32)
+        s->accumulator_lost = GFW_R(0.0);
+#endif
     }
 }
 
@@ -469,6 +502,9 @@ void gpid_inc_track(gpid_inc_t *s, gfw_real_t y)
     if (s != NULL) {
         if (core_take_over(&s->core, &v)) {
             s->accumulator = v;
+#if defined(GFW_FLOAT32)
+            s->accumulator_lost = GFW_R(0.0);
+#endif
         }
     }
 }
@@ -486,6 +522,9 @@ static gfw_real_t inc_law(gpid_inc_t *s, gfw_real_t e, gfw_real_t meas)
     gfw_real_t hi;
     gfw_real_t lo;
     gfw_real_t target;
+#if defined(GFW_FLOAT32)
+    gfw_real_t lost = GFW_R(0.0);
+#endif
 
     if (restart) {
         e1 = e;
@@ -507,17 +546,30 @@ static gfw_real_t inc_law(gpid_inc_t *s, gfw_real_t e, gfw_real_t meas)
     acc = s->accumulator;
     hi = window_hi(acc, c->dmax, c->out_max);
     lo = window_lo(acc, c->dmax, c->out_min);
+#if defined(GFW_FLOAT32)
+    target = sum_compensated(acc, dy + (restart ? GFW_R(0.0) : s->accumulator_lost), &lost);
+#else
     target = acc + dy;
+#endif
     if (target > hi) {                  /* trim the increment at the limit */
         dy = hi - acc;
         target = hi;
+#if defined(GFW_FLOAT32)
+        lost = GFW_R(0.0);
+#endif
     } else if (target < lo) {
         dy = lo - acc;
         target = lo;
+#if defined(GFW_FLOAT32)
+        lost = GFW_R(0.0);
+#endif
     } else {
         /* inside the window */
     }
     s->accumulator = target;
+#if defined(GFW_FLOAT32)
+    s->accumulator_lost = lost;
+#endif
     c->e_prev = e;
     c->de_prev = de;
     return dy;

@@ -82,11 +82,17 @@ typedef struct {
     gpid_core_t core;
     gfw_real_t integral;            /* KI * sum, pu */
     gfw_real_t output;              /* Y0(k-1), pu */
+#if defined(GFW_FLOAT32)
+    gfw_real_t integral_lost;       /* float build: what rounding the integral lost, pu (compensated sum) */
+#endif
 } gpid_pos_t;
 
 typedef struct {
     gpid_core_t core;
     gfw_real_t accumulator;         /* intermediate servomotor, pu */
+#if defined(GFW_FLOAT32)
+    gfw_real_t accumulator_lost;    /* float build: what rounding the accumulator lost, pu */
+#endif
 } gpid_inc_t;
 
 /* Pseudo-incremental: its command Y0 is the positional law (y0.output,

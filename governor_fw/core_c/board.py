@@ -35,7 +35,7 @@ class PythonBoard:
     threaded ISR, wait in the PIC's WFI); ``timer_thread``: whether the watchdog gets its timer."""
 
     def __init__(self, can: CanController, pic: InterruptController, clock: Clock, pit: IntervalTimer,
-                 poll=None, timer_thread: bool = True) -> None:
+                 poll=None, timer_thread: bool = True, rec=R) -> None:
         self.can = can
         self.pic = pic
         self.clock = clock
@@ -52,14 +52,18 @@ class PythonBoard:
         self.refused_frames = 0            # can_send calls with an identifier we do not send
         # an exception in a callback cannot cross C: kept here, raised by the caller after the C call
         self.error: BaseException | None = None
-        cb = (R.CAN_SEND(self._can_send), R.CAN_FLUSH(self._can_flush), R.COUNTERS(self._counters),
-              R.WALL_NOW(lambda _c: clock.wall()), R.WAIT_WAKE(self._wait_wake), R.VOID(lambda _c: pic.wake()),
-              R.CRIT_ENTER(self._enter), R.CRIT_EXIT(self._exit), R.DI_READ(lambda _c, _b, _b2: False),
-              R.DO_WRITE(lambda _c, _b: None), R.TIMER_START(self._timer_start), R.VOID(self._timer_end),
-              R.VOID(lambda _c: None), R.NV_READ(lambda _c, _b, _n, _l: NV_MISSING),
-              R.NV_WRITE(lambda _c, _i, _n, _m: False), R.BACKGROUND(self._background))
+        # wall time for the C application: the clock's, or in the float build the time since this
+        # board began (binary32 keeps 1 ms there for hours, not on a machine's uptime; gfw_hal.h)
+        origin = clock.wall() if rec.REAL is C.c_float else 0.0
+        wall = (lambda _c: clock.wall() - origin) if origin else (lambda _c: clock.wall())
+        cb = (rec.CAN_SEND(self._can_send), rec.CAN_FLUSH(self._can_flush), rec.COUNTERS(self._counters),
+              rec.WALL_NOW(wall), rec.WAIT_WAKE(self._wait_wake), rec.VOID(lambda _c: pic.wake()),
+              rec.CRIT_ENTER(self._enter), rec.CRIT_EXIT(self._exit), rec.DI_READ(lambda _c, _b, _b2: False),
+              rec.DO_WRITE(lambda _c, _b: None), rec.TIMER_START(self._timer_start), rec.VOID(self._timer_end),
+              rec.VOID(lambda _c: None), rec.NV_READ(lambda _c, _b, _n, _l: NV_MISSING),
+              rec.NV_WRITE(lambda _c, _i, _n, _m: False), rec.BACKGROUND(self._background))
         self._keep = cb
-        self.hal = R.Hal(ctx=None, can_send=cb[0], can_flush=cb[1], counters=cb[2], wall_now=cb[3],
+        self.hal = rec.Hal(ctx=None, can_send=cb[0], can_flush=cb[1], counters=cb[2], wall_now=cb[3],
                          wait_wake=cb[4], wake=cb[5], critical_enter=cb[6], critical_exit=cb[7], di_read=cb[8],
                          do_write=cb[9], watchdog_timer_start=cb[10], watchdog_timer_stop=cb[11],
                          watchdog_kick=cb[12], nv_read=cb[13], nv_write=cb[14], background=cb[15])

@@ -65,17 +65,20 @@ class CoreCFirmware(Firmware):
 
     def __init__(self, settings: FirmwareSettings, bus, config, *, trace: str | None = None,
                  log_path: str | None = None, link=None, store=None,
-                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None, lib=None) -> None:
+                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None, lib=None,
+                 c_build: str = library.DEFAULT_BUILD) -> None:
         self.config = config
         self.law = None
+        self.c_build = c_build                       # the C firmware's arithmetic (library.BUILDS)
+        self._rec = rec = R.for_build(c_build)      # its records' mirrors
         poll = self._platform(settings, bus, config.period, log_path, link, store, receive, poll, wall)
         self.board = PythonBoard(self.can, self.pic, self.clock, self.pit, poll,
-                                 timer_thread=self.receive != ReceiveMode.SINGLE_THREAD)
-        lib, size = library.load() if lib is None else lib
+                                 timer_thread=self.receive != ReceiveMode.SINGLE_THREAD, rec=rec)
+        lib, size = library.load(c_build=c_build) if lib is None else lib
         self._lib = lib
         self.library_name = Path(lib._name).name     # the shared library the cycle runs in
         self._app = app = (C.c_uint64 * ((size + 7) // 8))()
-        self._status = R.AppStatus()
+        self._status = rec.AppStatus()
         self._init_application(settings, store)
         # the receive ISR: every frame of the I/O node to the C receive entry
         self._rx_buf = frame_buffer()
@@ -93,17 +96,17 @@ class CoreCFirmware(Firmware):
 
     def _init_application(self, settings: FirmwareSettings, store) -> None:
         lib = self._lib
-        params = R.Params()
+        params = self._rec.Params()
         lib.gfw_params_defaults(C.byref(params))
         if store is not None:
             for i in range(PARAM_COUNT):
                 params.value[i] = store.values[i]
                 params.saved[i] = bool(store.saved[i])
             params.faults = store.faults
-        cfg = R.AppCfg(period=settings.period, mode=settings.mode, plant_timeout=settings.plant_timeout,
+        cfg = self._rec.AppCfg(period=settings.period, mode=settings.mode, plant_timeout=settings.plant_timeout,
                        heartbeat_period=settings.heartbeat_period, watchdog_timeout=settings.watchdog_timeout,
                        boot_wait=settings.boot_wait)
-        err = R.AppError()
+        err = self._rec.AppError()
         if lib.gfw_app_init(self._app, C.byref(cfg), C.byref(self.board.hal), C.byref(params), C.byref(err)) != 0:
             text = C.create_string_buffer(96)
             lib.gfw_app_error_text(C.byref(err), text, len(text))
@@ -188,7 +191,7 @@ class CoreCFirmware(Firmware):
     def _apply_live_params(self) -> None:
         """A live parameter change into the C law (gfw_app_set_params). A refusal keeps the law as it
         was; its text is the Python mapping's (the same field, tests/test_c_mapping.py)."""
-        values = (C.c_double * PARAM_COUNT)(*self.store.values)
+        values = (self._rec.REAL * PARAM_COUNT)(*self.store.values)
         field = C.c_int32(0)
         if self._lib.gfw_app_set_params(self._app, values, C.byref(field)) != 0:
             mapping.governor_config(self.store, self.config.period)    # raises the Python's ValueError

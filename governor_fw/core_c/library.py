@@ -24,6 +24,11 @@ CACHE_ENV = "GOVERNOR_FW_C_CACHE"   # where built libraries are kept (default ~/
 # a coverage run (scripts/c_coverage.py, make coverage-c): every build gets --coverage and goes to
 # $GFW_C_COVERAGE/core, where gcov's notes stay beside the counts each process writes at its exit
 COVERAGE_ENV = "GFW_C_COVERAGE"
+# the arithmetic builds of the firmware (gfw_platform.h's gfw_real_t) and their compiler flags:
+# double, bit-identical with the Python reference (the default), and float32 (IEEE binary32, for
+# single-precision FPUs: PORTING.md, "The float32 build"); records.BUILDS has the same names
+BUILDS = {"double": (), "float32": ("-DGFW_FLOAT32",)}
+DEFAULT_BUILD = "double"
 
 
 class CoreBuildError(RuntimeError):
@@ -50,19 +55,27 @@ def _digest(cc: str, flags: tuple[str, ...]) -> str:
     return h.hexdigest()[:16]
 
 
-def build(flags: tuple[str, ...] = (), out_dir: Path | None = None) -> Path:
-    """The shared library of the whole firmware (built when the cache has none for these sources and
-    flags); ``flags`` are added to CFLAGS. In a coverage run ($GFW_C_COVERAGE set) --coverage too, and
-    the library goes under that directory. CoreBuildError with the compiler's output."""
+def build_flags(c_build: str = DEFAULT_BUILD) -> tuple[str, ...]:
+    """The compiler flags of build ``c_build`` (a name of BUILDS); ValueError for another name."""
+    if c_build not in BUILDS:
+        raise ValueError(f"unknown C build {c_build!r} (known: {', '.join(BUILDS)})")
+    return BUILDS[c_build]
+
+
+def build(flags: tuple[str, ...] = (), out_dir: Path | None = None, c_build: str = DEFAULT_BUILD) -> Path:
+    """The shared library of the whole firmware in build ``c_build`` (built when the cache has none for
+    these sources, build and flags: the cache key and the file name hold both); ``flags`` are added to
+    CFLAGS. In a coverage run ($GFW_C_COVERAGE set) --coverage too, and the library goes under that
+    directory. CoreBuildError with the compiler's output."""
     cc = shutil.which("cc")
     if cc is None:
         raise CoreBuildError("--core c: no C compiler 'cc' on PATH (install gcc: make sysdeps)")
-    allflags = CFLAGS + tuple(flags)
+    allflags = CFLAGS + build_flags(c_build) + tuple(flags)
     out_dir = Path(out_dir) if out_dir is not None else _cache_dir()
     if os.environ.get(COVERAGE_ENV):
         allflags += ("--coverage",)
         out_dir = Path(os.environ[COVERAGE_ENV]) / "core"
-    out = out_dir / f"libgfw-{_digest(cc, allflags)}.so"
+    out = out_dir / f"libgfw-{c_build}-{_digest(cc, allflags)}.so"
     if out.is_file():
         return out
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -81,39 +94,48 @@ def build(flags: tuple[str, ...] = (), out_dir: Path | None = None) -> Path:
 
 
 _APP = c_void_p
-_SIGNATURES = {
-    "gfw_app_layout": (c_uint32, [POINTER(c_uint32), c_uint32]),
-    "gfw_app_load_params": (c_int32, [POINTER(R.Params), POINTER(R.Hal), POINTER(c_uint8), c_uint32]),
-    "gfw_app_init": (c_int32, [_APP, POINTER(R.AppCfg), POINTER(R.Hal), POINTER(R.Params), POINTER(R.AppError)]),
-    "gfw_app_error_text": (None, [POINTER(R.AppError), c_char_p, c_uint32]),
-    "gfw_app_boot": (None, [_APP]),
-    "gfw_app_shutdown": (None, [_APP]),
-    "gfw_app_stop": (None, [_APP]),
-    "gfw_app_cycle": (None, [_APP, c_int64, c_int64]),
-    "gfw_app_rx": (c_uint32, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
-    "gfw_app_own_rx": (None, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
-    "gfw_app_watchdog_timer": (None, [_APP]),
-    "gfw_app_post": (c_bool, [_APP, c_int32, c_double]),
-    "gfw_app_set_params": (c_int32, [_APP, POINTER(c_double), POINTER(c_int32)]),
-    "gfw_app_set_store_faults": (None, [_APP, c_uint32]),
-    "gfw_app_take_store_reset": (c_bool, [_APP]),
-    "gfw_app_status": (None, [_APP, POINTER(R.AppStatus)]),
-    "gfw_app_snapshot": (POINTER(R.AppSnapshot), [_APP]),
-    "gfw_app_law_inputs": (POINTER(R.LawInputs), [_APP]),
-    "gfw_app_law_outputs": (POINTER(R.LawOutputs), [_APP]),
-    "gfw_app_selftune": (POINTER(R.Selftune), [_APP]),
-    "gfw_params_defaults": (c_int32, [POINTER(R.Params)]),
-    "gfw_config_field_name": (c_char_p, [c_int32]),
-    "gfw_platform_check": (c_uint32, []),
-    "gfw_platform_rule_name": (c_char_p, [c_uint32]),
-}
 
 
-def declare(lib: C.CDLL, names=_SIGNATURES) -> C.CDLL:
-    """The signatures of ``names`` (default: every function) on ``lib``: the ctypes core's and the
-    tests' one list."""
+def signatures(rec=R) -> dict:
+    """Every function's (result, arguments) with the records ``rec`` of one build (records.for_build)."""
+    real = rec.REAL
+    return {
+        "gfw_app_layout": (c_uint32, [POINTER(c_uint32), c_uint32]),
+        "gfw_app_load_params": (c_int32, [POINTER(rec.Params), POINTER(rec.Hal), POINTER(c_uint8), c_uint32]),
+        "gfw_app_init": (c_int32, [_APP, POINTER(rec.AppCfg), POINTER(rec.Hal), POINTER(rec.Params), POINTER(rec.AppError)]),
+        "gfw_app_error_text": (None, [POINTER(rec.AppError), c_char_p, c_uint32]),
+        "gfw_app_boot": (None, [_APP]),
+        "gfw_app_shutdown": (None, [_APP]),
+        "gfw_app_stop": (None, [_APP]),
+        "gfw_app_cycle": (None, [_APP, c_int64, c_int64]),
+        "gfw_app_rx": (c_uint32, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
+        "gfw_app_own_rx": (None, [_APP, c_uint32, POINTER(c_uint8), c_uint8]),
+        "gfw_app_watchdog_timer": (None, [_APP]),
+        "gfw_app_post": (c_bool, [_APP, c_int32, real]),
+        "gfw_app_set_params": (c_int32, [_APP, POINTER(real), POINTER(c_int32)]),
+        "gfw_app_set_store_faults": (None, [_APP, c_uint32]),
+        "gfw_app_take_store_reset": (c_bool, [_APP]),
+        "gfw_app_status": (None, [_APP, POINTER(rec.AppStatus)]),
+        "gfw_app_snapshot": (POINTER(rec.AppSnapshot), [_APP]),
+        "gfw_app_law_inputs": (POINTER(rec.LawInputs), [_APP]),
+        "gfw_app_law_outputs": (POINTER(rec.LawOutputs), [_APP]),
+        "gfw_app_selftune": (POINTER(rec.Selftune), [_APP]),
+        "gfw_params_defaults": (c_int32, [POINTER(rec.Params)]),
+        "gfw_config_field_name": (c_char_p, [c_int32]),
+        "gfw_platform_check": (c_uint32, []),
+        "gfw_platform_rule_name": (c_char_p, [c_uint32]),
+    }
+
+
+_SIGNATURES = signatures()
+
+
+def declare(lib: C.CDLL, names=_SIGNATURES, rec=R) -> C.CDLL:
+    """The signatures of ``names`` (default: every function) on ``lib`` with the records ``rec`` of its
+    build (default: double): the ctypes core's and the tests' one list."""
+    sigs = _SIGNATURES if rec is R else signatures(rec)
     for name in names:
-        res, args = _SIGNATURES[name]
+        res, args = sigs[name]
         fn = getattr(lib, name)
         fn.restype = res
         fn.argtypes = args
@@ -131,10 +153,11 @@ def check_platform(lib: C.CDLL) -> None:
                              f"(gfw_platform_check: {', '.join(rules)}; PORTING.md, \"Build rules\")")
 
 
-def load(path: Path | None = None) -> tuple[C.CDLL, int]:
-    """(the library with its signatures declared, sizeof(gfw_app_t)); builds it when ``path`` is None.
-    CoreBuildError when its self-test fails (check_platform); ValueError when a record's ctypes
-    mirror does not match the library (records.check_layout)."""
-    lib = C.CDLL(str(path if path is not None else build()))
+def load(path: Path | None = None, c_build: str = DEFAULT_BUILD) -> tuple[C.CDLL, int]:
+    """(the library of build ``c_build`` with its signatures declared, sizeof(gfw_app_t)); builds it
+    when ``path`` is None. CoreBuildError when its self-test fails (check_platform); ValueError when a
+    record's ctypes mirror does not match the library (records.check_layout)."""
+    rec = R.for_build(c_build)
+    lib = C.CDLL(str(path if path is not None else build(c_build=c_build)))
     check_platform(lib)      # first: a library of the platform check alone is refused by its rule
-    return declare(lib), R.check_layout(lib)
+    return declare(lib, rec=rec), R.check_layout(lib, rec)

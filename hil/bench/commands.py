@@ -57,10 +57,11 @@ def plant_command(scenario: Scenario, bus: str, out: Path, mode: str, epoch: flo
 
 
 def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup: float, params: Path,
-                     mavlink: str, epoch: float, hold: bool = False, core: str = "python") -> list[str]:
+                     mavlink: str, epoch: float, hold: bool = False, core: str = "python",
+                     core_build: str = "double") -> list[str]:
     """argv of the firmware; ``speedup``: lockstep pace (x real time, 0 = as fast as possible);
     ``hold``: --lockstep-hold (the bench's link plays firmware-side events at their ticks); ``core``:
-    --core (python or c, the control application)."""
+    --core (python or c, the control application); ``core_build``: --c-build of --core c (double or float32)."""
     # one tick more than the scenario: the plant writes the row of tick k when SYNC(k+1) comes
     return [*python_module("governor_fw.cli"), "run", "--bus", bus, "--mode", mode, "--speedup", f"{speedup:g}",
             "--period", f"{scenario.period:g}", "--ticks", str(scenario.ticks + 1),
@@ -69,4 +70,5 @@ def firmware_command(scenario: Scenario, bus: str, out: Path, mode: str, speedup
         (["--tlog", str(out / "telemetry.tlog")] if mavlink != "none" else []) + \
         (["--lockstep-hold"] if hold else []) + \
         (["--core", core] if core != "python" else []) + \
+        (["--c-build", core_build] if core_build != "double" else []) + \
         (realtime_options(scenario, FIRMWARE_CPU) if mode == "realtime" else [])

@@ -38,6 +38,7 @@ from hil.scenario import Scenario, ScenarioError
 
 FIRMWARES = ("python", "c", "external")   # --firmware: who runs the governor
 CORES = ("python", "c")                # --core: the control application of `governor-fw run`
+CORE_BUILDS = ("double", "float32")     # --c-build: the arithmetic of --core c (governor_fw/core_c/library.py)
 
 
 def _interrupt(signum, frame) -> None:
@@ -70,7 +71,7 @@ def _merge(scenario: Scenario, out: Path, record: RunRecord) -> None:
 def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: float | None, force: bool,
         gcs: list[str] | None = None, bench_port: int = 0, ready_timeout: float = READY_TIMEOUT,
         firmware: str = "python", wall_budget: float | None = None, argv: list[str] | None = None,
-        core: str = "python") -> int:
+        core: str = "python", core_build: str = "double") -> int:
     """One bench run (module doc). ``argv``: this command's own arguments, so that a run on
     udp_multicast without root can start itself again inside an unprivileged user namespace."""
     out = out.resolve()  # the processes run with the run directory as their working directory
@@ -90,6 +91,12 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
         return 2
     if core not in CORES:
         print(f"hil-bench run: --core {core!r}: expected one of {', '.join(CORES)}", file=sys.stderr)
+        return 2
+    if core_build not in CORE_BUILDS:
+        print(f"hil-bench run: --c-build {core_build!r}: expected one of {', '.join(CORE_BUILDS)}", file=sys.stderr)
+        return 2
+    if core_build != "double" and core != "c":
+        print(f"hil-bench run: --c-build {core_build}: only with --core c", file=sys.stderr)
         return 2
     if core != "python" and firmware != "python":
         print(f"hil-bench run: --core {core}: only with --firmware python (the bench starts `governor-fw run "
@@ -152,13 +159,15 @@ def run(scenario_path: Path, out: Path, bus: str | None, mode: str, speedup: flo
                        started=dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                        argv=sys.argv, bus=bus, mode=mode, speedup=speedup, firmware=firmware, core=core,
                        time_epoch=round(time.time(), 6), versions=versions(),
+                       core_build=core_build if core == "c" else None,
                        firmware_build=c_firmware.identity(c_build) if c_build is not None else None)
     if unjudged:
         record.add_notes(unjudged)
     from hil.bench.session import execute   # the run's processes and links: not needed for the checks above
     try:
         execute(scenario, out, bus, where, mode, speedup, record, gcs=gcs, bench_port=bench_port,
-                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget, core=core, c_build=c_build)
+                ready_timeout=ready_timeout, firmware=firmware, wall_budget=wall_budget, core=core, c_build=c_build,
+                core_build=core_build)
         _merge(scenario, out, record)
     except (RunError, TraceFileError, OSError) as exc:
         record.error = str(exc)
@@ -202,6 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--core", choices=CORES, default="python",
                     help="the firmware's control application: python (default) or c, the C port of governor_fw/c/ "
                          "(`governor-fw run --core c`: the same super-loop, bus, trace and link, the C code each tick)")
+    ap.add_argument("--c-build", choices=CORE_BUILDS, default="double",
+                    help="--core c: the C firmware's arithmetic, double (default, bit-identical with the Python) or "
+                         "float32 (`governor-fw run --c-build float32`)")
     ap.add_argument("--wall-timeout", type=float, default=None, metavar="S",
                     help="wall s the run may take before it is stopped with verdict error (default: from the "
                          "scenario, for lockstep at >= 100 ticks/s; raise it on a slow machine)")
@@ -234,7 +246,7 @@ def main(argv: list[str] | None = None) -> int:
             signal.signal(sig, _interrupt)
     try:
         return run(args.scenario, args.out, args.bus, args.mode, args.speedup, args.force, args.gcs, args.bench_port,
-                   args.ready_timeout, args.firmware, args.wall_timeout, argv, args.core)
+                   args.ready_timeout, args.firmware, args.wall_timeout, argv, args.core, args.c_build)
     finally:
         if threading.current_thread() is threading.main_thread():
             for sig, handler in previous.items():

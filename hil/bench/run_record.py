@@ -51,6 +51,7 @@ class RunRecord:
     # epoch + simulated time in lockstep (the bus log keeps wall time in realtime)
     time_epoch: float
     versions: dict[str, str]
+    core_build: str | None = None   # --core c: the C firmware's arithmetic, double or float32 (--c-build)
     # --firmware c: which program ran (hil/bench/c_firmware.py identity: path, version, SHA-256)
     firmware_build: dict[str, str] | None = None
     mavlink: dict[str, Any] | None = None

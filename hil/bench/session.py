@@ -23,7 +23,7 @@ from hil.scenario import Scenario
 def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, mode: str, speedup: float,
             record: RunRecord, gcs: list[str] | None = None, bench_port: int = 0,
             ready_timeout: float = READY_TIMEOUT, firmware: str = "python", wall_budget: float | None = None,
-            core: str = "python", c_build: Path | None = None) -> None:
+            core: str = "python", c_build: Path | None = None, core_build: str = "double") -> None:
     """Start the processes, play the scenario, stop them; fills ``record`` (run.json) as it goes.
 
     ``where``: the bus's namespace (netns.bus_namespace, decided once by the caller);
@@ -65,7 +65,7 @@ def execute(scenario: Scenario, out: Path, bus: str, where: netns.BusNamespace, 
         hold = mode == "lockstep" and bool(fw_events)
         link = GroundLink(wiring.bench_link_url, fw_events, hold=hold)
         fw_argv = commands.firmware_command(scenario, bus, out, mode, speedup, params, wiring.firmware_url, epoch,
-                                            hold=hold, core=core)
+                                            hold=hold, core=core, core_build=core_build)
         record.mavlink = wiring.as_record()
     plant_argv = commands.plant_command(scenario, bus, out, mode, epoch, external, 2.0 * ready_timeout,
                                         hold=link is not None and link.hold, log_bus=firmware == "c")

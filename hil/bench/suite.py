@@ -28,7 +28,7 @@ from tqdm import tqdm
 from hil import netns
 from hil.bench import c_firmware, files, junit
 from hil.bench import report as R
-from hil.bench.run import CORES
+from hil.bench.run import CORE_BUILDS, CORES
 from hil.bench.trace_columns import check_signals
 from hil.scenario import ScenarioError
 
@@ -94,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="passed to each run: lockstep pace N x real time (default: each scenario's own)")
     ap.add_argument("--core", choices=CORES, default="python",
                     help="the firmware's control application of every run (hil-bench run --core)")
+    ap.add_argument("--c-build", choices=CORE_BUILDS, default="double",
+                    help="--core c: the C firmware's arithmetic of every run (hil-bench run --c-build)")
     ap.add_argument("--firmware", choices=("python", "c"), default="python",
                     help="passed to each run: python (`governor-fw run`) or c (the C build `governor-fw-c`: "
                          "SocketCAN only, so --jobs 1; hil-bench run --firmware)")
@@ -151,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
                         "--firmware", args.firmware]
     if args.core != "python":
         extra += ["--core", args.core]
+    if args.c_build != "double":
+        extra += ["--c-build", args.c_build]
     if args.speedup is not None:
         extra += ["--speedup", str(args.speedup)]
     t0 = time.monotonic()
