@@ -240,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
     if hardening is not None:
         fw.realtime.update(hardening)
     if args.core == "c":
-        print(f"governor-fw run: control application: C, {args.c_build} ({fw.library_name})", file=sys.stderr, flush=True)
+        print(f"governor-fw run: control application: C ({fw.library_name})", file=sys.stderr, flush=True)
     if args.time_epoch is None:
         args.time_epoch = fw.clock.wall_epoch()
     if settings.mode == LOCKSTEP:

@@ -25,7 +25,7 @@ def suite(*args, timeout=240):
 
 
 @pytest.mark.e2e
-@pytest.mark.timeout(2400)  # ~2 x 180 s on 2 free cores (both cores); the suite's own limit is 900 s
+@pytest.mark.timeout(3600)  # ~3 x 180 s on 2 free cores (both cores, float32); the suite's own limit is 900 s
 def test_suite_of_all_shipped_scenarios_passes(tmp_path):
     names = sorted(p.stem for p in SCEN.glob("*.toml"))
     assert len(names) >= 16
@@ -59,6 +59,13 @@ def test_suite_of_all_shipped_scenarios_passes(tmp_path):
               != (tmp_path / "out" / name / "trace.csv").read_bytes()]
     assert not differ, f"--core c traces differ from the Python core's: {differ}"
     assert all(json.loads((tmp_path / "c" / name / "run.json").read_text())["core"] == "c" for name in names)
+    # issue 12: every scenario passes with the float32 build of the C firmware in the loop
+    # (--c-build float32; its default run against the double's: tests/test_core_c_float32.py)
+    done = suite(SCEN, "--out", tmp_path / "f32", "--jobs", "2", "--core", "c", "--c-build", "float32", timeout=900)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert f"{n} scenarios: {n} pass, 0 fail, 0 error" in done.stdout
+    assert all(json.loads((tmp_path / "f32" / name / "run.json").read_text())["core_build"] == "float32"
+               for name in names)
 
 
 def test_suite_exit_nonzero_when_one_fails(tmp_path):

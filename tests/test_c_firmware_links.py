@@ -58,7 +58,7 @@ def test_every_c_file_links_into_one_firmware(tmp_path):
                  # the build rules' self-test
                  "gfw_platform_check", "gfw_platform_rule_name",
                  # the nonvolatile parameter image and the boot fallback
-                 "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_param_check",
+                 "gfw_param_def", "gfw_param_find", "gfw_crc32", "gfw_params_canon", "gfw_real_from_binary64", "gfw_param_check",
                  "gfw_params_defaults", "gfw_eeprom_check", "gfw_params_load", "gfw_params_boot_revert",
                  "gfw_param_rule_message",
                  # the parameter mapping: values -> the law's configuration, the boot fallback, the hal settings

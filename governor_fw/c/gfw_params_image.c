@@ -366,6 +366,65 @@ gfw_real_t gfw_params_canon(float v)
 }
 #endif
 
+#if defined(GFW_FLOAT32)
+/* m >> shift (1 <= shift <= 63) rounded to nearest, ties to even */
+static uint64_t shift_round_even(uint64_t m, uint32_t shift)
+{
+    const uint64_t one = 1U;
+    const uint32_t below = shift - 1U;
+    const uint64_t half = one << below;
+    const uint64_t rem = m & ((half << 1U) - one);
+    uint64_t q = m >> shift;
+    if ((rem > half) || ((rem == half) && ((q & 1U) != 0U))) {
+        q++;
+    }
+    return q;
+}
+#endif
+
+gfw_real_t gfw_real_from_binary64(uint64_t bits)
+{
+    const uint32_t ex = (uint32_t)((bits >> 52U) & 0x7FFU);
+    const uint64_t frac = bits & 0xFFFFFFFFFFFFFU;
+    const bool negative = (bits >> 63U) != 0U;
+    gfw_real_t v;
+    if (ex == 0x7FFU) {
+        v = (frac == 0U) ? (gfw_real_t)INFINITY : (gfw_real_t)NAN;
+#if defined(GFW_FLOAT32)
+    } else if (ex == 0U) {
+        v = GFW_R(0.0);                    /* a binary64 subnormal is below half of 2^-149 */
+    } else {
+        /* (2^52 + frac) 2^(ex - 1075); binary32 biased exponent ex - 896 */
+        const uint64_t m = frac | ((uint64_t)1U << 52U);
+        const int32_t ef = (int32_t)ex - 896;
+        if (ef >= 1) {
+            uint64_t q = shift_round_even(m, 29U);      /* 24 bits, or 2^24 when rounded up */
+            int32_t e = ef;
+            if (q == ((uint64_t)1U << 24U)) {
+                q >>= 1U;
+                e++;
+            }
+            v = (e >= 255) ? (gfw_real_t)INFINITY : GFW_LDEXP((gfw_real_t)(uint32_t)q, e - 150);
+        } else if (ef >= -24) {
+            /* a subnormal binary32 (or 2^-126 when rounded up): q 2^-149 */
+            const int32_t shift = 30 - ef;               /* 30 .. 54 */
+            const uint64_t q = shift_round_even(m, (uint32_t)shift);
+            v = GFW_LDEXP((gfw_real_t)(uint32_t)q, -149);
+        } else {
+            v = GFW_R(0.0);                /* below half of 2^-149 */
+        }
+    }
+#else
+    } else if (ex == 0U) {
+        v = GFW_LDEXP((gfw_real_t)frac, -1074);
+    } else {
+        const uint64_t m = frac | ((uint64_t)1U << 52U);
+        v = GFW_LDEXP((gfw_real_t)m, (int32_t)ex - 1075);
+    }
+#endif
+    return negative ? -v : v;
+}
+
 /* -- ParamDef.check ---------------------------------------------------------------------------- */
 bool gfw_param_check(uint32_t i, gfw_real_t value, gfw_real_t *out)
 {

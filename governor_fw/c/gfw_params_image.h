@@ -147,6 +147,13 @@ int32_t gfw_param_find(const uint8_t name[GFW_PARAM_NAME_MAX]);
 /* zlib.crc32(data[0 .. len-1]) (CRC-32/ISO-HDLC, reflected polynomial 0xEDB88320). Any time. */
 uint32_t gfw_crc32(const uint8_t *data, uint32_t len);
 
+/* The real value of the IEEE-754 binary64 whose bit pattern is `bits` (a value as the Python
+ * reference holds it: the store's values, a host's parameter set). The double build: that double,
+ * exactly. The float build: the binary32 nearest to it, rounded half to even with integer
+ * operations only (no double arithmetic, no soft-double helper), overflow to +-inf, underflow
+ * through the subnormals to +-0, a NaN to a NaN of the same sign. Any time. */
+gfw_real_t gfw_real_from_binary64(uint64_t bits);
+
 /* table.canon: the value a float parameter holds, the shortest decimal (6 to 9 significant
  * digits) that float32 rounds to v, as the nearest double; v itself (widened) when none does, and
  * for 0, -0, inf and NaN. Bit for bit the Python's. Boot time (big-number arithmetic). */

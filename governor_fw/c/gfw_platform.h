@@ -100,6 +100,22 @@ typedef double gfw_real_t;
 #error "gfw: >> of a negative integer must be arithmetic (sign-extending)"
 #endif
 
+#if defined(GFW_FLOAT32)
+/* The float build's compensated sum (PORTING.md, "The float32 build"), for the accumulators
+ * (the PID integral and accumulator, the ramps): a + b rounded, and in *lost
+ * exactly what the rounding dropped (Knuth's TwoSum, six operations, any magnitudes). An integral
+ * carries *lost into its next sum, so an increment below half a unit in the last place of the
+ * integral is not dropped and a larger one is not rounded step after step. Pure, any time. */
+static inline gfw_real_t gfw_sum_compensated(gfw_real_t a, gfw_real_t b, gfw_real_t *lost)
+{
+    const gfw_real_t t = a + b;
+    const gfw_real_t bp = t - a;
+    const gfw_real_t ap = t - bp;
+    *lost = (a - ap) + (b - bp);
+    return t;
+}
+#endif
+
 /* The rules gfw_platform_check() found broken, one bit each (0: all hold). */
 #define GFW_PLATFORM_OK          0x00U
 #define GFW_PLATFORM_BINARY64    0x01U   /* R1: binary64 (float build: binary32) significand, int32 wrap */

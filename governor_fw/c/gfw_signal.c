@@ -176,6 +176,9 @@ static void ramp_start(gfw_ramp_t *s, gfw_real_t rate_up, gfw_real_t rate_down, 
     s->up = rate_up * period;
     s->down = rate_down * period;
     s->value = initial;
+#if defined(GFW_FLOAT32)
+    s->lost = GFW_R(0.0);
+#endif
 }
 
 gfw_status_t gfw_ramp_init(gfw_ramp_t *s, const gfw_ramp_config_t *cfg, gfw_signal_field_t *field)
@@ -198,6 +201,9 @@ void gfw_ramp_reset(gfw_ramp_t *s, gfw_real_t value)
 {
     if ((value - value) == GFW_R(0.0)) {         /* finite */
         s->value = value;
+#if defined(GFW_FLOAT32)
+        s->lost = GFW_R(0.0);
+#endif
     }
 }
 
@@ -206,6 +212,17 @@ gfw_real_t gfw_ramp_step(gfw_ramp_t *s, gfw_real_t target)
     gfw_real_t v = s->value;
     if ((target - target) == GFW_R(0.0)) {       /* a NaN or +-inf target holds */
         gfw_real_t d = target - v;
+#if defined(GFW_FLOAT32)
+        gfw_real_t lost = GFW_R(0.0);
+        if (d > s->up) {
+            v = gfw_sum_compensated(v, s->up + s->lost, &lost);
+        } else if (d < -s->down) {
+            v = gfw_sum_compensated(v, s->lost - s->down, &lost);
+        } else {
+            v = target;
+        }
+        s->lost = lost;
+#else
         if (d > s->up) {
             v += s->up;
         } else if (d < -s->down) {
@@ -213,6 +230,7 @@ gfw_real_t gfw_ramp_step(gfw_ramp_t *s, gfw_real_t target)
         } else {
             v = target;
         }
+#endif
         s->value = v;
     }
     return v;

@@ -101,6 +101,9 @@ typedef struct {
     gfw_real_t up;              /* rate_up * period, derived at init */
     gfw_real_t down;            /* rate_down * period, derived at init */
     gfw_real_t value;           /* the ramped value, pu (always finite) */
+#if defined(GFW_FLOAT32)
+    gfw_real_t lost;            /* float build: what rounding the ramp's steps lost, pu (compensated sum) */
+#endif
 } gfw_ramp_t;
 
 /* GFW_OK, or a GFW_E_* code naming PERIOD, RATE_UP, RATE_DOWN or INITIAL (signal.py's order). */

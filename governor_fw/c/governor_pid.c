@@ -252,20 +252,6 @@ int32_t gpid_pos_init(gpid_pos_t *s, gfw_real_t kp, gfw_real_t ti, gfw_real_t td
     return gpid_pos_init_dm(s, kp, ti, td, period, out_min, out_max, rate_max, GFW_R(0.0));
 }
 
-#if defined(GFW_FLOAT32)
-/* The float build's compensated sum (PORTING.md, "The float32 build"): a + b rounded, and in *lost
- * exactly what the rounding dropped (Knuth's TwoSum, six operations, any magnitudes). An integral
- * carries *lost into its next sum, so an increment below half a unit in the last place of the
- * integral is not dropped and a larger one is not rounded step after step. */
-static gfw_real_t sum_compensated(gfw_real_t a, gfw_real_t b, gfw_real_t *lost)
-{
-    const gfw_real_t t = a + b;
-    const gfw_real_t bp = t - a;
-    const gfw_real_t ap = t - bp;
-    *lost = (a - ap) + (b - bp);
-    return t;
-}
-#endif
 
 void gpid_pos_reset(gpid_pos_t *s)
 {
@@ -375,7 +361,7 @@ static gfw_real_t pos_law(gpid_pos_t *s, gfw_real_t e, int32_t stop, gfw_real_t 
         d = c->kd * de;
     }
 #if defined(GFW_FLOAT32)
-    ic = sum_compensated(integ, (c->ki * (e + e1)) + (restart ? GFW_R(0.0) : s->integral_lost), &lost);
+    ic = gfw_sum_compensated(integ, (c->ki * (e + e1)) + (restart ? GFW_R(0.0) : s->integral_lost), &lost);
     free_sum = ic;
 #else
     ic = integ + (c->ki * (e + e1));
@@ -547,7 +533,7 @@ static gfw_real_t inc_law(gpid_inc_t *s, gfw_real_t e, gfw_real_t meas)
     hi = window_hi(acc, c->dmax, c->out_max);
     lo = window_lo(acc, c->dmax, c->out_min);
 #if defined(GFW_FLOAT32)
-    target = sum_compensated(acc, dy + (restart ? GFW_R(0.0) : s->accumulator_lost), &lost);
+    target = gfw_sum_compensated(acc, dy + (restart ? GFW_R(0.0) : s->accumulator_lost), &lost);
 #else
     target = acc + dy;
 #endif

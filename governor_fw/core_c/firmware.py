@@ -12,6 +12,7 @@ writes the same trace as a run with the Python one when the C computes the same 
 from __future__ import annotations
 
 import ctypes as C
+import struct
 from functools import partial
 from pathlib import Path
 
@@ -99,8 +100,9 @@ class CoreCFirmware(Firmware):
         params = self._rec.Params()
         lib.gfw_params_defaults(C.byref(params))
         if store is not None:
+            values = self._real_values(store.values)
             for i in range(PARAM_COUNT):
-                params.value[i] = store.values[i]
+                params.value[i] = values[i]
                 params.saved[i] = bool(store.saved[i])
             params.faults = store.faults
         cfg = self._rec.AppCfg(period=settings.period, mode=settings.mode, plant_timeout=settings.plant_timeout,
@@ -112,6 +114,15 @@ class CoreCFirmware(Firmware):
             lib.gfw_app_error_text(C.byref(err), text, len(text))
             raise ValueError(f"the C application refused its configuration ({text.value.decode()}, "
                              f"status {err.status})")
+
+    def _real_values(self, values) -> list[float]:
+        """The store's binary64 values as the C build holds them: in the float build each converted
+        by the firmware's own gfw_real_from_binary64 (rounded to binary32 with integer operations, as
+        a target converts a binary64 it is handed), in the double build as they are."""
+        if self._rec.REAL is C.c_double:
+            return list(values)
+        conv = self._lib.gfw_real_from_binary64
+        return [conv(struct.unpack("<Q", struct.pack("<d", float(v)))[0]) for v in values]
 
     def status(self) -> R.AppStatus:
         """The C application's counters now (gfw_app_status)."""
@@ -191,7 +202,7 @@ class CoreCFirmware(Firmware):
     def _apply_live_params(self) -> None:
         """A live parameter change into the C law (gfw_app_set_params). A refusal keeps the law as it
         was; its text is the Python mapping's (the same field, tests/test_c_mapping.py)."""
-        values = (self._rec.REAL * PARAM_COUNT)(*self.store.values)
+        values = (self._rec.REAL * PARAM_COUNT)(*self._real_values(self.store.values))
         field = C.c_int32(0)
         if self._lib.gfw_app_set_params(self._app, values, C.byref(field)) != 0:
             mapping.governor_config(self.store, self.config.period)    # raises the Python's ValueError

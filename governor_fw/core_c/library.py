@@ -13,7 +13,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from ctypes import POINTER, c_bool, c_char_p, c_double, c_int32, c_int64, c_uint8, c_uint32, c_void_p
+from ctypes import POINTER, c_bool, c_char_p, c_int32, c_int64, c_uint8, c_uint32, c_uint64, c_void_p
 from pathlib import Path
 
 from governor_fw.core_c import records as R
@@ -121,6 +121,7 @@ def signatures(rec=R) -> dict:
         "gfw_app_law_outputs": (POINTER(rec.LawOutputs), [_APP]),
         "gfw_app_selftune": (POINTER(rec.Selftune), [_APP]),
         "gfw_params_defaults": (c_int32, [POINTER(rec.Params)]),
+        "gfw_real_from_binary64": (real, [c_uint64]),
         "gfw_config_field_name": (c_char_p, [c_int32]),
         "gfw_platform_check": (c_uint32, []),
         "gfw_platform_rule_name": (c_char_p, [c_uint32]),
