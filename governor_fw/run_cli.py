@@ -199,6 +199,9 @@ def timing_record(fw: Firmware, settings) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.c_build != "double" and args.core != "c":
+        print(f"governor-fw run: --c-build {args.c_build}: only with --core c", file=sys.stderr)
+        return 2
     hardening = None
     if args.mode == "realtime":
         # before any thread starts (the receive ISR and the watchdog inherit the policy)

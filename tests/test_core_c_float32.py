@@ -59,3 +59,13 @@ def test_default_run_with_the_float32_build_passes_and_stays_near_the_double(tmp
     worst = _column_differences(got, want)
     over = {c: d for c, d in worst.items() if d > (COUNT_BOUND if c.endswith("_count") else ANALOG_BOUND)}
     assert not over, f"float32 trace beyond its bound of the double's: {over}"
+
+
+def test_c_build_without_the_c_core_is_refused(tmp_path, capsys):
+    from governor_fw.run_cli import main as fw_main
+    assert fw_main(["--c-build", "float32", "--ticks", "1"]) == 2
+    assert "--c-build float32: only with --core c" in capsys.readouterr().err
+    done = bench_cli("run", ROOT / "configs" / "scenarios" / "default.toml", "--out", tmp_path / "x",
+                     "--c-build", "float32")
+    assert done.returncode == 2 and "--c-build float32: only with --core c" in done.stderr
+    assert not (tmp_path / "x").exists()
