@@ -115,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the control application that runs each tick: python (governor_fw/, default) or c "
                          "(the C port, governor_fw/c/, built with the system compiler on first use and called "
                          "through ctypes; the super-loop, bus, trace and link stay Python)")
+    ap.add_argument("--c-build", choices=("double", "float32"), default="double",
+                    help="--core c: the C firmware's arithmetic: double (default, bit-identical with the Python) or "
+                         "float32 (the GFW_FLOAT32 build for single-precision FPUs; governor_fw/c/PORTING.md)")
     return ap
 
 
@@ -196,6 +199,9 @@ def timing_record(fw: Firmware, settings) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.c_build != "double" and args.core != "c":
+        print(f"governor-fw run: --c-build {args.c_build}: only with --core c", file=sys.stderr)
+        return 2
     hardening = None
     if args.mode == "realtime":
         # before any thread starts (the receive ISR and the watchdog inherit the policy)
@@ -227,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.core == "c":
             from governor_fw.core_c.firmware import CoreCFirmware
             fw = CoreCFirmware(settings, bus, config, trace=args.trace, log_path=args.log, store=store,
-                               receive=receive)
+                               receive=receive, c_build=args.c_build)
         else:
             fw = Firmware(settings, bus, law, trace=args.trace, log_path=args.log, store=store, receive=receive)
     except (ValueError, OSError, RuntimeError) as exc:

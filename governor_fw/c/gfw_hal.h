@@ -30,8 +30,10 @@
  *   timer a hardware timer, watchdog_kick the independent watchdog's refresh, nv_* the data flash.
  *
  * Contexts: "task" = the super-loop (boot, the cycle's control task and background); "ISR" =
- * an interrupt or the thread standing in for one. Units: seconds as double (wall time from
- * wall_now, monotonic; simulated time is k T and the HAL does not keep it), bytes, counts.
+ * an interrupt or the thread standing in for one. Units: seconds as gfw_real_t (wall time from
+ * wall_now, monotonic; simulated time is k T and the HAL does not keep it), bytes, counts. In the
+ * float build (GFW_FLOAT32) wall_now should count from boot: binary32 resolves 1 ms up to 4.6 h and
+ * 8 ms at a day (the wall times only time out the peer, the boot wait and the watchdog, 0.1-5 s).
  * Every member must be set unless it says it may be NULL. No member is called before the
  * application's init has been handed the record, and none after its shutdown.
  */
@@ -78,14 +80,14 @@ typedef struct {
     void (*cycle_done)(void *ctx);
     /* Monotonic wall time in s (the watchdog, the plant and heartbeat timers, the input window).
      * Any context. */
-    double (*wall_now)(void *ctx);
+    gfw_real_t (*wall_now)(void *ctx);
 
     /* -- waiting for the receive ISR ----------------------------------------------------------- */
     /* Sleep until wake() was called since the last wait_wake, or timeout_s (s, >= 0; 0: poll)
      * passed; returns true when woken. The application checks its input image after each return.
      * Task context (the input wait of the cycle; a polled implementation runs its receive ISR
      * here: SocketCAN lockstep reads the socket, an MCU may poll the controller's flag). */
-    bool (*wait_wake)(void *ctx, double timeout_s);
+    bool (*wait_wake)(void *ctx, gfw_real_t timeout_s);
     /* Wake the super-loop's wait_wake (InterruptController.wake). ISR context: called by the
      * application's receive entry when the input image says so (GFW_IN_EV_WAKE). */
     void (*wake)(void *ctx);
@@ -113,7 +115,7 @@ typedef struct {
      * (s, the watchdog timeout / 4; gfw_watchdog.h gfw_wdt_timer_tick) in ISR context; false when
      * the board has none (then the watchdog measures each supervised section at its kick only).
      * Boot, task context. */
-    bool (*watchdog_timer_start)(void *ctx, double period_s);
+    bool (*watchdog_timer_start)(void *ctx, gfw_real_t period_s);
     /* Stop that timer. Shutdown, task context. */
     void (*watchdog_timer_stop)(void *ctx);
     /* Refresh the hardware (independent) watchdog: called once per cycle, after both supervised

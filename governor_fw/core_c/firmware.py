@@ -12,6 +12,7 @@ writes the same trace as a run with the Python one when the C computes the same 
 from __future__ import annotations
 
 import ctypes as C
+import struct
 from functools import partial
 from pathlib import Path
 
@@ -65,17 +66,20 @@ class CoreCFirmware(Firmware):
 
     def __init__(self, settings: FirmwareSettings, bus, config, *, trace: str | None = None,
                  log_path: str | None = None, link=None, store=None,
-                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None, lib=None) -> None:
+                 receive: ReceiveMode = ReceiveMode.THREADED_ISR, poll=None, wall=None, lib=None,
+                 c_build: str = library.DEFAULT_BUILD) -> None:
         self.config = config
         self.law = None
+        self.c_build = c_build                       # the C firmware's arithmetic (library.BUILDS)
+        self._rec = rec = R.for_build(c_build)      # its records' mirrors
         poll = self._platform(settings, bus, config.period, log_path, link, store, receive, poll, wall)
         self.board = PythonBoard(self.can, self.pic, self.clock, self.pit, poll,
-                                 timer_thread=self.receive != ReceiveMode.SINGLE_THREAD)
-        lib, size = library.load() if lib is None else lib
+                                 timer_thread=self.receive != ReceiveMode.SINGLE_THREAD, rec=rec)
+        lib, size = library.load(c_build=c_build) if lib is None else lib
         self._lib = lib
         self.library_name = Path(lib._name).name     # the shared library the cycle runs in
         self._app = app = (C.c_uint64 * ((size + 7) // 8))()
-        self._status = R.AppStatus()
+        self._status = rec.AppStatus()
         self._init_application(settings, store)
         # the receive ISR: every frame of the I/O node to the C receive entry
         self._rx_buf = frame_buffer()
@@ -93,22 +97,32 @@ class CoreCFirmware(Firmware):
 
     def _init_application(self, settings: FirmwareSettings, store) -> None:
         lib = self._lib
-        params = R.Params()
+        params = self._rec.Params()
         lib.gfw_params_defaults(C.byref(params))
         if store is not None:
+            values = self._real_values(store.values)
             for i in range(PARAM_COUNT):
-                params.value[i] = store.values[i]
+                params.value[i] = values[i]
                 params.saved[i] = bool(store.saved[i])
             params.faults = store.faults
-        cfg = R.AppCfg(period=settings.period, mode=settings.mode, plant_timeout=settings.plant_timeout,
+        cfg = self._rec.AppCfg(period=settings.period, mode=settings.mode, plant_timeout=settings.plant_timeout,
                        heartbeat_period=settings.heartbeat_period, watchdog_timeout=settings.watchdog_timeout,
                        boot_wait=settings.boot_wait)
-        err = R.AppError()
+        err = self._rec.AppError()
         if lib.gfw_app_init(self._app, C.byref(cfg), C.byref(self.board.hal), C.byref(params), C.byref(err)) != 0:
             text = C.create_string_buffer(96)
             lib.gfw_app_error_text(C.byref(err), text, len(text))
             raise ValueError(f"the C application refused its configuration ({text.value.decode()}, "
                              f"status {err.status})")
+
+    def _real_values(self, values) -> list[float]:
+        """The store's binary64 values as the C build holds them: in the float build each converted
+        by the firmware's own gfw_real_from_binary64 (rounded to binary32 with integer operations, as
+        a target converts a binary64 it is handed), in the double build as they are."""
+        if self._rec.REAL is C.c_double:
+            return list(values)
+        conv = self._lib.gfw_real_from_binary64
+        return [conv(struct.unpack("<Q", struct.pack("<d", float(v)))[0]) for v in values]
 
     def status(self) -> R.AppStatus:
         """The C application's counters now (gfw_app_status)."""
@@ -188,7 +202,7 @@ class CoreCFirmware(Firmware):
     def _apply_live_params(self) -> None:
         """A live parameter change into the C law (gfw_app_set_params). A refusal keeps the law as it
         was; its text is the Python mapping's (the same field, tests/test_c_mapping.py)."""
-        values = (C.c_double * PARAM_COUNT)(*self.store.values)
+        values = (self._rec.REAL * PARAM_COUNT)(*self._real_values(self.store.values))
         field = C.c_int32(0)
         if self._lib.gfw_app_set_params(self._app, values, C.byref(field)) != 0:
             mapping.governor_config(self.store, self.config.period)    # raises the Python's ValueError
