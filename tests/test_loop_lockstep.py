@@ -122,8 +122,15 @@ def _ok_same(run, reference):
     assert csv_rows(run.fw_trace) == csv_rows(reference.fw_trace)
 
 
+@pytest.mark.e2e
 def test_lockstep_repeatable_on_a_loaded_machine(reference, scenario, tmp_path):
-    """Two runs while two busy processes load both cores: identical frames and traces."""
+    """Two runs while two busy processes load both cores: identical frames and traces.
+
+    In `make test-e2e`, not `make test`: its two busy processes take both cores for the length of
+    two runs (about a minute of CPU, and they slow every test beside it). What it claims, that
+    the wall clock never reaches the frames or traces in lockstep, `make test` checks harder in
+    test_lockstep_repeatable_across_speedup_and_pauses (each process stopped for a second,
+    same frames and traces bit for bit) and test_lockstep_repeatable_run_to_run."""
     _ok(reference)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:

@@ -5,10 +5,18 @@ warnings as errors), exactly as a port would be built for the check.
 With the environment variable GFW_C_COVERAGE set to a directory (scripts/c_coverage.py sets it),
 every build also gets ``--coverage`` and goes into a directory of its own under that one, so the
 gcov notes (.gcno) and the counts the loaded library writes at process exit (.gcda) outlive the
-test's temporary directory."""
+test's temporary directory.
+
+Outside a coverage run a library that built is kept under the C core's cache directory
+($GOVERNOR_FW_C_CACHE, default ~/.cache/governor-fw), in tests/, by the hash of the compiler, its
+arguments and the text of every C file it could read (every .c and .h of governor_fw/c/ and of
+each given source's own folder): the next build of the same text, by another test, worker or
+run, is a copy of it instead of a compiler run. A change to any of those files is a new build."""
 from __future__ import annotations
 
 import ctypes
+import functools
+import hashlib
 import platform
 import os
 import shutil
@@ -19,6 +27,7 @@ from pathlib import Path
 import pytest
 
 from governor_fw.core_c.library import CFLAGS, COVERAGE_ENV  # noqa: F401 (CFLAGS re-exported): the user path's
+from governor_fw.core_c.library import _cache_dir  # the C core's own cache directory (GOVERNOR_FW_C_CACHE)
 
 C_DIR = Path(__file__).resolve().parents[2] / "governor_fw" / "c"
 # the stricter warnings every file of governor_fw/c/ also builds clean under (extra= of build_shared)
@@ -53,10 +62,56 @@ def compile_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[st
     assert cc, "no C compiler 'cc' on PATH (make sysdeps installs gcc)"
     out = output_dir(out_dir, name) / f"lib{name}.so"
     paths = [str(s if Path(s).is_absolute() else C_DIR / s) for s in sources]
-    res = subprocess.run([cc, *CFLAGS, *coverage_flags(), *extra, f"-I{C_DIR}", *paths, "-o", str(out), "-lm"],
-                         capture_output=True, text=True)
-    assert res.returncode == 0, f"C sources {sources} do not build:\n{res.stderr}"
+    args = [*CFLAGS, *coverage_flags(), *extra, f"-I{C_DIR}", *paths]
+    if coverage_flags():       # a coverage build's notes belong to this build: never shared
+        _compile(cc, args, out, sources)
+        return out
+    cache = _cache_dir() / "tests"
+    kept = cache / f"lib{name}-{_digest(cc, args, paths)}.so"
+    if not kept.is_file():
+        cache.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".lib{name}-", suffix=".so", dir=cache)
+        os.close(fd)
+        try:
+            _compile(cc, args, Path(tmp), sources)
+            os.replace(tmp, kept)    # atomic: two workers building at once both get a whole library
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    shutil.copyfile(kept, out)     # each build its own file, as a compiler run would leave it
     return out
+
+
+def _compile(cc: str, args: list[str], out: Path, sources: list[str]) -> None:
+    res = subprocess.run([cc, *args, "-o", str(out), "-lm"], capture_output=True, text=True)
+    assert res.returncode == 0, f"C sources {sources} do not build:\n{res.stderr}"
+
+
+@functools.cache
+def _compiler_version(cc: str) -> bytes:
+    return subprocess.run([cc, "--version"], capture_output=True).stdout
+
+
+def _digest(cc: str, args: list[str], paths: list[str]) -> str:
+    """Hash of the compiler, its arguments and the text of every C file the build could read: those
+    of governor_fw/c/ and of each source's own folder. A path counts by its name and text only (the
+    build has no debug information and no source uses __FILE__), so a test's shim written into a
+    new temporary folder each run is the same build when its text is."""
+    h = hashlib.sha256(_compiler_version(cc))
+    where = {p: _source_name(Path(p)) for p in paths}
+    h.update("\0".join(where.get(a, a.replace(str(C_DIR), "<C_DIR>")) for a in args).encode())
+    folders = {C_DIR} | {Path(p).parent for p in paths if not Path(p).is_relative_to(C_DIR)}
+    for folder in sorted(folders):
+        for f in sorted(p for p in folder.rglob("*") if p.suffix in (".c", ".h")):
+            h.update(f"\0{f.relative_to(folder)}\0".encode() + f.read_bytes())
+    return h.hexdigest()[:20]
+
+
+def _source_name(path: Path) -> str:
+    """A source as the digest names it: its place in governor_fw/c/, else its name and text."""
+    if path.is_relative_to(C_DIR):
+        return f"<C_DIR>/{path.relative_to(C_DIR)}"
+    return f"<{path.name} {hashlib.sha256(path.read_bytes()).hexdigest()}>"
 
 
 def build_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[str, ...] = ()) -> ctypes.CDLL:
