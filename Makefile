@@ -47,15 +47,26 @@ $(C_HOST_BUILD)/obj/%.o: $(C_DIR)/%.c Makefile pyproject.toml
 
 -include $(C_HOST_OBJS:.o=.d)
 
-# The host suite; the socketcan-marked tests need a kernel with CAN and run in `make test-vcan`,
-# the long end-to-end runs (e2e: every shipped scenario in one suite, identification through the
-# bench) in `make test-e2e`.
+# The suite's Python processes (both workers and every process a test starts) keep the bytecode of
+# the project's modules in __pycache__ (git ignores it), and pytest its assertion-rewritten test
+# modules, even where the environment says PYTHONDONTWRITEBYTECODE: compiling every module again
+# in each of some hundreds of process start-ups and rewriting every test file in each worker's
+# collection costs more CPU than many tests.
+TEST_ENV := PYTHONDONTWRITEBYTECODE=
+# worksteal: each worker takes half of the tests, and one that runs out takes half of what the
+# other has left, so the multi-second bench runs do not leave one core idle at the end.
+TEST_DIST := -n 2 --dist worksteal
+
+# The host suite (docs/CONTRIBUTING.md, "The suite"); the socketcan-marked tests need a kernel with
+# CAN and run in `make test-vcan`, the long end-to-end runs (e2e: every shipped scenario in one
+# suite, identification through the bench, the duplicates of a full path that make test already
+# takes once) in `make test-e2e`.
 test: $(STAMP)
-	$(PY) -m pytest -n 2 -q -m "not socketcan and not e2e"
+	$(TEST_ENV) $(PY) -m pytest $(TEST_DIST) -q -m "not socketcan and not e2e" --durations=10
 
 # The long end-to-end bench runs (minutes each); CI runs them after make test.
 test-e2e: $(STAMP)
-	$(PY) -m pytest -n 2 -q -m "e2e and not socketcan" --durations=10
+	$(TEST_ENV) $(PY) -m pytest $(TEST_DIST) -q -m "e2e and not socketcan" --durations=10
 
 # Every socketcan-marked test on a real kernel vcan0: natively where vcan0 exists or can be
 # created, else in the throwaway QEMU VM of scripts/vcan_vm.py (it installs qemu-system-x86,

@@ -18,6 +18,7 @@ from governor_fw.control.codes import EV_ALGORITHM_SWITCH, EV_RECONFIGURED
 from governor_fw.supervision import EV_COMMAND
 from tests.support.mavlink_gcs import run_gcs
 from tests.support.ports import free_port
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
@@ -191,7 +192,6 @@ def test_a_ground_station_on_the_relay_changes_a_parameter_and_the_report_says_s
     assert "ground station 255/190" in verdict
     assert f"| {change['tick']} | {change['t']:g} | **ground station 255/190** | NL_BT = 0.6 |" in report
     # `hil-bench report` re-judges from run.json and says the same
-    again = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(out)], capture_output=True,
-                           text=True, cwd=REPO, timeout=120)
+    again = bench_cli("report", out)
     assert again.returncode == 0, again.stdout + again.stderr
     assert "judged on a modified run" in (out / "report.md").read_text()

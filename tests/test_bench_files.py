@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from hil.bench import files
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
@@ -158,7 +159,7 @@ def test_report_replaces_links_and_never_writes_through_them(tmp_path):
     victim.write_text("precious\n")
     (out / "metrics.json").symlink_to(victim)
     (out / "report.md").symlink_to(victim)
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 0, done.stdout + done.stderr
     assert victim.read_text() == "precious\n"
     assert not (out / "metrics.json").is_symlink() and json.loads((out / "metrics.json").read_text())["verdict"] == "pass"
@@ -169,7 +170,7 @@ def test_report_does_not_read_through_a_link_out_of_the_run_directory(tmp_path):
     outside = tmp_path / "elsewhere.csv"
     shutil.move(out / "trace.csv", outside)
     (out / "trace.csv").symlink_to(outside)
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 2
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["verdict"] == "error" and "link out of the run directory" in metrics["reason"]
@@ -184,7 +185,7 @@ def test_report_on_corrupt_files_is_an_error_verdict(tmp_path, damage):
         (out / "trace.csv").write_bytes(b"\x00\xff\xfe" * 100)
     else:
         (out / "run.json").write_text("{not json")
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["verdict"] == "error" and metrics["reason"]
@@ -196,7 +197,7 @@ def test_relative_criterion_against_a_zero_reference_is_an_error_row(tmp_path):
     out = _run_dir(tmp_path, speed=0.0)
     text = (out / "scenario.toml").read_text().replace("reference = 1.0", 'reference = "initial"\nrelative = true')
     (out / "scenario.toml").write_text(text)
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["verdict"] == "error" and "cannot be computed" in metrics["reason"]

@@ -4,14 +4,13 @@ draws each criterion's window and limit on its signal and a mode / fault strip, 
 process besides the report command is started."""
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hil.bench.tracefile import write_csv
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 SCEN = REPO / "configs" / "scenarios"
@@ -50,8 +49,7 @@ def run_dir(tmp_path):
 
 
 def test_report_on_a_hand_made_comparison_run(run_dir):
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(run_dir)], capture_output=True,
-                          text=True, cwd=REPO, timeout=60)
+    done = bench_cli("report", run_dir)
     metrics = json.loads((run_dir / "metrics.json").read_text())
     crit = {c["name"]: c for c in metrics["criteria"]}
     each = crit["max_deviation_each"]
@@ -124,6 +122,5 @@ def test_timeseries_draws_windows_limits_and_the_mode_and_fault_strip(tmp_path):
         import matplotlib.pyplot as plt
         plt.close(fig)
     # and through the command: the plot is written
-    subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(d)], capture_output=True, text=True,
-                   cwd=REPO, timeout=60)
+    bench_cli("report", d)
     assert (d / "timeseries.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

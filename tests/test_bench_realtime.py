@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.support.bench_cli import bench_cli
+
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
 PARAMS = REPO / "configs/params/default.parm"
@@ -139,8 +141,7 @@ def _rejudge(out: Path, tmp_path: Path, edit) -> tuple[subprocess.CompletedProce
     info = json.loads((copy / "run.json").read_text())
     edit(info)
     (copy / "run.json").write_text(json.dumps(info))
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "report", str(copy)], capture_output=True,
-                          text=True, cwd=REPO, timeout=120)
+    done = bench_cli("report", copy)
     return done, json.loads((copy / "metrics.json").read_text())
 
 

@@ -11,6 +11,8 @@ from pathlib import Path
 import can
 import pytest
 
+from tests.support.bench_cli import bench_cli
+
 REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
 PARAMS = REPO / "configs/params/default.parm"
@@ -139,14 +141,14 @@ def test_report_rejudges_without_rerunning(passed_run, tmp_path):
     trace_before = (copy / "trace.csv").read_bytes()
     text = (copy / "scenario.toml").read_text().replace("min = 0.27", "min = 0.32")
     (copy / "scenario.toml").write_text(text)
-    done = bench("report", copy)
+    done = bench_cli("report", copy)
     assert done.returncode == 1, done.stdout + done.stderr
     assert "verdict: FAIL" in done.stdout
     metrics = json.loads((copy / "metrics.json").read_text())
     assert metrics["verdict"] == "fail"
     assert [c["passed"] for c in metrics["criteria"]] == [False, True]
     assert (copy / "trace.csv").read_bytes() == trace_before
-    assert bench("report", tmp_path / "nothing").returncode == 2
+    assert bench_cli("report", tmp_path / "nothing").returncode == 2
 
 
 def test_failing_criterion_exits_1_and_never_overwrites(tmp_path):

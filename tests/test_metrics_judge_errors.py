@@ -15,6 +15,7 @@ import pytest
 from hil.bench import criteria as C
 from hil.bench import report as R
 from hil.scenario import load_scenario
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 SCENARIOS = REPO / "configs/scenarios"
@@ -116,7 +117,7 @@ def test_report_on_a_tripped_run_writes_everything_and_exits_2(tmp_path):
     s = load_scenario(SCENARIOS / "load_rejection_100.toml")
     out = write_run_dir(tmp_path / "run", SCENARIOS / "load_rejection_100.toml",
                         tripped_trace(s.duration, trip_at=20.0, rejection_at=30.0))
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr
     assert done.stdout.startswith("verdict: ERROR (")
@@ -136,7 +137,7 @@ def test_report_on_a_nan_trace_exits_2_with_every_row(tmp_path):
     trace = tripped_trace(s.duration, trip_at=s.duration + 1, rejection_at=s.duration + 1)
     trace["speed"] = np.full_like(trace["t"], np.nan)   # a transducer that gave no number
     out = write_run_dir(tmp_path / "run", SCENARIOS / "no_load_freq_step.toml", trace)
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 2, done.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["verdict"] == "error"
@@ -172,10 +173,10 @@ def test_report_exit_codes_pass_fail(tmp_path):
     trace["speed"] = 1.0 + 0.04 * np.clip((t - 10.0) / 2.0, 0.0, 1.0)   # 1.0 -> 1.04 in 2 s
     (tmp_path / "s.toml").write_text(STEP.replace("LIMIT", "25.0"), encoding="utf-8")
     out = write_run_dir(tmp_path / "run", tmp_path / "s.toml", trace)
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 0, done.stdout + done.stderr
     (out / "scenario.toml").write_text(STEP.replace("LIMIT", "0.5"), encoding="utf-8")
-    done = bench("report", out)
+    done = bench_cli("report", out)
     assert done.returncode == 1 and "FAIL settling_time" in done.stdout
 
 
