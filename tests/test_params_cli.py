@@ -1,20 +1,19 @@
-"""`governor-fw params ...` through the real command line, and the generated reference."""
+"""`governor-fw params ...` through the command's entry point (what the installed script calls, in this
+process), and the generated reference."""
 
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 
 from governor_fw.params import ParamStore, FAULT_EEPROM_CORRUPT
 from governor_fw.params.docgen import render
+from tests.support.bench_cli import governor_fw_cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _cli(*args, check=True):
-    p = subprocess.run([sys.executable, "-m", "governor_fw.cli", "params", *args], cwd=ROOT,
-                       capture_output=True, text=True, timeout=60)
+    p = governor_fw_cli("params", *args)
     if check:
         assert p.returncode == 0, p.stderr
     return p
@@ -23,7 +22,7 @@ def _cli(*args, check=True):
 def test_parameters_md_is_up_to_date():
     with open(os.path.join(ROOT, "docs", "PARAMETERS.md"), encoding="utf-8") as f:
         assert f.read() == render(), "run: governor-fw params docs -o docs/PARAMETERS.md"
-    assert _cli("docs", "-o", "docs/PARAMETERS.md", "--check").returncode == 0
+    assert _cli("docs", "-o", os.path.join(ROOT, "docs", "PARAMETERS.md"), "--check").returncode == 0
 
 
 def test_cli_set_list_export_wipe(tmp_path):
