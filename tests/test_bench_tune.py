@@ -1,7 +1,5 @@
 """Offline tuner (hil-bench tune) against known results: Hovey's stability boundary, Kundur's rule."""
 import math
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -10,6 +8,7 @@ import pytest
 
 from hil.bench import tune as T
 from hil.plant import plant_from_dict
+from tests.support.bench_cli import bench_cli
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -95,10 +94,8 @@ def test_power_criterion_is_stable_and_damped():
 
 def test_cli_writes_a_table_the_firmware_accepts(tmp_path):
     out = tmp_path / "adt.parm"
-    done = subprocess.run([sys.executable, "-m", "hil.bench.cli", "tune", "--plant",
-                           str(REPO / "configs/plants/francis_medium_head.toml"), "--criterion", "power",
-                           "--form", "pi", "--zeta-min", "0.85", "--out", str(out)],
-                          capture_output=True, text=True, cwd=REPO, timeout=120)
+    done = bench_cli("tune", "--plant", REPO / "configs/plants/francis_medium_head.toml", "--criterion", "power",
+                     "--form", "pi", "--zeta-min", "0.85", "--out", out)
     assert done.returncode == 0, done.stderr
     from governor_fw.params.parmfile import load_parm  # the firmware's own loader
     values = load_parm(str(out))
@@ -109,6 +106,5 @@ def test_cli_writes_a_table_the_firmware_accepts(tmp_path):
     # a Francis unit needs more gain at part load (smaller gate-to-power gain of the water column)
     assert np.all(kp[:, 0] > kp[:, 2])
     assert out.with_suffix(".json").is_file()
-    bad = subprocess.run([sys.executable, "-m", "hil.bench.cli", "tune", "--plant", str(tmp_path / "none.toml"),
-                          "--out", str(out)], capture_output=True, text=True, cwd=REPO, timeout=60)
+    bad = bench_cli("tune", "--plant", tmp_path / "none.toml", "--out", out)
     assert bad.returncode == 2 and "none.toml" in bad.stderr
