@@ -26,9 +26,17 @@ def _rows() -> list[tuple[str, str, str, list[str]]]:
 
 
 def _functions(path: Path) -> dict[str, str]:
+    """The source text of each top-level function, as ast.get_source_segment gives it (which
+    splits the whole file again for each function: seconds on the long test files)."""
     src = path.read_text(encoding="utf-8")
-    return {n.name: ast.get_source_segment(src, n) for n in ast.parse(src).body
-            if isinstance(n, ast.FunctionDef)}
+    lines = [line.encode() for line in src.splitlines(keepends=True)]
+
+    def segment(n: ast.FunctionDef) -> str:    # offsets in UTF-8 bytes, as the ast gives them
+        text = b"".join(lines[n.lineno - 1:n.end_lineno])
+        cut = len(text) - len(lines[n.end_lineno - 1]) + n.end_col_offset
+        return text[n.col_offset:cut].decode()
+
+    return {n.name: segment(n) for n in ast.parse(src).body if isinstance(n, ast.FunctionDef)}
 
 
 def test_every_firmware_fault_bit_has_a_row_with_detection_reaction_and_a_test():
