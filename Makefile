@@ -96,7 +96,7 @@ mcu-sysdeps:
 
 # Every kernel build (double, float32, Q2.29 integer-only) with the golden vectors, bare metal on
 # emulated Cortex-M4F (mps2-an386) and Cortex-M0 (microbit) under QEMU, bit for bit; the whole
-# firmware (every build row of scripts/mcu.py APP_BUILDS) replayed against the Python firmware's
+# firmware (every build row of scripts/mcu.py APP_BUILDS: double, float32) replayed against its
 # golden frames on the Cortex-M4F and, built for the Cortex-M0, on mps2-an385's Cortex-M3 (it needs
 # more than the microbit's 16 KiB RAM); what each build links (arm-none-eabi-nm); MISRA C:2012
 # Required findings (scripts/mcu.py).

@@ -69,14 +69,12 @@ QEMU_TIMEOUT = 120
 # golden frames it must send (tests/golden/c/, app_vectors.py); enabled False: not buildable here yet.
 APP_BUILDS = {
     "double": dict(defs=[], rule="double", header="app_loop.h", enabled=True),
-    # the float32 build of the whole firmware (gfw_real_t, branch f32): switch on when merged; its
-    # frames are not the Python's double ones (a float32 recording or the float32 C on the host)
-    "float32": dict(defs=["-DGFW_FLOAT32"], rule="float32", header="app_loop_float32.h", enabled=False),
+    # the float32 build of the whole firmware (gfw_real_t = float); its frames are the host float32
+    # build's (tests/golden/app_vectors.py BUILDS), not the Python's double ones
+    "float32": dict(defs=["-DGFW_FLOAT32", "-Wdouble-promotion", "-Wfloat-conversion"], rule="app-float32",
+                    header="app_loop_float32.h", enabled=True),
 }
 APP_SOURCES = sorted(CDIR.glob("*.c")) + sorted((CDIR / "gen").glob("*.c"))
-# arm-none-eabi-gcc makes an enum with no negative member unsigned (short enums, the bare-metal
-# AAPCS): gfw_config.c's range check "(int32_t)f >= 0" is then always true (-Wtype-limits)
-APP_FW_FLAGS = ["-Wno-type-limits"]
 # libm (sqrt, floor, ceil, rint, ldexp: exact in newlib) and what it needs from libc (errno)
 APP_LIBS = ["-Wl,--start-group", "-lm", "-lc", "-lgcc", "-Wl,--end-group"]
 # where the whole firmware runs per core: (machine, linker script, what it is), the core's own
@@ -95,6 +93,10 @@ LIBM = {"floor", "floorf", "frexp", "frexpf", "ldexp", "ldexpf", "scalbn", "scal
         "sqrtf", "fabs", "fabsf", "modf", "pow", "exp", "log", "sin", "cos", "lrint", "round"}
 FLOAT_HELPER = re.compile(r"^__aeabi_[df]|^__(add|sub|mul|div|fix|float|extend|trunc|cmp|eq|ne|lt|le|gt|ge|unord)[sd]f")
 DOUBLE_HELPER = re.compile(r"^__aeabi_d|^__aeabi_[a-z0-9]*2d$|^__[a-z]+df[0-9]?$")
+# the whole firmware's float32 build may call the float functions of libm (sqrtf, floorf: exact or
+# correctly rounded in newlib), never their double versions
+DOUBLE_LIBM = {"floor", "ceil", "rint", "sqrt", "ldexp", "frexp", "scalbn", "fabs", "modf", "pow", "exp",
+               "log", "sin", "cos", "lrint", "round"}
 
 # MISRA C:2012 (with amendments 1, 2) rules that are Advisory; every other rule
 # cppcheck reports is Required or Mandatory and fails the check.
@@ -163,7 +165,7 @@ def firmware_objects(core: str, defs=()) -> list[Path]:
     tag = "".join("_" + re.sub(r"\W", "", d) for d in defs)
     d = BUILD / core / f"firmware{tag}"
     d.mkdir(parents=True, exist_ok=True)
-    flags = [*CORES[core]["cflags"], *CFLAGS, *APP_FW_FLAGS, *defs, f"-I{CDIR}"]
+    flags = [*CORES[core]["cflags"], *CFLAGS, *defs, f"-I{CDIR}"]
 
     def one(src: Path) -> Path:
         out = d / f"{src.parent.name}_{src.stem}.o" if src.parent != CDIR else d / f"{src.stem}.o"
@@ -275,7 +277,14 @@ def link_violations(core: str, arith: str, elf: Path, objs: list[Path], checked:
             bad.append("__aeabi_lmul (the ARMv6-M product should use 16-bit halves)")
     if arith == "float32" and core == "m4f":
         bad += [f"double helper {n}" for n in sorted(names) if DOUBLE_HELPER.search(n)]
-    if arith != "double":
+    if arith == "app-float32":
+        # no double operation of ours on any core, and on the M4F none in the image at all; on the
+        # M0 libgcc's int64 -> float (__floatdisf, ARMv6-M) goes through double internally
+        ours = set().union(*(undefined_symbols(o) for o in objs[:checked]))
+        seen = names if core == "m4f" else ours
+        bad += [f"double helper {n}" for n in sorted(seen) if DOUBLE_HELPER.search(n)]
+        bad += [f"libm {n} (double)" for n in sorted(seen & DOUBLE_LIBM)]
+    elif arith != "double":
         bad += [f"libm {n}" for n in sorted(names & LIBM) if f"libm {n}" not in bad]
     return bad
 
@@ -346,7 +355,7 @@ def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
             helpers = runtime_helpers(elf, fw + own)
             print(f"     {name} links: {' '.join(helpers) or 'no runtime helper'}")
             failures += [f"{name}: links {b}" for b in bad]
-            if core == cores[0] and header_of(build) == "app_loop.h":
+            if core == cores[0]:
                 failures += corrupted_copy_fails(core, build, fw)
     return failures, images
 
@@ -363,8 +372,8 @@ def corrupted_copy_fails(core: str, build: str, fw: list[Path]) -> list[str]:
 
     d = BUILD / core / f"app_{build}" / "corrupted"
     d.mkdir(parents=True, exist_ok=True)
-    doc, _ = app_vectors.flip_bit(app_vectors.read_recording(), 200)
-    header = d / "app_loop.h"
+    doc, _ = app_vectors.flip_bit(app_vectors.read_recording(build=build), 200)
+    header = d / header_of(build)
     header.write_text(app_vectors.header_text(doc))
     elf, _, _, machine = app_image(core, build, header=header, fw=fw)
     res = run_image(core, elf, machine=machine)

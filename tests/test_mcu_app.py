@@ -26,10 +26,11 @@ ID_HB_IO = 0x702
 needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 
 
-def test_header_is_what_the_generator_makes_of_the_recording():
-    doc = av.read_recording()
-    assert doc["format"] == av.FORMAT
-    assert av.HEADER.read_text() == av.header_text(doc)
+@pytest.mark.parametrize("build", av.BUILDS)
+def test_header_is_what_the_generator_makes_of_the_recording(build):
+    doc = av.read_recording(build=build)
+    assert doc["format"] == av.FORMAT and doc.get("build", "double") == build
+    assert av.header_path(build).read_text() == av.header_text(doc)
     # a recording worth replaying: every tick's SYNC and RPDOs, a start, a fault and a trip
     rx, rx_start, tx, tx_start = av.groups(doc)
     assert doc["ticks"] == 401 and len(tx_start) == doc["ticks"] + 3
@@ -43,35 +44,43 @@ def test_generator_refuses_a_recording_that_lost_a_frame():
         av.groups({**doc, "frames": frames})
 
 
-def _flip_one_bit(tmp: Path, tick: int = 200) -> tuple[Path, int, bytes]:
+def _flip_one_bit(tmp: Path, build: str, tick: int = 200) -> tuple[Path, int, bytes]:
     """A copy of the header whose expected RPDO1 of ``tick`` has one payload bit flipped."""
-    doc, data = av.flip_bit(av.read_recording(), tick)
-    out = tmp / "app_loop.h"
+    doc, data = av.flip_bit(av.read_recording(build=build), tick)
+    out = tmp / av.header_path(build).name
     out.write_text(av.header_text(doc))
     return out, tick, data
 
 
-def _host_runner(tmp: Path, vectors: Path) -> Path:
-    lib = library.build()
+def _host_runner(tmp: Path, header: Path, build: str) -> Path:
+    """The replay runner on the host, linked with the firmware's library of ``build``."""
+    lib = library.build(c_build=build)
     exe = tmp / "app_runner"
     subprocess.run(["cc", "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
-                    f"-I{ROOT / 'governor_fw' / 'c'}", f"-I{MCU_DIR}", f"-I{vectors}",
+                    "-Wdouble-promotion", "-Wfloat-conversion", *library.build_flags(build),
+                    f"-I{ROOT / 'governor_fw' / 'c'}", f"-I{MCU_DIR}", f"-I{header.parent}",
+                    f'-DGA_HEADER="{header.name}"', f'-DGA_BUILD="{build}"',
                     str(MCU_DIR / "app_runner.c"), str(MCU_DIR / "host_platform.c"), str(lib),
                     f"-Wl,-rpath,{lib.parent}", "-o", str(exe)], check=True, capture_output=True, text=True)
     return exe
 
 
 @needs_cc
-def test_whole_firmware_sends_the_python_frames_on_the_host(tmp_path):
-    res = subprocess.run([str(_host_runner(tmp_path, av.HEADER.parent))], capture_output=True, text=True, timeout=60)
+@pytest.mark.parametrize("build", av.BUILDS)
+def test_whole_firmware_sends_the_recorded_frames_on_the_host(tmp_path, build):
+    """double: the frames the Python firmware sent; float32: the frames the float32 build sent in its
+    own closed-loop recording (the same replay on the target must give them too)."""
+    res = subprocess.run([str(_host_runner(tmp_path, av.header_path(build), build))], capture_output=True,
+                         text=True, timeout=60)
     assert res.returncode == 0, res.stdout + res.stderr
-    assert res.stdout.strip().splitlines()[-1] == "PASS app/double 401 ticks, 1286 frames sent as recorded"
+    assert res.stdout.strip().splitlines()[-1] == f"PASS app/{build} 401 ticks, 1286 frames sent as recorded"
 
 
 @needs_cc
-def test_one_flipped_bit_of_one_expected_frame_fails_on_the_host(tmp_path):
-    header, tick, data = _flip_one_bit(tmp_path)
-    res = subprocess.run([str(_host_runner(tmp_path, header.parent))], capture_output=True, text=True, timeout=60)
+@pytest.mark.parametrize("build", av.BUILDS)
+def test_one_flipped_bit_of_one_expected_frame_fails_on_the_host(tmp_path, build):
+    header, tick, data = _flip_one_bit(tmp_path, build)
+    res = subprocess.run([str(_host_runner(tmp_path, header, build))], capture_output=True, text=True, timeout=60)
     assert res.returncode == 1, res.stdout
     first = res.stdout.splitlines()[0]
     assert first.startswith(f"FAIL tick {tick}: id 0x202 expected 0x202 [{data.hex()}], firmware sent 0x202 [")
@@ -79,13 +88,14 @@ def test_one_flipped_bit_of_one_expected_frame_fails_on_the_host(tmp_path):
 
 
 @pytest.mark.e2e
-def test_the_recording_is_what_the_bench_records_today():
+@pytest.mark.parametrize("build", av.BUILDS)
+def test_the_recording_is_what_the_bench_records_today(build):
     """``make golden`` again gives the checked-in frames: the lockstep run is repeatable bit for bit
     and the Python firmware still sends what the target replay expects (a behaviour change shows
     here first; re-record with ``make golden`` when it is meant). All but the I/O node's heartbeats:
     the node sends them on its wall clock, so how many fall in a run depends on its speed."""
-    doc = av.record()
-    old = av.read_recording()
+    doc = av.record(build=build)
+    old = av.read_recording(build=build)
 
     def tick_bound(d):
         return [f for f in d["frames"] if not (f[0] == "rx" and f[1] == ID_HB_IO)]

@@ -300,7 +300,7 @@ const char *gfw_config_field_name(gfw_config_field_t f)
         "selftune_prbs_clock"
     };
     const char *out = "";
-    if (((int32_t)f >= 0) && ((int32_t)f < (int32_t)GFW_CFG_FIELD_COUNT)) {
+    if ((uint32_t)f < (uint32_t)GFW_CFG_FIELD_COUNT) {   /* one unsigned compare: a negative value wraps past the count */
         out = names[f];
     }
     return out;
@@ -384,7 +384,7 @@ bool gfw_config_field_reconfigurable(gfw_config_field_t f)
         true   /* selftune_prbs_clock */
     };
     bool out = false;
-    if (((int32_t)f >= 0) && ((int32_t)f < (int32_t)GFW_CFG_FIELD_COUNT)) {
+    if ((uint32_t)f < (uint32_t)GFW_CFG_FIELD_COUNT) {   /* one unsigned compare: a negative value wraps past the count */
         out = reconfigurable[f];
     }
     return out;

@@ -44,8 +44,26 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 SCENARIO = HERE / "app_loop.toml"
-RECORDING = HERE / "app_loop.json.gz"
-HEADER = HERE / "c" / "app_loop.h"
+# build -> (how the bench runs the firmware that is recorded, recording, header, what sent the frames).
+# double: the Python firmware (the C double build is bit-identical with it); float32: the C firmware's
+# float32 build through the ctypes core (--core c --c-build float32), whose frames no Python model
+# computes: the target's float32 must send what the host's float32 sent (IEEE-754 binary32 both, no
+# contraction; PORTING.md "The float32 build").
+BUILDS = {
+    "double": ((), "app_loop.json.gz", "app_loop.h", "the Python firmware"),
+    "float32": (("--core", "c", "--c-build", "float32"), "app_loop_float32.json.gz", "app_loop_float32.h",
+                "the C firmware's float32 build, ctypes core"),
+}
+RECORDING = HERE / BUILDS["double"][1]
+HEADER = HERE / "c" / BUILDS["double"][2]
+
+
+def recording_path(build: str = "double") -> Path:
+    return HERE / BUILDS[build][1]
+
+
+def header_path(build: str = "double") -> Path:
+    return HERE / "c" / BUILDS[build][2]
 FORMAT = "governor-app-golden/1"
 
 ID_SYNC, ID_RPDO1, ID_HB_FW = 0x080, 0x202, 0x701
@@ -65,8 +83,9 @@ def params_image(parm: Path) -> bytes:
     return eeprom.encode(records, TABLE_VERSION, 1)
 
 
-def record(scenario: Path = SCENARIO) -> dict:
-    """Run the scenario on the bench (Python firmware, lockstep) and return the recording."""
+def record(scenario: Path = SCENARIO, build: str = "double") -> dict:
+    """Run the scenario on the bench (lockstep; the firmware of ``build``: BUILDS) and return the
+    recording."""
     import can
 
     from hil.scenario import load_scenario
@@ -75,24 +94,25 @@ def record(scenario: Path = SCENARIO) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
         res = subprocess.run([str(Path(sys.executable).parent / "hil-bench"), "run", str(scenario),
-                              "--out", str(out), "--force"], capture_output=True, text=True)
+                              "--out", str(out), "--force", *BUILDS[build][0]], capture_output=True, text=True)
         if not (out / "bus.blf").exists():
             raise RuntimeError(f"hil-bench run failed ({res.returncode}):\n{res.stdout}{res.stderr}")
         frames = [["rx" if m.is_rx else "tx", m.arbitration_id, bytes(m.data).hex()]
                   for m in can.BLFReader(str(out / "bus.blf")) if not m.is_error_frame]
         image = params_image(out / "params.parm")
     ticks = sum(1 for d, i, _ in frames if d == "tx" and i == ID_RPDO1)
-    return {"format": FORMAT, "scenario": str(scenario.relative_to(ROOT)), "period": sc.period,
+    return {"format": FORMAT, "build": build, "scenario": str(scenario.relative_to(ROOT)), "period": sc.period,
             "ticks": ticks, "image": image.hex(), "frames": frames}
 
 
-def write_recording(doc: dict, path: Path = RECORDING) -> None:
+def write_recording(doc: dict, path: Path | None = None) -> None:
+    path = recording_path(doc.get("build", "double")) if path is None else path
     text = json.dumps(doc, indent=0, separators=(",", ":")) + "\n"
     path.write_bytes(gzip.compress(text.encode(), mtime=0))
 
 
-def read_recording(path: Path = RECORDING) -> dict:
-    return json.loads(gzip.decompress(path.read_bytes()))
+def read_recording(path: Path | None = None, build: str = "double") -> dict:
+    return json.loads(gzip.decompress((recording_path(build) if path is None else path).read_bytes()))
 
 
 def groups(doc: dict) -> tuple[list, list[int], list, list[int]]:
@@ -153,17 +173,18 @@ def _indices(name: str, values: list[int]) -> list[str]:
 
 
 def header_text(doc: dict) -> str:
+    build = doc.get("build", "double")
     rx, rx_start, tx, tx_start = groups(doc)
     image = bytes.fromhex(doc["image"])
     lines = [
-        f"/* Generated from tests/golden/{RECORDING.name} ({doc['scenario']}, the Python firmware in"
-        " lockstep) by `make golden` (tests/golden/app_vectors.py): do not edit. */",
+        f"/* Generated from tests/golden/{recording_path(build).name} ({doc['scenario']}, {BUILDS[build][3]},"
+        " in lockstep) by `make golden` (tests/golden/app_vectors.py): do not edit. */",
         "#ifndef GA_APP_LOOP_H",
         "#define GA_APP_LOOP_H",
         "",
         '#include "app_types.h"',
         "",
-        f"#define GA_PERIOD {float(doc['period']).hex()}   /* s, {doc['period']!r} */",
+        f"#define GA_PERIOD GFW_R({float(doc['period']).hex()})   /* s, {doc['period']!r}, in the build's real type */",
         f"#define GA_TICKS {doc['ticks']}u",
         f"#define GA_N_RX {len(rx)}u",
         f"#define GA_N_TX {len(tx)}u",
@@ -190,13 +211,15 @@ def header_text(doc: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--header", action="store_true", help="only the header, from the checked-in recording")
+    ap.add_argument("--build", choices=[*BUILDS, "all"], default="all", help="which build's frames (default: all)")
     ns = ap.parse_args(argv)
-    if not ns.header:
-        write_recording(record())
-    doc = read_recording()
-    HEADER.write_text(header_text(doc))
-    rx, _, tx, _ = groups(doc)
-    print(f"{HEADER.relative_to(ROOT)}: {doc['ticks']} ticks, {len(rx)} frames received, {len(tx)} sent")
+    for build in BUILDS if ns.build == "all" else [ns.build]:
+        if not ns.header:
+            write_recording(record(build=build))
+        doc = read_recording(build=build)
+        header_path(build).write_text(header_text(doc))
+        rx, _, tx, _ = groups(doc)
+        print(f"{header_path(build).relative_to(ROOT)}: {doc['ticks']} ticks, {len(rx)} frames received, {len(tx)} sent")
     return 0
 
 

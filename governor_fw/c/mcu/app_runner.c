@@ -41,7 +41,7 @@ typedef struct {
     uint32_t seg;            /* ga_tx segment of the call running */
     uint32_t tx_next;        /* next expected ga_tx */
     int64_t tick;            /* cycle running, -1 boot */
-    double wall;             /* s */
+    gfw_real_t wall;         /* s */
     bool woken;
     uint32_t idle_waits;     /* waits in this call that found nothing */
     uint32_t nv_writes;
@@ -166,9 +166,9 @@ static void ga_counters(void *ctx, gfw_hal_counters_t *out)
     out->overruns = 0u;
 }
 
-static double ga_wall_now(void *ctx) { return ((ga_board_t *)ctx)->wall; }
+static gfw_real_t ga_wall_now(void *ctx) { return ((ga_board_t *)ctx)->wall; }
 
-static bool ga_wait_wake(void *ctx, double timeout_s)
+static bool ga_wait_wake(void *ctx, gfw_real_t timeout_s)
 {
     ga_board_t *b = ctx;
     uint32_t end = ga_rx_group[b->rx_open < GA_TICKS + 1u ? b->rx_open : GA_TICKS + 1u];
@@ -196,7 +196,7 @@ static uint32_t ga_crit_enter(void *ctx) { (void)ctx; return 0u; }
 static void ga_crit_exit(void *ctx, uint32_t s) { (void)ctx; (void)s; }
 static bool ga_di_read(void *ctx, uint8_t *b1, uint8_t *b2) { (void)ctx; (void)b1; (void)b2; return false; }
 static void ga_do_write(void *ctx, uint8_t bits) { (void)ctx; (void)bits; }
-static bool ga_timer_start(void *ctx, double p) { (void)ctx; (void)p; return false; }
+static bool ga_timer_start(void *ctx, gfw_real_t p) { (void)ctx; (void)p; return false; }
 static void ga_nothing(void *ctx) { (void)ctx; }
 
 static gfw_nv_status_t ga_nv_read(void *ctx, uint8_t *buf, uint32_t cap, uint32_t *len)
@@ -265,8 +265,8 @@ int main(void)
     };
     /* governor-fw run's settings in the recorded run (FirmwareSettings, run_cli.py) */
     const gfw_app_cfg_t cfg = {
-        .period = GA_PERIOD, .mode = GFW_APP_LOCKSTEP, .plant_timeout = 5.0,
-        .heartbeat_period = 0.1, .watchdog_timeout = 0.5, .boot_wait = 60.0,
+        .period = GA_PERIOD, .mode = GFW_APP_LOCKSTEP, .plant_timeout = GFW_R(5.0),
+        .heartbeat_period = GFW_R(0.1), .watchdog_timeout = GFW_R(0.5), .boot_wait = GFW_R(60.0),
     };
     gfw_app_error_t err;
     if (gfw_app_load_params(&params, &hal, ga_buf, (uint32_t)sizeof ga_buf) != GFW_OK) {
@@ -293,7 +293,7 @@ int main(void)
     ga_segment_done(b);
     for (uint32_t k = 0u; k < GA_TICKS; k++) {
         b->tick = (int64_t)k;
-        b->wall = (double)k * GA_PERIOD;
+        b->wall = (gfw_real_t)k * GA_PERIOD;
         int64_t next = (k + 1u < GA_TICKS) ? (int64_t)k + 1 : -1;
 #ifdef GA_BENCH
         uint64_t t0 = gv_clock();

@@ -1,10 +1,10 @@
-/* Generated from tests/golden/app_loop.json.gz (tests/golden/app_loop.toml, the Python firmware in lockstep) by `make golden` (tests/golden/app_vectors.py): do not edit. */
+/* Generated from tests/golden/app_loop.json.gz (tests/golden/app_loop.toml, the Python firmware, in lockstep) by `make golden` (tests/golden/app_vectors.py): do not edit. */
 #ifndef GA_APP_LOOP_H
 #define GA_APP_LOOP_H
 
 #include "app_types.h"
 
-#define GA_PERIOD 0x1.47ae147ae147bp-6   /* s, 0.02 */
+#define GA_PERIOD GFW_R(0x1.47ae147ae147bp-6)   /* s, 0.02, in the build's real type */
 #define GA_TICKS 401u
 #define GA_N_RX 1621u
 #define GA_N_TX 1286u
