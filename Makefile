@@ -60,9 +60,12 @@ TEST_DIST := -n 2 --dist worksteal
 # The host suite (docs/CONTRIBUTING.md, "The suite"); the socketcan-marked tests need a kernel with
 # CAN and run in `make test-vcan`, the long end-to-end runs (e2e: every shipped scenario in one
 # suite, identification through the bench, the duplicates of a full path that make test already
-# takes once) in `make test-e2e`.
+# takes once) in `make test-e2e`. The wallclock-marked tests (realtime runs judged on lateness and
+# missed cycles) run after the parallel part, one at a time: beside the other worker's bench runs
+# they were late for the suite's load, not the firmware's.
 test: $(STAMP)
-	$(TEST_ENV) $(PY) -m pytest $(TEST_DIST) -q -m "not socketcan and not e2e" --durations=10
+	$(TEST_ENV) $(PY) -m pytest $(TEST_DIST) -q -m "not socketcan and not e2e and not wallclock" --durations=10
+	$(TEST_ENV) $(PY) -m pytest -n 0 -q -m "wallclock and not socketcan and not e2e" --durations=5
 
 # The long end-to-end bench runs (minutes each); CI runs them after make test.
 test-e2e: $(STAMP)

@@ -16,8 +16,9 @@ REPO = Path(__file__).resolve().parent.parent
 PLANT = REPO / "configs/plants/francis_medium_head.toml"
 PARAMS = REPO / "configs/params/default.parm"
 
-pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                                reason="needs root and iproute2 for the private network namespace")
+pytestmark = [pytest.mark.wallclock,
+              pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
+                                 reason="needs root and iproute2 for the private network namespace")]
 
 SCENARIO = f'''[scenario]
 name = "live"

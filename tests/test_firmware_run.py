@@ -324,6 +324,7 @@ def test_lcu_estop_reset_acknowledges_a_corrupt_eeprom_without_a_ground_link(tmp
     assert not any(f & F.PARAMS_FAULT for f in faults[15:])   # acknowledged by the reset
 
 
+@pytest.mark.wallclock
 @pytest.mark.parametrize("core", ("python", "c"))
 def test_sync_waits_for_a_node_that_starts_later(tmp_path, core):
     """The start-up race of a kernel CAN bus (frames sent before a socket is bound are lost;

@@ -96,6 +96,7 @@ def test_firmware_killed_node_closes_the_gates_and_exits(scenario, tmp_path):
     assert s["exit"] == 3 and s["safe_reactions"] == 1 and s["free_run_ticks"] == len(free)
 
 
+@pytest.mark.wallclock
 def test_firmware_killed_in_realtime_node_holds(tmp_path):
     scen = write_scenario(tmp_path / "rt.toml", FRANCIS, 20.0, [{"t": 0.2, "action": "start"}])
 

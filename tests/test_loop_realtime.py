@@ -11,7 +11,7 @@ import pytest
 from tests.support.loop_harness import read_rows, run_loop
 from tests.support.node_harness import ROOT, write_scenario
 
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")]
+pytestmark = [pytest.mark.slow, pytest.mark.wallclock, pytest.mark.skipif(os.geteuid() != 0, reason="ip netns needs root")]
 
 FRANCIS = ROOT / "configs" / "plants" / "francis_medium_head.toml"
 

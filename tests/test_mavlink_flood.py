@@ -31,6 +31,8 @@ HERE = Path(__file__).resolve().parent
 PARM = HERE.parent / "configs" / "params" / "default.parm"
 FLOODER = HERE / "support" / "mavlink_flood_gcs.py"
 
+pytestmark = pytest.mark.wallclock   # realtime runs judged on cycles lost (make test runs them alone)
+
 
 def _rows(path):
     with open(path, newline="") as f:
