@@ -65,14 +65,15 @@ LDFLAGS = ["-nostdlib", "-Wl,--gc-sections"]
 QEMU_TIMEOUT = 120
 
 # -- the whole firmware (every governor_fw/c/*.c and gen/*.c) on the replay board ----------------
-# One row per build: its defines, its forbidden-helper rule (link_violations' arithmetic) and the
-# golden frames it must send (tests/golden/c/, app_vectors.py); enabled False: not buildable here yet.
+# One row per build: its defines and its forbidden-helper rule (link_violations' arithmetic); the
+# golden frames it must send are app_vectors.py's header of that build (header_of); enabled False:
+# not buildable here yet.
 APP_BUILDS = {
-    "double": dict(defs=[], rule="double", header="app_loop.h", enabled=True),
+    "double": dict(defs=[], rule="double", enabled=True),
     # the float32 build of the whole firmware (gfw_real_t = float); its frames are the host float32
     # build's (tests/golden/app_vectors.py BUILDS), not the Python's double ones
     "float32": dict(defs=["-DGFW_FLOAT32", "-Wdouble-promotion", "-Wfloat-conversion"], rule="app-float32",
-                    header="app_loop_float32.h", enabled=True),
+                    enabled=True),
 }
 APP_SOURCES = sorted(CDIR.glob("*.c")) + sorted((CDIR / "gen").glob("*.c"))
 # libm (sqrt, floor, ceil, rint, ldexp: exact in newlib) and what it needs from libc (errno)
@@ -184,7 +185,7 @@ def app_image(core: str, build: str, bench: bool = False, header: Path | None = 
     row = APP_BUILDS[build]
     c = CORES[core]
     vectors = VECTORS if header is None else header.parent
-    name = row["header"] if header is None else header.name
+    name = header_of(build) if header is None else header.name
     d = BUILD / core / f"app_{build}" / ("bench" if bench else "check")
     if header is not None:
         d = header.parent / f"app_{core}_{build}"
@@ -330,8 +331,8 @@ def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
         if not row["enabled"]:
             print(f"skip app/{build}: not enabled in scripts/mcu.py APP_BUILDS (defines {' '.join(row['defs'])})")
             continue
-        if not (VECTORS / row["header"]).exists():
-            failures.append(f"app/{build}: no golden frames tests/golden/c/{row['header']}")
+        if not (VECTORS / header_of(build)).exists():
+            failures.append(f"app/{build}: no golden frames tests/golden/c/{header_of(build)}")
             continue
         for core in cores:
             name = f"{core}/app/{build}"
@@ -360,16 +361,23 @@ def test_app(cores=tuple(CORES), builds=None) -> tuple[list[str], int]:
     return failures, images
 
 
+def _app_vectors():
+    """tests/golden/app_vectors.py, the golden frames' generator (it names each build's header)."""
+    sys.path.insert(0, str(ROOT))
+    from tests.golden import app_vectors
+
+    return app_vectors
+
+
 def header_of(build: str) -> str:
-    return APP_BUILDS[build]["header"]
+    """The golden frames' header of ``build``: the generator's name for it."""
+    return _app_vectors().header_path(build).name
 
 
 def corrupted_copy_fails(core: str, build: str, fw: list[Path]) -> list[str]:
     """The replay of a copy of the golden frames with one bit flipped (RPDO1 of tick 200) must fail,
     naming that tick: proof that the runner compares what the firmware sends."""
-    sys.path.insert(0, str(ROOT))
-    from tests.golden import app_vectors
-
+    app_vectors = _app_vectors()
     d = BUILD / core / f"app_{build}" / "corrupted"
     d.mkdir(parents=True, exist_ok=True)
     doc, _ = app_vectors.flip_bit(app_vectors.read_recording(build=build), 200)

@@ -9,26 +9,29 @@ Cortex-M4F (single-precision FPU; ``M4F_FLOAT32_FLAGS``) into objects, then list
 build must reference none (issue 12). Exit 1 naming each object and helper when one does, 2 when the
 cross compiler is missing (``make mcu-sysdeps`` installs it) or a file does not compile.
 
-For other tools (``scripts/mcu.py``, the bare-metal images' checks): ``build_float32_m4f(out)`` gives
-the objects, ``double_helpers(objects)`` the helpers per object (empty: the build is clean).
+The flags, the sources and the helper pattern are ``make test-mcu``'s (``scripts/mcu.py``: the M4F
+core's flags, CFLAGS and the float32 row's defines of APP_BUILDS), so this quick per-object check
+(``tests/test_mcu_links.py``) and the image check there judge the same build.
+``build_float32_m4f(out)`` gives the objects, ``double_helpers(objects)`` the helpers per object
+(empty: the build is clean).
 """
 from __future__ import annotations
 
 import argparse
-import re
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-C_DIR = ROOT / "governor_fw" / "c"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import mcu  # noqa: E402  (the target builds' flags, sources and helper patterns: one home)
+
+C_DIR = mcu.CDIR
 CC = "arm-none-eabi-gcc"
 NM = "arm-none-eabi-nm"
-M4F_FLOAT32_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-DGFW_FLOAT32",
-                     "-std=c99", "-O2", "-ffp-contract=off", "-Wdouble-promotion", "-Wfloat-conversion", "-Werror")
-DOUBLE_HELPER = re.compile(r"^__aeabi_d\w+$")
+# make test-mcu's flags for the whole firmware's float32 build on the Cortex-M4F
+M4F_FLOAT32_FLAGS = (*mcu.CORES["m4f"]["cflags"], *mcu.CFLAGS, *mcu.APP_BUILDS["float32"]["defs"])
 
 
 class LinkCheckError(RuntimeError):
@@ -37,7 +40,7 @@ class LinkCheckError(RuntimeError):
 
 def sources() -> list[Path]:
     """Every C file of the firmware: the rooms, the kernels, the generated codec."""
-    return sorted(C_DIR.glob("*.c")) + sorted((C_DIR / "gen").glob("*.c"))
+    return list(mcu.APP_SOURCES)
 
 
 def build_float32_m4f(out: Path, files: list[Path] | None = None) -> list[Path]:
@@ -58,15 +61,13 @@ def build_float32_m4f(out: Path, files: list[Path] | None = None) -> list[Path]:
 
 
 def double_helpers(objects: list[Path]) -> dict[str, list[str]]:
-    """{object name: the __aeabi_d* helpers it references (sorted)} for each object that references
-    one; {} when none does."""
+    """{object name: the soft-double helpers it references (sorted; mcu.DOUBLE_HELPER)} for each
+    object that references one; {} when none does."""
     if shutil.which(NM) is None:
         raise LinkCheckError(f"{NM} not found (make mcu-sysdeps installs binutils-arm-none-eabi)")
     found = {}
     for obj in objects:
-        res = subprocess.run([NM, "-u", str(obj)], capture_output=True, text=True, check=True)
-        names = sorted({line.split()[-1] for line in res.stdout.splitlines() if line.strip()
-                        and DOUBLE_HELPER.match(line.split()[-1])})
+        names = sorted(n for n in mcu.undefined_symbols(obj) if mcu.DOUBLE_HELPER.search(n))
         if names:
             found[Path(obj).name] = names
     return found

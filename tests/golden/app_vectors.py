@@ -54,8 +54,6 @@ BUILDS = {
     "float32": (("--core", "c", "--c-build", "float32"), "app_loop_float32.json.gz", "app_loop_float32.h",
                 "the C firmware's float32 build, ctypes core"),
 }
-RECORDING = HERE / BUILDS["double"][1]
-HEADER = HERE / "c" / BUILDS["double"][2]
 
 
 def recording_path(build: str = "double") -> Path:
