@@ -8,6 +8,7 @@ errors. tests/support/c_build.py takes them from here, so the tests and the user
 from __future__ import annotations
 
 import ctypes as C
+import functools
 import hashlib
 import os
 import shutil
@@ -15,6 +16,7 @@ import subprocess
 import tempfile
 from ctypes import POINTER, c_bool, c_char_p, c_int32, c_int64, c_uint8, c_uint32, c_uint64, c_void_p
 from pathlib import Path
+from typing import Callable
 
 from governor_fw.core_c import records as R
 
@@ -45,9 +47,33 @@ def _cache_dir() -> Path:
     return Path(d) if d else Path.home() / ".cache" / "governor-fw"
 
 
+@functools.cache
+def compiler_version(cc: str) -> bytes:
+    """What ``cc --version`` prints: part of every build's cache key (this one's, the tests')."""
+    return subprocess.run([cc, "--version"], capture_output=True).stdout
+
+
+def keep_built(out: Path, make: Callable[[Path], None]) -> Path:
+    """``out`` as it is, or when it is not there yet made by ``make(tmp)`` into a temporary file
+    beside it and renamed into place: atomic, so two processes building at once both get a whole
+    file. What ``make`` raises propagates, and leaves nothing behind."""
+    if out.is_file():
+        return out
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}-", suffix=out.suffix, dir=out.parent)
+    os.close(fd)
+    try:
+        make(Path(tmp))
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
+
+
 def _digest(cc: str, flags: tuple[str, ...]) -> str:
     h = hashlib.sha256()
-    h.update(subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.encode())
+    h.update(compiler_version(cc))
     h.update(" ".join(flags).encode())
     for p in sources() + sorted(C_DIR.glob("*.h")) + sorted((C_DIR / "gen").glob("*.h")):
         h.update(p.name.encode())
@@ -75,22 +101,14 @@ def build(flags: tuple[str, ...] = (), out_dir: Path | None = None, c_build: str
     if os.environ.get(COVERAGE_ENV):
         allflags += ("--coverage",)
         out_dir = Path(os.environ[COVERAGE_ENV]) / "core"
-    out = out_dir / f"libgfw-{c_build}-{_digest(cc, allflags)}.so"
-    if out.is_file():
-        return out
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".libgfw-", suffix=".so", dir=out_dir)
-    os.close(fd)
-    try:
-        res = subprocess.run([cc, *allflags, f"-I{C_DIR}", *map(str, sources()), "-o", tmp, "-lm"],
+    def compile_into(tmp: Path) -> None:
+        res = subprocess.run([cc, *allflags, f"-I{C_DIR}", *map(str, sources()), "-o", str(tmp), "-lm"],
                              capture_output=True, text=True)
         if res.returncode != 0:
             raise CoreBuildError(f"--core c: the C firmware does not build:\n{res.stderr}")
-        os.replace(tmp, out)    # atomic: two runs building at once both load a whole library
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
+
+    # atomic: two runs building at once both load a whole library
+    return keep_built(out_dir / f"libgfw-{c_build}-{_digest(cc, allflags)}.so", compile_into)
 
 
 _APP = c_void_p

@@ -15,7 +15,6 @@ run, is a copy of it instead of a compiler run. A change to any of those files i
 from __future__ import annotations
 
 import ctypes
-import functools
 import hashlib
 import platform
 import os
@@ -27,7 +26,8 @@ from pathlib import Path
 import pytest
 
 from governor_fw.core_c.library import CFLAGS, COVERAGE_ENV  # noqa: F401 (CFLAGS re-exported): the user path's
-from governor_fw.core_c.library import _cache_dir  # the C core's own cache directory (GOVERNOR_FW_C_CACHE)
+# the C core's own cache directory (GOVERNOR_FW_C_CACHE), its compiler-version key and atomic keep
+from governor_fw.core_c.library import _cache_dir, compiler_version, keep_built
 
 C_DIR = Path(__file__).resolve().parents[2] / "governor_fw" / "c"
 # the stricter warnings every file of governor_fw/c/ also builds clean under (extra= of build_shared)
@@ -66,18 +66,9 @@ def compile_shared(out_dir: Path, sources: list[str], name: str, extra: tuple[st
     if coverage_flags():       # a coverage build's notes belong to this build: never shared
         _compile(cc, args, out, sources)
         return out
-    cache = _cache_dir() / "tests"
-    kept = cache / f"lib{name}-{_digest(cc, args, paths)}.so"
-    if not kept.is_file():
-        cache.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".lib{name}-", suffix=".so", dir=cache)
-        os.close(fd)
-        try:
-            _compile(cc, args, Path(tmp), sources)
-            os.replace(tmp, kept)    # atomic: two workers building at once both get a whole library
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+    # atomic (library.keep_built): two workers building at once both get a whole library
+    kept = keep_built(_cache_dir() / "tests" / f"lib{name}-{_digest(cc, args, paths)}.so",
+                      lambda tmp: _compile(cc, args, tmp, sources))
     shutil.copyfile(kept, out)     # each build its own file, as a compiler run would leave it
     return out
 
@@ -87,17 +78,12 @@ def _compile(cc: str, args: list[str], out: Path, sources: list[str]) -> None:
     assert res.returncode == 0, f"C sources {sources} do not build:\n{res.stderr}"
 
 
-@functools.cache
-def _compiler_version(cc: str) -> bytes:
-    return subprocess.run([cc, "--version"], capture_output=True).stdout
-
-
 def _digest(cc: str, args: list[str], paths: list[str]) -> str:
     """Hash of the compiler, its arguments and the text of every C file the build could read: those
     of governor_fw/c/ and of each source's own folder. A path counts by its name and text only (the
     build has no debug information and no source uses __FILE__), so a test's shim written into a
     new temporary folder each run is the same build when its text is."""
-    h = hashlib.sha256(_compiler_version(cc))
+    h = hashlib.sha256(compiler_version(cc))
     where = {p: _source_name(Path(p)) for p in paths}
     h.update("\0".join(where.get(a, a.replace(str(C_DIR), "<C_DIR>")) for a in args).encode())
     folders = {C_DIR} | {Path(p).parent for p in paths if not Path(p).is_relative_to(C_DIR)}
